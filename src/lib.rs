@@ -1,0 +1,4 @@
+//! geared_rotor_monitor: finite-element rotordynamics of geared multi-shaft
+//! rotors (double-helical meshes, Timoshenko shafts, 6×6 bearings) and the
+//! shells that put it on a test rig: a CLI, a ROS 2 node and bag tooling.
+#![forbid(unsafe_code)]
