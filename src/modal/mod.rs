@@ -1,0 +1,55 @@
+//! Modal analysis of M q̈ + (C + Σ_s Ω_s G_s) q̇ + K q = 0.
+//!
+//! Owns the eigen-solution ([`solve`]), the per-mode quantities (frequency,
+//! damping, whirl, kind: [`classify`]) and the immutable [`ModalResult`]. It
+//! reads matrices from `fem` and knows nothing of files, topics or plots.
+
+pub mod classify;
+pub mod solve;
+
+pub use classify::{EnergyShares, ModeKind, Whirl};
+pub use solve::{solve, solve_matrices, ModalError, ModalOptions};
+
+use num_complex::Complex64;
+use serde::Serialize;
+
+/// One mode. Frequencies in Hz.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Mode {
+    /// Position in [`ModalResult::modes`], sorted by `frequency_hz`.
+    pub index: usize,
+    /// Eigenvalue λ = σ + iω with ω ≥ 0, rad/s.
+    #[serde(skip)]
+    pub eigenvalue: Complex64,
+    /// Undamped natural frequency |λ|/2π.
+    pub frequency_hz: f64,
+    /// Damped natural frequency |ω|/2π (0 for an overdamped or rigid-body root).
+    pub damped_frequency_hz: f64,
+    /// ζ = −σ/|λ| (1 for an overdamped root, 0 for a rigid-body mode).
+    pub damping_ratio: f64,
+    /// 2πζ/√(1 − ζ²); infinite when overdamped (serialised as null).
+    pub log_dec: f64,
+    /// Real eigenvalue: no oscillation.
+    pub overdamped: bool,
+    /// Zero eigenvalue: free rigid-body motion (reported as 0 Hz).
+    pub rigid_body: bool,
+    pub whirl: Whirl,
+    /// Energy-weighted share of the lateral orbits that turn with their shaft's spin.
+    pub forward_fraction: f64,
+    pub kind: ModeKind,
+    pub energy: EnergyShares,
+    /// Right eigenvector, displacement part (one entry per DOF), scaled so the
+    /// largest entry is 1 + 0i.
+    #[serde(skip)]
+    pub shape: Vec<Complex64>,
+}
+
+/// All modes at one operating point.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModalResult {
+    pub speed_rpm: f64,
+    pub load_nm: f64,
+    pub dof: usize,
+    /// Sorted by `frequency_hz`, rigid-body modes first.
+    pub modes: Vec<Mode>,
+}

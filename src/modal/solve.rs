@@ -1,0 +1,190 @@
+//! Dense state-space eigen-solution with faer.
+//!
+//! A = [[0, I], [−M⁻¹K, −M⁻¹D]] (M is positive definite: every node carries
+//! shaft mass in all six DOFs), eigenvalues by faer's real Schur-based solver,
+//! conjugate pairs folded to one mode, real roots reported as overdamped modes
+//! (ζ = 1, as the paper's Table 2 does), zero roots as 0 Hz rigid-body modes.
+
+use super::{classify, ModalResult, Mode, Whirl};
+use crate::fem::{Matrices, OperatingPoint, System};
+use faer::linalg::solvers::Solve;
+use faer::{Mat, Side};
+use num_complex::Complex64;
+use thiserror::Error;
+
+/// Why a modal solve failed.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ModalError {
+    #[error("the mass matrix is not positive definite (a DOF without mass?)")]
+    MassNotPositiveDefinite,
+    #[error("the eigen-solver did not converge")]
+    NoConvergence,
+    #[error("the matrices contain NaN or infinite entries")]
+    NotFinite,
+}
+
+/// What to compute.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModalOptions {
+    /// Keep the lowest this many modes (after sorting by frequency); `None`: all.
+    pub mode_count: Option<usize>,
+}
+
+impl Default for ModalOptions {
+    fn default() -> Self {
+        Self { mode_count: None }
+    }
+}
+
+/// Roots with |λ| below this times √max(diag M⁻¹K) are zero: a double zero root
+/// (free rigid-body motion) is perturbed by round-off to about √(ε‖A‖), far above ε.
+const RIGID_BODY_RELATIVE: f64 = 1e-7;
+/// |Im λ| below this times |λ| marks a real (overdamped) root.
+const REAL_ROOT_RELATIVE: f64 = 1e-10;
+
+/// Modes of the system at an operating point.
+pub fn solve(system: &System, op: &OperatingPoint, options: &ModalOptions) -> Result<ModalResult, ModalError> {
+    let mats = system.matrices(op);
+    let spin = spin_signs(system, op);
+    let modes = solve_matrices(system, &mats, &spin, options)?;
+    Ok(ModalResult {
+        speed_rpm: op.speed_rpm,
+        load_nm: op.load_nm,
+        dof: system.dof_count(),
+        modes,
+    })
+}
+
+/// Direction of each shaft's spin; at standstill, the direction it would turn.
+pub fn spin_signs(system: &System, op: &OperatingPoint) -> Vec<f64> {
+    system
+        .model()
+        .shafts
+        .iter()
+        .zip(&op.shaft_speeds_rad_s)
+        .map(|(s, &w)| if w != 0.0 { w.signum() } else { s.speed_ratio.signum() })
+        .collect()
+}
+
+/// Modes of given matrices (the model supplies the node layout for whirl).
+pub fn solve_matrices(
+    system: &System,
+    mats: &Matrices,
+    spin_signs: &[f64],
+    options: &ModalOptions,
+) -> Result<Vec<Mode>, ModalError> {
+    let n = mats.mass.nrows();
+    for m in [&mats.mass, &mats.damping, &mats.stiffness] {
+        for j in 0..n {
+            for i in 0..n {
+                if !m[(i, j)].is_finite() {
+                    return Err(ModalError::NotFinite);
+                }
+            }
+        }
+    }
+    let llt = mats.mass.llt(Side::Lower).map_err(|_| ModalError::MassNotPositiveDefinite)?;
+    let mk = llt.solve(&mats.stiffness);
+    let md = llt.solve(&mats.damping);
+    let mut a = Mat::<f64>::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        a[(i, n + i)] = 1.0;
+        for j in 0..n {
+            a[(n + i, j)] = -mk[(i, j)];
+            a[(n + i, n + j)] = -md[(i, j)];
+        }
+    }
+    let scale = (0..n).map(|i| mk[(i, i)].abs()).fold(0.0f64, f64::max).sqrt();
+    let zero = RIGID_BODY_RELATIVE * scale;
+    let evd = a.eigen().map_err(|_| ModalError::NoConvergence)?;
+    let values = evd.S();
+    let vectors = evd.U();
+
+    let mut modes = Vec::new();
+    let mut zero_roots: Vec<usize> = Vec::new();
+    for k in 0..2 * n {
+        let lambda: Complex64 = values[k];
+        let magnitude = lambda.norm();
+        if magnitude < zero {
+            zero_roots.push(k);
+            continue;
+        }
+        let is_real = lambda.im.abs() <= REAL_ROOT_RELATIVE * magnitude;
+        if !is_real && lambda.im < 0.0 {
+            continue; // the conjugate of a mode already counted
+        }
+        let shape = normalised((0..n).map(|i| vectors[(i, k)]).collect());
+        modes.push(describe(system, mats, spin_signs, lambda, is_real, false, shape));
+    }
+    // A free rigid-body mode is a double zero root (q = a + b t): one mode per pair.
+    for pair in zero_roots.chunks(2) {
+        let k = pair[0];
+        let shape = normalised((0..n).map(|i| vectors[(i, k)]).collect());
+        modes.push(describe(system, mats, spin_signs, Complex64::new(0.0, 0.0), true, true, shape));
+    }
+    modes.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
+    if let Some(count) = options.mode_count {
+        modes.truncate(count);
+    }
+    for (i, m) in modes.iter_mut().enumerate() {
+        m.index = i;
+    }
+    Ok(modes)
+}
+
+/// Scales a shape so its largest entry is 1 + 0i.
+fn normalised(mut shape: Vec<Complex64>) -> Vec<Complex64> {
+    let peak = shape
+        .iter()
+        .copied()
+        .max_by(|a, b| a.norm().total_cmp(&b.norm()))
+        .unwrap_or(Complex64::new(1.0, 0.0));
+    if peak.norm() > 0.0 {
+        for v in &mut shape {
+            *v /= peak;
+        }
+    }
+    shape
+}
+
+fn describe(
+    system: &System,
+    mats: &Matrices,
+    spin_signs: &[f64],
+    lambda: Complex64,
+    is_real: bool,
+    rigid_body: bool,
+    shape: Vec<Complex64>,
+) -> Mode {
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let magnitude = lambda.norm();
+    let energy = classify::energy_shares(&mats.mass, &shape);
+    let (damping_ratio, damped, log_dec) = if rigid_body {
+        (0.0, 0.0, 0.0)
+    } else if is_real {
+        (1.0, 0.0, f64::INFINITY)
+    } else {
+        let z = -lambda.re / magnitude;
+        (z, lambda.im.abs() / two_pi, two_pi * z / (1.0 - z * z).sqrt())
+    };
+    let (whirl, forward_fraction) = if is_real || rigid_body {
+        (Whirl::None, 0.0)
+    } else {
+        classify::whirl(system.model(), spin_signs, &shape, energy.lateral)
+    };
+    Mode {
+        index: 0,
+        eigenvalue: if is_real { Complex64::new(lambda.re, 0.0) } else { lambda },
+        frequency_hz: magnitude / two_pi,
+        damped_frequency_hz: damped,
+        damping_ratio,
+        log_dec,
+        overdamped: is_real && !rigid_body,
+        rigid_body,
+        whirl,
+        forward_fraction,
+        kind: classify::kind(&energy),
+        energy,
+        shape,
+    }
+}

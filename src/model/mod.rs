@@ -1,0 +1,343 @@
+//! The machine model: typed, validated, SI units (m, kg, s, N, rad).
+//!
+//! Owns the description file schema ([`schema`]), its validation ([`validate`])
+//! and the typed [`Model`] the finite-element assembly reads. It does no
+//! matrix work: that belongs to `fem`.
+
+pub mod error;
+pub mod gear;
+pub mod schema;
+mod validate;
+
+pub use error::ModelError;
+pub use gear::GearGeometry;
+
+use std::path::Path;
+
+/// Global node number: shafts' nodes are numbered one shaft after another.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct NodeId(pub usize);
+
+impl NodeId {
+    /// Index of this node's first DOF in the global vector (6 per node).
+    pub fn dof(self, local: crate::fem::Dof) -> usize {
+        6 * self.0 + local as usize
+    }
+}
+
+/// Isotropic elastic material.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Material {
+    pub youngs_modulus_pa: f64,
+    pub shear_modulus_pa: f64,
+    pub poisson_ratio: f64,
+    pub density_kg_m3: f64,
+}
+
+impl Material {
+    /// Steel as the paper gives it: E = 210 GPa, ν = 0.3, ρ = 7800 kg/m³.
+    pub fn steel() -> Self {
+        Self::from_e_nu(210e9, 0.3, 7800.0)
+    }
+
+    /// G = E / (2(1 + ν)) (paper eq. 21).
+    pub fn from_e_nu(youngs_modulus_pa: f64, poisson_ratio: f64, density_kg_m3: f64) -> Self {
+        Self {
+            youngs_modulus_pa,
+            shear_modulus_pa: youngs_modulus_pa / (2.0 * (1.0 + poisson_ratio)),
+            poisson_ratio,
+            density_kg_m3,
+        }
+    }
+}
+
+/// One Timoshenko shaft element between `left` and `left + 1`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShaftElement {
+    pub left: NodeId,
+    pub length_m: f64,
+    pub outer_diameter_m: f64,
+    pub inner_diameter_m: f64,
+    pub material: Material,
+}
+
+/// One shaft: consecutive global nodes `first_node ..= first_node + elements.len()`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shaft {
+    pub name: String,
+    /// Signed speed relative to the reference shaft (negative: turns the other way).
+    pub speed_ratio: f64,
+    pub first_node: NodeId,
+    pub elements: Vec<ShaftElement>,
+    /// Axial position of each node from the shaft's left end, m.
+    pub node_positions_m: Vec<f64>,
+}
+
+impl Shaft {
+    /// Number of nodes of this shaft.
+    pub fn node_count(&self) -> usize {
+        self.elements.len() + 1
+    }
+
+    /// Global id of local node `k`.
+    pub fn node(&self, k: usize) -> NodeId {
+        NodeId(self.first_node.0 + k)
+    }
+}
+
+/// A rigid body: diag(m, m, m, J_d, J_d, J_p) and gyroscopic J_p (paper eqs. 5–7).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RigidBody {
+    pub name: String,
+    pub node: NodeId,
+    pub shaft: usize,
+    pub mass_kg: f64,
+    pub diametral_inertia_kg_m2: f64,
+    pub polar_inertia_kg_m2: f64,
+}
+
+/// 6×6 bearing coefficients in DOF order x, y, z, θx, θy, θz.
+pub type Coefficients = [[f64; 6]; 6];
+
+/// Bearing coefficients at one speed of its shaft.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BearingPoint {
+    pub speed_rpm: f64,
+    pub stiffness: Coefficients,
+    pub damping: Coefficients,
+}
+
+/// A bearing to ground at a node (paper eq. 26).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bearing {
+    pub name: String,
+    pub node: NodeId,
+    pub shaft: usize,
+    /// One row for constant coefficients, or a table sorted by speed.
+    pub table: Vec<BearingPoint>,
+}
+
+impl Bearing {
+    /// Coefficients at `speed_rpm` of the bearing's shaft: linear interpolation
+    /// in the table, clamped at its ends.
+    pub fn at(&self, speed_rpm: f64) -> (Coefficients, Coefficients) {
+        let n = self.table.len();
+        let s = speed_rpm.abs();
+        if n == 1 || s <= self.table[0].speed_rpm {
+            return (self.table[0].stiffness, self.table[0].damping);
+        }
+        if s >= self.table[n - 1].speed_rpm {
+            return (self.table[n - 1].stiffness, self.table[n - 1].damping);
+        }
+        let i = self
+            .table
+            .windows(2)
+            .position(|w| s <= w[1].speed_rpm)
+            .unwrap_or(n - 2);
+        let (a, b) = (&self.table[i], &self.table[i + 1]);
+        let t = (s - a.speed_rpm) / (b.speed_rpm - a.speed_rpm);
+        let mix = |p: &Coefficients, q: &Coefficients| {
+            let mut out = [[0.0; 6]; 6];
+            for r in 0..6 {
+                for c in 0..6 {
+                    out[r][c] = p[r][c] + t * (q[r][c] - p[r][c]);
+                }
+            }
+            out
+        };
+        (mix(&a.stiffness, &b.stiffness), mix(&a.damping, &b.damping))
+    }
+
+    /// True when the coefficients change with speed.
+    pub fn is_speed_dependent(&self) -> bool {
+        self.table.len() > 1
+    }
+}
+
+/// How a helix's mean mesh stiffness follows the load.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MeshStiffness {
+    /// Constant along the tooth normal, N/m.
+    Constant(f64),
+    /// ISO 6336-1 method B.
+    Iso6336(gear::Iso6336Stiffness),
+    /// Table of (input torque N·m, N/m), interpolated linearly and clamped.
+    Table(Vec<(f64, f64)>),
+}
+
+/// Mesh damping.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MeshDamping {
+    /// c = 2ζ√(k m_e), m_e the mesh's equivalent mass on the line of action.
+    Ratio(f64),
+    /// N·s/m.
+    Coefficient(f64),
+}
+
+/// One helix of a gear set: a rank-1 mesh spring along its line of action (paper eq. 27).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HelixMesh {
+    /// `<gear set>` for spur/helical, `<gear set>.1` / `.2` for the helices of a double-helical set.
+    pub name: String,
+    pub gear_set: usize,
+    pub node_a: NodeId,
+    pub node_b: NodeId,
+    pub geometry: GearGeometry,
+    /// +1: gear a right-handed at this helix, −1 left, 0 spur.
+    pub hand_sign: f64,
+    /// +1: gear a drives turning positive about +z; −1 the other flank.
+    pub drive_sign: f64,
+    /// Centre line direction from gear a to gear b, rad from +x about +z.
+    pub center_line_angle_rad: f64,
+    pub stiffness: MeshStiffness,
+    pub damping: Option<MeshDamping>,
+    /// (k_max − k_min)/k_mean over a mesh cycle.
+    pub variation_peak_to_peak: f64,
+    /// Phase of this helix's stiffness cycle, in mesh periods.
+    pub variation_phase: f64,
+    pub backlash_m: f64,
+}
+
+/// A gear set as declared (for naming excitation orders and reporting).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GearSet {
+    pub name: String,
+    pub shaft_a: usize,
+    pub shaft_b: usize,
+    pub teeth_a: u32,
+    pub teeth_b: u32,
+    /// Indices into [`Model::meshes`].
+    pub helices: Vec<usize>,
+}
+
+/// Which speed the upper API 684 margin is measured from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UpperMarginFrom {
+    MaxContinuous,
+    Trip,
+}
+
+/// Operating envelope of the reference shaft.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperatingEnvelope {
+    pub min_speed_rpm: f64,
+    pub max_continuous_speed_rpm: f64,
+    pub trip_speed_rpm: f64,
+    pub upper_margin_from: UpperMarginFrom,
+    pub rated_load_nm: f64,
+}
+
+impl OperatingEnvelope {
+    /// The speed the upper separation margin is measured from.
+    pub fn upper_speed_rpm(&self) -> f64 {
+        match self.upper_margin_from {
+            UpperMarginFrom::MaxContinuous => self.max_continuous_speed_rpm,
+            UpperMarginFrom::Trip => self.trip_speed_rpm,
+        }
+    }
+}
+
+/// Excitation orders of interest.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Excitation {
+    pub mesh_harmonics: Vec<u32>,
+    pub shaft_orders: Vec<u32>,
+}
+
+/// A validated machine model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    pub name: String,
+    pub shafts: Vec<Shaft>,
+    pub node_count: usize,
+    pub rigid_bodies: Vec<RigidBody>,
+    pub bearings: Vec<Bearing>,
+    pub meshes: Vec<HelixMesh>,
+    pub gear_sets: Vec<GearSet>,
+    pub reference_shaft: usize,
+    pub operating: OperatingEnvelope,
+    pub excitation: Excitation,
+}
+
+impl Model {
+    /// Reads and validates a machine description file.
+    pub fn from_file(path: &Path) -> Result<Self, ModelError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_yaml_str(&text, path)
+    }
+
+    /// Parses and validates YAML text; `file` names the source in errors.
+    pub fn from_yaml_str(text: &str, file: &Path) -> Result<Self, ModelError> {
+        let parsed: schema::MachineFile =
+            serde_yaml::from_str(text).map_err(|e| ModelError::Syntax {
+                file: file.to_path_buf(),
+                message: e.to_string(),
+            })?;
+        validate::validate(parsed, file)
+    }
+
+    /// Total number of DOF (6 per node).
+    pub fn dof_count(&self) -> usize {
+        6 * self.node_count
+    }
+
+    /// Shaft that owns a global node.
+    pub fn shaft_of(&self, node: NodeId) -> usize {
+        self.shafts
+            .iter()
+            .position(|s| node.0 >= s.first_node.0 && node.0 < s.first_node.0 + s.node_count())
+            .unwrap_or(0)
+    }
+
+    /// A copy with every shaft element split into `factor` equal elements.
+    /// Nodes are renumbered; bodies, bearings and meshes keep their stations.
+    pub fn refined(&self, factor: usize) -> Model {
+        let factor = factor.max(1);
+        let mut out = self.clone();
+        let mut next = 0usize;
+        let mut maps: Vec<Vec<usize>> = Vec::new();
+        for shaft in &mut out.shafts {
+            let mut map = vec![0usize; shaft.node_count()];
+            let mut elements = Vec::new();
+            let mut positions = vec![0.0];
+            shaft.first_node = NodeId(next);
+            let mut node = next;
+            map[0] = node;
+            for (k, e) in shaft.elements.iter().enumerate() {
+                for _ in 0..factor {
+                    let mut piece = *e;
+                    piece.left = NodeId(node);
+                    piece.length_m = e.length_m / factor as f64;
+                    positions.push(positions.last().copied().unwrap_or(0.0) + piece.length_m);
+                    elements.push(piece);
+                    node += 1;
+                }
+                map[k + 1] = node;
+            }
+            shaft.elements = elements;
+            shaft.node_positions_m = positions;
+            next = node + 1;
+            maps.push(map);
+        }
+        let remap = |n: NodeId| -> NodeId {
+            let s = self.shaft_of(n);
+            NodeId(maps[s][n.0 - self.shafts[s].first_node.0])
+        };
+        for b in &mut out.rigid_bodies {
+            b.node = remap(b.node);
+        }
+        for b in &mut out.bearings {
+            b.node = remap(b.node);
+        }
+        for m in &mut out.meshes {
+            m.node_a = remap(m.node_a);
+            m.node_b = remap(m.node_b);
+        }
+        out.node_count = next;
+        out
+    }
+}

@@ -1,0 +1,676 @@
+//! Turns a parsed [`MachineFile`] into a typed [`Model`]: checks every value,
+//! converts to SI, numbers nodes, expands double-helical sets into two helices,
+//! and derives shaft speed ratios from the gear train.
+
+use super::error::Ctx;
+use super::gear::{GearGeometry, Iso6336Options, Iso6336Stiffness};
+use super::schema::*;
+use super::*;
+use std::collections::BTreeMap;
+
+/// DOF names accepted in named bearing coefficients, in DOF order.
+const DOF_NAMES: [&str; 5] = ["x", "y", "z", "rx", "ry"];
+
+pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelError> {
+    let ctx = Ctx {
+        file: path.to_path_buf(),
+    };
+    if file.name.trim().is_empty() {
+        return Err(ctx.invalid("name", "must not be empty"));
+    }
+
+    let mut materials = BTreeMap::new();
+    for (name, m) in &file.materials {
+        let p = format!("materials.{name}");
+        let e = ctx.positive(format!("{p}.youngs_modulus_pa"), m.youngs_modulus_pa)?;
+        let rho = ctx.positive(format!("{p}.density_kg_m3"), m.density_kg_m3)?;
+        let mat = match (m.poisson_ratio, m.shear_modulus_pa) {
+            (Some(nu), None) => {
+                if !(nu > -1.0 && nu < 0.5) {
+                    return Err(ctx.invalid(format!("{p}.poisson_ratio"), format!("must lie in (-1, 0.5), got {nu}")));
+                }
+                Material::from_e_nu(e, nu, rho)
+            }
+            (None, Some(g)) => {
+                let g = ctx.positive(format!("{p}.shear_modulus_pa"), g)?;
+                Material {
+                    youngs_modulus_pa: e,
+                    shear_modulus_pa: g,
+                    poisson_ratio: e / (2.0 * g) - 1.0,
+                    density_kg_m3: rho,
+                }
+            }
+            (Some(nu), Some(g)) => {
+                let derived = Material::from_e_nu(e, nu, rho);
+                if ((derived.shear_modulus_pa - g) / g).abs() > 0.01 {
+                    return Err(ctx.invalid(
+                        format!("{p}.shear_modulus_pa"),
+                        format!("disagrees with E/(2(1+ν)) = {:.4e} by more than 1 %", derived.shear_modulus_pa),
+                    ));
+                }
+                Material {
+                    shear_modulus_pa: g,
+                    ..derived
+                }
+            }
+            (None, None) => {
+                return Err(ctx.invalid(&p, "give poisson_ratio or shear_modulus_pa"));
+            }
+        };
+        materials.insert(name.clone(), mat);
+    }
+    let material = |path: &str, name: &str| -> Result<Material, ModelError> {
+        materials.get(name).copied().ok_or_else(|| {
+            let known: Vec<&str> = materials.keys().map(String::as_str).collect();
+            ctx.invalid(path, format!("unknown material '{name}' (known: {})", known.join(", ")))
+        })
+    };
+
+    // Shafts and nodes.
+    if file.shafts.is_empty() {
+        return Err(ctx.invalid("shafts", "at least one shaft is needed"));
+    }
+    let mut shafts: Vec<Shaft> = Vec::new();
+    let mut next_node = 0usize;
+    for (si, s) in file.shafts.iter().enumerate() {
+        let p = format!("shafts[{si}]");
+        if s.name.trim().is_empty() {
+            return Err(ctx.invalid(format!("{p}.name"), "must not be empty"));
+        }
+        if shafts.iter().any(|o| o.name == s.name) {
+            return Err(ctx.invalid(format!("{p}.name"), format!("shaft '{}' is declared twice", s.name)));
+        }
+        if s.elements.is_empty() {
+            return Err(ctx.invalid(format!("{p}.elements"), "a shaft needs at least one element"));
+        }
+        let shaft_material = material(&format!("{p}.material"), &s.material)?;
+        let first = next_node;
+        let mut elements = Vec::new();
+        let mut positions = vec![0.0];
+        for (ei, e) in s.elements.iter().enumerate() {
+            let ep = format!("{p}.elements[{ei}]");
+            let length = ctx.positive(format!("{ep}.length_mm"), e.length_mm)? * 1e-3;
+            let od = ctx.positive(format!("{ep}.outer_diameter_mm"), e.outer_diameter_mm)? * 1e-3;
+            let id = ctx.non_negative(format!("{ep}.inner_diameter_mm"), e.inner_diameter_mm)? * 1e-3;
+            if id >= od {
+                return Err(ctx.invalid(
+                    format!("{ep}.inner_diameter_mm"),
+                    format!("must be smaller than outer_diameter_mm ({} ≥ {})", e.inner_diameter_mm, e.outer_diameter_mm),
+                ));
+            }
+            if e.subdivide == 0 || e.subdivide > 1000 {
+                return Err(ctx.invalid(format!("{ep}.subdivide"), "must be between 1 and 1000"));
+            }
+            let mat = match &e.material {
+                Some(m) => material(&format!("{ep}.material"), m)?,
+                None => shaft_material,
+            };
+            for _ in 0..e.subdivide {
+                let piece = ShaftElement {
+                    left: NodeId(next_node),
+                    length_m: length / e.subdivide as f64,
+                    outer_diameter_m: od,
+                    inner_diameter_m: id,
+                    material: mat,
+                };
+                positions.push(positions.last().copied().unwrap_or(0.0) + piece.length_m);
+                elements.push(piece);
+                next_node += 1;
+            }
+        }
+        next_node += 1;
+        shafts.push(Shaft {
+            name: s.name.clone(),
+            speed_ratio: f64::NAN,
+            first_node: NodeId(first),
+            elements,
+            node_positions_m: positions,
+        });
+    }
+    // Nodes of the file are the element boundaries before subdivision; map them.
+    let file_nodes: Vec<Vec<usize>> = file
+        .shafts
+        .iter()
+        .zip(&shafts)
+        .map(|(s, shaft)| {
+            let mut map = vec![shaft.first_node.0];
+            let mut n = shaft.first_node.0;
+            for e in &s.elements {
+                n += e.subdivide;
+                map.push(n);
+            }
+            map
+        })
+        .collect();
+    let shaft_index = |path: &str, name: &str| -> Result<usize, ModelError> {
+        shafts.iter().position(|s| s.name == name).ok_or_else(|| {
+            let known: Vec<&str> = shafts.iter().map(|s| s.name.as_str()).collect();
+            ctx.invalid(path, format!("unknown shaft '{name}' (known: {})", known.join(", ")))
+        })
+    };
+    let node = |path: &str, r: &NodeRef| -> Result<(usize, NodeId), ModelError> {
+        let s = shaft_index(&format!("{path}.shaft"), &r.shaft)?;
+        let map = &file_nodes[s];
+        map.get(r.node).map(|&n| (s, NodeId(n))).ok_or_else(|| {
+            ctx.invalid(
+                format!("{path}.node"),
+                format!("shaft '{}' has nodes 0..={}, not {}", r.shaft, map.len() - 1, r.node),
+            )
+        })
+    };
+
+    // Rigid bodies.
+    let mut rigid_bodies = Vec::new();
+    for (i, d) in file.disks.iter().enumerate() {
+        let p = format!("disks[{i}]");
+        let (shaft, at) = node(&format!("{p}.at"), &d.at)?;
+        let body = match (d.mass_kg, d.diametral_inertia_kg_m2, d.polar_inertia_kg_m2) {
+            (Some(m), Some(jd), Some(jp)) => RigidBody {
+                name: d.name.clone(),
+                node: at,
+                shaft,
+                mass_kg: ctx.positive(format!("{p}.mass_kg"), m)?,
+                diametral_inertia_kg_m2: ctx.non_negative(format!("{p}.diametral_inertia_kg_m2"), jd)?,
+                polar_inertia_kg_m2: ctx.non_negative(format!("{p}.polar_inertia_kg_m2"), jp)?,
+            },
+            (None, None, None) => {
+                let need = |v: Option<f64>, f: &str| {
+                    v.ok_or_else(|| ctx.invalid(format!("{p}.{f}"), "give mass_kg and both inertias, or the ring geometry"))
+                };
+                let w = ctx.positive(format!("{p}.width_mm"), need(d.width_mm, "width_mm")?)? * 1e-3;
+                let od = ctx.positive(format!("{p}.outer_diameter_mm"), need(d.outer_diameter_mm, "outer_diameter_mm")?)? * 1e-3;
+                let id = ctx.non_negative(format!("{p}.inner_diameter_mm"), d.inner_diameter_mm.unwrap_or(0.0))? * 1e-3;
+                if id >= od {
+                    return Err(ctx.invalid(format!("{p}.inner_diameter_mm"), "must be smaller than outer_diameter_mm"));
+                }
+                let mat_name = d.material.clone().unwrap_or_else(|| file.shafts[shaft].material.clone());
+                let mat = material(&format!("{p}.material"), &mat_name)?;
+                ring_body(&d.name, at, shaft, w, od, id, mat.density_kg_m3)
+            }
+            _ => {
+                return Err(ctx.invalid(&p, "give all of mass_kg, diametral_inertia_kg_m2, polar_inertia_kg_m2, or none of them (then the ring geometry)"));
+            }
+        };
+        rigid_bodies.push(body);
+    }
+
+    // Bearings.
+    let mut bearings = Vec::new();
+    for (i, b) in file.bearings.iter().enumerate() {
+        let p = format!("bearings[{i}]");
+        let (shaft, at) = node(&format!("{p}.at"), &b.at)?;
+        let mut table = Vec::new();
+        match (&b.stiffness, &b.speed_table) {
+            (Some(k), None) => {
+                let stiffness = coefficients(&ctx, &format!("{p}.stiffness"), k, None)?;
+                let damping = match &b.damping {
+                    Some(c) => coefficients(&ctx, &format!("{p}.damping"), c, Some(&stiffness))?,
+                    None => [[0.0; 6]; 6],
+                };
+                table.push(BearingPoint {
+                    speed_rpm: 0.0,
+                    stiffness,
+                    damping,
+                });
+            }
+            (None, Some(rows)) => {
+                if rows.is_empty() {
+                    return Err(ctx.invalid(format!("{p}.speed_table"), "must have at least one row"));
+                }
+                if b.damping.is_some() {
+                    return Err(ctx.invalid(format!("{p}.damping"), "with speed_table, give damping in each row"));
+                }
+                for (ri, row) in rows.iter().enumerate() {
+                    let rp = format!("{p}.speed_table[{ri}]");
+                    let speed = ctx.non_negative(format!("{rp}.speed_rpm"), row.speed_rpm)?;
+                    if let Some(last) = table.last() {
+                        let last: &BearingPoint = last;
+                        if speed <= last.speed_rpm {
+                            return Err(ctx.invalid(format!("{rp}.speed_rpm"), "speeds must increase down the table"));
+                        }
+                    }
+                    let stiffness = coefficients(&ctx, &format!("{rp}.stiffness"), &row.stiffness, None)?;
+                    let damping = match &row.damping {
+                        Some(c) => coefficients(&ctx, &format!("{rp}.damping"), c, Some(&stiffness))?,
+                        None => [[0.0; 6]; 6],
+                    };
+                    table.push(BearingPoint {
+                        speed_rpm: speed,
+                        stiffness,
+                        damping,
+                    });
+                }
+            }
+            (Some(_), Some(_)) => return Err(ctx.invalid(&p, "give stiffness or speed_table, not both")),
+            (None, None) => return Err(ctx.invalid(&p, "give stiffness (constant) or speed_table")),
+        }
+        bearings.push(Bearing {
+            name: b.name.clone(),
+            node: at,
+            shaft,
+            table,
+        });
+    }
+
+    // Gear sets.
+    let mut meshes = Vec::new();
+    let mut gear_sets = Vec::new();
+    for (gi, g) in file.gear_sets.iter().enumerate() {
+        let p = format!("gear_sets[{gi}]");
+        if gear_sets.iter().any(|o: &GearSet| o.name == g.name) {
+            return Err(ctx.invalid(format!("{p}.name"), format!("gear set '{}' is declared twice", g.name)));
+        }
+        let shaft_a = shaft_index(&format!("{p}.gear_a.shaft"), &g.gear_a.shaft)?;
+        let shaft_b = shaft_index(&format!("{p}.gear_b.shaft"), &g.gear_b.shaft)?;
+        if shaft_a == shaft_b {
+            return Err(ctx.invalid(&p, format!("gear_a and gear_b are both on shaft '{}': a mesh joins two shafts", g.gear_a.shaft)));
+        }
+        let helices = match g.kind {
+            GearSetKind::Spur | GearSetKind::Helical => 1,
+            GearSetKind::DoubleHelical => 2,
+        };
+        for (gear, name) in [(&g.gear_a, "gear_a"), (&g.gear_b, "gear_b")] {
+            if gear.nodes.len() != helices {
+                return Err(ctx.invalid(
+                    format!("{p}.{name}.nodes"),
+                    format!("a {:?} set needs {helices} node(s) per gear, got {}", g.kind, gear.nodes.len()),
+                ));
+            }
+            if gear.teeth < 5 {
+                return Err(ctx.invalid(format!("{p}.{name}.teeth"), format!("must be at least 5, got {}", gear.teeth)));
+            }
+            if !gear.profile_shift.is_finite() || gear.profile_shift.abs() > 1.5 {
+                return Err(ctx.invalid(format!("{p}.{name}.profile_shift"), "must be a finite number in [-1.5, 1.5]"));
+            }
+        }
+        if helices == 2 && (g.gear_a.nodes[0] == g.gear_a.nodes[1] || g.gear_b.nodes[0] == g.gear_b.nodes[1]) {
+            return Err(ctx.invalid(&p, "the two helices of a double-helical gear must sit at two different nodes"));
+        }
+        let module = ctx.positive(format!("{p}.normal_module_mm"), g.normal_module_mm)? * 1e-3;
+        let alpha = g.normal_pressure_angle_deg;
+        if !(alpha > 5.0 && alpha < 45.0) {
+            return Err(ctx.invalid(format!("{p}.normal_pressure_angle_deg"), format!("must lie in (5, 45), got {alpha}")));
+        }
+        let beta = g.helix_angle_deg;
+        match g.kind {
+            GearSetKind::Spur if beta != 0.0 => {
+                return Err(ctx.invalid(format!("{p}.helix_angle_deg"), "a spur set has helix angle 0"));
+            }
+            GearSetKind::Helical | GearSetKind::DoubleHelical if !(beta > 0.0 && beta < 60.0) => {
+                return Err(ctx.invalid(format!("{p}.helix_angle_deg"), format!("must lie in (0, 60) for a helical set, got {beta}")));
+            }
+            _ => {}
+        }
+        let hand = match (g.kind, g.hand_a) {
+            (GearSetKind::Spur, _) => 0.0,
+            (_, Some(Hand::Right)) => 1.0,
+            (_, Some(Hand::Left)) => -1.0,
+            (_, None) => return Err(ctx.invalid(format!("{p}.hand_a"), "a helical set needs hand_a: right or left")),
+        };
+        let face = ctx.positive(format!("{p}.face_width_mm"), g.face_width_mm)? * 1e-3;
+        let geometry = GearGeometry {
+            teeth_a: g.gear_a.teeth,
+            teeth_b: g.gear_b.teeth,
+            normal_module_m: module,
+            normal_pressure_angle_rad: alpha.to_radians(),
+            helix_angle_rad: beta.to_radians(),
+            face_width_m: face,
+            profile_shift_a: g.gear_a.profile_shift,
+            profile_shift_b: g.gear_b.profile_shift,
+        };
+        let stiffness = match &g.stiffness {
+            MeshStiffnessFile::Constant { stiffness_n_per_m } => {
+                MeshStiffness::Constant(ctx.positive(format!("{p}.stiffness.constant.stiffness_n_per_m"), *stiffness_n_per_m)?)
+            }
+            MeshStiffnessFile::Iso6336 {
+                dedendum_factor,
+                transverse_contact_ratio,
+                application_factor,
+                blank_factor,
+                min_line_load_n_per_mm,
+            } => {
+                let sp = format!("{p}.stiffness.iso6336");
+                let d = Iso6336Options::default();
+                let opts = Iso6336Options {
+                    dedendum_factor: ctx.positive(format!("{sp}.dedendum_factor"), dedendum_factor.unwrap_or(d.dedendum_factor))?,
+                    transverse_contact_ratio: match transverse_contact_ratio {
+                        Some(e) => Some(ctx.positive(format!("{sp}.transverse_contact_ratio"), *e)?),
+                        None => None,
+                    },
+                    application_factor: ctx.positive(format!("{sp}.application_factor"), application_factor.unwrap_or(d.application_factor))?,
+                    blank_factor: ctx.positive(format!("{sp}.blank_factor"), blank_factor.unwrap_or(d.blank_factor))?,
+                    min_line_load_n_per_mm: ctx.positive(
+                        format!("{sp}.min_line_load_n_per_mm"),
+                        min_line_load_n_per_mm.unwrap_or(d.min_line_load_n_per_mm),
+                    )?,
+                };
+                let eps = opts.transverse_contact_ratio.unwrap_or_else(|| geometry.transverse_contact_ratio());
+                if !(eps.is_finite() && eps > 1.0) {
+                    return Err(ctx.invalid(
+                        &sp,
+                        format!("the transverse contact ratio of this geometry is {eps:.3}; it must exceed 1 (check module, teeth, profile shifts)"),
+                    ));
+                }
+                MeshStiffness::Iso6336(Iso6336Stiffness::new(&geometry, &opts))
+            }
+            MeshStiffnessFile::Table { points } => {
+                let sp = format!("{p}.stiffness.table.points");
+                if points.is_empty() {
+                    return Err(ctx.invalid(&sp, "must have at least one point"));
+                }
+                let mut out: Vec<(f64, f64)> = Vec::new();
+                for (i, pt) in points.iter().enumerate() {
+                    let load = ctx.finite(format!("{sp}[{i}].load_nm"), pt.load_nm)?;
+                    let k = ctx.positive(format!("{sp}[{i}].stiffness_n_per_m"), pt.stiffness_n_per_m)?;
+                    if let Some(&(last, _)) = out.last() {
+                        if load <= last {
+                            return Err(ctx.invalid(format!("{sp}[{i}].load_nm"), "loads must increase down the table"));
+                        }
+                    }
+                    out.push((load, k));
+                }
+                MeshStiffness::Table(out)
+            }
+        };
+        let damping = match &g.damping {
+            None => None,
+            Some(MeshDampingFile::Ratio { ratio }) => {
+                let r = ctx.non_negative(format!("{p}.damping.ratio.ratio"), *ratio)?;
+                if r >= 1.0 {
+                    return Err(ctx.invalid(format!("{p}.damping.ratio.ratio"), "must be below 1"));
+                }
+                Some(MeshDamping::Ratio(r))
+            }
+            Some(MeshDampingFile::Coefficient { coefficient_n_s_per_m }) => Some(MeshDamping::Coefficient(
+                ctx.non_negative(format!("{p}.damping.coefficient.coefficient_n_s_per_m"), *coefficient_n_s_per_m)?,
+            )),
+        };
+        let (variation, stagger) = match &g.variation {
+            None => (0.0, 0.0),
+            Some(v) => {
+                let f = ctx.non_negative(format!("{p}.variation.peak_to_peak_fraction"), v.peak_to_peak_fraction)?;
+                if f >= 2.0 {
+                    return Err(ctx.invalid(format!("{p}.variation.peak_to_peak_fraction"), "must be below 2 (k_min must stay positive)"));
+                }
+                let s = v.helix_stagger_fraction;
+                if !(0.0..1.0).contains(&s) {
+                    return Err(ctx.invalid(format!("{p}.variation.helix_stagger_fraction"), "must lie in [0, 1)"));
+                }
+                (f, s)
+            }
+        };
+        let backlash = ctx.non_negative(format!("{p}.backlash_um"), g.backlash_um)? * 1e-6;
+        let drive = match g.drive {
+            DriveFile::APositive => 1.0,
+            DriveFile::ANegative => -1.0,
+        };
+        let mut helix_ids = Vec::new();
+        for h in 0..helices {
+            let (_, na) = node(
+                &format!("{p}.gear_a.nodes[{h}]"),
+                &NodeRef {
+                    shaft: g.gear_a.shaft.clone(),
+                    node: g.gear_a.nodes[h],
+                },
+            )?;
+            let (_, nb) = node(
+                &format!("{p}.gear_b.nodes[{h}]"),
+                &NodeRef {
+                    shaft: g.gear_b.shaft.clone(),
+                    node: g.gear_b.nodes[h],
+                },
+            )?;
+            let name = if helices == 1 {
+                g.name.clone()
+            } else {
+                format!("{}.{}", g.name, h + 1)
+            };
+            helix_ids.push(meshes.len());
+            meshes.push(HelixMesh {
+                name,
+                gear_set: gi,
+                node_a: na,
+                node_b: nb,
+                geometry,
+                // The second helix of a double-helical set has the opposite hand.
+                hand_sign: if h == 0 { hand } else { -hand },
+                drive_sign: drive,
+                center_line_angle_rad: ctx.finite(format!("{p}.center_line_angle_deg"), g.center_line_angle_deg)?.to_radians(),
+                stiffness: stiffness.clone(),
+                damping,
+                variation_peak_to_peak: variation,
+                variation_phase: if h == 0 { 0.0 } else { stagger },
+                backlash_m: backlash,
+            });
+            for (gear, shaft, nd, rp) in [
+                (&g.gear_a, shaft_a, na, geometry.pitch_radius_a_m()),
+                (&g.gear_b, shaft_b, nb, geometry.pitch_radius_b_m()),
+            ] {
+                if let Some(bore) = gear.body_bore_diameter_mm {
+                    let bore = ctx.non_negative(format!("{p}.body_bore_diameter_mm"), bore)? * 1e-3;
+                    if bore >= 2.0 * rp {
+                        return Err(ctx.invalid(format!("{p}.body_bore_diameter_mm"), "must be smaller than the pitch diameter"));
+                    }
+                    let rho = material("", &file.shafts[shaft].material)?.density_kg_m3;
+                    let label = format!("{} helix {} on {}", g.name, h + 1, file.shafts[shaft].name);
+                    rigid_bodies.push(ring_body(&label, nd, shaft, face, 2.0 * rp, bore, rho));
+                }
+            }
+        }
+        gear_sets.push(GearSet {
+            name: g.name.clone(),
+            shaft_a,
+            shaft_b,
+            teeth_a: g.gear_a.teeth,
+            teeth_b: g.gear_b.teeth,
+            helices: helix_ids,
+        });
+    }
+
+    // Speed ratios: breadth-first from the reference shaft through the meshes.
+    let reference = shaft_index("reference_shaft", &file.reference_shaft)?;
+    let mut ratio: Vec<Option<f64>> = file.shafts.iter().map(|s| s.speed_ratio).collect();
+    for (si, r) in ratio.iter().enumerate() {
+        if let Some(r) = r {
+            if !r.is_finite() || *r == 0.0 {
+                return Err(ctx.invalid(format!("shafts[{si}].speed_ratio"), "must be a finite non-zero number"));
+            }
+        }
+    }
+    match ratio[reference] {
+        None => ratio[reference] = Some(1.0),
+        Some(r) if (r - 1.0).abs() > 1e-12 => {
+            return Err(ctx.invalid(format!("shafts[{reference}].speed_ratio"), "the reference shaft's speed ratio is 1 by definition"));
+        }
+        _ => {}
+    }
+    let mut derived = vec![false; shafts.len()];
+    derived[reference] = true;
+    let mut changed = true;
+    while changed {
+        changed = false;
+        for (gi, gs) in gear_sets.iter().enumerate() {
+            // External mesh: the driven shaft turns the other way, z_a Ω_a = −z_b Ω_b.
+            let pairs = [
+                (gs.shaft_a, gs.shaft_b, -(gs.teeth_a as f64) / gs.teeth_b as f64),
+                (gs.shaft_b, gs.shaft_a, -(gs.teeth_b as f64) / gs.teeth_a as f64),
+            ];
+            for (from, to, factor) in pairs {
+                if !derived[from] {
+                    continue;
+                }
+                let Some(rf) = ratio[from] else { continue };
+                let implied = rf * factor;
+                if derived[to] {
+                    if let Some(rt) = ratio[to] {
+                        if ((rt - implied) / implied).abs() > 1e-9 {
+                            return Err(ctx.invalid(
+                                format!("gear_sets[{gi}]"),
+                                format!(
+                                    "the gear train gives shaft '{}' a speed ratio of {implied:.6}, but it already has {rt:.6}",
+                                    shafts[to].name
+                                ),
+                            ));
+                        }
+                    }
+                } else {
+                    if let Some(given) = ratio[to] {
+                        if ((given - implied) / implied).abs() > 1e-9 {
+                            return Err(ctx.invalid(
+                                format!("shafts[{to}].speed_ratio"),
+                                format!("the gear train gives {implied:.6}, the file says {given}"),
+                            ));
+                        }
+                    }
+                    ratio[to] = Some(implied);
+                    derived[to] = true;
+                    changed = true;
+                }
+            }
+        }
+    }
+    for (si, shaft) in shafts.iter_mut().enumerate() {
+        shaft.speed_ratio = ratio[si].ok_or_else(|| {
+            ctx.invalid(
+                format!("shafts[{si}].speed_ratio"),
+                format!("shaft '{}' is not connected to the reference shaft by gears; give its speed_ratio", shaft.name),
+            )
+        })?;
+    }
+
+    // Operating envelope.
+    let o = &file.operating;
+    let min = ctx.non_negative("operating.min_speed_rpm", o.min_speed_rpm)?;
+    let mcs = ctx.positive("operating.max_continuous_speed_rpm", o.max_continuous_speed_rpm)?;
+    let trip = ctx.positive("operating.trip_speed_rpm", o.trip_speed_rpm)?;
+    if min > mcs {
+        return Err(ctx.invalid("operating.min_speed_rpm", "must not exceed max_continuous_speed_rpm"));
+    }
+    if trip < mcs {
+        return Err(ctx.invalid("operating.trip_speed_rpm", "must not be below max_continuous_speed_rpm"));
+    }
+    let upper = match o.upper_margin_from.as_deref() {
+        None | Some("max_continuous") => UpperMarginFrom::MaxContinuous,
+        Some("trip") => UpperMarginFrom::Trip,
+        Some(other) => {
+            return Err(ctx.invalid("operating.upper_margin_from", format!("must be 'max_continuous' or 'trip', got '{other}'")));
+        }
+    };
+    let rated = ctx.non_negative("operating.rated_load_nm", o.rated_load_nm)?;
+
+    for (i, h) in file.excitation.mesh_harmonics.iter().enumerate() {
+        if *h == 0 {
+            return Err(ctx.invalid(format!("excitation.mesh_harmonics[{i}]"), "harmonics start at 1"));
+        }
+    }
+    for (i, h) in file.excitation.shaft_orders.iter().enumerate() {
+        if *h == 0 {
+            return Err(ctx.invalid(format!("excitation.shaft_orders[{i}]"), "orders start at 1"));
+        }
+    }
+
+    Ok(Model {
+        name: file.name,
+        node_count: next_node,
+        shafts,
+        rigid_bodies,
+        bearings,
+        meshes,
+        gear_sets,
+        reference_shaft: reference,
+        operating: OperatingEnvelope {
+            min_speed_rpm: min,
+            max_continuous_speed_rpm: mcs,
+            trip_speed_rpm: trip,
+            upper_margin_from: upper,
+            rated_load_nm: rated,
+        },
+        excitation: Excitation {
+            mesh_harmonics: file.excitation.mesh_harmonics,
+            shaft_orders: file.excitation.shaft_orders,
+        },
+    })
+}
+
+/// A ring of width w between diameters od and id: m = ρ π (R² − r²) w,
+/// J_p = m (R² + r²)/2, J_d = J_p/2 + m w²/12.
+fn ring_body(name: &str, node: NodeId, shaft: usize, width_m: f64, od: f64, id: f64, rho: f64) -> RigidBody {
+    let (ro, ri) = (od / 2.0, id / 2.0);
+    let mass = rho * std::f64::consts::PI * (ro * ro - ri * ri) * width_m;
+    let jp = mass * (ro * ro + ri * ri) / 2.0;
+    RigidBody {
+        name: name.to_string(),
+        node,
+        shaft,
+        mass_kg: mass,
+        diametral_inertia_kg_m2: jp / 2.0 + mass * width_m * width_m / 12.0,
+        polar_inertia_kg_m2: jp,
+    }
+}
+
+/// Reads 6×6 bearing coefficients; θz must stay free (paper eq. 26).
+fn coefficients(
+    ctx: &Ctx,
+    path: &str,
+    c: &CoefficientsFile,
+    stiffness: Option<&Coefficients>,
+) -> Result<Coefficients, ModelError> {
+    let mut out = [[0.0; 6]; 6];
+    match c {
+        CoefficientsFile::Matrix { matrix } => {
+            if matrix.len() != 6 || matrix.iter().any(|r| r.len() != 6) {
+                return Err(ctx.invalid(
+                    format!("{path}.matrix"),
+                    format!("must be 6×6, got {} row(s) of lengths {:?}", matrix.len(), matrix.iter().map(Vec::len).collect::<Vec<_>>()),
+                ));
+            }
+            for (r, row) in matrix.iter().enumerate() {
+                for (col, v) in row.iter().enumerate() {
+                    out[r][col] = ctx.finite(format!("{path}.matrix[{r}][{col}]"), *v)?;
+                }
+            }
+        }
+        CoefficientsFile::FactorOfStiffness { factor_of_stiffness_s } => {
+            let k = stiffness.ok_or_else(|| ctx.invalid(path, "factor_of_stiffness_s is for damping only"))?;
+            let f = ctx.non_negative(format!("{path}.factor_of_stiffness_s"), *factor_of_stiffness_s)?;
+            for r in 0..6 {
+                for col in 0..6 {
+                    out[r][col] = f * k[r][col];
+                }
+            }
+        }
+        CoefficientsFile::Named(map) => {
+            if map.is_empty() {
+                return Err(ctx.invalid(path, "no coefficients given"));
+            }
+            for (key, v) in map {
+                let parts: Vec<&str> = key.split('_').collect();
+                let idx = |s: &str| DOF_NAMES.iter().position(|d| *d == s);
+                let (Some(r), Some(col)) = (
+                    parts.first().and_then(|s| idx(s)),
+                    parts.get(1).and_then(|s| idx(s)),
+                ) else {
+                    return Err(ctx.invalid(
+                        format!("{path}.{key}"),
+                        "unknown coefficient: write <row>_<col> with DOF names x, y, z, rx, ry (θz is free in a bearing)",
+                    ));
+                };
+                if parts.len() != 2 {
+                    return Err(ctx.invalid(format!("{path}.{key}"), "write <row>_<col>, e.g. x_x or rx_ry"));
+                }
+                out[r][col] = ctx.finite(format!("{path}.{key}"), *v)?;
+            }
+        }
+    }
+    for i in 0..6 {
+        if out[5][i] != 0.0 || out[i][5] != 0.0 {
+            return Err(ctx.invalid(path, "the θz row and column must be zero: a bearing leaves the shaft free to turn"));
+        }
+    }
+    for i in 0..5 {
+        if out[i][i] < 0.0 {
+            return Err(ctx.invalid(path, format!("diagonal entry {} is negative", DOF_NAMES[i])));
+        }
+    }
+    Ok(out)
+}
