@@ -3,6 +3,7 @@
 //! shells that put it on a test rig: a CLI, a ROS 2 node and bag tooling.
 #![forbid(unsafe_code)]
 
+pub mod cli;
 pub mod fem;
 pub mod modal;
 pub mod model;

@@ -39,8 +39,10 @@ impl Default for ModalOptions {
 /// Roots with |λ| below this times √max(diag M⁻¹K) are zero: a double zero root
 /// (free rigid-body motion) is perturbed by round-off to about √(ε‖A‖), far above ε.
 const RIGID_BODY_RELATIVE: f64 = 1e-7;
-/// |Im λ| below this times |λ| marks a real (overdamped) root.
-const REAL_ROOT_RELATIVE: f64 = 1e-10;
+/// |Im λ| below this times |λ| (ζ > 0.99995) marks a real, overdamped root: equal real
+/// roots (one per bearing when c = k·1 s) split under round-off into pairs with small
+/// imaginary parts, and a root that damped is not an oscillation worth a frequency.
+const REAL_ROOT_RELATIVE: f64 = 1e-2;
 
 /// Modes of the system at an operating point.
 pub fn solve(system: &System, op: &OperatingPoint, options: &ModalOptions) -> Result<ModalResult, ModalError> {

@@ -194,9 +194,9 @@ pub struct GearFile {
     pub body_bore_diameter_mm: Option<f64>,
 }
 
-/// Mean mesh stiffness per helix.
+/// Mean mesh stiffness per helix, chosen by `model:`.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(rename_all = "snake_case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", tag = "model", deny_unknown_fields)]
 pub enum MeshStiffnessFile {
     /// Constant stiffness along the tooth normal, per helix.
     Constant { stiffness_n_per_m: f64 },
@@ -231,9 +231,9 @@ pub struct MeshTablePoint {
     pub stiffness_n_per_m: f64,
 }
 
-/// Mesh damping.
+/// Mesh damping: `{ ratio: ζ }` or `{ coefficient_n_s_per_m: c }`.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(rename_all = "snake_case", deny_unknown_fields)]
+#[serde(untagged, deny_unknown_fields)]
 pub enum MeshDampingFile {
     /// Viscous ratio on the mesh's equivalent torsional mass: c = 2ζ√(k m_e).
     Ratio { ratio: f64 },

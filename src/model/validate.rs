@@ -320,7 +320,7 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
         };
         let stiffness = match &g.stiffness {
             MeshStiffnessFile::Constant { stiffness_n_per_m } => {
-                MeshStiffness::Constant(ctx.positive(format!("{p}.stiffness.constant.stiffness_n_per_m"), *stiffness_n_per_m)?)
+                MeshStiffness::Constant(ctx.positive(format!("{p}.stiffness.stiffness_n_per_m"), *stiffness_n_per_m)?)
             }
             MeshStiffnessFile::Iso6336 {
                 dedendum_factor,
@@ -329,7 +329,7 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                 blank_factor,
                 min_line_load_n_per_mm,
             } => {
-                let sp = format!("{p}.stiffness.iso6336");
+                let sp = format!("{p}.stiffness");
                 let d = Iso6336Options::default();
                 let opts = Iso6336Options {
                     dedendum_factor: ctx.positive(format!("{sp}.dedendum_factor"), dedendum_factor.unwrap_or(d.dedendum_factor))?,
@@ -354,7 +354,7 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                 MeshStiffness::Iso6336(Iso6336Stiffness::new(&geometry, &opts))
             }
             MeshStiffnessFile::Table { points } => {
-                let sp = format!("{p}.stiffness.table.points");
+                let sp = format!("{p}.stiffness.points");
                 if points.is_empty() {
                     return Err(ctx.invalid(&sp, "must have at least one point"));
                 }
@@ -375,14 +375,14 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
         let damping = match &g.damping {
             None => None,
             Some(MeshDampingFile::Ratio { ratio }) => {
-                let r = ctx.non_negative(format!("{p}.damping.ratio.ratio"), *ratio)?;
+                let r = ctx.non_negative(format!("{p}.damping.ratio"), *ratio)?;
                 if r >= 1.0 {
-                    return Err(ctx.invalid(format!("{p}.damping.ratio.ratio"), "must be below 1"));
+                    return Err(ctx.invalid(format!("{p}.damping.ratio"), "must be below 1"));
                 }
                 Some(MeshDamping::Ratio(r))
             }
             Some(MeshDampingFile::Coefficient { coefficient_n_s_per_m }) => Some(MeshDamping::Coefficient(
-                ctx.non_negative(format!("{p}.damping.coefficient.coefficient_n_s_per_m"), *coefficient_n_s_per_m)?,
+                ctx.non_negative(format!("{p}.damping.coefficient_n_s_per_m"), *coefficient_n_s_per_m)?,
             )),
         };
         let (variation, stagger) = match &g.variation {

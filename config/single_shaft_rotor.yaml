@@ -1,0 +1,42 @@
+# A single-shaft rotor with two disks on two journal bearings, for users without
+# gears: a compressor-like rotor, 1.0 m between bearings, steel. All values are
+# illustrative.
+name: single-shaft rotor with two disks
+reference_shaft: rotor
+
+materials:
+  steel: { youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3, density_kg_m3: 7800 }
+
+shafts:
+  - name: rotor
+    material: steel
+    elements:             # nodes: 0 bearing A, 3 disk 1, 6 disk 2, 9 bearing B, 10 overhang end
+      - { length_mm: 300, outer_diameter_mm: 60, subdivide: 3 }
+      - { length_mm: 400, outer_diameter_mm: 70, subdivide: 3 }
+      - { length_mm: 300, outer_diameter_mm: 60, subdivide: 3 }
+      - { length_mm: 150, outer_diameter_mm: 50 }
+
+disks:
+  - { name: impeller 1, at: { shaft: rotor, node: 1 }, width_mm: 60, outer_diameter_mm: 400, inner_diameter_mm: 70 }
+  - { name: impeller 2, at: { shaft: rotor, node: 2 }, width_mm: 60, outer_diameter_mm: 400, inner_diameter_mm: 70 }
+  - { name: coupling hub, at: { shaft: rotor, node: 4 }, mass_kg: 8.0, diametral_inertia_kg_m2: 0.02, polar_inertia_kg_m2: 0.035 }
+
+bearings:
+  - name: journal A
+    at: { shaft: rotor, node: 0 }
+    stiffness: { x_x: 5.0e7, y_y: 7.0e7, x_y: 1.0e7, y_x: -1.0e7, z_z: 2.0e8 }
+    damping: { x_x: 5.0e4, y_y: 6.0e4 }
+  - name: journal B
+    at: { shaft: rotor, node: 3 }
+    stiffness: { x_x: 5.0e7, y_y: 7.0e7, x_y: 1.0e7, y_x: -1.0e7 }
+    damping: { x_x: 5.0e4, y_y: 6.0e4 }
+
+operating:
+  min_speed_rpm: 3000
+  max_continuous_speed_rpm: 9000
+  trip_speed_rpm: 9900
+  rated_load_nm: 0
+
+excitation:
+  mesh_harmonics: []
+  shaft_orders: [1, 2]

@@ -1,0 +1,41 @@
+//! Command-line shell: argument parsing (clap) and output formatting. Each
+//! subcommand reads inputs, calls the library, prints; no physics here.
+
+mod check_model;
+mod format;
+mod modal;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Rotordynamics of geared rotor systems, and a ROS 2 node that watches their critical-speed margins.
+#[derive(Debug, Parser)]
+#[command(name = "geared_rotor_monitor", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Natural frequencies, damping, whirl and kind of every mode at one operating point.
+    Modal(modal::ModalArgs),
+    /// Validate a machine description file and print a summary (exit code 1 when invalid).
+    CheckModel(check_model::CheckModelArgs),
+}
+
+/// Parses the command line, runs the subcommand and maps errors to exit codes.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Modal(a) => modal::run(&a),
+        Command::CheckModel(a) => check_model::run(&a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
