@@ -10,7 +10,7 @@ materials:
 shafts:
   - name: rotor
     material: steel
-    elements:             # nodes: 0 bearing A, 3 disk 1, 6 disk 2, 9 bearing B, 10 overhang end
+    elements:             # file nodes (element ends): 0 bearing A, 1 disk 1, 2 disk 2, 3 bearing B, 4 overhang end
       - { length_mm: 300, outer_diameter_mm: 60, subdivide: 3 }
       - { length_mm: 400, outer_diameter_mm: 70, subdivide: 3 }
       - { length_mm: 300, outer_diameter_mm: 60, subdivide: 3 }

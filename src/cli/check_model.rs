@@ -24,7 +24,12 @@ pub fn run(args: &CheckModelArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(1));
     }
     println!("model '{}' ({}): valid", model.name, args.file.display());
-    println!("  {} shaft(s), {} nodes, {} DOF", model.shafts.len(), model.node_count, model.dof_count());
+    println!(
+        "  {} shaft(s), {} nodes, {} DOF",
+        model.shafts.len(),
+        model.node_count,
+        model.dof_count()
+    );
     for (i, s) in model.shafts.iter().enumerate() {
         let length: f64 = s.elements.iter().map(|e| e.length_m).sum();
         println!(
@@ -35,7 +40,11 @@ pub fn run(args: &CheckModelArgs) -> anyhow::Result<ExitCode> {
             s.first_node.0 + s.elements.len(),
             length * 1e3,
             s.speed_ratio,
-            if i == model.reference_shaft { " (reference)" } else { "" }
+            if i == model.reference_shaft {
+                " (reference)"
+            } else {
+                ""
+            }
         );
     }
     for b in &model.rigid_bodies {
@@ -52,7 +61,11 @@ pub fn run(args: &CheckModelArgs) -> anyhow::Result<ExitCode> {
             b.node.0,
             k[0][0],
             k[2][2],
-            if b.is_speed_dependent() { ", speed-dependent" } else { "" }
+            if b.is_speed_dependent() {
+                ", speed-dependent"
+            } else {
+                ""
+            }
         );
     }
     for gs in &model.gear_sets {

@@ -1,10 +1,10 @@
 //! `modal`: the modes at one operating point.
 
 use super::format::{json_number, Format};
-use anyhow::Context;
 use crate::fem::System;
 use crate::modal::{self, ModalOptions, ModalResult};
 use crate::model::Model;
+use anyhow::Context;
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -31,8 +31,19 @@ pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {
     let model = Model::from_file(&args.model)?;
     let system = System::new(&model).context("assembling the model")?;
     let op = system.operating_point(args.speed_rpm, args.load_nm)?;
-    let result = modal::solve(&system, &op, &ModalOptions { mode_count: args.modes })
-        .with_context(|| format!("modal solve at {} rpm, {} N·m", args.speed_rpm, args.load_nm))?;
+    let result = modal::solve(
+        &system,
+        &op,
+        &ModalOptions {
+            mode_count: args.modes,
+        },
+    )
+    .with_context(|| {
+        format!(
+            "modal solve at {} rpm, {} N·m",
+            args.speed_rpm, args.load_nm
+        )
+    })?;
     match args.format {
         Format::Json => println!("{}", serde_json::to_string_pretty(&to_json(&result))?),
         Format::Csv => print_csv(&result),
@@ -76,7 +87,11 @@ fn print_csv(r: &ModalResult) {
             m.frequency_hz,
             m.damped_frequency_hz,
             m.damping_ratio,
-            if m.log_dec.is_finite() { format!("{:.6}", m.log_dec) } else { "inf".into() },
+            if m.log_dec.is_finite() {
+                format!("{:.6}", m.log_dec)
+            } else {
+                "inf".into()
+            },
             m.overdamped,
             m.rigid_body,
             m.whirl.as_str(),
@@ -90,10 +105,24 @@ fn print_csv(r: &ModalResult) {
 }
 
 fn print_table(r: &ModalResult) {
-    println!("speed {:.1} rpm, load {:.1} N·m, {} DOF", r.speed_rpm, r.load_nm, r.dof);
+    println!(
+        "speed {:.1} rpm, load {:.1} N·m, {} DOF",
+        r.speed_rpm, r.load_nm, r.dof
+    );
     println!(
         "{:>4} {:>12} {:>12} {:>8} {:>8} {:>5} {:>9} {:>6} {:>10} {:>5} {:>5} {:>5}",
-        "mode", "freq Hz", "damped Hz", "zeta", "logdec", "over", "whirl", "fwd", "kind", "lat", "ax", "tor"
+        "mode",
+        "freq Hz",
+        "damped Hz",
+        "zeta",
+        "logdec",
+        "over",
+        "whirl",
+        "fwd",
+        "kind",
+        "lat",
+        "ax",
+        "tor"
     );
     for m in &r.modes {
         println!(

@@ -107,7 +107,11 @@ impl System {
                     dofs[6 + k] = m.node_b.dof(*d);
                 }
                 let direction = mesh::line_of_action(m);
-                let inv_me: f64 = dofs.iter().zip(&direction).map(|(&i, g)| g * g / mass[(i, i)]).sum();
+                let inv_me: f64 = dofs
+                    .iter()
+                    .zip(&direction)
+                    .map(|(&i, g)| g * g / mass[(i, i)])
+                    .sum();
                 MeshCoupling {
                     dofs,
                     direction,
@@ -157,22 +161,40 @@ impl System {
     /// The operating point at reference speed `speed_rpm` and input torque `load_nm`,
     /// with each helix's mean stiffness from its load law. Callers may override
     /// `mesh_stiffness_n_per_m` (mesh-stiffness maps) and call [`Self::refresh_damping`].
-    pub fn operating_point(&self, speed_rpm: f64, load_nm: f64) -> Result<OperatingPoint, AssemblyError> {
+    pub fn operating_point(
+        &self,
+        speed_rpm: f64,
+        load_nm: f64,
+    ) -> Result<OperatingPoint, AssemblyError> {
         if !speed_rpm.is_finite() {
-            return Err(AssemblyError::OperatingPoint(format!("speed {speed_rpm} rpm is not finite")));
+            return Err(AssemblyError::OperatingPoint(format!(
+                "speed {speed_rpm} rpm is not finite"
+            )));
         }
         if !load_nm.is_finite() {
-            return Err(AssemblyError::OperatingPoint(format!("load {load_nm} N·m is not finite")));
+            return Err(AssemblyError::OperatingPoint(format!(
+                "load {load_nm} N·m is not finite"
+            )));
         }
         let omega = speed_rpm * std::f64::consts::PI / 30.0;
-        let shaft_speeds_rad_s = self.model.shafts.iter().map(|s| s.speed_ratio * omega).collect();
+        let shaft_speeds_rad_s = self
+            .model
+            .shafts
+            .iter()
+            .map(|s| s.speed_ratio * omega)
+            .collect();
         let mesh_stiffness_n_per_m = self
             .model
             .meshes
             .iter()
             .map(|m| {
                 let set = &self.model.gear_sets[m.gear_set];
-                mesh::mean_stiffness(m, load_nm, self.model.shafts[set.shaft_a].speed_ratio, set.helices.len())
+                mesh::mean_stiffness(
+                    m,
+                    load_nm,
+                    self.model.shafts[set.shaft_a].speed_ratio,
+                    set.helices.len(),
+                )
             })
             .collect();
         let mut op = OperatingPoint {
@@ -223,7 +245,12 @@ impl System {
                 }
             }
         }
-        for ((cpl, &km), &cm) in self.couplings.iter().zip(&op.mesh_stiffness_n_per_m).zip(&op.mesh_damping_n_s_per_m) {
+        for ((cpl, &km), &cm) in self
+            .couplings
+            .iter()
+            .zip(&op.mesh_stiffness_n_per_m)
+            .zip(&op.mesh_damping_n_s_per_m)
+        {
             for (i, &gi) in cpl.dofs.iter().zip(&cpl.direction) {
                 for (j, &gj) in cpl.dofs.iter().zip(&cpl.direction) {
                     k[(*i, *j)] += km * gi * gj;

@@ -57,7 +57,12 @@ pub fn normal_direction(mesh: &HelixMesh) -> [f64; 3] {
 /// Mean mesh stiffness along the tooth normal, N/m, at input torque `load_nm` on
 /// the reference shaft. The torque on gear a's shaft is `load_nm / |ratio_a|`
 /// (power through this mesh, no losses), shared equally by the helices of the set.
-pub fn mean_stiffness(mesh: &HelixMesh, load_nm: f64, shaft_a_ratio: f64, helices_in_set: usize) -> f64 {
+pub fn mean_stiffness(
+    mesh: &HelixMesh,
+    load_nm: f64,
+    shaft_a_ratio: f64,
+    helices_in_set: usize,
+) -> f64 {
     match &mesh.stiffness {
         MeshStiffness::Constant(k) => *k,
         MeshStiffness::Iso6336(iso) => {

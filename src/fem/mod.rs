@@ -26,7 +26,14 @@ pub enum Dof {
 
 impl Dof {
     /// All six in order.
-    pub const ALL: [Dof; 6] = [Dof::X, Dof::Y, Dof::Z, Dof::ThetaX, Dof::ThetaY, Dof::ThetaZ];
+    pub const ALL: [Dof; 6] = [
+        Dof::X,
+        Dof::Y,
+        Dof::Z,
+        Dof::ThetaX,
+        Dof::ThetaY,
+        Dof::ThetaZ,
+    ];
 
     /// Which motion family a DOF belongs to (for modal energy shares).
     pub fn family(self) -> DofFamily {

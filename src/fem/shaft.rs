@@ -69,14 +69,16 @@ impl TimoshenkoShaft {
         let nu = self.material.poisson_ratio;
         let m = self.inner_diameter_m / self.outer_diameter_m;
         let m2 = m * m;
-        6.0 * (1.0 + nu) * (1.0 + m2).powi(2) / ((7.0 + 6.0 * nu) * (1.0 + m2).powi(2) + (20.0 + 12.0 * nu) * m2)
+        6.0 * (1.0 + nu) * (1.0 + m2).powi(2)
+            / ((7.0 + 6.0 * nu) * (1.0 + m2).powi(2) + (20.0 + 12.0 * nu) * m2)
     }
 
     /// φ = 12EI / (κ G A l²) (paper eq. 21).
     pub fn shear_parameter(&self) -> f64 {
         let e = self.material.youngs_modulus_pa;
         let g = self.material.shear_modulus_pa;
-        12.0 * e * self.area_moment_m4() / (self.shear_coefficient() * g * self.area_m2() * self.length_m.powi(2))
+        12.0 * e * self.area_moment_m4()
+            / (self.shear_coefficient() * g * self.area_m2() * self.length_m.powi(2))
     }
 
     /// Shape functions (paper eqs. 13–20) and their derivatives at ξ = s/l.
@@ -132,7 +134,12 @@ impl TimoshenkoShaft {
         }
         // y–z plane: y and θx with θx ≈ −∂y/∂s; DOF 1 (y1), 3 (θx1), 7 (y2), 9 (θx2).
         // Rotational DOFs enter y with a minus sign, translational ones enter θx with one (eqs. 13, 14).
-        let yz = [(1usize, 0usize, 1.0, -1.0), (3, 1, -1.0, 1.0), (7, 2, 1.0, -1.0), (9, 3, -1.0, 1.0)];
+        let yz = [
+            (1usize, 0usize, 1.0, -1.0),
+            (3, 1, -1.0, 1.0),
+            (7, 2, 1.0, -1.0),
+            (9, 3, -1.0, 1.0),
+        ];
         for &(dof, k, sy, stx) in &yz {
             s.y[dof] = sy * nt[k];
             s.tx[dof] = stx * nb[k];
@@ -216,7 +223,11 @@ mod tests {
 
     #[test]
     fn mass_and_stiffness_symmetric_gyroscopic_skew() {
-        for e in [element(0.05, 0.0, 0.1), element(0.08, 0.05, 0.02), element(0.02, 0.0, 0.5)] {
+        for e in [
+            element(0.05, 0.0, 0.1),
+            element(0.08, 0.05, 0.02),
+            element(0.02, 0.0, 0.5),
+        ] {
             let em = e.matrices();
             let scale_m = em.mass.abs().max();
             let scale_k = em.stiffness.abs().max();
@@ -230,7 +241,11 @@ mod tests {
 
     #[test]
     fn mass_positive_definite_and_free_stiffness_has_six_rigid_modes() {
-        for e in [element(0.05, 0.0, 0.1), element(0.08, 0.05, 0.02), element(0.02, 0.0, 0.5)] {
+        for e in [
+            element(0.05, 0.0, 0.1),
+            element(0.08, 0.05, 0.02),
+            element(0.02, 0.0, 0.5),
+        ] {
             let em = e.matrices();
             let mv = sym_eigenvalues(&em.mass);
             assert!(mv[0] > 0.0, "mass eigenvalue {}", mv[0]);
@@ -302,6 +317,9 @@ mod tests {
         let e = element(0.05, 0.0, 0.1);
         let expect = 7800.0 * 2.0 * e.area_moment_m4() * 0.1;
         let got = (u.transpose() * em.gyroscopic * v)[0];
-        assert!((got - expect).abs() < 1e-12 * expect.max(1.0), "{got} vs {expect}");
+        assert!(
+            (got - expect).abs() < 1e-12 * expect.max(1.0),
+            "{got} vs {expect}"
+        );
     }
 }

@@ -130,7 +130,12 @@ pub fn kind(shares: &EnergyShares) -> ModeKind {
 /// larger one turns the way its shaft spins. Votes are weighted by orbit size squared;
 /// orbits below [`ORBIT_SIGNIFICANCE`] of the largest, and flat (planar) ones, abstain.
 /// Translations decide; tilts (θy, −θx) are used only when no node translates.
-pub fn whirl(model: &Model, spin_signs: &[f64], shape: &[Complex64], lateral_share: f64) -> (Whirl, f64) {
+pub fn whirl(
+    model: &Model,
+    spin_signs: &[f64],
+    shape: &[Complex64],
+    lateral_share: f64,
+) -> (Whirl, f64) {
     if lateral_share < 0.01 {
         return (Whirl::None, 0.0);
     }

@@ -45,7 +45,11 @@ const RIGID_BODY_RELATIVE: f64 = 1e-7;
 const REAL_ROOT_RELATIVE: f64 = 1e-2;
 
 /// Modes of the system at an operating point.
-pub fn solve(system: &System, op: &OperatingPoint, options: &ModalOptions) -> Result<ModalResult, ModalError> {
+pub fn solve(
+    system: &System,
+    op: &OperatingPoint,
+    options: &ModalOptions,
+) -> Result<ModalResult, ModalError> {
     let mats = system.matrices(op);
     let spin = spin_signs(system, op);
     let modes = solve_matrices(system, &mats, &spin, options)?;
@@ -64,7 +68,13 @@ pub fn spin_signs(system: &System, op: &OperatingPoint) -> Vec<f64> {
         .shafts
         .iter()
         .zip(&op.shaft_speeds_rad_s)
-        .map(|(s, &w)| if w != 0.0 { w.signum() } else { s.speed_ratio.signum() })
+        .map(|(s, &w)| {
+            if w != 0.0 {
+                w.signum()
+            } else {
+                s.speed_ratio.signum()
+            }
+        })
         .collect()
 }
 
@@ -85,18 +95,29 @@ pub fn solve_matrices(
             }
         }
     }
-    let llt = mats.mass.llt(Side::Lower).map_err(|_| ModalError::MassNotPositiveDefinite)?;
+    let llt = mats
+        .mass
+        .llt(Side::Lower)
+        .map_err(|_| ModalError::MassNotPositiveDefinite)?;
     let mk = llt.solve(&mats.stiffness);
     let md = llt.solve(&mats.damping);
+    // Balance the blocks: with velocities scaled by s = √max(diag M⁻¹K) every block of A
+    // is O(s) instead of 1 beside 1e12, which the Schur iteration needs to converge on
+    // models with many rigid-body roots. Eigenvalues are unchanged; the displacement
+    // half of each eigenvector is too.
+    let scale = (0..n)
+        .map(|i| mk[(i, i)].abs())
+        .fold(0.0f64, f64::max)
+        .sqrt()
+        .max(1.0);
     let mut a = Mat::<f64>::zeros(2 * n, 2 * n);
     for i in 0..n {
-        a[(i, n + i)] = 1.0;
+        a[(i, n + i)] = scale;
         for j in 0..n {
-            a[(n + i, j)] = -mk[(i, j)];
+            a[(n + i, j)] = -mk[(i, j)] / scale;
             a[(n + i, n + j)] = -md[(i, j)];
         }
     }
-    let scale = (0..n).map(|i| mk[(i, i)].abs()).fold(0.0f64, f64::max).sqrt();
     let zero = RIGID_BODY_RELATIVE * scale;
     let evd = a.eigen().map_err(|_| ModalError::NoConvergence)?;
     let values = evd.S();
@@ -116,13 +137,26 @@ pub fn solve_matrices(
             continue; // the conjugate of a mode already counted
         }
         let shape = normalised((0..n).map(|i| vectors[(i, k)]).collect());
-        modes.push(describe(system, mats, spin_signs, lambda, is_real, false, shape));
+        modes.push(describe(
+            system, mats, spin_signs, lambda, is_real, false, shape,
+        ));
     }
-    // A free rigid-body mode is a double zero root (q = a + b t): one mode per pair.
-    for pair in zero_roots.chunks(2) {
-        let k = pair[0];
-        let shape = normalised((0..n).map(|i| vectors[(i, k)]).collect());
-        modes.push(describe(system, mats, spin_signs, Complex64::new(0.0, 0.0), true, true, shape));
+    // A free rigid-body mode is a double zero root (q = a + b t): one mode per pair. The
+    // eigenvectors of a defective zero root are unreliable, so the shapes come from the
+    // null space of K instead: the lowest eigenvectors of L⁻¹ K L⁻ᵀ (M = L Lᵀ), mapped back.
+    if !zero_roots.is_empty() {
+        let count = zero_roots.len().div_ceil(2);
+        for shape in rigid_body_shapes(&llt, &mats.stiffness, count)? {
+            modes.push(describe(
+                system,
+                mats,
+                spin_signs,
+                Complex64::new(0.0, 0.0),
+                true,
+                true,
+                normalised(shape),
+            ));
+        }
     }
     modes.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
     if let Some(count) = options.mode_count {
@@ -132,6 +166,71 @@ pub fn solve_matrices(
         m.index = i;
     }
     Ok(modes)
+}
+
+/// The `count` M-orthonormal shapes spanning the (near) null space of K.
+fn rigid_body_shapes(
+    llt: &faer::linalg::solvers::Llt<f64>,
+    stiffness: &Mat<f64>,
+    count: usize,
+) -> Result<Vec<Vec<Complex64>>, ModalError> {
+    use faer::linalg::triangular_solve::{
+        solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+    };
+    let n = stiffness.nrows();
+    let l = llt.L();
+    // X = L⁻¹ K, then S = L⁻¹ Xᵀ = L⁻¹ K L⁻ᵀ (K symmetric).
+    let mut x = stiffness.clone();
+    solve_lower_triangular_in_place(l, x.as_mut(), faer::Par::Seq);
+    let mut sym = x.transpose().to_owned();
+    solve_lower_triangular_in_place(l, sym.as_mut(), faer::Par::Seq);
+    for i in 0..n {
+        for j in 0..i {
+            let avg = 0.5 * (sym[(i, j)] + sym[(j, i)]);
+            sym[(i, j)] = avg;
+            sym[(j, i)] = avg;
+        }
+    }
+    let evd = sym
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|_| ModalError::NoConvergence)?;
+    // φ = L⁻ᵀ v for the smallest eigenvalues (sorted ascending by faer).
+    let count = count.min(n);
+    let mut v = evd.U().subcols(0, count).to_owned();
+    solve_upper_triangular_in_place(l.transpose(), v.as_mut(), faer::Par::Seq);
+    // A repeated zero root has no preferred basis; rotate it so each shape is as pure a
+    // family (lateral, axial, torsional) as it can be: eigenvectors of Σ_f w_f Vᵀ M_f V
+    // with distinct weights w_f, where M_f is M restricted to family f.
+    let mass = llt.L() * llt.L().transpose();
+    let weight = |i: usize| match crate::fem::Dof::of_index(i).family() {
+        crate::fem::DofFamily::Lateral => 1.0,
+        crate::fem::DofFamily::Axial => 2.0,
+        crate::fem::DofFamily::Torsional => 3.0,
+    };
+    let mut w = nalgebra::DMatrix::<f64>::zeros(count, count);
+    for a in 0..count {
+        for b in 0..count {
+            let mut acc = 0.0;
+            for i in 0..n {
+                for j in 0..n {
+                    if crate::fem::Dof::of_index(i).family()
+                        == crate::fem::Dof::of_index(j).family()
+                    {
+                        acc += v[(i, a)] * weight(i) * mass[(i, j)] * v[(j, b)];
+                    }
+                }
+            }
+            w[(a, b)] = acc;
+        }
+    }
+    let rot = w.symmetric_eigen().eigenvectors;
+    Ok((0..count)
+        .map(|c| {
+            (0..n)
+                .map(|i| Complex64::new((0..count).map(|k| v[(i, k)] * rot[(k, c)]).sum(), 0.0))
+                .collect()
+        })
+        .collect())
 }
 
 /// Scales a shape so its largest entry is 1 + 0i.
@@ -166,8 +265,14 @@ fn describe(
     } else if is_real {
         (1.0, 0.0, f64::INFINITY)
     } else {
+        // Round-off leaves undamped modes at |ζ| ≲ 1e-10; report those as exactly 0.
         let z = -lambda.re / magnitude;
-        (z, lambda.im.abs() / two_pi, two_pi * z / (1.0 - z * z).sqrt())
+        let z = if z.abs() < 1e-9 { 0.0 } else { z };
+        (
+            z,
+            lambda.im.abs() / two_pi,
+            two_pi * z / (1.0 - z * z).sqrt(),
+        )
     };
     let (whirl, forward_fraction) = if is_real || rigid_body {
         (Whirl::None, 0.0)
@@ -176,7 +281,11 @@ fn describe(
     };
     Mode {
         index: 0,
-        eigenvalue: if is_real { Complex64::new(lambda.re, 0.0) } else { lambda },
+        eigenvalue: if is_real {
+            Complex64::new(lambda.re, 0.0)
+        } else {
+            lambda
+        },
         frequency_hz: magnitude / two_pi,
         damped_frequency_hz: damped,
         damping_ratio,

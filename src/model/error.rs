@@ -57,7 +57,10 @@ impl Ctx {
         if value.is_finite() && value > 0.0 {
             Ok(value)
         } else {
-            Err(self.invalid(path, format!("must be a positive finite number, got {value}")))
+            Err(self.invalid(
+                path,
+                format!("must be a positive finite number, got {value}"),
+            ))
         }
     }
 

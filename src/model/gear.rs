@@ -55,7 +55,9 @@ impl GearGeometry {
         let inv = |a: f64| a.tan() - a;
         let at = self.transverse_pressure_angle_rad();
         let target = inv(at)
-            + 2.0 * self.normal_pressure_angle_rad.tan() * (self.profile_shift_a + self.profile_shift_b)
+            + 2.0
+                * self.normal_pressure_angle_rad.tan()
+                * (self.profile_shift_a + self.profile_shift_b)
                 / (self.teeth_a + self.teeth_b) as f64;
         let mut a = at;
         for _ in 0..50 {
@@ -76,14 +78,19 @@ impl GearGeometry {
         let centre = (rb_a + rb_b) / awt.cos();
         let ra_a = self.pitch_radius_a_m() + self.normal_module_m * (1.0 + self.profile_shift_a);
         let ra_b = self.pitch_radius_b_m() + self.normal_module_m * (1.0 + self.profile_shift_b);
-        let pbt = std::f64::consts::PI * self.normal_module_m * self.transverse_pressure_angle_rad().cos()
+        let pbt = std::f64::consts::PI
+            * self.normal_module_m
+            * self.transverse_pressure_angle_rad().cos()
             / self.helix_angle_rad.cos();
-        ((ra_a * ra_a - rb_a * rb_a).sqrt() + (ra_b * ra_b - rb_b * rb_b).sqrt() - centre * awt.sin()) / pbt
+        ((ra_a * ra_a - rb_a * rb_a).sqrt() + (ra_b * ra_b - rb_b * rb_b).sqrt()
+            - centre * awt.sin())
+            / pbt
     }
 
     /// Overlap ratio ε_β = b sin β / (π m_n).
     pub fn overlap_ratio(&self) -> f64 {
-        self.face_width_m * self.helix_angle_rad.sin().abs() / (std::f64::consts::PI * self.normal_module_m)
+        self.face_width_m * self.helix_angle_rad.sin().abs()
+            / (std::f64::consts::PI * self.normal_module_m)
     }
 
     /// Virtual tooth numbers z_n = z / (cos² β_b cos β) (ISO 6336-1).
@@ -145,7 +152,13 @@ impl Iso6336Stiffness {
         let (zn1, zn2) = g.virtual_teeth();
         let (x1, x2) = (g.profile_shift_a, g.profile_shift_b);
         let c = ISO_Q_COEFFS;
-        let q = c[0] + c[1] / zn1 + c[2] / zn2 + c[3] * x1 + c[4] * x1 / zn1 + c[5] * x2 + c[6] * x2 / zn2
+        let q = c[0]
+            + c[1] / zn1
+            + c[2] / zn2
+            + c[3] * x1
+            + c[4] * x1 / zn1
+            + c[5] * x2
+            + c[6] * x2 / zn2
             + c[7] * x1 * x1
             + c[8] * x2 * x2;
         let single_theoretical = 1.0 / q;
@@ -153,7 +166,9 @@ impl Iso6336Stiffness {
         let alpha_pn_deg = g.normal_pressure_angle_rad.to_degrees();
         let c_b = (1.0 + 0.5 * (1.2 - opts.dedendum_factor)) * (1.0 - 0.02 * (20.0 - alpha_pn_deg));
         let single = single_theoretical * 0.8 * opts.blank_factor * c_b * g.helix_angle_rad.cos();
-        let eps_alpha = opts.transverse_contact_ratio.unwrap_or_else(|| g.transverse_contact_ratio());
+        let eps_alpha = opts
+            .transverse_contact_ratio
+            .unwrap_or_else(|| g.transverse_contact_ratio());
         Self {
             single_theoretical,
             single,
@@ -167,7 +182,8 @@ impl Iso6336Stiffness {
 
     /// Load factor of ISO 6336-1: (F_t K_A / b / 100 N/mm)^0.25 below 100 N/mm, else 1.
     pub fn load_factor(&self, tangential_force_n: f64) -> f64 {
-        let line_load = tangential_force_n.abs() * self.application_factor / (self.face_width_m * 1e3);
+        let line_load =
+            tangential_force_n.abs() * self.application_factor / (self.face_width_m * 1e3);
         let w = line_load.max(self.min_line_load_n_per_mm);
         if w < 100.0 {
             (w / 100.0).powf(0.25)
@@ -183,7 +199,8 @@ impl Iso6336Stiffness {
     /// F_n = F_t / cos β_b and δ_n = δ_t cos β_b, so k_n = k_t / cos² β_b.
     pub fn normal_stiffness_n_per_m(&self, tangential_force_n: f64) -> f64 {
         // N/(mm·µm) = 1e9 N/m per m of face width.
-        let k_t = self.mesh_per_width * 1e9 * self.face_width_m * self.load_factor(tangential_force_n);
+        let k_t =
+            self.mesh_per_width * 1e9 * self.face_width_m * self.load_factor(tangential_force_n);
         k_t / self.base_helix_angle_rad.cos().powi(2)
     }
 }
@@ -216,9 +233,17 @@ mod tests {
             ..Default::default()
         };
         let s = Iso6336Stiffness::new(&g, &opts);
-        assert!((s.single_theoretical - 17.856).abs() < 0.005, "c'_th = {}", s.single_theoretical);
+        assert!(
+            (s.single_theoretical - 17.856).abs() < 0.005,
+            "c'_th = {}",
+            s.single_theoretical
+        );
         assert!((s.single - 12.370).abs() < 0.005, "c' = {}", s.single);
-        assert!((s.mesh_per_width - 17.465).abs() < 0.01, "c_ga = {}", s.mesh_per_width);
+        assert!(
+            (s.mesh_per_width - 17.465).abs() < 0.01,
+            "c_ga = {}",
+            s.mesh_per_width
+        );
     }
 
     #[test]
@@ -227,7 +252,10 @@ mod tests {
         // 100 mm face: 10 kN is 100 N/mm (factor 1), 2.5 kN is 25 N/mm (factor 0.5^0.5).
         assert!((s.load_factor(10_000.0) - 1.0).abs() < 1e-12);
         assert!((s.load_factor(2_500.0) - 0.25f64.powf(0.25)).abs() < 1e-12);
-        assert!((s.load_factor(0.0) - 0.1f64.powf(0.25)).abs() < 1e-12, "floor at 10 N/mm");
+        assert!(
+            (s.load_factor(0.0) - 0.1f64.powf(0.25)).abs() < 1e-12,
+            "floor at 10 N/mm"
+        );
     }
 
     #[test]

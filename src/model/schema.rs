@@ -236,8 +236,12 @@ pub struct MeshTablePoint {
 #[serde(untagged, deny_unknown_fields)]
 pub enum MeshDampingFile {
     /// Viscous ratio on the mesh's equivalent torsional mass: c = 2ζ√(k m_e).
-    Ratio { ratio: f64 },
-    Coefficient { coefficient_n_s_per_m: f64 },
+    Ratio {
+        ratio: f64,
+    },
+    Coefficient {
+        coefficient_n_s_per_m: f64,
+    },
 }
 
 /// Time variation of the mesh stiffness over one mesh cycle.

@@ -27,7 +27,10 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
         let mat = match (m.poisson_ratio, m.shear_modulus_pa) {
             (Some(nu), None) => {
                 if !(nu > -1.0 && nu < 0.5) {
-                    return Err(ctx.invalid(format!("{p}.poisson_ratio"), format!("must lie in (-1, 0.5), got {nu}")));
+                    return Err(ctx.invalid(
+                        format!("{p}.poisson_ratio"),
+                        format!("must lie in (-1, 0.5), got {nu}"),
+                    ));
                 }
                 Material::from_e_nu(e, nu, rho)
             }
@@ -45,7 +48,10 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                 if ((derived.shear_modulus_pa - g) / g).abs() > 0.01 {
                     return Err(ctx.invalid(
                         format!("{p}.shear_modulus_pa"),
-                        format!("disagrees with E/(2(1+ν)) = {:.4e} by more than 1 %", derived.shear_modulus_pa),
+                        format!(
+                            "disagrees with E/(2(1+ν)) = {:.4e} by more than 1 %",
+                            derived.shear_modulus_pa
+                        ),
                     ));
                 }
                 Material {
@@ -62,7 +68,10 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
     let material = |path: &str, name: &str| -> Result<Material, ModelError> {
         materials.get(name).copied().ok_or_else(|| {
             let known: Vec<&str> = materials.keys().map(String::as_str).collect();
-            ctx.invalid(path, format!("unknown material '{name}' (known: {})", known.join(", ")))
+            ctx.invalid(
+                path,
+                format!("unknown material '{name}' (known: {})", known.join(", ")),
+            )
         })
     };
 
@@ -78,10 +87,16 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
             return Err(ctx.invalid(format!("{p}.name"), "must not be empty"));
         }
         if shafts.iter().any(|o| o.name == s.name) {
-            return Err(ctx.invalid(format!("{p}.name"), format!("shaft '{}' is declared twice", s.name)));
+            return Err(ctx.invalid(
+                format!("{p}.name"),
+                format!("shaft '{}' is declared twice", s.name),
+            ));
         }
         if s.elements.is_empty() {
-            return Err(ctx.invalid(format!("{p}.elements"), "a shaft needs at least one element"));
+            return Err(ctx.invalid(
+                format!("{p}.elements"),
+                "a shaft needs at least one element",
+            ));
         }
         let shaft_material = material(&format!("{p}.material"), &s.material)?;
         let first = next_node;
@@ -91,11 +106,15 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
             let ep = format!("{p}.elements[{ei}]");
             let length = ctx.positive(format!("{ep}.length_mm"), e.length_mm)? * 1e-3;
             let od = ctx.positive(format!("{ep}.outer_diameter_mm"), e.outer_diameter_mm)? * 1e-3;
-            let id = ctx.non_negative(format!("{ep}.inner_diameter_mm"), e.inner_diameter_mm)? * 1e-3;
+            let id =
+                ctx.non_negative(format!("{ep}.inner_diameter_mm"), e.inner_diameter_mm)? * 1e-3;
             if id >= od {
                 return Err(ctx.invalid(
                     format!("{ep}.inner_diameter_mm"),
-                    format!("must be smaller than outer_diameter_mm ({} ≥ {})", e.inner_diameter_mm, e.outer_diameter_mm),
+                    format!(
+                        "must be smaller than outer_diameter_mm ({} ≥ {})",
+                        e.inner_diameter_mm, e.outer_diameter_mm
+                    ),
                 ));
             }
             if e.subdivide == 0 || e.subdivide > 1000 {
@@ -145,7 +164,10 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
     let shaft_index = |path: &str, name: &str| -> Result<usize, ModelError> {
         shafts.iter().position(|s| s.name == name).ok_or_else(|| {
             let known: Vec<&str> = shafts.iter().map(|s| s.name.as_str()).collect();
-            ctx.invalid(path, format!("unknown shaft '{name}' (known: {})", known.join(", ")))
+            ctx.invalid(
+                path,
+                format!("unknown shaft '{name}' (known: {})", known.join(", ")),
+            )
         })
     };
     let node = |path: &str, r: &NodeRef| -> Result<(usize, NodeId), ModelError> {
@@ -154,7 +176,12 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
         map.get(r.node).map(|&n| (s, NodeId(n))).ok_or_else(|| {
             ctx.invalid(
                 format!("{path}.node"),
-                format!("shaft '{}' has nodes 0..={}, not {}", r.shaft, map.len() - 1, r.node),
+                format!(
+                    "shaft '{}' has nodes 0..={}, not {}",
+                    r.shaft,
+                    map.len() - 1,
+                    r.node
+                ),
             )
         })
     };
@@ -170,20 +197,39 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                 node: at,
                 shaft,
                 mass_kg: ctx.positive(format!("{p}.mass_kg"), m)?,
-                diametral_inertia_kg_m2: ctx.non_negative(format!("{p}.diametral_inertia_kg_m2"), jd)?,
+                diametral_inertia_kg_m2: ctx
+                    .non_negative(format!("{p}.diametral_inertia_kg_m2"), jd)?,
                 polar_inertia_kg_m2: ctx.non_negative(format!("{p}.polar_inertia_kg_m2"), jp)?,
             },
             (None, None, None) => {
                 let need = |v: Option<f64>, f: &str| {
-                    v.ok_or_else(|| ctx.invalid(format!("{p}.{f}"), "give mass_kg and both inertias, or the ring geometry"))
+                    v.ok_or_else(|| {
+                        ctx.invalid(
+                            format!("{p}.{f}"),
+                            "give mass_kg and both inertias, or the ring geometry",
+                        )
+                    })
                 };
-                let w = ctx.positive(format!("{p}.width_mm"), need(d.width_mm, "width_mm")?)? * 1e-3;
-                let od = ctx.positive(format!("{p}.outer_diameter_mm"), need(d.outer_diameter_mm, "outer_diameter_mm")?)? * 1e-3;
-                let id = ctx.non_negative(format!("{p}.inner_diameter_mm"), d.inner_diameter_mm.unwrap_or(0.0))? * 1e-3;
+                let w =
+                    ctx.positive(format!("{p}.width_mm"), need(d.width_mm, "width_mm")?)? * 1e-3;
+                let od = ctx.positive(
+                    format!("{p}.outer_diameter_mm"),
+                    need(d.outer_diameter_mm, "outer_diameter_mm")?,
+                )? * 1e-3;
+                let id = ctx.non_negative(
+                    format!("{p}.inner_diameter_mm"),
+                    d.inner_diameter_mm.unwrap_or(0.0),
+                )? * 1e-3;
                 if id >= od {
-                    return Err(ctx.invalid(format!("{p}.inner_diameter_mm"), "must be smaller than outer_diameter_mm"));
+                    return Err(ctx.invalid(
+                        format!("{p}.inner_diameter_mm"),
+                        "must be smaller than outer_diameter_mm",
+                    ));
                 }
-                let mat_name = d.material.clone().unwrap_or_else(|| file.shafts[shaft].material.clone());
+                let mat_name = d
+                    .material
+                    .clone()
+                    .unwrap_or_else(|| file.shafts[shaft].material.clone());
                 let mat = material(&format!("{p}.material"), &mat_name)?;
                 ring_body(&d.name, at, shaft, w, od, id, mat.density_kg_m3)
             }
@@ -215,10 +261,15 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
             }
             (None, Some(rows)) => {
                 if rows.is_empty() {
-                    return Err(ctx.invalid(format!("{p}.speed_table"), "must have at least one row"));
+                    return Err(
+                        ctx.invalid(format!("{p}.speed_table"), "must have at least one row")
+                    );
                 }
                 if b.damping.is_some() {
-                    return Err(ctx.invalid(format!("{p}.damping"), "with speed_table, give damping in each row"));
+                    return Err(ctx.invalid(
+                        format!("{p}.damping"),
+                        "with speed_table, give damping in each row",
+                    ));
                 }
                 for (ri, row) in rows.iter().enumerate() {
                     let rp = format!("{p}.speed_table[{ri}]");
@@ -226,12 +277,18 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                     if let Some(last) = table.last() {
                         let last: &BearingPoint = last;
                         if speed <= last.speed_rpm {
-                            return Err(ctx.invalid(format!("{rp}.speed_rpm"), "speeds must increase down the table"));
+                            return Err(ctx.invalid(
+                                format!("{rp}.speed_rpm"),
+                                "speeds must increase down the table",
+                            ));
                         }
                     }
-                    let stiffness = coefficients(&ctx, &format!("{rp}.stiffness"), &row.stiffness, None)?;
+                    let stiffness =
+                        coefficients(&ctx, &format!("{rp}.stiffness"), &row.stiffness, None)?;
                     let damping = match &row.damping {
-                        Some(c) => coefficients(&ctx, &format!("{rp}.damping"), c, Some(&stiffness))?,
+                        Some(c) => {
+                            coefficients(&ctx, &format!("{rp}.damping"), c, Some(&stiffness))?
+                        }
                         None => [[0.0; 6]; 6],
                     };
                     table.push(BearingPoint {
@@ -241,7 +298,9 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                     });
                 }
             }
-            (Some(_), Some(_)) => return Err(ctx.invalid(&p, "give stiffness or speed_table, not both")),
+            (Some(_), Some(_)) => {
+                return Err(ctx.invalid(&p, "give stiffness or speed_table, not both"))
+            }
             (None, None) => return Err(ctx.invalid(&p, "give stiffness (constant) or speed_table")),
         }
         bearings.push(Bearing {
@@ -258,12 +317,21 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
     for (gi, g) in file.gear_sets.iter().enumerate() {
         let p = format!("gear_sets[{gi}]");
         if gear_sets.iter().any(|o: &GearSet| o.name == g.name) {
-            return Err(ctx.invalid(format!("{p}.name"), format!("gear set '{}' is declared twice", g.name)));
+            return Err(ctx.invalid(
+                format!("{p}.name"),
+                format!("gear set '{}' is declared twice", g.name),
+            ));
         }
         let shaft_a = shaft_index(&format!("{p}.gear_a.shaft"), &g.gear_a.shaft)?;
         let shaft_b = shaft_index(&format!("{p}.gear_b.shaft"), &g.gear_b.shaft)?;
         if shaft_a == shaft_b {
-            return Err(ctx.invalid(&p, format!("gear_a and gear_b are both on shaft '{}': a mesh joins two shafts", g.gear_a.shaft)));
+            return Err(ctx.invalid(
+                &p,
+                format!(
+                    "gear_a and gear_b are both on shaft '{}': a mesh joins two shafts",
+                    g.gear_a.shaft
+                ),
+            ));
         }
         let helices = match g.kind {
             GearSetKind::Spur | GearSetKind::Helical => 1,
@@ -273,31 +341,55 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
             if gear.nodes.len() != helices {
                 return Err(ctx.invalid(
                     format!("{p}.{name}.nodes"),
-                    format!("a {:?} set needs {helices} node(s) per gear, got {}", g.kind, gear.nodes.len()),
+                    format!(
+                        "a {:?} set needs {helices} node(s) per gear, got {}",
+                        g.kind,
+                        gear.nodes.len()
+                    ),
                 ));
             }
             if gear.teeth < 5 {
-                return Err(ctx.invalid(format!("{p}.{name}.teeth"), format!("must be at least 5, got {}", gear.teeth)));
+                return Err(ctx.invalid(
+                    format!("{p}.{name}.teeth"),
+                    format!("must be at least 5, got {}", gear.teeth),
+                ));
             }
             if !gear.profile_shift.is_finite() || gear.profile_shift.abs() > 1.5 {
-                return Err(ctx.invalid(format!("{p}.{name}.profile_shift"), "must be a finite number in [-1.5, 1.5]"));
+                return Err(ctx.invalid(
+                    format!("{p}.{name}.profile_shift"),
+                    "must be a finite number in [-1.5, 1.5]",
+                ));
             }
         }
-        if helices == 2 && (g.gear_a.nodes[0] == g.gear_a.nodes[1] || g.gear_b.nodes[0] == g.gear_b.nodes[1]) {
-            return Err(ctx.invalid(&p, "the two helices of a double-helical gear must sit at two different nodes"));
+        if helices == 2
+            && (g.gear_a.nodes[0] == g.gear_a.nodes[1] || g.gear_b.nodes[0] == g.gear_b.nodes[1])
+        {
+            return Err(ctx.invalid(
+                &p,
+                "the two helices of a double-helical gear must sit at two different nodes",
+            ));
         }
         let module = ctx.positive(format!("{p}.normal_module_mm"), g.normal_module_mm)? * 1e-3;
         let alpha = g.normal_pressure_angle_deg;
         if !(alpha > 5.0 && alpha < 45.0) {
-            return Err(ctx.invalid(format!("{p}.normal_pressure_angle_deg"), format!("must lie in (5, 45), got {alpha}")));
+            return Err(ctx.invalid(
+                format!("{p}.normal_pressure_angle_deg"),
+                format!("must lie in (5, 45), got {alpha}"),
+            ));
         }
         let beta = g.helix_angle_deg;
         match g.kind {
             GearSetKind::Spur if beta != 0.0 => {
-                return Err(ctx.invalid(format!("{p}.helix_angle_deg"), "a spur set has helix angle 0"));
+                return Err(ctx.invalid(
+                    format!("{p}.helix_angle_deg"),
+                    "a spur set has helix angle 0",
+                ));
             }
             GearSetKind::Helical | GearSetKind::DoubleHelical if !(beta > 0.0 && beta < 60.0) => {
-                return Err(ctx.invalid(format!("{p}.helix_angle_deg"), format!("must lie in (0, 60) for a helical set, got {beta}")));
+                return Err(ctx.invalid(
+                    format!("{p}.helix_angle_deg"),
+                    format!("must lie in (0, 60) for a helical set, got {beta}"),
+                ));
             }
             _ => {}
         }
@@ -305,7 +397,12 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
             (GearSetKind::Spur, _) => 0.0,
             (_, Some(Hand::Right)) => 1.0,
             (_, Some(Hand::Left)) => -1.0,
-            (_, None) => return Err(ctx.invalid(format!("{p}.hand_a"), "a helical set needs hand_a: right or left")),
+            (_, None) => {
+                return Err(ctx.invalid(
+                    format!("{p}.hand_a"),
+                    "a helical set needs hand_a: right or left",
+                ))
+            }
         };
         let face = ctx.positive(format!("{p}.face_width_mm"), g.face_width_mm)? * 1e-3;
         let geometry = GearGeometry {
@@ -320,7 +417,10 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
         };
         let stiffness = match &g.stiffness {
             MeshStiffnessFile::Constant { stiffness_n_per_m } => {
-                MeshStiffness::Constant(ctx.positive(format!("{p}.stiffness.stiffness_n_per_m"), *stiffness_n_per_m)?)
+                MeshStiffness::Constant(ctx.positive(
+                    format!("{p}.stiffness.stiffness_n_per_m"),
+                    *stiffness_n_per_m,
+                )?)
             }
             MeshStiffnessFile::Iso6336 {
                 dedendum_factor,
@@ -332,19 +432,32 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                 let sp = format!("{p}.stiffness");
                 let d = Iso6336Options::default();
                 let opts = Iso6336Options {
-                    dedendum_factor: ctx.positive(format!("{sp}.dedendum_factor"), dedendum_factor.unwrap_or(d.dedendum_factor))?,
+                    dedendum_factor: ctx.positive(
+                        format!("{sp}.dedendum_factor"),
+                        dedendum_factor.unwrap_or(d.dedendum_factor),
+                    )?,
                     transverse_contact_ratio: match transverse_contact_ratio {
-                        Some(e) => Some(ctx.positive(format!("{sp}.transverse_contact_ratio"), *e)?),
+                        Some(e) => {
+                            Some(ctx.positive(format!("{sp}.transverse_contact_ratio"), *e)?)
+                        }
                         None => None,
                     },
-                    application_factor: ctx.positive(format!("{sp}.application_factor"), application_factor.unwrap_or(d.application_factor))?,
-                    blank_factor: ctx.positive(format!("{sp}.blank_factor"), blank_factor.unwrap_or(d.blank_factor))?,
+                    application_factor: ctx.positive(
+                        format!("{sp}.application_factor"),
+                        application_factor.unwrap_or(d.application_factor),
+                    )?,
+                    blank_factor: ctx.positive(
+                        format!("{sp}.blank_factor"),
+                        blank_factor.unwrap_or(d.blank_factor),
+                    )?,
                     min_line_load_n_per_mm: ctx.positive(
                         format!("{sp}.min_line_load_n_per_mm"),
                         min_line_load_n_per_mm.unwrap_or(d.min_line_load_n_per_mm),
                     )?,
                 };
-                let eps = opts.transverse_contact_ratio.unwrap_or_else(|| geometry.transverse_contact_ratio());
+                let eps = opts
+                    .transverse_contact_ratio
+                    .unwrap_or_else(|| geometry.transverse_contact_ratio());
                 if !(eps.is_finite() && eps > 1.0) {
                     return Err(ctx.invalid(
                         &sp,
@@ -361,10 +474,14 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                 let mut out: Vec<(f64, f64)> = Vec::new();
                 for (i, pt) in points.iter().enumerate() {
                     let load = ctx.finite(format!("{sp}[{i}].load_nm"), pt.load_nm)?;
-                    let k = ctx.positive(format!("{sp}[{i}].stiffness_n_per_m"), pt.stiffness_n_per_m)?;
+                    let k =
+                        ctx.positive(format!("{sp}[{i}].stiffness_n_per_m"), pt.stiffness_n_per_m)?;
                     if let Some(&(last, _)) = out.last() {
                         if load <= last {
-                            return Err(ctx.invalid(format!("{sp}[{i}].load_nm"), "loads must increase down the table"));
+                            return Err(ctx.invalid(
+                                format!("{sp}[{i}].load_nm"),
+                                "loads must increase down the table",
+                            ));
                         }
                     }
                     out.push((load, k));
@@ -381,20 +498,32 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                 }
                 Some(MeshDamping::Ratio(r))
             }
-            Some(MeshDampingFile::Coefficient { coefficient_n_s_per_m }) => Some(MeshDamping::Coefficient(
-                ctx.non_negative(format!("{p}.damping.coefficient_n_s_per_m"), *coefficient_n_s_per_m)?,
-            )),
+            Some(MeshDampingFile::Coefficient {
+                coefficient_n_s_per_m,
+            }) => Some(MeshDamping::Coefficient(ctx.non_negative(
+                format!("{p}.damping.coefficient_n_s_per_m"),
+                *coefficient_n_s_per_m,
+            )?)),
         };
         let (variation, stagger) = match &g.variation {
             None => (0.0, 0.0),
             Some(v) => {
-                let f = ctx.non_negative(format!("{p}.variation.peak_to_peak_fraction"), v.peak_to_peak_fraction)?;
+                let f = ctx.non_negative(
+                    format!("{p}.variation.peak_to_peak_fraction"),
+                    v.peak_to_peak_fraction,
+                )?;
                 if f >= 2.0 {
-                    return Err(ctx.invalid(format!("{p}.variation.peak_to_peak_fraction"), "must be below 2 (k_min must stay positive)"));
+                    return Err(ctx.invalid(
+                        format!("{p}.variation.peak_to_peak_fraction"),
+                        "must be below 2 (k_min must stay positive)",
+                    ));
                 }
                 let s = v.helix_stagger_fraction;
                 if !(0.0..1.0).contains(&s) {
-                    return Err(ctx.invalid(format!("{p}.variation.helix_stagger_fraction"), "must lie in [0, 1)"));
+                    return Err(ctx.invalid(
+                        format!("{p}.variation.helix_stagger_fraction"),
+                        "must lie in [0, 1)",
+                    ));
                 }
                 (f, s)
             }
@@ -435,7 +564,12 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                 // The second helix of a double-helical set has the opposite hand.
                 hand_sign: if h == 0 { hand } else { -hand },
                 drive_sign: drive,
-                center_line_angle_rad: ctx.finite(format!("{p}.center_line_angle_deg"), g.center_line_angle_deg)?.to_radians(),
+                center_line_angle_rad: ctx
+                    .finite(
+                        format!("{p}.center_line_angle_deg"),
+                        g.center_line_angle_deg,
+                    )?
+                    .to_radians(),
                 stiffness: stiffness.clone(),
                 damping,
                 variation_peak_to_peak: variation,
@@ -449,10 +583,14 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                 if let Some(bore) = gear.body_bore_diameter_mm {
                     let bore = ctx.non_negative(format!("{p}.body_bore_diameter_mm"), bore)? * 1e-3;
                     if bore >= 2.0 * rp {
-                        return Err(ctx.invalid(format!("{p}.body_bore_diameter_mm"), "must be smaller than the pitch diameter"));
+                        return Err(ctx.invalid(
+                            format!("{p}.body_bore_diameter_mm"),
+                            "must be smaller than the pitch diameter",
+                        ));
                     }
                     let rho = material("", &file.shafts[shaft].material)?.density_kg_m3;
-                    let label = format!("{} helix {} on {}", g.name, h + 1, file.shafts[shaft].name);
+                    let label =
+                        format!("{} helix {} on {}", g.name, h + 1, file.shafts[shaft].name);
                     rigid_bodies.push(ring_body(&label, nd, shaft, face, 2.0 * rp, bore, rho));
                 }
             }
@@ -473,14 +611,20 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
     for (si, r) in ratio.iter().enumerate() {
         if let Some(r) = r {
             if !r.is_finite() || *r == 0.0 {
-                return Err(ctx.invalid(format!("shafts[{si}].speed_ratio"), "must be a finite non-zero number"));
+                return Err(ctx.invalid(
+                    format!("shafts[{si}].speed_ratio"),
+                    "must be a finite non-zero number",
+                ));
             }
         }
     }
     match ratio[reference] {
         None => ratio[reference] = Some(1.0),
         Some(r) if (r - 1.0).abs() > 1e-12 => {
-            return Err(ctx.invalid(format!("shafts[{reference}].speed_ratio"), "the reference shaft's speed ratio is 1 by definition"));
+            return Err(ctx.invalid(
+                format!("shafts[{reference}].speed_ratio"),
+                "the reference shaft's speed ratio is 1 by definition",
+            ));
         }
         _ => {}
     }
@@ -492,8 +636,16 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
         for (gi, gs) in gear_sets.iter().enumerate() {
             // External mesh: the driven shaft turns the other way, z_a Ω_a = −z_b Ω_b.
             let pairs = [
-                (gs.shaft_a, gs.shaft_b, -(gs.teeth_a as f64) / gs.teeth_b as f64),
-                (gs.shaft_b, gs.shaft_a, -(gs.teeth_b as f64) / gs.teeth_a as f64),
+                (
+                    gs.shaft_a,
+                    gs.shaft_b,
+                    -(gs.teeth_a as f64) / gs.teeth_b as f64,
+                ),
+                (
+                    gs.shaft_b,
+                    gs.shaft_a,
+                    -(gs.teeth_b as f64) / gs.teeth_a as f64,
+                ),
             ];
             for (from, to, factor) in pairs {
                 if !derived[from] {
@@ -541,26 +693,41 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
     // Operating envelope.
     let o = &file.operating;
     let min = ctx.non_negative("operating.min_speed_rpm", o.min_speed_rpm)?;
-    let mcs = ctx.positive("operating.max_continuous_speed_rpm", o.max_continuous_speed_rpm)?;
+    let mcs = ctx.positive(
+        "operating.max_continuous_speed_rpm",
+        o.max_continuous_speed_rpm,
+    )?;
     let trip = ctx.positive("operating.trip_speed_rpm", o.trip_speed_rpm)?;
     if min > mcs {
-        return Err(ctx.invalid("operating.min_speed_rpm", "must not exceed max_continuous_speed_rpm"));
+        return Err(ctx.invalid(
+            "operating.min_speed_rpm",
+            "must not exceed max_continuous_speed_rpm",
+        ));
     }
     if trip < mcs {
-        return Err(ctx.invalid("operating.trip_speed_rpm", "must not be below max_continuous_speed_rpm"));
+        return Err(ctx.invalid(
+            "operating.trip_speed_rpm",
+            "must not be below max_continuous_speed_rpm",
+        ));
     }
     let upper = match o.upper_margin_from.as_deref() {
         None | Some("max_continuous") => UpperMarginFrom::MaxContinuous,
         Some("trip") => UpperMarginFrom::Trip,
         Some(other) => {
-            return Err(ctx.invalid("operating.upper_margin_from", format!("must be 'max_continuous' or 'trip', got '{other}'")));
+            return Err(ctx.invalid(
+                "operating.upper_margin_from",
+                format!("must be 'max_continuous' or 'trip', got '{other}'"),
+            ));
         }
     };
     let rated = ctx.non_negative("operating.rated_load_nm", o.rated_load_nm)?;
 
     for (i, h) in file.excitation.mesh_harmonics.iter().enumerate() {
         if *h == 0 {
-            return Err(ctx.invalid(format!("excitation.mesh_harmonics[{i}]"), "harmonics start at 1"));
+            return Err(ctx.invalid(
+                format!("excitation.mesh_harmonics[{i}]"),
+                "harmonics start at 1",
+            ));
         }
     }
     for (i, h) in file.excitation.shaft_orders.iter().enumerate() {
@@ -594,7 +761,15 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
 
 /// A ring of width w between diameters od and id: m = ρ π (R² − r²) w,
 /// J_p = m (R² + r²)/2, J_d = J_p/2 + m w²/12.
-fn ring_body(name: &str, node: NodeId, shaft: usize, width_m: f64, od: f64, id: f64, rho: f64) -> RigidBody {
+fn ring_body(
+    name: &str,
+    node: NodeId,
+    shaft: usize,
+    width_m: f64,
+    od: f64,
+    id: f64,
+    rho: f64,
+) -> RigidBody {
     let (ro, ri) = (od / 2.0, id / 2.0);
     let mass = rho * std::f64::consts::PI * (ro * ro - ri * ri) * width_m;
     let jp = mass * (ro * ro + ri * ri) / 2.0;
@@ -621,7 +796,11 @@ fn coefficients(
             if matrix.len() != 6 || matrix.iter().any(|r| r.len() != 6) {
                 return Err(ctx.invalid(
                     format!("{path}.matrix"),
-                    format!("must be 6×6, got {} row(s) of lengths {:?}", matrix.len(), matrix.iter().map(Vec::len).collect::<Vec<_>>()),
+                    format!(
+                        "must be 6×6, got {} row(s) of lengths {:?}",
+                        matrix.len(),
+                        matrix.iter().map(Vec::len).collect::<Vec<_>>()
+                    ),
                 ));
             }
             for (r, row) in matrix.iter().enumerate() {
@@ -630,9 +809,15 @@ fn coefficients(
                 }
             }
         }
-        CoefficientsFile::FactorOfStiffness { factor_of_stiffness_s } => {
-            let k = stiffness.ok_or_else(|| ctx.invalid(path, "factor_of_stiffness_s is for damping only"))?;
-            let f = ctx.non_negative(format!("{path}.factor_of_stiffness_s"), *factor_of_stiffness_s)?;
+        CoefficientsFile::FactorOfStiffness {
+            factor_of_stiffness_s,
+        } => {
+            let k = stiffness
+                .ok_or_else(|| ctx.invalid(path, "factor_of_stiffness_s is for damping only"))?;
+            let f = ctx.non_negative(
+                format!("{path}.factor_of_stiffness_s"),
+                *factor_of_stiffness_s,
+            )?;
             for r in 0..6 {
                 for col in 0..6 {
                     out[r][col] = f * k[r][col];
@@ -656,7 +841,10 @@ fn coefficients(
                     ));
                 };
                 if parts.len() != 2 {
-                    return Err(ctx.invalid(format!("{path}.{key}"), "write <row>_<col>, e.g. x_x or rx_ry"));
+                    return Err(ctx.invalid(
+                        format!("{path}.{key}"),
+                        "write <row>_<col>, e.g. x_x or rx_ry",
+                    ));
                 }
                 out[r][col] = ctx.finite(format!("{path}.{key}"), *v)?;
             }
@@ -664,7 +852,10 @@ fn coefficients(
     }
     for i in 0..6 {
         if out[5][i] != 0.0 || out[i][5] != 0.0 {
-            return Err(ctx.invalid(path, "the θz row and column must be zero: a bearing leaves the shaft free to turn"));
+            return Err(ctx.invalid(
+                path,
+                "the θz row and column must be zero: a bearing leaves the shaft free to turn",
+            ));
         }
     }
     for i in 0..5 {
