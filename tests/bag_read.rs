@@ -5,8 +5,8 @@
 use std::path::PathBuf;
 
 use geared_rotor_monitor::bag::{
-    cdr, playback_qos, read_all, Bag, Durability, QosProfile, RawMessage, Reliability,
-    StorageKind, TypeFilter,
+    cdr, playback_qos, read_all, Bag, Durability, QosProfile, RawMessage, Reliability, StorageKind,
+    TypeFilter,
 };
 use serde::Deserialize;
 
@@ -105,11 +105,11 @@ fn runup_directory_bag() {
     assert_eq!(speed_topic.type_name, "std_msgs/msg/Float64");
     assert_eq!(speed_topic.serialization_format, "cdr");
     assert_eq!(speed_topic.message_count, 6001);
+    assert_eq!(speed_topic.offered_qos, [QosProfile::reliable_volatile(10)]);
     assert_eq!(
-        speed_topic.offered_qos,
-        [QosProfile::reliable_volatile(10)]
+        bag.topic("/rig/mesh_load").map(|t| t.message_count),
+        Some(1201)
     );
-    assert_eq!(bag.topic("/rig/mesh_load").map(|t| t.message_count), Some(1201));
 
     assert_eq!(messages.len(), 7202);
     assert_log_time_order(&messages);
@@ -136,7 +136,9 @@ fn runup_directory_bag() {
     let mean = |from_s: i64, to_s: i64| {
         let sel: Vec<f64> = load
             .iter()
-            .filter(|(t, _)| (START_NS + from_s * 1_000_000_000..START_NS + to_s * 1_000_000_000).contains(t))
+            .filter(|(t, _)| {
+                (START_NS + from_s * 1_000_000_000..START_NS + to_s * 1_000_000_000).contains(t)
+            })
             .map(|(_, v)| *v)
             .collect();
         sel.iter().sum::<f64>() / sel.len() as f64
@@ -226,7 +228,10 @@ fn joint_states_and_wrench() {
     let (t0, first) = &joint[0];
     assert_eq!(first.name, ["input_shaft"]);
     assert_eq!(first.position.len(), 1);
-    assert_eq!(first.header.stamp.sec as i64 * 1_000_000_000 + first.header.stamp.nanosec as i64, *t0);
+    assert_eq!(
+        first.header.stamp.sec as i64 * 1_000_000_000 + first.header.stamp.nanosec as i64,
+        *t0
+    );
     assert_eq!(first.header.frame_id, "");
     // 1000 rpm = 104.72 rad/s at the start, 3000 rpm = 314.16 rad/s at the end (2 rpm noise).
     let rad_s_per_rpm = 2.0 * std::f64::consts::PI / 60.0;
@@ -264,7 +269,10 @@ fn bad_samples_are_delivered_as_recorded() {
         QosProfile::reliable_volatile(10)
     );
     let load_topic = bag.topic("/rig/mesh_load").expect("load");
-    assert_eq!(playback_qos(&load_topic.offered_qos).durability, Durability::Volatile);
+    assert_eq!(
+        playback_qos(&load_topic.offered_qos).durability,
+        Durability::Volatile
+    );
 
     let speed: Vec<&RawMessage> = messages
         .iter()
@@ -302,8 +310,14 @@ fn bad_samples_are_delivered_as_recorded() {
 #[test]
 fn unknown_types_are_listed_and_skipped() {
     let bag = Bag::open(data("joint_states.mcap")).expect("open");
-    let filter = TypeFilter::new(bag.topics(), ["std_msgs/Float64", "geometry_msgs/msg/WrenchStamped"]);
-    assert_eq!(filter.kept_topics(), ["/rig/mesh_load", "/rig/shaft_speed", "/rig/torque"]);
+    let filter = TypeFilter::new(
+        bag.topics(),
+        ["std_msgs/Float64", "geometry_msgs/msg/WrenchStamped"],
+    );
+    assert_eq!(
+        filter.kept_topics(),
+        ["/rig/mesh_load", "/rig/shaft_speed", "/rig/torque"]
+    );
     assert_eq!(filter.skipped().len(), 1);
     assert_eq!(filter.skipped()[0].name, "/rig/joint_states");
     assert_eq!(filter.skipped()[0].type_name, "sensor_msgs/msg/JointState");

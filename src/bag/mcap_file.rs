@@ -39,15 +39,42 @@ fn read_file(path: &Path) -> Result<Vec<u8>, BagError> {
     std::fs::read(path).map_err(|e| BagError::io(path, "reading the MCAP file", e))
 }
 
-/// Scans the records of `bytes` from the start; stops at the first error
-/// and keeps it. With `keep_data` false only counts messages.
+/// Scans the records of `bytes`; stops at the first error and keeps it.
+/// With `keep_data` false only counts messages.
+///
+/// First with every chunk's CRC checked before its messages are used, so a
+/// corrupted chunk gives no messages. If that ends because the file ends in
+/// the middle of a record (truncated file), scans again without the
+/// pre-check: the bytes present are the original ones, and the complete
+/// records of the cut chunk are kept.
 fn scan(path: &Path, bytes: &[u8], keep_data: bool) -> Scan {
+    let checked = scan_with(path, bytes, keep_data, true);
+    let truncated = matches!(
+        &checked.error,
+        Some(BagError::Mcap {
+            source: mcap::McapError::UnexpectedEof,
+            ..
+        })
+    );
+    if !truncated {
+        return checked;
+    }
+    let salvaged = scan_with(path, bytes, keep_data, false);
+    let count = |s: &Scan| s.channels.values().map(|c| c.message_count).sum::<u64>();
+    if count(&salvaged) >= count(&checked) {
+        salvaged
+    } else {
+        checked
+    }
+}
+
+fn scan_with(path: &Path, bytes: &[u8], keep_data: bool, precheck_chunks: bool) -> Scan {
     let mut out = Scan::default();
     let limit = bytes.len().max(MIN_RECORD_LIMIT_BYTES);
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_validate_chunk_crcs(true)
-            .with_prevalidate_chunk_crcs(true)
+            .with_prevalidate_chunk_crcs(precheck_chunks)
             .with_record_length_limit(limit),
     );
     let mut remaining = bytes;

@@ -26,4 +26,4 @@ pub use qos::{Durability, History, QosProfile, Reliability};
 pub use reader::{
     read_all, Bag, Messages, RawMessage, SkippedTopic, StorageKind, TopicInfo, TypeFilter,
 };
-pub use writer::{BagWriter, TopicId, WriteSummary};
+pub use writer::{BagWriter, TopicId, WriteSummary, WriterOptions};

@@ -60,6 +60,25 @@ pub struct WriteSummary {
     pub duration_ns: i64,
 }
 
+/// Chunking and compression of a written bag.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WriterOptions {
+    /// Target uncompressed chunk size, bytes.
+    pub chunk_size_bytes: u64,
+    /// Compress chunks with zstd.
+    pub compress: bool,
+}
+
+impl Default for WriterOptions {
+    /// 1 MiB zstd chunks (the mcap crate's defaults).
+    fn default() -> Self {
+        Self {
+            chunk_size_bytes: mcap::WriteOptions::DEFAULT_CHUNK_SIZE,
+            compress: true,
+        }
+    }
+}
+
 /// Writes one MCAP bag file, optionally inside a bag directory.
 pub struct BagWriter {
     writer: mcap::Writer<BufWriter<File>>,
@@ -73,13 +92,29 @@ pub struct BagWriter {
 impl BagWriter {
     /// Creates a single `.mcap` file (no metadata.yaml). Fails if it exists.
     pub fn create_file(path: impl AsRef<Path>) -> Result<Self, BagError> {
-        Self::create(path.as_ref().to_path_buf(), None)
+        Self::create(path.as_ref().to_path_buf(), None, WriterOptions::default())
+    }
+
+    /// [`BagWriter::create_file`] with chunking and compression options.
+    pub fn create_file_with_options(
+        path: impl AsRef<Path>,
+        options: WriterOptions,
+    ) -> Result<Self, BagError> {
+        Self::create(path.as_ref().to_path_buf(), None, options)
     }
 
     /// Creates a bag directory `<dir>` holding `<dir_name>_0.mcap` and, on
     /// [`BagWriter::finish`], `metadata.yaml`. The directory must not exist
     /// or be empty.
     pub fn create_dir(dir: impl AsRef<Path>) -> Result<Self, BagError> {
+        Self::create_dir_with_options(dir, WriterOptions::default())
+    }
+
+    /// [`BagWriter::create_dir`] with chunking and compression options.
+    pub fn create_dir_with_options(
+        dir: impl AsRef<Path>,
+        options: WriterOptions,
+    ) -> Result<Self, BagError> {
         let dir = dir.as_ref().to_path_buf();
         let name = dir
             .file_name()
@@ -100,10 +135,14 @@ impl BagWriter {
                 .map_err(|e| BagError::io(&dir, "creating the bag directory", e))?;
         }
         let mcap_path = dir.join(format!("{name}_0.mcap"));
-        Self::create(mcap_path, Some(dir))
+        Self::create(mcap_path, Some(dir), options)
     }
 
-    fn create(mcap_path: PathBuf, dir: Option<PathBuf>) -> Result<Self, BagError> {
+    fn create(
+        mcap_path: PathBuf,
+        dir: Option<PathBuf>,
+        options: WriterOptions,
+    ) -> Result<Self, BagError> {
         let file = File::options()
             .write(true)
             .create_new(true)
@@ -112,6 +151,8 @@ impl BagWriter {
         let writer = mcap::WriteOptions::new()
             .profile("ros2")
             .library(LIBRARY)
+            .chunk_size(Some(options.chunk_size_bytes.max(1)))
+            .compression(options.compress.then_some(mcap::Compression::Zstd))
             .create(BufWriter::new(file))
             .map_err(|source| BagError::Mcap {
                 path: mcap_path.clone(),
