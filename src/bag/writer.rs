@@ -80,6 +80,10 @@ impl Default for WriterOptions {
 }
 
 /// Writes one MCAP bag file, optionally inside a bag directory.
+///
+/// Call [`BagWriter::finish`]: dropping the writer instead still closes the
+/// MCAP file (the mcap crate writes its summary) but leaves out the
+/// `rosbag2` metadata record and metadata.yaml.
 pub struct BagWriter {
     writer: mcap::Writer<BufWriter<File>>,
     mcap_path: PathBuf,
