@@ -2,3 +2,5 @@
 //! rotors (double-helical meshes, Timoshenko shafts, 6×6 bearings) and the
 //! shells that put it on a test rig: a CLI, a ROS 2 node and bag tooling.
 #![forbid(unsafe_code)]
+pub mod msgs;
+pub mod ros;

@@ -1,0 +1,473 @@
+//! Building the node's `/diagnostics` array (pure).
+//!
+//! Owns: the layout of what dashboards see —
+//! - one status per excitation order seen in the latest margins, named
+//!   `<node fq name>: <order>`, level = worst level of that order's pairs
+//!   (the alert state when the engine reported one for the pair, else the
+//!   margin's level; numeric max, so STALE 3 ranks above ERROR 2), a one-line
+//!   message about the worst pair, and numeric values `mode_<i>.<key>` per
+//!   pair for PlotJuggler (`/diagnostics/<hardware_id>/<name>/<key>`);
+//! - `<node>: modes`, the modal state (speed, load, solve count, each mode's
+//!   frequency and damping), WARN when the last solve failed;
+//! - `<node>: node`, the node's own health and counters plus the port's
+//!   key/values: ERROR when the engine thread stopped, STALE when no speed
+//!   arrived within `stale_timeout_s`, else OK.
+//!
+//! Must not: publish or read clocks; the node passes times in.
+
+use crate::msgs::{
+    CriticalSpeedAlerts, CriticalSpeedMargin, CriticalSpeedMargins, DiagnosticArray,
+    DiagnosticStatus, Header, KeyValue, ModalState, Time,
+};
+
+/// Name of a level, as people read it.
+pub fn level_name(level: u8) -> &'static str {
+    match level {
+        0 => "OK",
+        1 => "WARN",
+        2 => "ERROR",
+        3 => "STALE",
+        _ => "UNKNOWN",
+    }
+}
+
+/// The node's own state, for `<node>: node`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NodeHealth {
+    /// Why the engine thread stopped, if it did.
+    pub engine_failure: Option<String>,
+    /// Seconds since the last speed sample; `None` = none yet.
+    pub speed_age_s: Option<f64>,
+    /// Seconds since the last load sample; `None` = none yet.
+    pub load_age_s: Option<f64>,
+    /// `stale_timeout_s`.
+    pub stale_timeout_s: f64,
+    /// Counters and other key/values (node's, then port's), in order.
+    pub values: Vec<(String, String)>,
+}
+
+/// Everything one `/diagnostics` message is built from.
+#[derive(Clone, Copy, Debug)]
+pub struct DiagnosticsInput<'a> {
+    /// Fully qualified node name, e.g. `/rig1/geared_rotor_monitor`.
+    pub node_fqn: &'a str,
+    /// `hardware_id` parameter.
+    pub hardware_id: &'a str,
+    /// Latest margins.
+    pub margins: Option<&'a CriticalSpeedMargins>,
+    /// Latest alert state.
+    pub alerts: Option<&'a CriticalSpeedAlerts>,
+    /// Latest modal state.
+    pub modal: Option<&'a ModalState>,
+    /// Node health.
+    pub health: &'a NodeHealth,
+}
+
+fn kv(key: impl Into<String>, value: impl ToString) -> KeyValue {
+    KeyValue {
+        key: key.into(),
+        value: value.to_string(),
+    }
+}
+
+fn pair_level(m: &CriticalSpeedMargin, alerts: Option<&CriticalSpeedAlerts>) -> u8 {
+    alerts
+        .and_then(|a| {
+            a.alerts
+                .iter()
+                .find(|x| x.order == m.order && x.mode_index == m.mode_index)
+        })
+        .map(|x| x.level)
+        .unwrap_or(m.level)
+}
+
+fn order_status(
+    input: &DiagnosticsInput<'_>,
+    margins: &CriticalSpeedMargins,
+    order: &str,
+) -> DiagnosticStatus {
+    let pairs: Vec<(&CriticalSpeedMargin, u8)> = margins
+        .margins
+        .iter()
+        .filter(|m| m.order == order)
+        .map(|m| (m, pair_level(m, input.alerts)))
+        .collect();
+    let level = pairs.iter().map(|(_, l)| *l).max().unwrap_or(0);
+    // Worst pair: highest level, then the smallest |frequency separation|.
+    let worst = pairs.iter().max_by(|(a, la), (b, lb)| {
+        la.cmp(lb).then(
+            b.frequency_separation_percent
+                .abs()
+                .total_cmp(&a.frequency_separation_percent.abs()),
+        )
+    });
+    let alert_message = worst.and_then(|(m, _)| {
+        input.alerts.and_then(|a| {
+            a.alerts
+                .iter()
+                .find(|x| {
+                    x.order == m.order && x.mode_index == m.mode_index && !x.message.is_empty()
+                })
+                .map(|x| x.message.clone())
+        })
+    });
+    let message = match (worst, alert_message) {
+        (_, Some(text)) => format!("{}: {text}", level_name(level)),
+        (Some((m, _)), None) => {
+            let margin = if m.has_critical_speed && m.speed_margin_percent.is_finite() {
+                format!(
+                    ", speed margin {:.1} % to {:.0} rpm (required {:.1} %)",
+                    m.speed_margin_percent, m.critical_speed_rpm, m.required_margin_percent
+                )
+            } else {
+                String::new()
+            };
+            format!(
+                "{}: {} at {:.1} Hz vs mode {} at {:.1} Hz, separation {:+.1} %{margin}",
+                level_name(level),
+                order,
+                m.excitation_frequency_hz,
+                m.mode_index,
+                m.mode_frequency_hz,
+                m.frequency_separation_percent
+            )
+        }
+        (None, None) => format!("{}: no pairs", level_name(level)),
+    };
+    let mut values = vec![kv("speed_rpm", margins.speed_rpm)];
+    if let Some((m, _)) = pairs.first() {
+        values.push(kv("excitation_frequency_hz", m.excitation_frequency_hz));
+    }
+    for (m, l) in &pairs {
+        let p = format!("mode_{}", m.mode_index);
+        values.push(kv(format!("{p}.frequency_hz"), m.mode_frequency_hz));
+        values.push(kv(
+            format!("{p}.frequency_separation_percent"),
+            m.frequency_separation_percent,
+        ));
+        values.push(kv(
+            format!("{p}.speed_margin_percent"),
+            m.speed_margin_percent,
+        ));
+        values.push(kv(
+            format!("{p}.required_margin_percent"),
+            m.required_margin_percent,
+        ));
+        values.push(kv(format!("{p}.critical_speed_rpm"), m.critical_speed_rpm));
+        values.push(kv(format!("{p}.time_to_critical_s"), m.time_to_critical_s));
+        values.push(kv(format!("{p}.level"), l));
+    }
+    DiagnosticStatus {
+        level,
+        name: format!("{}: {order}", input.node_fqn),
+        message,
+        hardware_id: input.hardware_id.to_string(),
+        values,
+    }
+}
+
+fn modes_status(input: &DiagnosticsInput<'_>, modal: &ModalState) -> DiagnosticStatus {
+    let level = if modal.solve_ok {
+        DiagnosticStatus::OK
+    } else {
+        DiagnosticStatus::WARN
+    };
+    let lowest = modal
+        .modes
+        .first()
+        .map(|m| format!(", lowest {:.1} Hz", m.frequency_hz))
+        .unwrap_or_default();
+    let message = format!(
+        "{}: {} modes at {:.0} rpm, {:.0} N·m{lowest}{}",
+        level_name(level),
+        modal.modes.len(),
+        modal.speed_rpm,
+        modal.load_nm,
+        if modal.solve_ok {
+            ""
+        } else {
+            " (last solve failed; showing last good modes)"
+        }
+    );
+    let mut values = vec![
+        kv("speed_rpm", modal.speed_rpm),
+        kv("load_nm", modal.load_nm),
+        kv("solve_ok", modal.solve_ok),
+        kv("solve_count", modal.solve_count),
+    ];
+    for m in &modal.modes {
+        values.push(kv(format!("mode_{}.frequency_hz", m.index), m.frequency_hz));
+        values.push(kv(
+            format!("mode_{}.damping_ratio", m.index),
+            m.damping_ratio,
+        ));
+    }
+    DiagnosticStatus {
+        level,
+        name: format!("{}: modes", input.node_fqn),
+        message,
+        hardware_id: input.hardware_id.to_string(),
+        values,
+    }
+}
+
+fn node_status(input: &DiagnosticsInput<'_>) -> DiagnosticStatus {
+    let h = input.health;
+    let (level, message) = if let Some(why) = &h.engine_failure {
+        (
+            DiagnosticStatus::ERROR,
+            format!("ERROR: engine stopped: {why}"),
+        )
+    } else {
+        match h.speed_age_s {
+            None => (
+                DiagnosticStatus::STALE,
+                "STALE: no shaft speed received yet".to_string(),
+            ),
+            Some(age) if age > h.stale_timeout_s => (
+                DiagnosticStatus::STALE,
+                format!("STALE: no shaft speed for {age:.1} s"),
+            ),
+            Some(_) => {
+                let load = match h.load_age_s {
+                    None => "no mesh load yet",
+                    Some(a) if a > h.stale_timeout_s => "mesh load stale",
+                    Some(_) => "receiving mesh load",
+                };
+                (
+                    DiagnosticStatus::OK,
+                    format!("OK: receiving shaft speed, {load}"),
+                )
+            }
+        }
+    };
+    let age = |a: Option<f64>| a.map(|v| format!("{v:.3}")).unwrap_or_else(|| "NaN".into());
+    let mut values = vec![
+        kv("speed_age_s", age(h.speed_age_s)),
+        kv("load_age_s", age(h.load_age_s)),
+    ];
+    values.extend(h.values.iter().map(|(k, v)| kv(k.clone(), v)));
+    DiagnosticStatus {
+        level,
+        name: format!("{}: node", input.node_fqn),
+        message,
+        hardware_id: input.hardware_id.to_string(),
+        values,
+    }
+}
+
+/// The `/diagnostics` message stamped `stamp_ns`: the per-order statuses in
+/// first-seen order, then `modes` (once a modal state exists), then `node`.
+pub fn build_diagnostics(input: &DiagnosticsInput<'_>, stamp_ns: i64) -> DiagnosticArray {
+    let mut status = Vec::new();
+    if let Some(margins) = input.margins {
+        let mut orders: Vec<&str> = Vec::new();
+        for m in &margins.margins {
+            if !orders.contains(&m.order.as_str()) {
+                orders.push(&m.order);
+            }
+        }
+        for order in orders {
+            status.push(order_status(input, margins, order));
+        }
+    }
+    if let Some(modal) = input.modal {
+        status.push(modes_status(input, modal));
+    }
+    status.push(node_status(input));
+    DiagnosticArray {
+        header: Header {
+            stamp: Time::from_nanos(stamp_ns),
+            frame_id: String::new(),
+        },
+        status,
+    }
+}
+
+/// `(name, level)` of each status: publish at once when this changes.
+pub fn levels(array: &DiagnosticArray) -> Vec<(String, u8)> {
+    array
+        .status
+        .iter()
+        .map(|s| (s.name.clone(), s.level))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msgs::{CriticalSpeedAlert, Mode, LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN};
+
+    fn margin(order: &str, mode: u32, sep: f64, level: u8) -> CriticalSpeedMargin {
+        CriticalSpeedMargin {
+            order: order.into(),
+            excitation_frequency_hz: 100.0,
+            mode_index: mode,
+            mode_frequency_hz: 100.0 * (1.0 + sep / 100.0),
+            frequency_separation_percent: sep,
+            has_critical_speed: true,
+            critical_speed_rpm: 1200.0,
+            speed_margin_percent: sep,
+            required_margin_percent: 8.0,
+            level,
+            ..Default::default()
+        }
+    }
+
+    fn margins() -> CriticalSpeedMargins {
+        CriticalSpeedMargins {
+            speed_rpm: 1000.0,
+            margins: vec![
+                margin("mesh A 1x", 3, 40.0, LEVEL_OK),
+                margin("input 1x", 0, -30.0, LEVEL_OK),
+                margin("mesh A 1x", 4, 5.0, LEVEL_WARN),
+                margin("input 1x", 1, 60.0, LEVEL_STALE),
+            ],
+            ..Default::default()
+        }
+    }
+
+    fn health() -> NodeHealth {
+        NodeHealth {
+            speed_age_s: Some(0.1),
+            load_age_s: None,
+            stale_timeout_s: 2.0,
+            values: vec![("decode_failures".into(), "2".into())],
+            ..Default::default()
+        }
+    }
+
+    fn value<'a>(s: &'a DiagnosticStatus, key: &str) -> &'a str {
+        s.values
+            .iter()
+            .find(|kv| kv.key == key)
+            .map(|kv| kv.value.as_str())
+            .unwrap_or_else(|| panic!("no key {key} in {:?}", s.values))
+    }
+
+    #[test]
+    fn one_status_per_order_with_worst_level_and_numeric_values() {
+        let m = margins();
+        let h = health();
+        let input = DiagnosticsInput {
+            node_fqn: "/rig1/geared_rotor_monitor",
+            hardware_id: "rig1",
+            margins: Some(&m),
+            alerts: None,
+            modal: None,
+            health: &h,
+        };
+        let a = build_diagnostics(&input, 5_000_000_000);
+        assert_eq!(a.header.stamp.sec, 5);
+        let names: Vec<&str> = a.status.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(
+            names,
+            vec![
+                "/rig1/geared_rotor_monitor: mesh A 1x",
+                "/rig1/geared_rotor_monitor: input 1x",
+                "/rig1/geared_rotor_monitor: node"
+            ]
+        );
+        assert_eq!(a.status[0].level, LEVEL_WARN);
+        assert_eq!(a.status[1].level, LEVEL_STALE);
+        assert_eq!(a.status[2].level, DiagnosticStatus::OK);
+        assert!(
+            a.status[0].message.starts_with("WARN: mesh A 1x"),
+            "{}",
+            a.status[0].message
+        );
+        assert!(
+            a.status[0].message.contains("mode 4"),
+            "{}",
+            a.status[0].message
+        );
+        assert_eq!(a.status[0].hardware_id, "rig1");
+        assert_eq!(
+            value(&a.status[0], "mode_4.frequency_separation_percent"),
+            "5"
+        );
+        assert_eq!(value(&a.status[0], "mode_3.level"), "0");
+        assert_eq!(value(&a.status[0], "speed_rpm"), "1000");
+        assert_eq!(value(&a.status[2], "decode_failures"), "2");
+        // every value of an order status parses as a number
+        for kv in &a.status[0].values {
+            assert!(kv.value.parse::<f64>().is_ok(), "{kv:?}");
+        }
+        assert_eq!(
+            levels(&a)[1],
+            ("/rig1/geared_rotor_monitor: input 1x".to_string(), 3)
+        );
+    }
+
+    #[test]
+    fn alert_state_overrides_margin_level_and_supplies_the_message() {
+        let m = margins();
+        let h = health();
+        let alerts = CriticalSpeedAlerts {
+            worst_level: LEVEL_ERROR,
+            alerts: vec![CriticalSpeedAlert {
+                order: "mesh A 1x".into(),
+                mode_index: 3,
+                level: LEVEL_ERROR,
+                message: "mesh A 1x within 2 % of mode 3".into(),
+                ..Default::default()
+            }],
+            ..Default::default()
+        };
+        let input = DiagnosticsInput {
+            node_fqn: "/n",
+            hardware_id: "h",
+            margins: Some(&m),
+            alerts: Some(&alerts),
+            modal: None,
+            health: &h,
+        };
+        let a = build_diagnostics(&input, 0);
+        assert_eq!(a.status[0].level, LEVEL_ERROR);
+        assert_eq!(a.status[0].message, "ERROR: mesh A 1x within 2 % of mode 3");
+    }
+
+    #[test]
+    fn node_status_levels_and_modes_status() {
+        let modal = ModalState {
+            speed_rpm: 900.0,
+            solve_ok: false,
+            solve_count: 4,
+            modes: vec![Mode {
+                index: 0,
+                frequency_hz: 42.5,
+                ..Default::default()
+            }],
+            ..Default::default()
+        };
+        let mut h = health();
+        h.speed_age_s = None;
+        let mk = |h: &NodeHealth| {
+            build_diagnostics(
+                &DiagnosticsInput {
+                    node_fqn: "/n",
+                    hardware_id: "h",
+                    margins: None,
+                    alerts: None,
+                    modal: Some(&modal),
+                    health: h,
+                },
+                0,
+            )
+        };
+        let a = mk(&h);
+        assert_eq!(a.status.len(), 2);
+        assert_eq!(a.status[0].name, "/n: modes");
+        assert_eq!(a.status[0].level, DiagnosticStatus::WARN);
+        assert_eq!(value(&a.status[0], "mode_0.frequency_hz"), "42.5");
+        assert_eq!(a.status[1].level, DiagnosticStatus::STALE);
+        h.speed_age_s = Some(3.0);
+        assert_eq!(mk(&h).status[1].level, DiagnosticStatus::STALE);
+        h.speed_age_s = Some(1.0);
+        assert_eq!(mk(&h).status[1].level, DiagnosticStatus::OK);
+        h.engine_failure = Some("panic".into());
+        let a = mk(&h);
+        assert_eq!(a.status[1].level, DiagnosticStatus::ERROR);
+        assert!(a.status[1].message.contains("panic"));
+    }
+}

@@ -1,0 +1,30 @@
+//! The ROS 2 shell: everything between DDS and the engine port.
+//!
+//! - [`args`]: `--ros-args` parsing (remaps, `-p`, `--params-file`, ...)
+//! - [`params`]: [`params::MonitorParams`], params files, validation
+//! - [`context`]: DDS participant from `ROS_DOMAIN_ID` / discovery range
+//! - [`qos`]: the QoS profile of each topic
+//! - [`port`]: [`port::MonitorPort`], the engine boundary
+//! - [`worker`]: the engine thread and its coalescing queue
+//! - [`input`]: input messages → `(stamp_ns, value)` samples
+//! - [`diagnostics`]: building `/diagnostics`
+//! - [`log`]: rate-limited rosout/tracing warnings
+//! - [`node`]: [`node::run_node`], the node itself
+//!
+//! Decisions: `docs/decisions/ros-*.md`.
+
+pub mod args;
+pub mod context;
+pub mod diagnostics;
+pub mod input;
+pub mod log;
+pub mod node;
+pub mod params;
+pub mod port;
+pub mod qos;
+pub mod worker;
+
+pub use context::DdsEnv;
+pub use node::{run_node, run_node_until, NodeError, DEFAULT_NODE_NAME};
+pub use params::MonitorParams;
+pub use port::{MonitorPort, PortOutput};

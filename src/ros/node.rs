@@ -1,0 +1,637 @@
+//! The monitor node: DDS in → engine port → DDS out.
+//!
+//! Owns: the node's life — parse `--ros-args`, load parameters, build the
+//! port, create the context (loopback-restricted per the environment) and
+//! the node (rosout, declared read-only parameters, spinner on tokio),
+//! subscribe `shaft_speed` and `mesh_load` (relative, after remaps) with the
+//! configured type and QoS, feed the engine thread through the coalescing
+//! queue, publish `modal_state`, `critical_speed_margins`,
+//! `critical_speed_alerts` and `/diagnostics`, tick the port at 10 Hz, and
+//! stop cleanly on SIGINT/SIGTERM (or a caller's shutdown future).
+//!
+//! One async loop owns the subscriptions, publishers and state; only the
+//! port runs elsewhere (its own thread), so a slow solve never delays
+//! receiving or publishing.
+//!
+//! Must not: contain engine logic or block on the port.
+
+use std::collections::HashMap;
+use std::future::Future;
+use std::pin::Pin;
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+use futures::{Stream, StreamExt};
+use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, Publisher, Subscription};
+use thiserror::Error;
+
+use super::args::{ArgsError, RosArgs};
+use super::context::{create_context, ContextError, DdsEnv};
+use super::diagnostics::{build_diagnostics, levels, DiagnosticsInput, NodeHealth};
+use super::input;
+use super::log::NodeLog;
+use super::params::{LoadTopicType, MonitorParams, ParamsError, SpeedTopicType};
+use super::port::{MonitorPort, PortOutput};
+use super::qos;
+use super::worker::{Worker, WorkerEvent};
+use crate::msgs::{
+    CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState, ModalState,
+    RosMessage, WrenchStamped,
+};
+
+/// Node name unless remapped with `-r __node:=...`.
+pub const DEFAULT_NODE_NAME: &str = "geared_rotor_monitor";
+
+/// Relative topic names of the inputs and outputs (before remapping).
+pub mod topics {
+    /// Shaft speed input.
+    pub const SHAFT_SPEED: &str = "shaft_speed";
+    /// Mesh load input.
+    pub const MESH_LOAD: &str = "mesh_load";
+    /// `ModalState` output.
+    pub const MODAL_STATE: &str = "modal_state";
+    /// `CriticalSpeedMargins` output.
+    pub const MARGINS: &str = "critical_speed_margins";
+    /// `CriticalSpeedAlerts` output (transient-local).
+    pub const ALERTS: &str = "critical_speed_alerts";
+    /// `/diagnostics` (absolute).
+    pub const DIAGNOSTICS: &str = "/diagnostics";
+}
+
+/// Why the node could not start or stopped with an error.
+#[derive(Debug, Error)]
+pub enum NodeError {
+    /// Bad command line.
+    #[error("command line: {0}")]
+    Args(#[from] ArgsError),
+    /// Arguments outside `--ros-args`.
+    #[error(
+        "unexpected arguments {0:?}: the node takes only ROS arguments (put them after --ros-args)"
+    )]
+    UnexpectedArgs(Vec<String>),
+    /// Bad node name or namespace.
+    #[error("node name '{name}' in namespace '{namespace}' is not a valid ROS name: {reason}")]
+    NodeName {
+        /// Name.
+        name: String,
+        /// Namespace.
+        namespace: String,
+        /// Why.
+        reason: String,
+    },
+    /// Bad parameters.
+    #[error(transparent)]
+    Params(#[from] ParamsError),
+    /// The engine factory failed.
+    #[error("cannot create the monitor engine: {0}")]
+    Engine(String),
+    /// DDS environment or participant.
+    #[error(transparent)]
+    Context(#[from] ContextError),
+    /// Creating a node, topic, reader or writer failed.
+    #[error("cannot create {what}: {reason}")]
+    Dds {
+        /// What was being created.
+        what: String,
+        /// ros2-client's message.
+        reason: String,
+    },
+    /// The engine thread could not be started.
+    #[error("cannot start the engine thread: {0}")]
+    Thread(#[from] std::io::Error),
+}
+
+fn dds_err(what: impl Into<String>) -> impl FnOnce(String) -> NodeError {
+    let what = what.into();
+    move |reason| NodeError::Dds { what, reason }
+}
+
+/// Runs the node until SIGINT or SIGTERM, with the DDS settings of the
+/// environment. `argv` is what follows the `node` subcommand. Builds its
+/// own tokio runtime; returns `Ok(())` on a signal.
+pub fn run_node(
+    argv: &[String],
+    make_port: impl FnOnce(&MonitorParams) -> anyhow::Result<Box<dyn MonitorPort>>,
+) -> anyhow::Result<()> {
+    init_tracing(argv);
+    let env = DdsEnv::from_env()?;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    let result = runtime.block_on(async {
+        let shutdown = shutdown_signal()?;
+        run_node_until(argv, env, make_port, shutdown).await?;
+        anyhow::Ok(())
+    });
+    runtime.shutdown_timeout(Duration::from_millis(300));
+    result
+}
+
+/// A tracing subscriber at `--log-level` (else `RUST_LOG`, else info), unless
+/// the program already installed one.
+fn init_tracing(argv: &[String]) {
+    use tracing_subscriber::EnvFilter;
+    let level = RosArgs::parse(argv).ok().and_then(|a| a.log_level);
+    let filter = match level {
+        Some(l) => EnvFilter::new(l.as_filter()),
+        None => EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")),
+    };
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+/// Resolves on SIGINT or SIGTERM.
+fn shutdown_signal() -> std::io::Result<impl Future<Output = ()>> {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{signal, SignalKind};
+        let mut term = signal(SignalKind::terminate())?;
+        let mut int = signal(SignalKind::interrupt())?;
+        Ok(async move {
+            tokio::select! {
+                _ = term.recv() => tracing::info!("SIGTERM: shutting down"),
+                _ = int.recv() => tracing::info!("SIGINT: shutting down"),
+            }
+        })
+    }
+    #[cfg(not(unix))]
+    {
+        Ok(async {
+            let _ = tokio::signal::ctrl_c().await;
+        })
+    }
+}
+
+/// One input message, decoded.
+enum InputMsg {
+    SpeedFloat64(Float64),
+    SpeedJoints(JointState),
+    LoadFloat64(Float64),
+    LoadWrench(WrenchStamped),
+    LoadJoints(JointState),
+}
+
+type InputStream = Pin<Box<dyn Stream<Item = Result<InputMsg, String>> + Send>>;
+
+/// A stream that owns its subscription.
+fn input_stream<M>(sub: Subscription<M>, wrap: fn(M) -> InputMsg) -> InputStream
+where
+    M: RosMessage,
+{
+    Box::pin(futures::stream::unfold(sub, move |sub| async move {
+        let item = sub
+            .async_take()
+            .await
+            .map(|(m, _info)| wrap(m))
+            .map_err(|e| e.to_string());
+        Some((item, sub))
+    }))
+}
+
+fn topic_name(resolved: &str) -> Result<Name, NodeError> {
+    Name::parse(resolved).map_err(|e| NodeError::Dds {
+        what: format!("topic name '{resolved}'"),
+        reason: format!("{e:?}"),
+    })
+}
+
+fn subscribe<M: RosMessage>(
+    node: &mut ros2_client::Node,
+    name: &str,
+    qos: &ros2_client::QosProfile,
+    wrap: fn(M) -> InputMsg,
+) -> Result<InputStream, NodeError> {
+    let topic = node
+        .create_topic(
+            &topic_name(name)?,
+            MessageTypeName::new(M::PACKAGE, M::NAME),
+            qos,
+        )
+        .map_err(|e| NodeError::Dds {
+            what: format!("topic {name}"),
+            reason: e.to_string(),
+        })?;
+    let sub = node
+        .create_subscription::<M>(&topic, Some(qos.clone()))
+        .map_err(|e| NodeError::Dds {
+            what: format!("subscription to {name}"),
+            reason: e.to_string(),
+        })?;
+    Ok(input_stream(sub, wrap))
+}
+
+fn publisher<M: RosMessage>(
+    node: &mut ros2_client::Node,
+    name: &str,
+    qos: &ros2_client::QosProfile,
+) -> Result<Publisher<M>, NodeError> {
+    let topic = node
+        .create_topic(
+            &topic_name(name)?,
+            MessageTypeName::new(M::PACKAGE, M::NAME),
+            qos,
+        )
+        .map_err(|e| dds_err(format!("topic {name}"))(e.to_string()))?;
+    node.create_publisher::<M>(&topic, Some(qos.clone()))
+        .map_err(|e| dds_err(format!("publisher of {name}"))(e.to_string()))
+}
+
+/// Counters the node keeps itself.
+#[derive(Debug, Default)]
+struct Counters {
+    speed_samples: u64,
+    load_samples: u64,
+    speed_decode_failures: u64,
+    load_decode_failures: u64,
+    speed_missing_joint: u64,
+    load_missing_joint: u64,
+    published_modal_state: u64,
+    published_margins: u64,
+    published_alerts: u64,
+    publish_failures: u64,
+}
+
+struct Outputs {
+    modal: Publisher<ModalState>,
+    margins: Publisher<CriticalSpeedMargins>,
+    alerts: Publisher<CriticalSpeedAlerts>,
+    diagnostics: Publisher<DiagnosticArray>,
+}
+
+/// Everything the loop keeps between events.
+struct State {
+    params: MonitorParams,
+    node_fqn: String,
+    counters: Counters,
+    last_speed: Option<Instant>,
+    last_load: Option<Instant>,
+    latest_modal: Option<ModalState>,
+    latest_margins: Option<CriticalSpeedMargins>,
+    latest_alerts: Option<CriticalSpeedAlerts>,
+    port_diagnostics: Vec<(String, String)>,
+    engine_failure: Option<String>,
+    published_levels: Vec<(String, u8)>,
+    log: NodeLog,
+}
+
+impl State {
+    fn health(&self, worker: &Worker) -> NodeHealth {
+        let c = &self.counters;
+        let s = worker.stats();
+        let mut values: Vec<(String, String)> = [
+            ("speed_samples", c.speed_samples),
+            ("load_samples", c.load_samples),
+            ("speed_decode_failures", c.speed_decode_failures),
+            ("load_decode_failures", c.load_decode_failures),
+            ("speed_missing_joint", c.speed_missing_joint),
+            ("load_missing_joint", c.load_missing_joint),
+            (
+                "coalesced_speed_samples",
+                s.coalesced_speed.load(Ordering::Relaxed),
+            ),
+            (
+                "coalesced_load_samples",
+                s.coalesced_load.load(Ordering::Relaxed),
+            ),
+            ("port_calls", s.port_calls.load(Ordering::Relaxed)),
+            ("published_modal_state", c.published_modal_state),
+            ("published_margins", c.published_margins),
+            ("published_alerts", c.published_alerts),
+            ("publish_failures", c.publish_failures),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+        let ms = |us: u64| format!("{:.3}", us as f64 / 1000.0);
+        values.push((
+            "port_call_last_ms".into(),
+            ms(s.port_call_last_us.load(Ordering::Relaxed)),
+        ));
+        values.push((
+            "port_call_max_ms".into(),
+            ms(s.port_call_max_us.load(Ordering::Relaxed)),
+        ));
+        values.extend(self.port_diagnostics.iter().cloned());
+        NodeHealth {
+            engine_failure: self.engine_failure.clone(),
+            speed_age_s: self.last_speed.map(|t| t.elapsed().as_secs_f64()),
+            load_age_s: self.last_load.map(|t| t.elapsed().as_secs_f64()),
+            stale_timeout_s: self.params.stale_timeout_s,
+            values,
+        }
+    }
+
+    fn diagnostics(&self, worker: &Worker, now_ns: i64) -> DiagnosticArray {
+        let health = self.health(worker);
+        build_diagnostics(
+            &DiagnosticsInput {
+                node_fqn: &self.node_fqn,
+                hardware_id: &self.params.hardware_id,
+                margins: self.latest_margins.as_ref(),
+                alerts: self.latest_alerts.as_ref(),
+                modal: self.latest_modal.as_ref(),
+                health: &health,
+            },
+            now_ns,
+        )
+    }
+
+    /// Publishes `/diagnostics` if `always` or when any level changed.
+    async fn publish_diagnostics(
+        &mut self,
+        out: &Outputs,
+        worker: &Worker,
+        now_ns: i64,
+        always: bool,
+    ) {
+        let array = self.diagnostics(worker, now_ns);
+        let lv = levels(&array);
+        if !always && lv == self.published_levels {
+            return;
+        }
+        self.published_levels = lv;
+        if let Err(e) = out.diagnostics.async_publish(array).await {
+            self.counters.publish_failures += 1;
+            self.log.warn(
+                "publish",
+                now_ns,
+                &format!("cannot publish /diagnostics: {e}"),
+            );
+        }
+    }
+
+    fn on_input(&mut self, msg: InputMsg, queue_now_ns: i64, worker: &Worker) {
+        let q = worker.queue();
+        let p = &self.params;
+        match msg {
+            InputMsg::SpeedFloat64(m) => {
+                let (t, v) = input::speed_from_float64(&m, p.speed_unit, queue_now_ns);
+                self.accept_speed(t, v, worker);
+            }
+            InputMsg::SpeedJoints(m) => {
+                match input::speed_from_joint_state(&m, &p.speed_joint, queue_now_ns) {
+                    Ok((t, v)) => self.accept_speed(t, v, worker),
+                    Err(e) => {
+                        self.counters.speed_missing_joint += 1;
+                        self.log
+                            .warn("speed_joint", queue_now_ns, &format!("shaft_speed: {e}"));
+                    }
+                }
+            }
+            InputMsg::LoadFloat64(m) => {
+                let (t, v) = input::load_from_float64(&m, queue_now_ns);
+                self.accept_load(t, v, q);
+            }
+            InputMsg::LoadWrench(m) => {
+                let (t, v) = input::load_from_wrench(&m, queue_now_ns);
+                self.accept_load(t, v, q);
+            }
+            InputMsg::LoadJoints(m) => {
+                match input::load_from_joint_state(&m, &p.load_joint, queue_now_ns) {
+                    Ok((t, v)) => self.accept_load(t, v, q),
+                    Err(e) => {
+                        self.counters.load_missing_joint += 1;
+                        self.log
+                            .warn("load_joint", queue_now_ns, &format!("mesh_load: {e}"));
+                    }
+                }
+            }
+        }
+    }
+
+    fn accept_speed(&mut self, stamp_ns: i64, speed_rpm: f64, worker: &Worker) {
+        self.counters.speed_samples += 1;
+        self.last_speed = Some(Instant::now());
+        worker.queue().push_speed(stamp_ns, speed_rpm);
+    }
+
+    fn accept_load(
+        &mut self,
+        stamp_ns: i64,
+        load_nm: f64,
+        queue: &std::sync::Arc<super::worker::CoalescingQueue>,
+    ) {
+        self.counters.load_samples += 1;
+        self.last_load = Some(Instant::now());
+        queue.push_load(stamp_ns, load_nm);
+    }
+
+    async fn on_output(&mut self, out: PortOutput, pubs: &Outputs, now_ns: i64) {
+        if let Some(m) = out.modal_state {
+            match pubs.modal.async_publish(m.clone()).await {
+                Ok(()) => self.counters.published_modal_state += 1,
+                Err(e) => self.publish_failed("modal_state", now_ns, &e.to_string()),
+            }
+            self.latest_modal = Some(m);
+        }
+        if let Some(m) = out.margins {
+            match pubs.margins.async_publish(m.clone()).await {
+                Ok(()) => self.counters.published_margins += 1,
+                Err(e) => self.publish_failed("critical_speed_margins", now_ns, &e.to_string()),
+            }
+            self.latest_margins = Some(m);
+        }
+        if let Some(a) = out.alerts {
+            match pubs.alerts.async_publish(a.clone()).await {
+                Ok(()) => self.counters.published_alerts += 1,
+                Err(e) => self.publish_failed("critical_speed_alerts", now_ns, &e.to_string()),
+            }
+            self.latest_alerts = Some(a);
+        }
+    }
+
+    fn publish_failed(&mut self, topic: &str, now_ns: i64, why: &str) {
+        self.counters.publish_failures += 1;
+        self.log
+            .warn("publish", now_ns, &format!("cannot publish {topic}: {why}"));
+    }
+}
+
+/// Runs the node until `shutdown` resolves. `env` gives the domain and the
+/// loopback restriction (tests pass their own, so parallel tests in one
+/// process do not share environment variables).
+pub async fn run_node_until(
+    argv: &[String],
+    env: DdsEnv,
+    make_port: impl FnOnce(&MonitorParams) -> anyhow::Result<Box<dyn MonitorPort>>,
+    shutdown: impl Future<Output = ()>,
+) -> Result<(), NodeError> {
+    let args = RosArgs::parse(argv)?;
+    if !args.app_args.is_empty() {
+        return Err(NodeError::UnexpectedArgs(args.app_args.clone()));
+    }
+    let (name, namespace) = args.node_identity(DEFAULT_NODE_NAME);
+    let node_name = NodeName::new(&namespace, &name).map_err(|e| NodeError::NodeName {
+        name: name.clone(),
+        namespace: namespace.clone(),
+        reason: format!("{e:?}"),
+    })?;
+    let node_fqn = node_name.fully_qualified_name();
+    let params = MonitorParams::load(&node_fqn, &args.params_files, &args.params)?;
+    let port = make_port(&params).map_err(|e| NodeError::Engine(format!("{e:#}")))?;
+
+    let context = create_context(env)?;
+    let rosout = args.rosout_logs.unwrap_or(true);
+    let declared = params.declared_parameters();
+    let initial: HashMap<String, ros2_client::ParameterValue> = declared
+        .iter()
+        .map(|p| (p.name.clone(), p.value.clone()))
+        .collect();
+    let mut options = NodeOptions::new().enable_rosout(rosout);
+    for p in declared {
+        options = options.declare_parameter(&p.name, p.value);
+    }
+    options = options.parameter_validator(Box::new(move |name, value| match initial.get(name) {
+        Some(v) if v == value => Ok(()),
+        Some(_) => Err(format!(
+            "parameter '{name}' is read-only at run time; restart the node with -p {name}:=<value>"
+        )),
+        None => Err(format!("'{name}' is not a parameter of this node")),
+    }));
+    let mut node = context
+        .new_node(node_name, options)
+        .map_err(|e| dds_err("the node")(format!("{e:?}")))?;
+    let spinner = node
+        .spinner()
+        .map_err(|e| dds_err("the spinner")(e.to_string()))?;
+    let spinner_task = tokio::spawn(spinner.spin());
+
+    let resolve = |t: &str| args.resolve_topic(t, &name, &namespace);
+    let speed_topic = resolve(topics::SHAFT_SPEED);
+    let load_topic = resolve(topics::MESH_LOAD);
+    let input_qos = qos::input(params.input_qos);
+    let mut speed_stream = match params.speed_topic_type {
+        SpeedTopicType::Float64 => {
+            subscribe::<Float64>(&mut node, &speed_topic, &input_qos, InputMsg::SpeedFloat64)?
+        }
+        SpeedTopicType::JointState => {
+            subscribe::<JointState>(&mut node, &speed_topic, &input_qos, InputMsg::SpeedJoints)?
+        }
+    };
+    let mut load_stream = match params.load_topic_type {
+        LoadTopicType::Float64 => {
+            subscribe::<Float64>(&mut node, &load_topic, &input_qos, InputMsg::LoadFloat64)?
+        }
+        LoadTopicType::WrenchStamped => {
+            subscribe::<WrenchStamped>(&mut node, &load_topic, &input_qos, InputMsg::LoadWrench)?
+        }
+        LoadTopicType::JointState => {
+            subscribe::<JointState>(&mut node, &load_topic, &input_qos, InputMsg::LoadJoints)?
+        }
+    };
+    let outputs = Outputs {
+        modal: publisher(&mut node, &resolve(topics::MODAL_STATE), &qos::outputs())?,
+        margins: publisher(&mut node, &resolve(topics::MARGINS), &qos::outputs())?,
+        alerts: publisher(&mut node, &resolve(topics::ALERTS), &qos::alerts())?,
+        diagnostics: publisher(
+            &mut node,
+            &resolve(topics::DIAGNOSTICS),
+            &qos::diagnostics(),
+        )?,
+    };
+
+    let (events_tx, mut events) = tokio::sync::mpsc::unbounded_channel();
+    let worker = Worker::spawn(port, events_tx)?;
+
+    let mut state = State {
+        params: params.clone(),
+        node_fqn: node_fqn.clone(),
+        counters: Counters::default(),
+        last_speed: None,
+        last_load: None,
+        latest_modal: None,
+        latest_margins: None,
+        latest_alerts: None,
+        port_diagnostics: Vec::new(),
+        engine_failure: None,
+        published_levels: Vec::new(),
+        log: NodeLog::new(node.logging_handle(), rosout),
+    };
+    state.log.info(&format!(
+        "{node_fqn} on domain {} ({}): {} [{}] and {} [{}] in",
+        env.domain_id,
+        if env.localhost_only {
+            "localhost only"
+        } else {
+            "all interfaces"
+        },
+        speed_topic,
+        params.speed_topic_type.as_str(),
+        load_topic,
+        params.load_topic_type.as_str()
+    ));
+
+    let mut tick = tokio::time::interval(Duration::from_millis(100));
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut diag_timer =
+        tokio::time::interval(Duration::from_secs_f64(params.diagnostics_period_s));
+    diag_timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let mut shutdown = std::pin::pin!(shutdown);
+
+    loop {
+        tokio::select! {
+            _ = &mut shutdown => break,
+            Some(item) = speed_stream.next() => {
+                let now_ns = node.time_now().to_nanos();
+                match item {
+                    Ok(msg) => state.on_input(msg, now_ns, &worker),
+                    Err(e) => {
+                        state.counters.speed_decode_failures += 1;
+                        state.log.warn("speed_decode", now_ns, &format!("{speed_topic}: cannot decode a sample: {e}"));
+                    }
+                }
+            }
+            Some(item) = load_stream.next() => {
+                let now_ns = node.time_now().to_nanos();
+                match item {
+                    Ok(msg) => state.on_input(msg, now_ns, &worker),
+                    Err(e) => {
+                        state.counters.load_decode_failures += 1;
+                        state.log.warn("load_decode", now_ns, &format!("{load_topic}: cannot decode a sample: {e}"));
+                    }
+                }
+            }
+            Some(event) = events.recv() => {
+                let now_ns = node.time_now().to_nanos();
+                match event {
+                    WorkerEvent::Output(out) => {
+                        state.on_output(out, &outputs, now_ns).await;
+                        state.publish_diagnostics(&outputs, &worker, now_ns, false).await;
+                    }
+                    WorkerEvent::Diagnostics(d) => state.port_diagnostics = d,
+                    WorkerEvent::Failed(why) => {
+                        state.log.error("engine", now_ns, &format!("monitor engine failed and was stopped: {why}"));
+                        state.engine_failure = Some(why);
+                        state.publish_diagnostics(&outputs, &worker, now_ns, false).await;
+                    }
+                }
+            }
+            _ = tick.tick() => {
+                let now_ns = node.time_now().to_nanos();
+                worker.queue().push_tick(now_ns);
+                // Node-status level changes (e.g. input going stale).
+                state.publish_diagnostics(&outputs, &worker, now_ns, false).await;
+            }
+            _ = diag_timer.tick() => {
+                let now_ns = node.time_now().to_nanos();
+                state.publish_diagnostics(&outputs, &worker, now_ns, true).await;
+            }
+        }
+    }
+
+    state.log.info(&format!("{node_fqn}: shutting down"));
+    drop(speed_stream);
+    drop(load_stream);
+    if !worker.stop(Duration::from_millis(400)) {
+        tracing::warn!("engine thread still busy at shutdown; leaving it to finish");
+    }
+    drop(outputs);
+    drop(state);
+    drop(node);
+    let _ = tokio::time::timeout(Duration::from_millis(300), spinner_task).await;
+    drop(context);
+    Ok(())
+}

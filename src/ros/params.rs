@@ -1,0 +1,985 @@
+//! The node's parameters: names, defaults, meaning, loading and validation.
+//!
+//! Owns: [`MonitorParams`] (one field per ROS parameter, same name), reading
+//! ROS 2 parameter YAML files (`<node pattern>: {ros__parameters: {...}}`,
+//! patterns `/ns/node`, `node`, `/**`, `/**/node`, `*` for one name token,
+//! namespaces also as nested mappings, nested parameter mappings flattened
+//! with `.`), applying `-p` overrides after the files, validating, and
+//! producing the list of parameters the node declares.
+//!
+//! Precedence: files in command-line order, within a file blocks in document
+//! order, then `-p` overrides in order; a later value wins. A bare node name
+//! as a block key (`geared_rotor_monitor:`) matches that node in any
+//! namespace (more lenient than `rcl`, which reads it as `/geared_rotor_monitor`).
+//!
+//! All parameters are read-only at run time in this version: the node
+//! declares them so `ros2 param list/get/describe` work, and rejects `set`.
+//!
+//! Must not: talk to DDS (besides building `ros2_client::Parameter` values).
+
+use std::path::{Path, PathBuf};
+
+use thiserror::Error;
+
+use super::args::{param_value_from_yaml, ParamValue};
+
+/// Message type of the speed input.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SpeedTopicType {
+    /// `std_msgs/msg/Float64`, unit from `speed_unit`.
+    Float64,
+    /// `sensor_msgs/msg/JointState`, velocity of `speed_joint` in rad/s.
+    JointState,
+}
+
+impl SpeedTopicType {
+    /// The ROS type string.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SpeedTopicType::Float64 => "std_msgs/msg/Float64",
+            SpeedTopicType::JointState => "sensor_msgs/msg/JointState",
+        }
+    }
+}
+
+/// Message type of the load (input torque) input.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LoadTopicType {
+    /// `std_msgs/msg/Float64`, N·m.
+    Float64,
+    /// `geometry_msgs/msg/WrenchStamped`, `wrench.torque.z` in N·m.
+    WrenchStamped,
+    /// `sensor_msgs/msg/JointState`, effort of `load_joint` in N·m.
+    JointState,
+}
+
+impl LoadTopicType {
+    /// The ROS type string.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LoadTopicType::Float64 => "std_msgs/msg/Float64",
+            LoadTopicType::WrenchStamped => "geometry_msgs/msg/WrenchStamped",
+            LoadTopicType::JointState => "sensor_msgs/msg/JointState",
+        }
+    }
+}
+
+/// Unit of a `Float64` speed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SpeedUnit {
+    /// Revolutions per minute.
+    Rpm,
+    /// Radians per second.
+    RadPerS,
+    /// Revolutions per second.
+    Hz,
+}
+
+impl SpeedUnit {
+    /// The parameter spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SpeedUnit::Rpm => "rpm",
+            SpeedUnit::RadPerS => "rad_per_s",
+            SpeedUnit::Hz => "hz",
+        }
+    }
+
+    /// Converts a speed in this unit to rpm.
+    pub fn to_rpm(self, value: f64) -> f64 {
+        match self {
+            SpeedUnit::Rpm => value,
+            SpeedUnit::RadPerS => value * 60.0 / std::f64::consts::TAU,
+            SpeedUnit::Hz => value * 60.0,
+        }
+    }
+}
+
+/// QoS of the two input subscriptions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InputQos {
+    /// Best effort, volatile, keep last 5 (`rclcpp::SensorDataQoS`): matches
+    /// both best-effort and reliable publishers.
+    SensorData,
+    /// Reliable, volatile, keep last 10: matches reliable publishers only.
+    Reliable,
+}
+
+impl InputQos {
+    /// The parameter spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            InputQos::SensorData => "sensor_data",
+            InputQos::Reliable => "reliable",
+        }
+    }
+}
+
+/// Parameters of the monitor node. Field names are the ROS parameter names.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MonitorParams {
+    /// Machine model YAML. Relative paths in a params file are resolved
+    /// against that file's directory; from `-p`, against the working
+    /// directory. `None` (the empty string) = not given; the engine decides
+    /// whether it needs one.
+    pub model_file: Option<PathBuf>,
+    /// Message type on `shaft_speed`. Default `std_msgs/msg/Float64`.
+    pub speed_topic_type: SpeedTopicType,
+    /// Unit of a Float64 speed: `rpm` (default), `rad_per_s`, `hz`.
+    /// JointState velocity is always rad/s.
+    pub speed_unit: SpeedUnit,
+    /// Joint whose velocity is the reference-shaft speed in a JointState.
+    /// Default `input_shaft`.
+    pub speed_joint: String,
+    /// Message type on `mesh_load`. Default `std_msgs/msg/Float64`.
+    pub load_topic_type: LoadTopicType,
+    /// Joint whose effort is the load in a JointState. Default `input_shaft`.
+    pub load_joint: String,
+    /// QoS of the inputs: `sensor_data` (default) or `reliable`.
+    pub input_qos: InputQos,
+    /// Speed change that triggers a new modal solve, rpm. Default 5.
+    pub speed_deadband_rpm: f64,
+    /// Load change that triggers a new modal solve, N·m. Default 20.
+    pub load_deadband_nm: f64,
+    /// Upper limit on solves per second, Hz. Default 20.
+    pub max_recompute_rate_hz: f64,
+    /// Without input for this long the outputs go STALE, s. Default 2.
+    pub stale_timeout_s: f64,
+    /// Period of `/diagnostics` when nothing changes, s. Default 1.
+    pub diagnostics_period_s: f64,
+    /// WARN when the speed margin is below this × the API 684 required
+    /// margin. Default 1.5.
+    pub warn_margin_factor: f64,
+    /// ERROR when the speed margin is below this × the required margin.
+    /// Default 1.0.
+    pub error_margin_factor: f64,
+    /// Hysteresis of level changes, margin percentage points. Default 1.
+    pub hysteresis_percent: f64,
+    /// A new level must hold this long before it is reported, s. Default 0.5.
+    pub min_dwell_s: f64,
+    /// Excitation orders to watch, by name; empty (default) = all of the model's.
+    pub orders: Vec<String>,
+    /// Number of modes to report. Default 30.
+    pub modes: u32,
+    /// Speeds above this are absurd input and rejected by the engine, rpm.
+    /// Default 100000.
+    pub max_speed_rpm: f64,
+    /// Loads above this (in magnitude) are rejected, N·m. Default 1e6.
+    pub max_load_nm: f64,
+    /// `hardware_id` of the `/diagnostics` statuses. Default `geared_rotor`.
+    pub hardware_id: String,
+    /// Standard ROS parameter: take time from `/clock`. Default false.
+    pub use_sim_time: bool,
+}
+
+impl Default for MonitorParams {
+    fn default() -> Self {
+        MonitorParams {
+            model_file: None,
+            speed_topic_type: SpeedTopicType::Float64,
+            speed_unit: SpeedUnit::Rpm,
+            speed_joint: "input_shaft".to_string(),
+            load_topic_type: LoadTopicType::Float64,
+            load_joint: "input_shaft".to_string(),
+            input_qos: InputQos::SensorData,
+            speed_deadband_rpm: 5.0,
+            load_deadband_nm: 20.0,
+            max_recompute_rate_hz: 20.0,
+            stale_timeout_s: 2.0,
+            diagnostics_period_s: 1.0,
+            warn_margin_factor: 1.5,
+            error_margin_factor: 1.0,
+            hysteresis_percent: 1.0,
+            min_dwell_s: 0.5,
+            orders: Vec::new(),
+            modes: 30,
+            max_speed_rpm: 100_000.0,
+            max_load_nm: 1e6,
+            hardware_id: "geared_rotor".to_string(),
+            use_sim_time: false,
+        }
+    }
+}
+
+/// Every parameter name with a one-line description, in declaration order.
+pub const PARAMETERS: &[(&str, &str)] = &[
+    (
+        "model_file",
+        "machine model YAML (relative to the params file)",
+    ),
+    (
+        "speed_topic_type",
+        "std_msgs/msg/Float64 | sensor_msgs/msg/JointState",
+    ),
+    ("speed_unit", "rpm | rad_per_s | hz (Float64 speed only)"),
+    (
+        "speed_joint",
+        "JointState joint whose velocity (rad/s) is the input-shaft speed",
+    ),
+    (
+        "load_topic_type",
+        "std_msgs/msg/Float64 | geometry_msgs/msg/WrenchStamped | sensor_msgs/msg/JointState",
+    ),
+    (
+        "load_joint",
+        "JointState joint whose effort (N·m) is the load",
+    ),
+    ("input_qos", "sensor_data | reliable"),
+    (
+        "speed_deadband_rpm",
+        "speed change that triggers a new solve, rpm",
+    ),
+    (
+        "load_deadband_nm",
+        "load change that triggers a new solve, N·m",
+    ),
+    ("max_recompute_rate_hz", "upper limit on solves per second"),
+    ("stale_timeout_s", "no input for this long → STALE, s"),
+    ("diagnostics_period_s", "period of /diagnostics, s"),
+    (
+        "warn_margin_factor",
+        "WARN below this × the API 684 required margin",
+    ),
+    (
+        "error_margin_factor",
+        "ERROR below this × the required margin",
+    ),
+    (
+        "hysteresis_percent",
+        "hysteresis of level changes, margin percentage points",
+    ),
+    ("min_dwell_s", "a new level must hold this long, s"),
+    ("orders", "orders to watch by name; empty = all"),
+    ("modes", "number of modes to report"),
+    ("max_speed_rpm", "absurd-speed limit, rpm"),
+    ("max_load_nm", "absurd-load limit, N·m"),
+    ("hardware_id", "hardware_id of the /diagnostics statuses"),
+    ("use_sim_time", "take time from /clock"),
+];
+
+/// Where a parameter value came from, for error messages.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Origin {
+    /// A params file.
+    File(PathBuf),
+    /// A `-p` override.
+    CommandLine,
+    /// The final values, checked together after files and overrides.
+    Merged,
+}
+
+impl std::fmt::Display for Origin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Origin::File(p) => write!(f, "{}", p.display()),
+            Origin::CommandLine => write!(f, "command line (-p)"),
+            Origin::Merged => write!(f, "parameters (files and -p merged)"),
+        }
+    }
+}
+
+/// What is wrong with the parameters.
+#[derive(Debug, Error)]
+pub enum ParamsError {
+    /// The file cannot be read.
+    #[error("cannot read params file {}: {source}", file.display())]
+    Read {
+        /// The file.
+        file: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The file is not YAML.
+    #[error("params file {} is not valid YAML: {reason}", file.display())]
+    Yaml {
+        /// The file.
+        file: PathBuf,
+        /// Parser message.
+        reason: String,
+    },
+    /// The file's layout is not `node: {ros__parameters: {...}}`.
+    #[error("params file {}: at '{key}': {reason}", file.display())]
+    Layout {
+        /// The file.
+        file: PathBuf,
+        /// Path of the offending key.
+        key: String,
+        /// Why.
+        reason: String,
+    },
+    /// A value has the wrong type or is out of range.
+    #[error("{origin}: parameter '{key}': {reason}")]
+    Value {
+        /// File or command line.
+        origin: Origin,
+        /// Parameter name.
+        key: String,
+        /// Why.
+        reason: String,
+    },
+    /// The node has no such parameter.
+    #[error("{origin}: unknown parameter '{key}' (known: {known})")]
+    Unknown {
+        /// File or command line.
+        origin: Origin,
+        /// Parameter name.
+        key: String,
+        /// The known names.
+        known: String,
+    },
+}
+
+/// Flattened `(name, value)` pairs of one params file that apply to `node_fqn`.
+pub fn read_params_file(
+    file: &Path,
+    node_fqn: &str,
+) -> Result<Vec<(String, ParamValue)>, ParamsError> {
+    let text = std::fs::read_to_string(file).map_err(|source| ParamsError::Read {
+        file: file.to_path_buf(),
+        source,
+    })?;
+    parse_params_text(file, &text, node_fqn)
+}
+
+/// As [`read_params_file`], from the file's text (`file` names it in errors).
+pub fn parse_params_text(
+    file: &Path,
+    text: &str,
+    node_fqn: &str,
+) -> Result<Vec<(String, ParamValue)>, ParamsError> {
+    let doc: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| ParamsError::Yaml {
+        file: file.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    let mut out = Vec::new();
+    match &doc {
+        serde_yaml::Value::Null => {}
+        serde_yaml::Value::Mapping(map) => walk_nodes(file, map, "", node_fqn, &mut out)?,
+        _ => {
+            return Err(ParamsError::Layout {
+                file: file.to_path_buf(),
+                key: String::new(),
+                reason: "the top level must be a mapping of node names".into(),
+            })
+        }
+    }
+    Ok(out)
+}
+
+fn key_text(file: &Path, key: &serde_yaml::Value, at: &str) -> Result<String, ParamsError> {
+    match key {
+        serde_yaml::Value::String(s) => Ok(s.clone()),
+        serde_yaml::Value::Number(n) => Ok(n.to_string()),
+        serde_yaml::Value::Bool(b) => Ok(b.to_string()),
+        _ => Err(ParamsError::Layout {
+            file: file.to_path_buf(),
+            key: at.to_string(),
+            reason: "keys must be strings".into(),
+        }),
+    }
+}
+
+/// Walks node-name levels until `ros__parameters`.
+fn walk_nodes(
+    file: &Path,
+    map: &serde_yaml::Mapping,
+    pattern: &str,
+    node_fqn: &str,
+    out: &mut Vec<(String, ParamValue)>,
+) -> Result<(), ParamsError> {
+    for (key, value) in map {
+        let key = key_text(file, key, pattern)?;
+        if key == "ros__parameters" {
+            if pattern.is_empty() {
+                return Err(ParamsError::Layout {
+                    file: file.to_path_buf(),
+                    key,
+                    reason: "ros__parameters must be under a node name".into(),
+                });
+            }
+            if node_pattern_matches(pattern, node_fqn) {
+                match value {
+                    serde_yaml::Value::Mapping(params) => {
+                        flatten_params(file, params, "", out)?;
+                    }
+                    serde_yaml::Value::Null => {}
+                    _ => {
+                        return Err(ParamsError::Layout {
+                            file: file.to_path_buf(),
+                            key: format!("{pattern}.ros__parameters"),
+                            reason: "must be a mapping of parameter names".into(),
+                        })
+                    }
+                }
+            }
+            continue;
+        }
+        let sub = if pattern.is_empty() {
+            key.clone()
+        } else {
+            format!(
+                "{}/{}",
+                pattern.trim_end_matches('/'),
+                key.trim_start_matches('/')
+            )
+        };
+        match value {
+            serde_yaml::Value::Mapping(m) => walk_nodes(file, m, &sub, node_fqn, out)?,
+            _ => {
+                return Err(ParamsError::Layout {
+                    file: file.to_path_buf(),
+                    key: sub,
+                    reason: "expected a mapping with ros__parameters under a node name".into(),
+                })
+            }
+        }
+    }
+    Ok(())
+}
+
+fn flatten_params(
+    file: &Path,
+    map: &serde_yaml::Mapping,
+    prefix: &str,
+    out: &mut Vec<(String, ParamValue)>,
+) -> Result<(), ParamsError> {
+    for (key, value) in map {
+        let key = key_text(file, key, prefix)?;
+        let name = if prefix.is_empty() {
+            key
+        } else {
+            format!("{prefix}.{key}")
+        };
+        match value {
+            serde_yaml::Value::Mapping(m) => flatten_params(file, m, &name, out)?,
+            v => {
+                let pv = param_value_from_yaml(v).map_err(|e| ParamsError::Value {
+                    origin: Origin::File(file.to_path_buf()),
+                    key: name.clone(),
+                    reason: e.to_string(),
+                })?;
+                out.push((name, pv));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Does a params-file node pattern select the node `node_fqn` (`/ns/name`)?
+/// A bare name (no `/`) matches the node's base name in any namespace; else
+/// the pattern is read as absolute, `*` matching one name token and `**`
+/// any number of them (including none).
+pub fn node_pattern_matches(pattern: &str, node_fqn: &str) -> bool {
+    let fqn: Vec<&str> = node_fqn.split('/').filter(|s| !s.is_empty()).collect();
+    if !pattern.contains('/') {
+        return match pattern {
+            "*" | "**" => true,
+            p => fqn.last() == Some(&p),
+        };
+    }
+    let pat: Vec<&str> = pattern.split('/').filter(|s| !s.is_empty()).collect();
+    glob_tokens(&pat, &fqn)
+}
+
+fn glob_tokens(pat: &[&str], name: &[&str]) -> bool {
+    match pat.split_first() {
+        None => name.is_empty(),
+        Some((&"**", rest)) => (0..=name.len()).any(|skip| glob_tokens(rest, &name[skip..])),
+        Some((p, rest)) => match name.split_first() {
+            Some((n, name_rest)) => (*p == "*" || p == n) && glob_tokens(rest, name_rest),
+            None => false,
+        },
+    }
+}
+
+struct Setter<'a> {
+    origin: &'a Origin,
+    key: &'a str,
+    value: &'a ParamValue,
+}
+
+impl Setter<'_> {
+    fn err(&self, reason: impl Into<String>) -> ParamsError {
+        ParamsError::Value {
+            origin: self.origin.clone(),
+            key: self.key.to_string(),
+            reason: reason.into(),
+        }
+    }
+
+    fn wrong_type(&self, want: &str) -> ParamsError {
+        self.err(format!(
+            "expected {want}, got {} {:?}",
+            self.value.type_name(),
+            self.value
+        ))
+    }
+
+    fn f64(&self) -> Result<f64, ParamsError> {
+        match self.value {
+            ParamValue::Double(v) => Ok(*v),
+            // Integers are accepted where a double is wanted (`rcl` would not).
+            ParamValue::Integer(v) => Ok(*v as f64),
+            _ => Err(self.wrong_type("a number")),
+        }
+    }
+
+    fn string(&self) -> Result<String, ParamsError> {
+        match self.value {
+            ParamValue::String(s) => Ok(s.clone()),
+            _ => Err(self.wrong_type("a string")),
+        }
+    }
+
+    fn bool(&self) -> Result<bool, ParamsError> {
+        match self.value {
+            ParamValue::Bool(b) => Ok(*b),
+            _ => Err(self.wrong_type("true or false")),
+        }
+    }
+
+    fn u32(&self) -> Result<u32, ParamsError> {
+        match self.value {
+            ParamValue::Integer(v) => {
+                u32::try_from(*v).map_err(|_| self.err(format!("{v} is not in 0..=4294967295")))
+            }
+            _ => Err(self.wrong_type("an integer")),
+        }
+    }
+
+    fn strings(&self) -> Result<Vec<String>, ParamsError> {
+        match self.value {
+            ParamValue::StringArray(v) => Ok(v.clone()),
+            _ => Err(self.wrong_type("a list of strings")),
+        }
+    }
+
+    fn choice<T: Copy>(&self, options: &[(&str, T)]) -> Result<T, ParamsError> {
+        let text = self.string()?;
+        options
+            .iter()
+            .find(|(name, _)| *name == text)
+            .map(|(_, v)| *v)
+            .ok_or_else(|| {
+                let names: Vec<&str> = options.iter().map(|(n, _)| *n).collect();
+                self.err(format!("'{text}' is not one of {}", names.join(", ")))
+            })
+    }
+}
+
+impl MonitorParams {
+    /// Defaults, then `files` in order, then `overrides` in order; validated.
+    /// `node_fqn` (`/ns/name`) selects the blocks of the files.
+    pub fn load(
+        node_fqn: &str,
+        files: &[PathBuf],
+        overrides: &[(String, ParamValue)],
+    ) -> Result<MonitorParams, ParamsError> {
+        let mut params = MonitorParams::default();
+        for file in files {
+            let origin = Origin::File(file.clone());
+            for (key, value) in read_params_file(file, node_fqn)? {
+                params.set(&origin, &key, &value)?;
+            }
+        }
+        for (key, value) in overrides {
+            params.set(&Origin::CommandLine, key, value)?;
+        }
+        params.validate()?;
+        Ok(params)
+    }
+
+    /// Sets one parameter from `origin`. Relative `model_file` values from a
+    /// file are resolved against the file's directory.
+    pub fn set(
+        &mut self,
+        origin: &Origin,
+        key: &str,
+        value: &ParamValue,
+    ) -> Result<(), ParamsError> {
+        let s = Setter { origin, key, value };
+        match key {
+            "model_file" => {
+                let text = s.string()?;
+                self.model_file = if text.is_empty() {
+                    None
+                } else {
+                    let path = PathBuf::from(&text);
+                    match origin {
+                        Origin::File(file) if path.is_relative() => {
+                            Some(file.parent().map(|dir| dir.join(&path)).unwrap_or(path))
+                        }
+                        _ => Some(path),
+                    }
+                };
+            }
+            "speed_topic_type" => {
+                self.speed_topic_type = s.choice(&[
+                    ("std_msgs/msg/Float64", SpeedTopicType::Float64),
+                    ("sensor_msgs/msg/JointState", SpeedTopicType::JointState),
+                ])?
+            }
+            "speed_unit" => {
+                self.speed_unit = s.choice(&[
+                    ("rpm", SpeedUnit::Rpm),
+                    ("rad_per_s", SpeedUnit::RadPerS),
+                    ("hz", SpeedUnit::Hz),
+                ])?
+            }
+            "speed_joint" => self.speed_joint = s.string()?,
+            "load_topic_type" => {
+                self.load_topic_type = s.choice(&[
+                    ("std_msgs/msg/Float64", LoadTopicType::Float64),
+                    (
+                        "geometry_msgs/msg/WrenchStamped",
+                        LoadTopicType::WrenchStamped,
+                    ),
+                    ("sensor_msgs/msg/JointState", LoadTopicType::JointState),
+                ])?
+            }
+            "load_joint" => self.load_joint = s.string()?,
+            "input_qos" => {
+                self.input_qos = s.choice(&[
+                    ("sensor_data", InputQos::SensorData),
+                    ("reliable", InputQos::Reliable),
+                ])?
+            }
+            "speed_deadband_rpm" => self.speed_deadband_rpm = s.f64()?,
+            "load_deadband_nm" => self.load_deadband_nm = s.f64()?,
+            "max_recompute_rate_hz" => self.max_recompute_rate_hz = s.f64()?,
+            "stale_timeout_s" => self.stale_timeout_s = s.f64()?,
+            "diagnostics_period_s" => self.diagnostics_period_s = s.f64()?,
+            "warn_margin_factor" => self.warn_margin_factor = s.f64()?,
+            "error_margin_factor" => self.error_margin_factor = s.f64()?,
+            "hysteresis_percent" => self.hysteresis_percent = s.f64()?,
+            "min_dwell_s" => self.min_dwell_s = s.f64()?,
+            "orders" => self.orders = s.strings()?,
+            "modes" => self.modes = s.u32()?,
+            "max_speed_rpm" => self.max_speed_rpm = s.f64()?,
+            "max_load_nm" => self.max_load_nm = s.f64()?,
+            "hardware_id" => self.hardware_id = s.string()?,
+            "use_sim_time" => self.use_sim_time = s.bool()?,
+            _ => {
+                let known: Vec<&str> = PARAMETERS.iter().map(|(n, _)| *n).collect();
+                return Err(ParamsError::Unknown {
+                    origin: origin.clone(),
+                    key: key.to_string(),
+                    known: known.join(", "),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks ranges and cross-field rules.
+    pub fn validate(&self) -> Result<(), ParamsError> {
+        let bad = |key: &str, reason: String| ParamsError::Value {
+            origin: Origin::Merged,
+            key: key.to_string(),
+            reason,
+        };
+        let finite_at_least = |key: &str, v: f64, min: f64| {
+            if v.is_finite() && v >= min {
+                Ok(())
+            } else {
+                Err(bad(key, format!("{v} must be a finite number ≥ {min}")))
+            }
+        };
+        let positive = |key: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(key, format!("{v} must be a finite number > 0")))
+            }
+        };
+        finite_at_least("speed_deadband_rpm", self.speed_deadband_rpm, 0.0)?;
+        finite_at_least("load_deadband_nm", self.load_deadband_nm, 0.0)?;
+        positive("max_recompute_rate_hz", self.max_recompute_rate_hz)?;
+        positive("stale_timeout_s", self.stale_timeout_s)?;
+        positive("diagnostics_period_s", self.diagnostics_period_s)?;
+        positive("warn_margin_factor", self.warn_margin_factor)?;
+        positive("error_margin_factor", self.error_margin_factor)?;
+        finite_at_least("hysteresis_percent", self.hysteresis_percent, 0.0)?;
+        finite_at_least("min_dwell_s", self.min_dwell_s, 0.0)?;
+        positive("max_speed_rpm", self.max_speed_rpm)?;
+        positive("max_load_nm", self.max_load_nm)?;
+        if self.warn_margin_factor < self.error_margin_factor {
+            return Err(bad(
+                "warn_margin_factor",
+                format!(
+                    "{} must be ≥ error_margin_factor ({})",
+                    self.warn_margin_factor, self.error_margin_factor
+                ),
+            ));
+        }
+        if self.modes == 0 {
+            return Err(bad("modes", "must be at least 1".into()));
+        }
+        for (key, joint) in [
+            ("speed_joint", &self.speed_joint),
+            ("load_joint", &self.load_joint),
+        ] {
+            if joint.is_empty() {
+                return Err(bad(key, "must not be empty".into()));
+            }
+        }
+        if let Some(dup) = self
+            .orders
+            .iter()
+            .enumerate()
+            .find(|(i, o)| self.orders[..*i].contains(o))
+        {
+            return Err(bad("orders", format!("'{}' is listed twice", dup.1)));
+        }
+        Ok(())
+    }
+
+    /// The parameters as the node declares them, in [`PARAMETERS`] order.
+    pub fn declared_parameters(&self) -> Vec<ros2_client::parameters::Parameter> {
+        use ros2_client::parameters::{Parameter, ParameterValue as V};
+        let model = self
+            .model_file
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_default();
+        let values = [
+            V::String(model),
+            V::String(self.speed_topic_type.as_str().into()),
+            V::String(self.speed_unit.as_str().into()),
+            V::String(self.speed_joint.clone()),
+            V::String(self.load_topic_type.as_str().into()),
+            V::String(self.load_joint.clone()),
+            V::String(self.input_qos.as_str().into()),
+            V::Double(self.speed_deadband_rpm),
+            V::Double(self.load_deadband_nm),
+            V::Double(self.max_recompute_rate_hz),
+            V::Double(self.stale_timeout_s),
+            V::Double(self.diagnostics_period_s),
+            V::Double(self.warn_margin_factor),
+            V::Double(self.error_margin_factor),
+            V::Double(self.hysteresis_percent),
+            V::Double(self.min_dwell_s),
+            V::StringArray(self.orders.clone()),
+            V::Integer(self.modes as i64),
+            V::Double(self.max_speed_rpm),
+            V::Double(self.max_load_nm),
+            V::String(self.hardware_id.clone()),
+            V::Boolean(self.use_sim_time),
+        ];
+        PARAMETERS
+            .iter()
+            .zip(values)
+            .map(|((name, _), value)| Parameter {
+                name: (*name).to_string(),
+                value,
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+        let path = dir.join(name);
+        let mut f = std::fs::File::create(&path).unwrap();
+        f.write_all(text.as_bytes()).unwrap();
+        path
+    }
+
+    #[test]
+    fn defaults_are_the_documented_ones_and_valid() {
+        let p = MonitorParams::default();
+        assert_eq!(p.speed_deadband_rpm, 5.0);
+        assert_eq!(p.load_deadband_nm, 20.0);
+        assert_eq!(p.max_recompute_rate_hz, 20.0);
+        assert_eq!(p.stale_timeout_s, 2.0);
+        assert_eq!(p.warn_margin_factor, 1.5);
+        assert_eq!(p.modes, 30);
+        assert_eq!(p.max_load_nm, 1e6);
+        assert_eq!(p.speed_joint, "input_shaft");
+        assert_eq!(p.hardware_id, "geared_rotor");
+        p.validate().unwrap();
+        let declared = p.declared_parameters();
+        assert_eq!(declared.len(), PARAMETERS.len());
+        assert_eq!(declared[7].name, "speed_deadband_rpm");
+        assert_eq!(
+            declared[7].value,
+            ros2_client::parameters::ParameterValue::Double(5.0)
+        );
+    }
+
+    #[test]
+    fn file_blocks_patterns_nesting_and_precedence() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = write(
+            dir.path(),
+            "a.yaml",
+            "/**:\n  ros__parameters:\n    modes: 12\n    model_file: models/rig.yaml\n    speed_unit: hz\n\
+             /rig1/geared_rotor_monitor:\n  ros__parameters:\n    stale_timeout_s: 3\n\
+             /other/geared_rotor_monitor:\n  ros__parameters:\n    modes: 99\n\
+             rig1:\n  geared_rotor_monitor:\n    ros__parameters:\n      hardware_id: nested\n",
+        );
+        let b = write(
+            dir.path(),
+            "b.yaml",
+            "/**/geared_rotor_monitor:\n  ros__parameters:\n    modes: 14\n    orders: [mesh A 1x]\n",
+        );
+        let p = MonitorParams::load(
+            "/rig1/geared_rotor_monitor",
+            &[a, b],
+            &[("speed_deadband_rpm".into(), ParamValue::Double(7.5))],
+        )
+        .unwrap();
+        assert_eq!(p.modes, 14, "later file wins");
+        assert_eq!(p.stale_timeout_s, 3.0, "integer accepted for a double");
+        assert_eq!(p.speed_unit, SpeedUnit::Hz);
+        assert_eq!(p.hardware_id, "nested");
+        assert_eq!(p.orders, vec!["mesh A 1x".to_string()]);
+        assert_eq!(p.speed_deadband_rpm, 7.5);
+        assert_eq!(p.model_file, Some(dir.path().join("models/rig.yaml")));
+    }
+
+    #[test]
+    fn overrides_win_over_files_and_model_file_from_cli_is_as_given() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = write(
+            dir.path(),
+            "a.yaml",
+            "geared_rotor_monitor:\n  ros__parameters:\n    modes: 5\n",
+        );
+        let p = MonitorParams::load(
+            "/x/geared_rotor_monitor",
+            &[a],
+            &[
+                ("modes".into(), ParamValue::Integer(6)),
+                ("model_file".into(), ParamValue::String("m.yaml".into())),
+            ],
+        )
+        .unwrap();
+        assert_eq!(p.modes, 6);
+        assert_eq!(p.model_file, Some(PathBuf::from("m.yaml")));
+    }
+
+    #[test]
+    fn nested_parameter_maps_are_flattened_with_dots() {
+        let out = parse_params_text(
+            Path::new("f.yaml"),
+            "/**:\n  ros__parameters:\n    a:\n      b: 1\n      c: [x, y]\n",
+            "/n",
+        )
+        .unwrap();
+        assert_eq!(
+            out,
+            vec![
+                ("a.b".to_string(), ParamValue::Integer(1)),
+                (
+                    "a.c".to_string(),
+                    ParamValue::StringArray(vec!["x".into(), "y".into()])
+                ),
+            ]
+        );
+    }
+
+    #[test]
+    fn patterns() {
+        assert!(node_pattern_matches("/**", "/a/b/n"));
+        assert!(node_pattern_matches("/**/n", "/n"));
+        assert!(node_pattern_matches("/**/n", "/a/b/n"));
+        assert!(!node_pattern_matches("/**/n", "/a/b/m"));
+        assert!(node_pattern_matches("/a/*", "/a/n"));
+        assert!(!node_pattern_matches("/a/*", "/a/b/n"));
+        assert!(node_pattern_matches("n", "/a/n"));
+        assert!(node_pattern_matches("a/n", "/a/n"));
+        assert!(!node_pattern_matches("/b/n", "/a/n"));
+    }
+
+    #[test]
+    fn errors_name_file_key_and_reason() {
+        let dir = tempfile::tempdir().unwrap();
+        let bad_type = write(
+            dir.path(),
+            "t.yaml",
+            "/**:\n  ros__parameters:\n    modes: lots\n",
+        );
+        let e = MonitorParams::load("/n", &[bad_type.clone()], &[]).unwrap_err();
+        let text = e.to_string();
+        assert!(
+            text.contains("t.yaml") && text.contains("'modes'") && text.contains("integer"),
+            "{text}"
+        );
+
+        let unknown = write(
+            dir.path(),
+            "u.yaml",
+            "/**:\n  ros__parameters:\n    mode: 3\n",
+        );
+        let text = MonitorParams::load("/n", &[unknown], &[])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            text.contains("u.yaml") && text.contains("unknown parameter 'mode'"),
+            "{text}"
+        );
+
+        let choice = write(
+            dir.path(),
+            "c.yaml",
+            "/**:\n  ros__parameters:\n    speed_unit: furlongs\n",
+        );
+        let text = MonitorParams::load("/n", &[choice], &[])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            text.contains("'furlongs' is not one of rpm, rad_per_s, hz"),
+            "{text}"
+        );
+
+        let layout = write(dir.path(), "l.yaml", "/**:\n  modes: 3\n");
+        let text = MonitorParams::load("/n", &[layout], &[])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            text.contains("l.yaml") && text.contains("/**/modes"),
+            "{text}"
+        );
+
+        let yaml = write(dir.path(), "y.yaml", "/**: [unclosed\n");
+        assert!(matches!(
+            MonitorParams::load("/n", &[yaml], &[]),
+            Err(ParamsError::Yaml { .. })
+        ));
+
+        let missing = dir.path().join("missing.yaml");
+        let e = MonitorParams::load("/n", &[missing], &[]).unwrap_err();
+        assert!(matches!(e, ParamsError::Read { .. }));
+        assert!(e.to_string().contains("missing.yaml"));
+
+        let e = MonitorParams::load(
+            "/n",
+            &[],
+            &[("stale_timeout_s".into(), ParamValue::Double(-1.0))],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("stale_timeout_s"), "{e}");
+        let e = MonitorParams::load(
+            "/n",
+            &[],
+            &[("warn_margin_factor".into(), ParamValue::Double(0.5))],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("error_margin_factor"), "{e}");
+        let e = MonitorParams::load("/n", &[], &[("modes".into(), ParamValue::Integer(-3))])
+            .unwrap_err();
+        assert!(e.to_string().contains("command line"), "{e}");
+    }
+
+    #[test]
+    fn unit_conversion_to_rpm() {
+        assert_eq!(SpeedUnit::Rpm.to_rpm(1500.0), 1500.0);
+        assert!((SpeedUnit::RadPerS.to_rpm(std::f64::consts::TAU) - 60.0).abs() < 1e-12);
+        assert_eq!(SpeedUnit::Hz.to_rpm(25.0), 1500.0);
+    }
+}

@@ -1,0 +1,72 @@
+//! The boundary between the ROS shell and the monitor engine.
+//!
+//! Owns: [`MonitorPort`], the small synchronous interface the node drives,
+//! and [`PortOutput`], what one call produces. The real engine implements
+//! the port elsewhere; tests implement fake ports. The node calls the port
+//! from one dedicated thread (see `worker.rs`), never from the DDS or async
+//! side, so an implementation may take milliseconds per call and needs no
+//! locking.
+//!
+//! Time: every `stamp_ns`/`now_ns` is ROS time in nanoseconds since the
+//! epoch — the message's header stamp when it has one (JointState,
+//! WrenchStamped), else the node clock at receipt; `on_tick` gets the node
+//! clock. The port must not read a clock itself, so a replayed bag gives the
+//! same outputs as the live run.
+//!
+//! Input checking: the node passes every decoded value as is (NaN, negative,
+//! absurd included); validating and counting bad values is the port's job.
+//! The node only drops what it cannot decode or where the named joint is
+//! missing, and counts those itself.
+//!
+//! Must not: contain DDS types; only our message structs cross it.
+
+use crate::msgs::{CriticalSpeedAlerts, CriticalSpeedMargins, ModalState};
+
+/// What one port call produced; `None` fields are not published.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PortOutput {
+    /// New modes after a solve → `modal_state`.
+    pub modal_state: Option<ModalState>,
+    /// New margins → `critical_speed_margins` and the per-order `/diagnostics`.
+    pub margins: Option<CriticalSpeedMargins>,
+    /// The alert state when any pair changed level → `critical_speed_alerts`
+    /// (transient-local, so report the whole state, not only the changes).
+    pub alerts: Option<CriticalSpeedAlerts>,
+}
+
+impl PortOutput {
+    /// Nothing to publish.
+    pub fn is_empty(&self) -> bool {
+        self.modal_state.is_none() && self.margins.is_none() && self.alerts.is_none()
+    }
+}
+
+/// The monitor engine as the node sees it. All calls come from one thread,
+/// in time order of arrival (not necessarily of stamp).
+pub trait MonitorPort: Send + 'static {
+    /// Speed of the reference (input) shaft in rpm at `stamp_ns` (ROS time, ns).
+    fn on_speed(&mut self, stamp_ns: i64, speed_rpm: f64) -> PortOutput;
+    /// Input torque (mesh load) in N·m at `stamp_ns`.
+    fn on_load(&mut self, stamp_ns: i64, load_nm: f64) -> PortOutput;
+    /// Periodic call (≥ 10 Hz) so STALE and dwell timers advance without input.
+    fn on_tick(&mut self, now_ns: i64) -> PortOutput;
+    /// Extra key/values for the node's `/diagnostics` status (counters of
+    /// rejected samples, solve failures, solve time...). Called after each
+    /// tick.
+    fn diagnostics(&self) -> Vec<(String, String)>;
+}
+
+impl<P: MonitorPort + ?Sized> MonitorPort for Box<P> {
+    fn on_speed(&mut self, stamp_ns: i64, speed_rpm: f64) -> PortOutput {
+        (**self).on_speed(stamp_ns, speed_rpm)
+    }
+    fn on_load(&mut self, stamp_ns: i64, load_nm: f64) -> PortOutput {
+        (**self).on_load(stamp_ns, load_nm)
+    }
+    fn on_tick(&mut self, now_ns: i64) -> PortOutput {
+        (**self).on_tick(now_ns)
+    }
+    fn diagnostics(&self) -> Vec<(String, String)> {
+        (**self).diagnostics()
+    }
+}

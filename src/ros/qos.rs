@@ -1,0 +1,83 @@
+//! QoS profiles of the node's topics.
+//!
+//! Owns: one function per kind of topic, so every publisher and subscriber
+//! (and the tests' peers) use the same profiles:
+//! - inputs, `sensor_data`: best effort, volatile, keep last 5
+//!   (`rclcpp::SensorDataQoS`); a best-effort reader matches reliable and
+//!   best-effort writers alike;
+//! - inputs, `reliable`: reliable, volatile, keep last 10 (matches only
+//!   reliable writers);
+//! - `modal_state`, `critical_speed_margins`: reliable, volatile, keep last 10;
+//! - `critical_speed_alerts`: reliable, transient-local, keep last 1, so a
+//!   late subscriber (asking transient-local) gets the current state;
+//! - `/diagnostics`: reliable, volatile, keep last 10 — what
+//!   `diagnostic_updater` offers and `diagnostic_aggregator` /
+//!   `rqt_robot_monitor` (reliable or best-effort readers) accept.
+//!
+//! `/rosout` and the parameter services get their QoS from ros2-client.
+
+use ros2_client::qos::{Durability, History, QosProfile, WhenFull};
+
+use super::params::InputQos;
+
+/// Best effort, volatile, keep last 5.
+pub fn sensor_data() -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability_best_effort()
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 5 })
+}
+
+/// Reliable, volatile, keep last 10.
+pub fn reliable() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 })
+}
+
+/// The inputs' profile for the `input_qos` parameter.
+pub fn input(kind: InputQos) -> QosProfile {
+    match kind {
+        InputQos::SensorData => sensor_data(),
+        InputQos::Reliable => reliable(),
+    }
+}
+
+/// `modal_state` and `critical_speed_margins`.
+pub fn outputs() -> QosProfile {
+    reliable()
+}
+
+/// `critical_speed_alerts`: reliable, transient-local, keep last 1.
+pub fn alerts() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 })
+}
+
+/// `/diagnostics`: reliable, volatile, keep last 10.
+pub fn diagnostics() -> QosProfile {
+    reliable()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ros2_client::qos::Reliability;
+
+    #[test]
+    fn profiles() {
+        assert_eq!(sensor_data().reliability, Reliability::BestEffort);
+        assert_eq!(sensor_data().history, History::KeepLast { depth: 5 });
+        assert!(matches!(
+            outputs().reliability,
+            Reliability::Reliable { .. }
+        ));
+        assert_eq!(alerts().durability, Durability::TransientLocal);
+        assert_eq!(alerts().history, History::KeepLast { depth: 1 });
+        assert_eq!(diagnostics().history, History::KeepLast { depth: 10 });
+        assert_eq!(input(InputQos::Reliable), reliable());
+    }
+}
