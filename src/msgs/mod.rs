@@ -10,18 +10,18 @@
 
 pub mod builtin_interfaces;
 pub mod diagnostic_msgs;
-pub mod geared_rotor_monitor;
 pub mod geometry_msgs;
+pub mod monitor;
 pub mod sensor_msgs;
 pub mod std_msgs;
 
 pub use builtin_interfaces::Time;
 pub use diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
-pub use geared_rotor_monitor::{
+pub use geometry_msgs::{Vector3, Wrench, WrenchStamped};
+pub use monitor::{
     CriticalSpeedAlert, CriticalSpeedAlerts, CriticalSpeedMargin, CriticalSpeedMargins, ModalState,
     Mode, LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN,
 };
-pub use geometry_msgs::{Vector3, Wrench, WrenchStamped};
 pub use sensor_msgs::JointState;
 pub use std_msgs::{Float64, Header};
 
