@@ -128,14 +128,17 @@ pub fn run_node(
     result
 }
 
-/// A tracing subscriber at `--log-level` (else `RUST_LOG`, else info), unless
-/// the program already installed one.
+/// A tracing subscriber, unless the program already installed one: our
+/// crate and rosout lines at `--log-level` (default info), other crates
+/// (RustDDS is chatty at info) at warn; `RUST_LOG` replaces this when set
+/// and no `--log-level` is given.
 fn init_tracing(argv: &[String]) {
     use tracing_subscriber::EnvFilter;
     let level = RosArgs::parse(argv).ok().and_then(|a| a.log_level);
+    let ours = |l: &str| format!("warn,geared_rotor_monitor={l},ros2_client::rosout={l}");
     let filter = match level {
-        Some(l) => EnvFilter::new(l.as_filter()),
-        None => EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")),
+        Some(l) => EnvFilter::new(ours(l.as_filter())),
+        None => EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(ours("info"))),
     };
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
