@@ -1,0 +1,145 @@
+//! Interop with real ROS 2 (domain 64): an rclpy node on Fast DDS publishes
+//! the speed as `sensor_msgs/JointState` and the load as
+//! `geometry_msgs/WrenchStamped` to our node (fake port) in `/rig2`, reads its
+//! `/diagnostics` (OK at 1500 rpm, WARN at 3600 rpm) and uses its parameter
+//! services (list, get, and a refused set). `tests/py/rclpy_peer.py` prints
+//! JSON that this test asserts on.
+//!
+//! Needs Python with rclpy: `$GRM_PYTHON`, else `./.venv/bin/python`. With
+//! neither, the test FAILS and says how to make the venv.
+
+mod ros_common;
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use ros_common::*;
+
+const DOMAIN: u16 = 64;
+
+fn python() -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    if let Ok(p) = std::env::var("GRM_PYTHON") {
+        let p = PathBuf::from(p);
+        assert!(p.exists(), "GRM_PYTHON={} does not exist", p.display());
+        return p;
+    }
+    let venv = root.join(".venv/bin/python");
+    assert!(
+        venv.exists(),
+        "no Python with rclpy: set GRM_PYTHON, or create the venv at the crate root:\n  \
+         python3.11 -m venv .venv && .venv/bin/pip install -r tests/py/requirements-ros.txt"
+    );
+    venv
+}
+
+#[test]
+fn rclpy_peer_drives_the_node_and_reads_diagnostics_and_parameters() {
+    let python = python();
+    let t0 = Instant::now();
+    let node = start_node(
+        DOMAIN,
+        &[
+            "--ros-args",
+            "-r",
+            "__ns:=/rig2",
+            "-p",
+            "speed_topic_type:=sensor_msgs/msg/JointState",
+            "-p",
+            "load_topic_type:=geometry_msgs/msg/WrenchStamped",
+            "-p",
+            "diagnostics_period_s:=0.2",
+            "-p",
+            "hardware_id:=rig2",
+        ],
+    );
+    let log_dir = tempfile::tempdir().expect("tempdir");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/rclpy_peer.py");
+    let mut child = Command::new(&python)
+        .arg(&script)
+        .args(["--namespace", "/rig2", "--timeout", "40"])
+        .env("ROS_DOMAIN_ID", DOMAIN.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env_remove("ROS_LOCALHOST_ONLY")
+        .env_remove("ROS_STATIC_PEERS")
+        .env("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+        .env("ROS_LOG_DIR", log_dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot start {}: {e}", python.display()));
+
+    let status = wait_for(
+        "the rclpy peer to finish",
+        Duration::from_secs(60),
+        Duration::from_millis(50),
+        || child.try_wait().expect("try_wait"),
+    );
+    let mut out = String::new();
+    let mut err = String::new();
+    child.stdout.take().map(|mut s| s.read_to_string(&mut out));
+    child.stderr.take().map(|mut s| s.read_to_string(&mut err));
+    let last = out.lines().last().unwrap_or("");
+    let v: serde_json::Value = serde_json::from_str(last)
+        .unwrap_or_else(|e| panic!("peer printed no JSON ({e}); stdout:\n{out}\nstderr:\n{err}"));
+    assert!(status.success(), "peer failed: {v}\nstderr:\n{err}");
+    eprintln!("peer: {v}");
+
+    let ok = &v["ok_phase"];
+    assert_eq!(ok["order_level"], 0);
+    assert_eq!(ok["node_level"], 0);
+    assert_eq!(ok["speed_rpm"], 1500.0);
+    assert_eq!(ok["load_nm"], 250.0);
+    assert_eq!(ok["hardware_id"], "rig2");
+    assert_eq!(ok["node_values"]["speed_decode_failures"], "0");
+    assert_eq!(ok["node_values"]["speed_missing_joint"], "0");
+
+    let warn = &v["warn_phase"];
+    assert_eq!(warn["order_level"], 1);
+    assert_eq!(warn["speed_rpm"], 3600.0);
+    assert!(
+        warn["order_message"]
+            .as_str()
+            .unwrap_or("")
+            .starts_with("WARN"),
+        "{warn}"
+    );
+
+    let listed: Vec<&str> = v["listed"]
+        .as_array()
+        .unwrap_or_else(|| panic!("list_parameters got no reply: {v}"))
+        .iter()
+        .filter_map(|x| x.as_str())
+        .collect();
+    for name in [
+        "speed_deadband_rpm",
+        "model_file",
+        "orders",
+        "hardware_id",
+        "use_sim_time",
+    ] {
+        assert!(listed.contains(&name), "{name} not listed: {listed:?}");
+    }
+    assert_eq!(v["got"]["speed_deadband_rpm"], 5.0);
+    assert_eq!(v["got"]["hardware_id"], "rig2");
+    assert_eq!(v["got"]["speed_topic_type"], "sensor_msgs/msg/JointState");
+    assert_eq!(
+        v["set"]["successful"], false,
+        "parameters are read-only: {v}"
+    );
+    assert!(
+        v["set"]["reason"]
+            .as_str()
+            .unwrap_or("")
+            .contains("read-only"),
+        "{v}"
+    );
+
+    assert!(node.is_running());
+    let (result, took) = node.stop();
+    assert!(result.is_ok(), "{result:?}");
+    assert!(took < Duration::from_secs(1), "shutdown took {took:?}");
+    eprintln!("interop test {:?}", t0.elapsed());
+}
