@@ -1,0 +1,64 @@
+# Parameters of the geared_rotor_monitor node (ROS 2 params-file format).
+# Use: geared_rotor_monitor node --ros-args --params-file config/monitor.params.yaml
+# `/**` applies to the node in any namespace; a more specific block such as
+# `/rig1/geared_rotor_monitor:` may follow it and wins where it repeats a key.
+# All parameters are read-only at run time (ros2 param get/list/describe work;
+# set is refused). `-p name:=value` on the command line overrides this file.
+/**:
+  ros__parameters:
+    # Machine model YAML. Relative paths are resolved against this file's
+    # directory, so this is config/double_helical_rig.yaml.
+    model_file: double_helical_rig.yaml
+
+    # Speed input on `shaft_speed`: std_msgs/msg/Float64 | sensor_msgs/msg/JointState
+    speed_topic_type: std_msgs/msg/Float64
+    # Unit of a Float64 speed: rpm | rad_per_s | hz (JointState velocity is always rad/s).
+    speed_unit: rpm
+    # JointState joint whose velocity is the input (reference) shaft speed.
+    speed_joint: input_shaft
+
+    # Load input on `mesh_load`:
+    # std_msgs/msg/Float64 (N·m) | geometry_msgs/msg/WrenchStamped (torque.z, N·m)
+    # | sensor_msgs/msg/JointState (effort of load_joint, N·m)
+    load_topic_type: std_msgs/msg/Float64
+    # JointState joint whose effort is the load.
+    load_joint: input_shaft
+
+    # QoS of both inputs: sensor_data (best effort, keep last 5; matches any
+    # publisher) | reliable (keep last 10; matches reliable publishers only).
+    input_qos: sensor_data
+
+    # Recompute the modes when the speed moved this much, rpm.
+    speed_deadband_rpm: 5.0
+    # Recompute when the load moved this much, N·m.
+    load_deadband_nm: 20.0
+    # Never solve more often than this, Hz.
+    max_recompute_rate_hz: 20.0
+    # No input for this long: outputs go STALE, s.
+    stale_timeout_s: 2.0
+    # /diagnostics period when nothing changes (level changes go out at once), s.
+    diagnostics_period_s: 1.0
+
+    # WARN when the speed margin is below this × the API 684 required margin.
+    warn_margin_factor: 1.5
+    # ERROR when the speed margin is below this × the required margin.
+    error_margin_factor: 1.0
+    # Hysteresis of level changes, margin percentage points.
+    hysteresis_percent: 1.0
+    # A new level must hold this long before it is reported, s.
+    min_dwell_s: 0.5
+
+    # Excitation orders to watch, by their names in the model; [] = all.
+    orders: []
+    # Number of modes to report in modal_state.
+    modes: 30
+
+    # Inputs beyond these are absurd and rejected by the engine.
+    max_speed_rpm: 100000.0
+    max_load_nm: 1000000.0
+
+    # hardware_id of every /diagnostics status.
+    hardware_id: geared_rotor
+
+    # Standard ROS parameter: use /clock time (e.g. with `ros2 bag play --clock`).
+    use_sim_time: false
