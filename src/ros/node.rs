@@ -601,7 +601,7 @@ pub async fn run_node_until(
                 let now_ns = node.time_now().to_nanos();
                 match event {
                     WorkerEvent::Output(out) => {
-                        state.on_output(out, &outputs, now_ns).await;
+                        state.on_output(*out, &outputs, now_ns).await;
                         state.publish_diagnostics(&outputs, &worker, now_ns, false).await;
                     }
                     WorkerEvent::Diagnostics(d) => state.port_diagnostics = d,

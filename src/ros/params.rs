@@ -904,7 +904,7 @@ mod tests {
             "t.yaml",
             "/**:\n  ros__parameters:\n    modes: lots\n",
         );
-        let e = MonitorParams::load("/n", &[bad_type.clone()], &[]).unwrap_err();
+        let e = MonitorParams::load("/n", std::slice::from_ref(&bad_type), &[]).unwrap_err();
         let text = e.to_string();
         assert!(
             text.contains("t.yaml") && text.contains("'modes'") && text.contains("integer"),

@@ -143,8 +143,8 @@ impl CoalescingQueue {
 /// What the worker sends back.
 #[derive(Debug)]
 pub enum WorkerEvent {
-    /// A non-empty output of one port call.
-    Output(PortOutput),
+    /// A non-empty output of one port call (boxed: it is large).
+    Output(Box<PortOutput>),
     /// The port's diagnostics, after each tick.
     Diagnostics(Vec<(String, String)>),
     /// The port panicked; no more calls will be made.
@@ -225,7 +225,7 @@ impl Worker {
                     match result {
                         Ok((outputs, diag)) => {
                             for out in outputs.into_iter().filter(|o| !o.is_empty()) {
-                                if events.send(WorkerEvent::Output(out)).is_err() {
+                                if events.send(WorkerEvent::Output(Box::new(out))).is_err() {
                                     return;
                                 }
                             }
