@@ -8,3 +8,5 @@ pub mod cli;
 pub mod fem;
 pub mod modal;
 pub mod model;
+pub mod msgs;
+pub mod ros;
