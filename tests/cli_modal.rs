@@ -13,10 +13,23 @@ fn modal_json_has_the_documented_shape_and_matches_the_library() {
     let out = bin()
         .args(["modal", "--model"])
         .arg(repo_path("config/double_helical_rig.yaml"))
-        .args(["--speed-rpm", "5000", "--load-nm", "600", "--modes", "25", "--format", "json"])
+        .args([
+            "--speed-rpm",
+            "5000",
+            "--load-nm",
+            "600",
+            "--modes",
+            "25",
+            "--format",
+            "json",
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["speed_rpm"], 5000.0);
     assert_eq!(v["load_nm"], 600.0);
@@ -37,12 +50,19 @@ fn modal_json_has_the_documented_shape_and_matches_the_library() {
         assert!(["forward", "backward", "mixed", "none"].contains(&m["whirl"].as_str().unwrap()));
         assert!(["lateral", "axial", "torsional", "coupled"].contains(&m["kind"].as_str().unwrap()));
         let e = &m["energy"];
-        let sum = e["lateral"].as_f64().unwrap() + e["axial"].as_f64().unwrap() + e["torsional"].as_f64().unwrap();
+        let sum = e["lateral"].as_f64().unwrap()
+            + e["axial"].as_f64().unwrap()
+            + e["torsional"].as_f64().unwrap();
         assert!((sum - 1.0).abs() < 1e-9);
     }
-    assert_eq!(modes[0]["frequency_hz"], 0.0, "the rigid-body mode is reported at 0 Hz");
+    assert_eq!(
+        modes[0]["frequency_hz"], 0.0,
+        "the rigid-body mode is reported at 0 Hz"
+    );
     // Same numbers as the library.
-    let model = geared_rotor_monitor::model::Model::from_file(&repo_path("config/double_helical_rig.yaml")).unwrap();
+    let model =
+        geared_rotor_monitor::model::Model::from_file(&repo_path("config/double_helical_rig.yaml"))
+            .unwrap();
     let lib = common::modes_at(&model, 5000.0, 600.0);
     for (m, l) in modes.iter().zip(&lib.modes) {
         let f = m["frequency_hz"].as_f64().unwrap();
@@ -69,12 +89,18 @@ fn modal_csv_and_table() {
         .args(["--speed-rpm", "6000", "--modes", "3"])
         .output()
         .unwrap();
-    assert!(String::from_utf8(table.stdout).unwrap().contains("speed 6000.0 rpm"));
+    assert!(String::from_utf8(table.stdout)
+        .unwrap()
+        .contains("speed 6000.0 rpm"));
 }
 
 #[test]
 fn check_model_summarises_a_good_file_and_rejects_a_bad_one() {
-    let ok = bin().arg("check-model").arg(repo_path("config/double_helical_rig.yaml")).output().unwrap();
+    let ok = bin()
+        .arg("check-model")
+        .arg(repo_path("config/double_helical_rig.yaml"))
+        .output()
+        .unwrap();
     assert_eq!(ok.status.code(), Some(0));
     let text = String::from_utf8(ok.stdout).unwrap();
     assert!(text.contains("2 shaft(s), 12 nodes, 72 DOF"), "{text}");
@@ -88,9 +114,17 @@ fn check_model_summarises_a_good_file_and_rejects_a_bad_one() {
     let out = bin().arg("check-model").arg(&bad).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8(out.stderr).unwrap();
-    assert!(err.contains("bad.yaml: shafts[0].elements[0].length_mm"), "{err}");
+    assert!(
+        err.contains("bad.yaml: shafts[0].elements[0].length_mm"),
+        "{err}"
+    );
 
-    let missing = bin().args(["modal", "--model", "no/such.yaml", "--speed-rpm", "1"]).output().unwrap();
+    let missing = bin()
+        .args(["modal", "--model", "no/such.yaml", "--speed-rpm", "1"])
+        .output()
+        .unwrap();
     assert_eq!(missing.status.code(), Some(1));
-    assert!(String::from_utf8(missing.stderr).unwrap().contains("no/such.yaml: cannot read"));
+    assert!(String::from_utf8(missing.stderr)
+        .unwrap()
+        .contains("no/such.yaml: cannot read"));
 }

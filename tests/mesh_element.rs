@@ -10,7 +10,14 @@ use geared_rotor_monitor::fem::{mesh, Dof, System};
 use geared_rotor_monitor::model::Model;
 
 /// Two parallel shafts, a gear set between their node 1 (and node 2 for double helical).
-fn pair_yaml(kind: &str, helix_deg: f64, hand: &str, centre_deg: f64, nodes: &str, elements: &str) -> String {
+fn pair_yaml(
+    kind: &str,
+    helix_deg: f64,
+    hand: &str,
+    centre_deg: f64,
+    nodes: &str,
+    elements: &str,
+) -> String {
     format!(
         r#"
 name: gear pair
@@ -44,10 +51,18 @@ operating: {{ min_speed_rpm: 0, max_continuous_speed_rpm: 3000, trip_speed_rpm: 
     )
 }
 
-const TWO_ELEMENTS: &str = "[ { length_mm: 100, outer_diameter_mm: 40 }, { length_mm: 100, outer_diameter_mm: 40 } ]";
+const TWO_ELEMENTS: &str =
+    "[ { length_mm: 100, outer_diameter_mm: 40 }, { length_mm: 100, outer_diameter_mm: 40 } ]";
 
 fn helical(centre_deg: f64, hand: &str) -> Model {
-    model_from_yaml(&pair_yaml("helical", 22.0, &format!("hand_a: {hand}"), centre_deg, "[1]", TWO_ELEMENTS))
+    model_from_yaml(&pair_yaml(
+        "helical",
+        22.0,
+        &format!("hand_a: {hand}"),
+        centre_deg,
+        "[1]",
+        TWO_ELEMENTS,
+    ))
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -79,9 +94,15 @@ fn mesh_matrix_is_rank_one_symmetric_positive_semidefinite() {
     assert!((km - km.transpose()).abs().max() <= 1e-15 * km.abs().max());
     let mut ev: Vec<f64> = km.symmetric_eigen().eigenvalues.iter().copied().collect();
     ev.sort_by(|a, b| b.total_cmp(a));
-    assert!((ev[0] - k * dot(&g, &g)).abs() < 1e-9 * ev[0], "the one non-zero eigenvalue is k|g|²");
+    assert!(
+        (ev[0] - k * dot(&g, &g)).abs() < 1e-9 * ev[0],
+        "the one non-zero eigenvalue is k|g|²"
+    );
     for v in &ev[1..] {
-        assert!(v.abs() < 1e-9 * ev[0], "rank 1: other eigenvalues vanish, got {v}");
+        assert!(
+            v.abs() < 1e-9 * ev[0],
+            "rank 1: other eigenvalues vanish, got {v}"
+        );
     }
 }
 
@@ -90,7 +111,12 @@ fn no_deflection_under_common_translation_or_kinematic_rotation_pair() {
     let m = helical(55.0, "left");
     let h = &m.meshes[0];
     let g = mesh::line_of_action(h);
-    for (dx, dy, dz) in [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.3, -0.7, 0.2)] {
+    for (dx, dy, dz) in [
+        (1.0, 0.0, 0.0),
+        (0.0, 1.0, 0.0),
+        (0.0, 0.0, 1.0),
+        (0.3, -0.7, 0.2),
+    ] {
         let mut q = [0.0; 12];
         q[0] = dx;
         q[1] = dy;
@@ -98,7 +124,10 @@ fn no_deflection_under_common_translation_or_kinematic_rotation_pair() {
         q[6] = dx;
         q[7] = dy;
         q[8] = dz;
-        assert!(dot(&g, &q).abs() < 1e-15, "common translation deflects the mesh");
+        assert!(
+            dot(&g, &q).abs() < 1e-15,
+            "common translation deflects the mesh"
+        );
     }
     // Gear b turns back by r_a/r_b for a turn of gear a (external mesh).
     let (ra, rb) = (h.geometry.base_radius_a_m(), h.geometry.base_radius_b_m());
@@ -149,10 +178,15 @@ fn double_helical_axial_mesh_forces_cancel_under_torque() {
     let a_mid = model.shafts[0].node(2);
     let grounded = [b_mid.dof(Dof::ThetaZ), a_mid.dof(Dof::Z)];
     let keep: Vec<usize> = (0..n).filter(|i| !grounded.contains(i)).collect();
-    let k = faer::Mat::<f64>::from_fn(keep.len(), keep.len(), |i, j| mats.stiffness[(keep[i], keep[j])]);
+    let k = faer::Mat::<f64>::from_fn(keep.len(), keep.len(), |i, j| {
+        mats.stiffness[(keep[i], keep[j])]
+    });
     let mut f = faer::Mat::<f64>::zeros(keep.len(), 1);
     let torque_nm = 200.0;
-    let row = keep.iter().position(|&i| i == a_mid.dof(Dof::ThetaZ)).unwrap();
+    let row = keep
+        .iter()
+        .position(|&i| i == a_mid.dof(Dof::ThetaZ))
+        .unwrap();
     f[(row, 0)] = torque_nm;
     let x = k.partial_piv_lu().solve(&f);
     let mut q = vec![0.0; n];
@@ -163,23 +197,42 @@ fn double_helical_axial_mesh_forces_cancel_under_torque() {
         .couplings()
         .iter()
         .map(|c| {
-            let delta: f64 = c.dofs.iter().zip(&c.direction).map(|(&i, g)| g * q[i]).sum();
+            let delta: f64 = c
+                .dofs
+                .iter()
+                .zip(&c.direction)
+                .map(|(&i, g)| g * q[i])
+                .sum();
             // Force on gear a along z: −k δ g_z.
             -5.0e8 * delta * c.direction[2]
         })
         .collect();
     let scale = axial[0].abs();
-    assert!(scale > 100.0, "each helix carries a real axial force, got {scale} N");
-    assert!((axial[0] + axial[1]).abs() < 1e-9 * scale, "axial forces {axial:?} must cancel");
+    assert!(
+        scale > 100.0,
+        "each helix carries a real axial force, got {scale} N"
+    );
+    assert!(
+        (axial[0] + axial[1]).abs() < 1e-9 * scale,
+        "axial forces {axial:?} must cancel"
+    );
     // The torque is carried by the mesh: Σ F r_b cos β_b = T.
     let carried: f64 = system
         .couplings()
         .iter()
         .zip(&model.meshes)
         .map(|(c, m)| {
-            let delta: f64 = c.dofs.iter().zip(&c.direction).map(|(&i, g)| g * q[i]).sum();
+            let delta: f64 = c
+                .dofs
+                .iter()
+                .zip(&c.direction)
+                .map(|(&i, g)| g * q[i])
+                .sum();
             5.0e8 * delta * m.geometry.base_radius_a_m() * m.geometry.base_helix_angle_rad().cos()
         })
         .sum();
-    assert!((carried - torque_nm).abs() < 1e-6 * torque_nm, "mesh carries {carried} N·m of {torque_nm}");
+    assert!(
+        (carried - torque_nm).abs() < 1e-6 * torque_nm,
+        "mesh carries {carried} N·m of {torque_nm}"
+    );
 }

@@ -37,7 +37,10 @@ fn error_of(text: &str) -> String {
         Ok(_) => panic!("expected an error for:\n{text}"),
         Err(e) => {
             let s = e.to_string();
-            assert!(s.starts_with("models/bad.yaml: "), "error must name the file: {s}");
+            assert!(
+                s.starts_with("models/bad.yaml: "),
+                "error must name the file: {s}"
+            );
             s
         }
     }
@@ -53,7 +56,11 @@ fn assert_error(text: &str, path: &str, reason: &str) {
 fn the_good_file_is_valid() {
     let m = Model::from_yaml_str(GOOD, Path::new("good.yaml")).unwrap();
     assert_eq!(m.node_count, 6);
-    assert!((m.shafts[1].speed_ratio + 23.0 / 47.0).abs() < 1e-15, "external mesh reverses: {}", m.shafts[1].speed_ratio);
+    assert!(
+        (m.shafts[1].speed_ratio + 23.0 / 47.0).abs() < 1e-15,
+        "external mesh reverses: {}",
+        m.shafts[1].speed_ratio
+    );
 }
 
 #[test]
@@ -67,18 +74,33 @@ fn missing_field() {
 #[test]
 fn negative_length() {
     let text = GOOD.replacen("length_mm: 100", "length_mm: -100", 1);
-    assert_error(&text, "shafts[0].elements[0].length_mm", "positive finite number");
+    assert_error(
+        &text,
+        "shafts[0].elements[0].length_mm",
+        "positive finite number",
+    );
 }
 
 #[test]
 fn inner_diameter_not_below_outer() {
-    let text = GOOD.replacen("outer_diameter_mm: 40 }", "outer_diameter_mm: 40, inner_diameter_mm: 40 }", 1);
-    assert_error(&text, "shafts[0].elements[0].inner_diameter_mm", "smaller than outer_diameter_mm");
+    let text = GOOD.replacen(
+        "outer_diameter_mm: 40 }",
+        "outer_diameter_mm: 40, inner_diameter_mm: 40 }",
+        1,
+    );
+    assert_error(
+        &text,
+        "shafts[0].elements[0].inner_diameter_mm",
+        "smaller than outer_diameter_mm",
+    );
 }
 
 #[test]
 fn zero_size_or_ragged_bearing_matrix() {
-    let text = GOOD.replace("stiffness: { x_x: 1.0e8, y_y: 1.0e8, z_z: 1.0e8 }", "stiffness: { matrix: [] }");
+    let text = GOOD.replace(
+        "stiffness: { x_x: 1.0e8, y_y: 1.0e8, z_z: 1.0e8 }",
+        "stiffness: { matrix: [] }",
+    );
     assert_error(&text, "bearings[0].stiffness.matrix", "must be 6×6");
     let text = GOOD.replace(
         "stiffness: { x_x: 1.0e8, y_y: 1.0e8, z_z: 1.0e8 }",
@@ -93,8 +115,15 @@ fn bearing_must_leave_torsion_free() {
         "stiffness: { x_x: 1.0e8, y_y: 1.0e8, z_z: 1.0e8 }",
         "stiffness: { matrix: [[1,0,0,0,0,0],[0,1,0,0,0,0],[0,0,1,0,0,0],[0,0,0,1,0,0],[0,0,0,0,1,0],[0,0,0,0,0,5]] }",
     );
-    assert_error(&text, "bearings[0].stiffness", "θz row and column must be zero");
-    let text = GOOD.replace("x_x: 1.0e8, y_y: 1.0e8, z_z: 1.0e8", "x_x: 1.0e8, rz_rz: 1.0e8");
+    assert_error(
+        &text,
+        "bearings[0].stiffness",
+        "θz row and column must be zero",
+    );
+    let text = GOOD.replace(
+        "x_x: 1.0e8, y_y: 1.0e8, z_z: 1.0e8",
+        "x_x: 1.0e8, rz_rz: 1.0e8",
+    );
     assert_error(&text, "bearings[0].stiffness.rz_rz", "unknown coefficient");
 }
 
@@ -115,7 +144,11 @@ fn mesh_between_nodes_of_one_shaft() {
 #[test]
 fn double_helical_needs_two_distinct_nodes_per_gear() {
     let text = GOOD.replace("type: helical", "type: double_helical");
-    assert_error(&text, "gear_sets[0].gear_a.nodes", "needs 2 node(s) per gear");
+    assert_error(
+        &text,
+        "gear_sets[0].gear_a.nodes",
+        "needs 2 node(s) per gear",
+    );
     let text = text.replace("nodes: [1] }", "nodes: [1, 1] }");
     assert_error(&text, "gear_sets[0]", "two different nodes");
 }
@@ -127,7 +160,11 @@ fn helix_angle_and_hand_are_checked() {
     let text = GOOD.replace("    hand_a: right\n", "");
     assert_error(&text, "gear_sets[0].hand_a", "needs hand_a");
     let text = GOOD.replace("type: helical", "type: spur");
-    assert_error(&text, "gear_sets[0].helix_angle_deg", "spur set has helix angle 0");
+    assert_error(
+        &text,
+        "gear_sets[0].helix_angle_deg",
+        "spur set has helix angle 0",
+    );
 }
 
 #[test]
@@ -143,25 +180,40 @@ fn disconnected_shaft_needs_a_speed_ratio() {
     let start = GOOD.find("gear_sets:").unwrap();
     let end = GOOD.find("operating:").unwrap();
     let text = format!("{}{}", &GOOD[..start], &GOOD[end..]);
-    assert_error(&text, "shafts[1].speed_ratio", "not connected to the reference shaft");
+    assert_error(
+        &text,
+        "shafts[1].speed_ratio",
+        "not connected to the reference shaft",
+    );
 }
 
 #[test]
 fn inconsistent_speed_ratio() {
-    let text = GOOD.replace("  - name: b\n    material: steel\n", "  - name: b\n    material: steel\n    speed_ratio: -0.5\n");
+    let text = GOOD.replace(
+        "  - name: b\n    material: steel\n",
+        "  - name: b\n    material: steel\n    speed_ratio: -0.5\n",
+    );
     assert_error(&text, "shafts[1].speed_ratio", "the gear train gives");
 }
 
 #[test]
 fn envelope_order() {
     let text = GOOD.replace("trip_speed_rpm: 3300", "trip_speed_rpm: 2000");
-    assert_error(&text, "operating.trip_speed_rpm", "must not be below max_continuous_speed_rpm");
+    assert_error(
+        &text,
+        "operating.trip_speed_rpm",
+        "must not be below max_continuous_speed_rpm",
+    );
 }
 
 #[test]
 fn non_finite_values_and_unknown_fields() {
     let text = GOOD.replace("youngs_modulus_pa: 2.1e11", "youngs_modulus_pa: .nan");
-    assert_error(&text, "materials.steel.youngs_modulus_pa", "positive finite number");
+    assert_error(
+        &text,
+        "materials.steel.youngs_modulus_pa",
+        "positive finite number",
+    );
     let text = GOOD.replace("name: pair", "name: pair\ncolour: red");
     let e = error_of(&text);
     assert!(e.contains("unknown field `colour`"), "{e}");

@@ -73,8 +73,14 @@ fn bearing_table_interpolates_and_clamps() {
 fn gear_train_ratios_chain_through_two_meshes() {
     let m = model_from_yaml(TABLE_MODEL);
     assert_eq!(m.shafts[0].speed_ratio, 1.0);
-    assert!((m.shafts[1].speed_ratio + 0.5).abs() < 1e-15, "20/40 external: −0.5");
-    assert!((m.shafts[2].speed_ratio - 1.0).abs() < 1e-15, "then 30/15 external: +1.0");
+    assert!(
+        (m.shafts[1].speed_ratio + 0.5).abs() < 1e-15,
+        "20/40 external: −0.5"
+    );
+    assert!(
+        (m.shafts[2].speed_ratio - 1.0).abs() < 1e-15,
+        "then 30/15 external: +1.0"
+    );
     // Bearing stiffness in the assembled matrices follows the shaft's own speed.
     let system = System::new(&m).unwrap();
     let op = system.operating_point(2000.0, 0.0).unwrap();
@@ -89,8 +95,18 @@ fn mesh_stiffness_table_and_damping_laws() {
     assert!(matches!(m.meshes[0].stiffness, MeshStiffness::Table(_)));
     let system = System::new(&m).unwrap();
     let op = system.operating_point(1000.0, 50.0).unwrap();
-    assert!((op.mesh_stiffness_n_per_m[0] - 2.0e8).abs() < 1e-6, "table midway");
-    assert_eq!(system.operating_point(1000.0, 500.0).unwrap().mesh_stiffness_n_per_m[0], 3.0e8, "clamped");
+    assert!(
+        (op.mesh_stiffness_n_per_m[0] - 2.0e8).abs() < 1e-6,
+        "table midway"
+    );
+    assert_eq!(
+        system
+            .operating_point(1000.0, 500.0)
+            .unwrap()
+            .mesh_stiffness_n_per_m[0],
+        3.0e8,
+        "clamped"
+    );
     assert_eq!(op.mesh_damping_n_s_per_m[0], 500.0);
     // Ratio damping: c = 2ζ√(k m_e).
     let me = system.couplings()[1].equivalent_mass_kg;
@@ -103,15 +119,23 @@ fn mesh_stiffness_table_and_damping_laws() {
 fn derived_gear_bodies_and_refinement_keep_stations() {
     let m = model_from_yaml(TABLE_MODEL);
     // 20 teeth × 2 mm: pitch diameter 40 mm, bore 20 mm, 20 mm wide ring.
-    let body = m.rigid_bodies.iter().find(|b| b.name.contains("AB helix 1 on a")).unwrap();
+    let body = m
+        .rigid_bodies
+        .iter()
+        .find(|b| b.name.contains("AB helix 1 on a"))
+        .unwrap();
     let expect_mass = 7800.0 * std::f64::consts::PI * (0.02f64.powi(2) - 0.01f64.powi(2)) * 0.02;
     assert!((body.mass_kg - expect_mass).abs() < 1e-12);
-    assert!((body.polar_inertia_kg_m2 - expect_mass * (0.02f64.powi(2) + 0.01f64.powi(2)) / 2.0).abs() < 1e-15);
+    assert!(
+        (body.polar_inertia_kg_m2 - expect_mass * (0.02f64.powi(2) + 0.01f64.powi(2)) / 2.0).abs()
+            < 1e-15
+    );
     // File node 1 of shaft a is global node 2 (its first element is subdivided in two).
     assert_eq!(m.meshes[0].node_a.0, 2);
     let fine = m.refined(3);
     assert_eq!(fine.node_count, 3 * (m.node_count - 3) + 3);
-    let pos = |model: &geared_rotor_monitor::model::Model, node: geared_rotor_monitor::model::NodeId| {
+    let pos = |model: &geared_rotor_monitor::model::Model,
+               node: geared_rotor_monitor::model::NodeId| {
         let s = model.shaft_of(node);
         model.shafts[s].node_positions_m[node.0 - model.shafts[s].first_node.0]
     };
@@ -121,6 +145,12 @@ fn derived_gear_bodies_and_refinement_keep_stations() {
     }
     // Refinement does not change the low frequencies by much and does not lose mass.
     let (coarse, refined) = (modes_at(&m, 1000.0, 50.0), modes_at(&fine, 1000.0, 50.0));
-    let f = |r: &geared_rotor_monitor::modal::ModalResult| r.modes.iter().find(|x| !x.rigid_body && x.frequency_hz > 10.0).unwrap().frequency_hz;
+    let f = |r: &geared_rotor_monitor::modal::ModalResult| {
+        r.modes
+            .iter()
+            .find(|x| !x.rigid_body && x.frequency_hz > 10.0)
+            .unwrap()
+            .frequency_hz
+    };
     assert!((f(&coarse) - f(&refined)).abs() / f(&refined) < 0.01);
 }

@@ -17,12 +17,19 @@ fn rig() -> Model {
 fn one_zero_hz_torsional_rigid_body_mode() {
     let r = modes_at(&rig(), 5000.0, 600.0);
     let rigid: Vec<_> = r.modes.iter().filter(|m| m.rigid_body).collect();
-    assert_eq!(rigid.len(), 1, "no bearing restrains θz: one free torsional motion");
+    assert_eq!(
+        rigid.len(),
+        1,
+        "no bearing restrains θz: one free torsional motion"
+    );
     assert_eq!(rigid[0].frequency_hz, 0.0);
     assert_eq!(rigid[0].index, 0, "sorted first");
     assert_eq!(rigid[0].kind, ModeKind::Torsional);
     assert!(rigid[0].energy.torsional > 0.99);
-    assert!(r.modes.iter().all(|m| m.frequency_hz.is_finite() && m.damping_ratio.is_finite()));
+    assert!(r
+        .modes
+        .iter()
+        .all(|m| m.frequency_hz.is_finite() && m.damping_ratio.is_finite()));
 }
 
 #[test]
@@ -32,11 +39,22 @@ fn lateral_modes_come_in_pairs_that_split_into_forward_and_backward_with_speed()
     let lateral: Vec<f64> = at_rest
         .modes
         .iter()
-        .filter(|m| m.kind == ModeKind::Lateral && !m.overdamped && m.frequency_hz > 500.0 && m.frequency_hz < 4000.0)
+        .filter(|m| {
+            m.kind == ModeKind::Lateral
+                && !m.overdamped
+                && m.frequency_hz > 500.0
+                && m.frequency_hz < 4000.0
+        })
         .map(|m| m.frequency_hz)
         .collect();
-    let pairs = lateral.windows(2).filter(|w| (w[1] - w[0]) / w[0] < 2e-3).count();
-    assert!(pairs >= 3, "lateral modes at rest {lateral:?}: expected ≥ 3 near-degenerate pairs, got {pairs}");
+    let pairs = lateral
+        .windows(2)
+        .filter(|w| (w[1] - w[0]) / w[0] < 2e-3)
+        .count();
+    assert!(
+        pairs >= 3,
+        "lateral modes at rest {lateral:?}: expected ≥ 3 near-degenerate pairs, got {pairs}"
+    );
     // The pair near 2.70 kHz at rest: at 5000 rpm one member whirls forward above, one backward below.
     let near = |r: &geared_rotor_monitor::modal::ModalResult, lo: f64, hi: f64| {
         r.modes
@@ -49,18 +67,36 @@ fn lateral_modes_come_in_pairs_that_split_into_forward_and_backward_with_speed()
     assert_eq!(rest_pair.len(), 2, "{rest_pair:?}");
     let running = modes_at(&model, 5000.0, 600.0);
     let split = near(&running, 2600.0, 2800.0);
-    let fwd: Vec<f64> = split.iter().filter(|(_, w)| *w == Whirl::Forward).map(|(f, _)| *f).collect();
-    let bwd: Vec<f64> = split.iter().filter(|(_, w)| *w == Whirl::Backward).map(|(f, _)| *f).collect();
+    let fwd: Vec<f64> = split
+        .iter()
+        .filter(|(_, w)| *w == Whirl::Forward)
+        .map(|(f, _)| *f)
+        .collect();
+    let bwd: Vec<f64> = split
+        .iter()
+        .filter(|(_, w)| *w == Whirl::Backward)
+        .map(|(f, _)| *f)
+        .collect();
     let mid = rest_pair[0].0;
-    assert!(fwd.iter().any(|&f| f > mid * 1.005), "forward member rises: {split:?}");
-    assert!(bwd.iter().any(|&f| f < mid * 0.995), "backward member falls: {split:?}");
+    assert!(
+        fwd.iter().any(|&f| f > mid * 1.005),
+        "forward member rises: {split:?}"
+    );
+    assert!(
+        bwd.iter().any(|&f| f < mid * 0.995),
+        "backward member falls: {split:?}"
+    );
 }
 
 #[test]
 fn bearing_modes_are_overdamped_when_damping_equals_stiffness_numerically() {
     let literal = modes_at(&rig(), 5000.0, 600.0);
     let overdamped: Vec<_> = literal.modes.iter().filter(|m| m.overdamped).collect();
-    assert!(overdamped.len() >= 4, "c = k·1 s must give overdamped roots, got {}", overdamped.len());
+    assert!(
+        overdamped.len() >= 4,
+        "c = k·1 s must give overdamped roots, got {}",
+        overdamped.len()
+    );
     for m in &overdamped {
         assert_eq!(m.damping_ratio, 1.0);
         assert_eq!(m.damped_frequency_hz, 0.0);
@@ -69,11 +105,18 @@ fn bearing_modes_are_overdamped_when_damping_equals_stiffness_numerically() {
     }
     // Light bearing damping (c = 1e-5 s · k): every root oscillates.
     let text = std::fs::read_to_string(repo_path("config/double_helical_rig.yaml")).unwrap();
-    let light = text.replace("factor_of_stiffness_s: 1.0", "factor_of_stiffness_s: 1.0e-5");
+    let light = text.replace(
+        "factor_of_stiffness_s: 1.0",
+        "factor_of_stiffness_s: 1.0e-5",
+    );
     assert_ne!(light, text);
     let r = modes_at(&model_from_yaml(&light), 5000.0, 600.0);
     assert_eq!(r.modes.iter().filter(|m| m.overdamped).count(), 0);
-    assert!(r.modes.iter().filter(|m| !m.rigid_body).all(|m| m.damping_ratio < 0.3));
+    assert!(r
+        .modes
+        .iter()
+        .filter(|m| !m.rigid_body)
+        .all(|m| m.damping_ratio < 0.3));
 }
 
 #[test]
@@ -84,11 +127,24 @@ fn twelve_and_forty_two_node_models_agree_on_the_first_19_modes() {
     assert_eq!(rig().node_count, 12);
     let fine = modes_at(&fine_model, 5000.0, 600.0);
     let pick = |r: &geared_rotor_monitor::modal::ModalResult| -> Vec<f64> {
-        r.modes.iter().filter(|m| !m.rigid_body).take(19).map(|m| m.frequency_hz).collect()
+        r.modes
+            .iter()
+            .filter(|m| !m.rigid_body)
+            .take(19)
+            .map(|m| m.frequency_hz)
+            .collect()
     };
     let (c, f) = (pick(&coarse), pick(&fine));
-    let worst = c.iter().zip(&f).map(|(a, b)| (a - b).abs() / b).fold(0.0f64, f64::max);
-    assert!(worst < 0.015, "worst difference {:.3} % (paper: 1.38 %)\n12: {c:?}\n42: {f:?}", 100.0 * worst);
+    let worst = c
+        .iter()
+        .zip(&f)
+        .map(|(a, b)| (a - b).abs() / b)
+        .fold(0.0f64, f64::max);
+    assert!(
+        worst < 0.015,
+        "worst difference {:.3} % (paper: 1.38 %)\n12: {c:?}\n42: {f:?}",
+        100.0 * worst
+    );
 }
 
 #[test]
@@ -99,7 +155,12 @@ fn every_mode_satisfies_the_quadratic_eigenproblem() {
     let mats = system.matrices(&op);
     let r = modal::solve(&system, &op, &ModalOptions::default()).unwrap();
     let n = system.dof_count();
-    let norm = |m: &faer::Mat<f64>| (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| m[(i, j)].abs()).fold(0.0, f64::max);
+    let norm = |m: &faer::Mat<f64>| {
+        (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .map(|(i, j)| m[(i, j)].abs())
+            .fold(0.0, f64::max)
+    };
     let (nm, nd, nk) = (norm(&mats.mass), norm(&mats.damping), norm(&mats.stiffness));
     // Oscillatory roots are simple and accurate; the overdamped ones come in clusters of
     // equal real roots (c = k·1 s at every bearing), whose eigenvectors round-off blurs more.
@@ -109,10 +170,14 @@ fn every_mode_satisfies_the_quadratic_eigenproblem() {
         let phi = &mode.shape;
         let mut res = 0.0f64;
         for i in 0..n {
-            let mut acc = Complex64::new(0.0, 0.0);
-            for j in 0..n {
-                acc += (l * l * mats.mass[(i, j)] + l * mats.damping[(i, j)] + mats.stiffness[(i, j)]) * phi[j];
-            }
+            let acc: Complex64 = phi
+                .iter()
+                .enumerate()
+                .map(|(j, p)| {
+                    (l * l * mats.mass[(i, j)] + l * mats.damping[(i, j)] + mats.stiffness[(i, j)])
+                        * p
+                })
+                .sum();
             res = res.max(acc.norm());
         }
         let phi_max = phi.iter().map(|c| c.norm()).fold(0.0, f64::max);
@@ -123,8 +188,14 @@ fn every_mode_satisfies_the_quadratic_eigenproblem() {
             worst = worst.max(res / scale);
         }
     }
-    assert!(worst < 1e-10, "worst relative residual ‖(λ²M + λD + K)φ‖ = {worst:e}");
-    assert!(worst_overdamped < 1e-6, "overdamped roots: {worst_overdamped:e}");
+    assert!(
+        worst < 1e-10,
+        "worst relative residual ‖(λ²M + λD + K)φ‖ = {worst:e}"
+    );
+    assert!(
+        worst_overdamped < 1e-6,
+        "overdamped roots: {worst_overdamped:e}"
+    );
 }
 
 #[test]
@@ -135,11 +206,21 @@ fn mesh_stiffness_follows_the_load_and_moves_a_mesh_mode() {
     let rated = system.operating_point(5000.0, 600.0).unwrap();
     // ISO 6336 load law: below 100 N/mm line load the stiffness falls as (w/100)^0.25.
     assert!(light.mesh_stiffness_n_per_m[0] < rated.mesh_stiffness_n_per_m[0]);
-    assert_eq!(light.mesh_stiffness_n_per_m[0], light.mesh_stiffness_n_per_m[1], "helices share the load");
+    assert_eq!(
+        light.mesh_stiffness_n_per_m[0], light.mesh_stiffness_n_per_m[1],
+        "helices share the load"
+    );
     let torsional = |op| -> f64 {
         let r = modal::solve(&system, op, &ModalOptions::default()).unwrap();
-        r.modes.iter().filter(|m| !m.rigid_body && m.energy.torsional > 0.5).map(|m| m.frequency_hz).fold(f64::NAN, f64::min)
+        r.modes
+            .iter()
+            .filter(|m| !m.rigid_body && m.energy.torsional > 0.5)
+            .map(|m| m.frequency_hz)
+            .fold(f64::NAN, f64::min)
     };
     let (f_light, f_rated) = (torsional(&light), torsional(&rated));
-    assert!(f_light < f_rated, "softer mesh, lower torsional mode: {f_light} vs {f_rated}");
+    assert!(
+        f_light < f_rated,
+        "softer mesh, lower torsional mode: {f_light} vs {f_rated}"
+    );
 }

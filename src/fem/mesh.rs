@@ -9,8 +9,12 @@
 //! along +d). The tooth normal is n = cos β_b d + s_h sin β_b ẑ, |n| = 1, with
 //! s_h the hand of gear a at this helix. Contact points sit at the base-circle
 //! tangent points, r_a ρ_a and −r_b ρ_a, as in the paper's eq. 27. Then
+//!
+//! ```text
 //! δ = (u_a − u_b)·n + cos β_b (r_a θ_az + r_b θ_bz)
-//!   + s_h sin β_b [r_a (θ_ax ρ_y − θ_ay ρ_x) + r_b (θ_bx ρ_y − θ_by ρ_x)],
+//!     + s_h sin β_b [r_a (θ_ax ρ_y − θ_ay ρ_x) + r_b (θ_bx ρ_y − θ_by ρ_x)],
+//! ```
+//!
 //! which vanishes for a common translation and for the kinematic pair
 //! θ_bz = −(r_a/r_b) θ_az.
 

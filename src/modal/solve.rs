@@ -24,16 +24,10 @@ pub enum ModalError {
 }
 
 /// What to compute.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ModalOptions {
     /// Keep the lowest this many modes (after sorting by frequency); `None`: all.
     pub mode_count: Option<usize>,
-}
-
-impl Default for ModalOptions {
-    fn default() -> Self {
-        Self { mode_count: None }
-    }
 }
 
 /// Roots with |λ| below this times √max(diag M⁻¹K) are zero: a double zero root

@@ -850,18 +850,14 @@ fn coefficients(
             }
         }
     }
-    for i in 0..6 {
-        if out[5][i] != 0.0 || out[i][5] != 0.0 {
-            return Err(ctx.invalid(
-                path,
-                "the θz row and column must be zero: a bearing leaves the shaft free to turn",
-            ));
-        }
+    if (0..6).any(|i| out[5][i] != 0.0 || out[i][5] != 0.0) {
+        return Err(ctx.invalid(
+            path,
+            "the θz row and column must be zero: a bearing leaves the shaft free to turn",
+        ));
     }
-    for i in 0..5 {
-        if out[i][i] < 0.0 {
-            return Err(ctx.invalid(path, format!("diagonal entry {} is negative", DOF_NAMES[i])));
-        }
+    if let Some(i) = (0..5).find(|&i| out[i][i] < 0.0) {
+        return Err(ctx.invalid(path, format!("diagonal entry {} is negative", DOF_NAMES[i])));
     }
     Ok(out)
 }
