@@ -5,6 +5,7 @@
 //! reads matrices from `fem` and knows nothing of files, topics or plots.
 
 pub mod classify;
+pub mod fast;
 pub mod solve;
 
 pub use classify::{EnergyShares, ModeKind, Whirl};

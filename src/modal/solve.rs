@@ -95,15 +95,11 @@ pub fn solve_matrices(
         .map_err(|_| ModalError::MassNotPositiveDefinite)?;
     let mk = llt.solve(&mats.stiffness);
     let md = llt.solve(&mats.damping);
-    // Balance the blocks: with velocities scaled by s = √max(diag M⁻¹K) every block of A
-    // is O(s) instead of 1 beside 1e12, which the Schur iteration needs to converge on
-    // models with many rigid-body roots. Eigenvalues are unchanged; the displacement
-    // half of each eigenvector is too.
-    let scale = (0..n)
-        .map(|i| mk[(i, i)].abs())
-        .fold(0.0f64, f64::max)
-        .sqrt()
-        .max(1.0);
+    // Balance the blocks: with velocities scaled by s every block of A is O(s) instead
+    // of 1 beside 1e12, which the Schur iteration needs to converge on models with many
+    // rigid-body roots. Eigenvalues are unchanged; the displacement half of each
+    // eigenvector is too.
+    let scale = frequency_scale(mats);
     let mut a = Mat::<f64>::zeros(2 * n, 2 * n);
     for i in 0..n {
         a[(i, n + i)] = scale;
@@ -112,44 +108,56 @@ pub fn solve_matrices(
             a[(n + i, n + j)] = -md[(i, j)];
         }
     }
-    let zero = RIGID_BODY_RELATIVE * scale;
     let evd = a.eigen().map_err(|_| ModalError::NoConvergence)?;
     let values = evd.S();
     let vectors = evd.U();
+    let roots = (0..2 * n).map(|k| (values[k], (0..n).map(|i| vectors[(i, k)]).collect::<Vec<_>>()));
+    modes_from_roots(system, mats, &llt, spin_signs, roots, options)
+}
 
+/// √max(K_ii / M_ii), rad/s: the scale of the stiffest DOF's frequency. It balances the
+/// state matrix and sets the threshold below which a root counts as zero.
+pub(crate) fn frequency_scale(mats: &Matrices) -> f64 {
+    let n = mats.mass.nrows();
+    (0..n)
+        .map(|i| (mats.stiffness[(i, i)] / mats.mass[(i, i)]).abs())
+        .fold(0.0f64, f64::max)
+        .sqrt()
+        .max(1.0)
+}
+
+/// Turns eigenpairs (λ, displacement part of the eigenvector) of the state problem into
+/// modes: conjugate pairs folded, real roots overdamped, zero roots rigid-body modes
+/// (shapes from the null space of K), sorted by frequency and truncated.
+pub(crate) fn modes_from_roots(
+    system: &System,
+    mats: &Matrices,
+    llt: &faer::linalg::solvers::Llt<f64>,
+    spin_signs: &[f64],
+    roots: impl Iterator<Item = (Complex64, Vec<Complex64>)>,
+    options: &ModalOptions,
+) -> Result<Vec<Mode>, ModalError> {
+    let zero = RIGID_BODY_RELATIVE * frequency_scale(mats);
     let mut modes = Vec::new();
-    let mut zero_roots: Vec<usize> = Vec::new();
-    for k in 0..2 * n {
-        let lambda: Complex64 = values[k];
+    let mut zero_roots = 0usize;
+    for (lambda, vector) in roots {
         let magnitude = lambda.norm();
         if magnitude < zero {
-            zero_roots.push(k);
+            zero_roots += 1;
             continue;
         }
         let is_real = lambda.im.abs() <= REAL_ROOT_RELATIVE * magnitude;
         if !is_real && lambda.im < 0.0 {
             continue; // the conjugate of a mode already counted
         }
-        let shape = normalised((0..n).map(|i| vectors[(i, k)]).collect());
-        modes.push(describe(
-            system, mats, spin_signs, lambda, is_real, false, shape,
-        ));
+        modes.push(describe(system, mats, spin_signs, lambda, is_real, false, normalised(vector)));
     }
     // A free rigid-body mode is a double zero root (q = a + b t): one mode per pair. The
     // eigenvectors of a defective zero root are unreliable, so the shapes come from the
     // null space of K instead: the lowest eigenvectors of L⁻¹ K L⁻ᵀ (M = L Lᵀ), mapped back.
-    if !zero_roots.is_empty() {
-        let count = zero_roots.len().div_ceil(2);
-        for shape in rigid_body_shapes(&llt, &mats.stiffness, count)? {
-            modes.push(describe(
-                system,
-                mats,
-                spin_signs,
-                Complex64::new(0.0, 0.0),
-                true,
-                true,
-                normalised(shape),
-            ));
+    if zero_roots > 0 {
+        for shape in rigid_body_shapes(llt, &mats.stiffness, zero_roots.div_ceil(2))? {
+            modes.push(describe(system, mats, spin_signs, Complex64::new(0.0, 0.0), true, true, normalised(shape)));
         }
     }
     modes.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
