@@ -20,13 +20,25 @@ fn bench_models(c: &mut Criterion) {
     let mut group = c.benchmark_group("modal_solve_5000rpm");
     group.sample_size(20);
     for (name, file, load_nm) in [
-        ("double_helical_rig_12_nodes", "config/double_helical_rig.yaml", 600.0),
-        ("double_helical_rig_42_nodes", "config/double_helical_rig_fine.yaml", 600.0),
+        (
+            "double_helical_rig_12_nodes",
+            "config/double_helical_rig.yaml",
+            600.0,
+        ),
+        (
+            "double_helical_rig_42_nodes",
+            "config/double_helical_rig_fine.yaml",
+            600.0,
+        ),
         ("single_shaft_rotor", "config/single_shaft_rotor.yaml", 0.0),
     ] {
         let system = load(file);
-        let op = system.operating_point(5000.0, load_nm).expect("operating point");
-        group.bench_function(name, |b| b.iter(|| modal::solve(&system, &op, &ModalOptions::default()).expect("solve")));
+        let op = system
+            .operating_point(5000.0, load_nm)
+            .expect("operating point");
+        group.bench_function(name, |b| {
+            b.iter(|| modal::solve(&system, &op, &ModalOptions::default()).expect("solve"))
+        });
     }
     group.finish();
 }
@@ -34,22 +46,31 @@ fn bench_models(c: &mut Criterion) {
 fn bench_online_update(c: &mut Criterion) {
     let mut group = c.benchmark_group("online_update_lowest_30");
     group.sample_size(20);
-    for (name, file) in [("rig_12_nodes", "config/double_helical_rig.yaml"), ("rig_42_nodes", "config/double_helical_rig_fine.yaml")] {
+    for (name, file) in [
+        ("rig_12_nodes", "config/double_helical_rig.yaml"),
+        ("rig_42_nodes", "config/double_helical_rig_fine.yaml"),
+    ] {
         let system = load(file);
-        let options = ModalOptions { mode_count: Some(30) };
+        let options = ModalOptions {
+            mode_count: Some(30),
+        };
         // A new operating point each call, as the node sees: speed and load move.
         let mut k = 0u32;
         group.bench_function(format!("{name}/dense"), |b| {
             b.iter(|| {
                 k = k.wrapping_add(1);
-                let op = system.operating_point(4000.0 + (k % 100) as f64, 500.0 + (k % 7) as f64).expect("op");
+                let op = system
+                    .operating_point(4000.0 + (k % 100) as f64, 500.0 + (k % 7) as f64)
+                    .expect("op");
                 modal::solve(&system, &op, &options).expect("dense")
             })
         });
         group.bench_function(format!("{name}/fast"), |b| {
             b.iter(|| {
                 k = k.wrapping_add(1);
-                let op = system.operating_point(4000.0 + (k % 100) as f64, 500.0 + (k % 7) as f64).expect("op");
+                let op = system
+                    .operating_point(4000.0 + (k % 100) as f64, 500.0 + (k % 7) as f64)
+                    .expect("op");
                 fast::solve_lowest(&system, &op, &options).expect("fast")
             })
         });

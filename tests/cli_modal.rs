@@ -71,6 +71,48 @@ fn modal_json_has_the_documented_shape_and_matches_the_library() {
 }
 
 #[test]
+fn modal_fast_solver_agrees_with_dense_from_the_command_line() {
+    let run = |solver: &str| -> serde_json::Value {
+        let out = bin()
+            .args(["modal", "--model"])
+            .arg(repo_path("config/double_helical_rig.yaml"))
+            .args([
+                "--speed-rpm",
+                "3000",
+                "--load-nm",
+                "400",
+                "--modes",
+                "30",
+                "--format",
+                "json",
+                "--solver",
+                solver,
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let (dense, fast) = (run("dense"), run("fast"));
+    let (d, f) = (
+        dense["modes"].as_array().unwrap(),
+        fast["modes"].as_array().unwrap(),
+    );
+    assert_eq!(d.len(), 30);
+    assert_eq!(f.len(), 30);
+    // The highest of the 30 is a well-separated oscillatory mode: it must agree closely.
+    let (fd, ff) = (
+        d[29]["frequency_hz"].as_f64().unwrap(),
+        f[29]["frequency_hz"].as_f64().unwrap(),
+    );
+    assert!((fd - ff).abs() < 1e-6 * fd, "{fd} vs {ff}");
+}
+
+#[test]
 fn modal_csv_and_table() {
     let csv = bin()
         .args(["modal", "--model"])

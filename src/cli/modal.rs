@@ -25,6 +25,17 @@ pub struct ModalArgs {
     modes: Option<usize>,
     #[arg(long, value_enum, default_value_t = Format::Table)]
     format: Format,
+    /// `dense`: full state-space eigen-solution (all modes). `fast`: shift-invert
+    /// Arnoldi for the lowest `--modes` (default 30), checked against dense in the tests.
+    #[arg(long, value_enum, default_value_t = Solver::Dense)]
+    solver: Solver,
+}
+
+/// Which eigen-solver computes the modes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Solver {
+    Dense,
+    Fast,
 }
 
 pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {

@@ -25,7 +25,11 @@ const SHIFT_RAD_S: f64 = 2.0 * std::f64::consts::PI * 20.0;
 const RESIDUAL_TOLERANCE: f64 = 1e-11;
 
 /// The lowest `options.mode_count` modes (default 30) by the shift-invert Arnoldi path.
-pub fn solve_lowest(system: &System, op: &OperatingPoint, options: &ModalOptions) -> Result<ModalResult, ModalError> {
+pub fn solve_lowest(
+    system: &System,
+    op: &OperatingPoint,
+    options: &ModalOptions,
+) -> Result<ModalResult, ModalError> {
     let mats = system.matrices(op);
     let spin = spin_signs(system, op);
     let wanted = options.mode_count.unwrap_or(30);
@@ -39,14 +43,22 @@ pub fn solve_lowest(system: &System, op: &OperatingPoint, options: &ModalOptions
 }
 
 /// The lowest `wanted` modes of given matrices.
-pub fn solve_matrices_lowest(system: &System, mats: &Matrices, spin_signs: &[f64], wanted: usize) -> Result<Vec<Mode>, ModalError> {
+pub fn solve_matrices_lowest(
+    system: &System,
+    mats: &Matrices,
+    spin_signs: &[f64],
+    wanted: usize,
+) -> Result<Vec<Mode>, ModalError> {
     let n = mats.mass.nrows();
     for m in [&mats.mass, &mats.damping, &mats.stiffness] {
         if (0..n).any(|j| (0..n).any(|i| !m[(i, j)].is_finite())) {
             return Err(ModalError::NotFinite);
         }
     }
-    let llt = mats.mass.llt(Side::Lower).map_err(|_| ModalError::MassNotPositiveDefinite)?;
+    let llt = mats
+        .mass
+        .llt(Side::Lower)
+        .map_err(|_| ModalError::MassNotPositiveDefinite)?;
     let sigma = SHIFT_RAD_S;
     let mut p = mats.stiffness.clone();
     let mut d_sigma_m = mats.damping.clone();
@@ -61,7 +73,14 @@ pub fn solve_matrices_lowest(system: &System, mats: &Matrices, spin_signs: &[f64
     let mut krylov = (2 * wanted + 20).min(2 * n);
     loop {
         if let Some(roots) = arnoldi(mats, &lu, &d_sigma_m, sigma, krylov, wanted)? {
-            let mut modes = modes_from_roots(system, mats, &llt, spin_signs, roots.into_iter(), &ModalOptions::default())?;
+            let mut modes = modes_from_roots(
+                system,
+                mats,
+                &llt,
+                spin_signs,
+                roots.into_iter(),
+                &ModalOptions::default(),
+            )?;
             if modes.len() >= wanted || krylov == 2 * n {
                 modes.truncate(wanted);
                 for (i, m) in modes.iter_mut().enumerate() {

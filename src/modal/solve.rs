@@ -111,7 +111,12 @@ pub fn solve_matrices(
     let evd = a.eigen().map_err(|_| ModalError::NoConvergence)?;
     let values = evd.S();
     let vectors = evd.U();
-    let roots = (0..2 * n).map(|k| (values[k], (0..n).map(|i| vectors[(i, k)]).collect::<Vec<_>>()));
+    let roots = (0..2 * n).map(|k| {
+        (
+            values[k],
+            (0..n).map(|i| vectors[(i, k)]).collect::<Vec<_>>(),
+        )
+    });
     modes_from_roots(system, mats, &llt, spin_signs, roots, options)
 }
 
@@ -150,14 +155,30 @@ pub(crate) fn modes_from_roots(
         if !is_real && lambda.im < 0.0 {
             continue; // the conjugate of a mode already counted
         }
-        modes.push(describe(system, mats, spin_signs, lambda, is_real, false, normalised(vector)));
+        modes.push(describe(
+            system,
+            mats,
+            spin_signs,
+            lambda,
+            is_real,
+            false,
+            normalised(vector),
+        ));
     }
     // A free rigid-body mode is a double zero root (q = a + b t): one mode per pair. The
     // eigenvectors of a defective zero root are unreliable, so the shapes come from the
     // null space of K instead: the lowest eigenvectors of L⁻¹ K L⁻ᵀ (M = L Lᵀ), mapped back.
     if zero_roots > 0 {
         for shape in rigid_body_shapes(llt, &mats.stiffness, zero_roots.div_ceil(2))? {
-            modes.push(describe(system, mats, spin_signs, Complex64::new(0.0, 0.0), true, true, normalised(shape)));
+            modes.push(describe(
+                system,
+                mats,
+                spin_signs,
+                Complex64::new(0.0, 0.0),
+                true,
+                true,
+                normalised(shape),
+            ));
         }
     }
     modes.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
