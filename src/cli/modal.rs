@@ -42,13 +42,13 @@ pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {
     let model = Model::from_file(&args.model)?;
     let system = System::new(&model).context("assembling the model")?;
     let op = system.operating_point(args.speed_rpm, args.load_nm)?;
-    let result = modal::solve(
-        &system,
-        &op,
-        &ModalOptions {
-            mode_count: args.modes,
-        },
-    )
+    let options = ModalOptions {
+        mode_count: args.modes,
+    };
+    let result = match args.solver {
+        Solver::Dense => modal::solve(&system, &op, &options),
+        Solver::Fast => modal::fast::solve_lowest(&system, &op, &options),
+    }
     .with_context(|| {
         format!(
             "modal solve at {} rpm, {} N·m",

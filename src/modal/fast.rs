@@ -21,8 +21,16 @@ use num_complex::Complex64;
 /// Shift of the inverted operator, rad/s. Above zero so the free rigid-body roots
 /// (λ = 0) stay apart from it; low enough that the lowest roots are the nearest.
 const SHIFT_RAD_S: f64 = 2.0 * std::f64::consts::PI * 20.0;
-/// A Ritz pair is converged when its residual ‖T y − θ y‖ ≤ this × |θ|.
-const RESIDUAL_TOLERANCE: f64 = 1e-11;
+/// A Ritz pair is accurate when its residual ‖T y − θ y‖ ≤ this × |θ|: on the rig models
+/// the eigenvalue error is at most ~40× the residual, well inside the 1e-6 the fast path
+/// promises against the dense solve.
+const ACCURATE_RESIDUAL: f64 = 1e-9;
+/// A Ritz pair is located (it exists, near this value) below this residual. Roots in
+/// near-defective clusters (the equal relaxation roots of c = k·1 s bearings) stall
+/// between the two, as inaccurate in the dense solver; they are reported when located.
+const LOCATED_RESIDUAL: f64 = 1e-6;
+/// Located roots closer than this (relative) to another located root form a cluster.
+const CLUSTER_RELATIVE: f64 = 1e-3;
 
 /// The lowest `options.mode_count` modes (default 30) by the shift-invert Arnoldi path.
 pub fn solve_lowest(
@@ -59,20 +67,13 @@ pub fn solve_matrices_lowest(
         .mass
         .llt(Side::Lower)
         .map_err(|_| ModalError::MassNotPositiveDefinite)?;
-    let sigma = SHIFT_RAD_S;
-    let mut p = mats.stiffness.clone();
-    let mut d_sigma_m = mats.damping.clone();
-    for j in 0..n {
-        for i in 0..n {
-            p[(i, j)] += sigma * mats.damping[(i, j)] + sigma * sigma * mats.mass[(i, j)];
-            d_sigma_m[(i, j)] += sigma * mats.mass[(i, j)];
-        }
-    }
-    let lu = p.partial_piv_lu();
-    // Each mode is one conjugate pair (or one real root): ask for room for both, plus slack.
-    let mut krylov = (2 * wanted + 20).min(2 * n);
+    let mut krylov = Krylov::new(mats, SHIFT_RAD_S);
+    // Each mode is one conjugate pair (or one real root): room for both, plus slack;
+    // the space then grows in small steps, keeping what it has.
+    let mut target = (2 * wanted + 20).min(2 * n);
     loop {
-        if let Some(roots) = arnoldi(mats, &lu, &d_sigma_m, sigma, krylov, wanted)? {
+        krylov.extend_to(target);
+        if let Some(roots) = krylov.roots(wanted)? {
             let mut modes = modes_from_roots(
                 system,
                 mats,
@@ -81,119 +82,186 @@ pub fn solve_matrices_lowest(
                 roots.into_iter(),
                 &ModalOptions::default(),
             )?;
-            if modes.len() >= wanted || krylov == 2 * n {
-                modes.truncate(wanted);
-                for (i, m) in modes.iter_mut().enumerate() {
-                    m.index = i;
-                }
-                return Ok(modes);
+            modes.truncate(wanted);
+            for (i, m) in modes.iter_mut().enumerate() {
+                m.index = i;
             }
+            return Ok(modes);
         }
-        if krylov == 2 * n {
+        if krylov.exhausted() {
             return Err(ModalError::NoConvergence);
         }
-        krylov = (krylov + krylov / 2).min(2 * n);
+        target = (target + 16).min(2 * n);
     }
 }
 
-/// m steps of Arnoldi with T; returns the certain roots (λ, displacement part of u),
-/// or `None` when too few are certain for `wanted` modes.
-fn arnoldi(
-    mats: &Matrices,
-    lu: &faer::linalg::solvers::PartialPivLu<f64>,
-    d_sigma_m: &Mat<f64>,
+/// An Arnoldi factorisation T V_m = V_{m+1} H_m of the shift-inverted operator, grown
+/// column by column.
+struct Krylov<'a> {
+    mats: &'a Matrices,
+    lu: faer::linalg::solvers::PartialPivLu<f64>,
+    /// D + σM.
+    d_sigma_m: Mat<f64>,
     sigma: f64,
-    m: usize,
-    wanted: usize,
-) -> Result<Option<Vec<(Complex64, Vec<Complex64>)>>, ModalError> {
-    let n = mats.mass.nrows();
-    let dim = 2 * n;
-    let mut basis = Mat::<f64>::zeros(dim, m + 1);
-    let mut h = Mat::<f64>::zeros(m + 1, m);
-    // A fixed, non-special start vector keeps the result deterministic.
-    let mut norm = 0.0;
-    for i in 0..dim {
-        let v = 1.0 + ((i * 7919) % 97) as f64 / 97.0;
-        basis[(i, 0)] = v;
-        norm += v * v;
+    /// Orthonormal basis, 2n × (steps + 1) used.
+    basis: Vec<Vec<f64>>,
+    /// Hessenberg entries: column j holds h[0..=j+1][j].
+    h: Vec<Vec<f64>>,
+    /// True once the space is invariant (a zero subdiagonal) or full.
+    invariant: bool,
+}
+
+impl<'a> Krylov<'a> {
+    fn new(mats: &'a Matrices, sigma: f64) -> Self {
+        let n = mats.mass.nrows();
+        let mut p = mats.stiffness.clone();
+        let mut d_sigma_m = mats.damping.clone();
+        for j in 0..n {
+            for i in 0..n {
+                p[(i, j)] += sigma * mats.damping[(i, j)] + sigma * sigma * mats.mass[(i, j)];
+                d_sigma_m[(i, j)] += sigma * mats.mass[(i, j)];
+            }
+        }
+        // A fixed, non-special start vector keeps results deterministic.
+        let mut start: Vec<f64> = (0..2 * n)
+            .map(|i| 1.0 + ((i * 7919) % 97) as f64 / 97.0)
+            .collect();
+        let norm = start.iter().map(|v| v * v).sum::<f64>().sqrt();
+        start.iter_mut().for_each(|v| *v /= norm);
+        Self {
+            mats,
+            lu: p.partial_piv_lu(),
+            d_sigma_m,
+            sigma,
+            basis: vec![start],
+            h: Vec::new(),
+            invariant: false,
+        }
     }
-    let norm = norm.sqrt();
-    for i in 0..dim {
-        basis[(i, 0)] /= norm;
+
+    fn steps(&self) -> usize {
+        self.h.len()
     }
-    let mut rhs = Mat::<f64>::zeros(n, 1);
-    let mut w = vec![0.0; dim];
-    let mut steps = m;
-    for j in 0..m {
-        // rhs = −(M v₂ + (D + σM) v₁)
+
+    fn exhausted(&self) -> bool {
+        self.invariant || self.steps() >= 2 * self.mats.mass.nrows()
+    }
+
+    /// T v = [x₁; v₁ + σx₁] with P(σ) x₁ = −(M v₂ + (D + σM) v₁).
+    fn apply(&self, v: &[f64]) -> Vec<f64> {
+        let n = self.mats.mass.nrows();
+        let mut rhs = Mat::<f64>::zeros(n, 1);
         for i in 0..n {
             let mut acc = 0.0;
             for k in 0..n {
-                acc += mats.mass[(i, k)] * basis[(n + k, j)] + d_sigma_m[(i, k)] * basis[(k, j)];
+                acc += self.mats.mass[(i, k)] * v[n + k] + self.d_sigma_m[(i, k)] * v[k];
             }
             rhs[(i, 0)] = -acc;
         }
-        let x1 = lu.solve(&rhs);
+        let x1 = self.lu.solve(&rhs);
+        let mut w = vec![0.0; 2 * n];
         for i in 0..n {
             w[i] = x1[(i, 0)];
-            w[n + i] = basis[(i, j)] + sigma * x1[(i, 0)];
+            w[n + i] = v[i] + self.sigma * x1[(i, 0)];
         }
-        // Classical Gram–Schmidt, twice (keeps the basis orthogonal to round-off).
-        for _ in 0..2 {
-            for k in 0..=j {
-                let c: f64 = (0..dim).map(|i| basis[(i, k)] * w[i]).sum();
-                h[(k, j)] += c;
-                for (i, wi) in w.iter_mut().enumerate() {
-                    *wi -= c * basis[(i, k)];
+        w
+    }
+
+    fn extend_to(&mut self, target: usize) {
+        while self.steps() < target && !self.exhausted() {
+            let j = self.steps();
+            let mut w = self.apply(&self.basis[j]);
+            let mut col = vec![0.0; j + 2];
+            // Classical Gram–Schmidt, twice: the basis stays orthogonal to round-off.
+            for _ in 0..2 {
+                for (k, b) in self.basis.iter().enumerate() {
+                    let c: f64 = b.iter().zip(&w).map(|(x, y)| x * y).sum();
+                    col[k] += c;
+                    w.iter_mut().zip(b).for_each(|(wi, bi)| *wi -= c * bi);
+                }
+            }
+            let beta = w.iter().map(|v| v * v).sum::<f64>().sqrt();
+            col[j + 1] = beta;
+            let scale = col[..=j].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            self.h.push(col);
+            if beta <= 1e-14 * scale {
+                self.invariant = true;
+            } else {
+                w.iter_mut().for_each(|v| *v /= beta);
+                self.basis.push(w);
+            }
+        }
+    }
+
+    /// The roots (λ, displacement part of u) of the lowest `wanted` modes and their
+    /// conjugates, or `None` when the space does not yet settle them.
+    fn roots(&self, wanted: usize) -> Result<Option<Vec<(Complex64, Vec<Complex64>)>>, ModalError> {
+        let n = self.mats.mass.nrows();
+        let steps = self.steps();
+        let hm = Mat::<f64>::from_fn(steps, steps, |r, c| {
+            self.h[c].get(r).copied().unwrap_or(0.0)
+        });
+        let evd = hm.eigen().map_err(|_| ModalError::NoConvergence)?;
+        let (theta, s) = (evd.S(), evd.U());
+        let beta = if self.invariant {
+            0.0
+        } else {
+            self.h[steps - 1][steps]
+        };
+        let sigma = self.sigma;
+        // Located pairs set how far the search is complete; accurate ones (or members
+        // of a cluster, whose accuracy no solver has) are reported.
+        let mut located: Vec<(usize, Complex64, bool)> = Vec::new();
+        let mut unlocated_radius = f64::INFINITY;
+        for k in 0..steps {
+            let t = theta[k];
+            let residual = beta * s[(steps - 1, k)].norm();
+            let lambda = Complex64::new(sigma, 0.0) + Complex64::new(1.0, 0.0) / t;
+            if residual <= LOCATED_RESIDUAL * t.norm() {
+                located.push((k, lambda, residual <= ACCURATE_RESIDUAL * t.norm()));
+            } else {
+                unlocated_radius = unlocated_radius.min(1.0 / t.norm()); // |λ − σ|
+            }
+        }
+        // Every root with |λ − σ| below the nearest unlocated Ritz value is in the
+        // space (shift-invert captures the dominant θ first); so is every |λ| < radius − σ.
+        let radius = unlocated_radius - sigma;
+        let mut candidates: Vec<(usize, Complex64, bool)> = located
+            .iter()
+            .copied()
+            .filter(|(_, l, _)| l.norm() < radius)
+            .collect();
+        candidates.sort_by(|a, b| a.1.norm().total_cmp(&b.1.norm()));
+        // The wanted-th mode's |λ| (a conjugate pair counts once) bounds what is
+        // reported; conjugate partners share |λ| and come along.
+        let mut modes = 0usize;
+        let mut cutoff = f64::INFINITY;
+        for (_, lambda, _) in &candidates {
+            if lambda.im >= 0.0 {
+                modes += 1;
+                if modes == wanted {
+                    cutoff = lambda.norm() * (1.0 + 1e-9);
+                    break;
                 }
             }
         }
-        let beta = w.iter().map(|v| v * v).sum::<f64>().sqrt();
-        h[(j + 1, j)] = beta;
-        if beta <= 1e-14 * (0..=j).map(|k| h[(k, j)].abs()).fold(0.0, f64::max) {
-            // Invariant subspace: every Ritz pair of the first j + 1 columns is exact.
-            steps = j + 1;
-            break;
+        let exhausted = self.exhausted();
+        if modes < wanted && !exhausted {
+            return Ok(None);
         }
-        for i in 0..dim {
-            basis[(i, j + 1)] = w[i] / beta;
+        let mut out = Vec::new();
+        for &(k, lambda, accurate) in candidates.iter().filter(|c| c.1.norm() <= cutoff) {
+            let clustered = located.iter().any(|&(j, other, _)| {
+                j != k && (other - lambda).norm() <= CLUSTER_RELATIVE * lambda.norm().max(1e-300)
+            });
+            if !accurate && !clustered && !exhausted {
+                return Ok(None); // located but not yet accurate: more columns settle it
+            }
+            let vector: Vec<Complex64> = (0..n)
+                .map(|i| (0..steps).map(|c| s[(c, k)] * self.basis[c][i]).sum())
+                .collect();
+            out.push((lambda, vector));
         }
+        Ok(Some(out))
     }
-    let hm = h.submatrix(0, 0, steps, steps).to_owned();
-    let evd = hm.eigen().map_err(|_| ModalError::NoConvergence)?;
-    let (theta, s) = (evd.S(), evd.U());
-    let beta = h[(steps, steps - 1)];
-    // Certain pairs: small residual |β s_m| relative to |θ|.
-    let mut certain: Vec<(f64, usize)> = Vec::new();
-    let mut uncertain_radius = f64::INFINITY;
-    for k in 0..steps {
-        let t = theta[k];
-        let residual = beta * s[(steps - 1, k)].norm();
-        let distance = 1.0 / t.norm(); // |λ − σ|
-        if residual <= RESIDUAL_TOLERANCE * t.norm() {
-            certain.push((distance, k));
-        } else {
-            uncertain_radius = uncertain_radius.min(distance);
-        }
-    }
-    // Every root with |λ − σ| below the nearest unconverged Ritz value is found (Krylov
-    // spaces of T capture the dominant θ first); so is every root with |λ| < radius − σ.
-    let radius = uncertain_radius - sigma;
-    let mut out = Vec::new();
-    for &(_, k) in &certain {
-        let lambda = Complex64::new(sigma, 0.0) + Complex64::new(1.0, 0.0) / theta[k];
-        if lambda.norm() >= radius {
-            continue;
-        }
-        let vector: Vec<Complex64> = (0..n)
-            .map(|i| (0..steps).map(|c| s[(c, k)] * basis[(i, c)]).sum())
-            .collect();
-        out.push((lambda, vector));
-    }
-    // Modes: a conjugate pair counts once.
-    let modes = out.iter().filter(|(l, _)| l.im >= 0.0).count();
-    if modes < wanted && steps == m && m < 2 * n {
-        return Ok(None);
-    }
-    Ok(Some(out))
 }
