@@ -95,6 +95,9 @@ pub fn solve_matrices_lowest(
     }
 }
 
+/// An eigenvalue and the displacement part of its eigenvector.
+type Root = (Complex64, Vec<Complex64>);
+
 /// An Arnoldi factorisation T V_m = V_{m+1} H_m of the shift-inverted operator, grown
 /// column by column.
 struct Krylov<'a> {
@@ -195,7 +198,7 @@ impl<'a> Krylov<'a> {
 
     /// The roots (λ, displacement part of u) of the lowest `wanted` modes and their
     /// conjugates, or `None` when the space does not yet settle them.
-    fn roots(&self, wanted: usize) -> Result<Option<Vec<(Complex64, Vec<Complex64>)>>, ModalError> {
+    fn roots(&self, wanted: usize) -> Result<Option<Vec<Root>>, ModalError> {
         let n = self.mats.mass.nrows();
         let steps = self.steps();
         let hm = Mat::<f64>::from_fn(steps, steps, |r, c| {

@@ -18,7 +18,101 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
     if file.name.trim().is_empty() {
         return Err(ctx.invalid("name", "must not be empty"));
     }
+    let materials = materials(&ctx, &file)?;
+    let (shafts, file_nodes, node_count) = shafts(&ctx, &file, &materials)?;
+    let scope = Scope {
+        ctx,
+        materials,
+        shafts,
+        file_nodes,
+    };
+    let mut rigid_bodies = disks(&scope, &file)?;
+    let bearings = bearings(&scope, &file)?;
+    let (meshes, gear_sets) = gear_sets(&scope, &file, &mut rigid_bodies)?;
+    let (reference, ratios) = speed_ratios(&scope, &file, &gear_sets)?;
+    let operating = operating(&scope.ctx, &file)?;
+    let mut shafts = scope.shafts;
+    for (shaft, ratio) in shafts.iter_mut().zip(ratios) {
+        shaft.speed_ratio = ratio;
+    }
+    Ok(Model {
+        name: file.name,
+        node_count,
+        shafts,
+        rigid_bodies,
+        bearings,
+        meshes,
+        gear_sets,
+        reference_shaft: reference,
+        operating,
+        excitation: Excitation {
+            mesh_harmonics: file.excitation.mesh_harmonics,
+            shaft_orders: file.excitation.shaft_orders,
+        },
+    })
+}
 
+/// What later sections look names up in: materials, shafts and the file-node map.
+struct Scope {
+    ctx: Ctx,
+    materials: BTreeMap<String, Material>,
+    shafts: Vec<Shaft>,
+    file_nodes: Vec<Vec<usize>>,
+}
+
+impl Scope {
+    fn material(&self, path: &str, name: &str) -> Result<Material, ModelError> {
+        lookup_material(&self.ctx, &self.materials, path, name)
+    }
+
+    fn shaft_index(&self, path: &str, name: &str) -> Result<usize, ModelError> {
+        self.shafts
+            .iter()
+            .position(|s| s.name == name)
+            .ok_or_else(|| {
+                let known: Vec<&str> = self.shafts.iter().map(|s| s.name.as_str()).collect();
+                self.ctx.invalid(
+                    path,
+                    format!("unknown shaft '{name}' (known: {})", known.join(", ")),
+                )
+            })
+    }
+
+    /// (shaft index, global node) of a file node reference.
+    fn node(&self, path: &str, r: &NodeRef) -> Result<(usize, NodeId), ModelError> {
+        let s = self.shaft_index(&format!("{path}.shaft"), &r.shaft)?;
+        let map = &self.file_nodes[s];
+        map.get(r.node).map(|&n| (s, NodeId(n))).ok_or_else(|| {
+            self.ctx.invalid(
+                format!("{path}.node"),
+                format!(
+                    "shaft '{}' has nodes 0..={}, not {}",
+                    r.shaft,
+                    map.len() - 1,
+                    r.node
+                ),
+            )
+        })
+    }
+}
+
+fn lookup_material(
+    ctx: &Ctx,
+    materials: &BTreeMap<String, Material>,
+    path: &str,
+    name: &str,
+) -> Result<Material, ModelError> {
+    materials.get(name).copied().ok_or_else(|| {
+        let known: Vec<&str> = materials.keys().map(String::as_str).collect();
+        ctx.invalid(
+            path,
+            format!("unknown material '{name}' (known: {})", known.join(", ")),
+        )
+    })
+}
+
+/// Materials by name, each checked and completed (G from E and ν, or ν from E and G).
+fn materials(ctx: &Ctx, file: &MachineFile) -> Result<BTreeMap<String, Material>, ModelError> {
     let mut materials = BTreeMap::new();
     for (name, m) in &file.materials {
         let p = format!("materials.{name}");
@@ -65,16 +159,19 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
         };
         materials.insert(name.clone(), mat);
     }
-    let material = |path: &str, name: &str| -> Result<Material, ModelError> {
-        materials.get(name).copied().ok_or_else(|| {
-            let known: Vec<&str> = materials.keys().map(String::as_str).collect();
-            ctx.invalid(
-                path,
-                format!("unknown material '{name}' (known: {})", known.join(", ")),
-            )
-        })
-    };
+    Ok(materials)
+}
 
+/// Shafts, for each the global node of every file node, and the node count.
+type NumberedShafts = (Vec<Shaft>, Vec<Vec<usize>>, usize);
+
+/// Shafts with globally numbered nodes (one shaft after another), and for each shaft
+/// the global node of every file node (element ends before subdivision).
+fn shafts(
+    ctx: &Ctx,
+    file: &MachineFile,
+    materials: &BTreeMap<String, Material>,
+) -> Result<NumberedShafts, ModelError> {
     // Shafts and nodes.
     if file.shafts.is_empty() {
         return Err(ctx.invalid("shafts", "at least one shaft is needed"));
@@ -98,7 +195,8 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                 "a shaft needs at least one element",
             ));
         }
-        let shaft_material = material(&format!("{p}.material"), &s.material)?;
+        let shaft_material =
+            lookup_material(ctx, materials, &format!("{p}.material"), &s.material)?;
         let first = next_node;
         let mut elements = Vec::new();
         let mut positions = vec![0.0];
@@ -121,7 +219,7 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                 return Err(ctx.invalid(format!("{ep}.subdivide"), "must be between 1 and 1000"));
             }
             let mat = match &e.material {
-                Some(m) => material(&format!("{ep}.material"), m)?,
+                Some(m) => lookup_material(ctx, materials, &format!("{ep}.material"), m)?,
                 None => shaft_material,
             };
             for _ in 0..e.subdivide {
@@ -161,36 +259,17 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
             map
         })
         .collect();
-    let shaft_index = |path: &str, name: &str| -> Result<usize, ModelError> {
-        shafts.iter().position(|s| s.name == name).ok_or_else(|| {
-            let known: Vec<&str> = shafts.iter().map(|s| s.name.as_str()).collect();
-            ctx.invalid(
-                path,
-                format!("unknown shaft '{name}' (known: {})", known.join(", ")),
-            )
-        })
-    };
-    let node = |path: &str, r: &NodeRef| -> Result<(usize, NodeId), ModelError> {
-        let s = shaft_index(&format!("{path}.shaft"), &r.shaft)?;
-        let map = &file_nodes[s];
-        map.get(r.node).map(|&n| (s, NodeId(n))).ok_or_else(|| {
-            ctx.invalid(
-                format!("{path}.node"),
-                format!(
-                    "shaft '{}' has nodes 0..={}, not {}",
-                    r.shaft,
-                    map.len() - 1,
-                    r.node
-                ),
-            )
-        })
-    };
+    Ok((shafts, file_nodes, next_node))
+}
 
+/// Rigid bodies declared as disks.
+fn disks(sc: &Scope, file: &MachineFile) -> Result<Vec<RigidBody>, ModelError> {
+    let ctx = &sc.ctx;
     // Rigid bodies.
     let mut rigid_bodies = Vec::new();
     for (i, d) in file.disks.iter().enumerate() {
         let p = format!("disks[{i}]");
-        let (shaft, at) = node(&format!("{p}.at"), &d.at)?;
+        let (shaft, at) = sc.node(&format!("{p}.at"), &d.at)?;
         let body = match (d.mass_kg, d.diametral_inertia_kg_m2, d.polar_inertia_kg_m2) {
             (Some(m), Some(jd), Some(jp)) => RigidBody {
                 name: d.name.clone(),
@@ -230,7 +309,7 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                     .material
                     .clone()
                     .unwrap_or_else(|| file.shafts[shaft].material.clone());
-                let mat = material(&format!("{p}.material"), &mat_name)?;
+                let mat = sc.material(&format!("{p}.material"), &mat_name)?;
                 ring_body(&d.name, at, shaft, w, od, id, mat.density_kg_m3)
             }
             _ => {
@@ -240,17 +319,23 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
         rigid_bodies.push(body);
     }
 
+    Ok(rigid_bodies)
+}
+
+/// Bearings: constant coefficients or a speed table.
+fn bearings(sc: &Scope, file: &MachineFile) -> Result<Vec<Bearing>, ModelError> {
+    let ctx = &sc.ctx;
     // Bearings.
     let mut bearings = Vec::new();
     for (i, b) in file.bearings.iter().enumerate() {
         let p = format!("bearings[{i}]");
-        let (shaft, at) = node(&format!("{p}.at"), &b.at)?;
+        let (shaft, at) = sc.node(&format!("{p}.at"), &b.at)?;
         let mut table = Vec::new();
         match (&b.stiffness, &b.speed_table) {
             (Some(k), None) => {
-                let stiffness = coefficients(&ctx, &format!("{p}.stiffness"), k, None)?;
+                let stiffness = coefficients(ctx, &format!("{p}.stiffness"), k, None)?;
                 let damping = match &b.damping {
-                    Some(c) => coefficients(&ctx, &format!("{p}.damping"), c, Some(&stiffness))?,
+                    Some(c) => coefficients(ctx, &format!("{p}.damping"), c, Some(&stiffness))?,
                     None => [[0.0; 6]; 6],
                 };
                 table.push(BearingPoint {
@@ -284,10 +369,10 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                         }
                     }
                     let stiffness =
-                        coefficients(&ctx, &format!("{rp}.stiffness"), &row.stiffness, None)?;
+                        coefficients(ctx, &format!("{rp}.stiffness"), &row.stiffness, None)?;
                     let damping = match &row.damping {
                         Some(c) => {
-                            coefficients(&ctx, &format!("{rp}.damping"), c, Some(&stiffness))?
+                            coefficients(ctx, &format!("{rp}.damping"), c, Some(&stiffness))?
                         }
                         None => [[0.0; 6]; 6],
                     };
@@ -311,6 +396,17 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
         });
     }
 
+    Ok(bearings)
+}
+
+/// Gear sets expanded into helices (two of opposite hand for double helical), and the
+/// gear bodies derived from their geometry, appended to `rigid_bodies`.
+fn gear_sets(
+    sc: &Scope,
+    file: &MachineFile,
+    rigid_bodies: &mut Vec<RigidBody>,
+) -> Result<(Vec<HelixMesh>, Vec<GearSet>), ModelError> {
+    let ctx = &sc.ctx;
     // Gear sets.
     let mut meshes = Vec::new();
     let mut gear_sets = Vec::new();
@@ -322,8 +418,8 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                 format!("gear set '{}' is declared twice", g.name),
             ));
         }
-        let shaft_a = shaft_index(&format!("{p}.gear_a.shaft"), &g.gear_a.shaft)?;
-        let shaft_b = shaft_index(&format!("{p}.gear_b.shaft"), &g.gear_b.shaft)?;
+        let shaft_a = sc.shaft_index(&format!("{p}.gear_a.shaft"), &g.gear_a.shaft)?;
+        let shaft_b = sc.shaft_index(&format!("{p}.gear_b.shaft"), &g.gear_b.shaft)?;
         if shaft_a == shaft_b {
             return Err(ctx.invalid(
                 &p,
@@ -415,80 +511,7 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
             profile_shift_a: g.gear_a.profile_shift,
             profile_shift_b: g.gear_b.profile_shift,
         };
-        let stiffness = match &g.stiffness {
-            MeshStiffnessFile::Constant { stiffness_n_per_m } => {
-                MeshStiffness::Constant(ctx.positive(
-                    format!("{p}.stiffness.stiffness_n_per_m"),
-                    *stiffness_n_per_m,
-                )?)
-            }
-            MeshStiffnessFile::Iso6336 {
-                dedendum_factor,
-                transverse_contact_ratio,
-                application_factor,
-                blank_factor,
-                min_line_load_n_per_mm,
-            } => {
-                let sp = format!("{p}.stiffness");
-                let d = Iso6336Options::default();
-                let opts = Iso6336Options {
-                    dedendum_factor: ctx.positive(
-                        format!("{sp}.dedendum_factor"),
-                        dedendum_factor.unwrap_or(d.dedendum_factor),
-                    )?,
-                    transverse_contact_ratio: match transverse_contact_ratio {
-                        Some(e) => {
-                            Some(ctx.positive(format!("{sp}.transverse_contact_ratio"), *e)?)
-                        }
-                        None => None,
-                    },
-                    application_factor: ctx.positive(
-                        format!("{sp}.application_factor"),
-                        application_factor.unwrap_or(d.application_factor),
-                    )?,
-                    blank_factor: ctx.positive(
-                        format!("{sp}.blank_factor"),
-                        blank_factor.unwrap_or(d.blank_factor),
-                    )?,
-                    min_line_load_n_per_mm: ctx.positive(
-                        format!("{sp}.min_line_load_n_per_mm"),
-                        min_line_load_n_per_mm.unwrap_or(d.min_line_load_n_per_mm),
-                    )?,
-                };
-                let eps = opts
-                    .transverse_contact_ratio
-                    .unwrap_or_else(|| geometry.transverse_contact_ratio());
-                if !(eps.is_finite() && eps > 1.0) {
-                    return Err(ctx.invalid(
-                        &sp,
-                        format!("the transverse contact ratio of this geometry is {eps:.3}; it must exceed 1 (check module, teeth, profile shifts)"),
-                    ));
-                }
-                MeshStiffness::Iso6336(Iso6336Stiffness::new(&geometry, &opts))
-            }
-            MeshStiffnessFile::Table { points } => {
-                let sp = format!("{p}.stiffness.points");
-                if points.is_empty() {
-                    return Err(ctx.invalid(&sp, "must have at least one point"));
-                }
-                let mut out: Vec<(f64, f64)> = Vec::new();
-                for (i, pt) in points.iter().enumerate() {
-                    let load = ctx.finite(format!("{sp}[{i}].load_nm"), pt.load_nm)?;
-                    let k =
-                        ctx.positive(format!("{sp}[{i}].stiffness_n_per_m"), pt.stiffness_n_per_m)?;
-                    if let Some(&(last, _)) = out.last() {
-                        if load <= last {
-                            return Err(ctx.invalid(
-                                format!("{sp}[{i}].load_nm"),
-                                "loads must increase down the table",
-                            ));
-                        }
-                    }
-                    out.push((load, k));
-                }
-                MeshStiffness::Table(out)
-            }
-        };
+        let stiffness = mesh_stiffness(ctx, &p, &g.stiffness, &geometry)?;
         let damping = match &g.damping {
             None => None,
             Some(MeshDampingFile::Ratio { ratio }) => {
@@ -535,14 +558,14 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
         };
         let mut helix_ids = Vec::new();
         for h in 0..helices {
-            let (_, na) = node(
+            let (_, na) = sc.node(
                 &format!("{p}.gear_a.nodes[{h}]"),
                 &NodeRef {
                     shaft: g.gear_a.shaft.clone(),
                     node: g.gear_a.nodes[h],
                 },
             )?;
-            let (_, nb) = node(
+            let (_, nb) = sc.node(
                 &format!("{p}.gear_b.nodes[{h}]"),
                 &NodeRef {
                     shaft: g.gear_b.shaft.clone(),
@@ -588,7 +611,7 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
                             "must be smaller than the pitch diameter",
                         ));
                     }
-                    let rho = material("", &file.shafts[shaft].material)?.density_kg_m3;
+                    let rho = sc.material("", &file.shafts[shaft].material)?.density_kg_m3;
                     let label =
                         format!("{} helix {} on {}", g.name, h + 1, file.shafts[shaft].name);
                     rigid_bodies.push(ring_body(&label, nd, shaft, face, 2.0 * rp, bore, rho));
@@ -605,8 +628,101 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
         });
     }
 
+    Ok((meshes, gear_sets))
+}
+
+/// The load law of one gear set's mean mesh stiffness.
+fn mesh_stiffness(
+    ctx: &Ctx,
+    p: &str,
+    stiffness: &MeshStiffnessFile,
+    geometry: &GearGeometry,
+) -> Result<MeshStiffness, ModelError> {
+    Ok(match stiffness {
+        MeshStiffnessFile::Constant { stiffness_n_per_m } => {
+            MeshStiffness::Constant(ctx.positive(
+                format!("{p}.stiffness.stiffness_n_per_m"),
+                *stiffness_n_per_m,
+            )?)
+        }
+        MeshStiffnessFile::Iso6336 {
+            dedendum_factor,
+            transverse_contact_ratio,
+            application_factor,
+            blank_factor,
+            min_line_load_n_per_mm,
+        } => {
+            let sp = format!("{p}.stiffness");
+            let d = Iso6336Options::default();
+            let opts = Iso6336Options {
+                dedendum_factor: ctx.positive(
+                    format!("{sp}.dedendum_factor"),
+                    dedendum_factor.unwrap_or(d.dedendum_factor),
+                )?,
+                transverse_contact_ratio: match transverse_contact_ratio {
+                    Some(e) => Some(ctx.positive(format!("{sp}.transverse_contact_ratio"), *e)?),
+                    None => None,
+                },
+                application_factor: ctx.positive(
+                    format!("{sp}.application_factor"),
+                    application_factor.unwrap_or(d.application_factor),
+                )?,
+                blank_factor: ctx.positive(
+                    format!("{sp}.blank_factor"),
+                    blank_factor.unwrap_or(d.blank_factor),
+                )?,
+                min_line_load_n_per_mm: ctx.positive(
+                    format!("{sp}.min_line_load_n_per_mm"),
+                    min_line_load_n_per_mm.unwrap_or(d.min_line_load_n_per_mm),
+                )?,
+            };
+            let eps = opts
+                .transverse_contact_ratio
+                .unwrap_or_else(|| geometry.transverse_contact_ratio());
+            if !(eps.is_finite() && eps > 1.0) {
+                return Err(ctx.invalid(
+                    &sp,
+                    format!("the transverse contact ratio of this geometry is {eps:.3}; it must exceed 1 (check module, teeth, profile shifts)"),
+                ));
+            }
+            MeshStiffness::Iso6336(Iso6336Stiffness::new(geometry, &opts))
+        }
+        MeshStiffnessFile::Table { points } => {
+            let sp = format!("{p}.stiffness.points");
+            if points.is_empty() {
+                return Err(ctx.invalid(&sp, "must have at least one point"));
+            }
+            let mut out: Vec<(f64, f64)> = Vec::new();
+            for (i, pt) in points.iter().enumerate() {
+                let load = ctx.finite(format!("{sp}[{i}].load_nm"), pt.load_nm)?;
+                let k =
+                    ctx.positive(format!("{sp}[{i}].stiffness_n_per_m"), pt.stiffness_n_per_m)?;
+                if let Some(&(last, _)) = out.last() {
+                    if load <= last {
+                        return Err(ctx.invalid(
+                            format!("{sp}[{i}].load_nm"),
+                            "loads must increase down the table",
+                        ));
+                    }
+                }
+                out.push((load, k));
+            }
+            MeshStiffness::Table(out)
+        }
+    })
+}
+
+/// The reference shaft and every shaft's signed speed ratio, breadth-first through the
+/// meshes; given ratios must agree with the gear train.
+fn speed_ratios(
+    sc: &Scope,
+    file: &MachineFile,
+    gear_sets: &[GearSet],
+) -> Result<(usize, Vec<f64>), ModelError> {
+    let ctx = &sc.ctx;
+    let shafts = &sc.shafts;
     // Speed ratios: breadth-first from the reference shaft through the meshes.
-    let reference = shaft_index("reference_shaft", &file.reference_shaft)?;
+    let reference = sc.shaft_index("reference_shaft", &file.reference_shaft)?;
     let mut ratio: Vec<Option<f64>> = file.shafts.iter().map(|s| s.speed_ratio).collect();
     for (si, r) in ratio.iter().enumerate() {
         if let Some(r) = r {
@@ -681,15 +797,21 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
             }
         }
     }
-    for (si, shaft) in shafts.iter_mut().enumerate() {
-        shaft.speed_ratio = ratio[si].ok_or_else(|| {
+    let mut out = Vec::with_capacity(shafts.len());
+    for (si, shaft) in shafts.iter().enumerate() {
+        out.push(ratio[si].ok_or_else(|| {
             ctx.invalid(
                 format!("shafts[{si}].speed_ratio"),
                 format!("shaft '{}' is not connected to the reference shaft by gears; give its speed_ratio", shaft.name),
             )
-        })?;
+        })?);
     }
 
+    Ok((reference, out))
+}
+
+/// Operating envelope and excitation orders.
+fn operating(ctx: &Ctx, file: &MachineFile) -> Result<OperatingEnvelope, ModelError> {
     // Operating envelope.
     let o = &file.operating;
     let min = ctx.non_negative("operating.min_speed_rpm", o.min_speed_rpm)?;
@@ -736,26 +858,12 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
         }
     }
 
-    Ok(Model {
-        name: file.name,
-        node_count: next_node,
-        shafts,
-        rigid_bodies,
-        bearings,
-        meshes,
-        gear_sets,
-        reference_shaft: reference,
-        operating: OperatingEnvelope {
-            min_speed_rpm: min,
-            max_continuous_speed_rpm: mcs,
-            trip_speed_rpm: trip,
-            upper_margin_from: upper,
-            rated_load_nm: rated,
-        },
-        excitation: Excitation {
-            mesh_harmonics: file.excitation.mesh_harmonics,
-            shaft_orders: file.excitation.shaft_orders,
-        },
+    Ok(OperatingEnvelope {
+        min_speed_rpm: min,
+        max_continuous_speed_rpm: mcs,
+        trip_speed_rpm: trip,
+        upper_margin_from: upper,
+        rated_load_nm: rated,
     })
 }
 
