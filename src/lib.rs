@@ -10,3 +10,4 @@ pub mod modal;
 pub mod model;
 pub mod msgs;
 pub mod ros;
+pub mod sim;
