@@ -1067,7 +1067,16 @@ impl<'a> Simulation<'a> {
             None => Err(SimError::NoConvergence {
                 time_s: self.state.time_s,
             }),
-            Some(s) if can_split && s.contacts != self.state.contacts => {
+            // A flank change with zero backlash keeps the force law continuous (same
+            // affine law on both flanks): nothing to land on.
+            Some(s)
+                if can_split
+                    && s.contacts
+                        .iter()
+                        .zip(&self.state.contacts)
+                        .zip(&self.laws)
+                        .any(|((a, b), l)| a != b && l.backlash_m > 0.0) =>
+            {
                 self.advance(0.5 * h, depth + 1)?;
                 self.advance(0.5 * h, depth + 1)
             }
