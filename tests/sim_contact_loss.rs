@@ -30,7 +30,11 @@ fn contact_loss_starts_at_the_static_force() {
     // Linear reference with 1 µm of STE and no backlash.
     let lin = run(&system, 1e-6, 0.0);
     let h = &lin.helices[0];
-    assert!(h.static_force_n > 1000.0, "mesh loaded: {} N", h.static_force_n);
+    assert!(
+        h.static_force_n > 1000.0,
+        "mesh loaded: {} N",
+        h.static_force_n
+    );
     let drop_per_um = h
         .force_n
         .iter()
@@ -50,7 +54,10 @@ fn contact_loss_starts_at_the_static_force() {
     let sa = summarize(&model, &above, 0.0, 3);
     println!(
         "0.95 A*: loss {} ; 1.05 A*: loss {:.4}, events {}, onset {:?} rpm",
-        sb.contact_loss_fraction, sa.contact_loss_fraction, sa.contact_events, sa.contact_loss_onset_speed_rpm
+        sb.contact_loss_fraction,
+        sa.contact_loss_fraction,
+        sa.contact_events,
+        sa.contact_loss_onset_speed_rpm
     );
     assert!(sa.contact_loss_fraction > 0.0);
     assert_eq!(sa.contact_loss_onset_speed_rpm, Some(4000.0));
@@ -62,5 +69,8 @@ fn contact_loss_starts_at_the_static_force() {
         .filter(|(_, c)| c.is_loss())
         .map(|(f, _)| *f)
         .collect();
-    assert!(gap_forces.iter().all(|f| *f == 0.0), "zero force in the gap");
+    assert!(
+        gap_forces.iter().all(|f| *f == 0.0),
+        "zero force in the gap"
+    );
 }

@@ -62,7 +62,9 @@ fn energy_is_conserved_at_standstill() {
 #[test]
 fn energy_is_conserved_with_gyroscopic_terms() {
     let (drift, gyro) = energy_drift(9000.0, 5000);
-    println!("9000 rpm: max relative energy change {drift:.3e} over 5000 steps, |Ω G|max {gyro:.3e}");
+    println!(
+        "9000 rpm: max relative energy change {drift:.3e} over 5000 steps, |Ω G|max {gyro:.3e}"
+    );
     assert!(gyro > 0.0, "the gyroscopic term is present");
     assert!(drift < 1e-9, "{drift}");
 }

@@ -43,12 +43,11 @@ fn steady_state_dte_matches_the_frequency_response() {
         )
     });
     let mut f = Mat::<c64>::zeros(n, 1);
-    for ((cpl, m), (&k, &c)) in system
-        .couplings()
-        .iter()
-        .zip(&model.meshes)
-        .zip(op.mesh_stiffness_n_per_m.iter().zip(&op.mesh_damping_n_s_per_m))
-    {
+    for ((cpl, m), (&k, &c)) in system.couplings().iter().zip(&model.meshes).zip(
+        op.mesh_stiffness_n_per_m
+            .iter()
+            .zip(&op.mesh_damping_n_s_per_m),
+    ) {
         let phase = c64::from_polar(1.0, 2.0 * PI * m.variation_phase);
         for (&i, &g) in cpl.dofs.iter().zip(&cpl.direction) {
             f[(i, 0)] += c64::new(k, omega * c) * phase * (ste_m * g);

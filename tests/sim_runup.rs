@@ -25,9 +25,18 @@ fn mesh_mode_hz(system: &System, speed_rpm: f64) -> f64 {
     let mut best = (0.0, 0.0);
     for m in res.modes.iter().filter(|m| !m.rigid_body && !m.overdamped) {
         let phi = &m.shape;
-        let d: Complex64 = cpl.dofs.iter().zip(&cpl.direction).map(|(&i, &g)| phi[i] * g).sum();
+        let d: Complex64 = cpl
+            .dofs
+            .iter()
+            .zip(&cpl.direction)
+            .map(|(&i, &g)| phi[i] * g)
+            .sum();
         let total: f64 = (0..n)
-            .map(|i| (0..n).map(|j| (phi[i].conj() * phi[j] * k[(i, j)]).re).sum::<f64>())
+            .map(|i| {
+                (0..n)
+                    .map(|j| (phi[i].conj() * phi[j] * k[(i, j)]).re)
+                    .sum::<f64>()
+            })
             .sum();
         let share = km * d.norm_sqr() / total;
         if share > best.0 {
@@ -74,7 +83,10 @@ fn run_up_peaks_at_the_modal_critical_speed() {
     let model = sim_support::spur_model(0.03, 5e-4, 20.0);
     let system = System::new(&model).expect("assembly");
     let nc = critical_speed_rpm(&system);
-    println!("critical speed from the modal model: {nc:.1} rpm ({:.1} Hz)", 20.0 * nc / 60.0);
+    println!(
+        "critical speed from the modal model: {nc:.1} rpm ({:.1} Hz)",
+        20.0 * nc / 60.0
+    );
 
     let r = run_up(&system, nc, 1e-6);
     // Envelope of |DTE| in 2 ms windows (0.27 % of the sweep each).
@@ -84,12 +96,22 @@ fn run_up_peaks_at_the_modal_critical_speed() {
     for (w, chunk) in dte.chunks(win).enumerate().skip(5) {
         let peak = chunk.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         if peak > best.0 {
-            best = (peak, r.speed_rpm[(w * win + win / 2).min(r.speed_rpm.len() - 1)]);
+            best = (
+                peak,
+                r.speed_rpm[(w * win + win / 2).min(r.speed_rpm.len() - 1)],
+            );
         }
     }
     let rel = (best.1 - nc) / nc;
-    println!("DTE envelope peak {:.3e} m at {:.1} rpm: {rel:+.3e} of the critical speed", best.0, best.1);
-    assert!(rel.abs() < 0.03, "peak at {} rpm vs critical {nc} rpm", best.1);
+    println!(
+        "DTE envelope peak {:.3e} m at {:.1} rpm: {rel:+.3e} of the critical speed",
+        best.0, best.1
+    );
+    assert!(
+        rel.abs() < 0.03,
+        "peak at {} rpm vs critical {nc} rpm",
+        best.1
+    );
     let s = summarize(&model, &r, 0.0, 3);
     assert_eq!(s.contact_loss_onset_speed_rpm, None, "1 µm keeps contact");
 
@@ -99,7 +121,9 @@ fn run_up_peaks_at_the_modal_critical_speed() {
     println!("STE for contact loss at resonance: {:.2} µm", ste_big * 1e6);
     let big = run_up(&system, nc, ste_big);
     let sb = summarize(&model, &big, 0.0, 3);
-    let onset = sb.contact_loss_onset_speed_rpm.expect("contact lost near resonance");
+    let onset = sb
+        .contact_loss_onset_speed_rpm
+        .expect("contact lost near resonance");
     println!(
         "onset of contact loss at {onset:.1} rpm ({:+.3} of critical), loss fraction {:.3}",
         (onset - nc) / nc,

@@ -4,6 +4,7 @@
 mod check_model;
 mod format;
 mod modal;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -22,6 +23,8 @@ enum Command {
     Modal(modal::ModalArgs),
     /// Validate a machine description file and print a summary (exit code 1 when invalid).
     CheckModel(check_model::CheckModelArgs),
+    /// Nonlinear time-domain response (backlash, time-varying mesh stiffness, STE) at a speed or over a run-up.
+    Simulate(simulate::SimulateArgs),
 }
 
 /// Parses the command line, runs the subcommand and maps errors to exit codes.
@@ -30,6 +33,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Modal(a) => modal::run(&a),
         Command::CheckModel(a) => check_model::run(&a),
+        Command::Simulate(a) => simulate::run(&a),
     };
     match result {
         Ok(code) => code,

@@ -44,22 +44,25 @@ pub struct Summary {
     pub helices: Vec<HelixSummary>,
 }
 
-/// Order lines of a model at reference speed `speed_rpm`: each gear set's mesh
-/// frequency z_a n_a / 60 and each shaft's speed.
-pub fn order_lines(model: &Model, speed_rpm: f64) -> Vec<OrderLine> {
+/// Order lines of a model for reference speeds from `from_rpm` to `to_rpm` (equal at
+/// constant speed): each gear set's mesh frequency z_a n_a / 60 and each shaft's speed.
+pub fn order_lines(model: &Model, from_rpm: f64, to_rpm: f64) -> Vec<OrderLine> {
+    let mesh = |s: &crate::model::GearSet, rpm: f64| {
+        f64::from(s.teeth_a) * (model.shafts[s.shaft_a].speed_ratio * rpm).abs() / 60.0
+    };
     let mut lines: Vec<OrderLine> = model
         .gear_sets
         .iter()
         .map(|s| OrderLine {
             name: format!("mesh {}", s.name),
-            fundamental_hz: f64::from(s.teeth_a)
-                * (model.shafts[s.shaft_a].speed_ratio * speed_rpm).abs()
-                / 60.0,
+            fundamental_hz: mesh(s, from_rpm),
+            fundamental_end_hz: mesh(s, to_rpm),
         })
         .collect();
     lines.extend(model.shafts.iter().map(|s| OrderLine {
         name: format!("shaft {}", s.name),
-        fundamental_hz: (s.speed_ratio * speed_rpm).abs() / 60.0,
+        fundamental_hz: (s.speed_ratio * from_rpm).abs() / 60.0,
+        fundamental_end_hz: (s.speed_ratio * to_rpm).abs() / 60.0,
     }));
     lines
 }
@@ -127,13 +130,13 @@ pub fn summarize(model: &Model, r: &SimResult, settle_fraction: f64, peak_count:
         .iter()
         .flat_map(|b| b.fx_n.iter().zip(&b.fy_n).map(|(x, y)| x.hypot(*y)))
         .fold(0.0, f64::max);
-    let mean_speed = if n > start {
-        r.speed_rpm[start..].iter().sum::<f64>() / (n - start) as f64
-    } else {
-        0.0
-    };
+    let window = &r.speed_rpm[start.min(n)..];
+    let (from_rpm, to_rpm) = (
+        window.first().copied().unwrap_or(0.0),
+        window.last().copied().unwrap_or(0.0),
+    );
     let spec = force_spectrum(r, start);
-    let lines = order_lines(model, mean_speed);
+    let lines = order_lines(model, from_rpm, to_rpm);
     let min_sep = 3.0 * spec.resolution_hz;
     let spectrum_peaks = spectrum::peaks(&spec, peak_count, min_sep, &lines);
     Summary {

@@ -91,8 +91,10 @@ pub fn amplitude_spectrum(signal: &[f64], dt_s: f64) -> Spectrum {
 pub struct OrderLine {
     /// e.g. `mesh A` or `shaft input`.
     pub name: String,
-    /// Frequency of order 1, Hz.
+    /// Frequency of order 1, Hz (at the start of a sweep).
     pub fundamental_hz: f64,
+    /// Frequency of order 1 at the end of a sweep; equal to `fundamental_hz` at constant speed.
+    pub fundamental_end_hz: f64,
 }
 
 /// A labelled spectral peak.
@@ -165,14 +167,31 @@ pub fn label(f: f64, tolerance_hz: f64, lines: &[OrderLine]) -> (String, Option<
         }
     };
     for l in lines.iter().filter(|l| l.fundamental_hz > 0.0) {
+        let (lo, hi) = (
+            l.fundamental_hz.min(l.fundamental_end_hz),
+            l.fundamental_hz.max(l.fundamental_end_hz),
+        );
         for j in 1..=8u32 {
-            let fj = f64::from(j) * l.fundamental_hz;
-            consider(
-                &mut best,
-                (f - fj).abs(),
-                format!("{} ×{j}", l.name),
-                f / l.fundamental_hz,
-            );
+            let jf = f64::from(j);
+            if hi > lo * (1.0 + 1e-9) {
+                // A swept line covers a band: any peak inside it is that order passing by.
+                let err = if f < jf * lo {
+                    jf * lo - f
+                } else if f > jf * hi {
+                    f - jf * hi
+                } else {
+                    0.0
+                };
+                consider(&mut best, err, format!("{} ×{j} (swept)", l.name), jf);
+            } else {
+                let fj = jf * l.fundamental_hz;
+                consider(
+                    &mut best,
+                    (f - fj).abs(),
+                    format!("{} ×{j}", l.name),
+                    f / l.fundamental_hz,
+                );
+            }
         }
     }
     if best.is_none() {
@@ -219,6 +238,7 @@ mod tests {
         let lines = [OrderLine {
             name: "mesh A".into(),
             fundamental_hz: 625.0,
+            fundamental_end_hz: 625.0,
         }];
         let p = peaks(&s, 1, 10.0, &lines);
         assert!((p[0].frequency_hz - 625.0).abs() < 0.5 * s.resolution_hz);
@@ -241,5 +261,11 @@ mod tests {
         assert_eq!(label(1963.0, 1.0, &lines).0, "mesh A ×2 − shaft input ×1");
         assert_eq!(label(74.2, 1.0, &lines).0, "shaft input ×2");
         assert_eq!(label(555.0, 1.0, &lines).0, "unmatched");
+        let swept = [OrderLine {
+            name: "mesh A".into(),
+            fundamental_hz: 1000.0,
+            fundamental_end_hz: 1500.0,
+        }];
+        assert_eq!(label(1230.0, 1.0, &swept).0, "mesh A ×1 (swept)");
     }
 }

@@ -10,7 +10,10 @@ use std::path::{Path, PathBuf};
 /// on the x, y, z rows (0: undamped); `mesh_damping_ratio` 0 gives no mesh damping.
 pub fn spur_yaml(mesh_damping_ratio: f64, bearing_damping_s: f64, backlash_um: f64) -> String {
     let damping = if bearing_damping_s > 0.0 {
-        format!("damping: {{ x_x: {c}, y_y: {c}, z_z: {c} }}", c = 1.0e8 * bearing_damping_s)
+        format!(
+            "damping: {{ x_x: {c}, y_y: {c}, z_z: {c} }}",
+            c = 1.0e8 * bearing_damping_s
+        )
     } else {
         String::new()
     };

@@ -1,0 +1,511 @@
+//! `simulate`: nonlinear time-domain response at constant speed or over a run-up.
+//!
+//! Reads the model and options, runs `sim`, and writes what was asked: a CSV of
+//! the traces, an SVG/PNG plot, a summary JSON and a synthetic rosbag2 MCAP
+//! recording of the rig. No physics here.
+
+use crate::bag::{BagWriter, QosProfile};
+use crate::fem::System;
+use crate::model::Model;
+use crate::msgs::Float64;
+use crate::sim::{
+    self, report, SimOptions, SimResult, SpeedProfile, Summary, TransmissionError, VariationModel,
+};
+use anyhow::{anyhow, Context};
+use serde_json::json;
+use std::io::{BufWriter, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Which time-varying mesh stiffness to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum VariationArg {
+    /// Rectangular wave of ε_α with the model's peak-to-peak fraction.
+    Model,
+    /// Constant mean stiffness.
+    Constant,
+    /// Rectangular wave of ε_α with peak-to-peak 1/ε_α (contact-ratio model).
+    Rectangular,
+    /// Contact-line length model in ε_α, ε_β.
+    ContactLine,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// Machine description file (YAML).
+    #[arg(long)]
+    model: PathBuf,
+    /// Reference-shaft speed (at the start of a run-up).
+    #[arg(long, allow_negative_numbers = true)]
+    speed_rpm: f64,
+    /// End speed of a linear run-up over the whole duration.
+    #[arg(long, allow_negative_numbers = true)]
+    to_rpm: Option<f64>,
+    /// Simulated time, s.
+    #[arg(long = "duration-s", visible_alias = "duration")]
+    duration_s: f64,
+    /// Input torque on the reference shaft; default the model's rated load.
+    #[arg(long, allow_negative_numbers = true)]
+    load_nm: Option<f64>,
+    /// Backlash B per helix (half play along the tooth normal); default the model's.
+    #[arg(long)]
+    backlash_um: Option<f64>,
+    /// Static transmission error amplitude at the mesh order, every helix.
+    #[arg(long, default_value_t = 0.0)]
+    ste_um: f64,
+    /// Time-varying mesh stiffness model.
+    #[arg(long, value_enum, default_value_t = VariationArg::Model)]
+    stiffness_variation: VariationArg,
+    /// Time steps per mesh cycle at the highest speed.
+    #[arg(long, default_value_t = 40.0)]
+    steps_per_mesh_cycle: f64,
+    /// CSV of the traces.
+    #[arg(long)]
+    out: PathBuf,
+    /// Plot of mesh force, DTE and spectrum (.svg or .png).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Summary JSON.
+    #[arg(long)]
+    summary_json: Option<PathBuf>,
+    /// Write a synthetic recorded rosbag2 (MCAP) directory of the rig.
+    #[arg(long)]
+    bag: Option<PathBuf>,
+    /// Rate of the simulated mesh-force topics in the bag.
+    #[arg(long, default_value_t = 1000.0)]
+    bag_vibration_rate_hz: f64,
+    /// Fraction of the run left out of the RMS and spectrum (start-up transient);
+    /// default 0.2 at constant speed, 0 for a run-up.
+    #[arg(long)]
+    settle_fraction: Option<f64>,
+}
+
+/// Options of the library run from the arguments.
+fn options(args: &SimulateArgs, model: &Model) -> anyhow::Result<SimOptions> {
+    let finite = |name: &str, v: f64| {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(anyhow!("--{name} {v} is not a finite number"))
+        }
+    };
+    finite("speed-rpm", args.speed_rpm)?;
+    let speed = match args.to_rpm {
+        None => SpeedProfile::Constant {
+            speed_rpm: args.speed_rpm,
+        },
+        Some(to) => SpeedProfile::Ramp {
+            from_rpm: args.speed_rpm,
+            to_rpm: finite("to-rpm", to)?,
+            duration_s: args.duration_s,
+        },
+    };
+    if !(args.duration_s.is_finite() && args.duration_s > 0.0) {
+        return Err(anyhow!("--duration-s {} must be > 0", args.duration_s));
+    }
+    let backlash_m = match args.backlash_um {
+        Some(b) if b.is_finite() && b >= 0.0 => Some(b * 1e-6),
+        Some(b) => return Err(anyhow!("--backlash-um {b} must be ≥ 0")),
+        None => None,
+    };
+    let ste = finite("ste-um", args.ste_um)?;
+    Ok(SimOptions {
+        speed,
+        duration_s: args.duration_s,
+        load_nm: finite(
+            "load-nm",
+            args.load_nm.unwrap_or(model.operating.rated_load_nm),
+        )?,
+        steps_per_mesh_cycle: args.steps_per_mesh_cycle,
+        backlash_m,
+        ste: if ste != 0.0 {
+            TransmissionError::mesh_order(ste * 1e-6)
+        } else {
+            TransmissionError::default()
+        },
+        variation: match args.stiffness_variation {
+            VariationArg::Model => VariationModel::FromModel,
+            VariationArg::Constant => VariationModel::Constant,
+            VariationArg::Rectangular => VariationModel::Rectangular { peak_to_peak: None },
+            VariationArg::ContactLine => VariationModel::ContactLine { peak_to_peak: None },
+        },
+        ..Default::default()
+    })
+}
+
+pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
+    let model = Model::from_file(&args.model)?;
+    let system = System::new(&model).context("assembling the model")?;
+    let opts = options(args, &model)?;
+    if !(args.bag_vibration_rate_hz.is_finite() && args.bag_vibration_rate_hz > 0.0) {
+        return Err(anyhow!(
+            "--bag-vibration-rate-hz {} must be > 0",
+            args.bag_vibration_rate_hz
+        ));
+    }
+    let ramp = args.to_rpm.is_some();
+    let load_nm = opts.load_nm;
+    let speed = opts.speed;
+    let sim = sim::Simulation::new(&system, opts.clone())
+        .with_context(|| format!("setting up the simulation of {}", args.model.display()))?;
+    let total = sim.step_count();
+    let bar = if std::io::stderr().is_terminal() && total > 20_000 {
+        let b = indicatif::ProgressBar::new(total);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "simulating {bar:40} {pos}/{len} steps ({eta} left)",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let result = sim
+        .run(&mut |done, _| bar.set_position(done))
+        .context("running the simulation")?;
+    bar.finish_and_clear();
+
+    let settle = args.settle_fraction.unwrap_or(if ramp { 0.0 } else { 0.2 });
+    let summary = report::summarize(&model, &result, settle, 8);
+    write_csv(&args.out, &result)?;
+    if let Some(p) = &args.plot {
+        plot(p, &model, &result, &summary, settle)
+            .with_context(|| format!("writing the plot {}", p.display()))?;
+    }
+    if let Some(p) = &args.summary_json {
+        let mut v = serde_json::to_value(&summary).context("encoding the summary")?;
+        if let Some(obj) = v.as_object_mut() {
+            obj.insert(
+                "run".to_string(),
+                json!({
+                    "model": model.name,
+                    "speed_rpm": args.speed_rpm,
+                    "to_rpm": args.to_rpm,
+                    "duration_s": args.duration_s,
+                    "load_nm": load_nm,
+                    "backlash_um": args.backlash_um,
+                    "ste_um": args.ste_um,
+                    "stiffness_variation": format!("{:?}", args.stiffness_variation),
+                    "steps": result.stats.output_steps,
+                    "substeps": result.stats.substeps,
+                    "factorizations": result.stats.factorizations,
+                }),
+            );
+        }
+        let text = serde_json::to_string_pretty(&v).context("encoding the summary")?;
+        std::fs::write(p, text + "\n")
+            .with_context(|| format!("writing the summary {}", p.display()))?;
+    }
+    if let Some(dir) = &args.bag {
+        write_bag(
+            dir,
+            &result,
+            speed,
+            load_nm,
+            args.duration_s,
+            args.bag_vibration_rate_hz,
+        )
+        .with_context(|| format!("writing the bag {}", dir.display()))?;
+    }
+    println!(
+        "simulated {} s in {} steps: contact loss {:.4}, max mesh force {:.1} N, RMS DTE {:.3} µm{}",
+        args.duration_s,
+        result.stats.output_steps,
+        summary.contact_loss_fraction,
+        summary.max_mesh_force_n,
+        summary.rms_dte_um,
+        match summary.contact_loss_onset_speed_rpm {
+            Some(n) => format!(", contact lost first at {n:.1} rpm"),
+            None => String::new(),
+        }
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The CSV column names: time, speed, then per helix force, DTE and contact flag.
+pub fn csv_header(result: &SimResult) -> String {
+    let mut cols = vec!["time_s".to_string(), "speed_rpm".to_string()];
+    for h in &result.helices {
+        cols.push(format!("{}_mesh_force_n", h.name));
+        cols.push(format!("{}_dte_um", h.name));
+        cols.push(format!("{}_in_contact", h.name));
+    }
+    cols.join(",")
+}
+
+fn write_csv(path: &Path, r: &SimResult) -> anyhow::Result<()> {
+    let file = std::fs::File::create(path)
+        .with_context(|| format!("creating the CSV {}", path.display()))?;
+    let mut w = BufWriter::new(file);
+    let io = |e: std::io::Error| anyhow!("writing the CSV {}: {e}", path.display());
+    writeln!(w, "{}", csv_header(r)).map_err(io)?;
+    for k in 0..r.time_s.len() {
+        write!(w, "{:.9},{:.3}", r.time_s[k], r.speed_rpm[k]).map_err(io)?;
+        for h in &r.helices {
+            write!(
+                w,
+                ",{:.4},{:.6},{}",
+                h.force_n[k],
+                h.dte_m[k] * 1e6,
+                u8::from(!h.contact[k].is_loss())
+            )
+            .map_err(io)?;
+        }
+        writeln!(w).map_err(io)?;
+    }
+    w.flush().map_err(io)
+}
+
+/// Nanoseconds of the synthetic recording's t = 0 (2023-11-14T22:13:20Z).
+const BAG_START_NS: i64 = 1_700_000_000_000_000_000;
+
+/// Message count of a topic at `rate_hz` over `duration_s`: samples at k/rate, k = 0, 1, …,
+/// up to and including the end.
+pub fn bag_message_count(duration_s: f64, rate_hz: f64) -> usize {
+    (duration_s * rate_hz + 1e-9).floor() as usize + 1
+}
+
+fn write_bag(
+    dir: &Path,
+    r: &SimResult,
+    speed: SpeedProfile,
+    load_nm: f64,
+    duration_s: f64,
+    vibration_rate_hz: f64,
+) -> anyhow::Result<()> {
+    let mut w = BagWriter::create_dir(dir)?;
+    let qos = [QosProfile::reliable_volatile(10)];
+    let speed_topic = w.add_topic("/rig/shaft_speed", "std_msgs/msg/Float64", &qos)?;
+    let load_topic = w.add_topic("/rig/mesh_load", "std_msgs/msg/Float64", &qos)?;
+    let force_topics = (0..r.helices.len())
+        .map(|h| {
+            w.add_topic(
+                &format!("/rig/mesh_force/helix_{}", h + 1),
+                "std_msgs/msg/Float64",
+                &qos,
+            )
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let stamp = |t: f64| BAG_START_NS + (t * 1e9).round() as i64;
+    // Merge the three rates in time order.
+    let mut items: Vec<(i64, usize, f64)> = Vec::new();
+    for k in 0..bag_message_count(duration_s, 50.0) {
+        let t = k as f64 / 50.0;
+        items.push((stamp(t), 0, speed.speed_rpm(t)));
+    }
+    for k in 0..bag_message_count(duration_s, 10.0) {
+        items.push((stamp(k as f64 / 10.0), 1, load_nm));
+    }
+    let dt = if r.time_s.len() > 1 {
+        r.time_s[1] - r.time_s[0]
+    } else {
+        r.time_step_s
+    };
+    let last = r.time_s.len().saturating_sub(1);
+    for k in 0..bag_message_count(duration_s, vibration_rate_hz) {
+        let t = k as f64 / vibration_rate_hz;
+        let i = ((t / dt).round() as usize).min(last);
+        for (h, trace) in r.helices.iter().enumerate() {
+            items.push((stamp(t), 2 + h, trace.force_n[i]));
+        }
+    }
+    items.sort_by_key(|&(t, topic, _)| (t, topic));
+    for (t, topic, value) in items {
+        let id = match topic {
+            0 => speed_topic,
+            1 => load_topic,
+            h => force_topics[h - 2],
+        };
+        w.write(id, t, &Float64 { data: value })?;
+    }
+    w.finish()?;
+    Ok(())
+}
+
+/// Min/max decimation to at most `2 × buckets` points.
+fn decimate(t: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
+    let n = t.len();
+    if n <= 2 * buckets {
+        return t.iter().copied().zip(y.iter().copied()).collect();
+    }
+    let size = n.div_ceil(buckets);
+    let mut out = Vec::with_capacity(2 * buckets);
+    for start in (0..n).step_by(size) {
+        let end = (start + size).min(n);
+        let (mut lo, mut hi) = (start, start);
+        for k in start..end {
+            if y[k] < y[lo] {
+                lo = k;
+            }
+            if y[k] > y[hi] {
+                hi = k;
+            }
+        }
+        let (a, b) = if lo < hi { (lo, hi) } else { (hi, lo) };
+        out.push((t[a], y[a]));
+        out.push((t[b], y[b]));
+    }
+    out
+}
+
+fn plot(
+    path: &Path,
+    model: &Model,
+    r: &SimResult,
+    summary: &Summary,
+    settle: f64,
+) -> anyhow::Result<()> {
+    use plotters::prelude::IntoDrawingArea;
+    let png = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    if png {
+        let root = plotters::prelude::BitMapBackend::new(path, (1100, 1000)).into_drawing_area();
+        draw(root, model, r, summary, settle)
+    } else {
+        let root = plotters::prelude::SVGBackend::new(path, (1100, 1000)).into_drawing_area();
+        draw(root, model, r, summary, settle)
+    }
+}
+
+fn draw<DB: plotters::prelude::DrawingBackend>(
+    root: plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    model: &Model,
+    r: &SimResult,
+    summary: &Summary,
+    settle: f64,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    use plotters::prelude::*;
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{err}");
+    root.fill(&WHITE).map_err(e)?;
+    let panels = root.split_evenly((3, 1));
+    let (t0, t1) = (
+        r.time_s.first().copied().unwrap_or(0.0),
+        r.time_s.last().copied().unwrap_or(1.0).max(1e-9),
+    );
+    let range = |series: &[&Vec<f64>]| {
+        let (lo, hi) = series
+            .iter()
+            .flat_map(|s| s.iter())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(*v), b.max(*v))
+            });
+        if lo.is_finite() && hi > lo {
+            let pad = 0.05 * (hi - lo);
+            (lo - pad, hi + pad)
+        } else {
+            (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
+        }
+    };
+    // Time traces: mesh force and DTE per helix.
+    let dte_um: Vec<Vec<f64>> = r
+        .helices
+        .iter()
+        .map(|h| h.dte_m.iter().map(|d| d * 1e6).collect())
+        .collect();
+    let forces: Vec<&Vec<f64>> = r.helices.iter().map(|h| &h.force_n).collect();
+    let dtes: Vec<&Vec<f64>> = dte_um.iter().collect();
+    for (panel, (title, unit, series)) in panels.iter().zip([
+        ("Mesh force per helix", "N", &forces),
+        ("Dynamic transmission error per helix", "µm", &dtes),
+    ]) {
+        let (y0, y1) = range(series);
+        let mut chart = ChartBuilder::on(panel)
+            .caption(title, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(70)
+            .build_cartesian_2d(t0..t1, y0..y1)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc("time, s")
+            .y_desc(unit)
+            .draw()
+            .map_err(e)?;
+        for (i, (s, h)) in series.iter().zip(&r.helices).enumerate() {
+            let color = Palette99::pick(i).to_rgba();
+            chart
+                .draw_series(LineSeries::new(decimate(&r.time_s, s, 1500), color))
+                .map_err(e)?
+                .label(h.name.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+        }
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()
+            .map_err(e)?;
+    }
+    // Spectrum of the total dynamic mesh force with labelled peaks.
+    let start = ((r.time_s.len() as f64) * settle.clamp(0.0, 0.95)) as usize;
+    let spec = report::force_spectrum(r, start);
+    let top = r.speed_rpm.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let fmax = report::order_lines(model, top, top)
+        .iter()
+        .filter(|l| l.name.starts_with("mesh"))
+        .map(|l| 4.5 * l.fundamental_hz)
+        .fold(0.0, f64::max)
+        .max(spec.frequency_hz.last().copied().unwrap_or(1.0).min(1000.0))
+        .max(1.0);
+    let amax = spec
+        .amplitude
+        .iter()
+        .zip(&spec.frequency_hz)
+        .filter(|(_, f)| **f <= fmax)
+        .map(|(a, _)| *a)
+        .fold(0.0, f64::max)
+        .max(1e-12);
+    let mut chart = ChartBuilder::on(&panels[2])
+        .caption(
+            format!(
+                "Spectrum (Hann) of the total dynamic mesh force, from t = {:.3} s",
+                summary.analysis_start_s
+            ),
+            ("sans-serif", 18),
+        )
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..fmax, 0.0..1.15 * amax)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("frequency, Hz")
+        .y_desc("N")
+        .draw()
+        .map_err(e)?;
+    chart
+        .draw_series(LineSeries::new(
+            spec.frequency_hz
+                .iter()
+                .zip(&spec.amplitude)
+                .filter(|(f, _)| **f <= fmax)
+                .map(|(f, a)| (*f, *a)),
+            BLUE,
+        ))
+        .map_err(e)?;
+    chart
+        .draw_series(
+            summary
+                .spectrum_peaks
+                .iter()
+                .filter(|p| p.frequency_hz <= fmax)
+                .take(5)
+                .map(|p| {
+                    Text::new(
+                        p.label.clone(),
+                        (p.frequency_hz, p.amplitude * 1.05),
+                        ("sans-serif", 13),
+                    )
+                }),
+        )
+        .map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}
