@@ -3,10 +3,12 @@
 //! shells that put it on a test rig: a CLI, a ROS 2 node and bag tooling.
 #![forbid(unsafe_code)]
 
+pub mod analysis;
 pub mod bag;
 pub mod cli;
 pub mod fem;
 pub mod modal;
 pub mod model;
 pub mod msgs;
+pub mod plot;
 pub mod ros;

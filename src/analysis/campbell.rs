@@ -1,0 +1,406 @@
+//! Campbell diagram: modal solves over a speed sweep at one load, modes followed
+//! from step to step by MAC of their shapes (not by frequency order), and veerings
+//! between tracks. Owns the sweep, the tracker and the veering test; critical speeds
+//! are in `critical`, plotting in `crate::plot`.
+//!
+//! Tracking rules (documented choices):
+//! - Modes taken: oscillating roots (not rigid-body, not overdamped) whose damped
+//!   natural frequency lies in [`CampbellOptions::min_frequency_hz`,
+//!   `max_frequency_hz`]. Overdamped real roots are dropped: they have no frequency
+//!   an order line can meet.
+//! - Step k → k+1: the MAC matrix between the last shapes of the tracks alive at k
+//!   and the modes at k+1, optimal assignment by the Hungarian method; pairs with
+//!   MAC < `min_mac` are not joined. Unmatched modes start new tracks, unmatched
+//!   tracks end (their later entries are absent: NaN / `None`).
+//! - A track's frequency is the damped natural frequency |Im λ|/2π.
+
+use super::{check_speed_range, solve_at, tracking, AnalysisError, MeshScale};
+use crate::fem::System;
+use crate::modal::{ModeKind, Whirl};
+use num_complex::Complex64;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Settings of a Campbell sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CampbellOptions {
+    /// Lower edge of the band of interest (damped natural frequency), Hz.
+    pub min_frequency_hz: f64,
+    /// Upper edge of the band of interest, Hz.
+    pub max_frequency_hz: f64,
+    /// Consecutive-step MAC below which two shapes are not the same mode.
+    pub min_mac: f64,
+    /// A valley of the gap between two tracks counts as a veering only when the
+    /// smallest gap is below this fraction of their mean frequency.
+    pub veering_max_gap_fraction: f64,
+    /// Solve the speeds in parallel (rayon); results are the same either way.
+    pub parallel: bool,
+    /// Mesh stiffness modification applied at every speed.
+    pub mesh_scale: MeshScale,
+}
+
+impl Default for CampbellOptions {
+    fn default() -> Self {
+        Self {
+            min_frequency_hz: 0.0,
+            max_frequency_hz: f64::INFINITY,
+            min_mac: 0.3,
+            veering_max_gap_fraction: 0.05,
+            parallel: true,
+            mesh_scale: MeshScale::Nominal,
+        }
+    }
+}
+
+/// One mode followed over the sweep; every vector has one entry per speed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Track {
+    pub track: usize,
+    /// Damped natural frequency, Hz; NaN (JSON null) where the track is absent.
+    pub frequencies_hz: Vec<f64>,
+    /// Undamped natural frequency |λ|/2π, Hz.
+    pub undamped_frequencies_hz: Vec<f64>,
+    pub damping_ratios: Vec<f64>,
+    pub whirl: Vec<Option<Whirl>>,
+    pub kind: Vec<Option<ModeKind>>,
+    /// Index of the mode in that speed's modal result.
+    #[serde(skip)]
+    pub mode_index: Vec<Option<usize>>,
+    #[serde(skip)]
+    pub shapes: Vec<Option<Vec<Complex64>>>,
+}
+
+impl Track {
+    /// True when the track has a mode at speed step `k`.
+    pub fn present(&self, k: usize) -> bool {
+        self.frequencies_hz.get(k).is_some_and(|f| f.is_finite())
+    }
+
+    /// First and last step with a mode.
+    pub fn span(&self) -> Option<(usize, usize)> {
+        let first = (0..self.frequencies_hz.len()).find(|&k| self.present(k))?;
+        let last = (0..self.frequencies_hz.len()).rfind(|&k| self.present(k))?;
+        Some((first, last))
+    }
+
+    /// (max − min)/mean of the frequency over the steps where present.
+    pub fn relative_spread(&self) -> f64 {
+        let f: Vec<f64> = self
+            .frequencies_hz
+            .iter()
+            .copied()
+            .filter(|f| f.is_finite())
+            .collect();
+        if f.is_empty() {
+            return f64::NAN;
+        }
+        let (lo, hi) = f
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        let mean = f.iter().sum::<f64>() / f.len() as f64;
+        (hi - lo) / mean
+    }
+
+    fn empty(track: usize, steps: usize) -> Self {
+        Self {
+            track,
+            frequencies_hz: vec![f64::NAN; steps],
+            undamped_frequencies_hz: vec![f64::NAN; steps],
+            damping_ratios: vec![f64::NAN; steps],
+            whirl: vec![None; steps],
+            kind: vec![None; steps],
+            mode_index: vec![None; steps],
+            shapes: vec![None; steps],
+        }
+    }
+}
+
+/// Two tracks that approach, do not cross, and exchange mode shapes.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Veering {
+    /// The lower and the upper track.
+    pub track_lower: usize,
+    pub track_upper: usize,
+    /// Speed of the smallest gap (parabola through the three grid points), rpm.
+    pub speed_rpm: f64,
+    /// Smallest frequency gap, Hz.
+    pub gap_hz: f64,
+    /// Mean frequency of the two tracks there, Hz.
+    pub frequency_hz: f64,
+    /// Mean MAC of each track's shape before the valley with the other's after.
+    pub exchange_mac: f64,
+    /// Mean MAC of each track's shape before with its own after.
+    pub continuity_mac: f64,
+}
+
+/// A Campbell diagram: tracks over speed at one load.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Campbell {
+    pub speeds_rpm: Vec<f64>,
+    pub load_nm: f64,
+    pub min_frequency_hz: f64,
+    pub max_frequency_hz: f64,
+    /// In order of first appearance (lowest frequency first at the first speed).
+    pub tracks: Vec<Track>,
+    pub veerings: Vec<Veering>,
+    #[serde(skip)]
+    pub mesh_scale: MeshScale,
+}
+
+/// One kept mode of one speed step.
+struct StepMode {
+    index: usize,
+    damped_hz: f64,
+    undamped_hz: f64,
+    zeta: f64,
+    whirl: Whirl,
+    kind: ModeKind,
+    shape: Vec<Complex64>,
+}
+
+/// Campbell diagram over `speeds_rpm` (strictly increasing) at input torque `load_nm`.
+pub fn campbell(
+    system: &System,
+    load_nm: f64,
+    speeds_rpm: &[f64],
+    options: &CampbellOptions,
+) -> Result<Campbell, AnalysisError> {
+    campbell_with_progress(system, load_nm, speeds_rpm, options, &|| {})
+}
+
+/// [`campbell`] calling `tick` once per finished speed (for progress bars).
+pub fn campbell_with_progress(
+    system: &System,
+    load_nm: f64,
+    speeds_rpm: &[f64],
+    options: &CampbellOptions,
+    tick: &(dyn Fn() + Sync),
+) -> Result<Campbell, AnalysisError> {
+    check_options(speeds_rpm, load_nm, options)?;
+    options.mesh_scale.check(system)?;
+    let solve = |&n: &f64| -> Result<Vec<StepMode>, AnalysisError> {
+        let r = solve_at(system, load_nm, n, &options.mesh_scale)?;
+        tick();
+        Ok(r.modes
+            .into_iter()
+            .filter(|m| {
+                !m.rigid_body
+                    && !m.overdamped
+                    && m.damped_frequency_hz >= options.min_frequency_hz
+                    && m.damped_frequency_hz <= options.max_frequency_hz
+            })
+            .map(|m| StepMode {
+                index: m.index,
+                damped_hz: m.damped_frequency_hz,
+                undamped_hz: m.frequency_hz,
+                zeta: m.damping_ratio,
+                whirl: m.whirl,
+                kind: m.kind,
+                shape: m.shape,
+            })
+            .collect())
+    };
+    let steps: Vec<Vec<StepMode>> = if options.parallel {
+        speeds_rpm.par_iter().map(solve).collect::<Result<_, _>>()?
+    } else {
+        speeds_rpm.iter().map(solve).collect::<Result<_, _>>()?
+    };
+    let tracks = track_modes(steps, options.min_mac);
+    let veerings = find_veerings(&tracks, speeds_rpm, options.veering_max_gap_fraction);
+    Ok(Campbell {
+        speeds_rpm: speeds_rpm.to_vec(),
+        load_nm,
+        min_frequency_hz: options.min_frequency_hz,
+        max_frequency_hz: options.max_frequency_hz,
+        tracks,
+        veerings,
+        mesh_scale: options.mesh_scale.clone(),
+    })
+}
+
+fn check_options(
+    speeds_rpm: &[f64],
+    load_nm: f64,
+    options: &CampbellOptions,
+) -> Result<(), AnalysisError> {
+    if speeds_rpm.is_empty() {
+        return Err(AnalysisError::invalid("speed sweep", "no speeds"));
+    }
+    if speeds_rpm.iter().any(|s| !s.is_finite()) {
+        return Err(AnalysisError::invalid(
+            "speed sweep",
+            "a speed is not finite",
+        ));
+    }
+    if speeds_rpm.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(AnalysisError::invalid(
+            "speed sweep",
+            "speeds must be strictly increasing",
+        ));
+    }
+    if let (Some(&a), Some(&b)) = (speeds_rpm.first(), speeds_rpm.last()) {
+        if speeds_rpm.len() > 1 {
+            check_speed_range(a, b)?;
+        }
+    }
+    if !load_nm.is_finite() {
+        return Err(AnalysisError::invalid(
+            "load",
+            format!("{load_nm} N·m is not finite"),
+        ));
+    }
+    if options.min_frequency_hz.is_nan()
+        || options.max_frequency_hz.is_nan()
+        || options.max_frequency_hz <= options.min_frequency_hz
+    {
+        return Err(AnalysisError::invalid(
+            "frequency band",
+            format!(
+                "{}..{} Hz is empty",
+                options.min_frequency_hz, options.max_frequency_hz
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Joins the kept modes of consecutive steps into tracks by optimal MAC assignment.
+fn track_modes(steps: Vec<Vec<StepMode>>, min_mac: f64) -> Vec<Track> {
+    let n = steps.len();
+    let mut tracks: Vec<Track> = Vec::new();
+    // Tracks alive at the previous step, with their last shape.
+    let mut alive: Vec<usize> = Vec::new();
+    for (k, modes) in steps.into_iter().enumerate() {
+        let score: Vec<Vec<f64>> = alive
+            .iter()
+            .map(|&t| {
+                let prev = tracks[t].shapes[k - 1].as_deref().unwrap_or(&[]);
+                modes
+                    .iter()
+                    .map(|m| tracking::mac(prev, &m.shape))
+                    .collect()
+            })
+            .collect();
+        let assignment = tracking::assign(&score, min_mac);
+        let mut owner: Vec<Option<usize>> = vec![None; modes.len()];
+        for (row, col) in assignment.iter().enumerate() {
+            if let Some(c) = col {
+                owner[*c] = Some(alive[row]);
+            }
+        }
+        let mut next_alive = Vec::new();
+        for (m, own) in modes.into_iter().zip(owner) {
+            let t = match own {
+                Some(t) => t,
+                None => {
+                    tracks.push(Track::empty(tracks.len(), n));
+                    tracks.len() - 1
+                }
+            };
+            let tr = &mut tracks[t];
+            tr.frequencies_hz[k] = m.damped_hz;
+            tr.undamped_frequencies_hz[k] = m.undamped_hz;
+            tr.damping_ratios[k] = m.zeta;
+            tr.whirl[k] = Some(m.whirl);
+            tr.kind[k] = Some(m.kind);
+            tr.mode_index[k] = Some(m.index);
+            tr.shapes[k] = Some(m.shape);
+            next_alive.push(t);
+        }
+        alive = next_alive;
+    }
+    tracks
+}
+
+/// Veering test on every pair of tracks: an interior local minimum of the gap
+/// |f_a − f_b|, the order of the two curves the same on both sides of the valley (no
+/// crossing), the smallest gap below `max_gap_fraction` of their mean frequency, and
+/// the shapes exchanged across the valley: MAC(a_before, b_after) + MAC(b_before,
+/// a_after) > MAC(a_before, a_after) + MAC(b_before, b_after). The valley runs from
+/// the minimum outwards while the gap keeps growing.
+fn find_veerings(tracks: &[Track], speeds: &[f64], max_gap_fraction: f64) -> Vec<Veering> {
+    let n = speeds.len();
+    let mut out = Vec::new();
+    for a in 0..tracks.len() {
+        for b in a + 1..tracks.len() {
+            let (ta, tb) = (&tracks[a], &tracks[b]);
+            let both = |k: usize| ta.present(k) && tb.present(k);
+            let gap = |k: usize| (ta.frequencies_hz[k] - tb.frequencies_hz[k]).abs();
+            for k in 1..n.saturating_sub(1) {
+                if !(both(k - 1) && both(k) && both(k + 1)) {
+                    continue;
+                }
+                let (g0, g1, g2) = (gap(k - 1), gap(k), gap(k + 1));
+                if !(g1 < g0 && g1 <= g2) {
+                    continue;
+                }
+                let mut lo = k - 1;
+                while lo > 0 && both(lo - 1) && gap(lo - 1) > gap(lo) {
+                    lo -= 1;
+                }
+                let mut hi = k + 1;
+                while hi + 1 < n && both(hi + 1) && gap(hi + 1) > gap(hi) {
+                    hi += 1;
+                }
+                let sign = |i: usize| (ta.frequencies_hz[i] - tb.frequencies_hz[i]).signum();
+                if sign(lo) != sign(hi) || (lo..=hi).any(|i| sign(i) != sign(lo)) {
+                    continue; // the curves cross: not a veering
+                }
+                let mean = 0.5 * (ta.frequencies_hz[k] + tb.frequencies_hz[k]);
+                // Parabola through the three gaps around the minimum.
+                let (x0, x1, x2) = (speeds[k - 1], speeds[k], speeds[k + 1]);
+                let (speed, min_gap) = parabola_min(x0, x1, x2, g0, g1, g2);
+                if min_gap > max_gap_fraction * mean {
+                    continue;
+                }
+                let exchange = 0.5
+                    * (tracking::mac(shape(ta, lo), shape(tb, hi))
+                        + tracking::mac(shape(tb, lo), shape(ta, hi)));
+                let continuity = 0.5
+                    * (tracking::mac(shape(ta, lo), shape(ta, hi))
+                        + tracking::mac(shape(tb, lo), shape(tb, hi)));
+                if exchange <= continuity {
+                    continue;
+                }
+                let (lower, upper) = if ta.frequencies_hz[k] < tb.frequencies_hz[k] {
+                    (ta.track, tb.track)
+                } else {
+                    (tb.track, ta.track)
+                };
+                out.push(Veering {
+                    track_lower: lower,
+                    track_upper: upper,
+                    speed_rpm: speed,
+                    gap_hz: min_gap,
+                    frequency_hz: mean,
+                    exchange_mac: exchange,
+                    continuity_mac: continuity,
+                });
+            }
+        }
+    }
+    out.sort_by(|a, b| a.speed_rpm.total_cmp(&b.speed_rpm));
+    out
+}
+
+/// Vertex of the parabola through (x0,y0), (x1,y1), (x2,y2), clamped to [x0, x2]
+/// and to y ≥ 0; the middle point when the three are collinear.
+fn shape(t: &Track, i: usize) -> &[Complex64] {
+    t.shapes[i].as_deref().unwrap_or(&[])
+}
+
+fn parabola_min(x0: f64, x1: f64, x2: f64, y0: f64, y1: f64, y2: f64) -> (f64, f64) {
+    let d0 = (y1 - y0) / (x1 - x0);
+    let d1 = (y2 - y1) / (x2 - x1);
+    let curv = (d1 - d0) / (x2 - x0);
+    if curv <= 0.0 || !curv.is_finite() {
+        return (x1, y1);
+    }
+    // Newton form y = y0 + d0 (x − x0) + curv (x − x0)(x − x1); y′ = 0 at the vertex.
+    let slope_at_x1 = d0 + curv * (x1 - x0);
+    let x = (x1 - slope_at_x1 / (2.0 * curv)).clamp(x0, x2);
+    let y = y0 + d0 * (x - x0) + curv * (x - x0) * (x - x1);
+    (x, y.max(0.0).min(y1))
+}

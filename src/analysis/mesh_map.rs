@@ -1,0 +1,1 @@
+//! Mesh-stiffness maps (todo).

@@ -1,0 +1,2 @@
+//! Figures of analysis results (plotters): SVG or PNG chosen by file extension.
+//! Owns drawing only; takes finished results and computes nothing physical.
