@@ -149,15 +149,17 @@ pub struct Campbell {
     pub mesh_scale: MeshScale,
 }
 
-/// One kept mode of one speed step.
-struct StepMode {
-    index: usize,
-    damped_hz: f64,
-    undamped_hz: f64,
-    zeta: f64,
-    whirl: Whirl,
-    kind: ModeKind,
-    shape: Vec<Complex64>,
+/// One mode at one speed step, as the tracker sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModeSample {
+    /// Index in that step's modal result.
+    pub index: usize,
+    pub damped_hz: f64,
+    pub undamped_hz: f64,
+    pub zeta: f64,
+    pub whirl: Whirl,
+    pub kind: ModeKind,
+    pub shape: Vec<Complex64>,
 }
 
 /// Campbell diagram over `speeds_rpm` (strictly increasing) at input torque `load_nm`.
@@ -180,7 +182,7 @@ pub fn campbell_with_progress(
 ) -> Result<Campbell, AnalysisError> {
     check_options(speeds_rpm, load_nm, options)?;
     options.mesh_scale.check(system)?;
-    let solve = |&n: &f64| -> Result<Vec<StepMode>, AnalysisError> {
+    let solve = |&n: &f64| -> Result<Vec<ModeSample>, AnalysisError> {
         let r = solve_at(system, load_nm, n, &options.mesh_scale)?;
         tick();
         Ok(r.modes
@@ -191,7 +193,7 @@ pub fn campbell_with_progress(
                     && m.damped_frequency_hz >= options.min_frequency_hz
                     && m.damped_frequency_hz <= options.max_frequency_hz
             })
-            .map(|m| StepMode {
+            .map(|m| ModeSample {
                 index: m.index,
                 damped_hz: m.damped_frequency_hz,
                 undamped_hz: m.frequency_hz,
@@ -202,7 +204,7 @@ pub fn campbell_with_progress(
             })
             .collect())
     };
-    let steps: Vec<Vec<StepMode>> = if options.parallel {
+    let steps: Vec<Vec<ModeSample>> = if options.parallel {
         speeds_rpm.par_iter().map(solve).collect::<Result<_, _>>()?
     } else {
         speeds_rpm.iter().map(solve).collect::<Result<_, _>>()?
@@ -266,8 +268,9 @@ fn check_options(
     Ok(())
 }
 
-/// Joins the kept modes of consecutive steps into tracks by optimal MAC assignment.
-fn track_modes(steps: Vec<Vec<StepMode>>, min_mac: f64) -> Vec<Track> {
+/// Joins the modes of consecutive steps into tracks by optimal MAC assignment
+/// (Hungarian; pairs below `min_mac` are not joined). One inner vector per step.
+pub fn track_modes(steps: Vec<Vec<ModeSample>>, min_mac: f64) -> Vec<Track> {
     let n = steps.len();
     let mut tracks: Vec<Track> = Vec::new();
     // Tracks alive at the previous step, with their last shape.
@@ -320,7 +323,7 @@ fn track_modes(steps: Vec<Vec<StepMode>>, min_mac: f64) -> Vec<Track> {
 /// the shapes exchanged across the valley: MAC(a_before, b_after) + MAC(b_before,
 /// a_after) > MAC(a_before, a_after) + MAC(b_before, b_after). The valley runs from
 /// the minimum outwards while the gap keeps growing.
-fn find_veerings(tracks: &[Track], speeds: &[f64], max_gap_fraction: f64) -> Vec<Veering> {
+pub fn find_veerings(tracks: &[Track], speeds: &[f64], max_gap_fraction: f64) -> Vec<Veering> {
     let n = speeds.len();
     let mut out = Vec::new();
     for a in 0..tracks.len() {
