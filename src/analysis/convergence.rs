@@ -1,1 +1,190 @@
-//! Convergence study (todo).
+//! Mesh convergence study (paper Table 2): the model refined n times
+//! ([`Model::refined`]), the modes at one operating point, each mode's frequency and
+//! damping at every refinement and its difference to the finest. Owns the matching
+//! of modes across meshes; assembles its own systems from the model.
+//!
+//! Matching (documented choice): by MAC of the shapes restricted to the **common
+//! nodes** — the element ends of the unrefined model, which every refinement keeps
+//! (node k of shaft s sits at local node k·n of the n-times refined shaft) — with an
+//! optimal assignment against the finest model's modes (MAC ≥ 0.5). That is exact,
+//! needs no interpolation, and survives the reordering of close modes that matching
+//! by order would not. Modes are the oscillating roots (not rigid-body, not
+//! overdamped) with damped natural frequency up to `max_frequency_hz`.
+
+use super::{tracking, AnalysisError};
+use crate::fem::System;
+use crate::modal::{self, ModalOptions, ModeKind, Whirl};
+use crate::model::Model;
+use num_complex::Complex64;
+use serde::Serialize;
+
+/// Settings of the convergence study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConvergenceOptions {
+    /// Refinement factors, e.g. [1, 2, 4]; the largest is the reference.
+    pub refinements: Vec<usize>,
+    pub speed_rpm: f64,
+    pub load_nm: f64,
+    pub max_frequency_hz: f64,
+}
+
+/// One mode of the finest model and its counterparts.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConvergenceRow {
+    /// Row number, by frequency of the finest model (0 = lowest kept mode).
+    pub mode: usize,
+    /// Damped natural frequency at each refinement, Hz (NaN: no match).
+    pub frequencies_hz: Vec<f64>,
+    pub damping_ratios: Vec<f64>,
+    /// (f − f_finest)/f_finest · 100 at each refinement.
+    pub differences_percent: Vec<f64>,
+    /// MAC on the common nodes with the finest model's shape.
+    pub mac: Vec<f64>,
+    pub whirl: Whirl,
+    pub kind: ModeKind,
+}
+
+/// The table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConvergenceStudy {
+    pub refinements: Vec<usize>,
+    pub node_counts: Vec<usize>,
+    pub speed_rpm: f64,
+    pub load_nm: f64,
+    pub rows: Vec<ConvergenceRow>,
+    /// Largest |difference| over all rows and refinements, %.
+    pub max_difference_percent: f64,
+}
+
+struct Kept {
+    hz: f64,
+    zeta: f64,
+    whirl: Whirl,
+    kind: ModeKind,
+    common: Vec<Complex64>,
+}
+
+/// Runs the study on `model`.
+pub fn convergence_study(
+    model: &Model,
+    options: &ConvergenceOptions,
+) -> Result<ConvergenceStudy, AnalysisError> {
+    if options.refinements.is_empty() || options.refinements.contains(&0) {
+        return Err(AnalysisError::invalid(
+            "refinements",
+            "need one or more factors ≥ 1",
+        ));
+    }
+    if options.max_frequency_hz.is_nan() || options.max_frequency_hz <= 0.0 {
+        return Err(AnalysisError::invalid(
+            "max frequency",
+            format!("{} Hz (need > 0)", options.max_frequency_hz),
+        ));
+    }
+    let mut levels = Vec::new();
+    let mut node_counts = Vec::new();
+    for &f in &options.refinements {
+        let refined = model.refined(f);
+        node_counts.push(refined.node_count);
+        let system = System::new(&refined).map_err(|source| AnalysisError::Assembly {
+            what: format!("{f}× refined"),
+            source,
+        })?;
+        let op = system
+            .operating_point(options.speed_rpm, options.load_nm)
+            .map_err(|source| AnalysisError::OperatingPoint {
+                speed_rpm: options.speed_rpm,
+                load_nm: options.load_nm,
+                source,
+            })?;
+        let result = modal::solve(&system, &op, &ModalOptions::default()).map_err(|source| {
+            AnalysisError::Modal {
+                speed_rpm: options.speed_rpm,
+                load_nm: options.load_nm,
+                source,
+            }
+        })?;
+        let common_dofs: Vec<usize> = model
+            .shafts
+            .iter()
+            .zip(&refined.shafts)
+            .flat_map(|(base, fine)| {
+                (0..base.node_count())
+                    .flat_map(move |k| (0..6).map(move |d| 6 * (fine.first_node.0 + k * f) + d))
+            })
+            .collect();
+        let kept: Vec<Kept> = result
+            .modes
+            .into_iter()
+            .filter(|m| {
+                !m.rigid_body && !m.overdamped && m.damped_frequency_hz <= options.max_frequency_hz
+            })
+            .map(|m| Kept {
+                hz: m.damped_frequency_hz,
+                zeta: m.damping_ratio,
+                whirl: m.whirl,
+                kind: m.kind,
+                common: common_dofs
+                    .iter()
+                    .map(|&i| m.shape.get(i).copied().unwrap_or_default())
+                    .collect(),
+            })
+            .collect();
+        levels.push(kept);
+    }
+    let finest = options
+        .refinements
+        .iter()
+        .enumerate()
+        .max_by_key(|(_, f)| **f)
+        .map_or(0, |(i, _)| i);
+    let reference = &levels[finest];
+    let nl = levels.len();
+    let mut rows: Vec<ConvergenceRow> = reference
+        .iter()
+        .enumerate()
+        .map(|(i, m)| ConvergenceRow {
+            mode: i,
+            frequencies_hz: vec![f64::NAN; nl],
+            damping_ratios: vec![f64::NAN; nl],
+            differences_percent: vec![f64::NAN; nl],
+            mac: vec![f64::NAN; nl],
+            whirl: m.whirl,
+            kind: m.kind,
+        })
+        .collect();
+    for (li, level) in levels.iter().enumerate() {
+        let score: Vec<Vec<f64>> = reference
+            .iter()
+            .map(|r| {
+                level
+                    .iter()
+                    .map(|m| tracking::mac(&r.common, &m.common))
+                    .collect()
+            })
+            .collect();
+        for (ri, col) in tracking::assign(&score, 0.5).into_iter().enumerate() {
+            if let Some(c) = col {
+                let (r, m) = (&reference[ri], &level[c]);
+                let row = &mut rows[ri];
+                row.frequencies_hz[li] = m.hz;
+                row.damping_ratios[li] = m.zeta;
+                row.differences_percent[li] = 100.0 * (m.hz - r.hz) / r.hz;
+                row.mac[li] = score[ri][c];
+            }
+        }
+    }
+    let max_difference_percent = rows
+        .iter()
+        .flat_map(|r| r.differences_percent.iter())
+        .filter(|d| d.is_finite())
+        .fold(0.0f64, |a, d| a.max(d.abs()));
+    Ok(ConvergenceStudy {
+        refinements: options.refinements.clone(),
+        node_counts,
+        speed_rpm: options.speed_rpm,
+        load_nm: options.load_nm,
+        rows,
+        max_difference_percent,
+    })
+}

@@ -17,6 +17,7 @@ pub mod orders;
 pub mod tracking;
 
 pub use campbell::{campbell, Campbell, CampbellOptions, Track, Veering};
+pub use convergence::{convergence_study, ConvergenceOptions, ConvergenceRow, ConvergenceStudy};
 pub use critical::{
     critical_speeds_from_campbell, critical_speeds_in_window, CriticalOptions, CriticalSpeed,
 };
@@ -24,6 +25,7 @@ pub use margins::{
     amplification_factor, assess_margin, required_margin_percent, MarginAssessment, MarginRule,
     SpeedRegion,
 };
+pub use mesh_map::{mesh_map, MeshMap, MeshMapCurve, MeshMapOptions, RippleBand};
 pub use orders::{excitation_orders, find_order, select_orders, ExcitationOrder};
 
 use crate::fem::{AssemblyError, OperatingPoint, System};
