@@ -1,9 +1,14 @@
 //! Command-line shell: argument parsing (clap) and output formatting. Each
 //! subcommand reads inputs, calls the library, prints; no physics here.
 
+mod campbell;
 mod check_model;
+mod convergence;
+mod critical_speeds;
 mod format;
+mod mesh_map;
 mod modal;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -22,6 +27,14 @@ enum Command {
     Modal(modal::ModalArgs),
     /// Validate a machine description file and print a summary (exit code 1 when invalid).
     CheckModel(check_model::CheckModelArgs),
+    /// Campbell diagram: modes tracked by MAC over a speed sweep, veerings, critical speeds, optional plot.
+    Campbell(campbell::CampbellArgs),
+    /// Critical speeds and API 684/617 separation margins (exit code 0 all pass, 2 a margin fails, 1 error).
+    CriticalSpeeds(critical_speeds::CriticalSpeedsArgs),
+    /// Critical speeds versus mean mesh stiffness, and their band under the mesh-stiffness ripple.
+    MeshMap(mesh_map::MeshMapArgs),
+    /// Mesh convergence: modes of the model refined n times, compared with the finest.
+    Convergence(convergence::ConvergenceArgs),
 }
 
 /// Parses the command line, runs the subcommand and maps errors to exit codes.
@@ -30,6 +43,10 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Modal(a) => modal::run(&a),
         Command::CheckModel(a) => check_model::run(&a),
+        Command::Campbell(a) => campbell::run(&a),
+        Command::CriticalSpeeds(a) => critical_speeds::run(&a),
+        Command::MeshMap(a) => mesh_map::run(&a),
+        Command::Convergence(a) => convergence::run(&a),
     };
     match result {
         Ok(code) => code,

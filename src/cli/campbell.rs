@@ -1,0 +1,156 @@
+//! `campbell`: the Campbell diagram (MAC-tracked modes over a speed sweep), its
+//! veerings and critical speeds; optionally a figure (.svg or .png).
+
+use super::format::Format;
+use super::sweep::{default_band_hz, num, CommonArgs, OrderArgs, Progress, SpeedSweepArgs};
+use crate::analysis::campbell::campbell_with_progress;
+use crate::analysis::{
+    critical_speeds_from_campbell, linspace, Campbell, CampbellOptions, CriticalOptions,
+};
+use crate::plot::{campbell_plot, CampbellPlotOptions};
+use anyhow::Context;
+use serde_json::json;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, clap::Args)]
+pub struct CampbellArgs {
+    #[command(flatten)]
+    pub common: CommonArgs,
+    #[command(flatten)]
+    pub sweep: SpeedSweepArgs,
+    #[command(flatten)]
+    pub orders: OrderArgs,
+    /// Upper edge of the frequency band [default: 5 % above the highest order frequency at --to-rpm].
+    #[arg(long)]
+    pub max_frequency_hz: Option<f64>,
+    /// Lower edge of the frequency band.
+    #[arg(long, default_value_t = 0.0)]
+    pub min_frequency_hz: f64,
+    /// Write the diagram to this file (.svg or .png).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+pub fn run(args: &CampbellArgs) -> anyhow::Result<ExitCode> {
+    let l = args.common.load()?;
+    let (from, to) = args.sweep.range(&l.model)?;
+    let orders = args.orders.select(&l.model)?;
+    let band = args
+        .max_frequency_hz
+        .unwrap_or_else(|| default_band_hz(&orders, to));
+    let progress = Progress::new(args.sweep.steps as u64, args.common.quiet, "campbell");
+    let c = campbell_with_progress(
+        &l.system,
+        l.load_nm,
+        &linspace(from, to, args.sweep.steps),
+        &CampbellOptions {
+            min_frequency_hz: args.min_frequency_hz,
+            max_frequency_hz: band,
+            ..CampbellOptions::default()
+        },
+        &|| progress.tick(),
+    )
+    .with_context(|| {
+        format!(
+            "Campbell sweep {from}..{to} rpm of {}",
+            args.common.model.display()
+        )
+    })?;
+    progress.finish();
+    let found = critical_speeds_from_campbell(&l.system, &c, &orders, &CriticalOptions::default())
+        .context("refining critical speeds")?;
+    if let Some(path) = &args.plot {
+        campbell_plot(
+            path,
+            &c,
+            &orders,
+            &found,
+            &CampbellPlotOptions {
+                title: format!("Campbell diagram: {} at {:.0} N·m", l.model.name, l.load_nm),
+                width_px: 1400,
+                height_px: 900,
+                envelope: Some(l.model.operating),
+            },
+        )?;
+    }
+    match args.common.format {
+        Format::Json => println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({
+                "speeds_rpm": c.speeds_rpm,
+                "load_nm": c.load_nm,
+                "tracks": c.tracks.iter().map(|t| json!({
+                    "track": t.track,
+                    "frequencies_hz": t.frequencies_hz,
+                    "damping_ratios": t.damping_ratios,
+                    "whirl": t.whirl,
+                    "kind": t.kind,
+                })).collect::<Vec<_>>(),
+                "veerings": c.veerings,
+                "critical_speeds": super::critical_speeds::to_json(&found),
+            }))?
+        ),
+        Format::Csv => print_csv(&c),
+        Format::Table => {
+            print_table(&c);
+            super::critical_speeds::print_table(&found, l.load_nm, from, to);
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_csv(c: &Campbell) {
+    println!("speed_rpm,track,frequency_hz,damping_ratio,whirl,kind");
+    for (k, n) in c.speeds_rpm.iter().enumerate() {
+        for t in c.tracks.iter().filter(|t| t.present(k)) {
+            println!(
+                "{n:.3},{},{:.6},{:.6},{},{}",
+                t.track,
+                t.frequencies_hz[k],
+                t.damping_ratios[k],
+                t.whirl[k].map_or("", |w| w.as_str()),
+                t.kind[k].map_or("", |w| w.as_str())
+            );
+        }
+    }
+}
+
+fn print_table(c: &Campbell) {
+    let n = c.speeds_rpm.len();
+    println!(
+        "Campbell {:.0}–{:.0} rpm, {n} speeds, band {:.0}–{:.0} Hz, {:.1} N·m: {} tracks (damped natural frequency)",
+        c.speeds_rpm.first().copied().unwrap_or(0.0),
+        c.speeds_rpm.last().copied().unwrap_or(0.0),
+        c.min_frequency_hz,
+        c.max_frequency_hz,
+        c.load_nm,
+        c.tracks.len()
+    );
+    println!(
+        "{:>5} {:>11} {:>11} {:>11} {:>9} {:>10} {:>9}",
+        "track", "first Hz", "last Hz", "spread %", "whirl", "kind", "speeds"
+    );
+    for t in &c.tracks {
+        let Some((a, b)) = t.span() else { continue };
+        println!(
+            "{:>5} {:>11.2} {:>11.2} {:>11} {:>9} {:>10} {:>9}",
+            t.track,
+            t.frequencies_hz[a],
+            t.frequencies_hz[b],
+            num(100.0 * t.relative_spread(), 3),
+            t.whirl[a].map_or("", |w| w.as_str()),
+            t.kind[a].map_or("", |w| w.as_str()),
+            format!("{a}–{b}")
+        );
+    }
+    if c.veerings.is_empty() {
+        println!("no veerings");
+    }
+    for v in &c.veerings {
+        println!(
+            "veering: tracks {} / {} at {:.1} rpm, {:.1} Hz, gap {:.2} Hz (exchange MAC {:.2}, continuity {:.2})",
+            v.track_lower, v.track_upper, v.speed_rpm, v.frequency_hz, v.gap_hz, v.exchange_mac, v.continuity_mac
+        );
+    }
+}

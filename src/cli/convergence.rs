@@ -1,0 +1,102 @@
+//! `convergence`: the paper's Table 2 for this model — modes at one operating point
+//! for several mesh refinements and their difference to the finest.
+
+use super::format::Format;
+use super::sweep::{default_band_hz, num, CommonArgs};
+use crate::analysis::{convergence_study, excitation_orders, ConvergenceOptions};
+use anyhow::Context;
+use std::process::ExitCode;
+
+#[derive(Debug, clap::Args)]
+pub struct ConvergenceArgs {
+    #[command(flatten)]
+    pub common: CommonArgs,
+    /// Refinement factors (every shaft element split into n).
+    #[arg(long, value_delimiter = ',', default_value = "1,2,4")]
+    pub refinements: Vec<usize>,
+    /// Reference shaft speed [default: the maximum continuous speed].
+    #[arg(long, allow_negative_numbers = true)]
+    pub speed_rpm: Option<f64>,
+    /// Modes up to this damped natural frequency [default: 5 % above the highest order frequency at that speed].
+    #[arg(long)]
+    pub max_frequency_hz: Option<f64>,
+}
+
+pub fn run(args: &ConvergenceArgs) -> anyhow::Result<ExitCode> {
+    let l = args.common.load()?;
+    let speed = args
+        .speed_rpm
+        .unwrap_or(l.model.operating.max_continuous_speed_rpm);
+    let band = args
+        .max_frequency_hz
+        .unwrap_or_else(|| default_band_hz(&excitation_orders(&l.model), speed));
+    let st = convergence_study(
+        &l.model,
+        &ConvergenceOptions {
+            refinements: args.refinements.clone(),
+            speed_rpm: speed,
+            load_nm: l.load_nm,
+            max_frequency_hz: band,
+        },
+    )
+    .context("convergence study")?;
+    match args.common.format {
+        Format::Json => println!("{}", serde_json::to_string_pretty(&st)?),
+        Format::Csv => {
+            println!("mode,refinement,nodes,frequency_hz,damping_ratio,difference_percent,mac,whirl,kind");
+            for r in &st.rows {
+                for (i, f) in st.refinements.iter().enumerate() {
+                    println!(
+                        "{},{f},{},{},{},{},{},{},{}",
+                        r.mode,
+                        st.node_counts[i],
+                        num(r.frequencies_hz[i], 4),
+                        num(r.damping_ratios[i], 6),
+                        num(r.differences_percent[i], 4),
+                        num(r.mac[i], 4),
+                        r.whirl.as_str(),
+                        r.kind.as_str()
+                    );
+                }
+            }
+        }
+        Format::Table => {
+            println!(
+                "modes at {speed:.0} rpm, {:.1} N·m; matched by MAC on the unrefined model's nodes",
+                l.load_nm
+            );
+            print!("{:>4} {:>9} {:>10}", "mode", "whirl", "kind");
+            for (f, n) in st.refinements.iter().zip(&st.node_counts) {
+                print!(
+                    " {:>12} {:>8} {:>8}",
+                    format!("×{f} ({n} n) Hz"),
+                    "zeta",
+                    "diff %"
+                );
+            }
+            println!();
+            for r in &st.rows {
+                print!(
+                    "{:>4} {:>9} {:>10}",
+                    r.mode,
+                    r.whirl.as_str(),
+                    r.kind.as_str()
+                );
+                for i in 0..st.refinements.len() {
+                    print!(
+                        " {:>12} {:>8} {:>8}",
+                        num(r.frequencies_hz[i], 2),
+                        num(r.damping_ratios[i], 4),
+                        num(r.differences_percent[i], 2)
+                    );
+                }
+                println!();
+            }
+            println!(
+                "largest difference to the finest mesh: {:.2} %",
+                st.max_difference_percent
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

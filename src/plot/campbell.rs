@@ -1,0 +1,277 @@
+//! Campbell diagram figure: tracked natural frequencies over speed coloured by
+//! whirl, dashed excitation-order lines with labels, critical-speed markers,
+//! veerings, and the operating envelope shaded. Draws a finished
+//! [`Campbell`](crate::analysis::Campbell); does no analysis.
+
+use super::PlotError;
+use crate::analysis::{Campbell, CriticalSpeed, ExcitationOrder};
+use crate::modal::Whirl;
+use crate::model::OperatingEnvelope;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// What to draw besides the curves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CampbellPlotOptions {
+    pub title: String,
+    pub width_px: u32,
+    pub height_px: u32,
+    /// Shade [min, max continuous] and mark the trip speed.
+    pub envelope: Option<OperatingEnvelope>,
+}
+
+const FORWARD: RGBColor = RGBColor(0, 90, 200);
+const BACKWARD: RGBColor = RGBColor(200, 30, 30);
+const MIXED: RGBColor = RGBColor(120, 60, 170);
+const NO_WHIRL: RGBColor = RGBColor(110, 110, 110);
+const ORDER: RGBColor = RGBColor(20, 20, 20);
+
+fn whirl_colour(w: Option<Whirl>) -> RGBColor {
+    match w {
+        Some(Whirl::Forward) => FORWARD,
+        Some(Whirl::Backward) => BACKWARD,
+        Some(Whirl::Mixed) => MIXED,
+        _ => NO_WHIRL,
+    }
+}
+
+/// Writes the Campbell diagram to `path` (.svg or .png).
+pub fn campbell_plot(
+    path: &Path,
+    campbell: &Campbell,
+    orders: &[ExcitationOrder],
+    critical_speeds: &[CriticalSpeed],
+    options: &CampbellPlotOptions,
+) -> Result<(), PlotError> {
+    let file = path.display().to_string();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let size = (options.width_px, options.height_px);
+    let fail = |message: String| PlotError::Drawing {
+        file: file.clone(),
+        message,
+    };
+    match ext.as_deref() {
+        Some("svg") => {
+            let root = SVGBackend::new(path, size).into_drawing_area();
+            draw(&root, campbell, orders, critical_speeds, options).map_err(fail)?;
+            root.present().map_err(|e| fail(e.to_string()))
+        }
+        Some("png") => {
+            let root = BitMapBackend::new(path, size).into_drawing_area();
+            draw(&root, campbell, orders, critical_speeds, options).map_err(fail)?;
+            root.present().map_err(|e| fail(e.to_string()))
+        }
+        _ => Err(PlotError::UnsupportedExtension { file }),
+    }
+}
+
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    c: &Campbell,
+    orders: &[ExcitationOrder],
+    critical_speeds: &[CriticalSpeed],
+    options: &CampbellPlotOptions,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let x0 = c.speeds_rpm.first().copied().unwrap_or(0.0);
+    let x1 = c.speeds_rpm.last().copied().unwrap_or(1.0).max(x0 + 1.0);
+    let data_top = c
+        .tracks
+        .iter()
+        .flat_map(|t| t.frequencies_hz.iter())
+        .copied()
+        .filter(|f| f.is_finite())
+        .fold(0.0f64, f64::max);
+    let y1 = if c.max_frequency_hz.is_finite() {
+        c.max_frequency_hz
+    } else {
+        1.05 * data_top.max(1.0)
+    };
+    let y0 = c.min_frequency_hz.max(0.0).min(y1 * 0.99);
+    let mut chart = ChartBuilder::on(root)
+        .caption(&options.title, ("sans-serif", 26))
+        .margin(16)
+        .margin_right(40)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("Reference shaft speed (rpm)")
+        .y_desc("Frequency (Hz)")
+        .label_style(("sans-serif", 16))
+        .axis_desc_style(("sans-serif", 18))
+        .light_line_style(RGBColor(235, 235, 235))
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_label_formatter(&|v| format!("{v:.0}"))
+        .draw()
+        .map_err(e)?;
+
+    if let Some(env) = &options.envelope {
+        let lo = env.min_speed_rpm.clamp(x0, x1);
+        let hi = env.max_continuous_speed_rpm.clamp(x0, x1);
+        if hi > lo {
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(lo, y0), (hi, y1)],
+                    RGBColor(120, 200, 120).mix(0.12).filled(),
+                )))
+                .map_err(e)?
+                .label("operating envelope (min … max continuous)")
+                .legend(|(x, y)| {
+                    Rectangle::new(
+                        [(x, y - 6), (x + 20, y + 6)],
+                        RGBColor(120, 200, 120).mix(0.3).filled(),
+                    )
+                });
+        }
+        let trip = env.trip_speed_rpm;
+        if trip > x0 && trip < x1 {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    vec![(trip, y0), (trip, y1)],
+                    4,
+                    4,
+                    RGBColor(60, 140, 60).stroke_width(1),
+                ))
+                .map_err(e)?
+                .label("trip speed")
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(60, 140, 60))
+                });
+        }
+    }
+
+    // Order lines, dashed, labelled where they leave the plot.
+    for o in orders {
+        let f_at = |n: f64| o.frequency_hz(n);
+        let n_top = if o.per_rev > 0.0 {
+            y1 * 60.0 / o.per_rev
+        } else {
+            f64::INFINITY
+        };
+        let n_end = n_top.min(x1);
+        let n_start = if o.per_rev > 0.0 {
+            (y0 * 60.0 / o.per_rev).max(x0)
+        } else {
+            x0
+        };
+        if n_end <= n_start || f_at(x1) < y0 {
+            continue;
+        }
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![(n_start, f_at(n_start)), (n_end, f_at(n_end))],
+                8,
+                5,
+                ORDER.stroke_width(1),
+            ))
+            .map_err(e)?;
+        let (lx, ly) = (n_end, f_at(n_end));
+        let anchor = chart.backend_coord(&(lx, ly));
+        let style = ("sans-serif", 15).into_font().color(&ORDER);
+        let label_pos = if n_end < x1 {
+            (anchor.0 - 40, anchor.1 + 4) // left of the top edge exit
+        } else {
+            (anchor.0 - 78, anchor.1 - 20) // above the right edge exit
+        };
+        root.draw(&Text::new(o.name.clone(), label_pos, style))
+            .map_err(e)?;
+    }
+
+    // Curves: runs of consecutive points, coloured by the whirl of each segment's end.
+    for t in &c.tracks {
+        for k in 1..c.speeds_rpm.len() {
+            if t.present(k - 1) && t.present(k) {
+                let colour = whirl_colour(t.whirl[k]);
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![
+                            (c.speeds_rpm[k - 1], t.frequencies_hz[k - 1]),
+                            (c.speeds_rpm[k], t.frequencies_hz[k]),
+                        ],
+                        colour.stroke_width(2),
+                    )))
+                    .map_err(e)?;
+            }
+        }
+    }
+    for (name, colour) in [
+        ("forward whirl", FORWARD),
+        ("backward whirl", BACKWARD),
+        ("mixed whirl", MIXED),
+        ("no lateral whirl (axial/torsional)", NO_WHIRL),
+    ] {
+        chart
+            .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+            .map_err(e)?
+            .label(name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
+            });
+    }
+    chart
+        .draw_series(DashedLineSeries::new(
+            std::iter::empty(),
+            8,
+            5,
+            ORDER.stroke_width(1),
+        ))
+        .map_err(e)?
+        .label("excitation orders")
+        .legend(|(x, y)| {
+            PathElement::new(vec![(x, y), (x + 8, y), (x + 12, y), (x + 20, y)], ORDER)
+        });
+
+    let in_plot = |n: f64, f: f64| n >= x0 && n <= x1 && f >= y0 && f <= y1;
+    chart
+        .draw_series(
+            critical_speeds
+                .iter()
+                .filter(|cs| in_plot(cs.speed_rpm, cs.frequency_hz))
+                .map(|cs| {
+                    let style = if cs.pass {
+                        RGBColor(0, 150, 0).filled()
+                    } else {
+                        RGBColor(255, 140, 0).filled()
+                    };
+                    Circle::new((cs.speed_rpm, cs.frequency_hz), 5, style)
+                }),
+        )
+        .map_err(e)?
+        .label("critical speed (orange: margin fails, green: passes)")
+        .legend(|(x, y)| Circle::new((x + 10, y), 5, RGBColor(255, 140, 0).filled()));
+    chart
+        .draw_series(
+            c.veerings
+                .iter()
+                .filter(|v| in_plot(v.speed_rpm, v.frequency_hz))
+                .map(|v| Cross::new((v.speed_rpm, v.frequency_hz), 8, BLACK.stroke_width(2))),
+        )
+        .map_err(e)?
+        .label(if c.veerings.is_empty() {
+            "veering (none found)"
+        } else {
+            "veering"
+        })
+        .legend(|(x, y)| Cross::new((x + 10, y), 6, BLACK.stroke_width(2)));
+
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.9))
+        .border_style(RGBColor(150, 150, 150))
+        .label_font(("sans-serif", 15))
+        .draw()
+        .map_err(e)?;
+    Ok(())
+}
