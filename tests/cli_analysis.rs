@@ -1,0 +1,228 @@
+//! The analysis commands end to end: JSON shapes of `campbell` and
+//! `critical-speeds`, exit code 2 on a failing margin and 0 when all pass, a figure
+//! written, and errors (exit 1) on bad input.
+
+mod common;
+use common::repo_path;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_geared_rotor_monitor"))
+}
+
+fn run(args: &[&str]) -> (i32, serde_json::Value, String) {
+    let out = bin().args(args).output().expect("run binary");
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    let json = serde_json::from_str(&stdout).unwrap_or(serde_json::Value::Null);
+    (
+        out.status.code().unwrap_or(-1),
+        json,
+        String::from_utf8_lossy(&out.stderr).to_string(),
+    )
+}
+
+#[test]
+fn campbell_json_shape_and_plot() {
+    let rig = repo_path("config/double_helical_rig.yaml");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let plot = dir.path().join("c.svg");
+    let (code, j, err) = run(&[
+        "campbell",
+        "--model",
+        rig.to_str().unwrap_or_default(),
+        "--from-rpm",
+        "3000",
+        "--to-rpm",
+        "4000",
+        "--steps",
+        "6",
+        "--max-frequency-hz",
+        "2000",
+        "--order",
+        "mesh A 1x",
+        "--format",
+        "json",
+        "--quiet",
+        "--plot",
+        plot.to_str().unwrap_or_default(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let speeds = j["speeds_rpm"].as_array().expect("speeds_rpm");
+    assert_eq!(speeds.len(), 6);
+    assert_eq!(speeds[0].as_f64(), Some(3000.0));
+    let tracks = j["tracks"].as_array().expect("tracks");
+    assert!(tracks.len() >= 10);
+    for t in tracks {
+        for key in ["frequencies_hz", "damping_ratios", "whirl", "kind"] {
+            assert_eq!(t[key].as_array().map(Vec::len), Some(6), "{key}");
+        }
+        assert!(t["track"].is_u64());
+    }
+    assert!(j["veerings"].is_array());
+    let cs = j["critical_speeds"].as_array().expect("critical_speeds");
+    // 1565, 1692 and 1866 Hz meet the 31× line at 3029, 3275 and 3612 rpm.
+    let speeds: Vec<f64> = cs.iter().filter_map(|c| c["speed_rpm"].as_f64()).collect();
+    for expect in [3029.0, 3275.1, 3612.4] {
+        assert!(
+            speeds.iter().any(|s| (s - expect).abs() < 1.0),
+            "{expect} not in {speeds:?}"
+        );
+    }
+    let svg = std::fs::read_to_string(&plot).expect("plot written");
+    assert!(svg.contains("Reference shaft speed (rpm)") && svg.contains("Frequency (Hz)"));
+}
+
+#[test]
+fn critical_speeds_exit_code_two_when_a_margin_fails() {
+    let rig = repo_path("config/double_helical_rig.yaml");
+    let (code, j, err) = run(&[
+        "critical-speeds",
+        "--model",
+        rig.to_str().unwrap_or_default(),
+        "--from-rpm",
+        "3400",
+        "--to-rpm",
+        "3800",
+        "--steps",
+        "5",
+        "--order",
+        "mesh A 1×",
+        "--max-frequency-hz",
+        "2000",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    let cs = j["critical_speeds"].as_array().expect("critical_speeds");
+    assert_eq!(cs.len(), 1);
+    let c = &cs[0];
+    for key in [
+        "order",
+        "mode",
+        "speed_rpm",
+        "frequency_hz",
+        "damping_ratio",
+        "whirl",
+        "kind",
+        "amplification_factor",
+        "required_margin_percent",
+        "margin_percent",
+        "pass",
+    ] {
+        assert!(!c[key].is_null(), "{key} missing");
+    }
+    assert!((c["speed_rpm"].as_f64().unwrap_or(0.0) - 3612.35).abs() < 0.1);
+    assert_eq!(c["order"], "mesh A 1×");
+    assert_eq!(c["pass"], false);
+    assert!(c["margin_percent"].as_f64().unwrap_or(0.0) < 0.0);
+}
+
+#[test]
+fn critical_speeds_exit_code_zero_when_all_pass() {
+    // Below 1700 rpm on the 31× line only criticals far below the 2000 rpm minimum.
+    let rig = repo_path("config/double_helical_rig.yaml");
+    let (code, j, err) = run(&[
+        "critical-speeds",
+        "--model",
+        rig.to_str().unwrap_or_default(),
+        "--from-rpm",
+        "1400",
+        "--to-rpm",
+        "1600",
+        "--steps",
+        "5",
+        "--order",
+        "mesh A 1x",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let cs = j["critical_speeds"].as_array().expect("critical_speeds");
+    assert!(cs.len() >= 2);
+    assert!(cs.iter().all(|c| c["pass"] == true));
+}
+
+#[test]
+fn bad_input_is_exit_code_one_with_a_message() {
+    let rig = repo_path("config/double_helical_rig.yaml");
+    let (code, _, err) = run(&[
+        "critical-speeds",
+        "--model",
+        rig.to_str().unwrap_or_default(),
+        "--order",
+        "mesh Z 1x",
+    ]);
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("mesh Z 1x") && err.contains("mesh A 1×"),
+        "{err}"
+    );
+    let (code, _, err) = run(&["campbell", "--model", "no/such/file.yaml"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("no/such/file.yaml"), "{err}");
+    let (code, _, err) = run(&[
+        "campbell",
+        "--model",
+        rig.to_str().unwrap_or_default(),
+        "--from-rpm",
+        "5000",
+        "--to-rpm",
+        "1000",
+    ]);
+    assert_eq!(code, 1);
+    assert!(err.contains("--from-rpm"), "{err}");
+}
+
+#[test]
+fn convergence_and_mesh_map_print_json() {
+    let rig = repo_path("config/double_helical_rig.yaml");
+    let (code, j, err) = run(&[
+        "convergence",
+        "--model",
+        rig.to_str().unwrap_or_default(),
+        "--refinements",
+        "1,2",
+        "--max-frequency-hz",
+        "1000",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(j["node_counts"], serde_json::json!([12, 22]));
+    assert!(j["max_difference_percent"].as_f64().unwrap_or(9.0) < 0.5);
+    let (code, j, err) = run(&[
+        "mesh-map",
+        "--model",
+        rig.to_str().unwrap_or_default(),
+        "--from-rpm",
+        "3400",
+        "--to-rpm",
+        "3800",
+        "--steps",
+        "5",
+        "--order",
+        "mesh A 1x",
+        "--max-frequency-hz",
+        "2000",
+        "--from-factor",
+        "0.8",
+        "--to-factor",
+        "1.2",
+        "--factor-steps",
+        "3",
+        "--format",
+        "json",
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let curve = &j["curves"][0];
+    let s: Vec<f64> = curve["speeds_rpm"]
+        .as_array()
+        .expect("speeds")
+        .iter()
+        .filter_map(|v| v.as_f64())
+        .collect();
+    assert_eq!(s.len(), 3);
+    assert!(s[0] < s[1] && s[1] < s[2], "{s:?}");
+    assert_eq!(j["ripple_bands"].as_array().map(Vec::len), Some(1));
+}
