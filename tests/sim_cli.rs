@@ -25,7 +25,14 @@ fn simulate_writes_csv_json_plot_and_bag() {
     let out = bin()
         .args(["simulate", "--model"])
         .arg(sim_support::rig_path())
-        .args(["--speed-rpm", "4000", "--duration", "0.05", "--load-nm", "500"])
+        .args([
+            "--speed-rpm",
+            "4000",
+            "--duration",
+            "0.05",
+            "--load-nm",
+            "500",
+        ])
         .args(["--ste-um", "2", "--backlash-um", "25", "--out"])
         .arg(&csv)
         .arg("--summary-json")
@@ -38,7 +45,10 @@ fn simulate_writes_csv_json_plot_and_bag() {
         .expect("run simulate");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "simulate failed: {stderr}");
-    assert!(stderr.is_empty(), "no progress bar off a terminal: {stderr}");
+    assert!(
+        stderr.is_empty(),
+        "no progress bar off a terminal: {stderr}"
+    );
 
     // CSV: header and one row per output step plus t = 0.
     let text = std::fs::read_to_string(&csv).expect("csv");
@@ -57,7 +67,10 @@ fn simulate_writes_csv_json_plot_and_bag() {
     assert_eq!(rows.len(), 4133 + 1);
     assert!(rows.iter().all(|r| r.len() == 8 && r[1] == 4000.0));
     let last_t = rows[rows.len() - 1][0];
-    assert!((last_t - 4133.0 / (40.0 * 31.0 * 4000.0 / 60.0)).abs() < 1e-8, "{last_t}");
+    assert!(
+        (last_t - 4133.0 / (40.0 * 31.0 * 4000.0 / 60.0)).abs() < 1e-8,
+        "{last_t}"
+    );
 
     // Summary JSON.
     let v: serde_json::Value =
@@ -76,7 +89,10 @@ fn simulate_writes_csv_json_plot_and_bag() {
     assert!(v["contact_loss_onset_speed_rpm"].is_null());
     let max_force = v["max_mesh_force_n"].as_f64().expect("number");
     let csv_max = rows.iter().map(|r| r[2].max(r[5])).fold(0.0, f64::max);
-    assert!((max_force - csv_max).abs() < 1e-3 * max_force, "{max_force} vs {csv_max}");
+    assert!(
+        (max_force - csv_max).abs() < 1e-3 * max_force,
+        "{max_force} vs {csv_max}"
+    );
     assert!(v["rms_dte_um"].as_f64().expect("number") > 0.0);
     let peaks = v["spectrum_peaks"].as_array().expect("peaks");
     assert!(!peaks.is_empty());
@@ -95,12 +111,17 @@ fn simulate_writes_csv_json_plot_and_bag() {
     let f64_type = "std_msgs/msg/Float64".to_string();
     assert_eq!(count("/rig/shaft_speed"), Some((3, f64_type.clone())));
     assert_eq!(count("/rig/mesh_load"), Some((1, f64_type.clone())));
-    assert_eq!(count("/rig/mesh_force/helix_1"), Some((51, f64_type.clone())));
+    assert_eq!(
+        count("/rig/mesh_force/helix_1"),
+        Some((51, f64_type.clone()))
+    );
     assert_eq!(count("/rig/mesh_force/helix_2"), Some((51, f64_type)));
     let (msgs, err) = b.read_all();
     assert!(err.is_none(), "{err:?}");
     assert_eq!(msgs.len(), 3 + 1 + 51 + 51);
-    assert!(msgs.windows(2).all(|w| w[0].log_time_ns <= w[1].log_time_ns));
+    assert!(msgs
+        .windows(2)
+        .all(|w| w[0].log_time_ns <= w[1].log_time_ns));
     for m in &msgs {
         let x: Float64 = cdr::decode(&m.data).expect("Float64");
         match &*m.topic {

@@ -29,7 +29,7 @@
 
 use super::mesh_force::{Contact, HelixLaw, MeshForce, StiffnessVariation, TransmissionError};
 use crate::fem::{AssemblyError, Dof, OperatingPoint, System};
-use crate::model::NodeId;
+use crate::model::{Coefficients, NodeId};
 use faer::linalg::solvers::{PartialPivLu, Solve};
 use faer::Mat;
 use std::f64::consts::PI;
@@ -283,6 +283,9 @@ struct Factor {
     s: Vec<f64>,
 }
 
+/// A bearing's first DOF and its (K, C) at the current speed.
+type BearingAt = (usize, Coefficients, Coefficients);
+
 /// Linear matrices at the speed of the last factorization.
 struct Linear {
     omega_ref_rad_s: f64,
@@ -292,7 +295,7 @@ struct Linear {
     stiffness_mat: Mat<f64>,
     damping_mat: Mat<f64>,
     /// (first DOF, K_b, C_b) per bearing.
-    bearings: Vec<(usize, [[f64; 6]; 6], [[f64; 6]; 6])>,
+    bearings: Vec<BearingAt>,
     factors: Vec<Factor>,
 }
 
@@ -1111,7 +1114,10 @@ impl<'a> Simulation<'a> {
         // Land exactly on the output grid (no drift from the substep sums).
         self.state.time_s = self.step_index as f64 * self.h;
         self.result.stats.output_steps += 1;
-        if self.step_index % self.opts.record_every.max(1) as u64 == 0 {
+        if self
+            .step_index
+            .is_multiple_of(self.opts.record_every.max(1) as u64)
+        {
             self.record();
         }
         Ok(self.step_index < self.step_count())
@@ -1121,7 +1127,7 @@ impl<'a> Simulation<'a> {
     pub fn run(mut self, progress: &mut dyn FnMut(u64, u64)) -> Result<SimResult, SimError> {
         let total = self.step_count();
         while self.step()? {
-            if self.step_index % 1024 == 0 {
+            if self.step_index.is_multiple_of(1024) {
                 progress(self.step_index, total);
             }
         }

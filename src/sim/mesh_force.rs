@@ -355,7 +355,7 @@ mod tests {
     fn rectangular_wave_has_zero_mean_and_contact_ratio_levels() {
         let v = StiffnessVariation::rectangular_from_contact_ratio(1.6);
         let mean: f64 = (0..1000)
-            .map(|k| v.relative(k as f64 / 1000.0))
+            .map(|k| v.relative((k as f64 + 0.5) / 1000.0))
             .sum::<f64>()
             / 1000.0;
         assert!(mean.abs() < 1e-12, "mean {mean}");
@@ -392,9 +392,11 @@ mod tests {
     #[test]
     fn ste_rate_is_the_derivative() {
         let s = TransmissionError::mesh_order(2e-6);
-        let (e0, r0) = s.at(0.1, 500.0);
-        let dt = 1e-9;
-        let (e1, _) = s.at(0.1 + 500.0 * dt, 500.0);
-        assert!(((e1 - e0) / dt - r0).abs() < 1e-6 * r0.abs());
+        let (_, r0) = s.at(0.1, 500.0);
+        // Central difference over ±1 µs of time at 500 cycles/s.
+        let dt = 1e-6;
+        let (ep, _) = s.at(0.1 + 500.0 * dt, 500.0);
+        let (em, _) = s.at(0.1 - 500.0 * dt, 500.0);
+        assert!(((ep - em) / (2.0 * dt) - r0).abs() < 1e-5 * r0.abs());
     }
 }

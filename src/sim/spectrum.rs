@@ -54,7 +54,7 @@ fn fft(x: &mut [Complex64]) {
 /// zero-padded to a power of two. Empty for fewer than 8 samples.
 pub fn amplitude_spectrum(signal: &[f64], dt_s: f64) -> Spectrum {
     let n = signal.len();
-    if n < 8 || !(dt_s > 0.0) {
+    if n < 8 || dt_s.is_nan() || dt_s <= 0.0 {
         return Spectrum {
             frequency_hz: Vec::new(),
             amplitude: Vec::new(),
@@ -252,10 +252,12 @@ mod tests {
             OrderLine {
                 name: "mesh A".into(),
                 fundamental_hz: 1000.0,
+                fundamental_end_hz: 1000.0,
             },
             OrderLine {
                 name: "shaft input".into(),
                 fundamental_hz: 37.0,
+                fundamental_end_hz: 37.0,
             },
         ];
         assert_eq!(label(1963.0, 1.0, &lines).0, "mesh A ×2 − shaft input ×1");
