@@ -33,7 +33,15 @@ fn simulate_writes_csv_json_plot_and_bag() {
             "--load-nm",
             "500",
         ])
-        .args(["--ste-um", "2", "--backlash-um", "25", "--out"])
+        .args([
+            "--ste-um",
+            "2",
+            "--backlash-um",
+            "25",
+            "--probe",
+            "input:2:y",
+            "--out",
+        ])
         .arg(&csv)
         .arg("--summary-json")
         .arg(&json)
@@ -57,7 +65,7 @@ fn simulate_writes_csv_json_plot_and_bag() {
         lines.next(),
         Some(
             "time_s,speed_rpm,A.1_mesh_force_n,A.1_dte_um,A.1_in_contact,\
-             A.2_mesh_force_n,A.2_dte_um,A.2_in_contact"
+             A.2_mesh_force_n,A.2_dte_um,A.2_in_contact,probe_node2_y_um"
         )
     );
     let rows: Vec<Vec<f64>> = lines
@@ -65,7 +73,9 @@ fn simulate_writes_csv_json_plot_and_bag() {
         .collect();
     // h = 1 / (40 × 31 × 4000/60) s: 0.05 s is 4133.3 → 4133 steps.
     assert_eq!(rows.len(), 4133 + 1);
-    assert!(rows.iter().all(|r| r.len() == 8 && r[1] == 4000.0));
+    assert!(rows.iter().all(|r| r.len() == 9 && r[1] == 4000.0));
+    // The helix node of the input shaft moves under the mesh load.
+    assert!(rows.iter().any(|r| r[8].abs() > 0.01), "probe moves");
     let last_t = rows[rows.len() - 1][0];
     assert!(
         (last_t - 4133.0 / (40.0 * 31.0 * 4000.0 / 60.0)).abs() < 1e-8,

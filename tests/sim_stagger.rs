@@ -32,7 +32,11 @@ fn mesh_order_amplitudes(stagger: f64) -> (f64, f64) {
     let start = r.time_s.len() / 2;
     let total = total_dynamic_force(&r);
     let (a_total, _) = sim_support::fit_harmonic(&r.time_s[start..], &total[start..], omega);
-    let h1: Vec<f64> = r.helices[0].force_n.iter().map(|f| f - r.helices[0].static_force_n).collect();
+    let h1: Vec<f64> = r.helices[0]
+        .force_n
+        .iter()
+        .map(|f| f - r.helices[0].static_force_n)
+        .collect();
     let (a_h1, _) = sim_support::fit_harmonic(&r.time_s[start..], &h1[start..], omega);
     (a_total, a_h1)
 }

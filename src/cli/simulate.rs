@@ -5,8 +5,8 @@
 //! recording of the rig. No physics here.
 
 use crate::bag::{BagWriter, QosProfile};
-use crate::fem::System;
-use crate::model::Model;
+use crate::fem::{Dof, System};
+use crate::model::{Model, NodeId};
 use crate::msgs::Float64;
 use crate::sim::{
     self, report, SimOptions, SimResult, SpeedProfile, Summary, TransmissionError, VariationModel,
@@ -74,6 +74,10 @@ pub struct SimulateArgs {
     /// Rate of the simulated mesh-force topics in the bag.
     #[arg(long, default_value_t = 1000.0)]
     bag_vibration_rate_hz: f64,
+    /// Record a displacement as extra CSV columns: SHAFT:NODE:DOF with DOF one of
+    /// x, y, z (µm) or rx, ry, rz (µrad); NODE is the shaft's local node. Repeatable.
+    #[arg(long = "probe")]
+    probes: Vec<String>,
     /// Fraction of the run left out of the RMS and spectrum (start-up transient);
     /// default 0.2 at constant speed, 0 for a run-up.
     #[arg(long)]
@@ -109,7 +113,13 @@ fn options(args: &SimulateArgs, model: &Model) -> anyhow::Result<SimOptions> {
         None => None,
     };
     let ste = finite("ste-um", args.ste_um)?;
+    let probes = args
+        .probes
+        .iter()
+        .map(|p| parse_probe(model, p))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     Ok(SimOptions {
+        probes,
         speed,
         duration_s: args.duration_s,
         load_nm: finite(
@@ -131,6 +141,53 @@ fn options(args: &SimulateArgs, model: &Model) -> anyhow::Result<SimOptions> {
         },
         ..Default::default()
     })
+}
+
+/// `SHAFT:NODE:DOF` → the global node and DOF.
+fn parse_probe(model: &Model, text: &str) -> anyhow::Result<(NodeId, Dof)> {
+    let parts: Vec<&str> = text.rsplitn(3, ':').collect();
+    let [dof, node, shaft] = parts.as_slice() else {
+        return Err(anyhow!("--probe {text}: expected SHAFT:NODE:DOF"));
+    };
+    let s = model
+        .shafts
+        .iter()
+        .find(|s| s.name == *shaft)
+        .ok_or_else(|| anyhow!("--probe {text}: no shaft named '{shaft}'"))?;
+    let k: usize = node
+        .parse()
+        .map_err(|_| anyhow!("--probe {text}: node '{node}' is not a number"))?;
+    if k >= s.node_count() {
+        return Err(anyhow!(
+            "--probe {text}: shaft '{shaft}' has nodes 0..={}",
+            s.node_count() - 1
+        ));
+    }
+    let dof = match *dof {
+        "x" => Dof::X,
+        "y" => Dof::Y,
+        "z" => Dof::Z,
+        "rx" => Dof::ThetaX,
+        "ry" => Dof::ThetaY,
+        "rz" => Dof::ThetaZ,
+        other => {
+            return Err(anyhow!(
+                "--probe {text}: DOF '{other}' is not x, y, z, rx, ry or rz"
+            ))
+        }
+    };
+    Ok((s.node(k), dof))
+}
+
+fn dof_name(d: Dof) -> &'static str {
+    match d {
+        Dof::X => "x_um",
+        Dof::Y => "y_um",
+        Dof::Z => "z_um",
+        Dof::ThetaX => "rx_urad",
+        Dof::ThetaY => "ry_urad",
+        Dof::ThetaZ => "rz_urad",
+    }
 }
 
 pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
@@ -231,6 +288,9 @@ pub fn csv_header(result: &SimResult) -> String {
         cols.push(format!("{}_dte_um", h.name));
         cols.push(format!("{}_in_contact", h.name));
     }
+    for p in &result.probes {
+        cols.push(format!("probe_node{}_{}", p.node.0, dof_name(p.dof)));
+    }
     cols.join(",")
 }
 
@@ -251,6 +311,9 @@ fn write_csv(path: &Path, r: &SimResult) -> anyhow::Result<()> {
                 u8::from(!h.contact[k].is_loss())
             )
             .map_err(io)?;
+        }
+        for p in &r.probes {
+            write!(w, ",{:.6}", p.displacement[k] * 1e6).map_err(io)?;
         }
         writeln!(w).map_err(io)?;
     }
