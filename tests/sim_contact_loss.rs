@@ -1,7 +1,8 @@
 //! (c) Contact loss appears only when the dynamic mesh force would exceed the
 //! static one: a linear run gives the largest drop of the mesh force below its
 //! static value per µm of STE, hence the threshold amplitude A*; with backlash,
-//! 0.95 A* keeps contact everywhere (contact_loss_fraction = 0) and 1.05 A* loses it.
+//! a sweep of 0.5–0.95 A* keeps contact everywhere (contact_loss_fraction = 0)
+//! and 1.05–1.5 A* loses it, more with more amplitude.
 
 mod sim_support;
 
@@ -45,22 +46,33 @@ fn contact_loss_starts_at_the_static_force() {
         "static force {:.1} N, largest drop {drop_per_um:.1} N/µm: threshold {threshold_um:.3} µm",
         h.static_force_n
     );
-    let below = run(&system, 0.95 * threshold_um * 1e-6, 20e-6);
-    let sb = summarize(&model, &below, 0.0, 3);
-    assert_eq!(sb.contact_loss_fraction, 0.0);
-    assert_eq!(sb.contact_loss_onset_speed_rpm, None);
-    assert!(sb.helices[0].min_mesh_force_n > 0.0);
-    let above = run(&system, 1.05 * threshold_um * 1e-6, 20e-6);
-    let sa = summarize(&model, &above, 0.0, 3);
-    println!(
-        "0.95 A*: loss {} ; 1.05 A*: loss {:.4}, events {}, onset {:?} rpm",
-        sb.contact_loss_fraction,
-        sa.contact_loss_fraction,
-        sa.contact_events,
-        sa.contact_loss_onset_speed_rpm
+    // Sweep the STE amplitude across the threshold.
+    let mut fractions = Vec::new();
+    for factor in [0.5, 0.9, 0.95, 1.05, 1.2, 1.5] {
+        let r = run(&system, factor * threshold_um * 1e-6, 20e-6);
+        let s = summarize(&model, &r, 0.0, 3);
+        println!(
+            "{factor:.2} A*: contact loss {:.4}, events {}, onset {:?} rpm, min force {:.1} N",
+            s.contact_loss_fraction,
+            s.contact_events,
+            s.contact_loss_onset_speed_rpm,
+            s.helices[0].min_mesh_force_n
+        );
+        if factor < 1.0 {
+            assert_eq!(s.contact_loss_fraction, 0.0, "{factor} A*");
+            assert_eq!(s.contact_loss_onset_speed_rpm, None);
+            assert!(s.helices[0].min_mesh_force_n > 0.0);
+        } else {
+            assert!(s.contact_loss_fraction > 0.0, "{factor} A*");
+            assert_eq!(s.contact_loss_onset_speed_rpm, Some(4000.0));
+        }
+        fractions.push(s.contact_loss_fraction);
+    }
+    assert!(
+        fractions.windows(2).all(|w| w[1] >= w[0]),
+        "loss grows with amplitude: {fractions:?}"
     );
-    assert!(sa.contact_loss_fraction > 0.0);
-    assert_eq!(sa.contact_loss_onset_speed_rpm, Some(4000.0));
+    let above = run(&system, 1.05 * threshold_um * 1e-6, 20e-6);
     // In the gap the force is zero, never tensile beyond the damping share.
     let gap_forces: Vec<f64> = above.helices[0]
         .force_n
