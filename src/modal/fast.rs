@@ -11,11 +11,11 @@
 //! cover, and when fewer than the requested modes are certain the Krylov space
 //! grows — up to the full dimension, where the answer is the dense one's.
 
-use super::solve::{modes_from_roots, spin_signs, ModalError, ModalOptions};
+use super::solve::{checked_mass_factor, modes_from_roots, spin_signs, ModalError, ModalOptions};
 use super::{ModalResult, Mode};
 use crate::fem::{Matrices, OperatingPoint, System};
 use faer::linalg::solvers::Solve;
-use faer::{Mat, Side};
+use faer::Mat;
 use num_complex::Complex64;
 
 /// Shift of the inverted operator, rad/s. Above zero so the free rigid-body roots
@@ -58,15 +58,7 @@ pub fn solve_matrices_lowest(
     wanted: usize,
 ) -> Result<Vec<Mode>, ModalError> {
     let n = mats.mass.nrows();
-    for m in [&mats.mass, &mats.damping, &mats.stiffness] {
-        if (0..n).any(|j| (0..n).any(|i| !m[(i, j)].is_finite())) {
-            return Err(ModalError::NotFinite);
-        }
-    }
-    let llt = mats
-        .mass
-        .llt(Side::Lower)
-        .map_err(|_| ModalError::MassNotPositiveDefinite)?;
+    let llt = checked_mass_factor(mats)?;
     let mut krylov = Krylov::new(mats, SHIFT_RAD_S);
     // Each mode is one conjugate pair (or one real root): room for both, plus slack;
     // the space then grows in small steps, keeping what it has.

@@ -80,19 +80,7 @@ pub fn solve_matrices(
     options: &ModalOptions,
 ) -> Result<Vec<Mode>, ModalError> {
     let n = mats.mass.nrows();
-    for m in [&mats.mass, &mats.damping, &mats.stiffness] {
-        for j in 0..n {
-            for i in 0..n {
-                if !m[(i, j)].is_finite() {
-                    return Err(ModalError::NotFinite);
-                }
-            }
-        }
-    }
-    let llt = mats
-        .mass
-        .llt(Side::Lower)
-        .map_err(|_| ModalError::MassNotPositiveDefinite)?;
+    let llt = checked_mass_factor(mats)?;
     let mk = llt.solve(&mats.stiffness);
     let md = llt.solve(&mats.damping);
     // Balance the blocks: with velocities scaled by s every block of A is O(s) instead
@@ -118,6 +106,21 @@ pub fn solve_matrices(
         )
     });
     modes_from_roots(system, mats, &llt, spin_signs, roots, options)
+}
+
+/// Rejects non-finite matrices and returns the Cholesky factor of M.
+pub(crate) fn checked_mass_factor(
+    mats: &Matrices,
+) -> Result<faer::linalg::solvers::Llt<f64>, ModalError> {
+    let n = mats.mass.nrows();
+    for m in [&mats.mass, &mats.damping, &mats.stiffness] {
+        if (0..n).any(|j| (0..n).any(|i| !m[(i, j)].is_finite())) {
+            return Err(ModalError::NotFinite);
+        }
+    }
+    mats.mass
+        .llt(Side::Lower)
+        .map_err(|_| ModalError::MassNotPositiveDefinite)
 }
 
 /// √max(K_ii / M_ii), rad/s: the scale of the stiffest DOF's frequency. It balances the
