@@ -68,8 +68,26 @@ fn scan(path: &Path, bytes: &[u8], keep_data: bool) -> Scan {
     }
 }
 
+/// [`scan_into`], shielded: the mcap crate's linear reader can panic on some corrupt
+/// inputs (an arithmetic overflow on a damaged chunk length, found by the no-panic
+/// property test). A panic there becomes an error naming the file, and the messages
+/// read before it are kept.
 fn scan_with(path: &Path, bytes: &[u8], keep_data: bool, precheck_chunks: bool) -> Scan {
     let mut out = Scan::default();
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        scan_into(&mut out, path, bytes, keep_data, precheck_chunks)
+    }));
+    if outcome.is_err() {
+        let count: u64 = out.channels.values().map(|c| c.message_count).sum();
+        out.error = Some(BagError::invalid(
+            path,
+            format!("the MCAP data is corrupt after {count} messages (the record parser gave up)"),
+        ));
+    }
+    out
+}
+
+fn scan_into(out: &mut Scan, path: &Path, bytes: &[u8], keep_data: bool, precheck_chunks: bool) {
     let limit = bytes.len().max(MIN_RECORD_LIMIT_BYTES);
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
@@ -173,7 +191,6 @@ fn scan_with(path: &Path, bytes: &[u8], keep_data: bool, precheck_chunks: bool) 
             _ => {}
         }
     }
-    out
 }
 
 fn topics_from(scan: &Scan, path: &Path) -> Vec<TopicInfo> {
@@ -214,7 +231,10 @@ pub(crate) fn topics(path: &Path) -> Result<Vec<TopicInfo>, BagError> {
             "not an MCAP file (bad magic bytes at the start)",
         ));
     }
-    if let Ok(Some(summary)) = mcap::Summary::read(&bytes) {
+    // A corrupt summary section can make the mcap crate panic; then fall back to the
+    // linear scan below, which reports what is wrong.
+    let summary = std::panic::catch_unwind(|| mcap::Summary::read(&bytes)).ok();
+    if let Some(Ok(Some(summary))) = summary {
         if let Some(stats) = &summary.stats {
             let mut s = Scan::default();
             for (id, schema) in &summary.schemas {
