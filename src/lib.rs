@@ -8,5 +8,6 @@ pub mod cli;
 pub mod fem;
 pub mod modal;
 pub mod model;
+pub mod monitor;
 pub mod msgs;
 pub mod ros;

@@ -1,0 +1,343 @@
+//! [`EnginePort`]: the [`Engine`] behind the node's [`MonitorPort`].
+//!
+//! Owns: turning the engine's state into our messages — `ModalState` after
+//! each solve attempt, `CriticalSpeedMargins` after each assessment,
+//! `CriticalSpeedAlerts` (the whole alert state, `changed` flags on the
+//! pairs that changed, one readable line each) when any level changed — and
+//! the diagnostics key/values. Also building the port from node parameters.
+//!
+//! The one clock read here times solves and searches for the
+//! `last_solve_ms` / `last_critical_search_ms` diagnostics values; no output
+//! message and no decision depends on it.
+//!
+//! Must not: decide anything the engine decides.
+
+use std::time::Instant;
+
+use anyhow::Context;
+
+use super::engine::{Engine, Rejection, StepOutput};
+use super::{Assessment, EngineConfig, PairAssessment};
+use crate::fem::System;
+use crate::model::Model;
+use crate::msgs::{
+    CriticalSpeedAlert, CriticalSpeedAlerts, CriticalSpeedMargin, CriticalSpeedMargins, Header,
+    ModalState, Mode, Time,
+};
+use crate::ros::diagnostics::level_name;
+use crate::ros::{MonitorParams, MonitorPort, PortOutput};
+
+/// The engine as a [`MonitorPort`].
+pub struct EnginePort {
+    engine: Engine,
+    last_solve_ms: Option<f64>,
+    last_search_ms: Option<f64>,
+}
+
+fn header(stamp_ns: i64) -> Header {
+    Header {
+        stamp: Time::from_nanos(stamp_ns),
+        frame_id: String::new(),
+    }
+}
+
+fn fmt_rpm(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.0} rpm")
+    } else {
+        "n/a".into()
+    }
+}
+
+/// The readable line of one pair.
+pub fn alert_message(p: &PairAssessment, speed_rpm: f64, stale_timeout_s: f64) -> String {
+    let level = level_name(p.level);
+    let mode = format!(
+        "mode {} ({:.1} Hz, {} {})",
+        p.mode_index, p.mode_frequency_hz, p.kind, p.whirl
+    );
+    if p.level == crate::msgs::LEVEL_STALE {
+        return format!(
+            "{level}: {} × {mode}: no valid speed for {stale_timeout_s:.1} s (last {})",
+            p.order,
+            fmt_rpm(speed_rpm)
+        );
+    }
+    match &p.critical {
+        Some(c) => format!(
+            "{level}: {} × {mode}: critical speed {} is {:.1} % {} {} (required {:.1} %, AF {:.1})",
+            p.order,
+            fmt_rpm(c.speed_rpm),
+            p.speed_margin_percent.abs(),
+            if p.speed_margin_percent >= 0.0 {
+                "above"
+            } else {
+                "below"
+            },
+            fmt_rpm(speed_rpm),
+            p.required_margin_percent,
+            c.amplification_factor
+        ),
+        None => format!(
+            "{level}: {} × {mode}: no critical speed near {}; frequency separation {:.1} %",
+            p.order,
+            fmt_rpm(speed_rpm),
+            p.frequency_separation_percent
+        ),
+    }
+}
+
+impl EnginePort {
+    /// Wraps an engine.
+    pub fn new(engine: Engine) -> EnginePort {
+        EnginePort {
+            engine,
+            last_solve_ms: None,
+            last_search_ms: None,
+        }
+    }
+
+    /// Loads `model_file`, assembles the system and builds the engine from
+    /// the parameters; then searches the critical speeds at the model's rated
+    /// load so the first samples do not wait for it.
+    pub fn from_params(params: &MonitorParams) -> anyhow::Result<EnginePort> {
+        let mut port = EnginePort::from_params_cold(params)?;
+        let (lo, hi) = port.engine.envelope_rpm();
+        if let Some(rated) = port.engine.rated_load_nm() {
+            port.prewarm(&[rated], 0.5 * (lo + hi));
+        }
+        Ok(port)
+    }
+
+    /// As [`EnginePort::from_params`] without the initial search.
+    pub fn from_params_cold(params: &MonitorParams) -> anyhow::Result<EnginePort> {
+        let file = params.model_file.as_ref().context(
+            "parameter 'model_file' is not set: the monitor needs a machine model (e.g. -p model_file:=config/double_helical_rig.yaml)",
+        )?;
+        let model = Model::from_file(file)
+            .with_context(|| format!("loading the machine model {}", file.display()))?;
+        let system = System::new(&model)
+            .with_context(|| format!("assembling the machine model {}", file.display()))?;
+        let engine = Engine::new_TEMP(system, EngineConfig::from_params(params))
+            .with_context(|| format!("monitor engine for {}", file.display()))?;
+        Ok(EnginePort::new(engine))
+    }
+
+    /// The engine.
+    pub fn engine(&self) -> &Engine {
+        &self.engine
+    }
+
+    /// Runs the critical-speed search for `loads_nm` now (see [`Engine::prewarm`]).
+    pub fn prewarm(&mut self, loads_nm: &[f64], speed_rpm: f64) {
+        let start = Instant::now();
+        self.engine.prewarm(loads_nm, speed_rpm);
+        if !loads_nm.is_empty() {
+            self.last_search_ms = Some(start.elapsed().as_secs_f64() * 1e3 / loads_nm.len() as f64);
+        }
+    }
+
+    fn modal_state(&self) -> Option<ModalState> {
+        let m = self.engine.modal()?;
+        Some(ModalState {
+            header: header(self.engine.modal_stamp_ns()),
+            speed_rpm: m.speed_rpm,
+            load_nm: m.load_nm,
+            mesh_stiffness_n_per_m: m.mesh_stiffness_n_per_m.clone(),
+            solve_ok: self.engine.solve_ok(),
+            solve_count: self.engine.counters().solves.min(u32::MAX as u64) as u32,
+            modes: m
+                .modes
+                .iter()
+                .map(|x| Mode {
+                    index: x.index,
+                    frequency_hz: x.frequency_hz,
+                    damped_frequency_hz: x.damped_frequency_hz,
+                    damping_ratio: x.damping_ratio,
+                    log_dec: x.log_dec,
+                    overdamped: x.overdamped,
+                    whirl: x.whirl.clone(),
+                    forward_fraction: x.forward_fraction,
+                    kind: x.kind.clone(),
+                    lateral_energy: x.lateral_energy,
+                    axial_energy: x.axial_energy,
+                    torsional_energy: x.torsional_energy,
+                })
+                .collect(),
+        })
+    }
+
+    fn margins(a: &Assessment) -> CriticalSpeedMargins {
+        CriticalSpeedMargins {
+            header: header(a.stamp_ns),
+            speed_rpm: a.speed_rpm,
+            speed_trend_rpm_per_s: a.speed_trend_rpm_per_s,
+            load_nm: a.load_nm,
+            worst_level: a.worst_level,
+            margins: a
+                .pairs
+                .iter()
+                .map(|p| CriticalSpeedMargin {
+                    order: p.order.clone(),
+                    excitation_frequency_hz: p.excitation_frequency_hz,
+                    mode_index: p.mode_index,
+                    mode_frequency_hz: p.mode_frequency_hz,
+                    frequency_separation_percent: p.frequency_separation_percent,
+                    has_critical_speed: p.critical.is_some(),
+                    critical_speed_rpm: p.critical.as_ref().map_or(f64::NAN, |c| c.speed_rpm),
+                    speed_margin_percent: p.speed_margin_percent,
+                    required_margin_percent: p.required_margin_percent,
+                    amplification_factor: p
+                        .critical
+                        .as_ref()
+                        .map_or(f64::NAN, |c| c.amplification_factor),
+                    damping_ratio: p.damping_ratio,
+                    whirl: p.whirl.clone(),
+                    kind: p.kind.clone(),
+                    time_to_critical_s: p.time_to_critical_s,
+                    level: p.level,
+                })
+                .collect(),
+        }
+    }
+
+    fn alerts(&self, a: &Assessment) -> CriticalSpeedAlerts {
+        let stale_s = self.engine.config().stale_timeout_s;
+        CriticalSpeedAlerts {
+            header: header(self.engine.alerts_stamp_ns()),
+            worst_level: a.worst_level,
+            alerts: a
+                .pairs
+                .iter()
+                .map(|p| CriticalSpeedAlert {
+                    order: p.order.clone(),
+                    mode_index: p.mode_index,
+                    level: p.level,
+                    previous_level: p.previous_level,
+                    changed: p.changed,
+                    speed_rpm: a.speed_rpm,
+                    critical_speed_rpm: p.critical.as_ref().map_or(f64::NAN, |c| c.speed_rpm),
+                    speed_margin_percent: p.speed_margin_percent,
+                    frequency_separation_percent: p.frequency_separation_percent,
+                    message: alert_message(p, a.speed_rpm, stale_s),
+                })
+                .collect(),
+        }
+    }
+
+    fn output(&mut self, step: StepOutput, elapsed_ms: f64) -> PortOutput {
+        if step.searched {
+            self.last_search_ms = Some(elapsed_ms);
+        } else if step.solved {
+            self.last_solve_ms = Some(elapsed_ms);
+        }
+        let assessment = self.engine.assessment();
+        PortOutput {
+            modal_state: if step.solved {
+                self.modal_state()
+            } else {
+                None
+            },
+            margins: if step.assessed {
+                assessment.map(Self::margins)
+            } else {
+                None
+            },
+            alerts: if step.alerts_changed {
+                assessment.map(|a| self.alerts(a))
+            } else {
+                None
+            },
+        }
+    }
+}
+
+impl MonitorPort for EnginePort {
+    fn on_speed(&mut self, stamp_ns: i64, speed_rpm: f64) -> PortOutput {
+        let start = Instant::now();
+        let step = self.engine.on_speed(stamp_ns, speed_rpm);
+        self.output(step, start.elapsed().as_secs_f64() * 1e3)
+    }
+
+    fn on_load(&mut self, stamp_ns: i64, load_nm: f64) -> PortOutput {
+        let start = Instant::now();
+        let step = self.engine.on_load(stamp_ns, load_nm);
+        self.output(step, start.elapsed().as_secs_f64() * 1e3)
+    }
+
+    fn on_tick(&mut self, now_ns: i64) -> PortOutput {
+        let step = self.engine.on_tick(now_ns);
+        self.output(step, 0.0)
+    }
+
+    fn diagnostics(&self) -> Vec<(String, String)> {
+        let c = self.engine.counters();
+        let mut out: Vec<(String, String)> = Vec::new();
+        let mut push = |k: String, v: String| out.push((k, v));
+        for r in Rejection::ALL {
+            push(
+                format!("rejected_speed_{}", r.as_str()),
+                c.rejected_speed(r).to_string(),
+            );
+        }
+        for r in Rejection::ALL {
+            push(
+                format!("rejected_load_{}", r.as_str()),
+                c.rejected_load(r).to_string(),
+            );
+        }
+        push("engine_speed_samples".into(), c.speed_samples.to_string());
+        push("engine_load_samples".into(), c.load_samples.to_string());
+        push("solves".into(), c.solves.to_string());
+        push("solve_failures".into(), c.solve_failures.to_string());
+        push("solve_ok".into(), self.engine.solve_ok().to_string());
+        push(
+            "last_solve_ms".into(),
+            self.last_solve_ms
+                .map_or("n/a".into(), |v| format!("{v:.3}")),
+        );
+        push(
+            "last_solve_stamp_s".into(),
+            format!("{:.3}", self.engine.modal_stamp_ns() as f64 * 1e-9),
+        );
+        if let Some(e) = &c.last_solve_error {
+            push("last_solve_error".into(), e.clone());
+        }
+        push("critical_searches".into(), c.critical_searches.to_string());
+        push(
+            "critical_search_failures".into(),
+            c.critical_search_failures.to_string(),
+        );
+        push(
+            "last_critical_search_ms".into(),
+            self.last_search_ms
+                .map_or("n/a".into(), |v| format!("{v:.1}")),
+        );
+        if let Some(e) = &c.last_critical_error {
+            push("last_critical_search_error".into(), e.clone());
+        }
+        push("time_resets".into(), c.time_resets.to_string());
+        push("stale".into(), self.engine.is_stale().to_string());
+        push("stale_events".into(), c.stale_events.to_string());
+        if let Some(a) = self.engine.assessment() {
+            push("watched_pairs".into(), a.pairs.len().to_string());
+            push(
+                "pairs_with_critical_speed".into(),
+                a.pairs
+                    .iter()
+                    .filter(|p| p.critical.is_some())
+                    .count()
+                    .to_string(),
+            );
+            push(
+                "critical_window_rpm".into(),
+                format!("{:.0}-{:.0}", a.window_rpm.0, a.window_rpm.1),
+            );
+            push(
+                "speed_trend_rpm_per_s".into(),
+                format!("{:.2}", a.speed_trend_rpm_per_s),
+            );
+        }
+        out
+    }
+}

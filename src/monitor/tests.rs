@@ -1,0 +1,567 @@
+//! Engine behaviour with a synthetic analyzer: modes of fixed frequency
+//! (slightly stiffening with load), critical speeds where each order line
+//! meets them, API 684 margins.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+
+use super::analyzer::{Analyzer, CriticalSpeed, ModalSnapshot, ModeInfo, Order};
+use super::engine::{Engine, EngineError, Rejection};
+use super::EngineConfig;
+use crate::msgs::{LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN};
+
+const S: i64 = 1_000_000_000;
+const MS: i64 = 1_000_000;
+const T0: i64 = 1_700_000_000 * S;
+
+#[derive(Clone, Default)]
+struct Probe {
+    solves: Arc<AtomicUsize>,
+    searches: Arc<AtomicUsize>,
+    fail_solves: Arc<AtomicBool>,
+}
+
+struct Fake {
+    probe: Probe,
+}
+
+/// (frequency at 0 N·m, ζ, whirl) of the fake's band modes; index 0 is a
+/// rigid-body mode and index 1 an overdamped one.
+const MODES: [(f64, f64, &str); 2] = [(1565.0, 0.012, "forward"), (1866.0, 0.25, "backward")];
+
+fn api684(af: f64, above: bool) -> f64 {
+    if af < 2.5 {
+        return 0.0;
+    }
+    let t = 17.0 * (1.0 - 1.0 / (af - 1.5));
+    if above {
+        (10.0 + t).min(26.0)
+    } else {
+        t.min(16.0)
+    }
+}
+
+fn freq(f0: f64, load_nm: f64) -> f64 {
+    f0 * (1.0 + 1e-5 * load_nm)
+}
+
+impl Analyzer for Fake {
+    fn orders(&self) -> Vec<Order> {
+        vec![
+            Order {
+                name: "mesh A 1×".into(),
+                per_rev: 31.0,
+            },
+            Order {
+                name: "input shaft 1×".into(),
+                per_rev: 1.0,
+            },
+        ]
+    }
+    fn solve(&self, speed_rpm: f64, load_nm: f64, _n: usize) -> Result<ModalSnapshot, String> {
+        self.probe.solves.fetch_add(1, Ordering::Relaxed);
+        if self.probe.fail_solves.load(Ordering::Relaxed) {
+            return Err("the eigen-solver did not converge".into());
+        }
+        let mode = |index: u32, f: f64, z: f64, whirl: &str, rigid: bool, over: bool| ModeInfo {
+            index,
+            frequency_hz: f,
+            damped_frequency_hz: f * (1.0 - z * z).max(0.0).sqrt(),
+            damping_ratio: z,
+            log_dec: 0.0,
+            overdamped: over,
+            rigid_body: rigid,
+            whirl: whirl.into(),
+            forward_fraction: 1.0,
+            kind: "lateral".into(),
+            lateral_energy: 1.0,
+            axial_energy: 0.0,
+            torsional_energy: 0.0,
+        };
+        let mut modes = vec![
+            mode(0, 0.0, 0.0, "none", true, false),
+            mode(1, 40.0, 1.0, "none", false, true),
+        ];
+        for (i, (f0, z, w)) in MODES.iter().enumerate() {
+            modes.push(mode(i as u32 + 2, freq(*f0, load_nm), *z, w, false, false));
+        }
+        Ok(ModalSnapshot {
+            speed_rpm,
+            load_nm,
+            mesh_stiffness_n_per_m: vec![1e9 + load_nm],
+            modes,
+        })
+    }
+    fn critical_speeds(
+        &self,
+        load_nm: f64,
+        lo: f64,
+        hi: f64,
+        orders: &[Order],
+        _n: usize,
+    ) -> Result<Vec<CriticalSpeed>, String> {
+        self.probe.searches.fetch_add(1, Ordering::Relaxed);
+        let mut out = Vec::new();
+        for o in orders {
+            for (f0, z, w) in MODES {
+                let f = freq(f0, load_nm);
+                let n = 60.0 * f / o.per_rev;
+                if n >= lo && n <= hi {
+                    out.push(CriticalSpeed {
+                        order: o.name.clone(),
+                        speed_rpm: n,
+                        frequency_hz: f,
+                        undamped_frequency_hz: f,
+                        damping_ratio: z,
+                        amplification_factor: 1.0 / (2.0 * z),
+                        whirl: w.into(),
+                        kind: "lateral".into(),
+                    });
+                }
+            }
+        }
+        Ok(out)
+    }
+    fn required_margin_percent(&self, c: &CriticalSpeed, above: bool) -> f64 {
+        api684(c.amplification_factor, above)
+    }
+    fn envelope_rpm(&self) -> (f64, f64) {
+        (2000.0, 5500.0)
+    }
+}
+
+/// Critical speed of mode 2 on the mesh line at `load_nm`, rpm (≈ 3029).
+fn nc(load_nm: f64) -> f64 {
+    60.0 * freq(MODES[0].0, load_nm) / 31.0
+}
+
+fn engine_with(config: EngineConfig) -> (Engine, Probe) {
+    let probe = Probe::default();
+    let e = Engine::with_analyzer(
+        Box::new(Fake {
+            probe: probe.clone(),
+        }),
+        config,
+    )
+    .expect("engine");
+    (e, probe)
+}
+
+fn engine() -> (Engine, Probe) {
+    engine_with(EngineConfig::default())
+}
+
+fn pair(e: &Engine, order: usize, mode: u32) -> super::PairAssessment {
+    e.assessment()
+        .expect("assessment")
+        .pairs
+        .iter()
+        .find(|p| p.order_index == order && p.mode_index == mode)
+        .expect("pair")
+        .clone()
+}
+
+#[test]
+fn bad_samples_are_rejected_counted_and_never_used() {
+    let (mut e, _) = engine();
+    e.on_load(T0, 400.0);
+    assert!(e.on_speed(T0, 2500.0).assessed);
+    let bad = [
+        (f64::NAN, Rejection::NaN),
+        (f64::INFINITY, Rejection::Infinite),
+        (f64::NEG_INFINITY, Rejection::Infinite),
+        (-50.0, Rejection::Negative),
+        (1e7, Rejection::Absurd),
+    ];
+    for (k, (v, why)) in bad.iter().enumerate() {
+        let out = e.on_speed(T0 + (k as i64 + 1) * 20 * MS, *v);
+        assert_eq!(out.rejected, Some(*why));
+        assert!(!out.assessed && !out.solved);
+    }
+    assert_eq!(
+        e.speed(),
+        Some((T0, 2500.0)),
+        "the latest valid sample is kept"
+    );
+    let c = e.counters();
+    assert_eq!(c.rejected_speed(Rejection::NaN), 1);
+    assert_eq!(c.rejected_speed(Rejection::Infinite), 2);
+    assert_eq!(c.rejected_speed(Rejection::Negative), 1);
+    assert_eq!(c.rejected_speed(Rejection::Absurd), 1);
+    for v in [f64::NAN, -1.0, 2e6] {
+        assert!(e.on_load(T0 + S, v).rejected.is_some());
+    }
+    assert_eq!(e.counters().rejected_load(Rejection::NaN), 1);
+    assert_eq!(e.counters().rejected_load(Rejection::Negative), 1);
+    assert_eq!(e.counters().rejected_load(Rejection::Absurd), 1);
+    assert_eq!(e.load(), Some((T0, 400.0)));
+    // Older than the last accepted: out of order.
+    assert_eq!(
+        e.on_speed(T0 - 10 * MS, 2500.0).rejected,
+        Some(Rejection::OutOfOrder)
+    );
+    assert_eq!(e.counters().speed_samples, 1);
+}
+
+#[test]
+fn a_1_khz_burst_gives_at_most_the_configured_solves_per_second_and_the_latest_wins() {
+    let (mut e, probe) = engine(); // 20 solves/s, deadband 5 rpm
+    e.on_load(T0, 400.0);
+    let mut last_solved = None;
+    // 1 kHz for 1 s, speed rising 10 rpm per sample: every sample is beyond the deadband.
+    for k in 0..1000 {
+        let (t, v) = (T0 + k * MS, 2000.0 + 10.0 * k as f64);
+        if e.on_speed(t, v).solved {
+            last_solved = Some((t, v));
+        }
+    }
+    let solves = probe.solves.load(Ordering::Relaxed);
+    assert_eq!(solves, 20, "1 s at 20 Hz");
+    let (t, v) = last_solved.expect("solved");
+    assert_eq!(e.modal().map(|m| m.speed_rpm), Some(v));
+    assert_eq!(e.modal_stamp_ns(), t);
+    assert_eq!(t, T0 + 950 * MS, "every 50 ms of stamp time");
+    // Inside the deadband nothing is solved, however long.
+    let before = probe.solves.load(Ordering::Relaxed);
+    for k in 0..200 {
+        e.on_speed(
+            T0 + 2 * S + k * 20 * MS,
+            v + if k % 2 == 0 { 4.0 } else { -4.0 },
+        );
+    }
+    assert_eq!(probe.solves.load(Ordering::Relaxed), before);
+    // A load move beyond its deadband (20 N·m) solves again.
+    e.on_load(T0 + 7 * S, 430.0);
+    assert_eq!(probe.solves.load(Ordering::Relaxed), before + 1);
+}
+
+#[test]
+fn separation_margin_and_required_margin_at_the_operating_point() {
+    let (mut e, _) = engine();
+    e.on_load(T0, 400.0);
+    e.on_speed(T0, 2500.0);
+    let p = pair(&e, 0, 2);
+    let f_order = 31.0 * 2500.0 / 60.0;
+    let f_mode = freq(1565.0, 400.0);
+    let rel = |a: f64, b: f64| ((a - b) / b).abs();
+    assert!(rel(p.excitation_frequency_hz, f_order) < 1e-12);
+    assert!(
+        rel(
+            p.frequency_separation_percent,
+            (f_mode - f_order) / f_order * 100.0
+        ) < 1e-12
+    );
+    let c = p.critical.as_ref().expect("critical");
+    assert!(
+        rel(c.speed_rpm, nc(400.0)) < 1e-12,
+        "searched at the bucket centre 400"
+    );
+    assert!(
+        rel(
+            p.speed_margin_percent,
+            (nc(400.0) - 2500.0) / 2500.0 * 100.0
+        ) < 1e-12
+    );
+    // AF = 1/(2·0.012) = 41.7, above: min(26, 10 + 17(1 − 1/40.2)) = 26.
+    assert_eq!(p.required_margin_percent, 26.0);
+    // Margin 21.2 % < 26 → ERROR straight away (first assessment, no dwell).
+    assert_eq!(p.level, LEVEL_ERROR);
+    // The well-damped mode 3 (ζ 0.25, AF 2 < 2.5) needs no API margin: the floor (3 %) applies.
+    let p3 = pair(&e, 0, 3);
+    assert_eq!(p3.required_margin_percent, 0.0);
+    assert!(p3.speed_margin_percent > 4.5);
+    assert_eq!(p3.level, LEVEL_OK);
+    // Input 1× meets nothing in the window; rigid and overdamped modes are not watched.
+    assert!(pair(&e, 1, 2).critical.is_none());
+    assert!(e
+        .assessment()
+        .expect("a")
+        .pairs
+        .iter()
+        .all(|p| p.mode_index >= 2));
+    assert_eq!(e.assessment().expect("a").pairs.len(), 4);
+}
+
+#[test]
+fn critical_speeds_are_searched_once_per_load_bucket() {
+    let (mut e, probe) = engine(); // buckets of 20 N·m
+    e.on_load(T0, 402.0);
+    for k in 0..3000 {
+        e.on_speed(T0 + k * 20 * MS, 2500.0 + (k % 7) as f64);
+        if k % 5 == 0 {
+            e.on_load(T0 + k * 20 * MS, 402.0 + (k % 3) as f64 * 3.0);
+        }
+    }
+    assert_eq!(
+        probe.searches.load(Ordering::Relaxed),
+        1,
+        "a steady minute: one search"
+    );
+    e.on_load(T0 + 61 * S, 600.0);
+    e.on_speed(T0 + 61 * S, 2500.0);
+    assert_eq!(probe.searches.load(Ordering::Relaxed), 2);
+    assert!((pair(&e, 0, 2).critical.expect("c").speed_rpm - nc(600.0)).abs() < 1e-9);
+    e.on_load(T0 + 62 * S, 395.0);
+    e.on_speed(T0 + 62 * S, 2500.0);
+    assert_eq!(
+        probe.searches.load(Ordering::Relaxed),
+        2,
+        "back in the 400 bucket: cached"
+    );
+    assert_eq!(e.cached_loads_nm(), vec![400.0, 600.0]);
+    // A speed far outside the window widens it: one more search.
+    e.on_speed(T0 + 63 * S, 9000.0);
+    assert_eq!(probe.searches.load(Ordering::Relaxed), 3);
+    let w = e.assessment().expect("a").window_rpm;
+    assert!(w.0 <= 9000.0 * (1.0 - e.config().critical_window_fraction) && w.1 >= 9000.0 * 1.4);
+}
+
+#[test]
+fn trend_and_time_to_critical() {
+    let (mut e, _) = engine();
+    e.on_load(T0, 400.0);
+    // 20 rpm/s towards the critical at ≈ 3030 rpm, 50 Hz.
+    for k in 0..200 {
+        e.on_speed(T0 + k * 20 * MS, 2000.0 + 20.0 * k as f64 * 0.02);
+    }
+    let a = e.assessment().expect("a");
+    assert!((a.speed_trend_rpm_per_s - 20.0).abs() < 1e-6);
+    let p = pair(&e, 0, 2);
+    let n = a.speed_rpm;
+    let expected = (nc(400.0) - n) / 20.0;
+    assert!(
+        (p.time_to_critical_s - expected).abs() < 1e-6 * expected,
+        "{}",
+        p.time_to_critical_s
+    );
+    // Going away from it (coasting down): +Inf.
+    for k in 200..400 {
+        e.on_speed(
+            T0 + k * 20 * MS,
+            2000.0 + 80.0 - 20.0 * (k - 200) as f64 * 0.02,
+        );
+    }
+    assert!(e.assessment().expect("a").speed_trend_rpm_per_s < -19.9);
+    assert_eq!(pair(&e, 0, 2).time_to_critical_s, f64::INFINITY);
+}
+
+/// Run-up at 20 rpm/s from 1700 rpm at 50 Hz: (stamp of each committed
+/// change, new level) of (mesh, mode 2).
+fn runup_transitions(e: &mut Engine, from_rpm: f64, rate: f64, seconds: i64) -> Vec<(i64, u8)> {
+    let mut out = Vec::new();
+    e.on_load(T0, 400.0);
+    for k in 0..seconds * 50 {
+        let t = T0 + k * 20 * MS;
+        let step = e.on_speed(t, from_rpm + rate * k as f64 * 0.02);
+        if step.alerts_changed {
+            let p = pair(e, 0, 2);
+            if p.changed {
+                out.push((t - T0, p.level));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn run_up_goes_warn_then_error_after_the_dwell() {
+    let (mut e, _) = engine(); // warn 1.5, error 1.0, dwell 0.5 s
+    let changes = runup_transitions(&mut e, 1700.0, 20.0, 70);
+    let n_c = nc(400.0);
+    // Required above 26 %: WARN when N > N_c/1.39, ERROR when N > N_c/1.26.
+    let t_warn = (n_c / 1.39 - 1700.0) / 20.0;
+    let t_error = (n_c / 1.26 - 1700.0) / 20.0;
+    assert_eq!(changes.len(), 2, "{changes:?}");
+    let at = |t: f64| ((t / 0.02).ceil() * 0.02 * 1e9).round() as i64;
+    assert_eq!(changes[0], (at(t_warn) + 500 * MS, LEVEL_WARN));
+    assert_eq!(changes[1], (at(t_error) + 500 * MS, LEVEL_ERROR));
+}
+
+#[test]
+fn coast_down_clears_with_hysteresis() {
+    let (mut e, _) = engine();
+    // Start at 2800 rpm (ERROR), coast down at 20 rpm/s.
+    let changes = runup_transitions(&mut e, 2800.0, -20.0, 60);
+    let n_c = nc(400.0);
+    // Improving needs 1 point more: WARN at margin 27 %, OK at 40 %.
+    let t_warn = (2800.0 - n_c / 1.27) / 20.0;
+    let t_ok = (2800.0 - n_c / 1.40) / 20.0;
+    let at = |t: f64| ((t / 0.02).ceil() * 0.02 * 1e9).round() as i64;
+    assert_eq!(
+        changes.first().map(|c| c.1),
+        Some(LEVEL_ERROR),
+        "{changes:?}"
+    );
+    assert_eq!(changes[1], (at(t_warn) + 500 * MS, LEVEL_WARN));
+    assert_eq!(changes[2], (at(t_ok) + 500 * MS, LEVEL_OK));
+    assert_eq!(changes.len(), 3);
+}
+
+#[test]
+fn noisy_speed_at_a_threshold_does_not_chatter() {
+    let (mut e, _) = engine();
+    e.on_load(T0, 400.0);
+    let n_warn = nc(400.0) / 1.39; // the WARN boundary
+    let mut changes = 0;
+    // ±8 rpm alternating noise around the boundary for 60 s (margin ±0.4 points).
+    for k in 0..3000 {
+        let v = n_warn + if k % 2 == 0 { 8.0 } else { -8.0 };
+        let step = e.on_speed(T0 + k * 20 * MS, v);
+        if step.alerts_changed && pair(&e, 0, 2).changed {
+            changes += 1;
+        }
+    }
+    // First assessment forces the raw level (counted), after that at most
+    // one change: the dwell never completes on an alternating candidate.
+    assert!(changes <= 2, "{changes}");
+    assert_eq!(pair(&e, 0, 2).level, LEVEL_WARN);
+}
+
+#[test]
+fn stale_after_the_timeout_on_ticks_of_another_clock_and_back() {
+    let (mut e, _) = engine(); // stale 2 s
+    e.on_load(T0, 400.0);
+    for k in 0..50 {
+        e.on_speed(T0 + k * 20 * MS, 2500.0);
+    }
+    let last = T0 + 49 * 20 * MS;
+    assert_eq!(pair(&e, 0, 2).level, LEVEL_ERROR);
+    // Ticks on a wall clock that has nothing to do with the stamps.
+    let wall = 5 * S;
+    let mut stale_at = None;
+    for k in 0..40 {
+        let step = e.on_tick(wall + k * 100 * MS);
+        if step.alerts_changed {
+            stale_at = Some(k);
+            break;
+        }
+    }
+    // First tick anchors; 2 s later (20 ticks) the timeout has passed.
+    assert_eq!(stale_at, Some(20));
+    assert!(e.is_stale());
+    let a = e.assessment().expect("a");
+    assert_eq!(a.stamp_ns, last + 2 * S, "stamped at the deadline");
+    assert!(a.pairs.iter().all(|p| p.level == LEVEL_STALE && p.changed));
+    assert_eq!(pair(&e, 0, 2).previous_level, LEVEL_ERROR);
+    assert_eq!(e.counters().stale_events, 1);
+    // Loads alone do not clear STALE; a valid speed does, at once.
+    assert!(!e.on_load(last + 5 * S, 400.0).assessed);
+    let step = e.on_speed(last + 5 * S, 2500.0);
+    assert!(step.alerts_changed);
+    assert!(!e.is_stale());
+    assert_eq!(pair(&e, 0, 2).level, LEVEL_ERROR);
+    assert_eq!(pair(&e, 0, 2).previous_level, LEVEL_STALE);
+    assert_eq!(pair(&e, 0, 3).level, LEVEL_OK);
+}
+
+#[test]
+fn a_failed_solve_keeps_the_last_good_modes_flagged() {
+    let (mut e, probe) = engine();
+    e.on_load(T0, 400.0);
+    e.on_speed(T0, 2500.0);
+    let good = e.modal().cloned().expect("modes");
+    probe.fail_solves.store(true, Ordering::Relaxed);
+    let step = e.on_speed(T0 + S, 2600.0);
+    assert!(step.solved && step.assessed);
+    assert!(!e.solve_ok());
+    assert_eq!(e.modal(), Some(&good), "last good modes kept");
+    assert_eq!(e.counters().solve_failures, 1);
+    assert!(e
+        .counters()
+        .last_solve_error
+        .as_deref()
+        .is_some_and(|s| s.contains("2600.0 rpm") && s.contains("converge")));
+    // Margins still follow the speed with the old modes.
+    let p = pair(&e, 0, 2);
+    assert!((p.speed_margin_percent - (nc(400.0) - 2600.0) / 26.0).abs() < 1e-9);
+    // Recovery.
+    probe.fail_solves.store(false, Ordering::Relaxed);
+    assert!(e.on_speed(T0 + 2 * S, 2610.0).solved);
+    assert!(e.solve_ok());
+    assert_eq!(e.modal().map(|m| m.speed_rpm), Some(2610.0));
+}
+
+#[test]
+fn order_filter_by_name() {
+    let config = EngineConfig {
+        orders: vec!["Mesh A 1x".into()],
+        ..EngineConfig::default()
+    };
+    let (e, _) = engine_with(config);
+    assert_eq!(e.orders().len(), 1);
+    assert_eq!(e.orders()[0].name, "mesh A 1×");
+    let bad = EngineConfig {
+        orders: vec!["mesh Z 9x".into()],
+        ..EngineConfig::default()
+    };
+    let err = Engine::with_analyzer(
+        Box::new(Fake {
+            probe: Probe::default(),
+        }),
+        bad,
+    )
+    .err()
+    .expect("unknown order");
+    assert!(matches!(err, EngineError::UnknownOrder { .. }));
+    assert!(
+        err.to_string().contains("mesh A 1×, input shaft 1×"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_jump_back_in_time_resets_timers() {
+    let (mut e, _) = engine();
+    e.on_load(T0, 400.0);
+    for k in 0..100 {
+        e.on_speed(T0 + k * 20 * MS, 2500.0 + k as f64);
+    }
+    // Back by 2.08 s (> stale 2 s) from the last (T0 + 1.98 s): a time reset, accepted.
+    let step = e.on_speed(T0 - 100 * MS, 2500.0);
+    assert_eq!(step.rejected, None);
+    assert_eq!(e.counters().time_resets, 1);
+    assert!(step.assessed);
+    assert_eq!(e.assessment().expect("a").speed_trend_rpm_per_s, 0.0);
+}
+
+#[test]
+fn port_messages_carry_the_whole_state() {
+    use crate::ros::MonitorPort;
+    let (e, _) = engine();
+    let mut port = super::EnginePort::new(e);
+    assert!(port.on_load(T0, 400.0).is_empty());
+    let out = port.on_speed(T0, 2500.0);
+    let modal = out.modal_state.expect("modal");
+    assert_eq!(modal.modes.len(), 4);
+    assert!(modal.solve_ok);
+    assert_eq!(modal.solve_count, 1);
+    assert_eq!(modal.header.stamp.to_nanos(), T0);
+    let margins = out.margins.expect("margins");
+    assert_eq!(margins.margins.len(), 4);
+    assert_eq!(margins.worst_level, LEVEL_ERROR);
+    let alerts = out.alerts.expect("first state is published");
+    assert_eq!(alerts.alerts.len(), 4);
+    let a = &alerts.alerts[0];
+    assert_eq!(
+        (a.order.as_str(), a.mode_index, a.level),
+        ("mesh A 1×", 2, LEVEL_ERROR)
+    );
+    assert!(a.changed);
+    assert!(
+        a.message.starts_with("ERROR: mesh A 1× × mode 2"),
+        "{}",
+        a.message
+    );
+    assert!(a.message.contains("required 26.0 %"), "{}", a.message);
+    // The next sample changes nothing: margins yes, alerts no.
+    let out = port.on_speed(T0 + 20 * MS, 2501.0);
+    assert!(out.margins.is_some() && out.alerts.is_none() && out.modal_state.is_none());
+    port.on_speed(T0 + 40 * MS, f64::NAN);
+    let d = port.diagnostics();
+    let get = |k: &str| d.iter().find(|(key, _)| key == k).map(|(_, v)| v.clone());
+    assert_eq!(get("rejected_speed_nan").as_deref(), Some("1"));
+    assert_eq!(get("solves").as_deref(), Some("1"));
+    assert_eq!(get("critical_searches").as_deref(), Some("1"));
+    assert_eq!(get("stale").as_deref(), Some("false"));
+    assert_eq!(get("watched_pairs").as_deref(), Some("4"));
+}
