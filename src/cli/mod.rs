@@ -4,6 +4,9 @@
 mod check_model;
 mod format;
 mod modal;
+mod node;
+mod play;
+mod replay;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -22,6 +25,12 @@ enum Command {
     Modal(modal::ModalArgs),
     /// Validate a machine description file and print a summary (exit code 1 when invalid).
     CheckModel(check_model::CheckModelArgs),
+    /// Run the ROS 2 monitor node (all further arguments go to the node: --ros-args ...).
+    Node(node::NodeArgs),
+    /// Publish a recorded bag over DDS with its recorded timing and QoS.
+    Play(play::PlayArgs),
+    /// Run the monitor engine over a bag offline; write an output bag and margins.csv.
+    Replay(replay::ReplayArgs),
 }
 
 /// Parses the command line, runs the subcommand and maps errors to exit codes.
@@ -30,6 +39,9 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Modal(a) => modal::run(&a),
         Command::CheckModel(a) => check_model::run(&a),
+        Command::Node(a) => node::run(&a),
+        Command::Play(a) => play::run(&a),
+        Command::Replay(a) => replay::run(&a),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,443 @@
+//! The DDS bag player behind `geared_rotor_monitor play`.
+//!
+//! Owns: publishing a bag's recorded messages over DDS with their recorded
+//! timing ([`super::PlaySchedule`]: rate, start offset, loop, topic filter)
+//! and each topic's recorded QoS ([`super::playback_qos`]), remapping topic
+//! names, and stopping when the caller's shutdown future resolves (the CLI
+//! passes SIGINT/SIGTERM).
+//!
+//! Payloads go out as recorded: the raw CDR body through a ros2-client
+//! publisher of [`RawCdr`] (a serde type that serialises its bytes as a
+//! tuple, so no length prefix), and RustDDS adds its own little-endian
+//! encapsulation header — so the recorded 4-byte header is stripped. A
+//! big-endian payload is decoded and re-encoded little endian when its type
+//! is one of ours (see [`to_little_endian_body`]); other big-endian topics
+//! are skipped with a note. Malformed bodies are sent as they are, as
+//! `ros2 bag play` would.
+//!
+//! The DDS participant comes from [`crate::ros::context`], so
+//! `ROS_DOMAIN_ID` and the loopback restriction apply exactly as for the node.
+//!
+//! Must not: decode payloads for any other purpose, or touch the engine.
+
+use std::collections::HashMap;
+use std::future::Future;
+use std::path::Path;
+use std::time::Duration;
+
+use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, Publisher};
+use thiserror::Error;
+
+use super::cdr::{self, ByteOrder};
+use super::play_schedule::{playback_qos, PlayError, PlayOptions, PlaySchedule};
+use super::qos as bag_qos;
+use super::reader::Bag;
+use super::schema::TypeName;
+use super::BagError;
+use crate::msgs;
+use crate::ros::context::{create_context, ContextError, DdsEnv};
+
+/// Bytes published as they are (serialised as a tuple: no length prefix).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RawCdr(pub Vec<u8>);
+
+impl serde::Serialize for RawCdr {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeTuple;
+        let mut t = s.serialize_tuple(self.0.len())?;
+        for b in &self.0 {
+            t.serialize_element(b)?;
+        }
+        t.end()
+    }
+}
+
+/// Player settings.
+#[derive(Clone, Debug)]
+pub struct PlayerOptions {
+    /// Timing and topic selection.
+    pub play: PlayOptions,
+    /// `from → to` topic renames (exact names).
+    pub remaps: Vec<(String, String)>,
+    /// Before playing, wait up to this long until every topic has a subscriber.
+    pub wait_for_subscribers: Duration,
+    /// After the last message, keep the publishers this long (reliable
+    /// retransmissions).
+    pub linger: Duration,
+    /// Player node name.
+    pub node_name: String,
+}
+
+impl Default for PlayerOptions {
+    fn default() -> Self {
+        PlayerOptions {
+            play: PlayOptions::default(),
+            remaps: Vec::new(),
+            wait_for_subscribers: Duration::ZERO,
+            linger: Duration::from_millis(500),
+            node_name: "rosbag2_player".into(),
+        }
+    }
+}
+
+/// What a playback did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PlaySummary {
+    /// Messages published.
+    pub published: u64,
+    /// Publish calls that failed.
+    pub publish_failures: u64,
+    /// Topics played: (recorded name, published name, type).
+    pub topics: Vec<(String, String, String)>,
+    /// Notes about topics or messages left out.
+    pub notes: Vec<String>,
+    /// Passes started (loops + 1).
+    pub passes: u64,
+    /// Stopped by the shutdown future.
+    pub interrupted: bool,
+    /// Latest any message went out after its due time, ms.
+    pub max_lateness_ms: f64,
+    /// The bag could be read only in part: the error.
+    pub bag_error: Option<String>,
+    /// Topics that had no subscriber when playback started.
+    pub unmatched_topics: Vec<String>,
+}
+
+/// Why playback could not run.
+#[derive(Debug, Error)]
+pub enum PlayerError {
+    /// The bag cannot be opened.
+    #[error(transparent)]
+    Bag(#[from] BagError),
+    /// Bad timing options.
+    #[error(transparent)]
+    Schedule(#[from] PlayError),
+    /// DDS environment or participant.
+    #[error(transparent)]
+    Context(#[from] ContextError),
+    /// A bad `--remap`.
+    #[error("--remap '{0}': expected FROM:=TO with absolute topic names")]
+    Remap(String),
+    /// Creating the node, a topic or a publisher failed.
+    #[error("cannot create {what}: {reason}")]
+    Dds {
+        /// What.
+        what: String,
+        /// ros2-client's message.
+        reason: String,
+    },
+}
+
+/// Parses `from:=to`.
+pub fn parse_remap(text: &str) -> Result<(String, String), PlayerError> {
+    match text.split_once(":=") {
+        Some((from, to)) if from.starts_with('/') && to.starts_with('/') && to.len() > 1 => {
+            Ok((from.to_string(), to.to_string()))
+        }
+        _ => Err(PlayerError::Remap(text.to_string())),
+    }
+}
+
+/// The DDS QoS of a recorded profile.
+pub fn to_dds_qos(p: &bag_qos::QosProfile) -> ros2_client::QosProfile {
+    use ros2_client::qos::{Durability, History, WhenFull};
+    let base = ros2_client::QosProfile::publisher_default();
+    let base = match p.reliability {
+        bag_qos::Reliability::BestEffort => base.reliability_best_effort(),
+        _ => base.reliability_reliable(WhenFull::DEFAULT),
+    };
+    let base = match p.durability {
+        bag_qos::Durability::TransientLocal => base.durability(Durability::TransientLocal),
+        _ => base.durability(Durability::Volatile),
+    };
+    match p.history {
+        bag_qos::History::KeepAll => base.history(History::KeepAll),
+        _ => base.history(History::KeepLast {
+            depth: p.depth.max(1) as usize,
+        }),
+    }
+}
+
+fn reencode<T: msgs::RosMessage>(payload: &[u8]) -> Result<Vec<u8>, String> {
+    let value: T = cdr::decode(payload).map_err(|e| e.to_string())?;
+    let le = cdr::encode(&value).map_err(|e| e.to_string())?;
+    Ok(le[cdr::ENCAPSULATION_HEADER_LEN..].to_vec())
+}
+
+/// The little-endian CDR body of a recorded payload: the body itself when
+/// recorded little endian; a re-encoding for big-endian payloads of the
+/// types this crate defines; an error otherwise.
+pub fn to_little_endian_body(type_name: &str, payload: &[u8]) -> Result<Vec<u8>, String> {
+    let (order, body) = cdr::split_header(payload).map_err(|e| e.to_string())?;
+    if order == ByteOrder::LittleEndian {
+        return Ok(body.to_vec());
+    }
+    let t = TypeName::parse(type_name)
+        .map(|t| t.ros2_name())
+        .unwrap_or_else(|_| type_name.to_string());
+    match t.as_str() {
+        "std_msgs/msg/Float64" => reencode::<msgs::Float64>(payload),
+        "sensor_msgs/msg/JointState" => reencode::<msgs::JointState>(payload),
+        "geometry_msgs/msg/WrenchStamped" => reencode::<msgs::WrenchStamped>(payload),
+        "diagnostic_msgs/msg/DiagnosticArray" => reencode::<msgs::DiagnosticArray>(payload),
+        "geared_rotor_monitor/msg/ModalState" => reencode::<msgs::ModalState>(payload),
+        "geared_rotor_monitor/msg/CriticalSpeedMargins" => {
+            reencode::<msgs::CriticalSpeedMargins>(payload)
+        }
+        "geared_rotor_monitor/msg/CriticalSpeedAlerts" => {
+            reencode::<msgs::CriticalSpeedAlerts>(payload)
+        }
+        _ => Err(format!(
+            "big-endian CDR of {type_name}, a type this player cannot re-encode"
+        )),
+    }
+}
+
+struct PlayTopic {
+    publisher: Publisher<RawCdr>,
+}
+
+/// Plays `bag_path` on the DDS domain of `env` until the bag ends (or, with
+/// `loop`, forever) or `shutdown` resolves.
+pub async fn play(
+    bag_path: &Path,
+    env: DdsEnv,
+    options: &PlayerOptions,
+    shutdown: impl Future<Output = ()>,
+) -> Result<PlaySummary, PlayerError> {
+    let bag = Bag::open(bag_path)?;
+    let (messages, bag_error) = bag.read_all();
+    let mut summary = PlaySummary {
+        bag_error: bag_error.map(|e| e.to_string()),
+        ..PlaySummary::default()
+    };
+    let schedule = PlaySchedule::new(&messages, &options.play)?;
+    let remap: HashMap<&str, &str> = options
+        .remaps
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+
+    let context = create_context(env)?;
+    let node_name = NodeName::new("/", &options.node_name).map_err(|e| PlayerError::Dds {
+        what: format!("node name {}", options.node_name),
+        reason: format!("{e:?}"),
+    })?;
+    let mut node = context
+        .new_node(
+            node_name,
+            NodeOptions::new()
+                .enable_rosout(false)
+                .start_parameter_services(false),
+        )
+        .map_err(|e| PlayerError::Dds {
+            what: "the player node".into(),
+            reason: format!("{e:?}"),
+        })?;
+    let spinner = node.spinner().map_err(|e| PlayerError::Dds {
+        what: "the player spinner".into(),
+        reason: e.to_string(),
+    })?;
+    let spinner_task = tokio::spawn(spinner.spin());
+
+    // One publisher per played topic.
+    let mut topics: HashMap<String, PlayTopic> = HashMap::new();
+    for info in bag.topics() {
+        let selected = options
+            .play
+            .topics
+            .as_ref()
+            .is_none_or(|t| t.contains(&info.name));
+        if !selected {
+            continue;
+        }
+        let Ok(t) = TypeName::parse(&info.type_name) else {
+            summary.notes.push(format!(
+                "{}: type '{}' is not pkg/msg/Type, skipped",
+                info.name, info.type_name
+            ));
+            continue;
+        };
+        if info.serialization_format != "cdr" {
+            summary.notes.push(format!(
+                "{}: serialization '{}' is not cdr, skipped",
+                info.name, info.serialization_format
+            ));
+            continue;
+        }
+        let out_name = remap
+            .get(info.name.as_str())
+            .copied()
+            .unwrap_or(&info.name)
+            .to_string();
+        let qos = to_dds_qos(&playback_qos(&info.offered_qos));
+        let name = Name::parse(&out_name).map_err(|e| PlayerError::Dds {
+            what: format!("topic name {out_name}"),
+            reason: format!("{e:?}"),
+        })?;
+        let topic = node
+            .create_topic(&name, MessageTypeName::new(&t.package, &t.name), &qos)
+            .map_err(|e| PlayerError::Dds {
+                what: format!("topic {out_name}"),
+                reason: e.to_string(),
+            })?;
+        let publisher = node
+            .create_publisher::<RawCdr>(&topic, Some(qos))
+            .map_err(|e| PlayerError::Dds {
+                what: format!("publisher of {out_name}"),
+                reason: e.to_string(),
+            })?;
+        summary
+            .topics
+            .push((info.name.clone(), out_name, t.ros2_name()));
+        topics.insert(info.name.clone(), PlayTopic { publisher });
+    }
+
+    // Payloads prepared once (the schedule may loop).
+    let mut bodies: Vec<Option<Vec<u8>>> = Vec::with_capacity(messages.len());
+    let mut bad_by_topic: HashMap<String, (u64, String)> = HashMap::new();
+    for m in &messages {
+        if !topics.contains_key(&*m.topic) {
+            bodies.push(None);
+            continue;
+        }
+        match to_little_endian_body(&m.type_name, &m.data) {
+            Ok(b) => bodies.push(Some(b)),
+            Err(why) => {
+                let e = bad_by_topic.entry(m.topic.to_string()).or_insert((0, why));
+                e.0 += 1;
+                bodies.push(None);
+            }
+        }
+    }
+    for (topic, (count, why)) in bad_by_topic {
+        summary
+            .notes
+            .push(format!("{topic}: {count} message(s) not played: {why}"));
+    }
+
+    let mut shutdown = std::pin::pin!(shutdown);
+    if !options.wait_for_subscribers.is_zero() {
+        let deadline = tokio::time::Instant::now() + options.wait_for_subscribers;
+        loop {
+            let unmatched: Vec<String> = topics
+                .iter()
+                .filter(|(_, t)| t.publisher.get_subscription_count(&node) == 0)
+                .map(|(n, _)| n.clone())
+                .collect();
+            if unmatched.is_empty() || tokio::time::Instant::now() >= deadline {
+                summary.unmatched_topics = unmatched;
+                break;
+            }
+            tokio::select! {
+                _ = &mut shutdown => {
+                    summary.interrupted = true;
+                    break;
+                }
+                _ = tokio::time::sleep(Duration::from_millis(20)) => {}
+            }
+        }
+        summary.unmatched_topics.sort();
+    }
+
+    if !summary.interrupted {
+        let start = tokio::time::Instant::now();
+        let mut pass = None;
+        for item in schedule {
+            if pass != Some(item.pass) {
+                pass = Some(item.pass);
+                summary.passes += 1;
+            }
+            let due = start + Duration::from_nanos(item.due_ns.max(0) as u64);
+            tokio::select! {
+                biased;
+                _ = &mut shutdown => {
+                    summary.interrupted = true;
+                    break;
+                }
+                _ = tokio::time::sleep_until(due) => {}
+            }
+            let late_ms = tokio::time::Instant::now()
+                .saturating_duration_since(due)
+                .as_secs_f64()
+                * 1e3;
+            summary.max_lateness_ms = summary.max_lateness_ms.max(late_ms);
+            let Some(m) = messages.get(item.index) else {
+                continue;
+            };
+            let (Some(topic), Some(Some(body))) = (topics.get(&*m.topic), bodies.get(item.index))
+            else {
+                continue;
+            };
+            match topic.publisher.async_publish(RawCdr(body.clone())).await {
+                Ok(()) => summary.published += 1,
+                Err(e) => {
+                    summary.publish_failures += 1;
+                    tracing::warn!("cannot publish on {}: {e}", m.topic);
+                }
+            }
+        }
+        if !summary.interrupted {
+            tokio::select! {
+                _ = &mut shutdown => {}
+                _ = tokio::time::sleep(options.linger) => {}
+            }
+        }
+    }
+    drop(topics);
+    node.stop_spinner();
+    let _ = tokio::time::timeout(Duration::from_millis(300), spinner_task).await;
+    drop(node);
+    drop(context);
+    Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn remap_syntax() {
+        assert_eq!(
+            parse_remap("/rig/shaft_speed:=/rig1/shaft_speed").unwrap(),
+            ("/rig/shaft_speed".into(), "/rig1/shaft_speed".into())
+        );
+        assert!(parse_remap("a:=b").is_err());
+        assert!(parse_remap("/a=/b").is_err());
+    }
+
+    #[test]
+    fn bodies_little_endian_as_is_big_endian_reencoded() {
+        let v = msgs::Float64 { data: 1234.5 };
+        let le = cdr::encode(&v).unwrap();
+        assert_eq!(
+            to_little_endian_body("std_msgs/msg/Float64", &le).unwrap(),
+            le[4..].to_vec()
+        );
+        let be = cdr::encode_with(&v, ByteOrder::BigEndian).unwrap();
+        assert_ne!(be[4..], le[4..]);
+        assert_eq!(
+            to_little_endian_body("std_msgs/msg/Float64", &be).unwrap(),
+            le[4..].to_vec()
+        );
+        let err = to_little_endian_body("foo_msgs/msg/Bar", &be).unwrap_err();
+        assert!(err.contains("foo_msgs/msg/Bar"), "{err}");
+        assert!(to_little_endian_body("std_msgs/msg/Float64", &[0, 1]).is_err());
+        // A truncated body with a valid header goes out as it is.
+        assert_eq!(
+            to_little_endian_body("std_msgs/msg/Float64", &[0, 1, 0, 0, 0xde, 0xad]).unwrap(),
+            vec![0xde, 0xad]
+        );
+    }
+
+    #[test]
+    fn recorded_qos_maps_to_dds() {
+        use ros2_client::qos::{Durability, History, Reliability};
+        let q = to_dds_qos(&bag_qos::QosProfile::reliable_transient_local(3));
+        assert!(matches!(q.reliability, Some(Reliability::Reliable { .. })));
+        assert_eq!(q.durability, Some(Durability::TransientLocal));
+        assert_eq!(q.history, Some(History::KeepLast { depth: 3 }));
+        let q = to_dds_qos(&bag_qos::QosProfile::best_effort(5));
+        assert_eq!(q.reliability, Some(Reliability::BestEffort));
+    }
+}

@@ -1,0 +1,596 @@
+//! Offline replay behind `geared_rotor_monitor replay`: a bag through a
+//! [`MonitorPort`] (the same engine the node runs), as fast as the CPU
+//! allows, into an output bag and a CSV.
+//!
+//! Owns: decoding the speed and load topics with the node's input rules
+//! ([`crate::ros::input`]: header stamp when present, else the message's log
+//! time standing in for the node's receipt time), synthesising the node's
+//! 10 Hz ticks on bag time, building `/diagnostics` as the node does (every
+//! `diagnostics_period_s` of bag time and when a level changes), writing
+//! the input topics and the outputs (`<ns>/modal_state`,
+//! `<ns>/critical_speed_margins`, `<ns>/critical_speed_alerts`,
+//! `/diagnostics`) to an MCAP bag directory, `margins.csv` beside it, and
+//! the report (alert transitions, minimum margin per critical speed).
+//!
+//! Output messages are logged at the log time of the input (or tick) that
+//! produced them. A damaged bag is replayed as far as it could be read and
+//! its error returned in the report.
+//!
+//! Must not: use DDS or clocks for anything that decides (the wall time in
+//! the report is measured by the caller).
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use thiserror::Error;
+
+use super::cdr;
+use super::reader::Bag;
+use super::writer::{BagWriter, TopicId};
+use super::{BagError, QosProfile};
+use crate::msgs::{
+    CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState, ModalState,
+    RosMessage, WrenchStamped,
+};
+use crate::ros::diagnostics::{build_diagnostics, levels, DiagnosticsInput, NodeHealth};
+use crate::ros::input;
+use crate::ros::params::{LoadTopicType, MonitorParams, SpeedTopicType};
+use crate::ros::{MonitorPort, PortOutput};
+
+/// Tick period of the node (`ros::node`), ns.
+pub const TICK_PERIOD_NS: i64 = 100_000_000;
+
+/// Replay settings.
+#[derive(Clone, Debug)]
+pub struct ReplayOptions {
+    /// Bag topic of the speed input.
+    pub speed_topic: String,
+    /// Bag topic of the load input.
+    pub load_topic: String,
+    /// Namespace of the output topics; `None`: the speed topic's namespace.
+    pub output_namespace: Option<String>,
+    /// Node name used in `/diagnostics` status names.
+    pub node_name: String,
+}
+
+impl Default for ReplayOptions {
+    fn default() -> Self {
+        ReplayOptions {
+            speed_topic: "/rig/shaft_speed".into(),
+            load_topic: "/rig/mesh_load".into(),
+            output_namespace: None,
+            node_name: crate::ros::DEFAULT_NODE_NAME.into(),
+        }
+    }
+}
+
+/// One alert level change.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Transition {
+    /// Stamp of the change, ns.
+    pub stamp_ns: i64,
+    /// Seconds since the bag start.
+    pub bag_time_s: f64,
+    /// Order name.
+    pub order: String,
+    /// Mode index.
+    pub mode_index: u32,
+    /// Level before.
+    pub previous_level: u8,
+    /// Level now.
+    pub level: u8,
+    /// Speed at the change, rpm.
+    pub speed_rpm: f64,
+    /// Margin at the change, %.
+    pub speed_margin_percent: f64,
+    /// The alert's line.
+    pub message: String,
+}
+
+/// The changes carried by one alerts message.
+pub fn transitions_of(alerts: &CriticalSpeedAlerts, bag_start_ns: i64) -> Vec<Transition> {
+    let stamp_ns = alerts.header.stamp.to_nanos();
+    alerts
+        .alerts
+        .iter()
+        .filter(|a| a.changed)
+        .map(|a| Transition {
+            stamp_ns,
+            bag_time_s: (stamp_ns - bag_start_ns) as f64 * 1e-9,
+            order: a.order.clone(),
+            mode_index: a.mode_index,
+            previous_level: a.previous_level,
+            level: a.level,
+            speed_rpm: a.speed_rpm,
+            speed_margin_percent: a.speed_margin_percent,
+            message: a.message.clone(),
+        })
+        .collect()
+}
+
+/// Smallest |margin| seen for one (order, mode) with a critical speed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MinimumMargin {
+    /// Order name.
+    pub order: String,
+    /// Mode index.
+    pub mode_index: u32,
+    /// The critical speed then, rpm.
+    pub critical_speed_rpm: f64,
+    /// Signed margin of smallest magnitude, %.
+    pub speed_margin_percent: f64,
+    /// Required margin then, %.
+    pub required_margin_percent: f64,
+    /// When, s since the bag start.
+    pub bag_time_s: f64,
+    /// Speed then, rpm.
+    pub speed_rpm: f64,
+}
+
+/// What a replay did.
+#[derive(Clone, Debug, Default)]
+pub struct ReplayReport {
+    /// First log time of the bag, ns.
+    pub bag_start_ns: i64,
+    /// Last log time processed, ns.
+    pub bag_end_ns: i64,
+    /// Messages read.
+    pub messages_read: u64,
+    /// Speed and load samples given to the port.
+    pub speed_samples: u64,
+    /// Load samples given to the port.
+    pub load_samples: u64,
+    /// Input messages that could not be decoded (or lacked the joint).
+    pub decode_failures: u64,
+    /// Output messages written.
+    pub outputs_written: u64,
+    /// Every alert change, in order.
+    pub transitions: Vec<Transition>,
+    /// Per (order, mode) with a critical speed.
+    pub minimum_margins: Vec<MinimumMargin>,
+    /// The bag could only be read in part.
+    pub bag_error: Option<String>,
+    /// Output bag directory.
+    pub out_dir: PathBuf,
+    /// The CSV.
+    pub csv_path: PathBuf,
+    /// Notes (e.g. input topics missing from the bag).
+    pub notes: Vec<String>,
+}
+
+/// Why a replay could not run.
+#[derive(Debug, Error)]
+pub enum ReplayError {
+    /// Opening the input or writing the output bag.
+    #[error(transparent)]
+    Bag(#[from] BagError),
+    /// Writing margins.csv.
+    #[error("cannot write {}: {source}", path.display())]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The bag has no speed topic of that name.
+    #[error("the bag {} has no topic {topic} (topics: {known})", bag.display())]
+    MissingTopic {
+        /// Bag.
+        bag: PathBuf,
+        /// The topic.
+        topic: String,
+        /// Its topics.
+        known: String,
+    },
+}
+
+fn namespace_of(topic: &str) -> String {
+    match topic.rfind('/') {
+        Some(0) | None => String::new(),
+        Some(i) => topic[..i].to_string(),
+    }
+}
+
+struct Outputs {
+    modal: TopicId,
+    margins: TopicId,
+    alerts: TopicId,
+    diagnostics: TopicId,
+}
+
+#[derive(Default)]
+struct Csv {
+    columns: BTreeMap<(String, u32), usize>,
+    rows: Vec<(i64, f64, f64, u8, Vec<(usize, f64, u8)>)>,
+}
+
+impl Csv {
+    fn add(&mut self, m: &CriticalSpeedMargins) {
+        let mut cells = Vec::new();
+        for p in m.margins.iter().filter(|p| p.has_critical_speed) {
+            let n = self.columns.len();
+            let col = *self
+                .columns
+                .entry((p.order.clone(), p.mode_index))
+                .or_insert(n);
+            cells.push((col, p.speed_margin_percent, p.level));
+        }
+        self.rows.push((
+            m.header.stamp.to_nanos(),
+            m.speed_rpm,
+            m.load_nm,
+            m.worst_level,
+            cells,
+        ));
+    }
+
+    fn write(&self, path: &Path, bag_start_ns: i64) -> std::io::Result<()> {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+        // Columns in (order, mode) order; cells refer to first-seen positions.
+        let order: Vec<(&(String, u32), &usize)> = self.columns.iter().collect();
+        let mut position = vec![0usize; self.columns.len()];
+        write!(f, "time_s,stamp_ns,speed_rpm,load_nm,worst_level")?;
+        for (i, ((o, mode), col)) in order.iter().enumerate() {
+            position[**col] = i;
+            let name = format!("{o} mode {mode}").replace(',', " ");
+            write!(f, ",{name} margin_percent,{name} level")?;
+        }
+        writeln!(f)?;
+        let mut line = vec![(f64::NAN, None::<u8>); order.len()];
+        for (stamp, speed, load, worst, cells) in &self.rows {
+            line.iter_mut().for_each(|c| *c = (f64::NAN, None));
+            for &(col, margin, level) in cells {
+                line[position[col]] = (margin, Some(level));
+            }
+            write!(
+                f,
+                "{:.6},{stamp},{speed:.6},{load:.6},{worst}",
+                (stamp - bag_start_ns) as f64 * 1e-9
+            )?;
+            for (margin, level) in &line {
+                match level {
+                    Some(l) if margin.is_finite() => write!(f, ",{margin:.6},{l}")?,
+                    Some(l) => write!(f, ",,{l}")?,
+                    None => write!(f, ",,")?,
+                }
+            }
+            writeln!(f)?;
+        }
+        f.flush()
+    }
+}
+
+struct Run<'a> {
+    port: Box<dyn MonitorPort>,
+    params: &'a MonitorParams,
+    node_fqn: String,
+    writer: BagWriter,
+    outputs: Outputs,
+    report: ReplayReport,
+    csv: Csv,
+    latest_modal: Option<ModalState>,
+    latest_margins: Option<CriticalSpeedMargins>,
+    latest_alerts: Option<CriticalSpeedAlerts>,
+    minimum: BTreeMap<(String, u32), MinimumMargin>,
+    last_speed_ns: Option<i64>,
+    last_load_ns: Option<i64>,
+    published_levels: Vec<(String, u8)>,
+    last_diag_ns: Option<i64>,
+    port_diagnostics: Vec<(String, String)>,
+}
+
+impl Run<'_> {
+    fn write<M: RosMessage>(&mut self, topic: TopicId, log_ns: i64, m: &M) -> Result<(), BagError> {
+        self.writer.write(topic, log_ns, m)?;
+        self.report.outputs_written += 1;
+        Ok(())
+    }
+
+    fn on_output(&mut self, out: PortOutput, log_ns: i64) -> Result<(), BagError> {
+        if out.is_empty() {
+            return Ok(());
+        }
+        if let Some(m) = out.modal_state {
+            self.write(self.outputs.modal, log_ns, &m)?;
+            self.latest_modal = Some(m);
+        }
+        if let Some(m) = out.margins {
+            self.write(self.outputs.margins, log_ns, &m)?;
+            self.csv.add(&m);
+            let t = (m.header.stamp.to_nanos() - self.report.bag_start_ns) as f64 * 1e-9;
+            for p in m.margins.iter().filter(|p| p.has_critical_speed) {
+                let entry = self
+                    .minimum
+                    .entry((p.order.clone(), p.mode_index))
+                    .or_insert_with(|| MinimumMargin {
+                        order: p.order.clone(),
+                        mode_index: p.mode_index,
+                        critical_speed_rpm: p.critical_speed_rpm,
+                        speed_margin_percent: f64::INFINITY,
+                        required_margin_percent: p.required_margin_percent,
+                        bag_time_s: t,
+                        speed_rpm: m.speed_rpm,
+                    });
+                if p.speed_margin_percent.abs() < entry.speed_margin_percent.abs() {
+                    *entry = MinimumMargin {
+                        order: p.order.clone(),
+                        mode_index: p.mode_index,
+                        critical_speed_rpm: p.critical_speed_rpm,
+                        speed_margin_percent: p.speed_margin_percent,
+                        required_margin_percent: p.required_margin_percent,
+                        bag_time_s: t,
+                        speed_rpm: m.speed_rpm,
+                    };
+                }
+            }
+            self.latest_margins = Some(m);
+        }
+        if let Some(a) = out.alerts {
+            self.write(self.outputs.alerts, log_ns, &a)?;
+            self.report
+                .transitions
+                .extend(transitions_of(&a, self.report.bag_start_ns));
+            self.latest_alerts = Some(a);
+        }
+        self.diagnostics(log_ns, false)
+    }
+
+    fn diagnostics(&mut self, now_ns: i64, always: bool) -> Result<(), BagError> {
+        let age = |t: Option<i64>| t.map(|t| (now_ns - t) as f64 * 1e-9);
+        let mut values = vec![
+            (
+                "speed_samples".to_string(),
+                self.report.speed_samples.to_string(),
+            ),
+            (
+                "load_samples".to_string(),
+                self.report.load_samples.to_string(),
+            ),
+            (
+                "decode_failures".to_string(),
+                self.report.decode_failures.to_string(),
+            ),
+        ];
+        values.extend(self.port_diagnostics.iter().cloned());
+        let health = NodeHealth {
+            engine_failure: None,
+            speed_age_s: age(self.last_speed_ns),
+            load_age_s: age(self.last_load_ns),
+            stale_timeout_s: self.params.stale_timeout_s,
+            values,
+        };
+        let array: DiagnosticArray = build_diagnostics(
+            &DiagnosticsInput {
+                node_fqn: &self.node_fqn,
+                hardware_id: &self.params.hardware_id,
+                margins: self.latest_margins.as_ref(),
+                alerts: self.latest_alerts.as_ref(),
+                modal: self.latest_modal.as_ref(),
+                health: &health,
+            },
+            now_ns,
+        );
+        let lv = levels(&array);
+        if !always && lv == self.published_levels {
+            return Ok(());
+        }
+        self.published_levels = lv;
+        self.last_diag_ns = Some(now_ns);
+        self.write(self.outputs.diagnostics, now_ns, &array)
+    }
+
+    fn tick(&mut self, now_ns: i64) -> Result<(), BagError> {
+        let out = self.port.on_tick(now_ns);
+        self.port_diagnostics = self.port.diagnostics();
+        self.on_output(out, now_ns)?;
+        let period_ns = (self.params.diagnostics_period_s * 1e9) as i64;
+        let due = self
+            .last_diag_ns
+            .is_none_or(|t| now_ns - t >= period_ns.max(TICK_PERIOD_NS));
+        self.diagnostics(now_ns, due)
+    }
+}
+
+/// Replays `bag_path` through `port` into the bag directory `out_dir`
+/// (which must not exist or be empty) and `out_dir/margins.csv`.
+/// `progress(done, total)` is called every few hundred messages.
+pub fn replay(
+    bag_path: &Path,
+    params: &MonitorParams,
+    port: Box<dyn MonitorPort>,
+    out_dir: &Path,
+    options: &ReplayOptions,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<ReplayReport, ReplayError> {
+    let bag = Bag::open(bag_path)?;
+    let known = || {
+        bag.topics()
+            .iter()
+            .map(|t| t.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if bag.topic(&options.speed_topic).is_none() {
+        return Err(ReplayError::MissingTopic {
+            bag: bag_path.to_path_buf(),
+            topic: options.speed_topic.clone(),
+            known: known(),
+        });
+    }
+    let mut notes = Vec::new();
+    if bag.topic(&options.load_topic).is_none() {
+        notes.push(format!(
+            "the bag has no load topic {} (topics: {}): no assessment without a load",
+            options.load_topic,
+            known()
+        ));
+    }
+    let total: u64 = bag.topics().iter().map(|t| t.message_count).sum();
+    let mut writer = BagWriter::create_dir(out_dir)?;
+    let mut inputs: BTreeMap<String, TopicId> = BTreeMap::new();
+    for name in [&options.speed_topic, &options.load_topic] {
+        if let Some(t) = bag.topic(name) {
+            if inputs.contains_key(name) {
+                continue;
+            }
+            match writer.add_topic(&t.name, &t.type_name, &t.offered_qos) {
+                Ok(id) => {
+                    inputs.insert(t.name.clone(), id);
+                }
+                Err(e) => notes.push(format!("input topic {} not copied: {e}", t.name)),
+            }
+        }
+    }
+    let ns = options
+        .output_namespace
+        .clone()
+        .unwrap_or_else(|| namespace_of(&options.speed_topic));
+    let ns = ns.trim_end_matches('/').to_string();
+    let reliable = [QosProfile::reliable_volatile(10)];
+    let outputs = Outputs {
+        modal: writer.add_topic(
+            &format!("{ns}/modal_state"),
+            &ModalState::ros_type(),
+            &reliable,
+        )?,
+        margins: writer.add_topic(
+            &format!("{ns}/critical_speed_margins"),
+            &CriticalSpeedMargins::ros_type(),
+            &reliable,
+        )?,
+        alerts: writer.add_topic(
+            &format!("{ns}/critical_speed_alerts"),
+            &CriticalSpeedAlerts::ros_type(),
+            &[QosProfile::reliable_transient_local(1)],
+        )?,
+        diagnostics: writer.add_topic("/diagnostics", &DiagnosticArray::ros_type(), &reliable)?,
+    };
+    let node_fqn = format!("{ns}/{}", options.node_name);
+    let mut run = Run {
+        port,
+        params,
+        node_fqn,
+        writer,
+        outputs,
+        report: ReplayReport {
+            out_dir: out_dir.to_path_buf(),
+            csv_path: out_dir.join("margins.csv"),
+            notes,
+            ..ReplayReport::default()
+        },
+        csv: Csv::default(),
+        latest_modal: None,
+        latest_margins: None,
+        latest_alerts: None,
+        minimum: BTreeMap::new(),
+        last_speed_ns: None,
+        last_load_ns: None,
+        published_levels: Vec::new(),
+        last_diag_ns: None,
+        port_diagnostics: Vec::new(),
+    };
+
+    let mut next_tick: Option<i64> = None;
+    for item in bag.messages() {
+        let m = match item {
+            Ok(m) => m,
+            Err(e) => {
+                if run.report.bag_error.is_none() {
+                    run.report.bag_error = Some(e.to_string());
+                }
+                continue;
+            }
+        };
+        let t = m.log_time_ns;
+        if run.report.messages_read == 0 {
+            run.report.bag_start_ns = t;
+        }
+        run.report.messages_read += 1;
+        run.report.bag_end_ns = run.report.bag_end_ns.max(t);
+        if run.report.messages_read % 500 == 0 {
+            progress(run.report.messages_read, total);
+        }
+        // The node's ticks, on bag time, due up to this message.
+        let mut tick = next_tick.unwrap_or(t);
+        while tick <= t {
+            run.tick(tick)?;
+            tick += TICK_PERIOD_NS;
+        }
+        next_tick = Some(tick);
+
+        let is_speed = *m.topic == *options.speed_topic;
+        let is_load = *m.topic == *options.load_topic;
+        if !(is_speed || is_load) {
+            continue;
+        }
+        if let Some(id) = inputs.get(&*m.topic) {
+            run.writer.write_raw(*id, t, &m.data)?;
+        }
+        let decoded: Result<(i64, f64), String> = if is_speed {
+            match params.speed_topic_type {
+                SpeedTopicType::Float64 => cdr::decode::<Float64>(&m.data)
+                    .map(|v| input::speed_from_float64(&v, params.speed_unit, t))
+                    .map_err(|e| e.to_string()),
+                SpeedTopicType::JointState => cdr::decode::<JointState>(&m.data)
+                    .map_err(|e| e.to_string())
+                    .and_then(|v| {
+                        input::speed_from_joint_state(&v, &params.speed_joint, t)
+                            .map_err(|e| e.to_string())
+                    }),
+            }
+        } else {
+            match params.load_topic_type {
+                LoadTopicType::Float64 => cdr::decode::<Float64>(&m.data)
+                    .map(|v| input::load_from_float64(&v, t))
+                    .map_err(|e| e.to_string()),
+                LoadTopicType::WrenchStamped => cdr::decode::<WrenchStamped>(&m.data)
+                    .map(|v| input::load_from_wrench(&v, t))
+                    .map_err(|e| e.to_string()),
+                LoadTopicType::JointState => cdr::decode::<JointState>(&m.data)
+                    .map_err(|e| e.to_string())
+                    .and_then(|v| {
+                        input::load_from_joint_state(&v, &params.load_joint, t)
+                            .map_err(|e| e.to_string())
+                    }),
+            }
+        };
+        let (stamp, value) = match decoded {
+            Ok(s) => s,
+            Err(e) => {
+                run.report.decode_failures += 1;
+                tracing::debug!("{} at {t} ns: {e}", m.topic);
+                continue;
+            }
+        };
+        let out = if is_speed {
+            run.report.speed_samples += 1;
+            run.last_speed_ns = Some(t);
+            run.port.on_speed(stamp, value)
+        } else {
+            run.report.load_samples += 1;
+            run.last_load_ns = Some(t);
+            run.port.on_load(stamp, value)
+        };
+        run.on_output(out, t)?;
+    }
+    progress(run.report.messages_read, total);
+    let end = run.report.bag_end_ns;
+    run.port_diagnostics = run.port.diagnostics();
+    run.diagnostics(end, true)?;
+    let Run {
+        writer,
+        mut report,
+        csv,
+        minimum,
+        ..
+    } = run;
+    writer.finish()?;
+    csv.write(&report.csv_path, report.bag_start_ns)
+        .map_err(|source| ReplayError::Csv {
+            path: report.csv_path.clone(),
+            source,
+        })?;
+    report.minimum_margins = minimum.into_values().collect();
+    Ok(report)
+}
