@@ -3,6 +3,7 @@
 //! shells that put it on a test rig: a CLI, a ROS 2 node and bag tooling.
 #![forbid(unsafe_code)]
 
+pub mod analysis;
 pub mod bag;
 pub mod cli;
 pub mod fem;
@@ -10,4 +11,5 @@ pub mod modal;
 pub mod model;
 pub mod monitor;
 pub mod msgs;
+pub mod plot;
 pub mod ros;
