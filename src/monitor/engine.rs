@@ -286,14 +286,6 @@ fn secs_to_ns(s: f64) -> i64 {
 }
 
 impl Engine {
-    #[allow(missing_docs, non_snake_case)]
-    pub fn new_TEMP(_s: crate::fem::System, _c: EngineConfig) -> Result<Engine, EngineError> {
-        Err(EngineError::Setting {
-            key: "analysis",
-            reason: "not merged yet".into(),
-        })
-    }
-
     /// The engine over any [`Analyzer`] (tests use synthetic ones).
     pub fn with_analyzer(
         analyzer: Box<dyn Analyzer>,

@@ -24,14 +24,14 @@ pub mod analyzer;
 pub mod config;
 pub mod engine;
 pub mod port;
-//TEMP pub mod system;
+pub mod system;
 pub mod trend;
 
 pub use analyzer::{Analyzer, CriticalSpeed, ModalSnapshot, ModeInfo, Order};
 pub use config::EngineConfig;
 pub use engine::{Assessment, Counters, Engine, EngineError, PairAssessment, StepOutput};
 pub use port::EnginePort;
-//TEMP pub use system::SystemAnalyzer;
+pub use system::SystemAnalyzer;
 
 #[cfg(test)]
 mod tests;

@@ -118,7 +118,7 @@ impl EnginePort {
             .with_context(|| format!("loading the machine model {}", file.display()))?;
         let system = System::new(&model)
             .with_context(|| format!("assembling the machine model {}", file.display()))?;
-        let engine = Engine::new_TEMP(system, EngineConfig::from_params(params))
+        let engine = Engine::new(system, EngineConfig::from_params(params))
             .with_context(|| format!("monitor engine for {}", file.display()))?;
         Ok(EnginePort::new(engine))
     }
