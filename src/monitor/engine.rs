@@ -663,9 +663,12 @@ impl Engine {
             };
         }
         let (env_lo, env_hi) = self.analyzer.envelope_rpm();
+        // Widened beyond the need by 10 % of the speed each side, so speed
+        // noise around a point outside the envelope does not re-search.
+        let slack = 0.1 * speed_rpm;
         let mut window = (
-            (env_lo * (1.0 - w)).min(need.0).max(1.0),
-            (env_hi * (1.0 + w)).max(need.1),
+            (env_lo * (1.0 - w)).min(need.0 - slack).max(1.0),
+            (env_hi * (1.0 + w)).max(need.1 + slack),
         );
         if let Some(old) = self.cache.iter().find(|e| e.bucket == bucket) {
             window = (window.0.min(old.window.0), window.1.max(old.window.1));

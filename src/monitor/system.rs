@@ -73,7 +73,12 @@ impl Analyzer for SystemAnalyzer {
             .collect()
     }
 
-    fn solve(&self, speed_rpm: f64, load_nm: f64, mode_count: usize) -> Result<ModalSnapshot, String> {
+    fn solve(
+        &self,
+        speed_rpm: f64,
+        load_nm: f64,
+        mode_count: usize,
+    ) -> Result<ModalSnapshot, String> {
         let op = self
             .system
             .operating_point(speed_rpm, load_nm)
@@ -112,11 +117,7 @@ impl Analyzer for SystemAnalyzer {
         // window's low end (a deterministic solve, so the cached result
         // depends on the arguments only). Modes above it are not watched.
         let low = self.solve(lo_rpm, load_nm, mode_count)?;
-        let top_hz = low
-            .modes
-            .iter()
-            .map(|m| m.frequency_hz)
-            .fold(0.0, f64::max);
+        let top_hz = low.modes.iter().map(|m| m.frequency_hz).fold(0.0, f64::max);
         let options = CriticalOptions {
             max_frequency_hz: Some(1.1 * top_hz + 1.0),
             ..self.options.clone()
@@ -171,6 +172,9 @@ impl Analyzer for SystemAnalyzer {
 
     fn envelope_rpm(&self) -> (f64, f64) {
         let e = &self.system.model().operating;
-        (e.min_speed_rpm, e.trip_speed_rpm.max(e.max_continuous_speed_rpm))
+        (
+            e.min_speed_rpm,
+            e.trip_speed_rpm.max(e.max_continuous_speed_rpm),
+        )
     }
 }

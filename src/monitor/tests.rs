@@ -314,6 +314,14 @@ fn critical_speeds_are_searched_once_per_load_bucket() {
     assert_eq!(probe.searches.load(Ordering::Relaxed), 3);
     let w = e.assessment().expect("a").window_rpm;
     assert!(w.0 <= 9000.0 * (1.0 - e.config().critical_window_fraction) && w.1 >= 9000.0 * 1.4);
+    // Noise around that speed stays inside the widened window.
+    for k in 0..100 {
+        e.on_speed(
+            T0 + 64 * S + k * 20 * MS,
+            9000.0 + if k % 2 == 0 { 30.0 } else { -30.0 },
+        );
+    }
+    assert_eq!(probe.searches.load(Ordering::Relaxed), 3);
 }
 
 #[test]
