@@ -434,10 +434,10 @@ mod tests {
     fn recorded_qos_maps_to_dds() {
         use ros2_client::qos::{Durability, History, Reliability};
         let q = to_dds_qos(&bag_qos::QosProfile::reliable_transient_local(3));
-        assert!(matches!(q.reliability, Some(Reliability::Reliable { .. })));
-        assert_eq!(q.durability, Some(Durability::TransientLocal));
-        assert_eq!(q.history, Some(History::KeepLast { depth: 3 }));
+        assert!(matches!(q.reliability, Reliability::Reliable { .. }));
+        assert_eq!(q.durability, Durability::TransientLocal);
+        assert_eq!(q.history, History::KeepLast { depth: 3 });
         let q = to_dds_qos(&bag_qos::QosProfile::best_effort(5));
-        assert_eq!(q.reliability, Some(Reliability::BestEffort));
+        assert_eq!(q.reliability, Reliability::BestEffort);
     }
 }

@@ -157,6 +157,8 @@ pub struct ReplayReport {
     pub csv_path: PathBuf,
     /// Notes (e.g. input topics missing from the bag).
     pub notes: Vec<String>,
+    /// The port's diagnostics key/values at the end.
+    pub final_diagnostics: Vec<(String, String)>,
 }
 
 /// Why a replay could not run.
@@ -578,6 +580,7 @@ pub fn replay(
     let end = run.report.bag_end_ns;
     run.port_diagnostics = run.port.diagnostics();
     run.diagnostics(end, true)?;
+    run.report.final_diagnostics = run.port_diagnostics.clone();
     let Run {
         writer,
         mut report,

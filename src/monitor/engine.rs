@@ -26,7 +26,8 @@
 //!   (N_c − N)/N, the API 684 required margin (upper formula for a critical
 //!   above the speed, lower below), time to critical at the speed trend.
 //! - **Alerts**: one [`AlertMachine`] per pair, evaluated on every valid
-//!   speed or load sample. STALE when no valid speed came for
+//!   speed sample (a load sample updates the load and may trigger a solve;
+//!   the next speed sample assesses with it). STALE when no valid speed came for
 //!   `stale_timeout_s`, detected on ticks and stamped at the deadline.
 //!
 //! Ticks: their clock (the node's) need not be the stamps' (header stamps
@@ -503,11 +504,19 @@ impl Engine {
         }
         self.counters.load_samples += 1;
         self.load = Some((stamp_ns, load_nm));
-        // Before any speed sample, or while STALE, a load alone assesses nothing.
+        // A load may trigger a solve but assesses nothing: alert machines
+        // advance on speed samples only, so the order in which a speed and a
+        // load of the same stamp arrive cannot change a decision.
+        let Some((_, speed_rpm)) = self.speed else {
+            return StepOutput::default();
+        };
         if self.stale {
             return StepOutput::default();
         }
-        self.step(stamp_ns)
+        StepOutput {
+            solved: self.maybe_solve(stamp_ns, speed_rpm, load_nm),
+            ..StepOutput::default()
+        }
     }
 
     /// A periodic tick at `now_ns` of the tick clock: STALE detection only.
