@@ -20,7 +20,9 @@
 //!   envelope (widened by `critical_window_fraction`) and
 //!   the current speed ± that fraction; results are cached per load bucket
 //!   (`round(load / load_deadband)`, searched at the bucket's centre load so the
-//!   result does not depend on which sample entered the bucket first).
+//!   result does not depend on which sample entered the bucket first; the
+//!   current bucket is kept while the load stays within 0.75 of a bucket
+//!   width of its centre, so noise at a bucket edge does not flip-flop).
 //! - **Margins** per (order, mode in band): frequency separation, the
 //!   critical speed attributed to the mode (nearest frequency), speed margin
 //!   (N_c − N)/N, the API 684 required margin (upper formula for a critical
@@ -252,6 +254,7 @@ pub struct Engine {
     last_solve_attempt_ns: Option<i64>,
     cache: Vec<CacheEntry>,
     cache_clock: u64,
+    current_bucket: Option<i64>,
     trend: Trend,
     machines: BTreeMap<(usize, u32), AlertMachine>,
     assessment: Option<Assessment>,
@@ -372,6 +375,7 @@ impl Engine {
             last_solve_attempt_ns: None,
             cache: Vec::new(),
             cache_clock: 0,
+            current_bucket: None,
             machines: BTreeMap::new(),
             assessment: None,
             stale: false,
@@ -448,11 +452,15 @@ impl Engine {
     /// window), so a later load step finds them cached. Results are the
     /// same as on demand: the search runs at the bucket centre either way.
     pub fn prewarm(&mut self, loads_nm: &[f64], speed_rpm: f64) {
+        let current = self.current_bucket;
         for &l in loads_nm {
             if l.is_finite() && l >= 0.0 {
+                self.current_bucket = None;
                 let _ = self.criticals_for(l, speed_rpm);
             }
         }
+        // Prewarming must not change which bucket the next sample picks.
+        self.current_bucket = current;
     }
 
     /// A speed sample.
@@ -653,7 +661,20 @@ impl Engine {
     ) -> (Vec<CriticalSpeed>, bool, bool, (f64, f64)) {
         let w = self.config.critical_window_fraction;
         let need = (speed_rpm * (1.0 - w), speed_rpm * (1.0 + w));
-        let bucket = self.bucket_of(load_nm);
+        // Hysteresis: stay in the current bucket while the load is within
+        // 0.75 of a bucket width of its centre, so noise at a bucket edge
+        // does not alternate between two searches.
+        let bucket = match self.current_bucket {
+            Some(b)
+                if self.config.load_deadband_nm > 0.0
+                    && (load_nm - self.bucket_load(b)).abs()
+                        <= 0.75 * self.config.load_deadband_nm =>
+            {
+                b
+            }
+            _ => self.bucket_of(load_nm),
+        };
+        self.current_bucket = Some(bucket);
         self.cache_clock += 1;
         let clock = self.cache_clock;
         if let Some(e) = self
@@ -672,12 +693,12 @@ impl Engine {
             };
         }
         let (env_lo, env_hi) = self.analyzer.envelope_rpm();
-        // Widened beyond the need by 10 % of the speed each side, so speed
-        // noise around a point outside the envelope does not re-search.
+        // 10 % of slack beyond the envelope and the need, so speed noise at
+        // the envelope's edge or around a point outside it does not re-search.
         let slack = 0.1 * speed_rpm;
         let mut window = (
-            (env_lo * (1.0 - w)).min(need.0 - slack).max(1.0),
-            (env_hi * (1.0 + w)).max(need.1 + slack),
+            (0.9 * env_lo * (1.0 - w)).min(need.0 - slack).max(1.0),
+            (1.1 * env_hi * (1.0 + w)).max(need.1 + slack),
         );
         if let Some(old) = self.cache.iter().find(|e| e.bucket == bucket) {
             window = (window.0.min(old.window.0), window.1.max(old.window.1));

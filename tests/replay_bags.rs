@@ -1,0 +1,188 @@
+//! Offline replay of the committed bags through the real engine (paper rig):
+//! the output bag, margins.csv, the transitions and the counters; a damaged
+//! bag is replayed as far as it reads and the command exits non-zero.
+
+use std::path::{Path, PathBuf};
+
+use geared_rotor_monitor::bag::replay::{replay, ReplayOptions, ReplayReport};
+use geared_rotor_monitor::bag::Bag;
+use geared_rotor_monitor::monitor::EnginePort;
+use geared_rotor_monitor::msgs::{LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN};
+use geared_rotor_monitor::ros::args::ParamValue;
+use geared_rotor_monitor::ros::MonitorParams;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn params(extra: &[(&str, ParamValue)]) -> MonitorParams {
+    let mut overrides = vec![("modes".to_string(), ParamValue::Integer(40))];
+    overrides.extend(extra.iter().map(|(k, v)| (k.to_string(), v.clone())));
+    MonitorParams::load(
+        "/rig/geared_rotor_monitor",
+        &[root().join("config/monitor.params.yaml")],
+        &overrides,
+    )
+    .expect("params")
+}
+
+fn run(bag: &Path, params: &MonitorParams, out: &Path) -> ReplayReport {
+    let port = EnginePort::from_params_cold(params).expect("port");
+    replay(
+        bag,
+        params,
+        Box::new(port),
+        out,
+        &ReplayOptions::default(),
+        &mut |_, _| {},
+    )
+    .expect("replay")
+}
+
+fn diag<'a>(r: &'a ReplayReport, key: &str) -> &'a str {
+    r.final_diagnostics
+        .iter()
+        .find(|(k, _)| k == key)
+        .map(|(_, v)| v.as_str())
+        .unwrap_or_else(|| panic!("no {key} in {:?}", r.final_diagnostics))
+}
+
+#[test]
+fn runup_replay_writes_inputs_outputs_csv_and_raises_warn_then_error() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("out");
+    let p = params(&[]);
+    let r = run(&root().join("tests/data/runup"), &p, &out);
+    assert_eq!(r.bag_error, None);
+    assert_eq!(
+        (r.messages_read, r.speed_samples, r.load_samples),
+        (7202, 6001, 1201)
+    );
+    assert_eq!(r.decode_failures, 0);
+
+    let bag = Bag::open(&out).expect("output bag");
+    let count = |t: &str| bag.topic(t).map(|t| t.message_count);
+    assert_eq!(count("/rig/shaft_speed"), Some(6001));
+    assert_eq!(count("/rig/mesh_load"), Some(1201));
+    // One margins message per speed sample once a load is known: the first
+    // speed (t = 0) comes before the first load of the same stamp.
+    assert_eq!(count("/rig/critical_speed_margins"), Some(6000));
+    let solves: u64 = diag(&r, "solves").parse().expect("solves");
+    assert_eq!(count("/rig/modal_state"), Some(solves));
+    assert!(count("/rig/critical_speed_alerts").is_some_and(|n| n >= 10));
+    assert!(
+        count("/diagnostics").is_some_and(|n| n >= 120),
+        "≥ 1 Hz over 120 s"
+    );
+    // 3 load levels: 200, 600, 1000 N·m → 3 searches (+ none re-searched).
+    assert_eq!(diag(&r, "critical_searches"), "3");
+
+    let csv = std::fs::read_to_string(out.join("margins.csv")).expect("csv");
+    let mut lines = csv.lines();
+    let header = lines.next().expect("header");
+    assert!(header.starts_with("time_s,stamp_ns,speed_rpm,load_nm,worst_level,"));
+    assert!(header.contains("mesh A 1× mode 30 margin_percent,mesh A 1× mode 30 level"));
+    assert_eq!(lines.count(), 6000);
+
+    // The mesh line meets mode 30 at ≈ 3029 rpm: OK → WARN → ERROR on the way
+    // up, then back down to WARN and OK once past it.
+    let seq: Vec<_> = r
+        .transitions
+        .iter()
+        .filter(|t| t.order == "mesh A 1×" && t.mode_index == 30)
+        .collect();
+    let levels: Vec<u8> = seq.iter().map(|t| t.level).collect();
+    assert_eq!(
+        levels,
+        vec![LEVEL_WARN, LEVEL_ERROR, LEVEL_WARN, LEVEL_OK],
+        "{seq:#?}"
+    );
+    let critical = r
+        .minimum_margins
+        .iter()
+        .find(|m| m.order == "mesh A 1×" && m.mode_index == 30)
+        .expect("minimum margin")
+        .critical_speed_rpm;
+    assert!((critical - 3029.0).abs() < 5.0, "{critical}");
+    assert!(seq[0].speed_rpm < seq[1].speed_rpm && seq[1].speed_rpm < critical);
+    assert!(seq[2].speed_rpm > critical && seq[3].speed_rpm > seq[2].speed_rpm);
+    // Entering: below warn × required, exiting: above it plus the hysteresis.
+    assert!(seq[0].speed_margin_percent > 0.0 && seq[3].speed_margin_percent < 0.0);
+    println!(
+        "mode 30: WARN at {:.0} rpm, ERROR at {:.0}, WARN at {:.0}, OK at {:.0}",
+        seq[0].speed_rpm, seq[1].speed_rpm, seq[2].speed_rpm, seq[3].speed_rpm
+    );
+}
+
+#[test]
+fn bad_samples_are_counted_and_the_gap_goes_stale() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("out");
+    let p = params(&[]);
+    let r = run(&root().join("tests/data/bad_samples.mcap"), &p, &out);
+    assert_eq!(diag(&r, "rejected_speed_nan"), "1");
+    assert_eq!(diag(&r, "rejected_speed_infinite"), "1");
+    assert_eq!(diag(&r, "rejected_speed_negative"), "1");
+    assert_eq!(diag(&r, "rejected_speed_absurd"), "1");
+    assert_eq!(r.decode_failures, 1, "the truncated payload");
+    // The gap: no speed from 10 s (last sample 9.98 s) to 15 s: STALE stamped
+    // at 9.98 + 2 = 11.98 s, cleared by the first sample at 15 s.
+    let stale: Vec<_> = r
+        .transitions
+        .iter()
+        .filter(|t| t.level == LEVEL_STALE)
+        .collect();
+    assert!(!stale.is_empty());
+    assert!(
+        stale.iter().all(|t| (t.bag_time_s - 11.98).abs() < 1e-6),
+        "{stale:#?}"
+    );
+    let back: Vec<_> = r
+        .transitions
+        .iter()
+        .filter(|t| t.previous_level == LEVEL_STALE)
+        .collect();
+    assert_eq!(back.len(), stale.len());
+    assert!(back.iter().all(|t| (t.bag_time_s - 15.0).abs() < 1e-6));
+    assert_eq!(diag(&r, "stale_events"), "1");
+}
+
+#[test]
+fn a_damaged_bag_is_replayed_as_far_as_it_reads_and_the_command_fails() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let src = std::fs::read(root().join("tests/data/coastdown.mcap")).expect("bag");
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &src[..src.len() * 6 / 10]).expect("write");
+    let p = params(&[]);
+    let r = run(&cut, &p, &dir.path().join("out"));
+    assert!(r.bag_error.is_some());
+    assert!(
+        r.speed_samples > 1000 && r.speed_samples < 4501,
+        "{}",
+        r.speed_samples
+    );
+
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_geared_rotor_monitor"))
+        .arg("replay")
+        .arg(&cut)
+        .arg("--params")
+        .arg(root().join("config/monitor.params.yaml"))
+        .args(["-p", "modes:=20", "--out"])
+        .arg(dir.path().join("out2"))
+        .output()
+        .expect("run replay");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("error: the bag could only be read in part"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("cut.mcap"),
+        "the error names the file: {stderr}"
+    );
+    assert!(stdout.contains("alert transitions:"), "{stdout}");
+    assert!(dir.path().join("out2/margins.csv").exists());
+    let _ = LEVEL_ERROR;
+}
