@@ -1,0 +1,462 @@
+//! The real node (engine port over the paper rig) driven by our DDS player
+//! with the committed bags, on loopback only, each test on its own domain
+//! (70–74). Asserts what the node publishes.
+
+#[path = "ros_common/mod.rs"]
+mod ros_common;
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use geared_rotor_monitor::bag::player::{self, PlaySummary, PlayerOptions};
+use geared_rotor_monitor::bag::replay::{replay, transitions_of, ReplayOptions};
+use geared_rotor_monitor::bag::{Bag, BagWriter, PlayOptions, QosProfile};
+use geared_rotor_monitor::fem::System;
+use geared_rotor_monitor::modal::{self, ModalOptions};
+use geared_rotor_monitor::model::Model;
+use geared_rotor_monitor::monitor::EnginePort;
+use geared_rotor_monitor::msgs::*;
+use geared_rotor_monitor::ros::args::ParamValue;
+use geared_rotor_monitor::ros::{
+    qos, run_node_until, DdsEnv, MonitorParams, MonitorPort, NodeError,
+};
+use ros_common::{drain, status, value, wait_for, Peer};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn config() -> String {
+    root()
+        .join("config/monitor.params.yaml")
+        .display()
+        .to_string()
+}
+
+struct Node {
+    stop: Option<tokio::sync::oneshot::Sender<()>>,
+    thread: Option<JoinHandle<Result<(), NodeError>>>,
+}
+
+/// The node with the real engine; `prewarm` loads are searched before it starts.
+fn start_node(domain: u16, extra: &[&str], prewarm: Vec<f64>) -> Node {
+    let mut argv: Vec<String> = ["--ros-args", "-r", "__ns:=/rig", "--params-file"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    argv.push(config());
+    argv.extend(extra.iter().map(|s| s.to_string()));
+    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+    let thread = std::thread::spawn(move || {
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .expect("runtime");
+        rt.block_on(run_node_until(
+            &argv,
+            DdsEnv::localhost(domain),
+            move |p| {
+                let mut port = EnginePort::from_params_cold(p)?;
+                port.prewarm(&prewarm, 3000.0);
+                Ok(Box::new(port) as Box<dyn MonitorPort>)
+            },
+            async {
+                let _ = rx.await;
+            },
+        ))
+    });
+    Node {
+        stop: Some(tx),
+        thread: Some(thread),
+    }
+}
+
+impl Node {
+    fn stop(mut self) -> Result<(), NodeError> {
+        if let Some(tx) = self.stop.take() {
+            let _ = tx.send(());
+        }
+        let t = self.thread.take().expect("thread");
+        let start = Instant::now();
+        while !t.is_finished() {
+            assert!(
+                start.elapsed() < Duration::from_secs(10),
+                "node did not stop"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        t.join().expect("node thread")
+    }
+}
+
+impl Drop for Node {
+    fn drop(&mut self) {
+        if let Some(tx) = self.stop.take() {
+            let _ = tx.send(());
+        }
+    }
+}
+
+/// Plays a bag in its own runtime; waits up to 20 s for the node's subscriptions.
+fn play(domain: u16, bag: &Path, rate: f64) -> JoinHandle<PlaySummary> {
+    let bag = bag.to_path_buf();
+    std::thread::spawn(move || {
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .expect("runtime");
+        let options = PlayerOptions {
+            play: PlayOptions {
+                rate,
+                ..PlayOptions::default()
+            },
+            wait_for_subscribers: Duration::from_secs(20),
+            linger: Duration::from_millis(1500),
+            ..PlayerOptions::default()
+        };
+        rt.block_on(player::play(
+            &bag,
+            DdsEnv::localhost(domain),
+            &options,
+            std::future::pending(),
+        ))
+        .expect("play")
+    })
+}
+
+fn join_play(h: JoinHandle<PlaySummary>, timeout: Duration) -> PlaySummary {
+    let start = Instant::now();
+    while !h.is_finished() {
+        assert!(
+            start.elapsed() < timeout,
+            "playback did not end within {timeout:?}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    h.join().expect("player thread")
+}
+
+/// Collects everything a subscription receives in a background thread.
+fn collect<M: RosMessage>(
+    peer: &mut Peer,
+    topic: &str,
+    qos: ros2_client::QosProfile,
+) -> (Arc<Mutex<Vec<M>>>, Arc<std::sync::atomic::AtomicBool>) {
+    let sub = peer.subscription::<M>(topic, qos);
+    let out = Arc::new(Mutex::new(Vec::new()));
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let (o, s) = (out.clone(), stop.clone());
+    std::thread::spawn(move || {
+        while !s.load(std::sync::atomic::Ordering::Relaxed) {
+            let got = drain(&sub);
+            if let Ok(mut v) = o.lock() {
+                v.extend(got);
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    });
+    (out, stop)
+}
+
+fn taken<M: Clone>(v: &Arc<Mutex<Vec<M>>>) -> Vec<M> {
+    v.lock().map(|g| g.clone()).unwrap_or_default()
+}
+
+fn reliable_deep(transient: bool) -> ros2_client::QosProfile {
+    use ros2_client::qos::{Durability, History, QosProfile, WhenFull};
+    QosProfile::subscription_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(if transient {
+            Durability::TransientLocal
+        } else {
+            Durability::Volatile
+        })
+        .history(History::KeepLast { depth: 2000 })
+}
+
+#[test]
+fn steady_modal_state_equals_the_offline_solve() {
+    let domain = 70;
+    let mut peer = Peer::new(domain, "dashboard");
+    let (modal, stop) = collect::<ModalState>(&mut peer, "/rig/modal_state", reliable_deep(false));
+    let node = start_node(
+        domain,
+        &["-p", "modes:=40", "-p", "input_qos:=reliable"],
+        vec![400.0],
+    );
+    let summary = join_play(
+        play(domain, &root().join("tests/data/steady.mcap"), 10.0),
+        Duration::from_secs(60),
+    );
+    assert!(summary.unmatched_topics.is_empty(), "{summary:?}");
+    assert_eq!(summary.published, 3602);
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let states = taken(&modal);
+    let last = states.last().expect("a modal state").clone();
+    assert!(last.solve_ok);
+    assert!((last.speed_rpm - 1200.0).abs() < 10.0, "{}", last.speed_rpm);
+    assert!((last.load_nm - 400.0).abs() < 15.0, "{}", last.load_nm);
+    let model = Model::from_file(&root().join("config/double_helical_rig.yaml")).expect("model");
+    let system = System::new(&model).expect("system");
+    let op = system
+        .operating_point(last.speed_rpm, last.load_nm)
+        .expect("op");
+    let offline = modal::solve(
+        &system,
+        &op,
+        &ModalOptions {
+            mode_count: Some(40),
+        },
+    )
+    .expect("solve");
+    assert_eq!(last.modes.len(), offline.modes.len());
+    for (a, b) in last.modes.iter().zip(&offline.modes) {
+        let rel = (a.frequency_hz - b.frequency_hz).abs() / b.frequency_hz.abs().max(1e-300);
+        assert!(
+            rel <= 1e-9 || a.frequency_hz == b.frequency_hz,
+            "mode {}: {} vs {}",
+            a.index,
+            a.frequency_hz,
+            b.frequency_hz
+        );
+        assert_eq!(a.damping_ratio, b.damping_ratio);
+    }
+    assert_eq!(last.mesh_stiffness_n_per_m, op.mesh_stiffness_n_per_m);
+    node.stop().expect("node stops cleanly");
+}
+
+#[test]
+fn bad_samples_leave_the_node_alive_counted_and_the_gap_goes_stale() {
+    let domain = 71;
+    let mut peer = Peer::new(domain, "dashboard");
+    let (alerts, stop_a) = collect::<CriticalSpeedAlerts>(
+        &mut peer,
+        "/rig/critical_speed_alerts",
+        reliable_deep(true),
+    );
+    let (margins, stop_m) = collect::<CriticalSpeedMargins>(
+        &mut peer,
+        "/rig/critical_speed_margins",
+        reliable_deep(false),
+    );
+    let diags = peer.subscription::<DiagnosticArray>("/diagnostics", qos::diagnostics());
+    let node = start_node(
+        domain,
+        &[
+            "-p",
+            "modes:=40",
+            "-p",
+            "input_qos:=reliable",
+            "-p",
+            "stale_timeout_s:=1.0",
+            "-p",
+            "speed_deadband_rpm:=100.0",
+        ],
+        vec![400.0],
+    );
+    let summary = join_play(
+        play(domain, &root().join("tests/data/bad_samples.mcap"), 2.0),
+        Duration::from_secs(60),
+    );
+    assert!(summary.unmatched_topics.is_empty(), "{summary:?}");
+    // Node status after playback: counters from the engine and the node.
+    let node_status = wait_for(
+        "node diagnostics with counters",
+        Duration::from_secs(10),
+        Duration::from_millis(50),
+        || {
+            drain(&diags)
+                .into_iter()
+                .rev()
+                .find_map(|a| status(&a, "/rig/geared_rotor_monitor: node").cloned())
+                .filter(|s| value(s, "rejected_speed_absurd").is_some())
+        },
+    );
+    let v = |k: &str| value(&node_status, k).unwrap_or("missing").to_string();
+    assert_eq!(v("rejected_speed_nan"), "1");
+    assert_eq!(v("rejected_speed_infinite"), "1");
+    assert_eq!(v("rejected_speed_negative"), "1");
+    assert_eq!(v("rejected_speed_absurd"), "1");
+    assert_eq!(v("speed_decode_failures"), "1");
+    assert_eq!(v("stale_events"), "1");
+    stop_a.store(true, std::sync::atomic::Ordering::Relaxed);
+    stop_m.store(true, std::sync::atomic::Ordering::Relaxed);
+    let alerts = taken(&alerts);
+    let stale_at = alerts
+        .iter()
+        .position(|a| {
+            a.worst_level == LEVEL_STALE && a.alerts.iter().all(|x| x.level == LEVEL_STALE)
+        })
+        .expect("a STALE alert state");
+    let stale_stamp = alerts[stale_at].header.stamp.to_nanos();
+    let back = alerts[stale_at + 1..]
+        .iter()
+        .find(|a| {
+            a.alerts
+                .iter()
+                .all(|x| x.previous_level == LEVEL_STALE && x.changed)
+        })
+        .expect("recovery after the gap");
+    // Recovery comes with the first speed after the 5 s gap (2.5 s at rate 2).
+    let gap_s = (back.header.stamp.to_nanos() - stale_stamp) as f64 * 1e-9;
+    assert!(gap_s > 1.0 && gap_s < 2.5, "{gap_s}");
+    // Still publishing after every bad sample and the gap.
+    let after = taken(&margins)
+        .into_iter()
+        .filter(|m| m.header.stamp.to_nanos() > back.header.stamp.to_nanos())
+        .count();
+    assert!(after > 200, "margins after the gap: {after}");
+    node.stop().expect("node stops cleanly");
+}
+
+/// The run-up as header-stamped JointState (speed) and WrenchStamped (load),
+/// log time = stamp: the node then stamps samples exactly as the replay does.
+fn stamped_runup(dir: &Path) -> PathBuf {
+    let src = Bag::open(root().join("tests/data/runup")).expect("runup");
+    let (messages, err) = src.read_all();
+    assert!(err.is_none());
+    let out = dir.join("runup_stamped");
+    let mut w = BagWriter::create_dir(&out).expect("writer");
+    let qos = [QosProfile::reliable_volatile(10)];
+    let speed = w
+        .add_topic("/rig/shaft_speed", "sensor_msgs/msg/JointState", &qos)
+        .expect("t");
+    let load = w
+        .add_topic("/rig/mesh_load", "geometry_msgs/msg/WrenchStamped", &qos)
+        .expect("t");
+    for m in &messages {
+        let v: Float64 = geared_rotor_monitor::bag::cdr::decode(&m.data).expect("float64");
+        let header = Header {
+            stamp: Time::from_nanos(m.log_time_ns),
+            frame_id: String::new(),
+        };
+        if &*m.topic == "/rig/shaft_speed" {
+            let js = JointState {
+                header,
+                name: vec!["input_shaft".into()],
+                position: vec![0.0],
+                velocity: vec![v.data * std::f64::consts::TAU / 60.0],
+                effort: vec![0.0],
+            };
+            w.write(speed, m.log_time_ns, &js).expect("write");
+        } else {
+            let ws = WrenchStamped {
+                header,
+                wrench: Wrench {
+                    force: Vector3::default(),
+                    torque: Vector3 {
+                        x: 0.0,
+                        y: 0.0,
+                        z: v.data,
+                    },
+                },
+            };
+            w.write(load, m.log_time_ns, &ws).expect("write");
+        }
+    }
+    w.finish().expect("finish");
+    out
+}
+
+#[test]
+fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
+    let domain = 72;
+    let dir = tempfile::tempdir().expect("tmp");
+    let bag = stamped_runup(dir.path());
+    let settings: [(&str, &str); 6] = [
+        ("modes", "40"),
+        ("input_qos", "reliable"),
+        ("speed_topic_type", "sensor_msgs/msg/JointState"),
+        ("load_topic_type", "geometry_msgs/msg/WrenchStamped"),
+        // Modes re-solved on load changes only: the margins come from the
+        // cached critical speeds, so no solve delays a speed sample (see the
+        // decision record on determinism).
+        ("speed_deadband_rpm", "10000.0"),
+        ("stale_timeout_s", "2.0"),
+    ];
+    let mut extra = Vec::new();
+    for (k, v) in settings {
+        extra.push("-p".to_string());
+        extra.push(format!("{k}:={v}"));
+    }
+    let extra_ref: Vec<&str> = extra.iter().map(|s| s.as_str()).collect();
+
+    // Offline.
+    let overrides: Vec<(String, ParamValue)> = settings
+        .iter()
+        .map(|(k, v)| {
+            (
+                k.to_string(),
+                geared_rotor_monitor::ros::args::param_value_from_text(v).expect("value"),
+            )
+        })
+        .collect();
+    let params = MonitorParams::load(
+        "/rig/geared_rotor_monitor",
+        &[root().join("config/monitor.params.yaml")],
+        &overrides,
+    )
+    .expect("params");
+    let offline = replay(
+        &bag,
+        &params,
+        Box::new(EnginePort::from_params_cold(&params).expect("port")),
+        &dir.path().join("out"),
+        &ReplayOptions::default(),
+        &mut |_, _| {},
+    )
+    .expect("replay");
+    let key = |t: &geared_rotor_monitor::bag::replay::Transition| {
+        (t.stamp_ns, t.order.clone(), t.mode_index, t.level)
+    };
+    let expected: Vec<_> = offline.transitions.iter().map(key).collect();
+    assert!(expected.len() > 40, "{}", expected.len());
+
+    // Live, searches prewarmed for the three load levels.
+    let mut peer = Peer::new(domain, "dashboard");
+    let (alerts, stop) = collect::<CriticalSpeedAlerts>(
+        &mut peer,
+        "/rig/critical_speed_alerts",
+        reliable_deep(true),
+    );
+    let diags = peer.subscription::<DiagnosticArray>("/diagnostics", qos::diagnostics());
+    let node = start_node(domain, &extra_ref, vec![200.0, 600.0, 1000.0]);
+    let rate = 5.0;
+    let summary = join_play(play(domain, &bag, rate), Duration::from_secs(120));
+    assert!(summary.unmatched_topics.is_empty(), "{summary:?}");
+    assert_eq!(summary.published, 7202);
+    std::thread::sleep(Duration::from_millis(500));
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let node_status = wait_for(
+        "node diagnostics",
+        Duration::from_secs(5),
+        Duration::from_millis(50),
+        || {
+            drain(&diags)
+                .into_iter()
+                .rev()
+                .find_map(|a| status(&a, "/rig/geared_rotor_monitor: node").cloned())
+        },
+    );
+    let coalesced = value(&node_status, "coalesced_speed_samples")
+        .unwrap_or("?")
+        .to_string();
+    let bag_start = offline.bag_start_ns;
+    let live: Vec<_> = taken(&alerts)
+        .iter()
+        .flat_map(|a| transitions_of(a, bag_start))
+        .map(|t| key(&t))
+        .collect();
+    println!(
+        "rate {rate}: {} transitions offline, {} live, coalesced speed samples {coalesced}, player max lateness {:.1} ms",
+        expected.len(),
+        live.len(),
+        summary.max_lateness_ms
+    );
+    assert_eq!(live, expected, "coalesced speed samples: {coalesced}");
+    node.stop().expect("node stops cleanly");
+}

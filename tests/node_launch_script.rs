@@ -1,0 +1,71 @@
+//! `launch_scripts/start_monitor.sh` with the built binary, a namespace and a
+//! domain (74): a loopback RustDDS peer sees the node's /diagnostics, then
+//! SIGTERM stops it with exit code 0.
+
+#[path = "ros_common/mod.rs"]
+mod ros_common;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use geared_rotor_monitor::msgs::DiagnosticArray;
+use geared_rotor_monitor::ros::qos;
+use ros_common::{drain, wait_for, Peer};
+
+#[test]
+fn start_script_node_answers_and_stops_on_sigterm() {
+    let domain = 74;
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("launch_scripts/start_monitor.sh");
+    // The node's log goes to a file: an unread pipe would fill and block it.
+    let log_dir = tempfile::tempdir().expect("tmp");
+    let log = std::fs::File::create(log_dir.path().join("node.log")).expect("log");
+    let mut peer = Peer::new(domain, "checker");
+    let diags = peer.subscription::<DiagnosticArray>("/diagnostics", qos::diagnostics());
+    let mut child = Command::new("bash")
+        .arg(&script)
+        .args(["/rig9", &domain.to_string()])
+        .env("GRM_BIN", env!("CARGO_BIN_EXE_geared_rotor_monitor"))
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env_remove("GRM_PARAMS")
+        .stdout(Stdio::null())
+        .stderr(Stdio::from(log))
+        .spawn()
+        .expect("start_monitor.sh");
+    let names = wait_for(
+        "the node's diagnostics",
+        Duration::from_secs(90),
+        Duration::from_millis(100),
+        || {
+            if let Ok(Some(status)) = child.try_wait() {
+                panic!("node exited early: {status}");
+            }
+            drain(&diags)
+                .into_iter()
+                .map(|a| a.status.iter().map(|s| s.name.clone()).collect::<Vec<_>>())
+                .find(|n| n.iter().any(|s| s == "/rig9/geared_rotor_monitor: node"))
+        },
+    );
+    assert!(
+        names.contains(&"/rig9/geared_rotor_monitor: node".to_string()),
+        "{names:?}"
+    );
+    let pid = child.id().to_string();
+    let killed = Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .expect("kill");
+    assert!(killed.success());
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            break s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "no exit within 10 s of SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert_eq!(status.code(), Some(0), "exit after SIGTERM");
+}
