@@ -16,7 +16,7 @@ use geared_rotor_monitor::bag::{Bag, BagWriter, PlayOptions, QosProfile};
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, ModalOptions};
 use geared_rotor_monitor::model::Model;
-use geared_rotor_monitor::monitor::EnginePort;
+use geared_rotor_monitor::monitor::{EngineConfig, EnginePort};
 use geared_rotor_monitor::msgs::*;
 use geared_rotor_monitor::ros::args::ParamValue;
 use geared_rotor_monitor::ros::{
@@ -42,6 +42,16 @@ struct Node {
 
 /// The node with the real engine; `prewarm` loads are searched before it starts.
 fn start_node(domain: u16, extra: &[&str], prewarm: Vec<f64>) -> Node {
+    start_node_with(domain, extra, prewarm, |c| c)
+}
+
+/// As [`start_node`] with the engine configuration adjusted by `tweak`.
+fn start_node_with(
+    domain: u16,
+    extra: &[&str],
+    prewarm: Vec<f64>,
+    tweak: fn(EngineConfig) -> EngineConfig,
+) -> Node {
     let mut argv: Vec<String> = ["--ros-args", "-r", "__ns:=/rig", "--params-file"]
         .iter()
         .map(|s| s.to_string())
@@ -59,7 +69,7 @@ fn start_node(domain: u16, extra: &[&str], prewarm: Vec<f64>) -> Node {
             &argv,
             DdsEnv::localhost(domain),
             move |p| {
-                let mut port = EnginePort::from_params_cold(p)?;
+                let mut port = EnginePort::with_config(p, tweak(EngineConfig::from_params(p)))?;
                 port.prewarm(&prewarm, 3000.0);
                 Ok(Box::new(port) as Box<dyn MonitorPort>)
             },
@@ -282,7 +292,8 @@ fn bad_samples_leave_the_node_alive_counted_and_the_gap_goes_stale() {
     assert_eq!(v("rejected_speed_negative"), "1");
     assert_eq!(v("rejected_speed_absurd"), "1");
     assert_eq!(v("speed_decode_failures"), "1");
-    assert_eq!(v("stale_events"), "1");
+    // The 5 s gap, and the end of playback (the player lingers 1.5 s > 1 s).
+    assert_eq!(v("stale_events"), "2");
     stop_a.store(true, std::sync::atomic::Ordering::Relaxed);
     stop_m.store(true, std::sync::atomic::Ordering::Relaxed);
     let alerts = taken(&alerts);
@@ -362,20 +373,29 @@ fn stamped_runup(dir: &Path) -> PathBuf {
     out
 }
 
+fn buckets_of_20(c: EngineConfig) -> EngineConfig {
+    EngineConfig {
+        critical_bucket_nm: Some(20.0),
+        ..c
+    }
+}
+
 #[test]
 fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
     let domain = 72;
     let dir = tempfile::tempdir().expect("tmp");
     let bag = stamped_runup(dir.path());
-    let settings: [(&str, &str); 6] = [
+    let settings: [(&str, &str); 7] = [
         ("modes", "40"),
         ("input_qos", "reliable"),
         ("speed_topic_type", "sensor_msgs/msg/JointState"),
         ("load_topic_type", "geometry_msgs/msg/WrenchStamped"),
-        // Modes re-solved on load changes only: the margins come from the
-        // cached critical speeds, so no solve delays a speed sample (see the
-        // decision record on determinism).
+        // Modes solved once (deadbands out of reach), critical speeds still
+        // per 20 N·m load bucket (prewarmed): no solve delays a speed sample
+        // while the bag plays, so the engine sees every one (see
+        // docs/decisions/monitor-0002-determinism.md).
         ("speed_deadband_rpm", "10000.0"),
+        ("load_deadband_nm", "100000.0"),
         ("stale_timeout_s", "2.0"),
     ];
     let mut extra = Vec::new();
@@ -404,7 +424,10 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
     let offline = replay(
         &bag,
         &params,
-        Box::new(EnginePort::from_params_cold(&params).expect("port")),
+        Box::new(
+            EnginePort::with_config(&params, buckets_of_20(EngineConfig::from_params(&params)))
+                .expect("port"),
+        ),
         &dir.path().join("out"),
         &ReplayOptions::default(),
         &mut |_, _| {},
@@ -424,7 +447,12 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
         reliable_deep(true),
     );
     let diags = peer.subscription::<DiagnosticArray>("/diagnostics", qos::diagnostics());
-    let node = start_node(domain, &extra_ref, vec![200.0, 600.0, 1000.0]);
+    let node = start_node_with(
+        domain,
+        &extra_ref,
+        vec![200.0, 600.0, 1000.0],
+        buckets_of_20,
+    );
     let rate = 5.0;
     let summary = join_play(play(domain, &bag, rate), Duration::from_secs(120));
     assert!(summary.unmatched_topics.is_empty(), "{summary:?}");
@@ -446,7 +474,31 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
         .unwrap_or("?")
         .to_string();
     let bag_start = offline.bag_start_ns;
-    let live: Vec<_> = taken(&alerts)
+    let live_alerts = taken(&alerts);
+    // The first alert state is the initial assessment: its levels must agree,
+    // its stamp is that of the first sample the live engine took after its
+    // first solve (samples arriving during that solve are coalesced).
+    let initial = |a: &CriticalSpeedAlerts| -> Vec<(String, u32, u8)> {
+        a.alerts
+            .iter()
+            .map(|x| (x.order.clone(), x.mode_index, x.level))
+            .collect()
+    };
+    let offline_bag = Bag::open(dir.path().join("out")).expect("replay bag");
+    let (offline_msgs, _) = offline_bag.read_all();
+    let first_offline: CriticalSpeedAlerts = offline_msgs
+        .iter()
+        .find(|m| &*m.topic == "/rig/critical_speed_alerts")
+        .map(|m| geared_rotor_monitor::bag::cdr::decode(&m.data).expect("alerts"))
+        .expect("offline alerts");
+    let first_live = live_alerts.first().expect("live alerts");
+    assert_eq!(initial(first_live), initial(&first_offline));
+    let first_stamp = first_offline.header.stamp.to_nanos();
+    let expected: Vec<_> = expected
+        .into_iter()
+        .filter(|t| t.0 != first_stamp)
+        .collect();
+    let live: Vec<_> = live_alerts[1..]
         .iter()
         .flat_map(|a| transitions_of(a, bag_start))
         .map(|t| key(&t))
@@ -457,6 +509,12 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
         live.len(),
         summary.max_lateness_ms
     );
-    assert_eq!(live, expected, "coalesced speed samples: {coalesced}");
+    let only_live: Vec<_> = live.iter().filter(|t| !expected.contains(t)).collect();
+    let only_offline: Vec<_> = expected.iter().filter(|t| !live.contains(t)).collect();
+    assert!(
+        only_live.is_empty() && only_offline.is_empty(),
+        "live only: {only_live:?}\noffline only: {only_offline:?}\ncoalesced speed samples: {coalesced}"
+    );
+    assert_eq!(live, expected);
     node.stop().expect("node stops cleanly");
 }

@@ -327,6 +327,13 @@ pub async fn play(
                 .collect();
             if unmatched.is_empty() || tokio::time::Instant::now() >= deadline {
                 summary.unmatched_topics = unmatched;
+                // Matching is seen from the writer side first; give the
+                // readers a moment to match back, or the first samples of a
+                // volatile topic can be dropped.
+                tokio::select! {
+                    _ = &mut shutdown => summary.interrupted = true,
+                    _ = tokio::time::sleep(Duration::from_millis(500)) => {}
+                }
                 break;
             }
             tokio::select! {

@@ -45,6 +45,9 @@ pub struct EngineConfig {
     /// Half-width of the critical-speed search around the current speed as
     /// a fraction of it (the search also always covers the envelope).
     pub critical_window_fraction: f64,
+    /// Width of a load bucket of the critical-speed cache, N·m; `None`: the
+    /// load deadband.
+    pub critical_bucket_nm: Option<f64>,
     /// Load buckets kept in the critical-speed cache.
     pub critical_cache_entries: usize,
     /// A critical speed is attributed to the current mode of nearest
@@ -82,6 +85,7 @@ impl EngineConfig {
             trend_window_s: 2.0,
             trend_deadband_rpm_per_s: 0.5,
             critical_window_fraction: window.clamp(0.1, 0.9),
+            critical_bucket_nm: None,
             critical_cache_entries: 8,
             mode_match_tolerance: 0.10,
         }

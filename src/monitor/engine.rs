@@ -247,6 +247,7 @@ pub struct Engine {
     solve_interval_ns: i64,
     speed: Option<(i64, f64)>,
     load: Option<(i64, f64)>,
+    load_before: Option<(i64, f64)>,
     counters: Counters,
     modal: Option<ModalSnapshot>,
     modal_stamp_ns: i64,
@@ -368,6 +369,7 @@ impl Engine {
             thresholds,
             speed: None,
             load: None,
+            load_before: None,
             counters: Counters::default(),
             modal: None,
             modal_stamp_ns: 0,
@@ -511,6 +513,7 @@ impl Engine {
             }
         }
         self.counters.load_samples += 1;
+        self.load_before = self.load;
         self.load = Some((stamp_ns, load_nm));
         // A load may trigger a solve but assesses nothing: alert machines
         // advance on speed samples only, so the order in which a speed and a
@@ -549,6 +552,7 @@ impl Engine {
         self.last_solve_attempt_ns = None;
         // Keep the load value; its stamp no longer orders anything.
         self.load = self.load.map(|(_, l)| (i64::MIN, l));
+        self.load_before = None;
         for m in self.machines.values_mut() {
             m.clear_pending();
         }
@@ -581,8 +585,22 @@ impl Engine {
         }
     }
 
+    /// The load a speed sample at `stamp_ns` is assessed with: the latest
+    /// load stamped strictly before it. A load of the same stamp counts from
+    /// the next speed sample on, whichever of the two arrived first, so the
+    /// live node (arrival order of two topics is not fixed) and the replay
+    /// (bag order) agree. When no load is older (clocks disagree) the latest.
+    fn load_for(&self, stamp_ns: i64) -> Option<f64> {
+        match (self.load, self.load_before) {
+            (Some((t, l)), _) if t < stamp_ns => Some(l),
+            (Some(_), Some((t, l))) if t < stamp_ns => Some(l),
+            (Some((_, l)), _) => Some(l),
+            (None, _) => None,
+        }
+    }
+
     fn step(&mut self, stamp_ns: i64) -> StepOutput {
-        let (Some((_, speed_rpm)), Some((_, load_nm))) = (self.speed, self.load) else {
+        let (Some((_, speed_rpm)), Some(load_nm)) = (self.speed, self.load_for(stamp_ns)) else {
             return StepOutput::default();
         };
         let solved = self.maybe_solve(stamp_ns, speed_rpm, load_nm);
@@ -636,18 +654,26 @@ impl Engine {
         true
     }
 
+    fn bucket_width_nm(&self) -> f64 {
+        self.config
+            .critical_bucket_nm
+            .unwrap_or(self.config.load_deadband_nm)
+    }
+
     fn bucket_of(&self, load_nm: f64) -> i64 {
-        if self.config.load_deadband_nm > 0.0 {
-            (load_nm / self.config.load_deadband_nm).round() as i64
+        let width = self.bucket_width_nm();
+        if width > 0.0 {
+            (load_nm / width).round() as i64
         } else {
-            // No deadband: every distinct load is its own bucket (bit pattern).
+            // No width: every distinct load is its own bucket (bit pattern).
             load_nm.to_bits() as i64
         }
     }
 
     fn bucket_load(&self, bucket: i64) -> f64 {
-        if self.config.load_deadband_nm > 0.0 {
-            bucket as f64 * self.config.load_deadband_nm
+        let width = self.bucket_width_nm();
+        if width > 0.0 {
+            bucket as f64 * width
         } else {
             f64::from_bits(bucket as u64)
         }
@@ -666,9 +692,8 @@ impl Engine {
         // does not alternate between two searches.
         let bucket = match self.current_bucket {
             Some(b)
-                if self.config.load_deadband_nm > 0.0
-                    && (load_nm - self.bucket_load(b)).abs()
-                        <= 0.75 * self.config.load_deadband_nm =>
+                if self.bucket_width_nm() > 0.0
+                    && (load_nm - self.bucket_load(b)).abs() <= 0.75 * self.bucket_width_nm() =>
             {
                 b
             }

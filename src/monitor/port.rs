@@ -111,6 +111,11 @@ impl EnginePort {
 
     /// As [`EnginePort::from_params`] without the initial search.
     pub fn from_params_cold(params: &MonitorParams) -> anyhow::Result<EnginePort> {
+        EnginePort::with_config(params, EngineConfig::from_params(params))
+    }
+
+    /// The model of `params.model_file` with an explicit engine configuration.
+    pub fn with_config(params: &MonitorParams, config: EngineConfig) -> anyhow::Result<EnginePort> {
         let file = params.model_file.as_ref().context(
             "parameter 'model_file' is not set: the monitor needs a machine model (e.g. -p model_file:=config/double_helical_rig.yaml)",
         )?;
@@ -118,7 +123,7 @@ impl EnginePort {
             .with_context(|| format!("loading the machine model {}", file.display()))?;
         let system = System::new(&model)
             .with_context(|| format!("assembling the machine model {}", file.display()))?;
-        let engine = Engine::new(system, EngineConfig::from_params(params))
+        let engine = Engine::new(system, config)
             .with_context(|| format!("monitor engine for {}", file.display()))?;
         Ok(EnginePort::new(engine))
     }

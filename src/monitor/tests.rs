@@ -298,11 +298,14 @@ fn critical_speeds_are_searched_once_per_load_bucket() {
         "a steady minute: one search"
     );
     e.on_load(T0 + 61 * S, 600.0);
+    // A speed of the same stamp still uses the older load; the next one the new.
     e.on_speed(T0 + 61 * S, 2500.0);
+    assert_eq!(probe.searches.load(Ordering::Relaxed), 1);
+    e.on_speed(T0 + 61 * S + 20 * MS, 2500.0);
     assert_eq!(probe.searches.load(Ordering::Relaxed), 2);
     assert!((pair(&e, 0, 2).critical.expect("c").speed_rpm - nc(600.0)).abs() < 1e-9);
     e.on_load(T0 + 62 * S, 395.0);
-    e.on_speed(T0 + 62 * S, 2500.0);
+    e.on_speed(T0 + 62 * S + 20 * MS, 2500.0);
     assert_eq!(
         probe.searches.load(Ordering::Relaxed),
         2,
