@@ -1,0 +1,128 @@
+//! Monitor engine benchmarks on the paper rig (config/double_helical_rig.yaml):
+//! - input-to-published-margins latency through the port (a speed sample in,
+//!   `CriticalSpeedMargins` out), steady (no solve) and with a solve;
+//! - the highest speed-sample rate the engine keeps up with on a run-up
+//!   (21.7 rpm/s, default deadbands: solves as they come);
+//! - offline replay of tests/data/runup as a multiple of real time.
+//! No DDS here.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use geared_rotor_monitor::bag::replay::{replay, ReplayOptions};
+use geared_rotor_monitor::monitor::EnginePort;
+use geared_rotor_monitor::ros::args::ParamValue;
+use geared_rotor_monitor::ros::{MonitorParams, MonitorPort};
+
+const S: i64 = 1_000_000_000;
+const T0: i64 = 1_700_000_000 * S;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn params() -> MonitorParams {
+    MonitorParams::load(
+        "/geared_rotor_monitor",
+        &[root().join("config/monitor.params.yaml")],
+        &[("modes".into(), ParamValue::Integer(40))],
+    )
+    .expect("params")
+}
+
+fn warm_port() -> EnginePort {
+    let p = params();
+    let mut port = EnginePort::from_params_cold(&p).expect("port");
+    port.prewarm(&[400.0], 3000.0);
+    port.on_load(T0, 400.0);
+    port.on_speed(T0 + 1, 3000.0);
+    port
+}
+
+fn latency(c: &mut Criterion) {
+    let mut port = warm_port();
+    let mut k: i64 = 0;
+    c.bench_function("speed sample -> margins (no solve)", |b| {
+        b.iter(|| {
+            k += 1;
+            let out = port.on_speed(T0 + k * 20_000_000, 3000.0 + (k % 3) as f64);
+            assert!(out.margins.is_some());
+        })
+    });
+    let mut port = warm_port();
+    let mut k: i64 = 0;
+    c.bench_function("speed sample -> margins (with a modal solve)", |b| {
+        b.iter(|| {
+            k += 1;
+            // 100 ms apart, 10 rpm apart: every sample solves.
+            let out = port.on_speed(T0 + k * 100_000_000, 3000.0 + 10.0 * (k % 50) as f64);
+            assert!(out.margins.is_some() && out.modal_state.is_some());
+        })
+    });
+}
+
+fn throughput_and_replay(_c: &mut Criterion) {
+    // Highest input rate kept up with: a 60 s run-up at 50 Hz of stamp time,
+    // fed as fast as possible; rate = samples / wall time.
+    let mut port = warm_port();
+    let n = 3000;
+    let start = Instant::now();
+    for k in 0..n {
+        let t = T0 + S + k * 20_000_000;
+        port.on_speed(t, 2500.0 + 21.7 * k as f64 * 0.02);
+    }
+    let wall = start.elapsed().as_secs_f64();
+    println!(
+        "engine throughput on a 21.7 rpm/s run-up (deadband 5 rpm, <= 20 solves/s): {:.0} samples/s ({:.1}x the 50 Hz input)",
+        n as f64 / wall,
+        n as f64 / wall / 50.0
+    );
+    let mut port = warm_port();
+    let start = Instant::now();
+    let n = 20000;
+    for k in 0..n {
+        port.on_speed(T0 + S + k * 1_000_000, 3000.0 + (k % 5) as f64);
+    }
+    println!(
+        "engine throughput at a steady point (no solves): {:.0} samples/s",
+        n as f64 / start.elapsed().as_secs_f64()
+    );
+
+    let p = params();
+    let dir = tempfile::tempdir().expect("tmp");
+    let port = EnginePort::from_params_cold(&p).expect("port");
+    let start = Instant::now();
+    let r = replay(
+        &root().join("tests/data/runup"),
+        &p,
+        Box::new(port),
+        &dir.path().join("out"),
+        &ReplayOptions::default(),
+        &mut |_, _| {},
+    )
+    .expect("replay");
+    let wall = start.elapsed().as_secs_f64();
+    let bag_s = (r.bag_end_ns - r.bag_start_ns) as f64 * 1e-9;
+    let get = |k: &str| {
+        r.final_diagnostics
+            .iter()
+            .find(|(key, _)| key == k)
+            .map(|(_, v)| v.clone())
+            .unwrap_or_default()
+    };
+    println!(
+        "replay of tests/data/runup: {bag_s:.1} s of bag in {wall:.2} s = {:.1}x real time ({} solves, {} critical-speed searches, last search {} ms)",
+        bag_s / wall,
+        get("solves"),
+        get("critical_searches"),
+        get("last_critical_search_ms")
+    );
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20).measurement_time(Duration::from_secs(5));
+    targets = latency, throughput_and_replay
+}
+criterion_main!(benches);
