@@ -9,6 +9,7 @@ pub mod cli;
 pub mod fem;
 pub mod modal;
 pub mod model;
+pub mod monitor;
 pub mod msgs;
 pub mod plot;
 pub mod ros;

@@ -8,6 +8,9 @@ mod critical_speeds;
 mod format;
 mod mesh_map;
 mod modal;
+mod node;
+mod play;
+mod replay;
 mod simulate;
 mod sweep;
 
@@ -38,6 +41,12 @@ enum Command {
     MeshMap(mesh_map::MeshMapArgs),
     /// Mesh convergence: modes of the model refined n times, compared with the finest.
     Convergence(convergence::ConvergenceArgs),
+    /// Run the ROS 2 monitor node (all further arguments go to the node: --ros-args ...).
+    Node(node::NodeArgs),
+    /// Publish a recorded bag over DDS with its recorded timing and QoS.
+    Play(play::PlayArgs),
+    /// Run the monitor engine over a bag offline; write an output bag and margins.csv.
+    Replay(replay::ReplayArgs),
 }
 
 /// Parses the command line, runs the subcommand and maps errors to exit codes.
@@ -51,6 +60,9 @@ pub fn main() -> ExitCode {
         Command::CriticalSpeeds(a) => critical_speeds::run(&a),
         Command::MeshMap(a) => mesh_map::run(&a),
         Command::Convergence(a) => convergence::run(&a),
+        Command::Node(a) => node::run(&a),
+        Command::Play(a) => play::run(&a),
+        Command::Replay(a) => replay::run(&a),
     };
     match result {
         Ok(code) => code,
