@@ -24,6 +24,15 @@ use geared_rotor_monitor::ros::{
 };
 use ros_common::{drain, status, value, wait_for, Peer};
 
+/// The node's input queue coalesces samples when its engine falls behind (by design:
+/// never a backlog). These tests assert on every sample, so they run one at a time:
+/// three nodes solving at once on a 2-core machine would make the engine fall behind.
+static ONE_NODE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    ONE_NODE_AT_A_TIME.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -190,6 +199,7 @@ fn reliable_deep(transient: bool) -> ros2_client::QosProfile {
 
 #[test]
 fn steady_modal_state_equals_the_offline_solve() {
+    let _serial = serial();
     let domain = 70;
     let mut peer = Peer::new(domain, "dashboard");
     let (modal, stop) = collect::<ModalState>(&mut peer, "/rig/modal_state", reliable_deep(false));
@@ -241,6 +251,7 @@ fn steady_modal_state_equals_the_offline_solve() {
 
 #[test]
 fn bad_samples_leave_the_node_alive_counted_and_the_gap_goes_stale() {
+    let _serial = serial();
     let domain = 71;
     let mut peer = Peer::new(domain, "dashboard");
     let (alerts, stop_a) = collect::<CriticalSpeedAlerts>(
@@ -382,6 +393,7 @@ fn buckets_of_20(c: EngineConfig) -> EngineConfig {
 
 #[test]
 fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
+    let _serial = serial();
     let domain = 72;
     let dir = tempfile::tempdir().expect("tmp");
     let bag = stamped_runup(dir.path());
