@@ -4,6 +4,8 @@
 //! - the highest speed-sample rate the engine keeps up with on a run-up
 //!   (21.7 rpm/s, default deadbands: solves as they come);
 //! - offline replay of tests/data/runup as a multiple of real time.
+//!
+//! Run: `cargo bench --bench monitor` (the figures print on stdout).
 //! No DDS here.
 
 use std::path::PathBuf;

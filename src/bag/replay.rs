@@ -201,10 +201,13 @@ struct Outputs {
     diagnostics: TopicId,
 }
 
+/// One CSV row: stamp, speed, load, worst level, (column, margin, level) cells.
+type CsvRow = (i64, f64, f64, u8, Vec<(usize, f64, u8)>);
+
 #[derive(Default)]
 struct Csv {
     columns: BTreeMap<(String, u32), usize>,
-    rows: Vec<(i64, f64, f64, u8, Vec<(usize, f64, u8)>)>,
+    rows: Vec<CsvRow>,
 }
 
 impl Csv {
@@ -510,7 +513,7 @@ pub fn replay(
         }
         run.report.messages_read += 1;
         run.report.bag_end_ns = run.report.bag_end_ns.max(t);
-        if run.report.messages_read % 500 == 0 {
+        if run.report.messages_read.is_multiple_of(500) {
             progress(run.report.messages_read, total);
         }
         // The node's ticks, on bag time, due up to this message.
