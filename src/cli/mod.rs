@@ -1,9 +1,14 @@
 //! Command-line shell: argument parsing (clap) and output formatting. Each
 //! subcommand reads inputs, calls the library, prints; no physics here.
 
+mod campbell;
 mod check_model;
+mod convergence;
+mod critical_speeds;
 mod format;
+mod mesh_map;
 mod modal;
+mod sweep;
 mod node;
 mod play;
 mod replay;
@@ -25,6 +30,14 @@ enum Command {
     Modal(modal::ModalArgs),
     /// Validate a machine description file and print a summary (exit code 1 when invalid).
     CheckModel(check_model::CheckModelArgs),
+    /// Campbell diagram: modes tracked by MAC over a speed sweep, veerings, critical speeds, optional plot.
+    Campbell(campbell::CampbellArgs),
+    /// Critical speeds and API 684/617 separation margins (exit code 0 all pass, 2 a margin fails, 1 error).
+    CriticalSpeeds(critical_speeds::CriticalSpeedsArgs),
+    /// Critical speeds versus mean mesh stiffness, and their band under the mesh-stiffness ripple.
+    MeshMap(mesh_map::MeshMapArgs),
+    /// Mesh convergence: modes of the model refined n times, compared with the finest.
+    Convergence(convergence::ConvergenceArgs),
     /// Run the ROS 2 monitor node (all further arguments go to the node: --ros-args ...).
     Node(node::NodeArgs),
     /// Publish a recorded bag over DDS with its recorded timing and QoS.
@@ -39,6 +52,10 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Modal(a) => modal::run(&a),
         Command::CheckModel(a) => check_model::run(&a),
+        Command::Campbell(a) => campbell::run(&a),
+        Command::CriticalSpeeds(a) => critical_speeds::run(&a),
+        Command::MeshMap(a) => mesh_map::run(&a),
+        Command::Convergence(a) => convergence::run(&a),
         Command::Node(a) => node::run(&a),
         Command::Play(a) => play::run(&a),
         Command::Replay(a) => replay::run(&a),
