@@ -11,7 +11,9 @@
 //! cover, and when fewer than the requested modes are certain the Krylov space
 //! grows — up to the full dimension, where the answer is the dense one's.
 
-use super::solve::{checked_mass_factor, modes_from_roots, spin_signs, ModalError, ModalOptions};
+use super::solve::{
+    at_operating_point, checked_mass_factor, modes_from_roots, ModalError, ModalOptions,
+};
 use super::{ModalResult, Mode};
 use crate::fem::{Matrices, OperatingPoint, System};
 use faer::linalg::solvers::Solve;
@@ -38,15 +40,9 @@ pub fn solve_lowest(
     op: &OperatingPoint,
     options: &ModalOptions,
 ) -> Result<ModalResult, ModalError> {
-    let mats = system.matrices(op);
-    let spin = spin_signs(system, op);
     let wanted = options.mode_count.unwrap_or(30);
-    let modes = solve_matrices_lowest(system, &mats, &spin, wanted)?;
-    Ok(ModalResult {
-        speed_rpm: op.speed_rpm,
-        load_nm: op.load_nm,
-        dof: system.dof_count(),
-        modes,
+    at_operating_point(system, op, |mats, spin| {
+        solve_matrices_lowest(system, mats, spin, wanted)
     })
 }
 

@@ -30,7 +30,7 @@ pub struct ModalOptions {
     pub mode_count: Option<usize>,
 }
 
-/// Roots with |λ| below this times √max(diag M⁻¹K) are zero: a double zero root
+/// Roots with |λ| below this times [`frequency_scale`] are zero: a double zero root
 /// (free rigid-body motion) is perturbed by round-off to about √(ε‖A‖), far above ε.
 const RIGID_BODY_RELATIVE: f64 = 1e-7;
 /// |Im λ| below this times |λ| (ζ > 0.99995) marks a real, overdamped root: equal real
@@ -44,14 +44,24 @@ pub fn solve(
     op: &OperatingPoint,
     options: &ModalOptions,
 ) -> Result<ModalResult, ModalError> {
+    at_operating_point(system, op, |mats, spin| {
+        solve_matrices(system, mats, spin, options)
+    })
+}
+
+/// Builds the matrices of `op`, runs a solver on them and wraps its modes in a result.
+pub(crate) fn at_operating_point(
+    system: &System,
+    op: &OperatingPoint,
+    solver: impl FnOnce(&Matrices, &[f64]) -> Result<Vec<Mode>, ModalError>,
+) -> Result<ModalResult, ModalError> {
     let mats = system.matrices(op);
     let spin = spin_signs(system, op);
-    let modes = solve_matrices(system, &mats, &spin, options)?;
     Ok(ModalResult {
         speed_rpm: op.speed_rpm,
         load_nm: op.load_nm,
         dof: system.dof_count(),
-        modes,
+        modes: solver(&mats, &spin)?,
     })
 }
 
