@@ -52,6 +52,10 @@
     orders: []
     # Number of modes to report in modal_state.
     modes: 30
+    # Input samples that may wait for the engine thread; every sample is
+    # processed in order, the oldest is dropped (and counted in /diagnostics)
+    # only when the engine falls this far behind.
+    input_queue_depth: 10000
 
     # Inputs beyond these are absurd and rejected by the engine.
     max_speed_rpm: 100000.0

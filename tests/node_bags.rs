@@ -24,9 +24,9 @@ use geared_rotor_monitor::ros::{
 };
 use ros_common::{drain, status, value, wait_for, Peer};
 
-/// The node's input queue coalesces samples when its engine falls behind (by design:
-/// never a backlog). These tests assert on every sample, so they run one at a time:
-/// three nodes solving at once on a 2-core machine would make the engine fall behind.
+/// The node's engine sees every sample in order, however far behind it falls, so the
+/// assertions hold under load; these tests still run one node at a time so that three
+/// engines solving at once on a 2-core machine do not stretch the run times.
 static ONE_NODE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 fn serial() -> std::sync::MutexGuard<'static, ()> {
@@ -337,8 +337,15 @@ fn bad_samples_leave_the_node_alive_counted_and_the_gap_goes_stale() {
     node.stop().expect("node stops cleanly");
 }
 
+/// Load samples are moved this much after the speed samples they shared a log time
+/// with: two topics' samples with equal times may reach the live node in either
+/// order (two DDS readers), while a bag has one order; half the speed period makes
+/// the sequence unambiguous.
+const LOAD_OFFSET_NS: i64 = 10_000_000;
+
 /// The run-up as header-stamped JointState (speed) and WrenchStamped (load),
-/// log time = stamp: the node then stamps samples exactly as the replay does.
+/// log time = stamp (load shifted by [`LOAD_OFFSET_NS`]): the node then stamps
+/// samples exactly as the replay does.
 fn stamped_runup(dir: &Path) -> PathBuf {
     let src = Bag::open(root().join("tests/data/runup")).expect("runup");
     let (messages, err) = src.read_all();
@@ -352,6 +359,13 @@ fn stamped_runup(dir: &Path) -> PathBuf {
     let load = w
         .add_topic("/rig/mesh_load", "geometry_msgs/msg/WrenchStamped", &qos)
         .expect("t");
+    let mut messages = messages;
+    for m in &mut messages {
+        if &*m.topic != "/rig/shaft_speed" {
+            m.log_time_ns += LOAD_OFFSET_NS;
+        }
+    }
+    messages.sort_by_key(|m| m.log_time_ns);
     for m in &messages {
         let v: Float64 = geared_rotor_monitor::bag::cdr::decode(&m.data).expect("float64");
         let header = Header {
@@ -399,17 +413,14 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
     let domain = 72;
     let dir = tempfile::tempdir().expect("tmp");
     let bag = stamped_runup(dir.path());
-    let settings: [(&str, &str); 7] = [
+    // Default deadbands and rate limit: a solve every few samples, so the live engine
+    // falls behind the 5× playback while solving and must still see every sample
+    // (docs/decisions/monitor-0002-determinism.md).
+    let settings: [(&str, &str); 5] = [
         ("modes", "40"),
         ("input_qos", "reliable"),
         ("speed_topic_type", "sensor_msgs/msg/JointState"),
         ("load_topic_type", "geometry_msgs/msg/WrenchStamped"),
-        // Modes solved once (deadbands out of reach), critical speeds still
-        // per 20 N·m load bucket (prewarmed): no solve delays a speed sample
-        // while the bag plays, so the engine sees every one (see
-        // docs/decisions/monitor-0002-determinism.md).
-        ("speed_deadband_rpm", "10000.0"),
-        ("load_deadband_nm", "100000.0"),
         ("stale_timeout_s", "2.0"),
     ];
     let mut extra = Vec::new();
@@ -453,7 +464,9 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
     let expected: Vec<_> = offline.transitions.iter().map(key).collect();
     assert!(expected.len() > 40, "{}", expected.len());
 
-    // Live, searches prewarmed for the three load levels.
+    // Live; the critical speeds of the three load levels searched before the node
+    // starts (a cache: the same search the engine would run on the first sample of
+    // each load bucket), which only shortens the run.
     let mut peer = Peer::new(domain, "dashboard");
     let (alerts, stop) = collect::<CriticalSpeedAlerts>(
         &mut peer,
@@ -471,6 +484,21 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
     let summary = join_play(play(domain, &bag, rate), Duration::from_secs(120));
     assert!(summary.unmatched_topics.is_empty(), "{summary:?}");
     assert_eq!(summary.published, 7202);
+    let bag_start = offline.bag_start_ns;
+    let live_transitions = || -> Vec<_> {
+        taken(&alerts)
+            .iter()
+            .flat_map(|a| transitions_of(a, bag_start))
+            .map(|t| key(&t))
+            .collect()
+    };
+    // The engine may still be working through its queue: wait for the last
+    // transition the replay found, then a little for any surplus.
+    let last = expected.last().cloned();
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(120) && live_transitions().last() != last.as_ref() {
+        std::thread::sleep(Duration::from_millis(100));
+    }
     std::thread::sleep(Duration::from_millis(500));
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     let node_status = wait_for(
@@ -484,50 +512,23 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
                 .find_map(|a| status(&a, "/rig/geared_rotor_monitor: node").cloned())
         },
     );
-    let coalesced = value(&node_status, "coalesced_speed_samples")
-        .unwrap_or("?")
-        .to_string();
-    let bag_start = offline.bag_start_ns;
-    let live_alerts = taken(&alerts);
-    // The first alert state is the initial assessment: its levels must agree,
-    // its stamp is that of the first sample the live engine took after its
-    // first solve (samples arriving during that solve are coalesced).
-    let initial = |a: &CriticalSpeedAlerts| -> Vec<(String, u32, u8)> {
-        a.alerts
-            .iter()
-            .map(|x| (x.order.clone(), x.mode_index, x.level))
-            .collect()
-    };
-    let offline_bag = Bag::open(dir.path().join("out")).expect("replay bag");
-    let (offline_msgs, _) = offline_bag.read_all();
-    let first_offline: CriticalSpeedAlerts = offline_msgs
-        .iter()
-        .find(|m| &*m.topic == "/rig/critical_speed_alerts")
-        .map(|m| geared_rotor_monitor::bag::cdr::decode(&m.data).expect("alerts"))
-        .expect("offline alerts");
-    let first_live = live_alerts.first().expect("live alerts");
-    assert_eq!(initial(first_live), initial(&first_offline));
-    let first_stamp = first_offline.header.stamp.to_nanos();
-    let expected: Vec<_> = expected
-        .into_iter()
-        .filter(|t| t.0 != first_stamp)
-        .collect();
-    let live: Vec<_> = live_alerts[1..]
-        .iter()
-        .flat_map(|a| transitions_of(a, bag_start))
-        .map(|t| key(&t))
-        .collect();
+    let counter = |k: &str| value(&node_status, k).unwrap_or("?").to_string();
+    let live = live_transitions();
     println!(
-        "rate {rate}: {} transitions offline, {} live, coalesced speed samples {coalesced}, player max lateness {:.1} ms",
+        "rate {rate}: {} transitions offline, {} live; engine queue depth max {}, dropped {}; player max lateness {:.1} ms",
         expected.len(),
         live.len(),
+        counter("input_queue_depth_max"),
+        counter("dropped_speed_samples"),
         summary.max_lateness_ms
     );
+    assert_eq!(counter("dropped_speed_samples"), "0");
+    assert_eq!(counter("dropped_load_samples"), "0");
     let only_live: Vec<_> = live.iter().filter(|t| !expected.contains(t)).collect();
     let only_offline: Vec<_> = expected.iter().filter(|t| !live.contains(t)).collect();
     assert!(
         only_live.is_empty() && only_offline.is_empty(),
-        "live only: {only_live:?}\noffline only: {only_offline:?}\ncoalesced speed samples: {coalesced}"
+        "live only: {only_live:?}\noffline only: {only_offline:?}"
     );
     assert_eq!(live, expected);
     node.stop().expect("node stops cleanly");

@@ -363,6 +363,8 @@ impl Run<'_> {
             speed_age_s: age(self.last_speed_ns),
             load_age_s: age(self.last_load_ns),
             stale_timeout_s: self.params.stale_timeout_s,
+            // Offline nothing is dropped: every message is fed to the engine.
+            dropped_samples: 0,
             values,
         };
         let array: DiagnosticArray = build_diagnostics(

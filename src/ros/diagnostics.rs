@@ -42,6 +42,8 @@ pub struct NodeHealth {
     pub load_age_s: Option<f64>,
     /// `stale_timeout_s`.
     pub stale_timeout_s: f64,
+    /// Input samples the engine thread dropped because it fell behind.
+    pub dropped_samples: u64,
     /// Counters and other key/values (node's, then port's), in order.
     pub values: Vec<(String, String)>,
 }
@@ -234,10 +236,20 @@ fn node_status(input: &DiagnosticsInput<'_>) -> DiagnosticStatus {
                     Some(a) if a > h.stale_timeout_s => "mesh load stale",
                     Some(_) => "receiving mesh load",
                 };
-                (
-                    DiagnosticStatus::OK,
-                    format!("OK: receiving shaft speed, {load}"),
-                )
+                if h.dropped_samples > 0 {
+                    (
+                        DiagnosticStatus::WARN,
+                        format!(
+                            "WARN: engine fell behind, {} input samples dropped; receiving shaft speed, {load}",
+                            h.dropped_samples
+                        ),
+                    )
+                } else {
+                    (
+                        DiagnosticStatus::OK,
+                        format!("OK: receiving shaft speed, {load}"),
+                    )
+                }
             }
         }
     };
@@ -465,6 +477,10 @@ mod tests {
         assert_eq!(mk(&h).status[1].level, DiagnosticStatus::STALE);
         h.speed_age_s = Some(1.0);
         assert_eq!(mk(&h).status[1].level, DiagnosticStatus::OK);
+        h.dropped_samples = 7;
+        let a = mk(&h);
+        assert_eq!(a.status[1].level, DiagnosticStatus::WARN);
+        assert!(a.status[1].message.contains("7 input samples dropped"));
         h.engine_failure = Some("panic".into());
         let a = mk(&h);
         assert_eq!(a.status[1].level, DiagnosticStatus::ERROR);

@@ -5,7 +5,7 @@
 //! - [`context`]: DDS participant from `ROS_DOMAIN_ID` / discovery range
 //! - [`qos`]: the QoS profile of each topic
 //! - [`port`]: [`port::MonitorPort`], the engine boundary
-//! - [`worker`]: the engine thread and its coalescing queue
+//! - [`worker`]: the engine thread and its ordered input queue
 //! - [`input`]: input messages → `(stamp_ns, value)` samples
 //! - [`diagnostics`]: building `/diagnostics`
 //! - [`log`]: rate-limited rosout/tracing warnings

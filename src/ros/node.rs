@@ -4,7 +4,7 @@
 //! port, create the context (loopback-restricted per the environment) and
 //! the node (rosout, declared read-only parameters, spinner on tokio),
 //! subscribe `shaft_speed` and `mesh_load` (relative, after remaps) with the
-//! configured type and QoS, feed the engine thread through the coalescing
+//! configured type and QoS, feed the engine thread through the ordered
 //! queue, publish `modal_state`, `critical_speed_margins`,
 //! `critical_speed_alerts` and `/diagnostics`, tick the port at 10 Hz, and
 //! stop cleanly on SIGINT/SIGTERM (or a caller's shutdown future).
@@ -292,12 +292,16 @@ impl State {
             ("speed_missing_joint", c.speed_missing_joint),
             ("load_missing_joint", c.load_missing_joint),
             (
-                "coalesced_speed_samples",
-                s.coalesced_speed.load(Ordering::Relaxed),
+                "dropped_speed_samples",
+                s.dropped_speed.load(Ordering::Relaxed),
             ),
             (
-                "coalesced_load_samples",
-                s.coalesced_load.load(Ordering::Relaxed),
+                "dropped_load_samples",
+                s.dropped_load.load(Ordering::Relaxed),
+            ),
+            (
+                "input_queue_depth_max",
+                s.queue_depth_max.load(Ordering::Relaxed),
             ),
             ("port_calls", s.port_calls.load(Ordering::Relaxed)),
             ("published_modal_state", c.published_modal_state),
@@ -320,6 +324,8 @@ impl State {
         values.extend(self.port_diagnostics.iter().cloned());
         NodeHealth {
             engine_failure: self.engine_failure.clone(),
+            dropped_samples: s.dropped_speed.load(Ordering::Relaxed)
+                + s.dropped_load.load(Ordering::Relaxed),
             speed_age_s: self.last_speed.map(|t| t.elapsed().as_secs_f64()),
             load_age_s: self.last_load.map(|t| t.elapsed().as_secs_f64()),
             stale_timeout_s: self.params.stale_timeout_s,
@@ -415,7 +421,7 @@ impl State {
         &mut self,
         stamp_ns: i64,
         load_nm: f64,
-        queue: &std::sync::Arc<super::worker::CoalescingQueue>,
+        queue: &std::sync::Arc<super::worker::InputQueue>,
     ) {
         self.counters.load_samples += 1;
         self.last_load = Some(Instant::now());
@@ -537,7 +543,7 @@ pub async fn run_node_until(
     };
 
     let (events_tx, mut events) = tokio::sync::mpsc::unbounded_channel();
-    let worker = Worker::spawn(port, events_tx)?;
+    let worker = Worker::spawn(port, params.input_queue_depth as usize, events_tx)?;
 
     let mut state = State {
         params: params.clone(),

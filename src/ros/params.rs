@@ -161,6 +161,12 @@ pub struct MonitorParams {
     pub orders: Vec<String>,
     /// Number of modes to report. Default 30.
     pub modes: u32,
+    /// Input samples the engine thread may have waiting before the oldest
+    /// is dropped (and counted). Samples are processed in order, every one,
+    /// so the live node gives the same alerts as an offline replay; the bound
+    /// only matters when the engine falls behind for longer than
+    /// depth / input rate. Default 10000 (10 s at 1 kHz).
+    pub input_queue_depth: u32,
     /// Speeds above this are absurd input and rejected by the engine, rpm.
     /// Default 100000.
     pub max_speed_rpm: f64,
@@ -193,6 +199,7 @@ impl Default for MonitorParams {
             min_dwell_s: 0.5,
             orders: Vec::new(),
             modes: 30,
+            input_queue_depth: 10_000,
             max_speed_rpm: 100_000.0,
             max_load_nm: 1e6,
             hardware_id: "geared_rotor".to_string(),
@@ -251,6 +258,10 @@ pub const PARAMETERS: &[(&str, &str)] = &[
     ("min_dwell_s", "a new level must hold this long, s"),
     ("orders", "orders to watch by name; empty = all"),
     ("modes", "number of modes to report"),
+    (
+        "input_queue_depth",
+        "input samples waiting for the engine before the oldest is dropped",
+    ),
     ("max_speed_rpm", "absurd-speed limit, rpm"),
     ("max_load_nm", "absurd-load limit, N·m"),
     ("hardware_id", "hardware_id of the /diagnostics statuses"),
@@ -655,6 +666,7 @@ impl MonitorParams {
             "min_dwell_s" => self.min_dwell_s = s.f64()?,
             "orders" => self.orders = s.strings()?,
             "modes" => self.modes = s.u32()?,
+            "input_queue_depth" => self.input_queue_depth = s.u32()?,
             "max_speed_rpm" => self.max_speed_rpm = s.f64()?,
             "max_load_nm" => self.max_load_nm = s.f64()?,
             "hardware_id" => self.hardware_id = s.string()?,
@@ -715,6 +727,9 @@ impl MonitorParams {
         if self.modes == 0 {
             return Err(bad("modes", "must be at least 1".into()));
         }
+        if self.input_queue_depth == 0 {
+            return Err(bad("input_queue_depth", "must be at least 1".into()));
+        }
         for (key, joint) in [
             ("speed_joint", &self.speed_joint),
             ("load_joint", &self.load_joint),
@@ -761,6 +776,7 @@ impl MonitorParams {
             V::Double(self.min_dwell_s),
             V::StringArray(self.orders.clone()),
             V::Integer(self.modes as i64),
+            V::Integer(self.input_queue_depth as i64),
             V::Double(self.max_speed_rpm),
             V::Double(self.max_load_nm),
             V::String(self.hardware_id.clone()),

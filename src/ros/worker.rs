@@ -1,11 +1,19 @@
-//! The engine thread and its coalescing input queue.
+//! The engine thread and its ordered input queue.
 //!
-//! Owns: [`CoalescingQueue`] — at most one pending speed, one pending load
-//! and one pending tick; a newer sample replaces an unprocessed older one
-//! and the replaced ones are counted — and [`Worker`], the thread that takes
-//! what is pending, calls the [`MonitorPort`] and sends its outputs back.
-//! So however fast samples arrive and however slow a solve is, nothing
-//! backlogs and the DDS side never waits on the engine.
+//! Owns: [`InputQueue`] — the speed and load samples in arrival order, every
+//! one kept, bounded by `input_queue_depth` (beyond it the oldest sample is
+//! dropped and counted), with the periodic tick kept only once when nothing
+//! arrived since the last one — and [`Worker`], the thread that takes what
+//! is queued, calls the [`MonitorPort`] once per item in order and sends each
+//! output back as soon as it exists. The DDS side never waits on the engine.
+//!
+//! Why every sample and not the latest: the engine is a function of its
+//! sample sequence (see docs/decisions/monitor-0002-determinism.md). Handing
+//! it every sample makes the live node's alerts those of an offline replay
+//! whatever the CPU load, and a bad sample that arrives during a solve is
+//! still seen and counted. The engine's own rate limit (by sample stamps)
+//! bounds the solves per second, so the queue drains between them; samples
+//! are dropped only when the engine stays behind for depth / input rate.
 //!
 //! A panic inside the port is caught: the worker reports
 //! [`WorkerEvent::Failed`] and stops calling the port (its state may be
@@ -13,6 +21,7 @@
 //!
 //! Must not: touch DDS.
 
+use std::collections::VecDeque;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
@@ -23,32 +32,31 @@ use tokio::sync::mpsc::UnboundedSender;
 
 use super::port::{MonitorPort, PortOutput};
 
-#[derive(Default)]
-struct Pending {
-    speed: Option<(i64, f64)>,
-    load: Option<(i64, f64)>,
-    tick: Option<i64>,
-    closed: bool,
+/// One queued input.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Input {
+    /// `(stamp_ns, speed_rpm)`.
+    Speed(i64, f64),
+    /// `(stamp_ns, load_nm)`.
+    Load(i64, f64),
+    /// Periodic tick at `now_ns`.
+    Tick(i64),
 }
 
-/// What the worker takes in one go.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Batch {
-    /// Latest `(stamp_ns, speed_rpm)`.
-    pub speed: Option<(i64, f64)>,
-    /// Latest `(stamp_ns, load_nm)`.
-    pub load: Option<(i64, f64)>,
-    /// Latest tick `now_ns`.
-    pub tick: Option<i64>,
+struct Pending {
+    items: VecDeque<Input>,
+    closed: bool,
 }
 
 /// Counters shared by the queue, the worker and the node.
 #[derive(Debug, Default)]
 pub struct WorkerStats {
-    /// Speed samples replaced before the port saw them.
-    pub coalesced_speed: AtomicU64,
-    /// Load samples replaced before the port saw them.
-    pub coalesced_load: AtomicU64,
+    /// Speed samples dropped because the queue was full.
+    pub dropped_speed: AtomicU64,
+    /// Load samples dropped because the queue was full.
+    pub dropped_load: AtomicU64,
+    /// Most samples ever waiting at once.
+    pub queue_depth_max: AtomicU64,
     /// Port calls made.
     pub port_calls: AtomicU64,
     /// Longest port call, µs.
@@ -57,73 +65,101 @@ pub struct WorkerStats {
     pub port_call_last_us: AtomicU64,
 }
 
-/// Latest-value queue between the node and the worker.
-#[derive(Default)]
-pub struct CoalescingQueue {
+/// Ordered, bounded queue between the node and the worker.
+pub struct InputQueue {
     pending: Mutex<Pending>,
     ready: Condvar,
     stats: Arc<WorkerStats>,
+    depth: usize,
 }
 
-impl CoalescingQueue {
-    /// An empty queue counting into `stats`.
-    pub fn new(stats: Arc<WorkerStats>) -> CoalescingQueue {
-        CoalescingQueue {
-            pending: Mutex::new(Pending::default()),
+impl InputQueue {
+    /// An empty queue holding at most `depth` samples (at least 1), counting
+    /// into `stats`.
+    pub fn new(stats: Arc<WorkerStats>, depth: usize) -> InputQueue {
+        InputQueue {
+            pending: Mutex::new(Pending {
+                items: VecDeque::new(),
+                closed: false,
+            }),
             ready: Condvar::new(),
             stats,
+            depth: depth.max(1),
         }
     }
 
     fn lock(&self) -> MutexGuard<'_, Pending> {
         // A poisoned lock only means a thread panicked holding it; the
-        // pending values are plain data and still consistent.
+        // queued values are plain data and still consistent.
         self.pending.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// Queues a speed, replacing (and counting) an unprocessed one.
+    fn push_sample(&self, input: Input) {
+        let mut p = self.lock();
+        let samples = p
+            .items
+            .iter()
+            .filter(|i| !matches!(i, Input::Tick(_)))
+            .count();
+        if samples >= self.depth {
+            // Full: the oldest sample goes, and is counted, so the newest
+            // state of the rig always gets in.
+            if let Some(at) = p.items.iter().position(|i| !matches!(i, Input::Tick(_))) {
+                match p.items.remove(at) {
+                    Some(Input::Speed(..)) => {
+                        self.stats.dropped_speed.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Some(Input::Load(..)) => {
+                        self.stats.dropped_load.fetch_add(1, Ordering::Relaxed);
+                    }
+                    _ => {}
+                }
+            }
+        }
+        p.items.push_back(input);
+        let waiting = (samples + 1).min(self.depth) as u64;
+        self.stats
+            .queue_depth_max
+            .fetch_max(waiting, Ordering::Relaxed);
+        self.ready.notify_one();
+    }
+
+    /// Queues a speed sample.
     pub fn push_speed(&self, stamp_ns: i64, speed_rpm: f64) {
-        let mut p = self.lock();
-        if p.speed.replace((stamp_ns, speed_rpm)).is_some() {
-            self.stats.coalesced_speed.fetch_add(1, Ordering::Relaxed);
-        }
-        self.ready.notify_one();
+        self.push_sample(Input::Speed(stamp_ns, speed_rpm));
     }
 
-    /// Queues a load, replacing (and counting) an unprocessed one.
+    /// Queues a load sample.
     pub fn push_load(&self, stamp_ns: i64, load_nm: f64) {
+        self.push_sample(Input::Load(stamp_ns, load_nm));
+    }
+
+    /// Queues a tick; one still waiting behind no newer sample is replaced,
+    /// since only the latest time matters to the timers.
+    pub fn push_tick(&self, now_ns: i64) {
         let mut p = self.lock();
-        if p.load.replace((stamp_ns, load_nm)).is_some() {
-            self.stats.coalesced_load.fetch_add(1, Ordering::Relaxed);
+        match p.items.back_mut() {
+            Some(Input::Tick(t)) => *t = now_ns,
+            _ => p.items.push_back(Input::Tick(now_ns)),
         }
         self.ready.notify_one();
     }
 
-    /// Queues a tick, replacing an unprocessed one (not counted).
-    pub fn push_tick(&self, now_ns: i64) {
-        self.lock().tick = Some(now_ns);
-        self.ready.notify_one();
-    }
-
-    /// No more input: the worker finishes what is pending and stops.
+    /// No more input: the worker finishes what is queued and stops.
     pub fn close(&self) {
         self.lock().closed = true;
         self.ready.notify_all();
     }
 
-    /// Takes everything pending, waiting up to `timeout` for something.
-    /// `Ok(None)` on timeout, `Err(())` once closed and drained.
+    /// Takes everything queued, in order, waiting up to `timeout` for
+    /// something. `Ok(None)` on timeout, `Err(())` once closed and drained.
     #[allow(clippy::result_unit_err)]
-    pub fn take(&self, timeout: Duration) -> Result<Option<Batch>, ()> {
+    pub fn take(&self, timeout: Duration) -> Result<Option<Vec<Input>>, ()> {
         let deadline = Instant::now() + timeout;
         let mut p = self.lock();
         loop {
-            if p.speed.is_some() || p.load.is_some() || p.tick.is_some() {
-                return Ok(Some(Batch {
-                    speed: p.speed.take(),
-                    load: p.load.take(),
-                    tick: p.tick.take(),
-                }));
+            if !p.items.is_empty() {
+                return Ok(Some(p.items.drain(..).collect()));
             }
             if p.closed {
                 return Err(());
@@ -153,7 +189,7 @@ pub enum WorkerEvent {
 
 /// The engine thread.
 pub struct Worker {
-    queue: Arc<CoalescingQueue>,
+    queue: Arc<InputQueue>,
     stats: Arc<WorkerStats>,
     handle: Option<JoinHandle<()>>,
 }
@@ -168,66 +204,52 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
+/// Calls the port for one input, timing the call; `Err` if the port panicked.
+fn call_port(
+    port: &mut dyn MonitorPort,
+    input: Input,
+    stats: &WorkerStats,
+) -> Result<(PortOutput, Option<Vec<(String, String)>>), String> {
+    let start = Instant::now();
+    let result = catch_unwind(AssertUnwindSafe(|| match input {
+        Input::Speed(t, v) => (port.on_speed(t, v), None),
+        Input::Load(t, v) => (port.on_load(t, v), None),
+        Input::Tick(now) => (port.on_tick(now), Some(port.diagnostics())),
+    }));
+    let us = start.elapsed().as_micros().min(u64::MAX as u128) as u64;
+    stats.port_calls.fetch_add(1, Ordering::Relaxed);
+    stats.port_call_last_us.store(us, Ordering::Relaxed);
+    stats.port_call_max_us.fetch_max(us, Ordering::Relaxed);
+    result.map_err(|payload| panic_text(&*payload))
+}
+
 impl Worker {
-    /// Starts the thread that owns `port`; outputs go to `events`.
+    /// Starts the thread that owns `port`, with room for `queue_depth`
+    /// waiting samples; outputs go to `events`.
     pub fn spawn(
         mut port: Box<dyn MonitorPort>,
+        queue_depth: usize,
         events: UnboundedSender<WorkerEvent>,
     ) -> std::io::Result<Worker> {
         let stats = Arc::new(WorkerStats::default());
-        let queue = Arc::new(CoalescingQueue::new(stats.clone()));
+        let queue = Arc::new(InputQueue::new(stats.clone(), queue_depth));
         let q = queue.clone();
         let st = stats.clone();
         let handle = std::thread::Builder::new()
             .name("monitor-engine".into())
-            .spawn(move || {
-                let timed = |f: &mut dyn FnMut() -> PortOutput| {
-                    let start = Instant::now();
-                    let out = f();
-                    let us = start.elapsed().as_micros().min(u64::MAX as u128) as u64;
-                    st.port_calls.fetch_add(1, Ordering::Relaxed);
-                    st.port_call_last_us.store(us, Ordering::Relaxed);
-                    st.port_call_max_us.fetch_max(us, Ordering::Relaxed);
-                    out
+            .spawn(move || loop {
+                let inputs = match q.take(Duration::from_millis(200)) {
+                    Ok(Some(b)) => b,
+                    Ok(None) => continue,
+                    Err(()) => return,
                 };
-                loop {
-                    let batch = match q.take(Duration::from_millis(200)) {
-                        Ok(Some(b)) => b,
-                        Ok(None) => continue,
-                        Err(()) => return,
-                    };
-                    let result = catch_unwind(AssertUnwindSafe(|| {
-                        let mut outputs = Vec::new();
-                        // Inputs in stamp order, then the tick.
-                        let mut inputs: Vec<(i64, bool, f64)> = Vec::new();
-                        if let Some((t, v)) = batch.speed {
-                            inputs.push((t, true, v));
-                        }
-                        if let Some((t, v)) = batch.load {
-                            inputs.push((t, false, v));
-                        }
-                        inputs.sort_by_key(|(t, _, _)| *t);
-                        for (t, is_speed, v) in inputs {
-                            let out = if is_speed {
-                                timed(&mut || port.on_speed(t, v))
-                            } else {
-                                timed(&mut || port.on_load(t, v))
-                            };
-                            outputs.push(out);
-                        }
-                        let mut diag = None;
-                        if let Some(now) = batch.tick {
-                            outputs.push(timed(&mut || port.on_tick(now)));
-                            diag = Some(port.diagnostics());
-                        }
-                        (outputs, diag)
-                    }));
-                    match result {
-                        Ok((outputs, diag)) => {
-                            for out in outputs.into_iter().filter(|o| !o.is_empty()) {
-                                if events.send(WorkerEvent::Output(Box::new(out))).is_err() {
-                                    return;
-                                }
+                for input in inputs {
+                    match call_port(&mut *port, input, &st) {
+                        Ok((out, diag)) => {
+                            if !out.is_empty()
+                                && events.send(WorkerEvent::Output(Box::new(out))).is_err()
+                            {
+                                return;
                             }
                             if let Some(d) = diag {
                                 if events.send(WorkerEvent::Diagnostics(d)).is_err() {
@@ -235,8 +257,8 @@ impl Worker {
                                 }
                             }
                         }
-                        Err(payload) => {
-                            let _ = events.send(WorkerEvent::Failed(panic_text(&*payload)));
+                        Err(why) => {
+                            let _ = events.send(WorkerEvent::Failed(why));
                             return;
                         }
                     }
@@ -250,7 +272,7 @@ impl Worker {
     }
 
     /// The input queue.
-    pub fn queue(&self) -> &Arc<CoalescingQueue> {
+    pub fn queue(&self) -> &Arc<InputQueue> {
         &self.queue
     }
 
@@ -259,9 +281,10 @@ impl Worker {
         &self.stats
     }
 
-    /// Closes the queue and waits up to `timeout` for the thread (a solve in
-    /// progress is not interrupted; after the timeout the thread is left to
-    /// finish on its own). True when it ended in time.
+    /// Closes the queue and waits up to `timeout` for the thread to process
+    /// what is queued and end (a solve in progress is not interrupted; after
+    /// the timeout the thread is left to finish on its own). True when it
+    /// ended in time.
     pub fn stop(mut self, timeout: Duration) -> bool {
         self.queue.close();
         let deadline = Instant::now() + timeout;
@@ -293,26 +316,57 @@ mod tests {
     use crate::msgs::ModalState;
 
     #[test]
-    fn queue_keeps_latest_and_counts_the_rest() {
+    fn queue_keeps_every_sample_in_order_and_coalesces_idle_ticks() {
         let stats = Arc::new(WorkerStats::default());
-        let q = CoalescingQueue::new(stats.clone());
-        for i in 0..5 {
-            q.push_speed(i, 100.0 * i as f64);
-        }
-        for i in 0..3 {
-            q.push_load(10 + i, 1.0 * i as f64);
-        }
-        q.push_tick(7);
-        q.push_tick(8);
-        let b = q.take(Duration::from_millis(1)).unwrap().unwrap();
-        assert_eq!(b.speed, Some((4, 400.0)));
-        assert_eq!(b.load, Some((12, 2.0)));
-        assert_eq!(b.tick, Some(8));
-        assert_eq!(stats.coalesced_speed.load(Ordering::Relaxed), 4);
-        assert_eq!(stats.coalesced_load.load(Ordering::Relaxed), 2);
+        let q = InputQueue::new(stats.clone(), 100);
+        q.push_tick(1);
+        q.push_tick(2);
+        q.push_speed(10, 100.0);
+        q.push_load(11, 5.0);
+        q.push_speed(12, 200.0);
+        q.push_tick(3);
+        q.push_tick(4);
+        let items = q.take(Duration::from_millis(1)).unwrap().unwrap();
+        assert_eq!(
+            items,
+            vec![
+                Input::Tick(2),
+                Input::Speed(10, 100.0),
+                Input::Load(11, 5.0),
+                Input::Speed(12, 200.0),
+                Input::Tick(4),
+            ]
+        );
+        assert_eq!(stats.queue_depth_max.load(Ordering::Relaxed), 3);
+        assert_eq!(stats.dropped_speed.load(Ordering::Relaxed), 0);
         assert_eq!(q.take(Duration::from_millis(1)), Ok(None));
         q.close();
         assert_eq!(q.take(Duration::from_millis(1)), Err(()));
+    }
+
+    #[test]
+    fn full_queue_drops_the_oldest_samples_and_counts_them() {
+        let stats = Arc::new(WorkerStats::default());
+        let q = InputQueue::new(stats.clone(), 3);
+        q.push_load(1, 1.0);
+        q.push_tick(2);
+        q.push_speed(3, 3.0);
+        q.push_speed(4, 4.0);
+        q.push_speed(5, 5.0);
+        q.push_speed(6, 6.0);
+        let items = q.take(Duration::from_millis(1)).unwrap().unwrap();
+        assert_eq!(
+            items,
+            vec![
+                Input::Tick(2),
+                Input::Speed(4, 4.0),
+                Input::Speed(5, 5.0),
+                Input::Speed(6, 6.0),
+            ]
+        );
+        assert_eq!(stats.dropped_load.load(Ordering::Relaxed), 1);
+        assert_eq!(stats.dropped_speed.load(Ordering::Relaxed), 1);
+        assert_eq!(stats.queue_depth_max.load(Ordering::Relaxed), 3);
     }
 
     struct SlowPort {
@@ -321,7 +375,10 @@ mod tests {
 
     impl MonitorPort for SlowPort {
         fn on_speed(&mut self, stamp_ns: i64, speed_rpm: f64) -> PortOutput {
-            std::thread::sleep(Duration::from_millis(20));
+            // Every 20th sample costs like a solve.
+            if stamp_ns % 20 == 0 {
+                std::thread::sleep(Duration::from_millis(20));
+            }
             self.seen.lock().unwrap().push(speed_rpm);
             PortOutput {
                 modal_state: Some(ModalState {
@@ -345,49 +402,42 @@ mod tests {
             PortOutput::default()
         }
         fn diagnostics(&self) -> Vec<(String, String)> {
-            vec![("solves".into(), self.seen.lock().unwrap().len().to_string())]
+            vec![("calls".into(), self.seen.lock().unwrap().len().to_string())]
         }
     }
 
     #[test]
-    fn slow_port_sees_the_latest_and_never_backlogs() {
+    fn slow_port_sees_every_sample_in_order_and_pushing_never_waits() {
         let seen = Arc::new(Mutex::new(Vec::new()));
         let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
-        let worker = Worker::spawn(Box::new(SlowPort { seen: seen.clone() }), tx).unwrap();
+        let worker = Worker::spawn(Box::new(SlowPort { seen: seen.clone() }), 1000, tx).unwrap();
         let start = Instant::now();
         for i in 1..=200 {
             worker.queue().push_speed(i, i as f64);
-            std::thread::sleep(Duration::from_micros(500));
         }
+        // 200 pushes while the port needs ≥ 200 ms for them.
         let push_time = start.elapsed();
-        // Pushing never waited on the 20 ms solves.
-        assert!(push_time < Duration::from_millis(1000), "{push_time:?}");
-        // Wait for the last one to be processed.
-        let deadline = Instant::now() + Duration::from_secs(5);
-        while seen.lock().unwrap().last() != Some(&200.0) {
-            assert!(
-                Instant::now() < deadline,
-                "last speed never reached the port"
-            );
+        assert!(push_time < Duration::from_millis(100), "{push_time:?}");
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while seen.lock().unwrap().len() < 200 {
+            assert!(Instant::now() < deadline, "port never saw all samples");
             std::thread::sleep(Duration::from_millis(5));
         }
-        let calls = seen.lock().unwrap().len() as u64;
-        let coalesced = worker.stats().coalesced_speed.load(Ordering::Relaxed);
-        assert!(calls < 100, "calls {calls}");
-        assert_eq!(calls + coalesced, 200);
-        let mut outputs = 0;
+        let expected: Vec<f64> = (1..=200).map(|i| i as f64).collect();
+        assert_eq!(*seen.lock().unwrap(), expected);
+        assert_eq!(worker.stats().dropped_speed.load(Ordering::Relaxed), 0);
+        let mut stamps = Vec::new();
         while let Ok(ev) = rx.try_recv() {
             if let WorkerEvent::Output(o) = ev {
-                assert!(o.modal_state.is_some());
-                outputs += 1;
+                stamps.push(o.modal_state.unwrap().header.stamp.to_nanos());
             }
         }
-        assert_eq!(outputs, calls);
+        assert_eq!(stamps, (1..=200).collect::<Vec<i64>>());
         // A tick brings the port's diagnostics.
         worker.queue().push_tick(1);
         let ev = rx.blocking_recv().unwrap();
         assert!(
-            matches!(ev, WorkerEvent::Diagnostics(ref d) if d[0].1 == calls.to_string()),
+            matches!(ev, WorkerEvent::Diagnostics(ref d) if d[0].1 == "200"),
             "{ev:?}"
         );
         // A panic is reported, then the worker stops.
