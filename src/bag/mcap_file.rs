@@ -2,6 +2,13 @@
 //! when the summary is missing or broken) and messages (always a linear scan
 //! of the records, so a truncated tail or a bad index loses nothing before
 //! the damage). Chunk CRCs are checked before a chunk's messages are used.
+//!
+//! Messages stream: when the summary has chunk indexes, the file is read
+//! record by record and a message is handed on as soon as no chunk still
+//! unread can hold an earlier one (from the chunks' start times), so memory
+//! stays at about a chunk however long the bag. Without a summary (a
+//! truncated or damaged file, or an unchunked one) the whole file is read
+//! and sorted, which is what salvaging needs anyway.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -33,6 +40,95 @@ struct Scan {
     messages: Vec<RawMessage>,
     error: Option<BagError>,
     profile: Option<String>,
+    message_count: u64,
+    last_log_time_ns: Option<i64>,
+}
+
+impl Scan {
+    /// The error of a record that could not be read at byte `at` of `total`.
+    fn mcap_error(&self, path: &Path, source: mcap::McapError, at: u64, total: u64) -> BagError {
+        let last = self
+            .last_log_time_ns
+            .map_or(String::new(), |t| format!(", last log time {t} ns"));
+        BagError::Mcap {
+            path: path.to_path_buf(),
+            what: format!(
+                "reading records after {} messages{last} (read {at} of {total} bytes)",
+                self.message_count
+            ),
+            source,
+        }
+    }
+
+    /// Takes in one record: schemas and channels are remembered, a message is
+    /// counted and, with `keep_data`, returned.
+    fn record(
+        &mut self,
+        path: &Path,
+        record: Record<'_>,
+        keep_data: bool,
+    ) -> Result<Option<RawMessage>, BagError> {
+        match record {
+            Record::Header(h) => self.profile = Some(h.profile),
+            Record::Schema { header, .. } => {
+                self.schemas
+                    .insert(header.id, Arc::from(header.name.as_str()));
+            }
+            Record::Channel(c) => {
+                if self.channels.contains_key(&c.id) {
+                    return Ok(None); // the summary repeats the channels
+                }
+                let type_name = self
+                    .schemas
+                    .get(&c.schema_id)
+                    .cloned()
+                    .unwrap_or_else(|| Arc::from(""));
+                self.channels.insert(
+                    c.id,
+                    ChannelInfo {
+                        topic: Arc::from(c.topic.as_str()),
+                        type_name,
+                        message_encoding: c.message_encoding,
+                        qos_text: c.metadata.get("offered_qos_profiles").cloned(),
+                        message_count: 0,
+                    },
+                );
+            }
+            Record::Message { header, data } => {
+                let Some(channel) = self.channels.get_mut(&header.channel_id) else {
+                    return Err(BagError::invalid(
+                        path,
+                        format!(
+                            "message {} (sequence {}) is on channel {} that no channel record defines",
+                            self.message_count, header.sequence, header.channel_id
+                        ),
+                    ));
+                };
+                let Ok(log_time_ns) = i64::try_from(header.log_time) else {
+                    return Err(BagError::invalid(
+                        path,
+                        format!(
+                            "message {} on {}: log time {} ns is beyond year 2262",
+                            self.message_count, channel.topic, header.log_time
+                        ),
+                    ));
+                };
+                channel.message_count += 1;
+                self.message_count += 1;
+                self.last_log_time_ns = Some(log_time_ns);
+                if keep_data {
+                    return Ok(Some(RawMessage {
+                        topic: channel.topic.clone(),
+                        type_name: channel.type_name.clone(),
+                        log_time_ns,
+                        data: data.into_owned(),
+                    }));
+                }
+            }
+            _ => {}
+        }
+        Ok(None)
+    }
 }
 
 fn read_file(path: &Path) -> Result<Vec<u8>, BagError> {
@@ -96,17 +192,9 @@ fn scan_into(out: &mut Scan, path: &Path, bytes: &[u8], keep_data: bool, prechec
             .with_record_length_limit(limit),
     );
     let mut remaining = bytes;
-    let mut message_count: u64 = 0;
-    let mut last_log_time_ns: Option<i64> = None;
-    let position = |remaining: &[u8]| bytes.len() - remaining.len();
-    let context = |count: u64, last: Option<i64>, at: usize| {
-        let last = last.map_or(String::new(), |t| format!(", last log time {t} ns"));
-        format!(
-            "reading records after {count} messages{last} (read {at} of {} bytes)",
-            bytes.len()
-        )
-    };
+    let total = bytes.len() as u64;
     while let Some(event) = reader.next_event() {
+        let at = (bytes.len() - remaining.len()) as u64;
         let record = match event {
             Ok(LinearReadEvent::ReadRequest(need)) => {
                 let n = need.min(remaining.len());
@@ -118,77 +206,17 @@ fn scan_into(out: &mut Scan, path: &Path, bytes: &[u8], keep_data: bool, prechec
             Ok(LinearReadEvent::Record { opcode, data }) => mcap::parse_record(opcode, data),
             Err(e) => Err(e),
         };
-        let record = match record {
-            Ok(r) => r,
-            Err(source) => {
-                out.error = Some(BagError::Mcap {
-                    path: path.to_path_buf(),
-                    what: context(message_count, last_log_time_ns, position(remaining)),
-                    source,
-                });
+        let taken = match record {
+            Ok(r) => out.record(path, r, keep_data),
+            Err(source) => Err(out.mcap_error(path, source, at, total)),
+        };
+        match taken {
+            Ok(Some(message)) => out.messages.push(message),
+            Ok(None) => {}
+            Err(e) => {
+                out.error = Some(e);
                 break;
             }
-        };
-        match record {
-            Record::Header(h) => out.profile = Some(h.profile),
-            Record::Schema { header, .. } => {
-                out.schemas
-                    .insert(header.id, Arc::from(header.name.as_str()));
-            }
-            Record::Channel(c) => {
-                if out.channels.contains_key(&c.id) {
-                    continue; // the summary repeats the channels
-                }
-                let type_name = out
-                    .schemas
-                    .get(&c.schema_id)
-                    .cloned()
-                    .unwrap_or_else(|| Arc::from(""));
-                out.channels.insert(
-                    c.id,
-                    ChannelInfo {
-                        topic: Arc::from(c.topic.as_str()),
-                        type_name,
-                        message_encoding: c.message_encoding,
-                        qos_text: c.metadata.get("offered_qos_profiles").cloned(),
-                        message_count: 0,
-                    },
-                );
-            }
-            Record::Message { header, data } => {
-                let Some(channel) = out.channels.get_mut(&header.channel_id) else {
-                    out.error = Some(BagError::invalid(
-                        path,
-                        format!(
-                            "message {} (sequence {}) is on channel {} that no channel record defines",
-                            message_count, header.sequence, header.channel_id
-                        ),
-                    ));
-                    break;
-                };
-                let Ok(log_time_ns) = i64::try_from(header.log_time) else {
-                    out.error = Some(BagError::invalid(
-                        path,
-                        format!(
-                            "message {} on {}: log time {} ns is beyond year 2262",
-                            message_count, channel.topic, header.log_time
-                        ),
-                    ));
-                    break;
-                };
-                channel.message_count += 1;
-                message_count += 1;
-                last_log_time_ns = Some(log_time_ns);
-                if keep_data {
-                    out.messages.push(RawMessage {
-                        topic: channel.topic.clone(),
-                        type_name: channel.type_name.clone(),
-                        log_time_ns,
-                        data: data.into_owned(),
-                    });
-                }
-            }
-            _ => {}
         }
     }
 }
@@ -224,17 +252,23 @@ fn topics_from(scan: &Scan, path: &Path) -> Vec<TopicInfo> {
 /// Topics of an MCAP file, with counts from its statistics record or, when
 /// the summary is missing or broken, from a scan (counting what is readable).
 pub(crate) fn topics(path: &Path) -> Result<Vec<TopicInfo>, BagError> {
-    let bytes = read_file(path)?;
-    if !bytes.starts_with(mcap::MAGIC) {
-        return Err(BagError::invalid(
-            path,
-            "not an MCAP file (bad magic bytes at the start)",
-        ));
+    {
+        use std::io::Read;
+        let mut magic = [0u8; 8];
+        let mut file = std::fs::File::open(path)
+            .map_err(|e| BagError::io(path, "opening the MCAP file", e))?;
+        let n = file
+            .read(&mut magic)
+            .map_err(|e| BagError::io(path, "reading the MCAP file", e))?;
+        if !magic[..n].starts_with(mcap::MAGIC) {
+            return Err(BagError::invalid(
+                path,
+                "not an MCAP file (bad magic bytes at the start)",
+            ));
+        }
     }
-    // A corrupt summary section can make the mcap crate panic; then fall back to the
-    // linear scan below, which reports what is wrong.
-    let summary = std::panic::catch_unwind(|| mcap::Summary::read(&bytes)).ok();
-    if let Some(Ok(Some(summary))) = summary {
+    // From the summary alone when it has statistics: a large bag is not read.
+    if let Some(summary) = read_summary(path)? {
         if let Some(stats) = &summary.stats {
             let mut s = Scan::default();
             for (id, schema) in &summary.schemas {
@@ -263,6 +297,7 @@ pub(crate) fn topics(path: &Path) -> Result<Vec<TopicInfo>, BagError> {
             return Ok(topics_from(&s, path));
         }
     }
+    let bytes = read_file(path)?;
     let s = scan(path, &bytes, false);
     if let Some(e) = &s.error {
         tracing::warn!("{e}; topics list what could be read");
@@ -271,33 +306,315 @@ pub(crate) fn topics(path: &Path) -> Result<Vec<TopicInfo>, BagError> {
 }
 
 /// Messages of one MCAP file in log-time order (stable: file order on ties),
-/// then its error if it is damaged. Reads the file on the first `next`.
+/// then its error if it is damaged. Opens the file on the first `next`:
+/// streaming when the summary indexes the chunks, else read whole.
 pub(crate) fn messages(path: PathBuf) -> impl Iterator<Item = Result<RawMessage, BagError>> + Send {
-    let mut loaded: Option<std::vec::IntoIter<Result<RawMessage, BagError>>> = None;
+    let mut source: Option<Box<dyn Iterator<Item = Result<RawMessage, BagError>> + Send>> = None;
     std::iter::from_fn(move || {
-        let items = loaded.get_or_insert_with(|| {
-            let mut items: Vec<Result<RawMessage, BagError>> = Vec::new();
-            match read_file(&path) {
-                Err(e) => items.push(Err(e)),
-                Ok(bytes) => {
-                    let mut s = scan(&path, &bytes, true);
-                    if let Some(profile) = &s.profile {
-                        if profile != "ros2" {
-                            tracing::warn!(
-                                "{}: MCAP profile is `{profile}`, not `ros2`",
-                                path.display()
-                            );
+        source
+            .get_or_insert_with(|| match Stream::open(&path) {
+                Ok(Some(stream)) => Box::new(stream),
+                Ok(None) => Box::new(whole_file_messages(&path)),
+                Err(e) => Box::new(std::iter::once(Err(e))),
+            })
+            .next()
+    })
+}
+
+fn warn_profile(path: &Path, profile: Option<&str>) {
+    if let Some(profile) = profile {
+        if profile != "ros2" {
+            tracing::warn!(
+                "{}: MCAP profile is `{profile}`, not `ros2`",
+                path.display()
+            );
+        }
+    }
+}
+
+/// The whole file read and scanned at once, messages sorted.
+fn whole_file_messages(path: &Path) -> std::vec::IntoIter<Result<RawMessage, BagError>> {
+    let mut items: Vec<Result<RawMessage, BagError>> = Vec::new();
+    match read_file(path) {
+        Err(e) => items.push(Err(e)),
+        Ok(bytes) => {
+            let mut s = scan(path, &bytes, true);
+            warn_profile(path, s.profile.as_deref());
+            s.messages.sort_by_key(|m| m.log_time_ns);
+            items.extend(s.messages.into_iter().map(Ok));
+            items.extend(s.error.map(Err));
+        }
+    }
+    items.into_iter()
+}
+
+/// Reads the summary section with seeks, without reading the data section.
+/// `None` when there is none or it cannot be read (the caller then scans).
+fn read_summary(path: &Path) -> Result<Option<mcap::Summary>, BagError> {
+    use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
+    use std::io::{Read, Seek};
+    let io = |what: &'static str| move |e| BagError::io(path, what, e);
+    let mut file = std::fs::File::open(path).map_err(io("opening the MCAP file"))?;
+    let size = file
+        .metadata()
+        .map_err(io("reading the MCAP file's size"))?
+        .len();
+    let limit = usize::try_from(size)
+        .unwrap_or(usize::MAX)
+        .max(MIN_RECORD_LIMIT_BYTES);
+    // The summary reader can panic on corrupt input; a failure here only means
+    // "no usable summary": the linear scan then says what is wrong.
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let mut reader = SummaryReader::new_with_options(
+            SummaryReaderOptions::default()
+                .with_file_size(size)
+                .with_record_length_limit(limit),
+        );
+        while let Some(event) = reader.next_event() {
+            match event {
+                Ok(SummaryReadEvent::ReadRequest(need)) => {
+                    let n = file.read(reader.insert(need)).ok()?;
+                    reader.notify_read(n);
+                }
+                Ok(SummaryReadEvent::SeekRequest(to)) => {
+                    let at = file.seek(to).ok()?;
+                    reader.notify_seeked(at);
+                }
+                Err(_) => return None,
+            }
+        }
+        reader.finish()
+    }));
+    Ok(outcome.ok().flatten())
+}
+
+/// A message waiting for its turn, ordered by (log time, file order).
+struct Waiting(RawMessage, u64);
+
+impl PartialEq for Waiting {
+    fn eq(&self, other: &Self) -> bool {
+        (self.0.log_time_ns, self.1) == (other.0.log_time_ns, other.1)
+    }
+}
+impl Eq for Waiting {}
+impl PartialOrd for Waiting {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Waiting {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        (self.0.log_time_ns, self.1).cmp(&(other.0.log_time_ns, other.1))
+    }
+}
+
+/// What one reader event gave.
+enum Event {
+    /// Bytes were read; records of the bytes before this offset are all out.
+    Requested(u64),
+    /// A record, and the message if it was one.
+    Record(Option<RawMessage>),
+}
+
+/// Streaming reader of a chunked MCAP file with a summary.
+struct Stream {
+    path: PathBuf,
+    file: std::io::BufReader<std::fs::File>,
+    size: u64,
+    reader: LinearReader,
+    state: Scan,
+    /// Bytes handed to the reader.
+    fed: u64,
+    /// Chunk end offsets, ascending, and the earliest message start time of
+    /// the chunks from each one on.
+    chunk_ends: Vec<u64>,
+    later_start_ns: Vec<i64>,
+    waiting: std::collections::BinaryHeap<std::cmp::Reverse<Waiting>>,
+    /// Messages up to this log time can go: no unread chunk starts earlier.
+    release_ns: i64,
+    sequence: u64,
+    done: bool,
+}
+
+impl Stream {
+    /// `Ok(None)` when the file has no usable chunk index (read it whole).
+    fn open(path: &Path) -> Result<Option<Stream>, BagError> {
+        let Some(summary) = read_summary(path)? else {
+            return Ok(None);
+        };
+        if summary.chunk_indexes.is_empty() {
+            return Ok(None);
+        }
+        let file = std::fs::File::open(path)
+            .map_err(|e| BagError::io(path, "opening the MCAP file", e))?;
+        let size = file
+            .metadata()
+            .map_err(|e| BagError::io(path, "reading the MCAP file's size", e))?
+            .len();
+        let mut chunks: Vec<(u64, i64)> = summary
+            .chunk_indexes
+            .iter()
+            .map(|c| {
+                (
+                    c.chunk_start_offset.saturating_add(c.chunk_length),
+                    i64::try_from(c.message_start_time).unwrap_or(i64::MAX),
+                )
+            })
+            .collect();
+        chunks.sort_unstable();
+        let chunk_ends: Vec<u64> = chunks.iter().map(|c| c.0).collect();
+        let mut later_start_ns = vec![i64::MAX; chunks.len()];
+        let mut earliest = i64::MAX;
+        for (i, c) in chunks.iter().enumerate().rev() {
+            earliest = earliest.min(c.1);
+            later_start_ns[i] = earliest;
+        }
+        let limit = usize::try_from(size)
+            .unwrap_or(usize::MAX)
+            .max(MIN_RECORD_LIMIT_BYTES);
+        let reader = LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_validate_chunk_crcs(true)
+                .with_prevalidate_chunk_crcs(true)
+                .with_record_length_limit(limit),
+        );
+        Ok(Some(Stream {
+            path: path.to_path_buf(),
+            file: std::io::BufReader::with_capacity(1 << 16, file),
+            size,
+            reader,
+            state: Scan::default(),
+            fed: 0,
+            chunk_ends,
+            later_start_ns,
+            waiting: std::collections::BinaryHeap::new(),
+            release_ns: i64::MIN,
+            sequence: 0,
+            done: false,
+        }))
+    }
+
+    /// At a read request every record of the bytes fed before it has been
+    /// yielded (`yielded_up_to`), so only chunks ending beyond them can hold
+    /// earlier messages. A chunk is fed whole before its first message.
+    fn update_release(&mut self, yielded_up_to: u64) {
+        let first_unread = self.chunk_ends.partition_point(|end| *end <= yielded_up_to);
+        self.release_ns = self
+            .later_start_ns
+            .get(first_unread)
+            .copied()
+            .unwrap_or(i64::MAX);
+    }
+
+    fn fail(&mut self, error: BagError) {
+        self.state.error.get_or_insert(error);
+        self.done = true;
+        self.release_ns = i64::MAX;
+    }
+
+    /// Advances the reader by one event; false when it has ended.
+    fn step(&mut self) -> bool {
+        use std::io::Read;
+        let Stream {
+            reader,
+            state,
+            file,
+            fed,
+            path,
+            size,
+            ..
+        } = self;
+        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let event = reader.next_event()?;
+            Some(match event {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    // Everything fed before this request has been yielded.
+                    let yielded_up_to = *fed;
+                    let buffer = reader.insert(need);
+                    let mut n = 0;
+                    while n < buffer.len() {
+                        match file.read(&mut buffer[n..]) {
+                            Ok(0) => break,
+                            Ok(k) => n += k,
+                            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                            Err(e) => {
+                                return Some(Err(BagError::io(
+                                    path.as_path(),
+                                    "reading the MCAP file",
+                                    e,
+                                )))
+                            }
                         }
                     }
-                    s.messages.sort_by_key(|m| m.log_time_ns);
-                    items.extend(s.messages.into_iter().map(Ok));
-                    items.extend(s.error.map(Err));
+                    reader.notify_read(n);
+                    *fed += n as u64;
+                    Ok(Event::Requested(yielded_up_to))
+                }
+                Ok(LinearReadEvent::Record { opcode, data }) => {
+                    let at = *fed;
+                    match mcap::parse_record(opcode, data) {
+                        Ok(record) => state.record(path, record, true).map(Event::Record),
+                        Err(source) => Err(state.mcap_error(path, source, at, *size)),
+                    }
+                }
+                Err(source) => Err(state.mcap_error(path, source, *fed, *size)),
+            })
+        }));
+        match outcome {
+            Ok(None) => {
+                self.done = true;
+                self.release_ns = i64::MAX;
+                false
+            }
+            Ok(Some(Ok(Event::Requested(yielded_up_to)))) => {
+                self.update_release(yielded_up_to);
+                true
+            }
+            Ok(Some(Ok(Event::Record(None)))) => true,
+            Ok(Some(Ok(Event::Record(Some(message))))) => {
+                self.sequence += 1;
+                self.waiting
+                    .push(std::cmp::Reverse(Waiting(message, self.sequence)));
+                true
+            }
+            Ok(Some(Err(e))) => {
+                self.fail(e);
+                false
+            }
+            Err(_) => {
+                let count = self.state.message_count;
+                let e = BagError::invalid(
+                    &self.path,
+                    format!(
+                        "the MCAP data is corrupt after {count} messages (the record parser gave up)"
+                    ),
+                );
+                self.fail(e);
+                false
+            }
+        }
+    }
+}
+
+impl Iterator for Stream {
+    type Item = Result<RawMessage, BagError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            if let Some(std::cmp::Reverse(w)) = self.waiting.peek() {
+                if w.0.log_time_ns <= self.release_ns {
+                    return self.waiting.pop().map(|std::cmp::Reverse(w)| Ok(w.0));
                 }
             }
-            items.into_iter()
-        });
-        items.next()
-    })
+            if self.done {
+                if self.state.profile.is_some() {
+                    warn_profile(&self.path, self.state.profile.take().as_deref());
+                }
+                return self.state.error.take().map(Err);
+            }
+            self.step();
+        }
+    }
 }
 
 #[cfg(test)]
@@ -315,5 +632,89 @@ mod tests {
         assert!(e.to_string().contains("garbage.mcap"), "{e}");
         let s = scan(path, b"not an mcap at all", true);
         assert!(s.error.is_some());
+    }
+
+    use crate::bag::{BagWriter, QosProfile, WriterOptions};
+    use crate::msgs::Float64;
+
+    /// A bag of `count` Float64 samples in small chunks; `time_of(k)` gives
+    /// the log time of the k-th one written.
+    fn small_chunk_bag(dir: &Path, count: i64, time_of: impl Fn(i64) -> i64) -> PathBuf {
+        let path = dir.join("chunks.mcap");
+        let mut w = BagWriter::create_file_with_options(
+            &path,
+            WriterOptions {
+                chunk_size_bytes: 2048,
+                compress: true,
+            },
+        )
+        .unwrap();
+        let topic = w
+            .add_topic(
+                "/rig/shaft_speed",
+                "std_msgs/msg/Float64",
+                &[QosProfile::reliable_volatile(10)],
+            )
+            .unwrap();
+        for k in 0..count {
+            w.write(topic, time_of(k), &Float64 { data: k as f64 })
+                .unwrap();
+        }
+        w.finish().unwrap();
+        path
+    }
+
+    fn payloads(messages: &[RawMessage]) -> Vec<(i64, f64)> {
+        messages
+            .iter()
+            .map(|m| {
+                let v: Float64 = crate::bag::cdr::decode(&m.data).unwrap();
+                (m.log_time_ns, v.data)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn stream_holds_about_one_chunk_of_an_ordered_bag() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = small_chunk_bag(dir.path(), 20_000, |k| 1_000_000_000 + k * 1_000_000);
+        let mut stream = Stream::open(&path).unwrap().expect("a chunked bag streams");
+        assert!(
+            stream.chunk_ends.len() > 50,
+            "{} chunks",
+            stream.chunk_ends.len()
+        );
+        let mut read = Vec::new();
+        let mut most_waiting = 0;
+        while let Some(item) = stream.next() {
+            most_waiting = most_waiting.max(stream.waiting.len());
+            read.push(item.unwrap());
+        }
+        assert_eq!(read.len(), 20_000);
+        let values = payloads(&read);
+        assert!(values.iter().enumerate().all(|(k, v)| v.1 == k as f64));
+        // 2 KiB chunks hold ~60 samples: the stream never holds more than two.
+        assert!(most_waiting < 200, "held {most_waiting} messages at once");
+    }
+
+    #[test]
+    fn stream_orders_overlapping_chunks_like_a_full_sort() {
+        let dir = tempfile::tempdir().unwrap();
+        // Written out of log-time order: a saw tooth whose teeth span many
+        // chunks, so chunk time ranges overlap.
+        let path = small_chunk_bag(dir.path(), 3000, |k| {
+            1_000_000_000 + (k % 700) * 3_000_000 + (k / 700) * 1_000_000
+        });
+        let streamed: Vec<RawMessage> = Stream::open(&path)
+            .unwrap()
+            .expect("streams")
+            .map(|m| m.unwrap())
+            .collect();
+        let whole: Vec<RawMessage> = whole_file_messages(&path).map(|m| m.unwrap()).collect();
+        assert_eq!(streamed.len(), 3000);
+        assert!(streamed
+            .windows(2)
+            .all(|w| w[0].log_time_ns <= w[1].log_time_ns));
+        assert_eq!(payloads(&streamed), payloads(&whole));
     }
 }

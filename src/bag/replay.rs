@@ -201,36 +201,74 @@ struct Outputs {
     diagnostics: TopicId,
 }
 
-/// One CSV row: stamp, speed, load, worst level, (column, margin, level) cells.
-type CsvRow = (i64, f64, f64, u8, Vec<(usize, f64, u8)>);
-
-#[derive(Default)]
+/// margins.csv, built in two passes so memory stays flat however long the
+/// bag: its columns (one per (order, mode) with a critical speed) are known
+/// only at the end, so each row goes first to a spool file beside it as
+/// `stamp speed load worst col:margin:level ...` (Rust's shortest exact
+/// float text), and [`Csv::write`] turns the spool into the table.
 struct Csv {
     columns: BTreeMap<(String, u32), usize>,
-    rows: Vec<CsvRow>,
+    spool_path: PathBuf,
+    spool: Option<std::io::BufWriter<std::fs::File>>,
+    error: Option<std::io::Error>,
 }
 
 impl Csv {
+    fn new(spool_path: PathBuf) -> Csv {
+        Csv {
+            columns: BTreeMap::new(),
+            spool_path,
+            spool: None,
+            error: None,
+        }
+    }
+
     fn add(&mut self, m: &CriticalSpeedMargins) {
-        let mut cells = Vec::new();
+        if self.error.is_some() {
+            return;
+        }
+        let mut line = format!(
+            "{} {} {} {}",
+            m.header.stamp.to_nanos(),
+            m.speed_rpm,
+            m.load_nm,
+            m.worst_level
+        );
         for p in m.margins.iter().filter(|p| p.has_critical_speed) {
             let n = self.columns.len();
             let col = *self
                 .columns
                 .entry((p.order.clone(), p.mode_index))
                 .or_insert(n);
-            cells.push((col, p.speed_margin_percent, p.level));
+            line.push_str(&format!(" {col}:{}:{}", p.speed_margin_percent, p.level));
         }
-        self.rows.push((
-            m.header.stamp.to_nanos(),
-            m.speed_rpm,
-            m.load_nm,
-            m.worst_level,
-            cells,
-        ));
+        let result = (|| {
+            if self.spool.is_none() {
+                self.spool = Some(std::io::BufWriter::new(std::fs::File::create(
+                    &self.spool_path,
+                )?));
+            }
+            match self.spool.as_mut() {
+                Some(f) => writeln!(f, "{line}"),
+                None => Ok(()),
+            }
+        })();
+        if let Err(e) = result {
+            self.error = Some(e);
+        }
     }
 
-    fn write(&self, path: &Path, bag_start_ns: i64) -> std::io::Result<()> {
+    fn write(mut self, path: &Path, bag_start_ns: i64) -> std::io::Result<()> {
+        use std::io::BufRead;
+        if let Some(e) = self.error.take() {
+            let _ = std::fs::remove_file(&self.spool_path);
+            return Err(e);
+        }
+        if let Some(mut spool) = self.spool.take() {
+            spool.flush()?;
+        }
+        let bad =
+            |what: &str| std::io::Error::new(std::io::ErrorKind::InvalidData, what.to_string());
         let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
         // Columns in (order, mode) order; cells refer to first-seen positions.
         let order: Vec<(&(String, u32), &usize)> = self.columns.iter().collect();
@@ -242,11 +280,32 @@ impl Csv {
             write!(f, ",{name} margin_percent,{name} level")?;
         }
         writeln!(f)?;
+        let rows = match std::fs::File::open(&self.spool_path) {
+            Ok(file) => Some(std::io::BufReader::new(file)),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+            Err(e) => return Err(e),
+        };
         let mut line = vec![(f64::NAN, None::<u8>); order.len()];
-        for (stamp, speed, load, worst, cells) in &self.rows {
+        for text in rows.into_iter().flat_map(|r| r.lines()) {
+            let text = text?;
+            let mut fields = text.split(' ');
+            let mut next = || fields.next().ok_or_else(|| bad("short margins spool row"));
+            let stamp: i64 = next()?.parse().map_err(|_| bad("spool stamp"))?;
+            let speed: f64 = next()?.parse().map_err(|_| bad("spool speed"))?;
+            let load: f64 = next()?.parse().map_err(|_| bad("spool load"))?;
+            let worst: u8 = next()?.parse().map_err(|_| bad("spool level"))?;
             line.iter_mut().for_each(|c| *c = (f64::NAN, None));
-            for &(col, margin, level) in cells {
-                line[position[col]] = (margin, Some(level));
+            for cell in fields {
+                let mut parts = cell.split(':');
+                let mut part = || parts.next().ok_or_else(|| bad("short spool cell"));
+                let col: usize = part()?.parse().map_err(|_| bad("spool column"))?;
+                let margin: f64 = part()?.parse().map_err(|_| bad("spool margin"))?;
+                let level: u8 = part()?.parse().map_err(|_| bad("spool cell level"))?;
+                let at = position
+                    .get(col)
+                    .copied()
+                    .ok_or_else(|| bad("spool column out of range"))?;
+                line[at] = (margin, Some(level));
             }
             write!(
                 f,
@@ -262,7 +321,9 @@ impl Csv {
             }
             writeln!(f)?;
         }
-        f.flush()
+        f.flush()?;
+        let _ = std::fs::remove_file(&self.spool_path);
+        Ok(())
     }
 }
 
@@ -486,7 +547,7 @@ pub fn replay(
             notes,
             ..ReplayReport::default()
         },
-        csv: Csv::default(),
+        csv: Csv::new(out_dir.join(".margins.csv.spool")),
         latest_modal: None,
         latest_margins: None,
         latest_alerts: None,

@@ -83,6 +83,9 @@ fn print_report(r: &ReplayReport, wall_s: f64) {
         .map(|(k, v)| format!("{k} {v}"))
         .collect();
     println!("engine: {}", counters.join(", "));
+    if let Some(mb) = peak_resident_mb() {
+        println!("peak resident memory: {mb:.1} MB");
+    }
     for n in &r.notes {
         println!("note: {n}");
     }
@@ -117,6 +120,15 @@ fn print_report(r: &ReplayReport, wall_s: f64) {
             m.speed_rpm
         );
     }
+}
+
+/// The process's peak resident set (VmHWM), MB; `None` where /proc is absent.
+/// Printed so a long replay shows whether memory stayed flat.
+fn peak_resident_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
 }
 
 pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {

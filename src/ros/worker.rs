@@ -204,12 +204,15 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
+/// What one port call gave: its output and, after a tick, the port's diagnostics.
+type CallResult = (PortOutput, Option<Vec<(String, String)>>);
+
 /// Calls the port for one input, timing the call; `Err` if the port panicked.
 fn call_port(
     port: &mut dyn MonitorPort,
     input: Input,
     stats: &WorkerStats,
-) -> Result<(PortOutput, Option<Vec<(String, String)>>), String> {
+) -> Result<CallResult, String> {
     let start = Instant::now();
     let result = catch_unwind(AssertUnwindSafe(|| match input {
         Input::Speed(t, v) => (port.on_speed(t, v), None),
