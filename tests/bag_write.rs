@@ -398,6 +398,16 @@ fn rosbags_reads_our_bag() {
     assert_eq!(modal["count"], 4);
     assert_eq!(modal["qos"][0]["durability"], "TRANSIENT_LOCAL");
     assert_eq!(seen["start_time_ns"], T0_NS);
+    // The RIHS01 type hash we record is the one rosbags computes from the
+    // definitions in the bag.
+    for (topic, t) in topics.as_object().into_iter().flatten() {
+        let ours = t["hash_in_bag"].as_str().unwrap_or("");
+        assert!(
+            ours.starts_with("RIHS01_") && ours.len() == 71,
+            "{topic}: {ours}"
+        );
+        assert_eq!(t["hash_in_bag"], t["hash_by_rosbags"], "{topic}");
+    }
 
     // rosbags parsed our schema text into the same fields as msg/*.msg.
     assert_eq!(

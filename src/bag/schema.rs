@@ -101,7 +101,8 @@ pub enum ArrayKind {
 /// Element type of a field.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum FieldType {
-    /// `bool`, `float64`, `string`, `string<=N`, ... (the text without bounds).
+    /// `bool`, `float64`, `string`, ... (the text without a string bound; see
+    /// [`Field::string_bound`]).
     Primitive(String),
     /// Another message type.
     Message(TypeName),
@@ -116,6 +117,8 @@ pub struct Field {
     pub field_type: FieldType,
     /// Array form.
     pub array: ArrayKind,
+    /// `N` of a bounded string `string<=N`.
+    pub string_bound: Option<usize>,
 }
 
 /// One constant of a definition, e.g. `uint8 LEVEL_OK=0`.
@@ -213,10 +216,15 @@ pub fn parse_definition(package: &str, text: &str) -> Result<ParsedDefinition, S
         } else {
             return Err(bad(&format!("bad field type `{type_text}`")));
         };
+        let string_bound = match base.split_once("<=") {
+            Some((_, n)) => Some(n.parse().map_err(|_| bad("bad string bound"))?),
+            None => None,
+        };
         parsed.fields.push(Field {
             name: name.to_string(),
             field_type,
             array,
+            string_bound,
         });
     }
     Ok(parsed)
@@ -531,6 +539,97 @@ pub fn full_schema_text(type_name: &str) -> Result<String, SchemaError> {
     Ok(text)
 }
 
+/// REP 2011 field type id of a primitive (`type_description_interfaces/FieldType`).
+fn primitive_type_id(name: &str, bounded_string: bool) -> Option<u8> {
+    Some(match name {
+        "int8" => 2,
+        "uint8" => 3,
+        "int16" => 4,
+        "uint16" => 5,
+        "int32" => 6,
+        "uint32" => 7,
+        "int64" => 8,
+        "uint64" => 9,
+        "float32" => 10,
+        "float64" => 11,
+        "char" => 13,
+        "bool" => 15,
+        "byte" => 16,
+        "string" if bounded_string => 21,
+        "string" => 17,
+        "wstring" if bounded_string => 22,
+        "wstring" => 18,
+        _ => return None,
+    })
+}
+
+/// The type description JSON of one type as REP 2011 hashes it: fields in
+/// order with type id, capacity, string capacity and nested type name
+/// (constants and default values are not part of it; a type without fields
+/// gets the placeholder `uint8 structure_needs_at_least_one_member`).
+fn individual_description(type_name: &TypeName) -> Result<String, SchemaError> {
+    let text = definition_of(type_name)?;
+    let parsed = parse_definition(&type_name.package, text)?;
+    let mut fields = Vec::new();
+    for f in &parsed.fields {
+        let (offset, capacity) = match f.array {
+            ArrayKind::Scalar => (0, 0),
+            ArrayKind::Fixed(n) => (48, n),
+            ArrayKind::Bounded(n) => (96, n),
+            ArrayKind::Unbounded => (144, 0),
+        };
+        let (base_id, nested) = match &f.field_type {
+            FieldType::Message(t) => (1, t.ros2_name()),
+            FieldType::Primitive(p) => (
+                primitive_type_id(p, f.string_bound.is_some())
+                    .ok_or_else(|| SchemaError::Unknown(format!("{p} (no REP 2011 type id)")))?,
+                String::new(),
+            ),
+        };
+        fields.push(format!(
+            "{{\"name\": \"{}\", \"type\": {{\"type_id\": {}, \"capacity\": {capacity}, \"string_capacity\": {}, \"nested_type_name\": \"{nested}\"}}}}",
+            f.name,
+            u32::from(base_id) + offset,
+            f.string_bound.unwrap_or(0),
+        ));
+    }
+    if fields.is_empty() {
+        fields.push(
+            "{\"name\": \"structure_needs_at_least_one_member\", \"type\": {\"type_id\": 3, \"capacity\": 0, \"string_capacity\": 0, \"nested_type_name\": \"\"}}"
+                .to_string(),
+        );
+    }
+    Ok(format!(
+        "{{\"type_name\": \"{}\", \"fields\": [{}]}}",
+        type_name.ros2_name(),
+        fields.join(", ")
+    ))
+}
+
+/// The `RIHS01_<sha256>` type hash of a registered type (REP 2011), as
+/// rosbag2 (Iron and later) stores in `type_description_hash`: the SHA-256
+/// of the JSON of the type's description and of every type it references,
+/// sorted by name, in Python's `json.dumps` spacing. Names are identifiers
+/// and `/`, so the JSON needs no escaping.
+pub fn type_hash_rihs01(type_name: &str) -> Result<String, SchemaError> {
+    use sha2::{Digest, Sha256};
+    let root = TypeName::parse(type_name)?;
+    let mut referenced: Vec<TypeName> = dependencies(type_name)?;
+    referenced.sort_by_key(|t| t.ros2_name());
+    let referenced: Vec<String> = referenced
+        .iter()
+        .map(individual_description)
+        .collect::<Result<_, _>>()?;
+    let json = format!(
+        "{{\"type_description\": {}, \"referenced_type_descriptions\": [{}]}}",
+        individual_description(&root)?,
+        referenced.join(", ")
+    );
+    let digest = Sha256::digest(json.as_bytes());
+    let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
+    Ok(format!("RIHS01_{hex}"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -568,6 +667,8 @@ mod tests {
             p.fields[3].field_type,
             FieldType::Primitive("string".into())
         );
+        assert_eq!(p.fields[3].string_bound, Some(8));
+        assert_eq!(p.fields[2].string_bound, None);
         assert_eq!(
             p.fields[4].field_type,
             FieldType::Message(TypeName::parse("pkg/Other").unwrap())
@@ -601,5 +702,21 @@ mod tests {
             full_schema_text("std_msgs/msg/String"),
             Err(SchemaError::Unknown(_))
         ));
+    }
+
+    #[test]
+    fn rihs01_hashes_match_ros_2() {
+        // Reference values: the hashes ROS 2 Jazzy's rosidl generates for these
+        // types (identical to rosbags 0.11's `hash_rihs01`); every other type
+        // is checked against rosbags by tests/bag_write.rs.
+        assert_eq!(
+            type_hash_rihs01("std_msgs/msg/Float64").unwrap(),
+            "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a"
+        );
+        assert_eq!(
+            type_hash_rihs01("builtin_interfaces/msg/Time").unwrap(),
+            "RIHS01_b106235e25a4c5ed35098aa0a61a3ee9c9b18d197f398b0e4206cea9acf9c197"
+        );
+        assert!(type_hash_rihs01("nope_msgs/msg/Nothing").is_err());
     }
 }

@@ -8,10 +8,10 @@
 //! `serialized_metadata`, and for bag directories `<dir>/<dir_name>_0.mcap`
 //! plus `metadata.yaml` (version 9) with the same QoS as the channels.
 //!
-//! `topic_type_hash` / `type_description_hash` (RIHS01) are not written: the
-//! hash needs the type description in rosidl's canonical form and SHA-256,
-//! neither of which this crate has yet. Readers treat the missing hash as
-//! unknown (Jazzy's `ros2 bag play` only uses it for a warning).
+//! Types of the schema registry also get their REP 2011 `RIHS01_` hash, as
+//! Jazzy's rosbag2 writes it: `topic_type_hash` in the channel metadata and
+//! `type_description_hash` in metadata.yaml. A topic added with a foreign
+//! definition has no hash (empty), which readers take as unknown.
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -41,6 +41,8 @@ struct WriterTopic {
     type_name: String,
     channel_id: u16,
     offered_qos: Vec<QosProfile>,
+    /// `RIHS01_...`, or empty when unknown.
+    type_hash: String,
     message_count: u64,
     sequence: u32,
 }
@@ -234,6 +236,16 @@ impl BagWriter {
             "offered_qos_profiles".to_string(),
             qos::to_v9_string(offered_qos),
         );
+        // Only a registered type's hash is known; a foreign definition text
+        // is not re-hashed, as it may differ from the registry's.
+        let type_hash = if schema::known_types().any(|k| k == ros2_name) {
+            schema::type_hash_rihs01(&ros2_name).unwrap_or_default()
+        } else {
+            String::new()
+        };
+        if !type_hash.is_empty() {
+            channel_metadata.insert("topic_type_hash".to_string(), type_hash.clone());
+        }
         let on_err = self.mcap_err(format!("writing the channel of topic {topic}"));
         let channel_id = self
             .writer
@@ -244,6 +256,7 @@ impl BagWriter {
             type_name: ros2_name,
             channel_id,
             offered_qos: offered_qos.to_vec(),
+            type_hash,
             message_count: 0,
             sequence: 0,
         });
@@ -331,7 +344,7 @@ impl BagWriter {
                     type_name: t.type_name.clone(),
                     serialization_format: "cdr".into(),
                     offered_qos: t.offered_qos.clone(),
-                    type_description_hash: String::new(),
+                    type_description_hash: t.type_hash.clone(),
                     message_count: t.message_count,
                 })
                 .collect(),

@@ -54,6 +54,11 @@ def main() -> int:
                     for q in conn.ext.offered_qos_profiles
                 ],
             }
+        # The type hash the bag records (metadata.yaml) and the one rosbags
+        # computes from the bag's own definitions (REP 2011).
+        for conn in reader.connections:
+            out['topics'][conn.topic]['hash_in_bag'] = conn.digest
+            out['topics'][conn.topic]['hash_by_rosbags'] = store.hash_rihs01(conn.msgtype)
         for name, fields in store.fielddefs.items():
             out['fields'][name] = [f[0] for f in fields[1]]
         out['start_time_ns'] = reader.start_time
