@@ -2,6 +2,7 @@
 //! veerings and critical speeds; optionally a figure (.svg or .png).
 
 use super::format::Format;
+use super::modal::ms_since;
 use super::sweep::{default_band_hz, num, CommonArgs, OrderArgs, Progress, SpeedSweepArgs};
 use crate::analysis::campbell::campbell_with_progress;
 use crate::analysis::{
@@ -12,6 +13,7 @@ use anyhow::Context;
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
 pub struct CampbellArgs {
@@ -30,16 +32,24 @@ pub struct CampbellArgs {
     /// Write the diagram to this file (.svg or .png).
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Also report in-process wall times: reading and assembling the model, the sweep
+    /// (a modal solve per speed and the mode tracking) and the critical-speed
+    /// refinement. JSON: a `timing` object; other formats: one line on stderr.
+    #[arg(long)]
+    pub timing: bool,
 }
 
 pub fn run(args: &CampbellArgs) -> anyhow::Result<ExitCode> {
+    let start = Instant::now();
     let l = args.common.load()?;
+    let model_ms = ms_since(start);
     let (from, to) = args.sweep.range(&l.model)?;
     let orders = args.orders.select(&l.model)?;
     let band = args
         .max_frequency_hz
         .unwrap_or_else(|| default_band_hz(&orders, to));
     let progress = Progress::new(args.sweep.steps as u64, args.common.quiet, "campbell");
+    let start = Instant::now();
     let c = campbell_with_progress(
         &l.system,
         l.load_nm,
@@ -58,8 +68,17 @@ pub fn run(args: &CampbellArgs) -> anyhow::Result<ExitCode> {
         )
     })?;
     progress.finish();
+    let solve_ms = ms_since(start);
+    let start = Instant::now();
     let found = critical_speeds_from_campbell(&l.system, &c, &orders, &CriticalOptions::default())
         .context("refining critical speeds")?;
+    let timing = args.timing.then(|| {
+        json!({
+            "model_ms": model_ms,
+            "solve_ms": solve_ms,
+            "critical_speeds_ms": ms_since(start),
+        })
+    });
     if let Some(path) = &args.plot {
         campbell_plot(
             path,
@@ -75,9 +94,8 @@ pub fn run(args: &CampbellArgs) -> anyhow::Result<ExitCode> {
         )?;
     }
     match args.common.format {
-        Format::Json => println!(
-            "{}",
-            serde_json::to_string_pretty(&json!({
+        Format::Json => {
+            let mut out = json!({
                 "speeds_rpm": c.speeds_rpm,
                 "load_nm": c.load_nm,
                 "tracks": c.tracks.iter().map(|t| json!({
@@ -89,13 +107,20 @@ pub fn run(args: &CampbellArgs) -> anyhow::Result<ExitCode> {
                 })).collect::<Vec<_>>(),
                 "veerings": c.veerings,
                 "critical_speeds": super::critical_speeds::to_json(&found),
-            }))?
-        ),
+            });
+            if let Some(t) = &timing {
+                out["timing"] = t.clone();
+            }
+            println!("{}", serde_json::to_string_pretty(&out)?)
+        }
         Format::Csv => print_csv(&c),
         Format::Table => {
             print_table(&c);
             super::critical_speeds::print_table(&found, l.load_nm, from, to);
         }
+    }
+    if let (Some(t), false) = (&timing, args.common.format == Format::Json) {
+        eprintln!("timing: {t}");
     }
     Ok(ExitCode::SUCCESS)
 }

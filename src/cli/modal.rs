@@ -8,6 +8,7 @@ use anyhow::Context;
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
 pub struct ModalArgs {
@@ -29,6 +30,11 @@ pub struct ModalArgs {
     /// Arnoldi for the lowest `--modes` (default 30), checked against dense in the tests.
     #[arg(long, value_enum, default_value_t = Solver::Dense)]
     solver: Solver,
+    /// Also report in-process wall times: reading and assembling the model, and the
+    /// solve (operating point + eigen-solution). JSON: a `timing` object; other
+    /// formats: one line on stderr.
+    #[arg(long)]
+    timing: bool,
 }
 
 /// Which eigen-solver computes the modes.
@@ -39,8 +45,11 @@ pub enum Solver {
 }
 
 pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {
+    let start = Instant::now();
     let model = Model::from_file(&args.model)?;
     let system = System::new(&model).context("assembling the model")?;
+    let model_ms = ms_since(start);
+    let start = Instant::now();
     let op = system.operating_point(args.speed_rpm, args.load_nm)?;
     let options = ModalOptions {
         mode_count: args.modes,
@@ -55,12 +64,32 @@ pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {
             args.speed_rpm, args.load_nm
         )
     })?;
+    let timing = args.timing.then(|| {
+        json!({
+            "model_ms": model_ms,
+            "solve_ms": ms_since(start),
+        })
+    });
     match args.format {
-        Format::Json => println!("{}", serde_json::to_string_pretty(&to_json(&result))?),
+        Format::Json => {
+            let mut out = to_json(&result);
+            if let Some(t) = &timing {
+                out["timing"] = t.clone();
+            }
+            println!("{}", serde_json::to_string_pretty(&out)?)
+        }
         Format::Csv => print_csv(&result),
         Format::Table => print_table(&result),
     }
+    if let (Some(t), false) = (&timing, args.format == Format::Json) {
+        eprintln!("timing: {t}");
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Milliseconds since `start`, for `--timing`.
+pub(super) fn ms_since(start: Instant) -> f64 {
+    start.elapsed().as_secs_f64() * 1e3
 }
 
 /// The documented JSON shape of `modal`.
