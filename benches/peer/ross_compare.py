@@ -20,6 +20,34 @@ times are medians of ``--runs`` repetitions:
 * ours, in-process: the ``timing.solve_ms`` the command reports with ``--timing``
   (operating point + eigen-solution; for ``campbell`` the sweep and mode tracking).
 
+Also the CPU time of each (all threads; the machine is shared, so wall times are
+noisy), and ``--threads N`` limits both codes (BLAS for ROSS, rayon for ours).
+
+What is matched between the codes:
+
+* shaft elements: Timoshenko with shear (ROSS ``shear_method_calc="cowper"``, the
+  same shear coefficient as ours), rotary inertia and gyroscopics, E, rho and G
+  given explicitly to both;
+* disks and gears: rigid bodies (m, Id, Ip) at nodes. Our gear sets carry no
+  inertia unless ``body_bore_diameter_mm`` is given, so the ROSS ``GearElement``
+  inertias are disks at the gear nodes here;
+* bearings: kxx, kyy, cxx, cyy, and an axial kzz on one bearing per shaft;
+* mesh: constant stiffness k along the line of action, no mesh damping (ROSS has
+  none in a modal solve). ROSS (orientation 0) couples the gears by k v v^T with
+  v = (sin a, cos a, 0, 0, 0, r_p cos a) for the driving gear and
+  (-sin a, -cos a, 0, 0, 0, -r_p cos a) for the driven one; ours (centre line
+  along +x, drive a_positive) has the same line of action and base radius
+  r_b = r_p cos a, with pitch diameter z m in both. The one difference: ROSS's
+  driven-gear torsion term has the opposite sign (its kinematics
+  theta_z2 = +(r1/r2) theta_z1, ours -(r1/r2)). For a spur mesh theta_z of the
+  driven shaft couples to nothing else (bearings have no theta_z terms), so
+  flipping the sign of every theta_z of that shaft maps one model onto the
+  other: the eigenvalues are the same. ROSS's helix trick (helix_angle - pi)
+  leaves an axial/tilt term of relative size 1e-16: negligible;
+* speed ratio: the driven shaft turns at -z1/z2 in both (ROSS scales its G by it);
+* no excitation orders in our model: ROSS's ``run_campbell`` computes no critical
+  speeds, so ours refines none either.
+
 ``--check`` runs each task once and only checks agreement (exit code 1 when a
 frequency differs by more than ``--tol``); that is what ``tests/peer_ross.rs`` runs.
 
@@ -38,6 +66,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -90,9 +119,20 @@ def rpm_to_rad_s(rpm):
 
 
 def import_ross():
-    # ROSS pulls in ccp, which prints a REFPROP notice on import: keep it out of the table.
-    with contextlib.redirect_stdout(io.StringIO()):
-        import ross as rs
+    # ROSS pulls in ccp and CoolProp, which print a REFPROP notice on import (partly from C,
+    # straight to file descriptor 1) and warn: keep both out of the output.
+    sys.stdout.flush()
+    saved, devnull = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            import ross as rs
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
     return rs
 
 
@@ -326,7 +366,7 @@ def main():
                 for k, (a, b) in enumerate(m["rows"]):
                     print(f"{k:>4} {a:>14.6f} {b:>14.6f}")
 
-    runs = "1 run" if args.check else f"medians of {args.runs} (modal) / {args.campbell_runs} (Campbell) runs"
+    runs = "--check: 1 run, no warm-up, times include first-call costs (not a benchmark)" if args.check else f"medians of {args.runs} (modal) / {args.campbell_runs} (Campbell) runs"
     threads = f"{args.threads} thread(s)" if args.threads else "default threads"
     print(f"ROSS vs geared_rotor_monitor, {runs}, {threads}; ratio = ROSS time / our time")
     head = (f"{'model':<18} {'task':<8} {'what':<35} | {'ROSS':>8} {'ours proc':>9} {'ours solve':>10} "
