@@ -343,3 +343,70 @@ fn not_a_bag_is_a_clear_error() {
     let err = Bag::open(dir.path().join("missing.mcap")).expect_err("missing");
     assert!(err.to_string().contains("missing.mcap"), "{err}");
 }
+
+#[test]
+fn file_and_message_compressed_bags_read_like_the_plain_one() {
+    let (_, plain) = read_clean("steady.mcap");
+    // File mode: the whole .mcap.zstd decompressed (to a scratch directory).
+    let (bag, messages) = read_clean("steady_zstd_file");
+    let meta = bag.metadata().expect("metadata.yaml");
+    assert_eq!(meta.compression_mode, "file");
+    assert_eq!(
+        messages, plain,
+        "file-compressed bag differs from steady.mcap"
+    );
+    assert_eq!(
+        bag.topic("/rig/shaft_speed").map(|t| t.message_count),
+        Some(3001)
+    );
+    // Message mode (sqlite3): each payload decompressed; the first 20 s of the
+    // same run (same seed).
+    let (bag, messages) = read_clean("steady_zstd_message");
+    assert_eq!(
+        bag.metadata().expect("metadata").compression_mode,
+        "message"
+    );
+    assert_eq!(messages.len(), 1001 + 201);
+    let first_20_s: Vec<(i64, f64)> = values(&plain, "/rig/shaft_speed")
+        .into_iter()
+        .take(1001)
+        .collect();
+    let speed = values(&messages, "/rig/shaft_speed");
+    assert_eq!(speed.len(), 1001);
+    // Same times; values from the same seeded noise sequence.
+    assert_eq!(
+        speed.iter().map(|v| v.0).collect::<Vec<_>>(),
+        first_20_s.iter().map(|v| v.0).collect::<Vec<_>>()
+    );
+    assert_eq!(speed, first_20_s);
+}
+
+#[test]
+fn truncated_compressed_file_keeps_what_decompressed_and_names_the_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let bag_dir = dir.path().join("cut");
+    std::fs::create_dir(&bag_dir).expect("dir");
+    let src = data("steady_zstd_file");
+    std::fs::copy(src.join("metadata.yaml"), bag_dir.join("metadata.yaml")).expect("copy");
+    let bytes = std::fs::read(src.join("steady_zstd_file.mcap.zstd")).expect("read");
+    std::fs::write(
+        bag_dir.join("steady_zstd_file.mcap.zstd"),
+        &bytes[..bytes.len() * 4 / 5],
+    )
+    .expect("write");
+    let (_, plain) = read_clean("steady.mcap");
+    let bag = Bag::open(&bag_dir).expect("a damaged file still opens");
+    let (messages, error) = bag.read_all();
+    let error = error.expect("an error for the cut file");
+    let text = error.to_string();
+    assert!(text.contains("steady_zstd_file.mcap.zstd"), "{text}");
+    assert!(text.contains("zstd"), "{text}");
+    // 80 % of the compressed bytes hold the first 128 KiB block of the
+    // 216 KB MCAP: some messages, all of them the first ones.
+    assert!(
+        !messages.is_empty() && messages.len() < plain.len(),
+        "{}",
+        messages.len()
+    );
+    assert_eq!(messages, plain[..messages.len()].to_vec());
+}

@@ -6,8 +6,15 @@
 //! Damaged files do not stop the reading early: the iterator yields every
 //! message that could be read and ends with the errors, each naming the file.
 //!
-//! Memory: an MCAP file is held in memory (bytes and messages) while it is
-//! read; sqlite3 files are read in pages. Does not decode payloads.
+//! Memory: a chunked MCAP file with a summary streams (about a chunk at a
+//! time), a damaged or unindexed one is read whole; sqlite3 files are read in
+//! pages. Does not decode payloads.
+//!
+//! rosbag2's own zstd compression: in `file` mode each listed storage file
+//! (`*_0.mcap.zstd`) is decompressed, streaming, into a temporary directory
+//! the bag holds while it or one of its iterators lives; a damaged `.zstd`
+//! keeps what decompressed and reports the error after its messages. In
+//! `message` mode each payload is decompressed as it is read.
 
 use std::collections::{BTreeMap, HashSet, VecDeque};
 use std::path::{Path, PathBuf};
@@ -68,10 +75,14 @@ pub struct SkippedTopic {
 }
 
 /// A storage file of a bag.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone)]
 pub(crate) struct StorageFile {
     pub path: PathBuf,
     pub kind: StorageKind,
+    /// Why decompressing it stopped early (file compression): the
+    /// compressed file and the reason. What came out is read, then this is
+    /// reported.
+    pub damage: Option<(PathBuf, String)>,
 }
 
 /// An opened bag: its files and topics. Cheap to hold; messages are read by
@@ -82,6 +93,35 @@ pub struct Bag {
     files: Vec<StorageFile>,
     topics: Vec<TopicInfo>,
     metadata: Option<BagMetadata>,
+    /// Decompressed storage files of a file-compressed bag.
+    scratch: Option<Arc<tempfile::TempDir>>,
+    /// Payloads are zstd-compressed one by one (compression mode `message`).
+    message_compressed: bool,
+}
+
+/// Decompresses `source` (zstd) to `target`, streaming. `Err` after a partial
+/// write keeps what was written.
+fn decompress_file(source: &Path, target: &Path) -> Result<(), (PathBuf, String)> {
+    decompress_file_inner(source, target).map_err(|e| (source.to_path_buf(), e.to_string()))
+}
+
+fn decompress_file_inner(source: &Path, target: &Path) -> Result<(), BagError> {
+    let input = std::fs::File::open(source)
+        .map_err(|e| BagError::io(source, "opening the compressed storage file", e))?;
+    let mut output = std::io::BufWriter::new(
+        std::fs::File::create(target)
+            .map_err(|e| BagError::io(target, "creating the decompressed storage file", e))?,
+    );
+    let result = zstd::stream::copy_decode(std::io::BufReader::new(input), &mut output);
+    use std::io::Write;
+    let flushed = output.flush();
+    result.map_err(|e| {
+        BagError::invalid(
+            source,
+            format!("zstd decompression failed ({e}); the messages before the damage are read"),
+        )
+    })?;
+    flushed.map_err(|e| BagError::io(target, "writing the decompressed storage file", e))
 }
 
 const MCAP_MAGIC: &[u8] = &[0x89, b'M', b'C', b'A', b'P', 0x30, b'\r', b'\n'];
@@ -91,12 +131,11 @@ fn kind_of_file(path: &Path) -> Result<StorageKind, BagError> {
     match path.extension().and_then(|e| e.to_str()) {
         Some("mcap") => return Ok(StorageKind::Mcap),
         Some("db3") => return Ok(StorageKind::Sqlite3),
-        Some("zstd") | Some("lz4") => {
-            return Err(BagError::invalid(
-                path,
-                "file-compressed bag files are not supported; decompress the file first",
-            ))
-        }
+        Some("zstd") | Some("lz4") => return Err(BagError::invalid(
+            path,
+            "a compressed storage file on its own: open its bag directory (with metadata.yaml), \
+                 or decompress the file first",
+        )),
         _ => {}
     }
     let mut head = [0u8; 16];
@@ -129,7 +168,7 @@ impl Bag {
         let path = path.as_ref().to_path_buf();
         let meta =
             std::fs::metadata(&path).map_err(|e| BagError::io(&path, "opening the bag", e))?;
-        let (files, metadata) = if meta.is_dir() {
+        let (files, metadata, scratch) = if meta.is_dir() {
             Self::directory_files(&path)?
         } else {
             let kind = kind_of_file(&path)?;
@@ -137,10 +176,15 @@ impl Bag {
                 vec![StorageFile {
                     path: path.clone(),
                     kind,
+                    damage: None,
                 }],
+                None,
                 None,
             )
         };
+        let message_compressed = metadata
+            .as_ref()
+            .is_some_and(|m| m.compression_mode.eq_ignore_ascii_case("message"));
 
         // (name, type) -> topic, in order of first appearance.
         let mut topics: Vec<TopicInfo> = Vec::new();
@@ -181,24 +225,51 @@ impl Bag {
             files,
             topics,
             metadata,
+            scratch,
+            message_compressed,
         })
     }
 
-    fn directory_files(dir: &Path) -> Result<(Vec<StorageFile>, Option<BagMetadata>), BagError> {
+    #[allow(clippy::type_complexity)]
+    fn directory_files(
+        dir: &Path,
+    ) -> Result<
+        (
+            Vec<StorageFile>,
+            Option<BagMetadata>,
+            Option<Arc<tempfile::TempDir>>,
+        ),
+        BagError,
+    > {
         if dir.join("metadata.yaml").is_file() {
             let meta = metadata::read_metadata(dir)?;
             let meta_path = dir.join("metadata.yaml");
-            if meta.compression_mode.eq_ignore_ascii_case("file")
-                || meta.compression_mode.eq_ignore_ascii_case("message")
+            let mode = meta.compression_mode.to_ascii_lowercase();
+            let file_compressed = mode == "file";
+            if (file_compressed || mode == "message")
+                && !meta.compression_format.eq_ignore_ascii_case("zstd")
             {
                 return Err(BagError::invalid(
                     meta_path,
                     format!(
-                        "compression mode {} ({}) is not supported",
-                        meta.compression_mode, meta.compression_format
+                        "compression format {:?} (mode {}) is not supported; rosbag2 writes zstd",
+                        meta.compression_format, meta.compression_mode
                     ),
                 ));
             }
+            if !(mode.is_empty() || mode == "none" || file_compressed || mode == "message") {
+                return Err(BagError::invalid(
+                    meta_path,
+                    format!("unknown compression mode {}", meta.compression_mode),
+                ));
+            }
+            let scratch = if file_compressed {
+                Some(Arc::new(tempfile::tempdir().map_err(|e| {
+                    BagError::io(dir, "creating a directory for the decompressed files", e)
+                })?))
+            } else {
+                None
+            };
             if meta.relative_file_paths.is_empty() {
                 return Err(BagError::invalid(meta_path, "relative_file_paths is empty"));
             }
@@ -219,6 +290,19 @@ impl Bag {
                         }
                     }
                 };
+                let (path, damage) = match &scratch {
+                    Some(scratch) => {
+                        let name = path
+                            .file_name()
+                            .map(|n| n.to_string_lossy().to_string())
+                            .unwrap_or_default();
+                        let inner = name.strip_suffix(".zstd").unwrap_or(&name).to_string();
+                        let target = scratch.path().join(&inner);
+                        let damage = decompress_file(&path, &target).err();
+                        (target, damage)
+                    }
+                    None => (path, None),
+                };
                 let kind = match path.extension().and_then(|e| e.to_str()) {
                     Some("mcap") => StorageKind::Mcap,
                     Some("db3") => StorageKind::Sqlite3,
@@ -228,9 +312,9 @@ impl Bag {
                         _ => kind_of_file(&path)?,
                     },
                 };
-                files.push(StorageFile { path, kind });
+                files.push(StorageFile { path, kind, damage });
             }
-            Ok((files, Some(meta)))
+            Ok((files, Some(meta), scratch))
         } else {
             let entries = std::fs::read_dir(dir)
                 .map_err(|e| BagError::io(dir, "listing the bag directory", e))?;
@@ -243,7 +327,11 @@ impl Bag {
                     Some("db3") => StorageKind::Sqlite3,
                     _ => continue,
                 };
-                files.push(StorageFile { path, kind });
+                files.push(StorageFile {
+                    path,
+                    kind,
+                    damage: None,
+                });
             }
             files.sort_by(|a, b| a.path.cmp(&b.path));
             if files.is_empty() {
@@ -252,7 +340,7 @@ impl Bag {
                     "not a bag: no metadata.yaml and no .mcap or .db3 file",
                 ));
             }
-            Ok((files, None))
+            Ok((files, None, None))
         }
     }
 
@@ -284,12 +372,12 @@ impl Bag {
     /// All messages in log-time order across files (ties: file order, then
     /// order in the file); the errors of damaged files come last.
     pub fn messages(&self) -> Messages {
-        Messages::new(&self.files, None)
+        Messages::new(self, None)
     }
 
     /// Like [`Bag::messages`], restricted to the topics `filter` keeps.
     pub fn filtered_messages(&self, filter: &TypeFilter) -> Messages {
-        Messages::new(&self.files, Some(filter.kept.clone()))
+        Messages::new(self, Some(filter.kept.clone()))
     }
 
     /// Reads every message; returns them and the first error (further errors
@@ -324,6 +412,7 @@ pub fn read_all(path: impl AsRef<Path>) -> (Vec<RawMessage>, Option<BagError>) {
 type Source = Box<dyn Iterator<Item = Result<RawMessage, BagError>> + Send>;
 
 struct SourceState {
+    path: PathBuf,
     source: Source,
     head: Option<RawMessage>,
     done: bool,
@@ -336,10 +425,19 @@ pub struct Messages {
     started: bool,
     errors: VecDeque<BagError>,
     keep: Option<HashSet<(String, String)>>,
+    message_compressed: bool,
+    /// Keeps decompressed files alive while they are read.
+    _scratch: Option<Arc<tempfile::TempDir>>,
 }
 
 impl Messages {
-    fn new(files: &[StorageFile], keep: Option<HashSet<(String, String)>>) -> Self {
+    fn new(bag: &Bag, keep: Option<HashSet<(String, String)>>) -> Self {
+        let files = &bag.files;
+        let errors = files
+            .iter()
+            .filter_map(|f| f.damage.as_ref())
+            .map(|(path, why)| BagError::invalid(path, why.clone()))
+            .collect();
         let sources = files
             .iter()
             .map(|f| {
@@ -348,6 +446,7 @@ impl Messages {
                     StorageKind::Sqlite3 => Box::new(sqlite_file::messages(f.path.clone())),
                 };
                 SourceState {
+                    path: f.path.clone(),
                     source,
                     head: None,
                     done: false,
@@ -357,8 +456,10 @@ impl Messages {
         Self {
             sources,
             started: false,
-            errors: VecDeque::new(),
+            errors,
             keep,
+            message_compressed: bag.message_compressed,
+            _scratch: bag.scratch.clone(),
         }
     }
 
@@ -398,19 +499,38 @@ impl Iterator for Messages {
                 self.advance(i);
             }
         }
-        let best = self
-            .sources
-            .iter()
-            .enumerate()
-            .filter_map(|(i, s)| s.head.as_ref().map(|m| (m.log_time_ns, i)))
-            .min();
-        match best {
-            Some((_, i)) => {
-                let message = self.sources[i].head.take();
-                self.advance(i);
-                message.map(Ok)
+        loop {
+            let best = self
+                .sources
+                .iter()
+                .enumerate()
+                .filter_map(|(i, s)| s.head.as_ref().map(|m| (m.log_time_ns, i)))
+                .min();
+            let Some((_, i)) = best else {
+                return self.errors.pop_front().map(Err);
+            };
+            let message = self.sources[i].head.take();
+            self.advance(i);
+            let Some(mut m) = message else {
+                continue;
+            };
+            if !self.message_compressed {
+                return Some(Ok(m));
             }
-            None => self.errors.pop_front().map(Err),
+            match zstd::decode_all(m.data.as_slice()) {
+                Ok(data) => {
+                    m.data = data;
+                    return Some(Ok(m));
+                }
+                // Reported after the readable messages, like every other damage.
+                Err(e) => self.errors.push_back(BagError::invalid(
+                    &self.sources[i].path,
+                    format!(
+                        "message on {} at {} ns: zstd decompression failed ({e}); skipped",
+                        m.topic, m.log_time_ns
+                    ),
+                )),
+            }
         }
     }
 }

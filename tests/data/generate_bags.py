@@ -28,6 +28,12 @@ Bags:
   steady_humble/     the steady run as Humble writes it: sqlite3 schema 3,
                      metadata v5 (derived from a rosbags v8 bag: the
                      message_definitions table and type hashes removed)
+  steady_zstd_file/  the steady run, MCAP, rosbag2 file compression
+                     (steady_zstd_file_0.mcap.zstd)
+  steady_zstd_message/ the first 20 s of the steady run, sqlite3, rosbag2
+                     per-message compression (each payload zstd)
+
+Usage: generate_bags.py [NAME ...]   (default: all)
 """
 
 from __future__ import annotations
@@ -141,11 +147,18 @@ def load_series(duration_s: float, nm_at, rng: np.random.Generator, noise_nm: fl
     ]
 
 
-def write_bag(bag_dir: Path, streams, *, storage=StoragePlugin.MCAP, version=9, compress=False):
-    """Write `streams` = [(topic, type, [qos], [(t_ns, payload bytes)])] in log-time order."""
+def write_bag(bag_dir: Path, streams, *, storage=StoragePlugin.MCAP, version=9, compress=False,
+              compression_mode=None):
+    """Write `streams` = [(topic, type, [qos], [(t_ns, payload bytes)])] in log-time order.
+
+    `compress`: zstd chunks inside the storage file; `compression_mode`:
+    rosbag2's own zstd compression, CompressionMode.FILE (each storage file
+    compressed whole) or CompressionMode.MESSAGE (each payload)."""
     writer = Writer(bag_dir, version=version, storage_plugin=storage)
     if compress:
         writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    elif compression_mode is not None:
+        writer.set_compression(compression_mode, CompressionFormat.ZSTD)
     with writer:
         events = []
         for topic, msgtype, profiles, samples in streams:
@@ -191,10 +204,10 @@ def runup():
     ]
 
 
-def steady():
+def steady(duration_s: float = 60):
     rng = np.random.default_rng(2)
-    speed = speed_series(60, lambda t: 1200.0, rng, 1.0)
-    load = load_series(60, lambda t: 400.0, rng, 2.0)
+    speed = speed_series(duration_s, lambda t: 1200.0, rng, 1.0)
+    load = load_series(duration_s, lambda t: 400.0, rng, 2.0)
     return [
         (SPEED_TOPIC, FLOAT64, [RELIABLE_10], encoded(speed)),
         (LOAD_TOPIC, FLOAT64, [RELIABLE_10], encoded(load)),
@@ -338,14 +351,32 @@ def humble_variant(name: str, streams):
         yaml.dump(meta, f)
 
 
+BAGS = {
+    'runup': lambda: bag_dir('runup', runup(), compress=True),
+    'steady.mcap': lambda: single_file('steady.mcap', steady()),
+    'coastdown.mcap': lambda: single_file('coastdown.mcap', coastdown()),
+    'bad_samples.mcap': lambda: single_file('bad_samples.mcap', bad_samples()),
+    'joint_states.mcap': lambda: single_file('joint_states.mcap', joint_states()),
+    'steady_sqlite3': lambda: bag_dir('steady_sqlite3', steady(), storage=StoragePlugin.SQLITE3),
+    'steady_humble': lambda: humble_variant('steady_humble', steady()),
+    'steady_zstd_file': lambda: bag_dir(
+        'steady_zstd_file', steady(), compression_mode=CompressionMode.FILE
+    ),
+    'steady_zstd_message': lambda: bag_dir(
+        'steady_zstd_message', steady(20), storage=StoragePlugin.SQLITE3,
+        compression_mode=CompressionMode.MESSAGE,
+    ),
+}
+
+
 def main() -> int:
-    bag_dir('runup', runup(), compress=True)
-    single_file('steady.mcap', steady())
-    single_file('coastdown.mcap', coastdown())
-    single_file('bad_samples.mcap', bad_samples())
-    single_file('joint_states.mcap', joint_states())
-    bag_dir('steady_sqlite3', steady(), storage=StoragePlugin.SQLITE3)
-    humble_variant('steady_humble', steady())
+    """Write every bag, or only those named on the command line."""
+    names = sys.argv[1:] or list(BAGS)
+    for name in names:
+        if name not in BAGS:
+            print(f'unknown bag {name}; known: {", ".join(BAGS)}', file=sys.stderr)
+            return 2
+        BAGS[name]()
     total = sum(p.stat().st_size for p in HERE.rglob('*') if p.is_file() and p.suffix != '.py')
     print(f'wrote test bags: {total} bytes in total')
     return 0
