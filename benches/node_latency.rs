@@ -41,15 +41,25 @@ fn root() -> PathBuf {
 }
 
 /// Runs a node in its own thread until the returned sender is dropped.
-fn start_node(fake: bool) -> (tokio::sync::oneshot::Sender<()>, std::thread::JoinHandle<()>) {
+fn start_node(
+    fake: bool,
+) -> (
+    tokio::sync::oneshot::Sender<()>,
+    std::thread::JoinHandle<()>,
+) {
     let argv: Vec<String> = [
         "--ros-args",
         "-r",
         "__ns:=/rig",
         "--params-file",
-        &root().join("config/monitor.params.yaml").display().to_string(),
+        &root()
+            .join("config/monitor.params.yaml")
+            .display()
+            .to_string(),
         "-p",
         "speed_topic_type:=sensor_msgs/msg/JointState",
+        "-p",
+        "load_topic_type:=geometry_msgs/msg/WrenchStamped",
         "-p",
         "input_qos:=reliable",
     ]
@@ -71,7 +81,7 @@ fn start_node(fake: bool) -> (tokio::sync::oneshot::Sender<()>, std::thread::Joi
                     return Ok(Box::new(ros_common::FakePort::new()) as Box<dyn MonitorPort>);
                 }
                 let mut port = EnginePort::from_params_cold(p)?;
-                port.prewarm(&[0.0], 3000.0);
+                port.prewarm(&[600.0], 3000.0);
                 Ok(Box::new(port) as Box<dyn MonitorPort>)
             },
             async {
@@ -104,6 +114,7 @@ type Arrivals = Arc<Mutex<HashMap<i64, Instant>>>;
 struct Rig {
     peer: Peer,
     speed: ros2_client::Publisher<JointState>,
+    load: ros2_client::Publisher<WrenchStamped>,
     arrivals: Arrivals,
     diags: ros2_client::Subscription<DiagnosticArray>,
     stop_collect: Arc<std::sync::atomic::AtomicBool>,
@@ -113,6 +124,7 @@ impl Rig {
     fn new() -> Rig {
         let mut peer = Peer::new(DOMAIN, "latency_rig");
         let speed = peer.publisher::<JointState>("/rig/shaft_speed", qos::reliable());
+        let load = peer.publisher::<WrenchStamped>("/rig/mesh_load", qos::reliable());
         let margins = peer
             .subscription::<CriticalSpeedMargins>("/rig/critical_speed_margins", qos::outputs());
         let diags = peer.subscription::<DiagnosticArray>("/diagnostics", qos::diagnostics());
@@ -136,6 +148,7 @@ impl Rig {
         Rig {
             peer,
             speed,
+            load,
             arrivals,
             diags,
             stop_collect,
@@ -149,7 +162,12 @@ impl Rig {
             return Duration::from_secs(5);
         }
         loop {
-            if let Some(t) = self.arrivals.lock().ok().and_then(|m| m.get(&stamp_ns).copied()) {
+            if let Some(t) = self
+                .arrivals
+                .lock()
+                .ok()
+                .and_then(|m| m.get(&stamp_ns).copied())
+            {
                 return t.saturating_duration_since(sent);
             }
             if sent.elapsed() > Duration::from_secs(5) {
@@ -159,10 +177,26 @@ impl Rig {
         }
     }
 
-    /// Waits until the node answers at all (discovery done).
+    /// Sends the rated 600 N·m load (stamped before every speed sample) and
+    /// waits until the node answers at all (discovery done).
     fn wait_ready(&self, stamp_ns: i64, rpm: f64) {
         let start = Instant::now();
         while start.elapsed() < Duration::from_secs(60) {
+            let load = WrenchStamped {
+                header: Header {
+                    stamp: Time::from_nanos(T0 - S),
+                    frame_id: String::new(),
+                },
+                wrench: Wrench {
+                    force: Vector3::default(),
+                    torque: Vector3 {
+                        x: 0.0,
+                        y: 0.0,
+                        z: 600.0,
+                    },
+                },
+            };
+            let _ = self.load.publish(load);
             if self.round_trip(stamp_ns, rpm) < Duration::from_secs(5) {
                 return;
             }
@@ -242,10 +276,18 @@ fn latency(c: &mut Criterion) {
     let arrivals = rig.arrivals.lock().map(|m| m.clone()).unwrap_or_default();
     let mut lags: Vec<f64> = sent_at
         .iter()
-        .filter_map(|(t, at)| arrivals.get(t).map(|r| r.saturating_duration_since(*at).as_secs_f64() * 1e3))
+        .filter_map(|(t, at)| {
+            arrivals
+                .get(t)
+                .map(|r| r.saturating_duration_since(*at).as_secs_f64() * 1e3)
+        })
         .collect();
     lags.sort_by(f64::total_cmp);
-    let pick = |q: f64| lags.get(((lags.len() as f64 - 1.0) * q) as usize).copied().unwrap_or(f64::NAN);
+    let pick = |q: f64| {
+        lags.get(((lags.len() as f64 - 1.0) * q) as usize)
+            .copied()
+            .unwrap_or(f64::NAN)
+    };
     let node_status = drain(&rig.diags)
         .into_iter()
         .rev()
