@@ -22,7 +22,7 @@ pub mod writer;
 
 pub use error::BagError;
 pub use play_schedule::{
-    playback_qos, PlayError, PlayItem, PlayOptions, PlaySchedule, ScheduledMessage,
+    playback_qos, PlayError, PlayItem, PlayOptions, PlaySchedule, ScheduledMessage, StreamTiming,
 };
 pub use qos::{Durability, History, QosProfile, Reliability};
 pub use reader::{

@@ -5,7 +5,10 @@
 //! playback start; messages before the offset are skipped; with `loop` the
 //! bag restarts from the offset right after its last message (late messages
 //! are sent at once by the player, none are dropped — that is the driver's
-//! job). The player drives [`PlaySchedule`] and sleeps until each due time.
+//! job). [`PlaySchedule`] applies them to a slice of messages;
+//! [`StreamTiming`] applies the same rules to a bag read as a stream in
+//! log-time order, one pass after the other, which is what the player does
+//! so that a long bag is never held in memory.
 //!
 //! Also owns the per-topic playback QoS choice.
 
@@ -198,6 +201,79 @@ impl Iterator for PlaySchedule {
     }
 }
 
+/// The rules of [`PlaySchedule`] for messages arriving one by one in
+/// log-time order, pass after pass (the caller re-reads the bag for each):
+/// the first message of the first pass fixes the bag start.
+#[derive(Debug, Clone)]
+pub struct StreamTiming {
+    rate: f64,
+    offset_ns: i64,
+    topics: Option<HashSet<String>>,
+    loop_playback: bool,
+    start_ns: Option<i64>,
+    pass: u64,
+    pass_offset_ns: i64,
+    last_due_in_pass_ns: Option<i64>,
+}
+
+impl StreamTiming {
+    /// Checks the options as [`PlaySchedule::new`] does.
+    pub fn new(options: &PlayOptions) -> Result<Self, PlayError> {
+        if !(options.rate.is_finite() && options.rate > 0.0) {
+            return Err(PlayError::BadRate(options.rate));
+        }
+        if !(options.start_offset_s.is_finite() && options.start_offset_s >= 0.0) {
+            return Err(PlayError::BadOffset(options.start_offset_s));
+        }
+        let offset_ns = (options.start_offset_s * 1e9).round();
+        Ok(StreamTiming {
+            rate: options.rate,
+            offset_ns: if offset_ns >= i64::MAX as f64 {
+                i64::MAX
+            } else {
+                offset_ns as i64
+            },
+            topics: options.topics.clone(),
+            loop_playback: options.loop_playback,
+            start_ns: None,
+            pass: 0,
+            pass_offset_ns: 0,
+            last_due_in_pass_ns: None,
+        })
+    }
+
+    /// When the next message of the stream is due, ns after the playback
+    /// start, and in which pass; `None` when it is not played (before the
+    /// offset, or a topic not selected).
+    pub fn due(&mut self, topic: &str, log_time_ns: i64) -> Option<(i64, u64)> {
+        let start_ns = *self
+            .start_ns
+            .get_or_insert_with(|| log_time_ns.saturating_add(self.offset_ns));
+        if log_time_ns < start_ns || self.topics.as_ref().is_some_and(|t| !t.contains(topic)) {
+            return None;
+        }
+        let since_start = (i128::from(log_time_ns) - i128::from(start_ns)) as f64;
+        let due_in_pass = (since_start / self.rate).round() as i64;
+        self.last_due_in_pass_ns = Some(due_in_pass);
+        Some((self.pass_offset_ns.saturating_add(due_in_pass), self.pass))
+    }
+
+    /// The stream of one pass ended: true when another pass follows (with
+    /// `loop`, when the pass played something), which then starts right
+    /// after this pass's last message.
+    pub fn next_pass(&mut self) -> bool {
+        let Some(length) = self.last_due_in_pass_ns.take() else {
+            return false;
+        };
+        if !self.loop_playback {
+            return false;
+        }
+        self.pass += 1;
+        self.pass_offset_ns = self.pass_offset_ns.saturating_add(length);
+        true
+    }
+}
+
 /// The QoS `ros2 bag play` offers on a topic: the recorded profile when all
 /// recorded publishers offered the same one, else reliable, volatile,
 /// keep-last 10.
@@ -239,5 +315,58 @@ mod tests {
             ..PlayOptions::default()
         };
         assert!(PlaySchedule::new(&m, &bad_offset).is_err());
+    }
+
+    #[test]
+    fn stream_timing_gives_the_schedule_of_the_whole_bag() {
+        let topics = ["/a", "/b", "/c"];
+        // Log times in order with ties, three topics, irregular spacing.
+        let messages: Vec<(&str, i64)> = (0..200i64)
+            .map(|k| {
+                (
+                    topics[(k * 7 % 3) as usize],
+                    1_000 + k * k * 13 % 9_973 + k * 50_000,
+                )
+            })
+            .collect();
+        let mut sorted = messages.clone();
+        sorted.sort_by_key(|m| m.1);
+        for (rate, offset_s, looped, only) in [
+            (1.0, 0.0, false, None),
+            (2.5, 0.003, true, None),
+            (0.5, 0.0015, true, Some("/b")),
+            (1.0, 100.0, true, None),
+        ] {
+            let options = PlayOptions {
+                rate,
+                start_offset_s: offset_s,
+                loop_playback: looped,
+                topics: only.map(|t: &str| HashSet::from([t.to_string()])),
+            };
+            let expected: Vec<(i64, u64)> = PlaySchedule::new(&sorted, &options)
+                .unwrap()
+                .take(3 * sorted.len())
+                .map(|s| (s.due_ns, s.pass))
+                .collect();
+            let mut timing = StreamTiming::new(&options).unwrap();
+            let mut got = Vec::new();
+            'passes: loop {
+                for (topic, t) in &sorted {
+                    if let Some(d) = timing.due(topic, *t) {
+                        got.push(d);
+                        if got.len() == expected.len() {
+                            break 'passes;
+                        }
+                    }
+                }
+                if !timing.next_pass() {
+                    break;
+                }
+            }
+            assert_eq!(
+                got, expected,
+                "rate {rate}, offset {offset_s}, loop {looped}"
+            );
+        }
     }
 }

@@ -1,7 +1,8 @@
 //! The DDS bag player behind `geared_rotor_monitor play`.
 //!
 //! Owns: publishing a bag's recorded messages over DDS with their recorded
-//! timing ([`super::PlaySchedule`]: rate, start offset, loop, topic filter)
+//! timing ([`super::StreamTiming`]: rate, start offset, loop, topic filter;
+//! the bag is read as a stream, pass after pass, never held in memory)
 //! and each topic's recorded QoS ([`super::playback_qos`]), remapping topic
 //! names, and stopping when the caller's shutdown future resolves (the CLI
 //! passes SIGINT/SIGTERM).
@@ -29,7 +30,7 @@ use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, Publisher};
 use thiserror::Error;
 
 use super::cdr::{self, ByteOrder};
-use super::play_schedule::{playback_qos, PlayError, PlayOptions, PlaySchedule};
+use super::play_schedule::{playback_qos, PlayError, PlayOptions, StreamTiming};
 use super::qos as bag_qos;
 use super::reader::Bag;
 use super::schema::TypeName;
@@ -206,12 +207,8 @@ pub async fn play(
     shutdown: impl Future<Output = ()>,
 ) -> Result<PlaySummary, PlayerError> {
     let bag = Bag::open(bag_path)?;
-    let (messages, bag_error) = bag.read_all();
-    let mut summary = PlaySummary {
-        bag_error: bag_error.map(|e| e.to_string()),
-        ..PlaySummary::default()
-    };
-    let schedule = PlaySchedule::new(&messages, &options.play)?;
+    let mut summary = PlaySummary::default();
+    let mut timing = StreamTiming::new(&options.play)?;
     let remap: HashMap<&str, &str> = options
         .remaps
         .iter()
@@ -293,29 +290,6 @@ pub async fn play(
         topics.insert(info.name.clone(), PlayTopic { publisher });
     }
 
-    // Payloads prepared once (the schedule may loop).
-    let mut bodies: Vec<Option<Vec<u8>>> = Vec::with_capacity(messages.len());
-    let mut bad_by_topic: HashMap<String, (u64, String)> = HashMap::new();
-    for m in &messages {
-        if !topics.contains_key(&*m.topic) {
-            bodies.push(None);
-            continue;
-        }
-        match to_little_endian_body(&m.type_name, &m.data) {
-            Ok(b) => bodies.push(Some(b)),
-            Err(why) => {
-                let e = bad_by_topic.entry(m.topic.to_string()).or_insert((0, why));
-                e.0 += 1;
-                bodies.push(None);
-            }
-        }
-    }
-    for (topic, (count, why)) in bad_by_topic {
-        summary
-            .notes
-            .push(format!("{topic}: {count} message(s) not played: {why}"));
-    }
-
     let mut shutdown = std::pin::pin!(shutdown);
     if !options.wait_for_subscribers.is_zero() {
         let deadline = tokio::time::Instant::now() + options.wait_for_subscribers;
@@ -347,41 +321,66 @@ pub async fn play(
         summary.unmatched_topics.sort();
     }
 
+    // Payloads that cannot go out, by topic (first pass only: a loop repeats them).
+    let mut bad_by_topic: HashMap<String, (u64, String)> = HashMap::new();
     if !summary.interrupted {
         let start = tokio::time::Instant::now();
-        let mut pass = None;
-        for item in schedule {
-            if pass != Some(item.pass) {
-                pass = Some(item.pass);
-                summary.passes += 1;
-            }
-            let due = start + Duration::from_nanos(item.due_ns.max(0) as u64);
-            tokio::select! {
-                biased;
-                _ = &mut shutdown => {
-                    summary.interrupted = true;
-                    break;
+        'passes: loop {
+            let mut pass_started = false;
+            for item in bag.messages() {
+                let m = match item {
+                    Ok(m) => m,
+                    Err(e) => {
+                        if summary.bag_error.is_none() {
+                            summary.bag_error = Some(e.to_string());
+                        }
+                        continue;
+                    }
+                };
+                let Some((due_ns, pass)) = timing.due(&m.topic, m.log_time_ns) else {
+                    continue;
+                };
+                if !pass_started {
+                    pass_started = true;
+                    summary.passes += 1;
                 }
-                _ = tokio::time::sleep_until(due) => {}
-            }
-            let late_ms = tokio::time::Instant::now()
-                .saturating_duration_since(due)
-                .as_secs_f64()
-                * 1e3;
-            summary.max_lateness_ms = summary.max_lateness_ms.max(late_ms);
-            let Some(m) = messages.get(item.index) else {
-                continue;
-            };
-            let (Some(topic), Some(Some(body))) = (topics.get(&*m.topic), bodies.get(item.index))
-            else {
-                continue;
-            };
-            match topic.publisher.async_publish(RawCdr(body.clone())).await {
-                Ok(()) => summary.published += 1,
-                Err(e) => {
-                    summary.publish_failures += 1;
-                    tracing::warn!("cannot publish on {}: {e}", m.topic);
+                let Some(topic) = topics.get(&*m.topic) else {
+                    continue;
+                };
+                let body = match to_little_endian_body(&m.type_name, &m.data) {
+                    Ok(b) => b,
+                    Err(why) => {
+                        if pass == 0 {
+                            let e = bad_by_topic.entry(m.topic.to_string()).or_insert((0, why));
+                            e.0 += 1;
+                        }
+                        continue;
+                    }
+                };
+                let due = start + Duration::from_nanos(due_ns.max(0) as u64);
+                tokio::select! {
+                    biased;
+                    _ = &mut shutdown => {
+                        summary.interrupted = true;
+                        break 'passes;
+                    }
+                    _ = tokio::time::sleep_until(due) => {}
                 }
+                let late_ms = tokio::time::Instant::now()
+                    .saturating_duration_since(due)
+                    .as_secs_f64()
+                    * 1e3;
+                summary.max_lateness_ms = summary.max_lateness_ms.max(late_ms);
+                match topic.publisher.async_publish(RawCdr(body)).await {
+                    Ok(()) => summary.published += 1,
+                    Err(e) => {
+                        summary.publish_failures += 1;
+                        tracing::warn!("cannot publish on {}: {e}", m.topic);
+                    }
+                }
+            }
+            if !timing.next_pass() {
+                break;
             }
         }
         if !summary.interrupted {
@@ -390,6 +389,13 @@ pub async fn play(
                 _ = tokio::time::sleep(options.linger) => {}
             }
         }
+    }
+    let mut bad: Vec<_> = bad_by_topic.into_iter().collect();
+    bad.sort();
+    for (topic, (count, why)) in bad {
+        summary
+            .notes
+            .push(format!("{topic}: {count} message(s) not played: {why}"));
     }
     drop(topics);
     node.stop_spinner();
