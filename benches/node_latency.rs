@@ -18,7 +18,6 @@
 //! Run: `cargo bench --bench node_latency`.
 
 #[path = "../tests/ros_common/mod.rs"]
-#[allow(dead_code)]
 mod ros_common;
 
 use std::collections::HashMap;
