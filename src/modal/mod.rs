@@ -1,14 +1,17 @@
 //! Modal analysis of M q̈ + (C + Σ_s Ω_s G_s) q̇ + K q = 0.
 //!
-//! Owns the eigen-solution ([`solve`]), the per-mode quantities (frequency,
+//! Owns the eigen-solution ([`solve`]; [`fast`] and the continuation solver
+//! [`online`] for the lowest modes), the per-mode quantities (frequency,
 //! damping, whirl, kind: [`classify`]) and the immutable [`ModalResult`]. It
 //! reads matrices from `fem` and knows nothing of files, topics or plots.
 
 pub mod classify;
 pub mod fast;
+pub mod online;
 pub mod solve;
 
 pub use classify::{EnergyShares, ModeKind, Whirl};
+pub use online::{Fallback, OnlineOptions, OnlineSolver, OnlineStats, UpdateKind};
 pub use solve::{solve, solve_matrices, ModalError, ModalOptions};
 
 use num_complex::Complex64;

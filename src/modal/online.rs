@@ -1,0 +1,742 @@
+//! Online update of the lowest modes: continuation of each mode from the last
+//! accepted operating point, polished on the quadratic problem, with a dense
+//! re-solve whenever a check fails.
+//!
+//! Owns [`OnlineSolver`], the stateful solver the monitor and the Campbell sweep use
+//! when the operating point moves in small steps. It holds the last solution: every
+//! tracked mode's eigenvalue λ and right eigenvector φ of
+//! P(λ)φ = (λ²M + λD + K)φ = 0, and, per mode, the LU factor of the bordered Jacobian
+//!
+//! ```text
+//! J = [[P(λ₀), P′(λ₀)φ₀], [cᴴ, 0]],   P′(λ) = 2λM + D,   c = φ₀/‖φ₀‖²,
+//! ```
+//!
+//! taken at the last *reference* point (a dense solve, [`super::solve_matrices`]). At a
+//! new point each simple mode is found by chord-Newton on F(φ, μ) = [P(μ)φ; cᴴφ − 1]
+//! with that fixed J (one pair of triangular solves per step, no factorisation); the
+//! residuals of all modes come from three real matrix products. A mode whose chord
+//! iteration contracts slowly gets a fresh J at the current iterate (true Newton).
+//!
+//! # What is reported, and why it equals the dense solve
+//!
+//! - Accuracy. A simple mode is accepted when its last Newton correction is below
+//!   [`STEP_TOLERANCE`] × |μ| with a contraction ratio below [`MAX_CONTRACTION`]: the
+//!   remaining error is then at most ρ/(1 − ρ) of that step, i.e. 1e-9 relative, three
+//!   orders inside the 1e-6 promised against the dense solve (whose own round-off on
+//!   these roots is ~1e-12). Damping ratios inherit it: |Δζ| ≤ |Δλ|/|λ|.
+//! - Rigid-body modes (a defective double zero root) are not iterated: the stored
+//!   null vector φ of K is kept while ‖Kφ‖ and ‖Dφ‖ stay at round-off, which is the
+//!   exact condition for q = φ(a + bt) to solve the equations of motion.
+//! - Clusters (roots closer than [`CLUSTER_RELATIVE`], e.g. the equal relaxation roots
+//!   of c = k·1 s bearings, split only by round-off) have no individually defined
+//!   eigenvectors, so Newton is not used on them: each member keeps its value while its
+//!   backward error ‖P(λ)φ‖/((|λ|²‖M‖ + |λ|‖D‖ + ‖K‖)‖φ‖) stays below
+//!   [`CLUSTER_BACKWARD_ERROR`]; the dense solver resolves them no better, and their
+//!   frequencies are compared to 2e-3 only (as `fast` does).
+//!
+//! # Why no mode is missed
+//!
+//! The reference is complete (all 2n roots of the dense solve). It tracks the wanted
+//! modes plus [`OnlineOptions::guard_modes`] more; the lowest untracked root there has
+//! |λ| = R. Roots move continuously with speed and load, so an untracked root can only
+//! enter the reported range by crossing the guard band. Each update checks that
+//! 1. every tracked simple root converged to a distinct root (no two iterations met on
+//!    one root) that is the continuation of its own: it moved less than half its
+//!    distance to the nearest other tracked root at the previous point;
+//! 2. the drift since the reference, δ = max |λ − λ_ref|/|λ_ref| over the tracked roots,
+//!    is below [`OnlineOptions::max_drift`] (a trust region: beyond it, re-reference);
+//! 3. the highest reported |λ| is below R·(1 − [`GUARD_FACTOR`]·δ − [`GUARD_MARGIN`]):
+//!    an untracked root would have had to move [`GUARD_FACTOR`] times further, relative
+//!    to its size, than any tracked root did.
+//!
+//! Check 3 is an assumption about how differently roots can move (all speed dependence
+//! enters through Ω·G and the bearings, all load dependence through the rank-1 mesh
+//! springs, which act on the low and the high roots alike), not a proof: a rigorous
+//! count of roots inside |λ| < R for the non-normal damped gyroscopic problem would
+//! cost a dense Schur form. The trust region bounds how far the assumption is
+//! stretched, and any failed check falls back to the dense solve, which also becomes
+//! the new reference.
+
+use super::classify::{self, EnergyShares};
+use super::solve::{solve_matrices, spin_signs, ModalError, ModalOptions};
+use super::{ModalResult, Mode, Whirl};
+use crate::fem::{Dof, DofFamily, Matrices, OperatingPoint, System};
+use faer::linalg::solvers::{PartialPivLu, Solve};
+use faer::{c64, Mat};
+use num_complex::Complex64;
+
+/// A chord or Newton step below this × |μ| ends the iteration (see the module docs).
+pub const STEP_TOLERANCE: f64 = 1e-9;
+/// A chord iteration contracting slower than this gets a fresh Jacobian.
+pub const MAX_CONTRACTION: f64 = 0.3;
+/// Chord steps before the Jacobian is refreshed, then Newton steps before giving up.
+const MAX_CHORD_STEPS: usize = 4;
+const MAX_NEWTON_STEPS: usize = 5;
+/// Roots closer than this (relative) to another root are a cluster (as `fast` has it).
+pub const CLUSTER_RELATIVE: f64 = 1e-3;
+/// Backward error up to which a cluster member is still a root. The dense solve itself
+/// leaves the 9-fold relaxation cluster of the rig at ~2e-9 (its members spread by
+/// ~1e-7 relative); a cluster member's frequency is promised to 2e-3 only.
+pub const CLUSTER_BACKWARD_ERROR: f64 = 1e-7;
+/// ‖Kφ‖/(‖K‖‖φ‖) and ‖Dφ‖/(‖D‖‖φ‖) up to which a rigid-body shape is still free
+/// (the dense null vector sits at ~1e-16).
+pub const RIGID_BODY_BACKWARD_ERROR: f64 = 1e-10;
+/// Check 3 of the module docs: untracked roots may move this many times the largest
+/// relative drift of the tracked ones, plus [`GUARD_MARGIN`].
+pub const GUARD_FACTOR: f64 = 3.0;
+pub const GUARD_MARGIN: f64 = 0.01;
+/// |Im λ| ≤ this × |λ| is a real (overdamped) root: the dense solver's rule.
+const REAL_ROOT_RELATIVE: f64 = 1e-2;
+/// |ζ| below this is round-off on an undamped mode and reported as 0: the dense rule.
+const ZERO_DAMPING: f64 = 1e-9;
+
+/// Settings of an [`OnlineSolver`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OnlineOptions {
+    /// Modes reported (the lowest by |λ|, as [`super::solve`] sorts them).
+    pub mode_count: usize,
+    /// Extra modes tracked above the reported ones (the guard band).
+    pub guard_modes: usize,
+    /// Trust region: largest relative drift of a tracked root from the reference.
+    pub max_drift: f64,
+}
+
+impl Default for OnlineOptions {
+    fn default() -> Self {
+        Self {
+            mode_count: 30,
+            guard_modes: 6,
+            max_drift: 0.05,
+        }
+    }
+}
+
+/// How an update was obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UpdateKind {
+    /// Continued from the last solution.
+    Continued,
+    /// Dense solve: no solution yet, the mode count changed, or a check failed.
+    Dense(Fallback),
+}
+
+/// Why an update fell back to the dense solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fallback {
+    /// No previous solution (or a different mode count).
+    NoReference,
+    /// A mode's iteration did not converge.
+    NotConverged,
+    /// Two tracked modes reached the same root, or a root jumped to a neighbour's.
+    LostTrack,
+    /// Drift beyond the trust region.
+    Drift,
+    /// The guard band may have been crossed (check 3).
+    Guard,
+    /// A rigid-body mode or cluster member stopped being a root.
+    Cluster,
+}
+
+/// Counters of an [`OnlineSolver`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct OnlineStats {
+    pub continued: u64,
+    pub dense: u64,
+    /// Jacobians refreshed at a continued point.
+    pub refreshed_jacobians: u64,
+    /// Chord/Newton steps over all modes and updates.
+    pub steps: u64,
+}
+
+/// What a tracked root is.
+enum Root {
+    RigidBody,
+    /// A cluster member: kept at its value while its backward error stays small.
+    Fixed,
+    /// A simple root: chord-Newton with the bordered Jacobian's LU.
+    Simple {
+        lu: PartialPivLu<c64>,
+        /// Normalisation cᴴφ = 1.
+        c: Vec<Complex64>,
+    },
+}
+
+struct Tracked {
+    root: Root,
+    lambda: Complex64,
+    /// λ at the reference (drift).
+    lambda_ref: Complex64,
+    /// λ one accepted point earlier (predictor), with the parameter it was at.
+    lambda_prev: Option<Complex64>,
+    phi: Vec<Complex64>,
+    phi_prev: Option<Vec<Complex64>>,
+}
+
+struct State {
+    count: usize,
+    tracked: Vec<Tracked>,
+    /// |λ| of the lowest untracked root at the reference.
+    untracked_floor: f64,
+    /// (speed, load) of the last accepted point and of the one before.
+    point: (f64, f64),
+    point_prev: Option<(f64, f64)>,
+}
+
+/// The stateful online solver (see the module docs). One per stream of operating
+/// points; results do not depend on the history beyond round-off (≤ 1e-9 relative).
+pub struct OnlineSolver {
+    options: OnlineOptions,
+    state: Option<State>,
+    stats: OnlineStats,
+    /// The mass matrix couples no two DOF families (checked once), so energy shares
+    /// can come from Mφ, which the residual needs anyway.
+    mass_family_diagonal: Option<bool>,
+}
+
+impl OnlineSolver {
+    pub fn new(options: OnlineOptions) -> Self {
+        Self {
+            options,
+            state: None,
+            stats: OnlineStats::default(),
+            mass_family_diagonal: None,
+        }
+    }
+
+    pub fn options(&self) -> &OnlineOptions {
+        &self.options
+    }
+
+    pub fn stats(&self) -> OnlineStats {
+        self.stats
+    }
+
+    /// Forgets the last solution: the next update is a dense solve.
+    pub fn reset(&mut self) {
+        self.state = None;
+    }
+
+    /// The lowest `options.mode_count` modes at `op`, and how they were obtained.
+    pub fn solve(
+        &mut self,
+        system: &System,
+        op: &OperatingPoint,
+    ) -> Result<(ModalResult, UpdateKind), ModalError> {
+        let mats = system.matrices(op);
+        let spin = spin_signs(system, op);
+        if self.mass_family_diagonal.is_none() {
+            self.mass_family_diagonal = Some(mass_couples_no_families(&mats));
+        }
+        let point = (op.speed_rpm, op.load_nm);
+        let fallback = match self.state.as_ref() {
+            Some(s) if s.count == self.options.mode_count => {
+                match self.continue_to(system, &mats, &spin, point) {
+                    Ok(modes) => {
+                        self.stats.continued += 1;
+                        return Ok((result(system, op, modes), UpdateKind::Continued));
+                    }
+                    Err(f) => f,
+                }
+            }
+            _ => Fallback::NoReference,
+        };
+        let modes = self.reference(system, &mats, &spin, point)?;
+        self.stats.dense += 1;
+        Ok((result(system, op, modes), UpdateKind::Dense(fallback)))
+    }
+
+    /// Dense solve at `point`; it becomes the reference.
+    fn reference(
+        &mut self,
+        system: &System,
+        mats: &Matrices,
+        spin: &[f64],
+        point: (f64, f64),
+    ) -> Result<Vec<Mode>, ModalError> {
+        self.state = None;
+        let mut all = solve_matrices(system, mats, spin, &ModalOptions::default())?;
+        let count = self.options.mode_count.min(all.len());
+        let tracked_count = (count + self.options.guard_modes).min(all.len());
+        let untracked_floor = all
+            .get(tracked_count)
+            .map_or(f64::INFINITY, |m| m.eigenvalue.norm());
+        let lambdas: Vec<Complex64> = all.iter().map(|m| m.eigenvalue).collect();
+        let mut tracked = Vec::with_capacity(tracked_count);
+        for (k, m) in all.iter().take(tracked_count).enumerate() {
+            let lambda = m.eigenvalue;
+            let clustered = lambdas.iter().enumerate().any(|(j, &o)| {
+                j != k && (o - lambda).norm() <= CLUSTER_RELATIVE * lambda.norm().max(1e-300)
+            });
+            let phi = m.shape.clone();
+            let root = if m.rigid_body {
+                Root::RigidBody
+            } else if clustered {
+                Root::Fixed
+            } else {
+                let norm2: f64 = phi.iter().map(|v| v.norm_sqr()).sum();
+                let c: Vec<Complex64> = phi.iter().map(|v| v / norm2).collect();
+                Root::Simple {
+                    lu: bordered(mats, lambda, &phi, &c).partial_piv_lu(),
+                    c,
+                }
+            };
+            tracked.push(Tracked {
+                root,
+                lambda,
+                lambda_ref: lambda,
+                lambda_prev: None,
+                phi,
+                phi_prev: None,
+            });
+        }
+        self.state = Some(State {
+            count: self.options.mode_count,
+            tracked,
+            untracked_floor,
+            point,
+            point_prev: None,
+        });
+        all.truncate(count);
+        Ok(all)
+    }
+
+    /// Continuation from the stored solution; `Err` names the failed check.
+    fn continue_to(
+        &mut self,
+        system: &System,
+        mats: &Matrices,
+        spin: &[f64],
+        point: (f64, f64),
+    ) -> Result<Vec<Mode>, Fallback> {
+        let options = self.options;
+        let family_diagonal = self.mass_family_diagonal.unwrap_or(false);
+        let Some(state) = self.state.as_mut() else {
+            return Err(Fallback::NoReference);
+        };
+        let n = mats.mass.nrows();
+        let scales = Scales::of(mats);
+        // Predictor: linear extrapolation along the last step when the new step goes
+        // the same way at a similar size (a run-up, a sweep); else the last solution.
+        let extrapolate = state.point_prev.and_then(|prev| {
+            let a = (state.point.0 - prev.0, (state.point.1 - prev.1) / 10.0);
+            let b = (point.0 - state.point.0, (point.1 - state.point.1) / 10.0);
+            let aa = a.0 * a.0 + a.1 * a.1;
+            let bb = b.0 * b.0 + b.1 * b.1;
+            let ab = a.0 * b.0 + a.1 * b.1;
+            (aa > 0.0 && ab > 0.999 * (aa * bb).sqrt() && bb <= 4.0 * aa).then(|| ab / aa)
+        });
+        let mut lambda: Vec<Complex64> = Vec::with_capacity(state.tracked.len());
+        let mut phi: Vec<Vec<Complex64>> = Vec::with_capacity(state.tracked.len());
+        for t in &state.tracked {
+            match (extrapolate, &t.root, t.lambda_prev, &t.phi_prev) {
+                (Some(s), Root::Simple { .. }, Some(lp), Some(pp)) => {
+                    lambda.push(t.lambda + (t.lambda - lp) * s);
+                    phi.push(
+                        t.phi
+                            .iter()
+                            .zip(pp)
+                            .map(|(a, b)| a + (a - b) * s)
+                            .collect(),
+                    );
+                }
+                _ => {
+                    lambda.push(t.lambda);
+                    phi.push(t.phi.clone());
+                }
+            }
+        }
+        // Products with M, D, K of every shape at once: the residual P(μ)φ, the
+        // energy shares (Mφ) and the rigid-body/cluster checks all come from them.
+        let mut active: Vec<usize> = (0..state.tracked.len()).collect();
+        let mut products = Products::new(n, state.tracked.len());
+        let mut previous_step = vec![f64::INFINITY; state.tracked.len()];
+        let mut newton_steps = vec![0usize; state.tracked.len()];
+        let mut chord_steps = vec![0usize; state.tracked.len()];
+        let mut first = true;
+        while !active.is_empty() {
+            products.compute(mats, &phi, &active);
+            let mut still = Vec::new();
+            for &k in &active {
+                let t = &mut state.tracked[k];
+                let (mu, v) = (lambda[k], &mut phi[k]);
+                let (mv, dv, kv) = products.get(k);
+                let r: Vec<Complex64> = (0..n)
+                    .map(|i| mu * mu * mv[i] + mu * dv[i] + kv[i])
+                    .collect();
+                match &mut t.root {
+                    Root::RigidBody => {
+                        // K φ = 0 and D φ = 0 keep q = φ(a + bt) a solution.
+                        let phin = inf_norm(v);
+                        if inf_norm_c(&kv) > RIGID_BODY_BACKWARD_ERROR * scales.k * phin
+                            || inf_norm_c(&dv) > RIGID_BODY_BACKWARD_ERROR * scales.d.max(1.0) * phin
+                        {
+                            return Err(Fallback::Cluster);
+                        }
+                    }
+                    Root::Fixed => {
+                        if !first {
+                            continue;
+                        }
+                        if scales.backward_error(mu, &r, v) > CLUSTER_BACKWARD_ERROR {
+                            return Err(Fallback::Cluster);
+                        }
+                    }
+                    Root::Simple { lu, c } => {
+                        // F = [P(μ)φ; cᴴφ − 1]; J δ = −F.
+                        let mut rhs = Mat::<c64>::zeros(n + 1, 1);
+                        for i in 0..n {
+                            rhs[(i, 0)] = -r[i];
+                        }
+                        let ctphi: Complex64 =
+                            c.iter().zip(v.iter()).map(|(a, b)| a.conj() * b).sum();
+                        rhs[(n, 0)] = Complex64::new(1.0, 0.0) - ctphi;
+                        let delta = lu.solve(&rhs);
+                        let dmu = delta[(n, 0)];
+                        for i in 0..n {
+                            v[i] += delta[(i, 0)];
+                        }
+                        lambda[k] = mu + dmu;
+                        self.stats.steps += 1;
+                        let step = dmu.norm() / lambda[k].norm().max(1e-300);
+                        let shape_step = (0..n).map(|i| delta[(i, 0)].norm()).fold(0.0, f64::max)
+                            / inf_norm(v).max(1e-300);
+                        let size = step.max(shape_step);
+                        let ratio = size / previous_step[k];
+                        previous_step[k] = size;
+                        if size <= STEP_TOLERANCE && (ratio <= MAX_CONTRACTION || size <= 1e-13)
+                        {
+                            continue; // converged
+                        }
+                        if newton_steps[k] > 0 {
+                            newton_steps[k] += 1;
+                            if newton_steps[k] > MAX_NEWTON_STEPS {
+                                return Err(Fallback::NotConverged);
+                            }
+                            *lu = bordered(mats, lambda[k], v, c).partial_piv_lu();
+                        } else {
+                            chord_steps[k] += 1;
+                            if chord_steps[k] >= MAX_CHORD_STEPS
+                                || (chord_steps[k] >= 2 && ratio > MAX_CONTRACTION)
+                            {
+                                // Slow chord: Newton from here, with a fresh Jacobian
+                                // that also serves the following updates.
+                                newton_steps[k] = 1;
+                                self.stats.refreshed_jacobians += 1;
+                                *lu = bordered(mats, lambda[k], v, c).partial_piv_lu();
+                            }
+                        }
+                        if !lambda[k].is_finite() {
+                            return Err(Fallback::NotConverged);
+                        }
+                        still.push(k);
+                    }
+                }
+            }
+            first = false;
+            active = still;
+        }
+        // Check 1: distinct roots, each the continuation of its own.
+        let count = state.tracked.len();
+        for k in 0..count {
+            if !matches!(state.tracked[k].root, Root::Simple { .. }) {
+                continue;
+            }
+            let old = state.tracked[k].lambda;
+            let nearest = (0..count)
+                .filter(|&j| j != k)
+                .map(|j| (state.tracked[j].lambda - old).norm())
+                .fold(f64::INFINITY, f64::min);
+            if (lambda[k] - old).norm() > 0.5 * nearest {
+                return Err(Fallback::LostTrack);
+            }
+            for j in 0..k {
+                if (lambda[j] - lambda[k]).norm() <= CLUSTER_RELATIVE * lambda[k].norm() {
+                    return Err(Fallback::LostTrack);
+                }
+            }
+        }
+        // Check 2: the trust region.
+        let drift = state
+            .tracked
+            .iter()
+            .zip(&lambda)
+            .filter(|(t, _)| matches!(t.root, Root::Simple { .. }))
+            .map(|(t, l)| (l - t.lambda_ref).norm() / t.lambda_ref.norm())
+            .fold(0.0, f64::max);
+        if drift > options.max_drift {
+            return Err(Fallback::Drift);
+        }
+        // Check 3: the guard band.
+        let mut order: Vec<usize> = (0..count).collect();
+        order.sort_by(|&a, &b| lambda[a].norm().total_cmp(&lambda[b].norm()));
+        let reported = state.count.min(count);
+        let top = order[..reported]
+            .iter()
+            .map(|&k| lambda[k].norm())
+            .fold(0.0, f64::max);
+        if top >= state.untracked_floor * (1.0 - GUARD_FACTOR * drift - GUARD_MARGIN) {
+            return Err(Fallback::Guard);
+        }
+        // Accepted: describe the reported modes and store the new solution.
+        let mut modes = Vec::with_capacity(reported);
+        products.compute(mats, &phi, &order[..reported]);
+        for &k in &order[..reported] {
+            let t = &state.tracked[k];
+            let rigid = matches!(t.root, Root::RigidBody);
+            let energy = if family_diagonal {
+                energy_from_products(&phi[k], products.get(k).0)
+            } else {
+                classify::energy_shares(&mats.mass, &phi[k])
+            };
+            modes.push(describe(
+                system,
+                spin,
+                if rigid {
+                    Complex64::new(0.0, 0.0)
+                } else {
+                    lambda[k]
+                },
+                rigid,
+                normalised(&phi[k]),
+                energy,
+            ));
+        }
+        for (k, t) in state.tracked.iter_mut().enumerate() {
+            t.lambda_prev = Some(t.lambda);
+            t.phi_prev = Some(std::mem::take(&mut t.phi));
+            t.lambda = lambda[k];
+            t.phi = std::mem::take(&mut phi[k]);
+        }
+        state.point_prev = Some(state.point);
+        state.point = point;
+        for (i, m) in modes.iter_mut().enumerate() {
+            m.index = i;
+        }
+        Ok(modes)
+    }
+}
+
+fn result(system: &System, op: &OperatingPoint, modes: Vec<Mode>) -> ModalResult {
+    ModalResult {
+        speed_rpm: op.speed_rpm,
+        load_nm: op.load_nm,
+        dof: system.dof_count(),
+        modes,
+    }
+}
+
+/// [[P(λ), P′(λ)φ], [cᴴ, 0]].
+fn bordered(mats: &Matrices, lambda: Complex64, phi: &[Complex64], c: &[Complex64]) -> Mat<c64> {
+    let n = mats.mass.nrows();
+    let mut j = Mat::<c64>::zeros(n + 1, n + 1);
+    let l2 = lambda * lambda;
+    for col in 0..n {
+        for row in 0..n {
+            let (m, d, k) = (
+                mats.mass[(row, col)],
+                mats.damping[(row, col)],
+                mats.stiffness[(row, col)],
+            );
+            j[(row, col)] = l2 * m + lambda * d + k;
+            // P′(λ)φ, accumulated column by column.
+            j[(row, n)] += (2.0 * lambda * m + d) * phi[col];
+        }
+        j[(n, col)] = c[col].conj();
+    }
+    j
+}
+
+/// Norms that make a residual a backward error.
+struct Scales {
+    m: f64,
+    d: f64,
+    k: f64,
+}
+
+impl Scales {
+    fn of(mats: &Matrices) -> Self {
+        let inf = |a: &Mat<f64>| {
+            (0..a.nrows())
+                .map(|i| (0..a.ncols()).map(|j| a[(i, j)].abs()).sum::<f64>())
+                .fold(0.0, f64::max)
+        };
+        Self {
+            m: inf(&mats.mass),
+            d: inf(&mats.damping),
+            k: inf(&mats.stiffness),
+        }
+    }
+
+    fn backward_error(&self, mu: Complex64, r: &[Complex64], phi: &[Complex64]) -> f64 {
+        let a = mu.norm();
+        let denom = (a * a * self.m + a * self.d + self.k) * inf_norm(phi);
+        inf_norm_c(r) / denom.max(1e-300)
+    }
+}
+
+fn inf_norm(v: &[Complex64]) -> f64 {
+    v.iter().map(|x| x.norm()).fold(0.0, f64::max)
+}
+
+fn inf_norm_c(v: &[Complex64]) -> f64 {
+    inf_norm(v)
+}
+
+/// M φ, D φ, K φ for many φ by three real matrix products (real and imaginary parts
+/// as separate columns).
+struct Products {
+    n: usize,
+    /// Column of each tracked mode's real part in the last product (imaginary: +1).
+    column: Vec<Option<usize>>,
+    mv: Mat<f64>,
+    dv: Mat<f64>,
+    kv: Mat<f64>,
+}
+
+impl Products {
+    fn new(n: usize, count: usize) -> Self {
+        Self {
+            n,
+            column: vec![None; count],
+            mv: Mat::zeros(0, 0),
+            dv: Mat::zeros(0, 0),
+            kv: Mat::zeros(0, 0),
+        }
+    }
+
+    fn compute(&mut self, mats: &Matrices, phi: &[Vec<Complex64>], which: &[usize]) {
+        let n = self.n;
+        let x = Mat::<f64>::from_fn(n, 2 * which.len(), |i, c| {
+            let v = phi[which[c / 2]][i];
+            if c % 2 == 0 {
+                v.re
+            } else {
+                v.im
+            }
+        });
+        self.column.iter_mut().for_each(|c| *c = None);
+        for (c, &k) in which.iter().enumerate() {
+            self.column[k] = Some(2 * c);
+        }
+        self.mv = &mats.mass * &x;
+        self.dv = &mats.damping * &x;
+        self.kv = &mats.stiffness * &x;
+    }
+
+    /// (Mφ, Dφ, Kφ) of tracked mode `k` (zeros if it was not in the last product).
+    fn get(&self, k: usize) -> (Vec<Complex64>, Vec<Complex64>, Vec<Complex64>) {
+        let Some(c) = self.column[k] else {
+            let z = vec![Complex64::new(0.0, 0.0); self.n];
+            return (z.clone(), z.clone(), z);
+        };
+        let col = |a: &Mat<f64>| -> Vec<Complex64> {
+            (0..self.n)
+                .map(|i| Complex64::new(a[(i, c)], a[(i, c + 1)]))
+                .collect()
+        };
+        (col(&self.mv), col(&self.dv), col(&self.kv))
+    }
+}
+
+/// True when M has no entry between DOFs of different families.
+fn mass_couples_no_families(mats: &Matrices) -> bool {
+    let n = mats.mass.nrows();
+    (0..n).all(|i| {
+        (0..n).all(|j| {
+            Dof::of_index(i).family() == Dof::of_index(j).family() || mats.mass[(i, j)] == 0.0
+        })
+    })
+}
+
+/// [`classify::energy_shares`] from a precomputed Mφ (valid when M couples no families).
+fn energy_from_products(phi: &[Complex64], mphi: Vec<Complex64>) -> EnergyShares {
+    let mut e = [0.0f64; 3];
+    for (i, (p, m)) in phi.iter().zip(&mphi).enumerate() {
+        let f = match Dof::of_index(i).family() {
+            DofFamily::Lateral => 0,
+            DofFamily::Axial => 1,
+            DofFamily::Torsional => 2,
+        };
+        e[f] += (p.conj() * m).re;
+    }
+    let total: f64 = e.iter().sum();
+    if total > 0.0 && total.is_finite() {
+        EnergyShares {
+            lateral: e[0] / total,
+            axial: e[1] / total,
+            torsional: e[2] / total,
+        }
+    } else {
+        EnergyShares {
+            lateral: 0.0,
+            axial: 0.0,
+            torsional: 0.0,
+        }
+    }
+}
+
+/// Scales a shape so its largest entry is 1 + 0i (the dense solver's convention).
+fn normalised(shape: &[Complex64]) -> Vec<Complex64> {
+    let peak = shape
+        .iter()
+        .copied()
+        .max_by(|a, b| a.norm().total_cmp(&b.norm()))
+        .unwrap_or(Complex64::new(1.0, 0.0));
+    if peak.norm() > 0.0 {
+        shape.iter().map(|v| v / peak).collect()
+    } else {
+        shape.to_vec()
+    }
+}
+
+/// A [`Mode`] from a converged root, by the dense solver's rules (solve.rs `describe`:
+/// real roots overdamped with ζ = 1, zero roots rigid-body, ζ round-off to 0).
+fn describe(
+    system: &System,
+    spin: &[f64],
+    lambda: Complex64,
+    rigid_body: bool,
+    shape: Vec<Complex64>,
+    energy: EnergyShares,
+) -> Mode {
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let magnitude = lambda.norm();
+    let is_real = rigid_body || lambda.im.abs() <= REAL_ROOT_RELATIVE * magnitude;
+    let (damping_ratio, damped, log_dec) = if rigid_body {
+        (0.0, 0.0, 0.0)
+    } else if is_real {
+        (1.0, 0.0, f64::INFINITY)
+    } else {
+        let z = -lambda.re / magnitude;
+        let z = if z.abs() < ZERO_DAMPING { 0.0 } else { z };
+        (
+            z,
+            lambda.im.abs() / two_pi,
+            two_pi * z / (1.0 - z * z).sqrt(),
+        )
+    };
+    let (whirl, forward_fraction) = if is_real {
+        (Whirl::None, 0.0)
+    } else {
+        classify::whirl(system.model(), spin, &shape, energy.lateral)
+    };
+    Mode {
+        index: 0,
+        eigenvalue: if is_real {
+            Complex64::new(lambda.re, 0.0)
+        } else {
+            lambda
+        },
+        frequency_hz: magnitude / two_pi,
+        damped_frequency_hz: damped,
+        damping_ratio,
+        log_dec,
+        overdamped: is_real && !rigid_body,
+        rigid_body,
+        whirl,
+        forward_fraction,
+        kind: classify::kind(&energy),
+        energy,
+        shape,
+    }
+}
