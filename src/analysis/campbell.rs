@@ -13,10 +13,22 @@
 //!   MAC < `min_mac` are not joined. Unmatched modes start new tracks, unmatched
 //!   tracks end (their later entries are absent: NaN / `None`).
 //! - A track's frequency is the damped natural frequency |Im λ|/2π.
+//!
+//! Solver: with a finite band and enough steps per core, each core sweeps a
+//! contiguous run of speeds with one [`OnlineSolver`] (continuation from the step
+//! before, dense re-solve when a check fails; equal to the dense solve to 1e-6, see
+//! `modal::online`). It reports the lowest modes by |λ|; the count is chosen at the
+//! run's first (dense) step to cover |λ|/2π up to [`BAND_COVER`] × the band's top
+//! and every in-band mode, and grown (a dense re-solve) whenever a step's reported
+//! modes stop covering that. An in-band mode could then only be missed if its
+//! damped frequency were below the band's top while its undamped one is above
+//! [`BAND_COVER`] times it, i.e. ζ > 0.6 — an oscillating root that damped is not
+//! tracked (it is checked at every dense step, where all roots are known). Without a
+//! finite band, or with few steps, every step is a dense solve.
 
 use super::{check_speed_range, solve_at, tracking, AnalysisError, MeshScale};
 use crate::fem::System;
-use crate::modal::{ModeKind, Whirl};
+use crate::modal::{Mode, ModeKind, OnlineOptions, OnlineSolver, Whirl};
 use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -182,32 +194,36 @@ pub fn campbell_with_progress(
 ) -> Result<Campbell, AnalysisError> {
     check_options(speeds_rpm, load_nm, options)?;
     options.mesh_scale.check(system)?;
-    let solve = |&n: &f64| -> Result<Vec<ModeSample>, AnalysisError> {
-        let r = solve_at(system, load_nm, n, &options.mesh_scale)?;
-        tick();
-        Ok(r.modes
-            .into_iter()
-            .filter(|m| {
-                !m.rigid_body
-                    && !m.overdamped
-                    && m.damped_frequency_hz >= options.min_frequency_hz
-                    && m.damped_frequency_hz <= options.max_frequency_hz
-            })
-            .map(|m| ModeSample {
-                index: m.index,
-                damped_hz: m.damped_frequency_hz,
-                undamped_hz: m.frequency_hz,
-                zeta: m.damping_ratio,
-                whirl: m.whirl,
-                kind: m.kind,
-                shape: m.shape,
-            })
-            .collect())
-    };
-    let steps: Vec<Vec<ModeSample>> = if options.parallel {
-        speeds_rpm.par_iter().map(solve).collect::<Result<_, _>>()?
+    let runs = if options.parallel {
+        rayon::current_num_threads().max(1)
     } else {
-        speeds_rpm.iter().map(solve).collect::<Result<_, _>>()?
+        1
+    };
+    let steps: Vec<Vec<ModeSample>> = if options.max_frequency_hz.is_finite()
+        && speeds_rpm.len() >= MIN_STEPS_PER_RUN * runs
+    {
+        let chunk = speeds_rpm.len().div_ceil(runs);
+        let sweep = |speeds: &[f64]| sweep_online(system, load_nm, speeds, options, tick);
+        let parts: Vec<Vec<Vec<ModeSample>>> = if runs > 1 {
+            speeds_rpm
+                .par_chunks(chunk)
+                .map(sweep)
+                .collect::<Result<_, _>>()?
+        } else {
+            vec![sweep(speeds_rpm)?]
+        };
+        parts.into_iter().flatten().collect()
+    } else {
+        let solve = |&n: &f64| -> Result<Vec<ModeSample>, AnalysisError> {
+            let r = solve_at(system, load_nm, n, &options.mesh_scale)?;
+            tick();
+            Ok(samples(r.modes, options))
+        };
+        if options.parallel {
+            speeds_rpm.par_iter().map(solve).collect::<Result<_, _>>()?
+        } else {
+            speeds_rpm.iter().map(solve).collect::<Result<_, _>>()?
+        }
     };
     let tracks = track_modes(steps, options.min_mac);
     let veerings = find_veerings(&tracks, speeds_rpm, options.veering_max_gap_fraction);
@@ -220,6 +236,110 @@ pub fn campbell_with_progress(
         veerings,
         mesh_scale: options.mesh_scale.clone(),
     })
+}
+
+/// The online path needs this many steps per core to pay for its dense first step.
+const MIN_STEPS_PER_RUN: usize = 16;
+/// Reported modes must cover |λ|/2π up to this × the band's top (see the module docs).
+pub const BAND_COVER: f64 = 1.25;
+
+/// The in-band oscillating modes of one step, as the tracker sees them.
+fn samples(modes: Vec<Mode>, options: &CampbellOptions) -> Vec<ModeSample> {
+    modes
+        .into_iter()
+        .filter(|m| {
+            !m.rigid_body
+                && !m.overdamped
+                && m.damped_frequency_hz >= options.min_frequency_hz
+                && m.damped_frequency_hz <= options.max_frequency_hz
+        })
+        .map(|m| ModeSample {
+            index: m.index,
+            damped_hz: m.damped_frequency_hz,
+            undamped_hz: m.frequency_hz,
+            zeta: m.damping_ratio,
+            whirl: m.whirl,
+            kind: m.kind,
+            shape: m.shape,
+        })
+        .collect()
+}
+
+/// |λ|/2π the reported modes must reach: [`BAND_COVER`] × the larger of the band's top
+/// and the highest undamped frequency of an in-band mode.
+fn needed_cover_hz(modes: &[Mode], options: &CampbellOptions) -> f64 {
+    let in_band_top = modes
+        .iter()
+        .filter(|m| {
+            !m.rigid_body && !m.overdamped && m.damped_frequency_hz <= options.max_frequency_hz
+        })
+        .map(|m| m.frequency_hz)
+        .fold(0.0, f64::max);
+    BAND_COVER * options.max_frequency_hz.max(in_band_top)
+}
+
+/// Modes (lowest first) needed at a dense step: through the last one below the cover.
+fn count_to_cover(all: &[Mode], options: &CampbellOptions) -> usize {
+    let cover = needed_cover_hz(all, options);
+    all.iter()
+        .rposition(|m| m.frequency_hz <= cover)
+        .map_or(1, |k| k + 2)
+        .min(all.len())
+}
+
+/// One contiguous run of speeds with one online solver.
+fn sweep_online(
+    system: &System,
+    load_nm: f64,
+    speeds: &[f64],
+    options: &CampbellOptions,
+    tick: &(dyn Fn() + Sync),
+) -> Result<Vec<Vec<ModeSample>>, AnalysisError> {
+    let mut solver = OnlineSolver::new(OnlineOptions::default());
+    let mut out = Vec::with_capacity(speeds.len());
+    let mut first = true;
+    // Modes in the last dense solve: reporting that many covers everything.
+    let mut all_modes = usize::MAX;
+    for &n in speeds {
+        let mut op = system
+            .operating_point(n, load_nm)
+            .map_err(|source| AnalysisError::OperatingPoint {
+                speed_rpm: n,
+                load_nm,
+                source,
+            })?;
+        options.mesh_scale.apply(system, &mut op);
+        let modal = |source| AnalysisError::Modal {
+            speed_rpm: n,
+            load_nm,
+            source,
+        };
+        let dense = |solver: &mut OnlineSolver, all_modes: &mut usize| {
+            solver
+                .solve_dense_choosing(system, &op, |all| {
+                    *all_modes = all.len();
+                    count_to_cover(all, options)
+                })
+                .map_err(modal)
+        };
+        let mut r = if first {
+            dense(&mut solver, &mut all_modes)?
+        } else {
+            solver.solve(system, &op).map_err(modal)?.0
+        };
+        first = false;
+        // The band's modes moved up past what is reported: re-solve with more.
+        let top = r.modes.last().map_or(0.0, |m| m.frequency_hz);
+        if r.modes.len() < all_modes && top < needed_cover_hz(&r.modes, options) {
+            r = dense(&mut solver, &mut all_modes)?;
+        }
+        tick();
+        out.push(samples(r.modes, options));
+    }
+    if std::env::var("ONLINE_DEBUG").is_ok() {
+        eprintln!("{:?} {:?}", solver.stats(), solver.options());
+    }
+    Ok(out)
 }
 
 fn check_options(

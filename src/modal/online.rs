@@ -19,11 +19,12 @@
 //!
 //! # What is reported, and why it equals the dense solve
 //!
-//! - Accuracy. A simple mode is accepted when its last Newton correction is below
-//!   [`STEP_TOLERANCE`] × |μ| with a contraction ratio below [`MAX_CONTRACTION`]: the
-//!   remaining error is then at most ρ/(1 − ρ) of that step, i.e. 1e-9 relative, three
-//!   orders inside the 1e-6 promised against the dense solve (whose own round-off on
-//!   these roots is ~1e-12). Damping ratios inherit it: |Δζ| ≤ |Δλ|/|λ|.
+//! - Accuracy. A simple mode is accepted when the error left after its last step,
+//!   ρ/(1 − ρ) times that step with ρ the measured contraction (< [`MAX_CONTRACTION`]),
+//!   is below [`STEP_TOLERANCE`] × |μ| (1e-9 relative, three orders inside the 1e-6
+//!   promised against the dense solve, whose own round-off on these roots is ~1e-12),
+//!   and the shape's below [`SHAPE_TOLERANCE`]. Damping ratios inherit it:
+//!   |Δζ| ≤ |Δλ|/|λ|.
 //! - Rigid-body modes (a defective double zero root) are not iterated: the stored
 //!   null vector φ of K is kept while ‖Kφ‖ and ‖Dφ‖ stay at round-off, which is the
 //!   exact condition for q = φ(a + bt) to solve the equations of motion.
@@ -61,12 +62,14 @@ use super::classify::{self, EnergyShares};
 use super::solve::{solve_matrices, spin_signs, ModalError, ModalOptions};
 use super::{ModalResult, Mode, Whirl};
 use crate::fem::{Dof, DofFamily, Matrices, OperatingPoint, System};
-use faer::linalg::solvers::{PartialPivLu, Solve};
-use faer::{c64, Mat};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, Par};
 use num_complex::Complex64;
 
 /// A chord or Newton step below this × |μ| ends the iteration (see the module docs).
 pub const STEP_TOLERANCE: f64 = 1e-9;
+/// Relative accuracy of the shapes (the ∞-norm of the last shape step).
+pub const SHAPE_TOLERANCE: f64 = 1e-7;
 /// A chord iteration contracting slower than this gets a fresh Jacobian.
 pub const MAX_CONTRACTION: f64 = 0.3;
 /// Chord steps before the Jacobian is refreshed, then Newton steps before giving up.
@@ -155,7 +158,7 @@ enum Root {
     Fixed,
     /// A simple root: chord-Newton with the bordered Jacobian's LU.
     Simple {
-        lu: PartialPivLu<c64>,
+        lu: ComplexLu,
         /// Normalisation cᴴφ = 1.
         c: Vec<Complex64>,
     },
@@ -235,7 +238,12 @@ impl OnlineSolver {
                         self.stats.continued += 1;
                         return Ok((result(system, op, modes), UpdateKind::Continued));
                     }
-                    Err(f) => f,
+                    Err(f) => {
+                        if std::env::var("ONLINE_DEBUG").is_ok() {
+                            eprintln!("fallback {f:?} at {point:?}");
+                        }
+                        f
+                    }
                 }
             }
             _ => Fallback::NoReference,
@@ -243,6 +251,26 @@ impl OnlineSolver {
         let modes = self.reference(system, &mats, &spin, point)?;
         self.stats.dense += 1;
         Ok((result(system, op, modes), UpdateKind::Dense(fallback)))
+    }
+
+    /// A dense solve at `op` that becomes the reference, with the mode count chosen by
+    /// `choose` from all the modes there (e.g. enough to cover a frequency band).
+    pub fn solve_dense_choosing(
+        &mut self,
+        system: &System,
+        op: &OperatingPoint,
+        choose: impl FnOnce(&[Mode]) -> usize,
+    ) -> Result<ModalResult, ModalError> {
+        let mats = system.matrices(op);
+        let spin = spin_signs(system, op);
+        if self.mass_family_diagonal.is_none() {
+            self.mass_family_diagonal = Some(mass_couples_no_families(&mats));
+        }
+        let all = solve_matrices(system, &mats, &spin, &ModalOptions::default())?;
+        self.options.mode_count = choose(&all);
+        let modes = self.adopt_reference(&mats, all, (op.speed_rpm, op.load_nm));
+        self.stats.dense += 1;
+        Ok(result(system, op, modes))
     }
 
     /// Dense solve at `point`; it becomes the reference.
@@ -254,7 +282,19 @@ impl OnlineSolver {
         point: (f64, f64),
     ) -> Result<Vec<Mode>, ModalError> {
         self.state = None;
-        let mut all = solve_matrices(system, mats, spin, &ModalOptions::default())?;
+        let all = solve_matrices(system, mats, spin, &ModalOptions::default())?;
+        Ok(self.adopt_reference(mats, all, point))
+    }
+
+    /// Makes the complete dense solution `all` at `point` the reference; returns the
+    /// reported modes.
+    fn adopt_reference(
+        &mut self,
+        mats: &Matrices,
+        mut all: Vec<Mode>,
+        point: (f64, f64),
+    ) -> Vec<Mode> {
+        self.state = None;
         let count = self.options.mode_count.min(all.len());
         let tracked_count = (count + self.options.guard_modes).min(all.len());
         let untracked_floor = all
@@ -276,7 +316,7 @@ impl OnlineSolver {
                 let norm2: f64 = phi.iter().map(|v| v.norm_sqr()).sum();
                 let c: Vec<Complex64> = phi.iter().map(|v| v / norm2).collect();
                 Root::Simple {
-                    lu: bordered(mats, lambda, &phi, &c).partial_piv_lu(),
+                    lu: ComplexLu::factor(bordered(mats, lambda, &phi, &c)),
                     c,
                 }
             };
@@ -297,7 +337,7 @@ impl OnlineSolver {
             point_prev: None,
         });
         all.truncate(count);
-        Ok(all)
+        all
     }
 
     /// Continuation from the stored solution; `Err` names the failed check.
@@ -349,7 +389,7 @@ impl OnlineSolver {
         // energy shares (Mφ) and the rigid-body/cluster checks all come from them.
         let mut active: Vec<usize> = (0..state.tracked.len()).collect();
         let mut products = Products::new(n, state.tracked.len());
-        let mut previous_step = vec![f64::INFINITY; state.tracked.len()];
+        let mut previous_step = vec![f64::NAN; state.tracked.len()];
         let mut newton_steps = vec![0usize; state.tracked.len()];
         let mut chord_steps = vec![0usize; state.tracked.len()];
         let mut first = true;
@@ -383,36 +423,41 @@ impl OnlineSolver {
                     }
                     Root::Simple { lu, c } => {
                         // F = [P(μ)φ; cᴴφ − 1]; J δ = −F.
-                        let mut rhs = Mat::<c64>::zeros(n + 1, 1);
-                        for i in 0..n {
-                            rhs[(i, 0)] = -r[i];
-                        }
+                        let mut delta: Vec<Complex64> = r.iter().map(|x| -x).collect();
                         let ctphi: Complex64 =
                             c.iter().zip(v.iter()).map(|(a, b)| a.conj() * b).sum();
-                        rhs[(n, 0)] = Complex64::new(1.0, 0.0) - ctphi;
-                        let delta = lu.solve(&rhs);
-                        let dmu = delta[(n, 0)];
+                        delta.push(Complex64::new(1.0, 0.0) - ctphi);
+                        lu.solve_in_place(&mut delta);
+                        let dmu = delta[n];
                         for i in 0..n {
-                            v[i] += delta[(i, 0)];
+                            v[i] += delta[i];
                         }
                         lambda[k] = mu + dmu;
                         self.stats.steps += 1;
                         let step = dmu.norm() / lambda[k].norm().max(1e-300);
-                        let shape_step = (0..n).map(|i| delta[(i, 0)].norm()).fold(0.0, f64::max)
-                            / inf_norm(v).max(1e-300);
-                        let size = step.max(shape_step);
-                        let ratio = size / previous_step[k];
+                        let shape_step = inf_norm(&delta[..n]) / inf_norm(v).max(1e-300);
+                        // Shapes need less accuracy than λ (MAC, energy shares, whirl).
+                        let size = step.max(shape_step * STEP_TOLERANCE / SHAPE_TOLERANCE);
+                        let ratio = size / previous_step[k]; // NaN after the first step
                         previous_step[k] = size;
-                        if size <= STEP_TOLERANCE && (ratio <= MAX_CONTRACTION || size <= 1e-13)
-                        {
-                            continue; // converged
+                        // Error left after this step: ρ/(1 − ρ) of it, with ρ measured
+                        // from the last two steps; after a single step ρ is unknown, so
+                        // the step itself must be ten times smaller.
+                        let converged = if ratio.is_finite() {
+                            ratio <= MAX_CONTRACTION
+                                && size * ratio / (1.0 - ratio) <= STEP_TOLERANCE
+                        } else {
+                            size <= 0.1 * STEP_TOLERANCE
+                        };
+                        if converged {
+                            continue;
                         }
                         if newton_steps[k] > 0 {
                             newton_steps[k] += 1;
                             if newton_steps[k] > MAX_NEWTON_STEPS {
                                 return Err(Fallback::NotConverged);
                             }
-                            *lu = bordered(mats, lambda[k], v, c).partial_piv_lu();
+                            *lu = ComplexLu::factor(bordered(mats, lambda[k], v, c));
                         } else {
                             chord_steps[k] += 1;
                             if chord_steps[k] >= MAX_CHORD_STEPS
@@ -422,7 +467,7 @@ impl OnlineSolver {
                                 // that also serves the following updates.
                                 newton_steps[k] = 1;
                                 self.stats.refreshed_jacobians += 1;
-                                *lu = bordered(mats, lambda[k], v, c).partial_piv_lu();
+                                *lu = ComplexLu::factor(bordered(mats, lambda[k], v, c));
                             }
                         }
                         if !lambda[k].is_finite() {
@@ -479,12 +524,14 @@ impl OnlineSolver {
         }
         // Accepted: describe the reported modes and store the new solution.
         let mut modes = Vec::with_capacity(reported);
-        products.compute(mats, &phi, &order[..reported]);
+        if family_diagonal {
+            products.compute_mass(mats, &phi, &order[..reported]);
+        }
         for &k in &order[..reported] {
             let t = &state.tracked[k];
             let rigid = matches!(t.root, Root::RigidBody);
             let energy = if family_diagonal {
-                energy_from_products(&phi[k], products.get(k).0)
+                energy_from_products(&phi[k], products.mass_of(k))
             } else {
                 classify::energy_shares(&mats.mass, &phi[k])
             };
@@ -525,25 +572,58 @@ fn result(system: &System, op: &OperatingPoint, modes: Vec<Mode>) -> ModalResult
     }
 }
 
-/// [[P(λ), P′(λ)φ], [cᴴ, 0]].
-fn bordered(mats: &Matrices, lambda: Complex64, phi: &[Complex64], c: &[Complex64]) -> Mat<c64> {
+/// [[P(λ), P′(λ)φ], [cᴴ, 0]], row-major, (n + 1)².
+fn bordered(mats: &Matrices, lambda: Complex64, phi: &[Complex64], c: &[Complex64]) -> Dense {
     let n = mats.mass.nrows();
-    let mut j = Mat::<c64>::zeros(n + 1, n + 1);
+    let w = n + 1;
+    let mut j = vec![Complex64::new(0.0, 0.0); w * w];
     let l2 = lambda * lambda;
-    for col in 0..n {
-        for row in 0..n {
+    for row in 0..n {
+        let mut pphi = Complex64::new(0.0, 0.0);
+        for col in 0..n {
             let (m, d, k) = (
                 mats.mass[(row, col)],
                 mats.damping[(row, col)],
                 mats.stiffness[(row, col)],
             );
-            j[(row, col)] = l2 * m + lambda * d + k;
-            // P′(λ)φ, accumulated column by column.
-            j[(row, n)] += (2.0 * lambda * m + d) * phi[col];
+            j[row * w + col] = l2 * m + lambda * d + k;
+            pphi += (2.0 * lambda * m + d) * phi[col];
         }
-        j[(n, col)] = c[col].conj();
+        j[row * w + n] = pphi;
     }
-    j
+    for col in 0..n {
+        j[n * w + col] = c[col].conj();
+    }
+    Dense { n: w, a: j }
+}
+
+/// A square complex matrix, row-major.
+struct Dense {
+    n: usize,
+    a: Vec<Complex64>,
+}
+
+/// LU with partial pivoting of the bordered Jacobian (faer's; below its parallel
+/// threshold, so a factor and its solves stay on the calling thread).
+struct ComplexLu {
+    lu: faer::linalg::solvers::PartialPivLu<faer::c64>,
+}
+
+impl ComplexLu {
+    fn factor(m: Dense) -> Self {
+        let n = m.n;
+        let a = Mat::<faer::c64>::from_fn(n, n, |i, j| m.a[i * n + j]);
+        Self {
+            lu: a.partial_piv_lu(),
+        }
+    }
+
+    /// x ← J⁻¹ x.
+    fn solve_in_place(&self, x: &mut [Complex64]) {
+        use faer::linalg::solvers::SolveCore;
+        let mut rhs = faer::MatMut::from_column_major_slice_mut(x, x.len(), 1);
+        self.lu.solve_in_place_with_conj(faer::Conj::No, rhs.as_mut());
+    }
 }
 
 /// Norms that make a residual a backward error.
@@ -575,7 +655,7 @@ impl Scales {
 }
 
 fn inf_norm(v: &[Complex64]) -> f64 {
-    v.iter().map(|x| x.norm()).fold(0.0, f64::max)
+    v.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max).sqrt()
 }
 
 fn inf_norm_c(v: &[Complex64]) -> f64 {
@@ -605,6 +685,21 @@ impl Products {
     }
 
     fn compute(&mut self, mats: &Matrices, phi: &[Vec<Complex64>], which: &[usize]) {
+        self.compute_some(mats, phi, which, true);
+    }
+
+    /// Mφ only (D φ and K φ are left stale: only [`Self::mass_of`] may follow).
+    fn compute_mass(&mut self, mats: &Matrices, phi: &[Vec<Complex64>], which: &[usize]) {
+        self.compute_some(mats, phi, which, false);
+    }
+
+    fn compute_some(
+        &mut self,
+        mats: &Matrices,
+        phi: &[Vec<Complex64>],
+        which: &[usize],
+        all: bool,
+    ) {
         let n = self.n;
         let x = Mat::<f64>::from_fn(n, 2 * which.len(), |i, c| {
             let v = phi[which[c / 2]][i];
@@ -618,9 +713,27 @@ impl Products {
         for (c, &k) in which.iter().enumerate() {
             self.column[k] = Some(2 * c);
         }
-        self.mv = &mats.mass * &x;
-        self.dv = &mats.damping * &x;
-        self.kv = &mats.stiffness * &x;
+        // Sequential: these products are small, and a sweep runs one chunk per core.
+        let product = |a: &Mat<f64>| {
+            let mut out = Mat::<f64>::zeros(n, x.ncols());
+            matmul(out.as_mut(), Accum::Replace, a, &x, 1.0, Par::Seq);
+            out
+        };
+        self.mv = product(&mats.mass);
+        if all {
+            self.dv = product(&mats.damping);
+            self.kv = product(&mats.stiffness);
+        }
+    }
+
+    /// Mφ of tracked mode `k` (zeros if it was not in the last product).
+    fn mass_of(&self, k: usize) -> Vec<Complex64> {
+        match self.column[k] {
+            Some(c) => (0..self.n)
+                .map(|i| Complex64::new(self.mv[(i, c)], self.mv[(i, c + 1)]))
+                .collect(),
+            None => vec![Complex64::new(0.0, 0.0); self.n],
+        }
     }
 
     /// (Mφ, Dφ, Kφ) of tracked mode `k` (zeros if it was not in the last product).
