@@ -199,32 +199,31 @@ pub fn campbell_with_progress(
     } else {
         1
     };
-    let steps: Vec<Vec<ModeSample>> = if options.max_frequency_hz.is_finite()
-        && speeds_rpm.len() >= MIN_STEPS_PER_RUN * runs
-    {
-        let chunk = speeds_rpm.len().div_ceil(runs);
-        let sweep = |speeds: &[f64]| sweep_online(system, load_nm, speeds, options, tick);
-        let parts: Vec<Vec<Vec<ModeSample>>> = if runs > 1 {
-            speeds_rpm
-                .par_chunks(chunk)
-                .map(sweep)
-                .collect::<Result<_, _>>()?
+    let steps: Vec<Vec<ModeSample>> =
+        if options.max_frequency_hz.is_finite() && speeds_rpm.len() >= MIN_STEPS_PER_RUN * runs {
+            let chunk = speeds_rpm.len().div_ceil(runs);
+            let sweep = |speeds: &[f64]| sweep_online(system, load_nm, speeds, options, tick);
+            let parts: Vec<Vec<Vec<ModeSample>>> = if runs > 1 {
+                speeds_rpm
+                    .par_chunks(chunk)
+                    .map(sweep)
+                    .collect::<Result<_, _>>()?
+            } else {
+                vec![sweep(speeds_rpm)?]
+            };
+            parts.into_iter().flatten().collect()
         } else {
-            vec![sweep(speeds_rpm)?]
+            let solve = |&n: &f64| -> Result<Vec<ModeSample>, AnalysisError> {
+                let r = solve_at(system, load_nm, n, &options.mesh_scale)?;
+                tick();
+                Ok(samples(r.modes, options))
+            };
+            if options.parallel {
+                speeds_rpm.par_iter().map(solve).collect::<Result<_, _>>()?
+            } else {
+                speeds_rpm.iter().map(solve).collect::<Result<_, _>>()?
+            }
         };
-        parts.into_iter().flatten().collect()
-    } else {
-        let solve = |&n: &f64| -> Result<Vec<ModeSample>, AnalysisError> {
-            let r = solve_at(system, load_nm, n, &options.mesh_scale)?;
-            tick();
-            Ok(samples(r.modes, options))
-        };
-        if options.parallel {
-            speeds_rpm.par_iter().map(solve).collect::<Result<_, _>>()?
-        } else {
-            speeds_rpm.iter().map(solve).collect::<Result<_, _>>()?
-        }
-    };
     let tracks = track_modes(steps, options.min_mac);
     let veerings = find_veerings(&tracks, speeds_rpm, options.veering_max_gap_fraction);
     Ok(Campbell {
@@ -301,13 +300,14 @@ fn sweep_online(
     // Modes in the last dense solve: reporting that many covers everything.
     let mut all_modes = usize::MAX;
     for &n in speeds {
-        let mut op = system
-            .operating_point(n, load_nm)
-            .map_err(|source| AnalysisError::OperatingPoint {
-                speed_rpm: n,
-                load_nm,
-                source,
-            })?;
+        let mut op =
+            system
+                .operating_point(n, load_nm)
+                .map_err(|source| AnalysisError::OperatingPoint {
+                    speed_rpm: n,
+                    load_nm,
+                    source,
+                })?;
         options.mesh_scale.apply(system, &mut op);
         let modal = |source| AnalysisError::Modal {
             speed_rpm: n,
@@ -335,9 +335,6 @@ fn sweep_online(
         }
         tick();
         out.push(samples(r.modes, options));
-    }
-    if std::env::var("ONLINE_DEBUG").is_ok() {
-        eprintln!("{:?} {:?}", solver.stats(), solver.options());
     }
     Ok(out)
 }

@@ -238,12 +238,7 @@ impl OnlineSolver {
                         self.stats.continued += 1;
                         return Ok((result(system, op, modes), UpdateKind::Continued));
                     }
-                    Err(f) => {
-                        if std::env::var("ONLINE_DEBUG").is_ok() {
-                            eprintln!("fallback {f:?} at {point:?}");
-                        }
-                        f
-                    }
+                    Err(f) => f,
                 }
             }
             _ => Fallback::NoReference,
@@ -371,13 +366,7 @@ impl OnlineSolver {
             match (extrapolate, &t.root, t.lambda_prev, &t.phi_prev) {
                 (Some(s), Root::Simple { .. }, Some(lp), Some(pp)) => {
                     lambda.push(t.lambda + (t.lambda - lp) * s);
-                    phi.push(
-                        t.phi
-                            .iter()
-                            .zip(pp)
-                            .map(|(a, b)| a + (a - b) * s)
-                            .collect(),
-                    );
+                    phi.push(t.phi.iter().zip(pp).map(|(a, b)| a + (a - b) * s).collect());
                 }
                 _ => {
                     lambda.push(t.lambda);
@@ -408,7 +397,8 @@ impl OnlineSolver {
                         // K φ = 0 and D φ = 0 keep q = φ(a + bt) a solution.
                         let phin = inf_norm(v);
                         if inf_norm_c(&kv) > RIGID_BODY_BACKWARD_ERROR * scales.k * phin
-                            || inf_norm_c(&dv) > RIGID_BODY_BACKWARD_ERROR * scales.d.max(1.0) * phin
+                            || inf_norm_c(&dv)
+                                > RIGID_BODY_BACKWARD_ERROR * scales.d.max(1.0) * phin
                         {
                             return Err(Fallback::Cluster);
                         }
@@ -622,7 +612,8 @@ impl ComplexLu {
     fn solve_in_place(&self, x: &mut [Complex64]) {
         use faer::linalg::solvers::SolveCore;
         let mut rhs = faer::MatMut::from_column_major_slice_mut(x, x.len(), 1);
-        self.lu.solve_in_place_with_conj(faer::Conj::No, rhs.as_mut());
+        self.lu
+            .solve_in_place_with_conj(faer::Conj::No, rhs.as_mut());
     }
 }
 

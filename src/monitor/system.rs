@@ -3,20 +3,30 @@
 //! critical speeds by root finding, API 684/617 margins). The only place in
 //! `monitor` that calls into `analysis`.
 //!
-//! Must not: cache (the engine does), read clocks or files.
+//! Modal solves go through one [`OnlineSolver`] (continuation from the last
+//! solve, dense re-solve when a check fails: `modal::online`). It keeps the last
+//! solution only as a starting guess: results equal the dense solve to 1e-6 (in
+//! practice 1e-9) whatever the history, so the analyzer stays a function of its
+//! arguments in everything the engine decides on.
+//!
+//! Must not: cache results (the engine does), read clocks or files.
 
 use super::analyzer::{Analyzer, CriticalSpeed, ModalSnapshot, ModeInfo, Order};
 use super::config::EngineConfig;
 use super::engine::{Engine, EngineError};
 use crate::analysis::{self, CriticalOptions, ExcitationOrder, MarginRule, SpeedRegion};
 use crate::fem::System;
-use crate::modal::{self, ModalOptions, ModeKind};
+use crate::modal::{self, ModalOptions, ModeKind, OnlineOptions, OnlineSolver, OnlineStats};
+use std::sync::Mutex;
 
 /// The real physics of one machine.
 pub struct SystemAnalyzer {
     system: System,
     orders: Vec<ExcitationOrder>,
     options: CriticalOptions,
+    /// Behind a mutex because [`Analyzer::solve`] takes `&self`; only the engine's
+    /// thread ever locks it.
+    online: Mutex<OnlineSolver>,
 }
 
 impl SystemAnalyzer {
@@ -27,9 +37,59 @@ impl SystemAnalyzer {
             system,
             orders,
             options: CriticalOptions::default(),
+            online: Mutex::new(OnlineSolver::new(OnlineOptions::default())),
         }
     }
 
+    /// Counters of the online solver (continued vs dense solves).
+    pub fn online_stats(&self) -> OnlineStats {
+        self.lock().stats()
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, OnlineSolver> {
+        // A panic while holding the lock cannot leave the solver inconsistent in a way
+        // that matters: its state is only a starting guess, and every result is checked.
+        self.online.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The dense solve of the lowest `mode_count` modes (no continuation state).
+    fn solve_dense(
+        &self,
+        speed_rpm: f64,
+        load_nm: f64,
+        mode_count: usize,
+    ) -> Result<ModalSnapshot, String> {
+        let op = self
+            .system
+            .operating_point(speed_rpm, load_nm)
+            .map_err(|e| e.to_string())?;
+        let result = modal::solve(
+            &self.system,
+            &op,
+            &ModalOptions {
+                mode_count: Some(mode_count),
+            },
+        )
+        .map_err(|e| e.to_string())?;
+        Ok(snapshot(speed_rpm, load_nm, &op, &result))
+    }
+}
+
+fn snapshot(
+    speed_rpm: f64,
+    load_nm: f64,
+    op: &crate::fem::OperatingPoint,
+    result: &modal::ModalResult,
+) -> ModalSnapshot {
+    ModalSnapshot {
+        speed_rpm,
+        load_nm,
+        mesh_stiffness_n_per_m: op.mesh_stiffness_n_per_m.clone(),
+        modes: result.modes.iter().map(mode_info).collect(),
+    }
+}
+
+impl SystemAnalyzer {
     /// The system.
     pub fn system(&self) -> &System {
         &self.system
@@ -83,20 +143,15 @@ impl Analyzer for SystemAnalyzer {
             .system
             .operating_point(speed_rpm, load_nm)
             .map_err(|e| e.to_string())?;
-        let result = modal::solve(
-            &self.system,
-            &op,
-            &ModalOptions {
-                mode_count: Some(mode_count),
-            },
-        )
-        .map_err(|e| e.to_string())?;
-        Ok(ModalSnapshot {
-            speed_rpm,
-            load_nm,
-            mesh_stiffness_n_per_m: op.mesh_stiffness_n_per_m.clone(),
-            modes: result.modes.iter().map(mode_info).collect(),
-        })
+        let mut online = self.lock();
+        if online.options().mode_count != mode_count {
+            *online = OnlineSolver::new(OnlineOptions {
+                mode_count,
+                ..OnlineOptions::default()
+            });
+        }
+        let (result, _) = online.solve(&self.system, &op).map_err(|e| e.to_string())?;
+        Ok(snapshot(speed_rpm, load_nm, &op, &result))
     }
 
     fn critical_speeds(
@@ -116,7 +171,8 @@ impl Analyzer for SystemAnalyzer {
         // Band: up to 10 % above the highest of the reported modes at the
         // window's low end (a deterministic solve, so the cached result
         // depends on the arguments only). Modes above it are not watched.
-        let low = self.solve(lo_rpm, load_nm, mode_count)?;
+        // Dense, not the online solver: a one-off point far from the running one.
+        let low = self.solve_dense(lo_rpm, load_nm, mode_count)?;
         let top_hz = low.modes.iter().map(|m| m.frequency_hz).fold(0.0, f64::max);
         let options = CriticalOptions {
             max_frequency_hz: Some(1.1 * top_hz + 1.0),

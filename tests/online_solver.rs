@@ -1,0 +1,230 @@
+//! The continuation solver (`modal::online`) and the Campbell sweep built on it,
+//! against the dense state-space solve at the same operating points: frequencies to
+//! 1e-6 relative, damping ratios to 1e-6 absolute (ζ is −Re λ/|λ|, so a relative
+//! error ε in λ moves ζ by at most ε: an absolute bound is the natural one, and it
+//! also covers the near-zero ζ of the lightly damped axial and torsional modes, where
+//! a relative one would be meaningless). Members of tight clusters (the equal
+//! relaxation roots of the c = k·1 s bearings, split only by round-off) and the
+//! rigid-body mode are compared to 2e-3, as tests/fast_solver.rs does.
+
+mod common;
+use common::*;
+use geared_rotor_monitor::analysis::{campbell, linspace, CampbellOptions};
+use geared_rotor_monitor::fem::System;
+use geared_rotor_monitor::modal::{
+    self, ModalOptions, ModalResult, OnlineOptions, OnlineSolver, UpdateKind,
+};
+use geared_rotor_monitor::model::Model;
+
+fn rig(file: &str) -> System {
+    let model = Model::from_file(&repo_path(file)).unwrap();
+    System::new(&model).unwrap()
+}
+
+fn dense(system: &System, speed: f64, load: f64, count: Option<usize>) -> ModalResult {
+    let op = system.operating_point(speed, load).unwrap();
+    modal::solve(system, &op, &ModalOptions { mode_count: count }).unwrap()
+}
+
+/// Mode-by-mode agreement of the lowest modes; returns the worst relative frequency
+/// error over the simple (non-cluster) modes.
+fn agree(fast: &ModalResult, dense: &ModalResult, what: &str) -> f64 {
+    assert_eq!(fast.modes.len(), dense.modes.len(), "{what}: mode count");
+    let freqs: Vec<f64> = dense.modes.iter().map(|m| m.frequency_hz).collect();
+    let clustered = |f: f64| {
+        freqs
+            .iter()
+            .filter(|&&g| (g - f).abs() <= 1e-3 * f.max(1e-9))
+            .count()
+            > 1
+    };
+    let mut worst = 0.0f64;
+    for (k, (m, d)) in fast.modes.iter().zip(&dense.modes).enumerate() {
+        assert_eq!(m.rigid_body, d.rigid_body, "{what} mode {k}");
+        assert_eq!(m.overdamped, d.overdamped, "{what} mode {k}");
+        if clustered(d.frequency_hz) || d.rigid_body {
+            assert!(
+                (m.frequency_hz - d.frequency_hz).abs() <= 2e-3 * d.frequency_hz.max(1e-9),
+                "{what} mode {k}: {} vs {} Hz",
+                m.frequency_hz,
+                d.frequency_hz
+            );
+            continue;
+        }
+        let rel = (m.frequency_hz - d.frequency_hz).abs() / d.frequency_hz;
+        worst = worst.max(rel);
+        assert!(
+            rel < 1e-6,
+            "{what} mode {k}: online {} vs dense {} Hz",
+            m.frequency_hz,
+            d.frequency_hz
+        );
+        assert!(
+            (m.damping_ratio - d.damping_ratio).abs() < 1e-6,
+            "{what} mode {k}: ζ {} vs {}",
+            m.damping_ratio,
+            d.damping_ratio
+        );
+        assert!(
+            (m.damped_frequency_hz - d.damped_frequency_hz).abs()
+                <= 1e-6 * d.frequency_hz.max(1e-9),
+            "{what} mode {k}: damped frequency"
+        );
+        assert_eq!(m.kind, d.kind, "{what} mode {k} at {} Hz", d.frequency_hz);
+        assert_eq!(m.whirl, d.whirl, "{what} mode {k} at {} Hz", d.frequency_hz);
+    }
+    worst
+}
+
+/// A run-up in 5 rpm steps (the monitor's deadband) with load changes of a few N·m,
+/// then a jump in speed and load that the continuation must refuse.
+fn run_up_then_jump(file: &str, count: usize) {
+    let system = rig(file);
+    let mut solver = OnlineSolver::new(OnlineOptions {
+        mode_count: count,
+        ..OnlineOptions::default()
+    });
+    let mut continued = 0;
+    let steps = 60;
+    for k in 0..steps {
+        let speed = 2500.0 + 5.0 * k as f64;
+        let load = 600.0 + 3.0 * (k % 4) as f64;
+        let op = system.operating_point(speed, load).unwrap();
+        let (fast, kind) = solver.solve(&system, &op).unwrap();
+        if kind == UpdateKind::Continued {
+            continued += 1;
+        }
+        agree(
+            &fast,
+            &dense(&system, speed, load, Some(count)),
+            &format!("{file} {speed} rpm {load} N·m"),
+        );
+    }
+    // The fast path must actually be the one taken on small steps.
+    assert!(
+        continued >= steps - 3,
+        "only {continued} of {steps} continued"
+    );
+    // Large jumps from one solution: whatever path is taken (the continuation may
+    // well converge across 2500 rpm), the result must be the dense one.
+    for (s2, l2) in [(5300.0, 200.0), (1000.0, 1500.0), (200.0, 50.0)] {
+        let mut probe = OnlineSolver::new(OnlineOptions {
+            mode_count: count,
+            ..OnlineOptions::default()
+        });
+        probe
+            .solve(&system, &system.operating_point(2795.0, 600.0).unwrap())
+            .unwrap();
+        let (fast, _) = probe
+            .solve(&system, &system.operating_point(s2, l2).unwrap())
+            .unwrap();
+        agree(
+            &fast,
+            &dense(&system, s2, l2, Some(count)),
+            &format!("jump to {s2} rpm {l2} N·m"),
+        );
+    }
+    // Near zero load the ISO 6336 mesh stiffness drops steeply: the mesh-dominated
+    // modes move by more than the trust region, so this jump must fall back.
+    let op = system.operating_point(5300.0, 20.0).unwrap();
+    let (fast, kind) = solver.solve(&system, &op).unwrap();
+    agree(
+        &fast,
+        &dense(&system, 5300.0, 20.0, Some(count)),
+        "after the jump",
+    );
+    assert!(matches!(kind, UpdateKind::Dense(_)), "{kind:?}");
+    // And it continues from there again.
+    let op = system.operating_point(5305.0, 20.0).unwrap();
+    let (fast, kind) = solver.solve(&system, &op).unwrap();
+    assert_eq!(kind, UpdateKind::Continued);
+    agree(
+        &fast,
+        &dense(&system, 5305.0, 20.0, Some(count)),
+        "after the jump + 5 rpm",
+    );
+}
+
+#[test]
+fn online_matches_dense_on_a_run_up_and_falls_back_on_a_jump_30_modes() {
+    run_up_then_jump("config/double_helical_rig.yaml", 30);
+}
+
+#[test]
+fn online_matches_dense_with_40_modes() {
+    run_up_then_jump("config/double_helical_rig.yaml", 40);
+}
+
+#[test]
+fn online_matches_dense_through_standstill_and_a_load_ramp() {
+    let system = rig("config/double_helical_rig.yaml");
+    let mut solver = OnlineSolver::new(OnlineOptions::default());
+    // Speed through zero (gyroscopics vanish) and a load ramp at constant speed.
+    let points: Vec<(f64, f64)> = (0..8)
+        .map(|k| (-35.0 + 10.0 * k as f64, 400.0))
+        .chain((0..10).map(|k| (1500.0, 400.0 + 10.0 * k as f64)))
+        .collect();
+    for (speed, load) in points {
+        let op = system.operating_point(speed, load).unwrap();
+        let (fast, _) = solver.solve(&system, &op).unwrap();
+        agree(
+            &fast,
+            &dense(&system, speed, load, Some(30)),
+            &format!("{speed} rpm {load} N·m"),
+        );
+    }
+    assert!(solver.stats().continued >= 10, "{:?}", solver.stats());
+}
+
+#[test]
+fn online_campbell_has_the_dense_modes_at_every_step() {
+    let system = rig("config/double_helical_rig.yaml");
+    let speeds = linspace(1000.0, 6000.0, 41);
+    let options = CampbellOptions {
+        max_frequency_hz: 3000.0,
+        parallel: false,
+        ..CampbellOptions::default()
+    };
+    let c = campbell(&system, 600.0, &speeds, &options).unwrap();
+    for (k, &speed) in speeds.iter().enumerate() {
+        let mut want: Vec<(f64, f64)> = dense(&system, speed, 600.0, None)
+            .modes
+            .iter()
+            .filter(|m| !m.rigid_body && !m.overdamped && m.damped_frequency_hz <= 3000.0)
+            .map(|m| (m.damped_frequency_hz, m.damping_ratio))
+            .collect();
+        let mut got: Vec<(f64, f64)> = c
+            .tracks
+            .iter()
+            .filter(|t| t.present(k))
+            .map(|t| (t.frequencies_hz[k], t.damping_ratios[k]))
+            .collect();
+        want.sort_by(|a, b| a.0.total_cmp(&b.0));
+        got.sort_by(|a, b| a.0.total_cmp(&b.0));
+        assert_eq!(got.len(), want.len(), "{speed} rpm: in-band mode count");
+        for ((gf, gz), (wf, wz)) in got.iter().zip(&want) {
+            assert!((gf - wf).abs() <= 1e-6 * wf, "{speed} rpm: {gf} vs {wf} Hz");
+            assert!((gz - wz).abs() <= 1e-6, "{speed} rpm: ζ {gz} vs {wz}");
+        }
+    }
+    // The same sweep in parallel (one solver per core) gives the same tracks.
+    let par = campbell(
+        &system,
+        600.0,
+        &speeds,
+        &CampbellOptions {
+            parallel: true,
+            ..options.clone()
+        },
+    )
+    .unwrap();
+    assert_eq!(par.tracks.len(), c.tracks.len());
+    for (a, b) in par.tracks.iter().zip(&c.tracks) {
+        for (x, y) in a.frequencies_hz.iter().zip(&b.frequencies_hz) {
+            assert!(
+                (x.is_nan() && y.is_nan()) || (x - y).abs() <= 1e-6 * y,
+                "{x} vs {y}"
+            );
+        }
+    }
+}
