@@ -3,7 +3,9 @@
 //!   `CriticalSpeedMargins` out), steady (no solve) and with a solve;
 //! - the highest speed-sample rate the engine keeps up with on a run-up
 //!   (21.7 rpm/s, default deadbands: solves as they come);
-//! - offline replay of tests/data/runup as a multiple of real time.
+//! - offline replay of tests/data/runup as a multiple of real time, with the online
+//!   (continuation) solver and, as the baseline in the same run, with every modal
+//!   solve dense.
 //!
 //! Run: `cargo bench --bench monitor` (the figures print on stdout).
 //! No DDS here.
@@ -92,34 +94,41 @@ fn throughput_and_replay(_c: &mut Criterion) {
     );
 
     let p = params();
-    let dir = tempfile::tempdir().expect("tmp");
-    let port = EnginePort::from_params_cold(&p).expect("port");
-    let start = Instant::now();
-    let r = replay(
-        &root().join("tests/data/runup"),
-        &p,
-        Box::new(port),
-        &dir.path().join("out"),
-        &ReplayOptions::default(),
-        &mut |_, _| {},
-    )
-    .expect("replay");
-    let wall = start.elapsed().as_secs_f64();
-    let bag_s = (r.bag_end_ns - r.bag_start_ns) as f64 * 1e-9;
-    let get = |k: &str| {
-        r.final_diagnostics
-            .iter()
-            .find(|(key, _)| key == k)
-            .map(|(_, v)| v.clone())
-            .unwrap_or_default()
-    };
-    println!(
-        "replay of tests/data/runup: {bag_s:.1} s of bag in {wall:.2} s = {:.1}x real time ({} solves, {} critical-speed searches, last search {} ms)",
-        bag_s / wall,
-        get("solves"),
-        get("critical_searches"),
-        get("last_critical_search_ms")
-    );
+    for (name, dense) in [("dense baseline", true), ("online", false)] {
+        let dir = tempfile::tempdir().expect("tmp");
+        let port = if dense {
+            EnginePort::from_params_cold_dense(&p)
+        } else {
+            EnginePort::from_params_cold(&p)
+        }
+        .expect("port");
+        let start = Instant::now();
+        let r = replay(
+            &root().join("tests/data/runup"),
+            &p,
+            Box::new(port),
+            &dir.path().join("out"),
+            &ReplayOptions::default(),
+            &mut |_, _| {},
+        )
+        .expect("replay");
+        let wall = start.elapsed().as_secs_f64();
+        let bag_s = (r.bag_end_ns - r.bag_start_ns) as f64 * 1e-9;
+        let get = |k: &str| {
+            r.final_diagnostics
+                .iter()
+                .find(|(key, _)| key == k)
+                .map(|(_, v)| v.clone())
+                .unwrap_or_default()
+        };
+        println!(
+            "replay of tests/data/runup ({name}): {bag_s:.1} s of bag in {wall:.2} s = {:.1}x real time ({} solves, {} critical-speed searches, last search {} ms)",
+            bag_s / wall,
+            get("solves"),
+            get("critical_searches"),
+            get("last_critical_search_ms")
+        );
+    }
 }
 
 criterion_group! {

@@ -17,6 +17,7 @@ use std::time::Instant;
 use anyhow::Context;
 
 use super::engine::{Engine, Rejection, StepOutput};
+use super::system::SystemAnalyzer;
 use super::{Assessment, EngineConfig, PairAssessment};
 use crate::fem::System;
 use crate::model::Model;
@@ -114,8 +115,22 @@ impl EnginePort {
         EnginePort::with_config(params, EngineConfig::from_params(params))
     }
 
+    /// As [`EnginePort::from_params_cold`] with every modal solve dense (no
+    /// continuation): the baseline of the benches.
+    pub fn from_params_cold_dense(params: &MonitorParams) -> anyhow::Result<EnginePort> {
+        EnginePort::build(params, EngineConfig::from_params(params), true)
+    }
+
     /// The model of `params.model_file` with an explicit engine configuration.
     pub fn with_config(params: &MonitorParams, config: EngineConfig) -> anyhow::Result<EnginePort> {
+        EnginePort::build(params, config, false)
+    }
+
+    fn build(
+        params: &MonitorParams,
+        config: EngineConfig,
+        dense_only: bool,
+    ) -> anyhow::Result<EnginePort> {
         let file = params.model_file.as_ref().context(
             "parameter 'model_file' is not set: the monitor needs a machine model (e.g. -p model_file:=config/double_helical_rig.yaml)",
         )?;
@@ -123,7 +138,12 @@ impl EnginePort {
             .with_context(|| format!("loading the machine model {}", file.display()))?;
         let system = System::new(&model)
             .with_context(|| format!("assembling the machine model {}", file.display()))?;
-        let engine = Engine::new(system, config)
+        let analyzer = if dense_only {
+            SystemAnalyzer::dense_only(system)
+        } else {
+            SystemAnalyzer::new(system)
+        };
+        let engine = Engine::with_analyzer(Box::new(analyzer), config)
             .with_context(|| format!("monitor engine for {}", file.display()))?;
         Ok(EnginePort::new(engine))
     }

@@ -27,6 +27,8 @@ pub struct SystemAnalyzer {
     /// Behind a mutex because [`Analyzer::solve`] takes `&self`; only the engine's
     /// thread ever locks it.
     online: Mutex<OnlineSolver>,
+    /// Every solve dense (the baseline the benches compare against).
+    dense_only: bool,
 }
 
 impl SystemAnalyzer {
@@ -38,6 +40,15 @@ impl SystemAnalyzer {
             orders,
             options: CriticalOptions::default(),
             online: Mutex::new(OnlineSolver::new(OnlineOptions::default())),
+            dense_only: false,
+        }
+    }
+
+    /// As [`SystemAnalyzer::new`] with every modal solve dense (no continuation).
+    pub fn dense_only(system: System) -> SystemAnalyzer {
+        SystemAnalyzer {
+            dense_only: true,
+            ..SystemAnalyzer::new(system)
         }
     }
 
@@ -139,6 +150,9 @@ impl Analyzer for SystemAnalyzer {
         load_nm: f64,
         mode_count: usize,
     ) -> Result<ModalSnapshot, String> {
+        if self.dense_only {
+            return self.solve_dense(speed_rpm, load_nm, mode_count);
+        }
         let op = self
             .system
             .operating_point(speed_rpm, load_nm)

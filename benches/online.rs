@@ -1,0 +1,64 @@
+//! Online update of the paper rig (config/double_helical_rig.yaml, 72 DOF): the
+//! lowest 30 modes at a new speed and load, as the monitor asks for them (≈ 5 rpm and
+//! a few N·m from the last solve). `dense`: the full dense state-space solve of the
+//! same points, in the same run; `online`: `modal::online::OnlineSolver` continuing
+//! from its last solution.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use geared_rotor_monitor::fem::System;
+use geared_rotor_monitor::modal::{self, ModalOptions, OnlineOptions, OnlineSolver};
+use geared_rotor_monitor::model::Model;
+use std::hint::black_box;
+use std::path::Path;
+
+/// The k-th operating point: speed up and down a 1000 rpm ramp in 5 rpm steps, load
+/// wandering by a few N·m.
+fn point(k: u64) -> (f64, f64) {
+    let leg = k % 400;
+    let s = if leg < 200 { leg } else { 400 - leg };
+    (2500.0 + 5.0 * s as f64, 600.0 + (k % 7) as f64)
+}
+
+fn bench(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/double_helical_rig.yaml");
+    let system = match Model::from_file(&path).map(|m| System::new(&m)) {
+        Ok(Ok(s)) => s,
+        Ok(Err(e)) => panic!("{e}"),
+        Err(e) => panic!("{e}"),
+    };
+    let mut group = c.benchmark_group("online_update_lowest_30");
+    group.sample_size(30);
+    let mut k = 0u64;
+    group.bench_function("rig_12_nodes/dense", |b| {
+        b.iter(|| {
+            k += 1;
+            let (speed, load) = point(k);
+            let op = system.operating_point(speed, load).expect("op");
+            black_box(
+                modal::solve(
+                    &system,
+                    &op,
+                    &ModalOptions {
+                        mode_count: Some(30),
+                    },
+                )
+                .expect("dense"),
+            )
+        })
+    });
+    let mut solver = OnlineSolver::new(OnlineOptions::default());
+    let mut k = 0u64;
+    group.bench_function("rig_12_nodes/online", |b| {
+        b.iter(|| {
+            k += 1;
+            let (speed, load) = point(k);
+            let op = system.operating_point(speed, load).expect("op");
+            black_box(solver.solve(&system, &op).expect("online"))
+        })
+    });
+    group.finish();
+    println!("online solver: {:?}", solver.stats());
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
