@@ -11,7 +11,7 @@ pub mod online;
 pub mod solve;
 
 pub use classify::{EnergyShares, ModeKind, Whirl};
-pub use online::{Fallback, OnlineOptions, OnlineSolver, OnlineStats, UpdateKind};
+pub use online::{polish_mode, Fallback, OnlineOptions, OnlineSolver, OnlineStats, UpdateKind};
 pub use solve::{solve, solve_matrices, ModalError, ModalOptions};
 
 use num_complex::Complex64;

@@ -553,6 +553,80 @@ impl OnlineSolver {
     }
 }
 
+/// One simple mode at `op` by Newton's method on the quadratic problem from a guess
+/// (λ, φ) — e.g. the same mode at a nearby speed — with a fresh bordered Jacobian at
+/// every step (quadratic convergence). Converged when the error left after a step,
+/// estimated as for [`OnlineSolver`], is below [`STEP_TOLERANCE`]; `NoConvergence`
+/// otherwise. Which root it reaches is the caller's to check (e.g. by MAC with the
+/// guess): Newton converges to the root nearest the guess only when the guess is close.
+pub fn polish_mode(
+    system: &System,
+    op: &OperatingPoint,
+    lambda: Complex64,
+    shape: &[Complex64],
+) -> Result<Mode, ModalError> {
+    let mats = system.matrices(op);
+    let n = mats.mass.nrows();
+    if shape.len() != n || !lambda.is_finite() || lambda.norm() == 0.0 {
+        return Err(ModalError::NoConvergence);
+    }
+    let norm2: f64 = shape.iter().map(|v| v.norm_sqr()).sum();
+    if !(norm2 > 0.0 && norm2.is_finite()) {
+        return Err(ModalError::NoConvergence);
+    }
+    let c: Vec<Complex64> = shape.iter().map(|v| v / norm2).collect();
+    let (mut mu, mut phi) = (lambda, shape.to_vec());
+    let mut previous = f64::NAN;
+    for _ in 0..MAX_NEWTON_STEPS + MAX_CHORD_STEPS {
+        let lu = ComplexLu::factor(bordered(&mats, mu, &phi, &c));
+        let mut delta = residual(&mats, mu, &phi);
+        delta.iter_mut().for_each(|x| *x = -*x);
+        let ctphi: Complex64 = c.iter().zip(&phi).map(|(a, b)| a.conj() * b).sum();
+        delta.push(Complex64::new(1.0, 0.0) - ctphi);
+        lu.solve_in_place(&mut delta);
+        mu += delta[n];
+        for (p, d) in phi.iter_mut().zip(&delta) {
+            *p += d;
+        }
+        if !mu.is_finite() {
+            return Err(ModalError::NoConvergence);
+        }
+        let size = (delta[n].norm() / mu.norm().max(1e-300)).max(
+            inf_norm(&delta[..n]) / inf_norm(&phi).max(1e-300) * STEP_TOLERANCE / SHAPE_TOLERANCE,
+        );
+        let ratio = size / previous;
+        previous = size;
+        let converged = if ratio.is_finite() {
+            ratio <= MAX_CONTRACTION && size * ratio / (1.0 - ratio) <= STEP_TOLERANCE
+        } else {
+            size <= 0.1 * STEP_TOLERANCE
+        };
+        if converged {
+            let spin = spin_signs(system, op);
+            let energy = classify::energy_shares(&mats.mass, &phi);
+            return Ok(describe(system, &spin, mu, false, normalised(&phi), energy));
+        }
+    }
+    Err(ModalError::NoConvergence)
+}
+
+/// P(μ)φ.
+fn residual(mats: &Matrices, mu: Complex64, phi: &[Complex64]) -> Vec<Complex64> {
+    let n = mats.mass.nrows();
+    let mu2 = mu * mu;
+    (0..n)
+        .map(|i| {
+            let mut acc = Complex64::new(0.0, 0.0);
+            for (j, p) in phi.iter().enumerate() {
+                acc +=
+                    (mu2 * mats.mass[(i, j)] + mu * mats.damping[(i, j)] + mats.stiffness[(i, j)])
+                        * p;
+            }
+            acc
+        })
+        .collect()
+}
+
 fn result(system: &System, op: &OperatingPoint, modes: Vec<Mode>) -> ModalResult {
     ModalResult {
         speed_rpm: op.speed_rpm,

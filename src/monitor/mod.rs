@@ -9,7 +9,8 @@
 //!   bucket), and runs one [`alert::AlertMachine`] per (order, mode) pair;
 //! - [`analyzer::Analyzer`], the engine's view of the physics, and
 //!   [`system::SystemAnalyzer`], its implementation over `fem`/`modal`/`analysis`
-//!   (the only place that calls into `analysis`);
+//!   (with [`search`], the monitor's critical-speed search, the only places that
+//!   call into `analysis`);
 //! - [`port::EnginePort`], the engine behind the node's [`crate::ros::MonitorPort`]:
 //!   conversion of assessments to our messages and diagnostics key/values.
 //!
@@ -24,6 +25,7 @@ pub mod analyzer;
 pub mod config;
 pub mod engine;
 pub mod port;
+pub mod search;
 pub mod system;
 pub mod trend;
 

@@ -1,7 +1,8 @@
 //! [`SystemAnalyzer`]: the engine's [`Analyzer`] over the real physics — the
 //! modal solver on an assembled [`System`] and `analysis` (excitation orders,
-//! critical speeds by root finding, API 684/617 margins). The only place in
-//! `monitor` that calls into `analysis`.
+//! API 684/617 margins; critical speeds by `super::search`, which is
+//! `analysis::critical`'s method with continued modal solves). With
+//! `super::search`, the only place in `monitor` that calls into `analysis`.
 //!
 //! Modal solves go through one [`OnlineSolver`] (continuation from the last
 //! solve, dense re-solve when a check fails: `modal::online`). It keeps the last
@@ -192,7 +193,7 @@ impl Analyzer for SystemAnalyzer {
             max_frequency_hz: Some(1.1 * top_hz + 1.0),
             ..self.options.clone()
         };
-        let found = analysis::critical_speeds_in_window(
+        let found = super::search::critical_speeds(
             &self.system,
             load_nm,
             lo_rpm,
@@ -204,14 +205,14 @@ impl Analyzer for SystemAnalyzer {
         Ok(found
             .into_iter()
             .map(|c| CriticalSpeed {
+                amplification_factor: super::search::amplification_factor(&c),
                 order: c.order,
                 speed_rpm: c.speed_rpm,
-                frequency_hz: c.frequency_hz,
-                undamped_frequency_hz: c.undamped_frequency_hz,
-                damping_ratio: c.damping_ratio,
-                amplification_factor: c.amplification_factor,
-                whirl: c.whirl.as_str().to_string(),
-                kind: c.kind.as_str().to_string(),
+                frequency_hz: c.mode.damped_frequency_hz,
+                undamped_frequency_hz: c.mode.frequency_hz,
+                damping_ratio: c.mode.damping_ratio,
+                whirl: c.mode.whirl.as_str().to_string(),
+                kind: c.mode.kind.as_str().to_string(),
             })
             .collect())
     }
