@@ -228,3 +228,37 @@ fn online_campbell_has_the_dense_modes_at_every_step() {
         }
     }
 }
+
+#[test]
+fn monitor_search_finds_the_critical_speeds_of_the_dense_search() {
+    use geared_rotor_monitor::analysis::{
+        critical_speeds_in_window, excitation_orders, CriticalOptions,
+    };
+    use geared_rotor_monitor::monitor::search;
+    let system = rig("config/double_helical_rig.yaml");
+    let orders = excitation_orders(system.model());
+    for (load, lo, hi) in [(600.0, 1500.0, 2500.0), (200.0, 3000.0, 4400.0)] {
+        let options = CriticalOptions {
+            max_frequency_hz: Some(2500.0),
+            ..CriticalOptions::default()
+        };
+        let want = critical_speeds_in_window(&system, load, lo, hi, &orders, &options).unwrap();
+        let got = search::critical_speeds(&system, load, lo, hi, &orders, &options).unwrap();
+        assert!(!want.is_empty(), "the window must hold critical speeds");
+        assert_eq!(got.len(), want.len(), "{load} N·m {lo}..{hi} rpm");
+        for (g, w) in got.iter().zip(&want) {
+            assert_eq!(g.order, w.order);
+            // Both are within the tolerance of the same root.
+            assert!(
+                (g.speed_rpm - w.speed_rpm).abs() <= 2.0 * options.tolerance_rpm,
+                "{}: {} vs {} rpm",
+                w.order,
+                g.speed_rpm,
+                w.speed_rpm
+            );
+            assert!((g.mode.damping_ratio - w.damping_ratio).abs() < 1e-6);
+            assert_eq!(g.mode.kind, w.kind);
+            assert_eq!(g.mode.whirl, w.whirl);
+        }
+    }
+}
