@@ -61,7 +61,7 @@ pub fn critical_speeds(
             "the monitor's search needs a frequency band".to_string(),
         ));
     };
-    if options.coarse_steps < 2 || !(options.tolerance_rpm > 0.0) {
+    if options.coarse_steps < 2 || options.tolerance_rpm.is_nan() || options.tolerance_rpm <= 0.0 {
         return Err(AnalysisError::invalid(
             "critical speed options",
             format!(
