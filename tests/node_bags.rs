@@ -136,6 +136,9 @@ fn play(domain: u16, bag: &Path, rate: f64) -> JoinHandle<PlaySummary> {
                 ..PlayOptions::default()
             },
             wait_for_subscribers: Duration::from_secs(20),
+            // The node's readers must have discovered the player's writers
+            // too, or their first samples are dropped (volatile readers).
+            delay: Duration::from_secs(2),
             linger: Duration::from_millis(1500),
             ..PlayerOptions::default()
         };
@@ -528,7 +531,8 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
     let only_offline: Vec<_> = expected.iter().filter(|t| !live.contains(t)).collect();
     assert!(
         only_live.is_empty() && only_offline.is_empty(),
-        "live only: {only_live:?}\noffline only: {only_offline:?}"
+        "live only: {only_live:?}\noffline only: {only_offline:?}\nnode: {:?}",
+        node_status.values
     );
     assert_eq!(live, expected);
     node.stop().expect("node stops cleanly");

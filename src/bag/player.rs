@@ -62,6 +62,10 @@ pub struct PlayerOptions {
     pub remaps: Vec<(String, String)>,
     /// Before playing, wait up to this long until every topic has a subscriber.
     pub wait_for_subscribers: Duration,
+    /// Then sleep this long before the first message (`ros2 bag play
+    /// --delay`). A subscriber seen by our writers may not yet have seen
+    /// them; a volatile reader drops what comes before it has.
+    pub delay: Duration,
     /// After the last message, keep the publishers this long (reliable
     /// retransmissions).
     pub linger: Duration,
@@ -75,6 +79,7 @@ impl Default for PlayerOptions {
             play: PlayOptions::default(),
             remaps: Vec::new(),
             wait_for_subscribers: Duration::ZERO,
+            delay: Duration::ZERO,
             linger: Duration::from_millis(500),
             node_name: "rosbag2_player".into(),
         }
@@ -321,6 +326,12 @@ pub async fn play(
         summary.unmatched_topics.sort();
     }
 
+    if !summary.interrupted && !options.delay.is_zero() {
+        tokio::select! {
+            _ = &mut shutdown => summary.interrupted = true,
+            _ = tokio::time::sleep(options.delay) => {}
+        }
+    }
     // Payloads that cannot go out, by topic (first pass only: a loop repeats them).
     let mut bad_by_topic: HashMap<String, (u64, String)> = HashMap::new();
     if !summary.interrupted {

@@ -35,6 +35,10 @@ pub struct PlayArgs {
     /// Wait up to this many seconds for a subscriber on every topic before playing.
     #[arg(long, default_value_t = 0.0)]
     wait_for_subscribers: f64,
+    /// Sleep this many seconds before playing (as `ros2 bag play --delay`):
+    /// time for late subscribers' discovery to complete.
+    #[arg(long, default_value_t = 0.0)]
+    delay: f64,
 }
 
 #[cfg(unix)]
@@ -69,6 +73,9 @@ pub fn run(args: &PlayArgs) -> anyhow::Result<ExitCode> {
             args.wait_for_subscribers
         );
     }
+    if !(args.delay.is_finite() && args.delay >= 0.0) {
+        anyhow::bail!("--delay must be >= 0 s, got {}", args.delay);
+    }
     let options = PlayerOptions {
         play: PlayOptions {
             rate: args.rate,
@@ -79,6 +86,7 @@ pub fn run(args: &PlayArgs) -> anyhow::Result<ExitCode> {
         },
         remaps,
         wait_for_subscribers: Duration::from_secs_f64(args.wait_for_subscribers),
+        delay: Duration::from_secs_f64(args.delay),
         ..PlayerOptions::default()
     };
     let env = DdsEnv::from_env()?;
