@@ -270,3 +270,181 @@ impl System {
         node.dof(local)
     }
 }
+
+/// The shared sparsity pattern of M, D and K in compressed sparse columns: row indices
+/// of each column sorted and unique. The fast modal path factors and multiplies on it
+/// instead of on n×n dense storage.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SparsePattern {
+    /// Matrix dimension (square).
+    pub n: usize,
+    /// Column j's entries are `col_ptr[j]..col_ptr[j + 1]`.
+    pub col_ptr: Vec<usize>,
+    pub row_idx: Vec<usize>,
+}
+
+impl SparsePattern {
+    /// Position of entry (row, col) in the value arrays, if it is in the pattern.
+    pub fn position(&self, row: usize, col: usize) -> Option<usize> {
+        let (start, end) = (*self.col_ptr.get(col)?, *self.col_ptr.get(col + 1)?);
+        self.row_idx[start..end]
+            .binary_search(&row)
+            .ok()
+            .map(|k| start + k)
+    }
+
+    /// Number of stored entries.
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+}
+
+/// M, D = C + Σ_s Ω_s G_s and K at one operating point, stored on one [`SparsePattern`]:
+/// `mass[p]`, `damping[p]` and `stiffness[p]` are the entries at position `p`.
+#[derive(Debug, Clone)]
+pub struct SparseMatrices {
+    pub pattern: SparsePattern,
+    pub mass: Vec<f64>,
+    pub damping: Vec<f64>,
+    pub stiffness: Vec<f64>,
+}
+
+impl System {
+    /// The pattern every operating point's matrices fit: the full 6×6 blocks of each
+    /// node pair a shaft element, rigid body, bearing or mesh couples. Built from the
+    /// topology in O(nodes), so it costs nothing to recompute.
+    pub fn sparse_pattern(&self) -> SparsePattern {
+        let nodes = self.model.node_count;
+        let mut adjacent: Vec<Vec<usize>> = (0..nodes).map(|a| vec![a]).collect();
+        let mut couple = |a: usize, b: usize| {
+            adjacent[a].push(b);
+            adjacent[b].push(a);
+        };
+        for shaft in &self.model.shafts {
+            for e in &shaft.elements {
+                couple(e.left.0, e.left.0 + 1);
+            }
+        }
+        for m in &self.model.meshes {
+            couple(m.node_a.0, m.node_b.0);
+        }
+        let n = self.dof_count();
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for list in &mut adjacent {
+            list.sort_unstable();
+            list.dedup();
+        }
+        for j in 0..n {
+            for &a in &adjacent[j / 6] {
+                row_idx.extend(6 * a..6 * a + 6);
+            }
+            col_ptr.push(row_idx.len());
+        }
+        SparsePattern {
+            n,
+            col_ptr,
+            row_idx,
+        }
+    }
+
+    /// The same M, D and K as [`Self::matrices`], assembled on [`Self::sparse_pattern`]
+    /// without forming any n×n matrix: O(nnz) per shaft instead of O(n²).
+    pub fn sparse_matrices(&self, op: &OperatingPoint) -> SparseMatrices {
+        let pattern = self.sparse_pattern();
+        let nnz = pattern.nnz();
+        let mut mass = vec![0.0; nnz];
+        let mut stiffness = vec![0.0; nnz];
+        let mut damping = vec![0.0; nnz];
+        let spinning: Vec<(&Mat<f64>, f64)> = self
+            .gyroscopic
+            .iter()
+            .zip(&op.shaft_speeds_rad_s)
+            .filter(|(_, &w)| w != 0.0)
+            .map(|(g, &w)| (g, w))
+            .collect();
+        for j in 0..pattern.n {
+            for p in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
+                let i = pattern.row_idx[p];
+                mass[p] = self.mass[(i, j)];
+                stiffness[p] = self.shaft_stiffness[(i, j)];
+                damping[p] = spinning.iter().map(|(g, w)| w * g[(i, j)]).sum();
+            }
+        }
+        let add = |values: &mut [f64], i: usize, j: usize, v: f64| {
+            // Every bearing and mesh block is in the pattern by construction.
+            if let Some(p) = pattern.position(i, j) {
+                values[p] += v;
+            }
+        };
+        for b in &self.model.bearings {
+            let shaft_rpm = op.shaft_speeds_rad_s[b.shaft] * 30.0 / std::f64::consts::PI;
+            let (kb, cb) = b.at(shaft_rpm);
+            let base = 6 * b.node.0;
+            for r in 0..6 {
+                for c in 0..6 {
+                    add(&mut stiffness, base + r, base + c, kb[r][c]);
+                    add(&mut damping, base + r, base + c, cb[r][c]);
+                }
+            }
+        }
+        for ((cpl, &km), &cm) in self
+            .couplings
+            .iter()
+            .zip(&op.mesh_stiffness_n_per_m)
+            .zip(&op.mesh_damping_n_s_per_m)
+        {
+            for (i, &gi) in cpl.dofs.iter().zip(&cpl.direction) {
+                for (j, &gj) in cpl.dofs.iter().zip(&cpl.direction) {
+                    add(&mut stiffness, *i, *j, km * gi * gj);
+                    add(&mut damping, *i, *j, cm * gi * gj);
+                }
+            }
+        }
+        SparseMatrices {
+            pattern,
+            mass,
+            damping,
+            stiffness,
+        }
+    }
+}
+
+impl Matrices {
+    /// These matrices on the pattern of their nonzero entries (the union over M, D
+    /// and K). O(n²): for matrices that only exist densely.
+    pub fn to_sparse(&self) -> SparseMatrices {
+        let n = self.mass.nrows();
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        let (mut mass, mut damping, mut stiffness) = (Vec::new(), Vec::new(), Vec::new());
+        col_ptr.push(0);
+        for j in 0..n {
+            for i in 0..n {
+                let (m, d, k) = (
+                    self.mass[(i, j)],
+                    self.damping[(i, j)],
+                    self.stiffness[(i, j)],
+                );
+                if m != 0.0 || d != 0.0 || k != 0.0 || i == j {
+                    row_idx.push(i);
+                    mass.push(m);
+                    damping.push(d);
+                    stiffness.push(k);
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
+        SparseMatrices {
+            pattern: SparsePattern {
+                n,
+                col_ptr,
+                row_idx,
+            },
+            mass,
+            damping,
+            stiffness,
+        }
+    }
+}

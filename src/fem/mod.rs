@@ -11,7 +11,9 @@ pub mod mesh;
 pub mod rigid_body;
 pub mod shaft;
 
-pub use assembly::{AssemblyError, Matrices, OperatingPoint, System};
+pub use assembly::{
+    AssemblyError, Matrices, OperatingPoint, SparseMatrices, SparsePattern, System,
+};
 
 /// Local DOF order at every node (paper eq. 4): z is the shaft axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -10,14 +10,19 @@
 //! residual is small, the set is complete up to the radius the converged pairs
 //! cover, and when fewer than the requested modes are certain the Krylov space
 //! grows — up to the full dimension, where the answer is the dense one's.
+//!
+//! Nothing here is n×n dense: the matrices are assembled sparse
+//! ([`System::sparse_matrices`]), P(σ) is factored by faer's sparse LU, products
+//! with M and D are sparse, the Krylov basis is one 2n × m block orthogonalised
+//! with matrix–vector products, and the per-mode work is O(nnz) ([`super::sparse`]).
 
-use super::solve::{
-    at_operating_point, checked_mass_factor, modes_from_roots, ModalError, ModalOptions,
-};
+use super::solve::{modes_from_roots_in, spin_signs, ModalError, ModalOptions};
+use super::sparse::SparseSpace;
 use super::{ModalResult, Mode};
-use crate::fem::{Matrices, OperatingPoint, System};
+use crate::fem::{Matrices, OperatingPoint, SparseMatrices, System};
 use faer::linalg::solvers::Solve;
-use faer::Mat;
+use faer::sparse::linalg::solvers::Lu;
+use faer::{Col, Mat, MatMut};
 use num_complex::Complex64;
 
 /// Shift of the inverted operator, rad/s. Above zero so the free rigid-body roots
@@ -41,31 +46,44 @@ pub fn solve_lowest(
     options: &ModalOptions,
 ) -> Result<ModalResult, ModalError> {
     let wanted = options.mode_count.unwrap_or(30);
-    at_operating_point(system, op, |mats, spin| {
-        solve_matrices_lowest(system, mats, spin, wanted)
+    let spin = spin_signs(system, op);
+    Ok(ModalResult {
+        speed_rpm: op.speed_rpm,
+        load_nm: op.load_nm,
+        dof: system.dof_count(),
+        modes: solve_sparse_lowest(system, system.sparse_matrices(op), &spin, wanted)?,
     })
 }
 
-/// The lowest `wanted` modes of given matrices.
+/// The lowest `wanted` modes of given dense matrices (taken to their nonzero pattern).
 pub fn solve_matrices_lowest(
     system: &System,
     mats: &Matrices,
     spin_signs: &[f64],
     wanted: usize,
 ) -> Result<Vec<Mode>, ModalError> {
-    let n = mats.mass.nrows();
-    let llt = checked_mass_factor(mats)?;
-    let mut krylov = Krylov::new(mats, SHIFT_RAD_S);
+    solve_sparse_lowest(system, mats.to_sparse(), spin_signs, wanted)
+}
+
+/// The lowest `wanted` modes of given sparse matrices.
+pub fn solve_sparse_lowest(
+    system: &System,
+    mats: SparseMatrices,
+    spin_signs: &[f64],
+    wanted: usize,
+) -> Result<Vec<Mode>, ModalError> {
+    let space = SparseSpace::new(mats)?;
+    let n = space.n();
+    let mut krylov = Krylov::new(&space, SHIFT_RAD_S)?;
     // Each mode is one conjugate pair (or one real root): room for both, plus slack;
     // the space then grows in small steps, keeping what it has.
     let mut target = (2 * wanted + 20).min(2 * n);
     loop {
         krylov.extend_to(target);
         if let Some(roots) = krylov.roots(wanted)? {
-            let mut modes = modes_from_roots(
+            let mut modes = modes_from_roots_in(
                 system,
-                mats,
-                &llt,
+                &space,
                 spin_signs,
                 roots.into_iter(),
                 &ModalOptions::default(),
@@ -89,13 +107,13 @@ type Root = (Complex64, Vec<Complex64>);
 /// An Arnoldi factorisation T V_m = V_{m+1} H_m of the shift-inverted operator, grown
 /// column by column.
 struct Krylov<'a> {
-    mats: &'a Matrices,
-    lu: faer::linalg::solvers::PartialPivLu<f64>,
-    /// D + σM.
-    d_sigma_m: Mat<f64>,
+    space: &'a SparseSpace,
+    lu: Lu<usize, f64>,
+    /// D + σM on the pattern.
+    d_sigma_m: Vec<f64>,
     sigma: f64,
-    /// Orthonormal basis, 2n × (steps + 1) used.
-    basis: Vec<Vec<f64>>,
+    /// Orthonormal basis, 2n × capacity; the first steps + 1 columns are in use.
+    basis: Mat<f64>,
     /// Hessenberg entries: column j holds h[0..=j+1][j].
     h: Vec<Vec<f64>>,
     /// True once the space is invariant (a zero subdiagonal) or full.
@@ -103,31 +121,30 @@ struct Krylov<'a> {
 }
 
 impl<'a> Krylov<'a> {
-    fn new(mats: &'a Matrices, sigma: f64) -> Self {
-        let n = mats.mass.nrows();
-        let mut p = mats.stiffness.clone();
-        let mut d_sigma_m = mats.damping.clone();
-        for j in 0..n {
-            for i in 0..n {
-                p[(i, j)] += sigma * mats.damping[(i, j)] + sigma * sigma * mats.mass[(i, j)];
-                d_sigma_m[(i, j)] += sigma * mats.mass[(i, j)];
-            }
-        }
+    fn new(space: &'a SparseSpace, sigma: f64) -> Result<Self, ModalError> {
+        let n = space.n();
+        let lu = space.lu(&space.combine(1.0, sigma, sigma * sigma))?;
         // A fixed, non-special start vector keeps results deterministic.
         let mut start: Vec<f64> = (0..2 * n)
             .map(|i| 1.0 + ((i * 7919) % 97) as f64 / 97.0)
             .collect();
         let norm = start.iter().map(|v| v * v).sum::<f64>().sqrt();
         start.iter_mut().for_each(|v| *v /= norm);
-        Self {
-            mats,
-            lu: p.partial_piv_lu(),
-            d_sigma_m,
+        let mut basis = Mat::<f64>::zeros(2 * n, 64.min(2 * n + 1));
+        basis
+            .col_mut(0)
+            .iter_mut()
+            .zip(&start)
+            .for_each(|(b, s)| *b = *s);
+        Ok(Self {
+            space,
+            lu,
+            d_sigma_m: space.combine(0.0, 1.0, sigma),
             sigma,
-            basis: vec![start],
+            basis,
             h: Vec::new(),
             invariant: false,
-        }
+        })
     }
 
     fn steps(&self) -> usize {
@@ -135,51 +152,67 @@ impl<'a> Krylov<'a> {
     }
 
     fn exhausted(&self) -> bool {
-        self.invariant || self.steps() >= 2 * self.mats.mass.nrows()
+        self.invariant || self.steps() >= 2 * self.space.n()
     }
 
     /// T v = [x₁; v₁ + σx₁] with P(σ) x₁ = −(M v₂ + (D + σM) v₁).
-    fn apply(&self, v: &[f64]) -> Vec<f64> {
-        let n = self.mats.mass.nrows();
-        let mut rhs = Mat::<f64>::zeros(n, 1);
-        for i in 0..n {
-            let mut acc = 0.0;
-            for k in 0..n {
-                acc += self.mats.mass[(i, k)] * v[n + k] + self.d_sigma_m[(i, k)] * v[k];
+    fn apply(&self, v: &[f64]) -> Col<f64> {
+        let n = self.space.n();
+        let (v1, v2) = v.split_at(n);
+        let mut x1 = vec![0.0; n];
+        self.space.mul_add(&self.space.mats.mass, v2, &mut x1);
+        self.space.mul_add(&self.d_sigma_m, v1, &mut x1);
+        x1.iter_mut().for_each(|x| *x = -*x);
+        self.lu
+            .solve_in_place(MatMut::from_column_major_slice_mut(&mut x1, n, 1));
+        Col::from_fn(2 * n, |i| {
+            if i < n {
+                x1[i]
+            } else {
+                v1[i - n] + self.sigma * x1[i - n]
             }
-            rhs[(i, 0)] = -acc;
-        }
-        let x1 = self.lu.solve(&rhs);
-        let mut w = vec![0.0; 2 * n];
-        for i in 0..n {
-            w[i] = x1[(i, 0)];
-            w[n + i] = v[i] + self.sigma * x1[(i, 0)];
-        }
-        w
+        })
     }
 
     fn extend_to(&mut self, target: usize) {
         while self.steps() < target && !self.exhausted() {
             let j = self.steps();
-            let mut w = self.apply(&self.basis[j]);
+            if j + 2 > self.basis.ncols() {
+                // Room for more columns; the basis is copied, not rebuilt.
+                let cap = (2 * self.basis.ncols())
+                    .min(2 * self.space.n() + 1)
+                    .max(j + 2);
+                let old = &self.basis;
+                self.basis = Mat::from_fn(
+                    old.nrows(),
+                    cap,
+                    |r, c| if c <= j { old[(r, c)] } else { 0.0 },
+                );
+            }
+            let vj: Vec<f64> = self.basis.col(j).iter().copied().collect();
+            let mut w = self.apply(&vj);
             let mut col = vec![0.0; j + 2];
             // Classical Gram–Schmidt, twice: the basis stays orthogonal to round-off.
+            // As two matrix–vector products with the basis block, not 2(j + 1) dot loops.
+            let v = self.basis.subcols(0, j + 1);
             for _ in 0..2 {
-                for (k, b) in self.basis.iter().enumerate() {
-                    let c: f64 = b.iter().zip(&w).map(|(x, y)| x * y).sum();
-                    col[k] += c;
-                    w.iter_mut().zip(b).for_each(|(wi, bi)| *wi -= c * bi);
-                }
+                let c = v.transpose() * &w;
+                w -= v * &c;
+                col.iter_mut().zip(c.iter()).for_each(|(a, b)| *a += b);
             }
-            let beta = w.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let beta = w.norm_l2();
             col[j + 1] = beta;
             let scale = col[..=j].iter().fold(0.0f64, |a, v| a.max(v.abs()));
             self.h.push(col);
-            if beta <= 1e-14 * scale {
+            if !beta.is_finite() || beta <= 1e-14 * scale {
                 self.invariant = true;
             } else {
-                w.iter_mut().for_each(|v| *v /= beta);
-                self.basis.push(w);
+                let inv = 1.0 / beta;
+                self.basis
+                    .col_mut(j + 1)
+                    .iter_mut()
+                    .zip(w.iter())
+                    .for_each(|(b, x)| *b = x * inv);
             }
         }
     }
@@ -187,11 +220,14 @@ impl<'a> Krylov<'a> {
     /// The roots (λ, displacement part of u) of the lowest `wanted` modes and their
     /// conjugates, or `None` when the space does not yet settle them.
     fn roots(&self, wanted: usize) -> Result<Option<Vec<Root>>, ModalError> {
-        let n = self.mats.mass.nrows();
+        let n = self.space.n();
         let steps = self.steps();
         let hm = Mat::<f64>::from_fn(steps, steps, |r, c| {
             self.h[c].get(r).copied().unwrap_or(0.0)
         });
+        if !hm.as_ref().is_all_finite() {
+            return Err(ModalError::NoConvergence);
+        }
         let evd = hm.eigen().map_err(|_| ModalError::NoConvergence)?;
         let (theta, s) = (evd.S(), evd.U());
         let beta = if self.invariant {
@@ -240,7 +276,7 @@ impl<'a> Krylov<'a> {
         if modes < wanted && !exhausted {
             return Ok(None);
         }
-        let mut out = Vec::new();
+        let mut chosen = Vec::new();
         for &(k, lambda, accurate) in candidates.iter().filter(|c| c.1.norm() <= cutoff) {
             let clustered = located.iter().any(|&(j, other, _)| {
                 j != k && (other - lambda).norm() <= CLUSTER_RELATIVE * lambda.norm().max(1e-300)
@@ -248,11 +284,24 @@ impl<'a> Krylov<'a> {
             if !accurate && !clustered && !exhausted {
                 return Ok(None); // located but not yet accurate: more columns settle it
             }
-            let vector: Vec<Complex64> = (0..n)
-                .map(|i| (0..steps).map(|c| s[(c, k)] * self.basis[c][i]).sum())
-                .collect();
-            out.push((lambda, vector));
+            chosen.push((k, lambda));
         }
-        Ok(Some(out))
+        // Displacement parts of the chosen Ritz vectors, V₁ S as two real products.
+        let top = self.basis.subrows(0, n).subcols(0, steps);
+        let s_re = Mat::<f64>::from_fn(steps, chosen.len(), |r, c| s[(r, chosen[c].0)].re);
+        let s_im = Mat::<f64>::from_fn(steps, chosen.len(), |r, c| s[(r, chosen[c].0)].im);
+        let (y_re, y_im) = (top * &s_re, top * &s_im);
+        Ok(Some(
+            chosen
+                .iter()
+                .enumerate()
+                .map(|(c, &(_, lambda))| {
+                    let vector = (0..n)
+                        .map(|i| Complex64::new(y_re[(i, c)], y_im[(i, c)]))
+                        .collect();
+                    (lambda, vector)
+                })
+                .collect(),
+        ))
     }
 }

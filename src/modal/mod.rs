@@ -7,6 +7,7 @@
 pub mod classify;
 pub mod fast;
 pub mod solve;
+pub(crate) mod sparse;
 
 pub use classify::{EnergyShares, ModeKind, Whirl};
 pub use solve::{solve, solve_matrices, ModalError, ModalOptions};

@@ -5,7 +5,7 @@
 //! conjugate pairs folded to one mode, real roots reported as overdamped modes
 //! (ζ = 1, as the paper's Table 2 does), zero roots as 0 Hz rigid-body modes.
 
-use super::{classify, ModalResult, Mode, Whirl};
+use super::{classify, EnergyShares, ModalResult, Mode, Whirl};
 use crate::fem::{Matrices, OperatingPoint, System};
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
@@ -21,6 +21,8 @@ pub enum ModalError {
     NoConvergence,
     #[error("the matrices contain NaN or infinite entries")]
     NotFinite,
+    #[error("the shifted matrix K + σD + σ²M could not be factored: {0}")]
+    Factorization(String),
 }
 
 /// What to compute.
@@ -144,6 +146,36 @@ pub(crate) fn frequency_scale(mats: &Matrices) -> f64 {
         .max(1.0)
 }
 
+/// What turning roots into modes needs from the matrices, whether they are held dense
+/// (the full solve) or sparse (the fast path).
+pub(crate) trait ModeSpace {
+    /// See [`frequency_scale`].
+    fn frequency_scale(&self) -> f64;
+    /// Kinetic-energy shares of a shape ([`classify::energy_shares`]).
+    fn energy_shares(&self, shape: &[Complex64]) -> EnergyShares;
+    /// `count` M-orthonormal shapes spanning the null space of K, each rotated to be
+    /// as pure a DOF family as it can be.
+    fn rigid_body_shapes(&self, count: usize) -> Result<Vec<Vec<Complex64>>, ModalError>;
+}
+
+/// Dense M, D, K and the Cholesky factor of M.
+struct DenseSpace<'a> {
+    mats: &'a Matrices,
+    llt: &'a faer::linalg::solvers::Llt<f64>,
+}
+
+impl ModeSpace for DenseSpace<'_> {
+    fn frequency_scale(&self) -> f64 {
+        frequency_scale(self.mats)
+    }
+    fn energy_shares(&self, shape: &[Complex64]) -> EnergyShares {
+        classify::energy_shares(&self.mats.mass, shape)
+    }
+    fn rigid_body_shapes(&self, count: usize) -> Result<Vec<Vec<Complex64>>, ModalError> {
+        rigid_body_shapes(self.llt, &self.mats.stiffness, count)
+    }
+}
+
 /// Turns eigenpairs (λ, displacement part of the eigenvector) of the state problem into
 /// modes: conjugate pairs folded, real roots overdamped, zero roots rigid-body modes
 /// (shapes from the null space of K), sorted by frequency and truncated.
@@ -155,7 +187,24 @@ pub(crate) fn modes_from_roots(
     roots: impl Iterator<Item = (Complex64, Vec<Complex64>)>,
     options: &ModalOptions,
 ) -> Result<Vec<Mode>, ModalError> {
-    let zero = RIGID_BODY_RELATIVE * frequency_scale(mats);
+    modes_from_roots_in(
+        system,
+        &DenseSpace { mats, llt },
+        spin_signs,
+        roots,
+        options,
+    )
+}
+
+/// [`modes_from_roots`] for matrices held in any [`ModeSpace`].
+pub(crate) fn modes_from_roots_in(
+    system: &System,
+    space: &impl ModeSpace,
+    spin_signs: &[f64],
+    roots: impl Iterator<Item = (Complex64, Vec<Complex64>)>,
+    options: &ModalOptions,
+) -> Result<Vec<Mode>, ModalError> {
+    let zero = RIGID_BODY_RELATIVE * space.frequency_scale();
     let mut modes = Vec::new();
     let mut zero_roots = 0usize;
     for (lambda, vector) in roots {
@@ -168,29 +217,27 @@ pub(crate) fn modes_from_roots(
         if !is_real && lambda.im < 0.0 {
             continue; // the conjugate of a mode already counted
         }
+        let shape = normalised(vector);
+        let energy = space.energy_shares(&shape);
         modes.push(describe(
-            system,
-            mats,
-            spin_signs,
-            lambda,
-            is_real,
-            false,
-            normalised(vector),
+            system, spin_signs, lambda, is_real, false, shape, energy,
         ));
     }
     // A free rigid-body mode is a double zero root (q = a + b t): one mode per pair. The
     // eigenvectors of a defective zero root are unreliable, so the shapes come from the
-    // null space of K instead: the lowest eigenvectors of L⁻¹ K L⁻ᵀ (M = L Lᵀ), mapped back.
+    // null space of K instead.
     if zero_roots > 0 {
-        for shape in rigid_body_shapes(llt, &mats.stiffness, zero_roots.div_ceil(2))? {
+        for shape in space.rigid_body_shapes(zero_roots.div_ceil(2))? {
+            let shape = normalised(shape);
+            let energy = space.energy_shares(&shape);
             modes.push(describe(
                 system,
-                mats,
                 spin_signs,
                 Complex64::new(0.0, 0.0),
                 true,
                 true,
-                normalised(shape),
+                shape,
+                energy,
             ));
         }
     }
@@ -202,6 +249,16 @@ pub(crate) fn modes_from_roots(
         m.index = i;
     }
     Ok(modes)
+}
+
+/// The family weights of the rigid-body rotation: distinct, so a repeated zero root's
+/// shapes separate by family.
+pub(crate) fn rigid_body_family_weight(i: usize) -> f64 {
+    match crate::fem::Dof::of_index(i).family() {
+        crate::fem::DofFamily::Lateral => 1.0,
+        crate::fem::DofFamily::Axial => 2.0,
+        crate::fem::DofFamily::Torsional => 3.0,
+    }
 }
 
 /// The `count` M-orthonormal shapes spanning the (near) null space of K.
@@ -238,11 +295,7 @@ fn rigid_body_shapes(
     // family (lateral, axial, torsional) as it can be: eigenvectors of Σ_f w_f Vᵀ M_f V
     // with distinct weights w_f, where M_f is M restricted to family f.
     let mass = llt.L() * llt.L().transpose();
-    let weight = |i: usize| match crate::fem::Dof::of_index(i).family() {
-        crate::fem::DofFamily::Lateral => 1.0,
-        crate::fem::DofFamily::Axial => 2.0,
-        crate::fem::DofFamily::Torsional => 3.0,
-    };
+    let weight = rigid_body_family_weight;
     let mut w = nalgebra::DMatrix::<f64>::zeros(count, count);
     for a in 0..count {
         for b in 0..count {
@@ -286,16 +339,15 @@ fn normalised(mut shape: Vec<Complex64>) -> Vec<Complex64> {
 
 fn describe(
     system: &System,
-    mats: &Matrices,
     spin_signs: &[f64],
     lambda: Complex64,
     is_real: bool,
     rigid_body: bool,
     shape: Vec<Complex64>,
+    energy: EnergyShares,
 ) -> Mode {
     let two_pi = 2.0 * std::f64::consts::PI;
     let magnitude = lambda.norm();
-    let energy = classify::energy_shares(&mats.mass, &shape);
     let (damping_ratio, damped, log_dec) = if rigid_body {
         (0.0, 0.0, 0.0)
     } else if is_real {

@@ -1,0 +1,297 @@
+//! Sparse matrix work of the fast modal path: products, checks and factorisations
+//! on the shared [`SparsePattern`] of M, D and K, and the per-mode quantities
+//! (energy shares, rigid-body shapes) computed in O(nnz) instead of O(n²) or O(n³).
+//!
+//! Owns no solver logic: [`super::fast`] drives the Arnoldi iteration and
+//! [`super::solve`] turns roots into modes through [`ModeSpace`], which the dense
+//! solve implements with its n×n matrices and [`SparseSpace`] implements here.
+
+use super::solve::{rigid_body_family_weight, ModalError, ModeSpace};
+use super::EnergyShares;
+use crate::fem::{Dof, DofFamily, SparseMatrices, SparsePattern};
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{MatMut, Side};
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+
+/// Shift of the rigid-body inverse iteration, rad²/s² ((2π · 1 Hz)²): K + τM is
+/// regular, and every elastic mode above a few Hz is damped out of the iterate by
+/// τ/(ω² + τ) per step, so a handful of steps leave only the null space of K.
+const RIGID_BODY_SHIFT: f64 = 4.0 * std::f64::consts::PI * std::f64::consts::PI;
+/// Extra columns of the rigid-body block iteration beyond the wanted shapes: the
+/// convergence rate is set by the first elastic mode outside the block.
+const RIGID_BODY_GUARD: usize = 6;
+/// A rigid-body shape is converged when ‖K φ − μ M φ‖ ≤ this × ‖K‖₁ ‖φ‖.
+const RIGID_BODY_RESIDUAL: f64 = 1e-10;
+/// Bound on the rigid-body iteration; it converges in a few steps on every model
+/// whose first elastic mode is above ~1 Hz.
+const RIGID_BODY_MAX_STEPS: usize = 60;
+
+/// M, D, K at an operating point on a pattern faer can factor.
+pub(crate) struct SparseSpace {
+    pub mats: SparseMatrices,
+    symbolic: SymbolicSparseColMat<usize>,
+    /// The ordering and fill of an LU on the pattern: shared by every factorisation.
+    symbolic_lu: SymbolicLu<usize>,
+}
+
+impl SparseSpace {
+    /// Checks the matrices (finite entries, M positive definite) and analyses the
+    /// pattern once for all factorisations on it.
+    pub fn new(mats: SparseMatrices) -> Result<Self, ModalError> {
+        if [&mats.mass, &mats.damping, &mats.stiffness]
+            .iter()
+            .any(|v| v.iter().any(|x| !x.is_finite()))
+        {
+            return Err(ModalError::NotFinite);
+        }
+        let SparsePattern {
+            n,
+            col_ptr,
+            row_idx,
+        } = &mats.pattern;
+        let symbolic =
+            SymbolicSparseColMat::new_checked(*n, *n, col_ptr.clone(), None, row_idx.clone());
+        // The sparse Cholesky is the positive-definiteness check the dense path's LLᵀ is.
+        SparseColMatRef::new(symbolic.as_ref(), &mats.mass)
+            .sp_cholesky(Side::Lower)
+            .map_err(|_| ModalError::MassNotPositiveDefinite)?;
+        let symbolic_lu = SymbolicLu::try_new(symbolic.as_ref())
+            .map_err(|e| ModalError::Factorization(format!("{e:?}")))?;
+        Ok(Self {
+            mats,
+            symbolic,
+            symbolic_lu,
+        })
+    }
+
+    pub fn n(&self) -> usize {
+        self.mats.pattern.n
+    }
+
+    /// LU of the matrix with these values on the pattern.
+    pub fn lu(&self, values: &[f64]) -> Result<Lu<usize, f64>, ModalError> {
+        Lu::try_new_with_symbolic(
+            self.symbolic_lu.clone(),
+            SparseColMatRef::new(self.symbolic.as_ref(), values),
+        )
+        .map_err(|e| ModalError::Factorization(format!("{e:?}")))
+    }
+
+    /// a·A + b·B + c·C entrywise on the pattern, with A, B, C = K, D, M.
+    pub fn combine(&self, k: f64, d: f64, m: f64) -> Vec<f64> {
+        let s = &self.mats;
+        s.stiffness
+            .iter()
+            .zip(&s.damping)
+            .zip(&s.mass)
+            .map(|((kv, dv), mv)| k * kv + d * dv + m * mv)
+            .collect()
+    }
+
+    /// y += A x for A with `values` on the pattern.
+    pub fn mul_add(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
+        let p = &self.mats.pattern;
+        for (j, &xj) in x.iter().enumerate().take(p.n) {
+            if xj == 0.0 {
+                continue;
+            }
+            for q in p.col_ptr[j]..p.col_ptr[j + 1] {
+                y[p.row_idx[q]] += values[q] * xj;
+            }
+        }
+    }
+
+    /// ‖A‖₁ (largest column sum) of the values on the pattern.
+    fn norm_1(&self, values: &[f64]) -> f64 {
+        let p = &self.mats.pattern;
+        (0..p.n)
+            .map(|j| {
+                values[p.col_ptr[j]..p.col_ptr[j + 1]]
+                    .iter()
+                    .map(|v| v.abs())
+                    .sum::<f64>()
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// Diagonal entry (i, i) of the values.
+    fn diagonal(&self, values: &[f64], i: usize) -> f64 {
+        self.mats.pattern.position(i, i).map_or(0.0, |p| values[p])
+    }
+
+    /// M-orthonormalises the columns of `v` (Cholesky of VᵀMV); `None` when they are
+    /// (numerically) dependent.
+    fn m_orthonormal(&self, v: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+        let mv = self.mul_block(&self.mats.mass, v);
+        let gram = v.transpose() * &mv;
+        let gram = 0.5 * (&gram + gram.transpose());
+        let chol = gram.cholesky()?;
+        let l = chol.l();
+        // V L⁻ᵀ: solve L Xᵀ = Vᵀ.
+        let xt = l.solve_lower_triangular(&v.transpose())?;
+        Some(xt.transpose())
+    }
+
+    /// A V for a block of columns.
+    fn mul_block(&self, values: &[f64], v: &DMatrix<f64>) -> DMatrix<f64> {
+        let n = self.n();
+        let mut out = DMatrix::<f64>::zeros(n, v.ncols());
+        for c in 0..v.ncols() {
+            let x: Vec<f64> = v.column(c).iter().copied().collect();
+            let mut y = vec![0.0; n];
+            self.mul_add(values, &x, &mut y);
+            out.column_mut(c).copy_from_slice(&y);
+        }
+        out
+    }
+}
+
+impl ModeSpace for SparseSpace {
+    fn frequency_scale(&self) -> f64 {
+        (0..self.n())
+            .map(|i| {
+                (self.diagonal(&self.mats.stiffness, i) / self.diagonal(&self.mats.mass, i)).abs()
+            })
+            .fold(0.0f64, f64::max)
+            .sqrt()
+            .max(1.0)
+    }
+
+    /// φᴴ M_f φ per family f, M restricted to the family's DOF pairs (O(nnz)).
+    fn energy_shares(&self, shape: &[Complex64]) -> EnergyShares {
+        let p = &self.mats.pattern;
+        let mut e = [0.0f64; 3];
+        for (j, &sj) in shape.iter().enumerate().take(p.n) {
+            let fj = family_index(Dof::of_index(j).family());
+            for q in p.col_ptr[j]..p.col_ptr[j + 1] {
+                let i = p.row_idx[q];
+                let m = self.mats.mass[q];
+                if m != 0.0 && family_index(Dof::of_index(i).family()) == fj {
+                    e[fj] += (shape[i].conj() * sj * m).re;
+                }
+            }
+        }
+        let total: f64 = e.iter().sum();
+        if total > 0.0 && total.is_finite() {
+            EnergyShares {
+                lateral: e[0] / total,
+                axial: e[1] / total,
+                torsional: e[2] / total,
+            }
+        } else {
+            EnergyShares {
+                lateral: 0.0,
+                axial: 0.0,
+                torsional: 0.0,
+            }
+        }
+    }
+
+    /// Block inverse iteration with (K + τM)⁻¹M and a Rayleigh–Ritz step on the
+    /// symmetric part of K (as the dense path's L⁻¹KL⁻ᵀ), then the same family rotation
+    /// as the dense path. The null space, not its basis, is what both paths agree on;
+    /// the rotation makes the basis the same too.
+    fn rigid_body_shapes(&self, count: usize) -> Result<Vec<Vec<Complex64>>, ModalError> {
+        let n = self.n();
+        let count = count.min(n);
+        if count == 0 {
+            return Ok(Vec::new());
+        }
+        let block = (count + RIGID_BODY_GUARD).min(n);
+        let shifted = self.combine(1.0, 0.0, RIGID_BODY_SHIFT);
+        let lu = self.lu(&shifted)?;
+        let k_norm = self.norm_1(&self.mats.stiffness).max(f64::MIN_POSITIVE);
+        // Fixed, non-special start columns keep results deterministic.
+        let mut v = DMatrix::<f64>::from_fn(n, block, |i, c| {
+            1.0 + (((i + 1) * (c + 3) * 7919) % 101) as f64 / 101.0
+        });
+        for _ in 0..RIGID_BODY_MAX_STEPS {
+            let mut w = self.mul_block(&self.mats.mass, &v);
+            for c in 0..block {
+                let mut col: Vec<f64> = w.column(c).iter().copied().collect();
+                lu.solve_in_place(MatMut::from_column_major_slice_mut(&mut col, n, 1));
+                w.column_mut(c).copy_from_slice(&col);
+            }
+            let Some(q) = self.m_orthonormal(&w) else {
+                return Err(ModalError::NoConvergence);
+            };
+            // Rayleigh–Ritz: QᵀMQ = I, so the projected problem is the symmetric
+            // eigenproblem of sym(QᵀKQ); eigenvalues ascending below.
+            let kq = self.mul_block(&self.mats.stiffness, &q);
+            let small = q.transpose() * &kq;
+            let small = 0.5 * (&small + small.transpose());
+            let evd = small.symmetric_eigen();
+            let mut order: Vec<usize> = (0..block).collect();
+            order.sort_by(|&a, &b| evd.eigenvalues[a].total_cmp(&evd.eigenvalues[b]));
+            let ritz =
+                &q * DMatrix::<f64>::from_fn(block, block, |r, c| evd.eigenvectors[(r, order[c])]);
+            if !ritz.iter().all(|x| x.is_finite()) {
+                return Err(ModalError::NoConvergence);
+            }
+            let mut converged = true;
+            let k_ritz = self.mul_block(&self.mats.stiffness, &ritz.columns(0, count).into_owned());
+            let m_ritz = self.mul_block(&self.mats.mass, &ritz.columns(0, count).into_owned());
+            for c in 0..count {
+                let mu = evd.eigenvalues[order[c]];
+                let residual = (k_ritz.column(c) - mu * m_ritz.column(c)).norm();
+                if residual > RIGID_BODY_RESIDUAL * k_norm * ritz.column(c).norm() {
+                    converged = false;
+                }
+            }
+            v = ritz;
+            if converged {
+                return Ok(self.family_rotation(&v.columns(0, count).into_owned()));
+            }
+        }
+        Err(ModalError::NoConvergence)
+    }
+}
+
+impl SparseSpace {
+    /// Rotates M-orthonormal null-space shapes to the eigenvectors of Σ_f w_f Vᵀ M_f V:
+    /// a repeated zero root has no preferred basis, and distinct family weights make each
+    /// shape as pure a family (lateral, axial, torsional) as it can be.
+    fn family_rotation(&self, v: &DMatrix<f64>) -> Vec<Vec<Complex64>> {
+        let p = &self.mats.pattern;
+        let count = v.ncols();
+        let mut w = DMatrix::<f64>::zeros(count, count);
+        for j in 0..p.n {
+            let fj = Dof::of_index(j).family();
+            for q in p.col_ptr[j]..p.col_ptr[j + 1] {
+                let i = p.row_idx[q];
+                let m = self.mats.mass[q];
+                if m == 0.0 || Dof::of_index(i).family() != fj {
+                    continue;
+                }
+                let wm = rigid_body_family_weight(i) * m;
+                for a in 0..count {
+                    for b in 0..count {
+                        w[(a, b)] += v[(i, a)] * wm * v[(j, b)];
+                    }
+                }
+            }
+        }
+        let rot = w.symmetric_eigen().eigenvectors;
+        let shapes = v * rot;
+        (0..count)
+            .map(|c| {
+                shapes
+                    .column(c)
+                    .iter()
+                    .map(|&x| Complex64::new(x, 0.0))
+                    .collect()
+            })
+            .collect()
+    }
+}
+
+fn family_index(f: DofFamily) -> usize {
+    match f {
+        DofFamily::Lateral => 0,
+        DofFamily::Axial => 1,
+        DofFamily::Torsional => 2,
+    }
+}
