@@ -16,13 +16,17 @@
 //! with M and D are sparse, the Krylov basis is one 2n × m block orthogonalised
 //! with matrix–vector products, and the per-mode work is O(nnz) ([`super::sparse`]).
 
-use super::solve::{modes_from_roots_in, spin_signs, ModalError, ModalOptions};
-use super::sparse::SparseSpace;
+use super::solve::{
+    modes_from_roots_in, spin_signs, zero_root_threshold, ModalError, ModalOptions, RootClass,
+};
+use super::sparse::{Factor, SparseSpace};
 use super::{ModalResult, Mode};
 use crate::fem::{Matrices, OperatingPoint, SparseMatrices, System};
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::Lu;
-use faer::{Col, Mat, MatMut};
+use faer::diag::Diag;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::evd::{evd_real, evd_scratch, ComputeEigenvectors};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Col, Mat, Par};
 use num_complex::Complex64;
 
 /// Shift of the inverted operator, rad/s. Above zero so the free rigid-body roots
@@ -108,7 +112,7 @@ type Root = (Complex64, Vec<Complex64>);
 /// column by column.
 struct Krylov<'a> {
     space: &'a SparseSpace,
-    lu: Lu<usize, f64>,
+    lu: Factor<'a>,
     /// D + σM on the pattern.
     d_sigma_m: Vec<f64>,
     sigma: f64,
@@ -163,8 +167,7 @@ impl<'a> Krylov<'a> {
         self.space.mul_add(&self.space.mats.mass, v2, &mut x1);
         self.space.mul_add(&self.d_sigma_m, v1, &mut x1);
         x1.iter_mut().for_each(|x| *x = -*x);
-        self.lu
-            .solve_in_place(MatMut::from_column_major_slice_mut(&mut x1, n, 1));
+        self.lu.solve_in_place(&mut x1);
         Col::from_fn(2 * n, |i| {
             if i < n {
                 x1[i]
@@ -192,15 +195,24 @@ impl<'a> Krylov<'a> {
             let vj: Vec<f64> = self.basis.col(j).iter().copied().collect();
             let mut w = self.apply(&vj);
             let mut col = vec![0.0; j + 2];
-            // Classical Gram–Schmidt, twice: the basis stays orthogonal to round-off.
-            // As two matrix–vector products with the basis block, not 2(j + 1) dot loops.
+            // Classical Gram–Schmidt as two matrix–vector products with the basis block
+            // (sequential: on vectors this short, threads cost more than they save),
+            // repeated when the first pass cancelled most of w (the DGKS test): then the
+            // basis stays orthogonal to round-off at half the cost of always twice.
             let v = self.basis.subcols(0, j + 1);
+            let mut c = Col::<f64>::zeros(j + 1);
+            let mut before = w.norm_l2();
+            let mut beta = before;
             for _ in 0..2 {
-                let c = v.transpose() * &w;
-                w -= v * &c;
+                matmul(&mut c, Accum::Replace, v.transpose(), &w, 1.0, Par::Seq);
+                matmul(&mut w, Accum::Add, v, &c, -1.0, Par::Seq);
                 col.iter_mut().zip(c.iter()).for_each(|(a, b)| *a += b);
+                beta = w.norm_l2();
+                if beta > std::f64::consts::FRAC_1_SQRT_2 * before {
+                    break;
+                }
+                before = beta;
             }
-            let beta = w.norm_l2();
             col[j + 1] = beta;
             let scale = col[..=j].iter().fold(0.0f64, |a, v| a.max(v.abs()));
             self.h.push(col);
@@ -228,8 +240,7 @@ impl<'a> Krylov<'a> {
         if !hm.as_ref().is_all_finite() {
             return Err(ModalError::NoConvergence);
         }
-        let evd = hm.eigen().map_err(|_| ModalError::NoConvergence)?;
-        let (theta, s) = (evd.S(), evd.U());
+        let (theta, s) = eigen_sequential(&hm)?;
         let beta = if self.invariant {
             0.0
         } else {
@@ -242,7 +253,8 @@ impl<'a> Krylov<'a> {
         let mut unlocated_radius = f64::INFINITY;
         for k in 0..steps {
             let t = theta[k];
-            let residual = beta * s[(steps - 1, k)].norm();
+            let norm = (0..steps).map(|r| s[(r, k)].norm_sqr()).sum::<f64>().sqrt();
+            let residual = beta * s[(steps - 1, k)].norm() / norm.max(f64::MIN_POSITIVE);
             let lambda = Complex64::new(sigma, 0.0) + Complex64::new(1.0, 0.0) / t;
             if residual <= LOCATED_RESIDUAL * t.norm() {
                 located.push((k, lambda, residual <= ACCURATE_RESIDUAL * t.norm()));
@@ -259,19 +271,24 @@ impl<'a> Krylov<'a> {
             .filter(|(_, l, _)| l.norm() < radius)
             .collect();
         candidates.sort_by(|a, b| a.1.norm().total_cmp(&b.1.norm()));
-        // The wanted-th mode's |λ| (a conjugate pair counts once) bounds what is
-        // reported; conjugate partners share |λ| and come along.
-        let mut modes = 0usize;
+        // The wanted-th mode's |λ| bounds what is reported, modes counted as
+        // `modes_from_roots_in` makes them (a conjugate pair once, two zero roots one
+        // rigid-body mode); conjugate partners share |λ| and come along.
+        let zero = zero_root_threshold(self.space);
+        let (mut zeros, mut others) = (0usize, 0usize);
         let mut cutoff = f64::INFINITY;
         for (_, lambda, _) in &candidates {
-            if lambda.im >= 0.0 {
-                modes += 1;
-                if modes == wanted {
-                    cutoff = lambda.norm() * (1.0 + 1e-9);
-                    break;
-                }
+            match RootClass::of(*lambda, zero) {
+                RootClass::Zero => zeros += 1,
+                RootClass::Real | RootClass::Upper => others += 1,
+                RootClass::Lower => continue,
+            }
+            if zeros.div_ceil(2) + others >= wanted {
+                cutoff = lambda.norm() * (1.0 + 1e-9);
+                break;
             }
         }
+        let modes = zeros.div_ceil(2) + others;
         let exhausted = self.exhausted();
         if modes < wanted && !exhausted {
             return Ok(None);
@@ -290,7 +307,10 @@ impl<'a> Krylov<'a> {
         let top = self.basis.subrows(0, n).subcols(0, steps);
         let s_re = Mat::<f64>::from_fn(steps, chosen.len(), |r, c| s[(r, chosen[c].0)].re);
         let s_im = Mat::<f64>::from_fn(steps, chosen.len(), |r, c| s[(r, chosen[c].0)].im);
-        let (y_re, y_im) = (top * &s_re, top * &s_im);
+        let mut y_re = Mat::<f64>::zeros(n, chosen.len());
+        let mut y_im = Mat::<f64>::zeros(n, chosen.len());
+        matmul(&mut y_re, Accum::Replace, top, &s_re, 1.0, Par::Seq);
+        matmul(&mut y_im, Accum::Replace, top, &s_im, 1.0, Par::Seq);
         Ok(Some(
             chosen
                 .iter()
@@ -304,4 +324,57 @@ impl<'a> Krylov<'a> {
                 .collect(),
         ))
     }
+}
+
+/// Eigenvalues and right eigenvectors of a small real matrix, sequentially (faer's
+/// default spreads this over threads, which on an m ≲ 200 Hessenberg matrix costs more
+/// than the work). Complex pairs come back as conjugate columns, as `Mat::eigen` gives.
+fn eigen_sequential(a: &Mat<f64>) -> Result<(Vec<Complex64>, Mat<Complex64>), ModalError> {
+    let m = a.nrows();
+    let mut u = Mat::<f64>::zeros(m, m);
+    let mut s_re = Diag::<f64>::zeros(m);
+    let mut s_im = Diag::<f64>::zeros(m);
+    let mut scratch = MemBuffer::try_new(evd_scratch::<f64>(
+        m,
+        ComputeEigenvectors::No,
+        ComputeEigenvectors::Yes,
+        Par::Seq,
+        Default::default(),
+    ))
+    .map_err(|_| ModalError::NoConvergence)?;
+    evd_real(
+        a.as_ref(),
+        s_re.as_mut(),
+        s_im.as_mut(),
+        None,
+        Some(u.as_mut()),
+        Par::Seq,
+        MemStack::new(&mut scratch),
+        Default::default(),
+    )
+    .map_err(|_| ModalError::NoConvergence)?;
+    let (s_re, s_im) = (s_re.column_vector(), s_im.column_vector());
+    let mut values = Vec::with_capacity(m);
+    let mut vectors = Mat::<Complex64>::zeros(m, m);
+    let mut j = 0;
+    while j < m {
+        if s_im[j] == 0.0 || j + 1 == m {
+            values.push(Complex64::new(s_re[j], 0.0));
+            for i in 0..m {
+                vectors[(i, j)] = Complex64::new(u[(i, j)], 0.0);
+            }
+            j += 1;
+        } else {
+            // A pair: columns j and j + 1 hold the real and imaginary parts.
+            values.push(Complex64::new(s_re[j], s_im[j]));
+            values.push(Complex64::new(s_re[j + 1], s_im[j + 1]));
+            for i in 0..m {
+                let (re, im) = (u[(i, j)], u[(i, j + 1)]);
+                vectors[(i, j)] = Complex64::new(re, im);
+                vectors[(i, j + 1)] = Complex64::new(re, -im);
+            }
+            j += 2;
+        }
+    }
+    Ok((values, vectors))
 }

@@ -146,6 +146,37 @@ pub(crate) fn frequency_scale(mats: &Matrices) -> f64 {
         .max(1.0)
 }
 
+/// How a root becomes a mode: zero roots pair up into rigid-body modes, real roots are
+/// overdamped modes each, and of a conjugate pair the upper root is the mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum RootClass {
+    Zero,
+    Real,
+    Upper,
+    Lower,
+}
+
+impl RootClass {
+    /// The class of λ, with `zero` from [`zero_root_threshold`].
+    pub(crate) fn of(lambda: Complex64, zero: f64) -> Self {
+        let magnitude = lambda.norm();
+        if magnitude < zero {
+            RootClass::Zero
+        } else if lambda.im.abs() <= REAL_ROOT_RELATIVE * magnitude {
+            RootClass::Real
+        } else if lambda.im > 0.0 {
+            RootClass::Upper
+        } else {
+            RootClass::Lower
+        }
+    }
+}
+
+/// |λ| below which a root is zero (see [`RIGID_BODY_RELATIVE`]).
+pub(crate) fn zero_root_threshold(space: &impl ModeSpace) -> f64 {
+    RIGID_BODY_RELATIVE * space.frequency_scale()
+}
+
 /// What turning roots into modes needs from the matrices, whether they are held dense
 /// (the full solve) or sparse (the fast path).
 pub(crate) trait ModeSpace {
@@ -204,19 +235,19 @@ pub(crate) fn modes_from_roots_in(
     roots: impl Iterator<Item = (Complex64, Vec<Complex64>)>,
     options: &ModalOptions,
 ) -> Result<Vec<Mode>, ModalError> {
-    let zero = RIGID_BODY_RELATIVE * space.frequency_scale();
+    let zero = zero_root_threshold(space);
     let mut modes = Vec::new();
     let mut zero_roots = 0usize;
     for (lambda, vector) in roots {
-        let magnitude = lambda.norm();
-        if magnitude < zero {
-            zero_roots += 1;
-            continue;
-        }
-        let is_real = lambda.im.abs() <= REAL_ROOT_RELATIVE * magnitude;
-        if !is_real && lambda.im < 0.0 {
-            continue; // the conjugate of a mode already counted
-        }
+        let is_real = match RootClass::of(lambda, zero) {
+            RootClass::Zero => {
+                zero_roots += 1;
+                continue;
+            }
+            RootClass::Lower => continue, // the conjugate of a mode already counted
+            RootClass::Real => true,
+            RootClass::Upper => false,
+        };
         let shape = normalised(vector);
         let energy = space.energy_shares(&shape);
         modes.push(describe(

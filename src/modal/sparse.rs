@@ -9,10 +9,10 @@
 use super::solve::{rigid_body_family_weight, ModalError, ModeSpace};
 use super::EnergyShares;
 use crate::fem::{Dof, DofFamily, SparseMatrices, SparsePattern};
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{MatMut, Side};
+use faer::{Conj, MatMut, Par, Side};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
@@ -58,7 +58,7 @@ impl SparseSpace {
         SparseColMatRef::new(symbolic.as_ref(), &mats.mass)
             .sp_cholesky(Side::Lower)
             .map_err(|_| ModalError::MassNotPositiveDefinite)?;
-        let symbolic_lu = SymbolicLu::try_new(symbolic.as_ref())
+        let symbolic_lu = factorize_symbolic_lu(symbolic.as_ref(), Default::default())
             .map_err(|e| ModalError::Factorization(format!("{e:?}")))?;
         Ok(Self {
             mats,
@@ -71,13 +71,29 @@ impl SparseSpace {
         self.mats.pattern.n
     }
 
-    /// LU of the matrix with these values on the pattern.
-    pub fn lu(&self, values: &[f64]) -> Result<Lu<usize, f64>, ModalError> {
-        Lu::try_new_with_symbolic(
-            self.symbolic_lu.clone(),
-            SparseColMatRef::new(self.symbolic.as_ref(), values),
+    /// LU of the matrix with these values on the pattern. Sequential: the matrices of
+    /// one solve are small enough that threads cost more than they save.
+    pub fn lu(&self, values: &[f64]) -> Result<Factor<'_>, ModalError> {
+        let mut numeric = NumericLu::new();
+        let mut scratch = MemBuffer::try_new(
+            self.symbolic_lu
+                .factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
         )
-        .map_err(|e| ModalError::Factorization(format!("{e:?}")))
+        .map_err(|e| ModalError::Factorization(format!("{e:?}")))?;
+        self.symbolic_lu
+            .factorize_numeric_lu(
+                &mut numeric,
+                SparseColMatRef::new(self.symbolic.as_ref(), values),
+                Par::Seq,
+                MemStack::new(&mut scratch),
+                Default::default(),
+            )
+            .map_err(|e| ModalError::Factorization(format!("{e:?}")))?;
+        Ok(Factor {
+            symbolic: &self.symbolic_lu,
+            numeric,
+            n: self.n(),
+        })
     }
 
     /// a·A + b·B + c·C entrywise on the pattern, with A, B, C = K, D, M.
@@ -149,6 +165,26 @@ impl SparseSpace {
     }
 }
 
+/// A numeric sparse LU on a [`SparseSpace`]'s pattern.
+pub(crate) struct Factor<'a> {
+    symbolic: &'a SymbolicLu<usize>,
+    numeric: NumericLu<usize, f64>,
+    n: usize,
+}
+
+impl Factor<'_> {
+    /// x ← A⁻¹ x.
+    pub fn solve_in_place(&self, x: &mut [f64]) {
+        let mut scratch = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
+        LuRef::new_unchecked(self.symbolic, &self.numeric).solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(x, self.n, 1),
+            Par::Seq,
+            MemStack::new(&mut scratch),
+        );
+    }
+}
+
 impl ModeSpace for SparseSpace {
     fn frequency_scale(&self) -> f64 {
         (0..self.n())
@@ -212,7 +248,7 @@ impl ModeSpace for SparseSpace {
             let mut w = self.mul_block(&self.mats.mass, &v);
             for c in 0..block {
                 let mut col: Vec<f64> = w.column(c).iter().copied().collect();
-                lu.solve_in_place(MatMut::from_column_major_slice_mut(&mut col, n, 1));
+                lu.solve_in_place(&mut col);
                 w.column_mut(c).copy_from_slice(&col);
             }
             let Some(q) = self.m_orthonormal(&w) else {
