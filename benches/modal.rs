@@ -1,6 +1,9 @@
 //! Modal solves of the example models. `modal_solve_5000rpm`: one full dense solve
 //! of each model (all modes). `online_update`: the lowest 30 modes at a new speed
-//! and load, dense baseline beside the shift-invert fast path, in the same run.
+//! and load, dense baseline beside the sparse shift-invert fast path, in the same
+//! run; before timing, the fast modes are checked against the dense ones (1e-6
+//! relative frequency; the full check is tests/fast_solver.rs). The large-model
+//! counterpart is benches/gearbox.rs.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use geared_rotor_monitor::fem::System;
@@ -54,6 +57,21 @@ fn bench_online_update(c: &mut Criterion) {
         let options = ModalOptions {
             mode_count: Some(30),
         };
+        let op = system.operating_point(4050.0, 503.0).expect("op");
+        let dense = modal::solve(&system, &op, &options).expect("dense");
+        let quick = fast::solve_lowest(&system, &op, &options).expect("fast");
+        assert_eq!(quick.modes.len(), dense.modes.len());
+        for (q, d) in quick.modes.iter().zip(&dense.modes) {
+            // Clustered overdamped roots of the c = k·1 s bearings are as uncertain in
+            // the dense solve; tests/fast_solver.rs compares those as clusters.
+            let tolerance = if d.overdamped { 2e-3 } else { 1e-6 };
+            assert!(
+                (q.frequency_hz - d.frequency_hz).abs() <= tolerance * d.frequency_hz,
+                "{name}: fast {} Hz vs dense {} Hz",
+                q.frequency_hz,
+                d.frequency_hz
+            );
+        }
         // A new operating point each call, as the node sees: speed and load move.
         let mut k = 0u32;
         group.bench_function(format!("{name}/dense"), |b| {

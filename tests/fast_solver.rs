@@ -1,26 +1,37 @@
 //! The shift-invert Arnoldi fast path against the dense state-space solve: the same
-//! lowest modes, frequencies to 1e-6 relative and damping ratios to 1e-6, at several
-//! operating points of both rig models. Roots in tight clusters (equal real roots of
-//! the c = k·1 s bearings, split only by round-off) are compared as clusters.
+//! lowest modes at several operating points of the rig models and of the generated
+//! gearbox the large-model benchmark uses.
+//!
+//! Every reported mode must match: frequency to 1e-6 relative; damping ratio to 1e-6
+//! relative above ζ = [`ZETA_FLOOR`] and to 1e-6 · ZETA_FLOOR absolute below it. Why
+//! a floor: ζ = −Re λ / |λ| carries an absolute error of the order of the solvers'
+//! backward error, not one relative to ζ. On the rigs (bearing damping c = k · 1 s,
+//! a badly scaled quadratic problem) both the dense and the fast solution leave
+//! relative residuals ‖(λ²M + λD + K)φ‖ of 1e-9 to 1e-7, and their ζ differ by up to
+//! ~3e-8 absolute on modes with ζ ≈ 0.01: a relative check there would test the
+//! dense reference's round-off, not the fast path. (The dense solver itself reports
+//! |ζ| < 1e-9 as exactly 0.)
+//! Roots in tight clusters (the equal real relaxation roots of the rigs' c = k·1 s
+//! bearings, split only by round-off, and the double zero roots of rigid-body modes)
+//! are located to 2e-3: there the dense solver is no more accurate than that itself.
 
 mod common;
+#[path = "../benches/support/gearbox.rs"]
+mod gearbox;
 use common::*;
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, fast, ModalOptions};
 use geared_rotor_monitor::model::Model;
 
-fn compare(file: &str, count: usize) {
-    let model = Model::from_file(&repo_path(file)).unwrap();
-    let system = System::new(&model).unwrap();
-    for (speed, load) in [
-        (0.0, 600.0),
-        (2500.0, 100.0),
-        (5000.0, 600.0),
-        (6000.0, 1000.0),
-    ] {
+/// Below this damping ratio the ζ check is absolute (see the module doc).
+const ZETA_FLOOR: f64 = 5e-2;
+const RELATIVE: f64 = 1e-6;
+
+fn compare(label: &str, system: &System, count: usize, points: &[(f64, f64)]) {
+    for &(speed, load) in points {
         let op = system.operating_point(speed, load).unwrap();
         let dense = modal::solve(
-            &system,
+            system,
             &op,
             &ModalOptions {
                 mode_count: Some(count + 10),
@@ -28,14 +39,14 @@ fn compare(file: &str, count: usize) {
         )
         .unwrap();
         let quick = fast::solve_lowest(
-            &system,
+            system,
             &op,
             &ModalOptions {
                 mode_count: Some(count),
             },
         )
         .unwrap();
-        assert_eq!(quick.modes.len(), count, "{file} at {speed} rpm");
+        assert_eq!(quick.modes.len(), count, "{label} at {speed} rpm");
         let freqs: Vec<f64> = dense.modes.iter().map(|m| m.frequency_hz).collect();
         let clustered = |f: f64| {
             freqs
@@ -46,23 +57,25 @@ fn compare(file: &str, count: usize) {
         };
         for (k, m) in quick.modes.iter().enumerate() {
             let d = &dense.modes[k];
+            assert_eq!(m.rigid_body, d.rigid_body, "{label} {speed} rpm mode {k}");
             if clustered(d.frequency_hz) || m.rigid_body {
                 assert!(
                     (m.frequency_hz - d.frequency_hz).abs() <= 2e-3 * d.frequency_hz.max(1e-9),
-                    "{file} {speed} rpm mode {k}"
+                    "{label} {speed} rpm mode {k}"
                 );
                 continue;
             }
             let rel = (m.frequency_hz - d.frequency_hz).abs() / d.frequency_hz;
             assert!(
-                rel < 1e-6,
-                "{file} {speed} rpm mode {k}: fast {} vs dense {} Hz",
+                rel < RELATIVE,
+                "{label} {speed} rpm mode {k}: fast {} vs dense {} Hz",
                 m.frequency_hz,
                 d.frequency_hz
             );
             assert!(
-                (m.damping_ratio - d.damping_ratio).abs() < 1e-6,
-                "{file} {speed} rpm mode {k}: ζ {} vs {}",
+                (m.damping_ratio - d.damping_ratio).abs()
+                    <= RELATIVE * d.damping_ratio.abs().max(ZETA_FLOOR),
+                "{label} {speed} rpm mode {k}: ζ {} vs {}",
                 m.damping_ratio,
                 d.damping_ratio
             );
@@ -72,17 +85,59 @@ fn compare(file: &str, count: usize) {
     }
 }
 
+fn rig(file: &str) -> System {
+    System::new(&Model::from_file(&repo_path(file)).unwrap()).unwrap()
+}
+
+const RIG_POINTS: [(f64, f64); 4] = [
+    (0.0, 600.0),
+    (2500.0, 100.0),
+    (5000.0, 600.0),
+    (6000.0, 1000.0),
+];
+
 #[test]
 fn fast_path_matches_dense_on_the_12_node_rig() {
-    compare("config/double_helical_rig.yaml", 30);
+    let file = "config/double_helical_rig.yaml";
+    compare(file, &rig(file), 30, &RIG_POINTS);
 }
 
 #[test]
 fn fast_path_matches_dense_on_the_42_node_rig() {
-    compare("config/double_helical_rig_fine.yaml", 30);
+    let file = "config/double_helical_rig_fine.yaml";
+    compare(file, &rig(file), 30, &RIG_POINTS);
 }
 
 #[test]
 fn fast_path_matches_dense_on_the_single_shaft_rotor() {
-    compare("config/single_shaft_rotor.yaml", 20);
+    let file = "config/single_shaft_rotor.yaml";
+    compare(file, &rig(file), 20, &RIG_POINTS);
+}
+
+#[test]
+fn fast_path_matches_dense_on_a_coarse_generated_gearbox() {
+    let system = gearbox::gearbox(2);
+    assert_eq!(system.dof_count(), gearbox::dof_count(2));
+    compare(
+        "gearbox, subdivide 2",
+        &system,
+        20,
+        &[(0.0, 400.0), (1500.0, 50.0), (3000.0, 400.0)],
+    );
+}
+
+#[test]
+fn fast_path_matches_dense_on_a_finer_generated_gearbox() {
+    let system = gearbox::gearbox(5);
+    compare("gearbox, subdivide 5", &system, 20, &[(2500.0, 350.0)]);
+}
+
+/// The benchmark's model itself. The dense reference solve of 4,080 states takes
+/// minutes (more in the test profile), so this one runs on request.
+#[test]
+#[ignore = "dense 2,040-DOF reference solve takes minutes; run with --ignored"]
+fn fast_path_matches_dense_on_the_full_size_generated_gearbox() {
+    let system = gearbox::gearbox(gearbox::FULL_SIZE_SUBDIVIDE);
+    assert!(system.dof_count() >= 2000);
+    compare("gearbox, full size", &system, 20, &[(2500.0, 350.0)]);
 }

@@ -40,7 +40,8 @@ const ACCURATE_RESIDUAL: f64 = 1e-9;
 /// near-defective clusters (the equal relaxation roots of c = k·1 s bearings) stall
 /// between the two, as inaccurate in the dense solver; they are reported when located.
 const LOCATED_RESIDUAL: f64 = 1e-6;
-/// Located roots closer than this (relative) to another located root form a cluster.
+/// Located real or zero roots closer than this (relative) to another located root form
+/// a cluster.
 const CLUSTER_RELATIVE: f64 = 1e-3;
 
 /// The lowest `options.mode_count` modes (default 30) by the shift-invert Arnoldi path.
@@ -295,9 +296,18 @@ impl<'a> Krylov<'a> {
         }
         let mut chosen = Vec::new();
         for &(k, lambda, accurate) in candidates.iter().filter(|c| c.1.norm() <= cutoff) {
-            let clustered = located.iter().any(|&(j, other, _)| {
-                j != k && (other - lambda).norm() <= CLUSTER_RELATIVE * lambda.norm().max(1e-300)
-            });
+            // Only real (overdamped) and zero roots get the cluster exemption: those are the
+            // near-defective ones. Close oscillating pairs (the x/y lateral twins of a
+            // near-isotropic rotor) are not defective and converge with more columns.
+            let defective_kind = matches!(
+                RootClass::of(lambda, zero),
+                RootClass::Real | RootClass::Zero
+            );
+            let clustered = defective_kind
+                && located.iter().any(|&(j, other, _)| {
+                    j != k
+                        && (other - lambda).norm() <= CLUSTER_RELATIVE * lambda.norm().max(1e-300)
+                });
             if !accurate && !clustered && !exhausted {
                 return Ok(None); // located but not yet accurate: more columns settle it
             }

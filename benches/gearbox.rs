@@ -1,0 +1,75 @@
+//! The lowest 20 modes of a generated four-shaft, four-mesh gearbox of ≥ 2,000 DOF
+//! (`support/gearbox.rs`) at a new speed and load each call: the sparse shift-invert
+//! fast path, with a full dense state-space solve of the same model in the same run
+//! as the baseline.
+//!
+//! The dense baseline (eigen-decomposition of a 4,080-state matrix, then every mode's
+//! quantities) takes minutes, so criterion's minimum of 10 samples would take the
+//! better part of an hour: it is timed once, printed, and its modes are the reference
+//! the fast path's are checked against (1e-6 relative) before the fast path is timed.
+//! Set `GEARBOX_BENCH_SKIP_DENSE=1` to time the fast path alone.
+
+#[path = "support/gearbox.rs"]
+mod gearbox;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use geared_rotor_monitor::modal::{self, fast, ModalOptions, ModalResult};
+use std::time::Instant;
+
+const MODES: usize = 20;
+
+/// Largest relative frequency and damping-ratio deviation of the fast modes from the
+/// dense ones (ζ relative to max(ζ, 0.05): see tests/fast_solver.rs).
+fn deviation(quick: &ModalResult, dense: &ModalResult) -> (f64, f64) {
+    let (mut f, mut z) = (0.0f64, 0.0f64);
+    for (q, d) in quick.modes.iter().zip(&dense.modes) {
+        if d.frequency_hz > 0.0 {
+            f = f.max((q.frequency_hz - d.frequency_hz).abs() / d.frequency_hz);
+        }
+        z = z.max((q.damping_ratio - d.damping_ratio).abs() / d.damping_ratio.abs().max(5e-2));
+    }
+    (f, z)
+}
+
+fn bench_gearbox(c: &mut Criterion) {
+    let system = gearbox::gearbox(gearbox::FULL_SIZE_SUBDIVIDE);
+    let dof = system.dof_count();
+    let options = ModalOptions {
+        mode_count: Some(MODES),
+    };
+    let op = system
+        .operating_point(2500.0, 350.0)
+        .expect("operating point");
+    if std::env::var_os("GEARBOX_BENCH_SKIP_DENSE").is_none() {
+        let start = Instant::now();
+        let dense = modal::solve(&system, &op, &options).expect("dense");
+        let dense_time = start.elapsed();
+        let quick = fast::solve_lowest(&system, &op, &options).expect("fast");
+        let (f, z) = deviation(&quick, &dense);
+        println!(
+            "gearbox_lowest_20/{dof}_dof/dense: one timed run (criterion's 10 samples would take too long): {:.1} s; fast vs dense: max |Δf|/f = {f:.1e}, max |Δζ|/max(ζ, 0.05) = {z:.1e}",
+            dense_time.as_secs_f64()
+        );
+        assert!(
+            quick.modes.len() == MODES && f < 1e-6 && z < 1e-6,
+            "fast path disagrees with the dense solve"
+        );
+    }
+    let mut group = c.benchmark_group("gearbox_lowest_20");
+    group.sample_size(20);
+    // A new operating point each call, as the node sees: speed and load move.
+    let mut k = 0u32;
+    group.bench_function(format!("{dof}_dof/fast"), |b| {
+        b.iter(|| {
+            k = k.wrapping_add(1);
+            let op = system
+                .operating_point(2000.0 + (k % 100) as f64, 300.0 + (k % 7) as f64)
+                .expect("op");
+            fast::solve_lowest(&system, &op, &options).expect("fast")
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_gearbox);
+criterion_main!(benches);
