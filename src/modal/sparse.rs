@@ -267,16 +267,14 @@ impl ModeSpace for SparseSpace {
             if !ritz.iter().all(|x| x.is_finite()) {
                 return Err(ModalError::NoConvergence);
             }
-            let mut converged = true;
-            let k_ritz = self.mul_block(&self.mats.stiffness, &ritz.columns(0, count).into_owned());
-            let m_ritz = self.mul_block(&self.mats.mass, &ritz.columns(0, count).into_owned());
-            for c in 0..count {
-                let mu = evd.eigenvalues[order[c]];
+            let lowest = ritz.columns(0, count).into_owned();
+            let k_ritz = self.mul_block(&self.mats.stiffness, &lowest);
+            let m_ritz = self.mul_block(&self.mats.mass, &lowest);
+            let converged = order.iter().take(count).enumerate().all(|(c, &o)| {
+                let mu = evd.eigenvalues[o];
                 let residual = (k_ritz.column(c) - mu * m_ritz.column(c)).norm();
-                if residual > RIGID_BODY_RESIDUAL * k_norm * ritz.column(c).norm() {
-                    converged = false;
-                }
-            }
+                residual <= RIGID_BODY_RESIDUAL * k_norm * lowest.column(c).norm()
+            });
             v = ritz;
             if converged {
                 return Ok(self.family_rotation(&v.columns(0, count).into_owned()));
