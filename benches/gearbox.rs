@@ -19,14 +19,14 @@ use std::time::Instant;
 const MODES: usize = 20;
 
 /// Largest relative frequency and damping-ratio deviation of the fast modes from the
-/// dense ones (ζ relative to max(ζ, 0.05): see tests/fast_solver.rs).
+/// dense ones (ζ relative to max(ζ, 0.1): see tests/fast_solver.rs).
 fn deviation(quick: &ModalResult, dense: &ModalResult) -> (f64, f64) {
     let (mut f, mut z) = (0.0f64, 0.0f64);
     for (q, d) in quick.modes.iter().zip(&dense.modes) {
         if d.frequency_hz > 0.0 {
             f = f.max((q.frequency_hz - d.frequency_hz).abs() / d.frequency_hz);
         }
-        z = z.max((q.damping_ratio - d.damping_ratio).abs() / d.damping_ratio.abs().max(5e-2));
+        z = z.max((q.damping_ratio - d.damping_ratio).abs() / d.damping_ratio.abs().max(0.1));
     }
     (f, z)
 }
@@ -47,7 +47,7 @@ fn bench_gearbox(c: &mut Criterion) {
         let quick = fast::solve_lowest(&system, &op, &options).expect("fast");
         let (f, z) = deviation(&quick, &dense);
         println!(
-            "gearbox_lowest_20/{dof}_dof/dense: one timed run (criterion's 10 samples would take too long): {:.1} s; fast vs dense: max |Δf|/f = {f:.1e}, max |Δζ|/max(ζ, 0.05) = {z:.1e}",
+            "gearbox_lowest_20/{dof}_dof/dense: one timed run (criterion's 10 samples would take too long): {:.1} s; fast vs dense: max |Δf|/f = {f:.1e}, max |Δζ|/max(ζ, 0.1) = {z:.1e}",
             dense_time.as_secs_f64()
         );
         assert!(

@@ -7,10 +7,11 @@
 //! a floor: ζ = −Re λ / |λ| carries an absolute error of the order of the solvers'
 //! backward error, not one relative to ζ. On the rigs (bearing damping c = k · 1 s,
 //! a badly scaled quadratic problem) both the dense and the fast solution leave
-//! relative residuals ‖(λ²M + λD + K)φ‖ of 1e-9 to 1e-7, and their ζ differ by up to
-//! ~3e-8 absolute on modes with ζ ≈ 0.01: a relative check there would test the
-//! dense reference's round-off, not the fast path. (The dense solver itself reports
-//! |ζ| < 1e-9 as exactly 0.)
+//! relative residuals ‖(λ²M + λD + K)φ‖ of 1e-9 to 1e-7, and on the 772 Hz mode of
+//! the 42-node rig (ζ ≈ 0.009) their ζ differ by 1e-8 to 6e-8 absolute depending on
+//! the order of round-off — tightening the fast path's own convergence test does not
+//! move it. A relative check there would test the dense reference's round-off, not
+//! the fast path. (The dense solver itself reports |ζ| < 1e-9 as exactly 0.)
 //! Roots in tight clusters (the equal real relaxation roots of the rigs' c = k·1 s
 //! bearings, split only by round-off, and the double zero roots of rigid-body modes)
 //! are located to 2e-3: there the dense solver is no more accurate than that itself.
@@ -24,7 +25,7 @@ use geared_rotor_monitor::modal::{self, fast, ModalOptions};
 use geared_rotor_monitor::model::Model;
 
 /// Below this damping ratio the ζ check is absolute (see the module doc).
-const ZETA_FLOOR: f64 = 5e-2;
+const ZETA_FLOOR: f64 = 0.1;
 const RELATIVE: f64 = 1e-6;
 
 fn compare(label: &str, system: &System, count: usize, points: &[(f64, f64)]) {

@@ -165,8 +165,8 @@ impl<'a> Krylov<'a> {
         let n = self.space.n();
         let (v1, v2) = v.split_at(n);
         let mut x1 = vec![0.0; n];
-        self.space.mul_add(&self.space.mats.mass, v2, &mut x1);
-        self.space.mul_add(&self.d_sigma_m, v1, &mut x1);
+        self.space
+            .mul_add_pair(&self.space.mats.mass, v2, &self.d_sigma_m, v1, &mut x1);
         x1.iter_mut().for_each(|x| *x = -*x);
         self.lu.solve_in_place(&mut x1);
         Col::from_fn(2 * n, |i| {

@@ -120,6 +120,23 @@ impl SparseSpace {
         }
     }
 
+    /// y += A x + B z for A, B with values on the pattern: one pass over the pattern
+    /// for both products (the Arnoldi step's M v₂ + (D + σM) v₁).
+    pub fn mul_add_pair(&self, a: &[f64], x: &[f64], b: &[f64], z: &[f64], y: &mut [f64]) {
+        let p = &self.mats.pattern;
+        for j in 0..p.n {
+            let (xj, zj) = (x[j], z[j]);
+            let range = p.col_ptr[j]..p.col_ptr[j + 1];
+            for ((&i, &av), &bv) in p.row_idx[range.clone()]
+                .iter()
+                .zip(&a[range.clone()])
+                .zip(&b[range])
+            {
+                y[i] += av * xj + bv * zj;
+            }
+        }
+    }
+
     /// ‖A‖₁ (largest column sum) of the values on the pattern.
     fn norm_1(&self, values: &[f64]) -> f64 {
         let p = &self.mats.pattern;
