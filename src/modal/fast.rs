@@ -10,14 +10,23 @@
 //! residual is small, the set is complete up to the radius the converged pairs
 //! cover, and when fewer than the requested modes are certain the Krylov space
 //! grows — up to the full dimension, where the answer is the dense one's.
+//!
+//! Nothing here is n×n dense: the matrices are assembled sparse
+//! ([`System::sparse_matrices`]), P(σ) is factored by faer's sparse LU, products
+//! with M and D are sparse, the Krylov basis is one 2n × m block orthogonalised
+//! with matrix–vector products, and the per-mode work is O(nnz) ([`super::sparse`]).
 
 use super::solve::{
-    at_operating_point, checked_mass_factor, modes_from_roots, ModalError, ModalOptions,
+    modes_from_roots_in, spin_signs, zero_root_threshold, ModalError, ModalOptions, RootClass,
 };
+use super::sparse::{Factor, SparseSpace};
 use super::{ModalResult, Mode};
-use crate::fem::{Matrices, OperatingPoint, System};
-use faer::linalg::solvers::Solve;
-use faer::Mat;
+use crate::fem::{Matrices, OperatingPoint, SparseMatrices, System};
+use faer::diag::Diag;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::evd::{evd_real, evd_scratch, ComputeEigenvectors};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Col, Mat, Par};
 use num_complex::Complex64;
 
 /// Shift of the inverted operator, rad/s. Above zero so the free rigid-body roots
@@ -31,7 +40,8 @@ const ACCURATE_RESIDUAL: f64 = 1e-9;
 /// near-defective clusters (the equal relaxation roots of c = k·1 s bearings) stall
 /// between the two, as inaccurate in the dense solver; they are reported when located.
 const LOCATED_RESIDUAL: f64 = 1e-6;
-/// Located roots closer than this (relative) to another located root form a cluster.
+/// Located real or zero roots closer than this (relative) to another located root form
+/// a cluster.
 const CLUSTER_RELATIVE: f64 = 1e-3;
 
 /// The lowest `options.mode_count` modes (default 30) by the shift-invert Arnoldi path.
@@ -41,31 +51,44 @@ pub fn solve_lowest(
     options: &ModalOptions,
 ) -> Result<ModalResult, ModalError> {
     let wanted = options.mode_count.unwrap_or(30);
-    at_operating_point(system, op, |mats, spin| {
-        solve_matrices_lowest(system, mats, spin, wanted)
+    let spin = spin_signs(system, op);
+    Ok(ModalResult {
+        speed_rpm: op.speed_rpm,
+        load_nm: op.load_nm,
+        dof: system.dof_count(),
+        modes: solve_sparse_lowest(system, system.sparse_matrices(op), &spin, wanted)?,
     })
 }
 
-/// The lowest `wanted` modes of given matrices.
+/// The lowest `wanted` modes of given dense matrices (taken to their nonzero pattern).
 pub fn solve_matrices_lowest(
     system: &System,
     mats: &Matrices,
     spin_signs: &[f64],
     wanted: usize,
 ) -> Result<Vec<Mode>, ModalError> {
-    let n = mats.mass.nrows();
-    let llt = checked_mass_factor(mats)?;
-    let mut krylov = Krylov::new(mats, SHIFT_RAD_S);
+    solve_sparse_lowest(system, mats.to_sparse(), spin_signs, wanted)
+}
+
+/// The lowest `wanted` modes of given sparse matrices.
+pub fn solve_sparse_lowest(
+    system: &System,
+    mats: SparseMatrices,
+    spin_signs: &[f64],
+    wanted: usize,
+) -> Result<Vec<Mode>, ModalError> {
+    let space = SparseSpace::new(mats)?;
+    let n = space.n();
+    let mut krylov = Krylov::new(&space, SHIFT_RAD_S)?;
     // Each mode is one conjugate pair (or one real root): room for both, plus slack;
     // the space then grows in small steps, keeping what it has.
     let mut target = (2 * wanted + 20).min(2 * n);
     loop {
         krylov.extend_to(target);
         if let Some(roots) = krylov.roots(wanted)? {
-            let mut modes = modes_from_roots(
+            let mut modes = modes_from_roots_in(
                 system,
-                mats,
-                &llt,
+                &space,
                 spin_signs,
                 roots.into_iter(),
                 &ModalOptions::default(),
@@ -89,13 +112,13 @@ type Root = (Complex64, Vec<Complex64>);
 /// An Arnoldi factorisation T V_m = V_{m+1} H_m of the shift-inverted operator, grown
 /// column by column.
 struct Krylov<'a> {
-    mats: &'a Matrices,
-    lu: faer::linalg::solvers::PartialPivLu<f64>,
-    /// D + σM.
-    d_sigma_m: Mat<f64>,
+    space: &'a SparseSpace,
+    lu: Factor<'a>,
+    /// D + σM on the pattern.
+    d_sigma_m: Vec<f64>,
     sigma: f64,
-    /// Orthonormal basis, 2n × (steps + 1) used.
-    basis: Vec<Vec<f64>>,
+    /// Orthonormal basis, 2n × capacity; the first steps + 1 columns are in use.
+    basis: Mat<f64>,
     /// Hessenberg entries: column j holds h[0..=j+1][j].
     h: Vec<Vec<f64>>,
     /// True once the space is invariant (a zero subdiagonal) or full.
@@ -103,31 +126,30 @@ struct Krylov<'a> {
 }
 
 impl<'a> Krylov<'a> {
-    fn new(mats: &'a Matrices, sigma: f64) -> Self {
-        let n = mats.mass.nrows();
-        let mut p = mats.stiffness.clone();
-        let mut d_sigma_m = mats.damping.clone();
-        for j in 0..n {
-            for i in 0..n {
-                p[(i, j)] += sigma * mats.damping[(i, j)] + sigma * sigma * mats.mass[(i, j)];
-                d_sigma_m[(i, j)] += sigma * mats.mass[(i, j)];
-            }
-        }
+    fn new(space: &'a SparseSpace, sigma: f64) -> Result<Self, ModalError> {
+        let n = space.n();
+        let lu = space.lu(&space.combine(1.0, sigma, sigma * sigma))?;
         // A fixed, non-special start vector keeps results deterministic.
         let mut start: Vec<f64> = (0..2 * n)
             .map(|i| 1.0 + ((i * 7919) % 97) as f64 / 97.0)
             .collect();
         let norm = start.iter().map(|v| v * v).sum::<f64>().sqrt();
         start.iter_mut().for_each(|v| *v /= norm);
-        Self {
-            mats,
-            lu: p.partial_piv_lu(),
-            d_sigma_m,
+        let mut basis = Mat::<f64>::zeros(2 * n, 64.min(2 * n + 1));
+        basis
+            .col_mut(0)
+            .iter_mut()
+            .zip(&start)
+            .for_each(|(b, s)| *b = *s);
+        Ok(Self {
+            space,
+            lu,
+            d_sigma_m: space.combine(0.0, 1.0, sigma),
             sigma,
-            basis: vec![start],
+            basis,
             h: Vec::new(),
             invariant: false,
-        }
+        })
     }
 
     fn steps(&self) -> usize {
@@ -135,51 +157,75 @@ impl<'a> Krylov<'a> {
     }
 
     fn exhausted(&self) -> bool {
-        self.invariant || self.steps() >= 2 * self.mats.mass.nrows()
+        self.invariant || self.steps() >= 2 * self.space.n()
     }
 
     /// T v = [x₁; v₁ + σx₁] with P(σ) x₁ = −(M v₂ + (D + σM) v₁).
-    fn apply(&self, v: &[f64]) -> Vec<f64> {
-        let n = self.mats.mass.nrows();
-        let mut rhs = Mat::<f64>::zeros(n, 1);
-        for i in 0..n {
-            let mut acc = 0.0;
-            for k in 0..n {
-                acc += self.mats.mass[(i, k)] * v[n + k] + self.d_sigma_m[(i, k)] * v[k];
+    fn apply(&self, v: &[f64]) -> Col<f64> {
+        let n = self.space.n();
+        let (v1, v2) = v.split_at(n);
+        let mut x1 = vec![0.0; n];
+        self.space
+            .mul_add_pair(&self.space.mats.mass, v2, &self.d_sigma_m, v1, &mut x1);
+        x1.iter_mut().for_each(|x| *x = -*x);
+        self.lu.solve_in_place(&mut x1);
+        Col::from_fn(2 * n, |i| {
+            if i < n {
+                x1[i]
+            } else {
+                v1[i - n] + self.sigma * x1[i - n]
             }
-            rhs[(i, 0)] = -acc;
-        }
-        let x1 = self.lu.solve(&rhs);
-        let mut w = vec![0.0; 2 * n];
-        for i in 0..n {
-            w[i] = x1[(i, 0)];
-            w[n + i] = v[i] + self.sigma * x1[(i, 0)];
-        }
-        w
+        })
     }
 
     fn extend_to(&mut self, target: usize) {
         while self.steps() < target && !self.exhausted() {
             let j = self.steps();
-            let mut w = self.apply(&self.basis[j]);
-            let mut col = vec![0.0; j + 2];
-            // Classical Gram–Schmidt, twice: the basis stays orthogonal to round-off.
-            for _ in 0..2 {
-                for (k, b) in self.basis.iter().enumerate() {
-                    let c: f64 = b.iter().zip(&w).map(|(x, y)| x * y).sum();
-                    col[k] += c;
-                    w.iter_mut().zip(b).for_each(|(wi, bi)| *wi -= c * bi);
-                }
+            if j + 2 > self.basis.ncols() {
+                // Room for more columns; the basis is copied, not rebuilt.
+                let cap = (2 * self.basis.ncols())
+                    .min(2 * self.space.n() + 1)
+                    .max(j + 2);
+                let old = &self.basis;
+                self.basis = Mat::from_fn(
+                    old.nrows(),
+                    cap,
+                    |r, c| if c <= j { old[(r, c)] } else { 0.0 },
+                );
             }
-            let beta = w.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let vj: Vec<f64> = self.basis.col(j).iter().copied().collect();
+            let mut w = self.apply(&vj);
+            let mut col = vec![0.0; j + 2];
+            // Classical Gram–Schmidt as two matrix–vector products with the basis block
+            // (sequential: on vectors this short, threads cost more than they save),
+            // repeated when the first pass cancelled most of w (the DGKS test): then the
+            // basis stays orthogonal to round-off at half the cost of always twice.
+            let v = self.basis.subcols(0, j + 1);
+            let mut c = Col::<f64>::zeros(j + 1);
+            let mut before = w.norm_l2();
+            let mut beta = before;
+            for _ in 0..2 {
+                matmul(&mut c, Accum::Replace, v.transpose(), &w, 1.0, Par::Seq);
+                matmul(&mut w, Accum::Add, v, &c, -1.0, Par::Seq);
+                col.iter_mut().zip(c.iter()).for_each(|(a, b)| *a += b);
+                beta = w.norm_l2();
+                if beta > std::f64::consts::FRAC_1_SQRT_2 * before {
+                    break;
+                }
+                before = beta;
+            }
             col[j + 1] = beta;
             let scale = col[..=j].iter().fold(0.0f64, |a, v| a.max(v.abs()));
             self.h.push(col);
-            if beta <= 1e-14 * scale {
+            if !beta.is_finite() || beta <= 1e-14 * scale {
                 self.invariant = true;
             } else {
-                w.iter_mut().for_each(|v| *v /= beta);
-                self.basis.push(w);
+                let inv = 1.0 / beta;
+                self.basis
+                    .col_mut(j + 1)
+                    .iter_mut()
+                    .zip(w.iter())
+                    .for_each(|(b, x)| *b = x * inv);
             }
         }
     }
@@ -187,13 +233,15 @@ impl<'a> Krylov<'a> {
     /// The roots (λ, displacement part of u) of the lowest `wanted` modes and their
     /// conjugates, or `None` when the space does not yet settle them.
     fn roots(&self, wanted: usize) -> Result<Option<Vec<Root>>, ModalError> {
-        let n = self.mats.mass.nrows();
+        let n = self.space.n();
         let steps = self.steps();
         let hm = Mat::<f64>::from_fn(steps, steps, |r, c| {
             self.h[c].get(r).copied().unwrap_or(0.0)
         });
-        let evd = hm.eigen().map_err(|_| ModalError::NoConvergence)?;
-        let (theta, s) = (evd.S(), evd.U());
+        if !hm.as_ref().is_all_finite() {
+            return Err(ModalError::NoConvergence);
+        }
+        let (theta, s) = eigen_sequential(&hm)?;
         let beta = if self.invariant {
             0.0
         } else {
@@ -206,7 +254,8 @@ impl<'a> Krylov<'a> {
         let mut unlocated_radius = f64::INFINITY;
         for k in 0..steps {
             let t = theta[k];
-            let residual = beta * s[(steps - 1, k)].norm();
+            let norm = (0..steps).map(|r| s[(r, k)].norm_sqr()).sum::<f64>().sqrt();
+            let residual = beta * s[(steps - 1, k)].norm() / norm.max(f64::MIN_POSITIVE);
             let lambda = Complex64::new(sigma, 0.0) + Complex64::new(1.0, 0.0) / t;
             if residual <= LOCATED_RESIDUAL * t.norm() {
                 located.push((k, lambda, residual <= ACCURATE_RESIDUAL * t.norm()));
@@ -223,36 +272,119 @@ impl<'a> Krylov<'a> {
             .filter(|(_, l, _)| l.norm() < radius)
             .collect();
         candidates.sort_by(|a, b| a.1.norm().total_cmp(&b.1.norm()));
-        // The wanted-th mode's |λ| (a conjugate pair counts once) bounds what is
-        // reported; conjugate partners share |λ| and come along.
-        let mut modes = 0usize;
+        // The wanted-th mode's |λ| bounds what is reported, modes counted as
+        // `modes_from_roots_in` makes them (a conjugate pair once, two zero roots one
+        // rigid-body mode); conjugate partners share |λ| and come along.
+        let zero = zero_root_threshold(self.space);
+        let (mut zeros, mut others) = (0usize, 0usize);
         let mut cutoff = f64::INFINITY;
         for (_, lambda, _) in &candidates {
-            if lambda.im >= 0.0 {
-                modes += 1;
-                if modes == wanted {
-                    cutoff = lambda.norm() * (1.0 + 1e-9);
-                    break;
-                }
+            match RootClass::of(*lambda, zero) {
+                RootClass::Zero => zeros += 1,
+                RootClass::Real | RootClass::Upper => others += 1,
+                RootClass::Lower => continue,
+            }
+            if zeros.div_ceil(2) + others >= wanted {
+                cutoff = lambda.norm() * (1.0 + 1e-9);
+                break;
             }
         }
+        let modes = zeros.div_ceil(2) + others;
         let exhausted = self.exhausted();
         if modes < wanted && !exhausted {
             return Ok(None);
         }
-        let mut out = Vec::new();
+        let mut chosen = Vec::new();
         for &(k, lambda, accurate) in candidates.iter().filter(|c| c.1.norm() <= cutoff) {
-            let clustered = located.iter().any(|&(j, other, _)| {
-                j != k && (other - lambda).norm() <= CLUSTER_RELATIVE * lambda.norm().max(1e-300)
-            });
+            // Only real (overdamped) and zero roots get the cluster exemption: those are the
+            // near-defective ones. Close oscillating pairs (the x/y lateral twins of a
+            // near-isotropic rotor) are not defective and converge with more columns.
+            let defective_kind = matches!(
+                RootClass::of(lambda, zero),
+                RootClass::Real | RootClass::Zero
+            );
+            let clustered = defective_kind
+                && located.iter().any(|&(j, other, _)| {
+                    j != k
+                        && (other - lambda).norm() <= CLUSTER_RELATIVE * lambda.norm().max(1e-300)
+                });
             if !accurate && !clustered && !exhausted {
                 return Ok(None); // located but not yet accurate: more columns settle it
             }
-            let vector: Vec<Complex64> = (0..n)
-                .map(|i| (0..steps).map(|c| s[(c, k)] * self.basis[c][i]).sum())
-                .collect();
-            out.push((lambda, vector));
+            chosen.push((k, lambda));
         }
-        Ok(Some(out))
+        // Displacement parts of the chosen Ritz vectors, V₁ S as two real products.
+        let top = self.basis.subrows(0, n).subcols(0, steps);
+        let s_re = Mat::<f64>::from_fn(steps, chosen.len(), |r, c| s[(r, chosen[c].0)].re);
+        let s_im = Mat::<f64>::from_fn(steps, chosen.len(), |r, c| s[(r, chosen[c].0)].im);
+        let mut y_re = Mat::<f64>::zeros(n, chosen.len());
+        let mut y_im = Mat::<f64>::zeros(n, chosen.len());
+        matmul(&mut y_re, Accum::Replace, top, &s_re, 1.0, Par::Seq);
+        matmul(&mut y_im, Accum::Replace, top, &s_im, 1.0, Par::Seq);
+        Ok(Some(
+            chosen
+                .iter()
+                .enumerate()
+                .map(|(c, &(_, lambda))| {
+                    let vector = (0..n)
+                        .map(|i| Complex64::new(y_re[(i, c)], y_im[(i, c)]))
+                        .collect();
+                    (lambda, vector)
+                })
+                .collect(),
+        ))
     }
+}
+
+/// Eigenvalues and right eigenvectors of a small real matrix, sequentially (faer's
+/// default spreads this over threads, which on an m ≲ 200 Hessenberg matrix costs more
+/// than the work). Complex pairs come back as conjugate columns, as `Mat::eigen` gives.
+fn eigen_sequential(a: &Mat<f64>) -> Result<(Vec<Complex64>, Mat<Complex64>), ModalError> {
+    let m = a.nrows();
+    let mut u = Mat::<f64>::zeros(m, m);
+    let mut s_re = Diag::<f64>::zeros(m);
+    let mut s_im = Diag::<f64>::zeros(m);
+    let mut scratch = MemBuffer::try_new(evd_scratch::<f64>(
+        m,
+        ComputeEigenvectors::No,
+        ComputeEigenvectors::Yes,
+        Par::Seq,
+        Default::default(),
+    ))
+    .map_err(|_| ModalError::NoConvergence)?;
+    evd_real(
+        a.as_ref(),
+        s_re.as_mut(),
+        s_im.as_mut(),
+        None,
+        Some(u.as_mut()),
+        Par::Seq,
+        MemStack::new(&mut scratch),
+        Default::default(),
+    )
+    .map_err(|_| ModalError::NoConvergence)?;
+    let (s_re, s_im) = (s_re.column_vector(), s_im.column_vector());
+    let mut values = Vec::with_capacity(m);
+    let mut vectors = Mat::<Complex64>::zeros(m, m);
+    let mut j = 0;
+    while j < m {
+        if s_im[j] == 0.0 || j + 1 == m {
+            values.push(Complex64::new(s_re[j], 0.0));
+            for i in 0..m {
+                vectors[(i, j)] = Complex64::new(u[(i, j)], 0.0);
+            }
+            j += 1;
+        } else {
+            // A pair: columns j and j + 1 hold the real and imaginary parts.
+            values.push(Complex64::new(s_re[j], s_im[j]));
+            values.push(Complex64::new(s_re[j + 1], s_im[j + 1]));
+            for i in 0..m {
+                let (re, im) = (u[(i, j)], u[(i, j + 1)]);
+                vectors[(i, j)] = Complex64::new(re, im);
+                vectors[(i, j + 1)] = Complex64::new(re, -im);
+            }
+            j += 2;
+        }
+    }
+    Ok((values, vectors))
 }

@@ -9,6 +9,7 @@ pub mod classify;
 pub mod fast;
 pub mod online;
 pub mod solve;
+pub(crate) mod sparse;
 
 pub use classify::{EnergyShares, ModeKind, Whirl};
 pub use online::{polish_mode, Fallback, OnlineOptions, OnlineSolver, OnlineStats, UpdateKind};
