@@ -368,6 +368,20 @@ fn stamped_runup(dir: &Path) -> PathBuf {
             m.log_time_ns += LOAD_OFFSET_NS;
         }
     }
+    // The first load also goes out 1 s (200 ms of playback) before the first
+    // speed: at the start the node's loop is slow (first samples, first
+    // outputs), and when the first speed samples and the first load wait in
+    // their readers together it may take them in either order — then the
+    // initial state came one speed sample later live than offline.
+    if let Some(first_load) = messages
+        .iter()
+        .find(|m| &*m.topic == "/rig/mesh_load")
+        .cloned()
+    {
+        let mut early = first_load;
+        early.log_time_ns = messages[0].log_time_ns - 1_000_000_000;
+        messages.push(early);
+    }
     messages.sort_by_key(|m| m.log_time_ns);
     for m in &messages {
         let v: Float64 = geared_rotor_monitor::bag::cdr::decode(&m.data).expect("float64");
@@ -483,15 +497,50 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
         vec![200.0, 600.0, 1000.0],
         buckets_of_20,
     );
+    // The node's very first load sample has been seen to go missing between
+    // the player's writer and the node's reader (node counters: 1201 of 1202
+    // loads). So the bag's first load (1 s before any speed) is also sent by
+    // the peer, until the node has counted one: the same stamp and value
+    // twice is a no-op for the engine (no speed yet; equal stamps are not
+    // out of order), so the engine's input sequence is the replay's.
+    let first_load: WrenchStamped = {
+        let b = Bag::open(&bag).expect("stamped bag");
+        let (all, _) = b.read_all();
+        let m = all
+            .iter()
+            .find(|m| &*m.topic == "/rig/mesh_load")
+            .expect("a load");
+        geared_rotor_monitor::bag::cdr::decode(&m.data).expect("wrench")
+    };
+    let load_pub = peer.publisher::<WrenchStamped>("/rig/mesh_load", qos::reliable());
+    wait_for(
+        "the node to count the first load",
+        Duration::from_secs(30),
+        Duration::from_millis(200),
+        || {
+            let _ = load_pub.publish(first_load.clone());
+            drain(&diags).into_iter().rev().find_map(|a| {
+                status(&a, "/rig/geared_rotor_monitor: node")
+                    .and_then(|s| value(s, "load_samples"))
+                    .filter(|v| *v != "0")
+                    .map(|v| v.to_string())
+            })
+        },
+    );
     let rate = 5.0;
     let summary = join_play(play(domain, &bag, rate), Duration::from_secs(120));
     assert!(summary.unmatched_topics.is_empty(), "{summary:?}");
-    assert_eq!(summary.published, 7202);
+    assert_eq!(summary.published, 7203);
     let bag_start = offline.bag_start_ns;
+    // Within the bag's time span: once the bag has ended the live node goes
+    // STALE after `stale_timeout_s` of silence (the player lingers 1.5 s, the
+    // test waits more), which a replay that ends with the bag cannot show.
+    let bag_end = offline.bag_end_ns;
     let live_transitions = || -> Vec<_> {
         taken(&alerts)
             .iter()
             .flat_map(|a| transitions_of(a, bag_start))
+            .filter(|t| t.stamp_ns <= bag_end)
             .map(|t| key(&t))
             .collect()
     };
