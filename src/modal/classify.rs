@@ -86,6 +86,13 @@ pub fn energy_shares(mass: &Mat<f64>, shape: &[Complex64]) -> EnergyShares {
         }
         e[fi] += (shape[i].conj() * acc).re;
     }
+    shares_of(e)
+}
+
+/// Shares from the energies of the lateral, axial and torsional families
+/// (all zero when the total is not positive and finite). Every solver path
+/// sums its energies its own way and ends here.
+pub(crate) fn shares_of(e: [f64; 3]) -> EnergyShares {
     let total: f64 = e.iter().sum();
     if total > 0.0 && total.is_finite() {
         EnergyShares {
@@ -102,7 +109,8 @@ pub fn energy_shares(mass: &Mat<f64>, shape: &[Complex64]) -> EnergyShares {
     }
 }
 
-fn family_index(f: DofFamily) -> usize {
+/// Index of a family in the `[lateral, axial, torsional]` energies.
+pub(crate) fn family_index(f: DofFamily) -> usize {
     match f {
         DofFamily::Lateral => 0,
         DofFamily::Axial => 1,

@@ -59,9 +59,11 @@
 //! the new reference.
 
 use super::classify::{self, EnergyShares};
-use super::solve::{solve_matrices, spin_signs, ModalError, ModalOptions};
-use super::{ModalResult, Mode, Whirl};
-use crate::fem::{Dof, DofFamily, Matrices, OperatingPoint, System};
+use super::solve::{
+    describe, normalised, solve_matrices, spin_signs, ModalError, ModalOptions, REAL_ROOT_RELATIVE,
+};
+use super::{ModalResult, Mode};
+use crate::fem::{Dof, Matrices, OperatingPoint, System};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, Par};
 use num_complex::Complex64;
@@ -88,10 +90,6 @@ pub const RIGID_BODY_BACKWARD_ERROR: f64 = 1e-10;
 /// relative drift of the tracked ones, plus [`GUARD_MARGIN`].
 pub const GUARD_FACTOR: f64 = 3.0;
 pub const GUARD_MARGIN: f64 = 0.01;
-/// |Im λ| ≤ this × |λ| is a real (overdamped) root: the dense solver's rule.
-const REAL_ROOT_RELATIVE: f64 = 1e-2;
-/// |ζ| below this is round-off on an undamped mode and reported as 0: the dense rule.
-const ZERO_DAMPING: f64 = 1e-9;
 
 /// Settings of an [`OnlineSolver`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -525,7 +523,7 @@ impl OnlineSolver {
             } else {
                 classify::energy_shares(&mats.mass, &phi[k])
             };
-            modes.push(describe(
+            modes.push(describe_root(
                 system,
                 spin,
                 if rigid {
@@ -534,7 +532,7 @@ impl OnlineSolver {
                     lambda[k]
                 },
                 rigid,
-                normalised(&phi[k]),
+                &phi[k],
                 energy,
             ));
         }
@@ -604,7 +602,7 @@ pub fn polish_mode(
         if converged {
             let spin = spin_signs(system, op);
             let energy = classify::energy_shares(&mats.mass, &phi);
-            return Ok(describe(system, &spin, mu, false, normalised(&phi), energy));
+            return Ok(describe_root(system, &spin, mu, false, &phi, energy));
         }
     }
     Err(ModalError::NoConvergence)
@@ -830,91 +828,29 @@ fn mass_couples_no_families(mats: &Matrices) -> bool {
 fn energy_from_products(phi: &[Complex64], mphi: Vec<Complex64>) -> EnergyShares {
     let mut e = [0.0f64; 3];
     for (i, (p, m)) in phi.iter().zip(&mphi).enumerate() {
-        let f = match Dof::of_index(i).family() {
-            DofFamily::Lateral => 0,
-            DofFamily::Axial => 1,
-            DofFamily::Torsional => 2,
-        };
-        e[f] += (p.conj() * m).re;
+        e[classify::family_index(Dof::of_index(i).family())] += (p.conj() * m).re;
     }
-    let total: f64 = e.iter().sum();
-    if total > 0.0 && total.is_finite() {
-        EnergyShares {
-            lateral: e[0] / total,
-            axial: e[1] / total,
-            torsional: e[2] / total,
-        }
-    } else {
-        EnergyShares {
-            lateral: 0.0,
-            axial: 0.0,
-            torsional: 0.0,
-        }
-    }
+    classify::shares_of(e)
 }
 
-/// Scales a shape so its largest entry is 1 + 0i (the dense solver's convention).
-fn normalised(shape: &[Complex64]) -> Vec<Complex64> {
-    let peak = shape
-        .iter()
-        .copied()
-        .max_by(|a, b| a.norm().total_cmp(&b.norm()))
-        .unwrap_or(Complex64::new(1.0, 0.0));
-    if peak.norm() > 0.0 {
-        shape.iter().map(|v| v / peak).collect()
-    } else {
-        shape.to_vec()
-    }
-}
-
-/// A [`Mode`] from a converged root, by the dense solver's rules (solve.rs `describe`:
-/// real roots overdamped with ζ = 1, zero roots rigid-body, ζ round-off to 0).
-fn describe(
+/// A [`Mode`] from a converged root by the dense solver's rules (real roots
+/// overdamped, zero roots rigid-body), shape scaled as the dense solver does.
+fn describe_root(
     system: &System,
     spin: &[f64],
     lambda: Complex64,
     rigid_body: bool,
-    shape: Vec<Complex64>,
+    phi: &[Complex64],
     energy: EnergyShares,
 ) -> Mode {
-    let two_pi = 2.0 * std::f64::consts::PI;
-    let magnitude = lambda.norm();
-    let is_real = rigid_body || lambda.im.abs() <= REAL_ROOT_RELATIVE * magnitude;
-    let (damping_ratio, damped, log_dec) = if rigid_body {
-        (0.0, 0.0, 0.0)
-    } else if is_real {
-        (1.0, 0.0, f64::INFINITY)
-    } else {
-        let z = -lambda.re / magnitude;
-        let z = if z.abs() < ZERO_DAMPING { 0.0 } else { z };
-        (
-            z,
-            lambda.im.abs() / two_pi,
-            two_pi * z / (1.0 - z * z).sqrt(),
-        )
-    };
-    let (whirl, forward_fraction) = if is_real {
-        (Whirl::None, 0.0)
-    } else {
-        classify::whirl(system.model(), spin, &shape, energy.lateral)
-    };
-    Mode {
-        index: 0,
-        eigenvalue: if is_real {
-            Complex64::new(lambda.re, 0.0)
-        } else {
-            lambda
-        },
-        frequency_hz: magnitude / two_pi,
-        damped_frequency_hz: damped,
-        damping_ratio,
-        log_dec,
-        overdamped: is_real && !rigid_body,
+    let is_real = rigid_body || lambda.im.abs() <= REAL_ROOT_RELATIVE * lambda.norm();
+    describe(
+        system,
+        spin,
+        lambda,
+        is_real,
         rigid_body,
-        whirl,
-        forward_fraction,
-        kind: classify::kind(&energy),
+        normalised(phi.to_vec()),
         energy,
-        shape,
-    }
+    )
 }

@@ -38,7 +38,7 @@ const RIGID_BODY_RELATIVE: f64 = 1e-7;
 /// |Im λ| below this times |λ| (ζ > 0.99995) marks a real, overdamped root: equal real
 /// roots (one per bearing when c = k·1 s) split under round-off into pairs with small
 /// imaginary parts, and a root that damped is not an oscillation worth a frequency.
-const REAL_ROOT_RELATIVE: f64 = 1e-2;
+pub(crate) const REAL_ROOT_RELATIVE: f64 = 1e-2;
 
 /// Modes of the system at an operating point.
 pub fn solve(
@@ -354,7 +354,7 @@ fn rigid_body_shapes(
 }
 
 /// Scales a shape so its largest entry is 1 + 0i.
-fn normalised(mut shape: Vec<Complex64>) -> Vec<Complex64> {
+pub(crate) fn normalised(mut shape: Vec<Complex64>) -> Vec<Complex64> {
     let peak = shape
         .iter()
         .copied()
@@ -368,7 +368,9 @@ fn normalised(mut shape: Vec<Complex64>) -> Vec<Complex64> {
     shape
 }
 
-fn describe(
+/// A [`Mode`] from a root: real roots overdamped (ζ = 1, log dec ∞), rigid-body
+/// roots at 0 Hz, round-off ζ reported as 0; whirl and kind from the shape.
+pub(crate) fn describe(
     system: &System,
     spin_signs: &[f64],
     lambda: Complex64,

@@ -6,9 +6,10 @@
 //! [`super::solve`] turns roots into modes through [`ModeSpace`], which the dense
 //! solve implements with its n×n matrices and [`SparseSpace`] implements here.
 
+use super::classify::{family_index, shares_of};
 use super::solve::{rigid_body_family_weight, ModalError, ModeSpace};
 use super::EnergyShares;
-use crate::fem::{Dof, DofFamily, SparseMatrices, SparsePattern};
+use crate::fem::{Dof, SparseMatrices, SparsePattern};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
@@ -227,20 +228,7 @@ impl ModeSpace for SparseSpace {
                 }
             }
         }
-        let total: f64 = e.iter().sum();
-        if total > 0.0 && total.is_finite() {
-            EnergyShares {
-                lateral: e[0] / total,
-                axial: e[1] / total,
-                torsional: e[2] / total,
-            }
-        } else {
-            EnergyShares {
-                lateral: 0.0,
-                axial: 0.0,
-                torsional: 0.0,
-            }
-        }
+        shares_of(e)
     }
 
     /// Block inverse iteration with (K + τM)⁻¹M and a Rayleigh–Ritz step on the
@@ -336,13 +324,5 @@ impl SparseSpace {
                     .collect()
             })
             .collect()
-    }
-}
-
-fn family_index(f: DofFamily) -> usize {
-    match f {
-        DofFamily::Lateral => 0,
-        DofFamily::Axial => 1,
-        DofFamily::Torsional => 2,
     }
 }
