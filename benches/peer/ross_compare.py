@@ -311,11 +311,11 @@ def campbell_task(rotor, ours, spec, modes, steps, runs):
 
     t_ross, c_ross, camp = median_time(ross, runs)
     ross_hz = np.asarray(camp.wd) / (2 * math.pi)  # (speeds, modes), MAC-tracked order
-    # Our band: 20 % above ROSS's highest frequency would use ROSS's answer; take a
-    # fixed generous band instead and match within it.
+    # The same work as ROSS's run_campbell(frequencies=modes): the lowest modes + 2 at
+    # each speed (ours counts the rigid-body ones), in a fixed generous band.
     t_proc, c_proc, t_solve, res = time_ours(ours, runs, "campbell", "--from-rpm", repr(lo), "--to-rpm", repr(hi),
                                      "--steps", str(steps), "--min-frequency-hz", "0",
-                                     "--max-frequency-hz", "5000")
+                                     "--max-frequency-hz", "5000", "--modes", str(modes + 2))
     assert len(res["speeds_rpm"]) == steps
     rel = 0.0
     for k in range(steps):

@@ -14,21 +14,29 @@
 //!   tracks end (their later entries are absent: NaN / `None`).
 //! - A track's frequency is the damped natural frequency |Im λ|/2π.
 //!
-//! Solver: with a finite band and enough steps per core, each core sweeps a
-//! contiguous run of speeds with one [`OnlineSolver`] (continuation from the step
-//! before, dense re-solve when a check fails; equal to the dense solve to 1e-6, see
-//! `modal::online`). It reports the lowest modes by |λ|; the count is chosen at the
-//! run's first (dense) step to cover |λ|/2π up to [`BAND_COVER`] × the band's top
-//! and every in-band mode, and grown (a dense re-solve) whenever a step's reported
-//! modes stop covering that. An in-band mode could then only be missed if its
-//! damped frequency were below the band's top while its undamped one is above
-//! [`BAND_COVER`] times it, i.e. ζ > 0.6 — an oscillating root that damped is not
-//! tracked (it is checked at every dense step, where all roots are known). Without a
-//! finite band, or with few steps, every step is a dense solve.
+//! Solver ([`CampbellOptions::solver`]). [`Solver::Dense`]: a full dense solve at every
+//! speed. [`Solver::Fast`] (the default) reports the lowest modes only, so it needs a
+//! finite band or a [`CampbellOptions::mode_count`] (without either every step is
+//! dense). The speeds are split into contiguous runs, one per core, and each run
+//! carries what it learnt from one step to the next:
+//! - models up to [`ONLINE_MAX_DOF`] DOF: one [`OnlineSolver`] per run (continuation
+//!   from the step before, dense re-solve when a check fails; see `modal::online`);
+//!   its first step is dense, so a run gets at least [`MIN_STEPS_PER_RUN`] speeds;
+//! - larger models, where the continuation's dense reference and per-mode bordered
+//!   factorisations cost more than they save: the shift-invert Arnoldi solve
+//!   (`modal::fast`) at every step, starting from the mode count of the step before.
+//!
+//! Both report the lowest modes by |λ|; with a band, the count is chosen to cover
+//! |λ|/2π up to [`BAND_COVER`] × the band's top and every in-band mode, and grown
+//! whenever a step's reported modes stop covering that. An in-band mode could then
+//! only be missed if its damped frequency were below the band's top while its
+//! undamped one is above [`BAND_COVER`] times it, i.e. ζ > 0.6 — an oscillating root
+//! that damped is not tracked. Both agree with the dense solve to 1e-6 on every mode
+//! they report (tests/online_solver.rs, tests/fast_solver.rs).
 
 use super::{check_speed_range, solve_at, tracking, AnalysisError, MeshScale};
 use crate::fem::System;
-use crate::modal::{Mode, ModeKind, OnlineOptions, OnlineSolver, Whirl};
+use crate::modal::{fast, Mode, ModeKind, OnlineOptions, OnlineSolver, Solver, Whirl};
 use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -49,6 +57,12 @@ pub struct CampbellOptions {
     pub parallel: bool,
     /// Mesh stiffness modification applied at every speed.
     pub mesh_scale: MeshScale,
+    /// Eigen-solver (see the module docs).
+    pub solver: Solver,
+    /// At most this many of the lowest modes (by |λ|, rigid-body ones counted, as
+    /// `modal --modes` counts them) at each speed, as ROSS's `run_campbell` takes
+    /// `frequencies`; `None`: every mode in the band.
+    pub mode_count: Option<usize>,
 }
 
 impl Default for CampbellOptions {
@@ -60,6 +74,8 @@ impl Default for CampbellOptions {
             veering_max_gap_fraction: 0.05,
             parallel: true,
             mesh_scale: MeshScale::Nominal,
+            solver: Solver::Fast,
+            mode_count: None,
         }
     }
 }
@@ -194,36 +210,51 @@ pub fn campbell_with_progress(
 ) -> Result<Campbell, AnalysisError> {
     check_options(speeds_rpm, load_nm, options)?;
     options.mesh_scale.check(system)?;
-    let runs = if options.parallel {
+    let cores = if options.parallel {
         rayon::current_num_threads().max(1)
     } else {
         1
     };
-    let steps: Vec<Vec<ModeSample>> =
-        if options.max_frequency_hz.is_finite() && speeds_rpm.len() >= MIN_STEPS_PER_RUN * runs {
-            let chunk = speeds_rpm.len().div_ceil(runs);
-            let sweep = |speeds: &[f64]| sweep_online(system, load_nm, speeds, options, tick);
-            let parts: Vec<Vec<Vec<ModeSample>>> = if runs > 1 {
-                speeds_rpm
-                    .par_chunks(chunk)
-                    .map(sweep)
-                    .collect::<Result<_, _>>()?
-            } else {
-                vec![sweep(speeds_rpm)?]
-            };
-            parts.into_iter().flatten().collect()
+    let bounded = options.max_frequency_hz.is_finite() || options.mode_count.is_some();
+    let steps: Vec<Vec<ModeSample>> = if options.solver == Solver::Fast && bounded {
+        let online = system.dof_count() <= ONLINE_MAX_DOF;
+        let runs = if online {
+            cores.min(speeds_rpm.len() / MIN_STEPS_PER_RUN).max(1)
         } else {
-            let solve = |&n: &f64| -> Result<Vec<ModeSample>, AnalysisError> {
-                let r = solve_at(system, load_nm, n, &options.mesh_scale)?;
-                tick();
-                Ok(samples(r.modes, options))
-            };
-            if options.parallel {
-                speeds_rpm.par_iter().map(solve).collect::<Result<_, _>>()?
+            cores.min(speeds_rpm.len())
+        };
+        let chunk = speeds_rpm.len().div_ceil(runs);
+        let sweep = |speeds: &[f64]| {
+            if online {
+                sweep_online(system, load_nm, speeds, options, tick)
             } else {
-                speeds_rpm.iter().map(solve).collect::<Result<_, _>>()?
+                sweep_arnoldi(system, load_nm, speeds, options, tick)
             }
         };
+        let parts: Vec<Vec<Vec<ModeSample>>> = if runs > 1 {
+            speeds_rpm
+                .par_chunks(chunk)
+                .map(sweep)
+                .collect::<Result<_, _>>()?
+        } else {
+            vec![sweep(speeds_rpm)?]
+        };
+        parts.into_iter().flatten().collect()
+    } else {
+        let solve = |&n: &f64| -> Result<Vec<ModeSample>, AnalysisError> {
+            let mut r = solve_at(system, load_nm, n, &options.mesh_scale)?;
+            if let Some(count) = options.mode_count {
+                r.modes.truncate(count);
+            }
+            tick();
+            Ok(samples(r.modes, options))
+        };
+        if options.parallel {
+            speeds_rpm.par_iter().map(solve).collect::<Result<_, _>>()?
+        } else {
+            speeds_rpm.iter().map(solve).collect::<Result<_, _>>()?
+        }
+    };
     let tracks = track_modes(steps, options.min_mac);
     let veerings = find_veerings(&tracks, speeds_rpm, options.veering_max_gap_fraction);
     Ok(Campbell {
@@ -237,8 +268,12 @@ pub fn campbell_with_progress(
     })
 }
 
-/// The online path needs this many steps per core to pay for its dense first step.
-const MIN_STEPS_PER_RUN: usize = 16;
+/// The online path needs this many steps per run to pay for its dense first step.
+pub const MIN_STEPS_PER_RUN: usize = 16;
+/// Largest model (DOF) swept by continuation; larger ones take the Arnoldi solve at
+/// every step. On the rig (72 DOF) a continued step of 44 modes costs 1.4 ms against
+/// 5.2 ms for Arnoldi; at 300 DOF it is 25–45 ms against 8–9 ms.
+pub const ONLINE_MAX_DOF: usize = 200;
 /// Reported modes must cover |λ|/2π up to this × the band's top (see the module docs).
 pub const BAND_COVER: f64 = 1.25;
 
@@ -277,13 +312,25 @@ fn needed_cover_hz(modes: &[Mode], options: &CampbellOptions) -> f64 {
     BAND_COVER * options.max_frequency_hz.max(in_band_top)
 }
 
-/// Modes (lowest first) needed at a dense step: through the last one below the cover.
+/// Modes (lowest first) needed at a dense step: through the last one below the cover,
+/// at most [`CampbellOptions::mode_count`].
 fn count_to_cover(all: &[Mode], options: &CampbellOptions) -> usize {
     let cover = needed_cover_hz(all, options);
-    all.iter()
-        .rposition(|m| m.frequency_hz <= cover)
-        .map_or(1, |k| k + 2)
-        .min(all.len())
+    let count = if cover.is_finite() {
+        all.iter()
+            .rposition(|m| m.frequency_hz <= cover)
+            .map_or(1, |k| k + 2)
+    } else {
+        all.len()
+    };
+    count.min(options.mode_count.unwrap_or(usize::MAX)).min(all.len())
+}
+
+/// True when `modes` (a complete lowest set) are all the step needs: they reach the
+/// cover, or number [`CampbellOptions::mode_count`].
+fn covers(modes: &[Mode], options: &CampbellOptions) -> bool {
+    options.mode_count.is_some_and(|c| modes.len() >= c)
+        || modes.last().map_or(0.0, |m| m.frequency_hz) >= needed_cover_hz(modes, options)
 }
 
 /// One contiguous run of speeds with one online solver.
@@ -329,12 +376,45 @@ fn sweep_online(
         };
         first = false;
         // The band's modes moved up past what is reported: re-solve with more.
-        let top = r.modes.last().map_or(0.0, |m| m.frequency_hz);
-        if r.modes.len() < all_modes && top < needed_cover_hz(&r.modes, options) {
+        if r.modes.len() < all_modes && !covers(&r.modes, options) {
             r = dense(&mut solver, &mut all_modes)?;
         }
         tick();
         out.push(samples(r.modes, options));
+    }
+    Ok(out)
+}
+
+/// One contiguous run of speeds, a shift-invert Arnoldi solve at each, starting from
+/// the mode count the step before needed.
+fn sweep_arnoldi(
+    system: &System,
+    load_nm: f64,
+    speeds: &[f64],
+    options: &CampbellOptions,
+    tick: &(dyn Fn() + Sync),
+) -> Result<Vec<Vec<ModeSample>>, AnalysisError> {
+    let mut wanted = options.mode_count.unwrap_or(12).max(1);
+    let mut out = Vec::with_capacity(speeds.len());
+    for &n in speeds {
+        let mut op =
+            system
+                .operating_point(n, load_nm)
+                .map_err(|source| AnalysisError::OperatingPoint {
+                    speed_rpm: n,
+                    load_nm,
+                    source,
+                })?;
+        options.mesh_scale.apply(system, &mut op);
+        let modes = fast::solve_lowest_covering(system, &op, wanted, |m| covers(m, options))
+            .map_err(|source| AnalysisError::Modal {
+                speed_rpm: n,
+                load_nm,
+                source,
+            })?;
+        wanted = modes.len().max(1);
+        tick();
+        out.push(samples(modes, options));
     }
     Ok(out)
 }

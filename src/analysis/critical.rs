@@ -8,15 +8,20 @@
 //! frequency at which the lightly damped rotor resonates. At a trial speed the mode
 //! is the oscillating root, within 5 % of the frequencies at the two current bracket
 //! ends, whose shape has the largest MAC with the shapes there (the bracket narrows
-//! around the root, so those shapes stay close to the one sought).
+//! around the root, so those shapes stay close to the one sought). With
+//! [`Solver::Fast`] on a model larger than [`super::campbell::ONLINE_MAX_DOF`] DOF, a
+//! trial speed solves only the lowest modes up to |λ|/2π = [`BAND_COVER`] × the
+//! window's top (shift-invert Arnoldi): every candidate of the window is among them
+//! unless its damping ratio exceeds 0.6, so the pick is the dense one's, index included.
 
-use super::campbell::{campbell, Campbell, CampbellOptions};
+use super::campbell::{campbell, Campbell, CampbellOptions, BAND_COVER};
 use super::margins::{assess_margin, MarginRule, SpeedRegion};
 use super::{
-    check_speed_range, linspace, solve_at, tracking, AnalysisError, ExcitationOrder, MeshScale,
+    check_speed_range, linspace, solve_covering_at, tracking, AnalysisError, ExcitationOrder,
+    MeshScale,
 };
 use crate::fem::System;
-use crate::modal::{ModeKind, Whirl};
+use crate::modal::{ModeKind, Solver, Whirl};
 use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -45,6 +50,10 @@ pub struct CriticalOptions {
     /// Solve in parallel (rayon) across speeds and roots; results are identical.
     pub parallel: bool,
     pub mesh_scale: MeshScale,
+    /// Eigen-solver of the coarse sweep and of the refinement's trial speeds: with
+    /// [`Solver::Fast`] a trial solves only the lowest modes up to [`BAND_COVER`] × the
+    /// top of the bracket's frequency window; the mode picked is the same.
+    pub solver: Solver,
 }
 
 impl Default for CriticalOptions {
@@ -58,6 +67,7 @@ impl Default for CriticalOptions {
             min_mac: 0.3,
             parallel: true,
             mesh_scale: MeshScale::Nominal,
+            solver: Solver::Fast,
         }
     }
 }
@@ -128,6 +138,7 @@ pub fn critical_speeds_in_window(
             min_mac: options.min_mac,
             parallel: options.parallel,
             mesh_scale: options.mesh_scale.clone(),
+            solver: options.solver,
             ..CampbellOptions::default()
         },
     )?;
@@ -285,7 +296,6 @@ fn refine(
         let mut eval =
             |n: f64, r1: &Pick, r2: &Pick| -> Result<Option<(f64, Pick)>, AnalysisError> {
                 solves += 1;
-                let result = solve_at(system, sweep.load_nm, n, &sweep.mesh_scale)?;
                 // Candidates near the bracket's frequencies: MAC alone can favour a far-off
                 // mode when the reference is a mixture of a (near-)degenerate pair.
                 let (f1, f2) = (
@@ -293,6 +303,14 @@ fn refine(
                     r1.damped_hz.max(r2.damped_hz),
                 );
                 let slack = FREQUENCY_WINDOW * f2 + (f2 - f1);
+                let result = solve_covering_at(
+                    system,
+                    sweep.load_nm,
+                    n,
+                    &sweep.mesh_scale,
+                    options.solver,
+                    BAND_COVER * (f2 + slack),
+                )?;
                 let best = result
                     .modes
                     .into_iter()

@@ -29,7 +29,7 @@ pub use mesh_map::{mesh_map, MeshMap, MeshMapCurve, MeshMapOptions, RippleBand};
 pub use orders::{excitation_orders, find_order, select_orders, ExcitationOrder};
 
 use crate::fem::{AssemblyError, OperatingPoint, System};
-use crate::modal::{self, ModalError, ModalOptions, ModalResult};
+use crate::modal::{self, ModalError, ModalOptions, ModalResult, Solver};
 use thiserror::Error;
 
 /// Why an analysis could not be carried out.
@@ -168,6 +168,49 @@ pub(crate) fn solve_at(
         speed_rpm,
         load_nm,
         source,
+    })
+}
+
+/// The modes at reference speed `speed_rpm` that a search needs: with
+/// [`Solver::Dense`], or on a model of at most [`campbell::ONLINE_MAX_DOF`] DOF (where
+/// the dense solve is the quicker way to the dozens of modes a band holds), all of them
+/// ([`solve_at`]); otherwise the lowest ones, as many as reach |λ|/2π ≥ `cover_hz`
+/// (shift-invert Arnoldi, `modal::fast`), indexed as the dense solve indexes them.
+pub(crate) fn solve_covering_at(
+    system: &System,
+    load_nm: f64,
+    speed_rpm: f64,
+    scale: &MeshScale,
+    solver: Solver,
+    cover_hz: f64,
+) -> Result<ModalResult, AnalysisError> {
+    if solver == Solver::Dense
+        || system.dof_count() <= campbell::ONLINE_MAX_DOF
+        || !cover_hz.is_finite()
+    {
+        return solve_at(system, load_nm, speed_rpm, scale);
+    }
+    let mut op = system
+        .operating_point(speed_rpm, load_nm)
+        .map_err(|source| AnalysisError::OperatingPoint {
+            speed_rpm,
+            load_nm,
+            source,
+        })?;
+    scale.apply(system, &mut op);
+    let modes = modal::fast::solve_lowest_covering(system, &op, 12, |m| {
+        m.last().map_or(0.0, |x| x.frequency_hz) >= cover_hz
+    })
+    .map_err(|source| AnalysisError::Modal {
+        speed_rpm,
+        load_nm,
+        source,
+    })?;
+    Ok(ModalResult {
+        speed_rpm: op.speed_rpm,
+        load_nm: op.load_nm,
+        dof: system.dof_count(),
+        modes,
     })
 }
 

@@ -3,7 +3,9 @@
 
 use super::format::Format;
 use super::modal::ms_since;
-use super::sweep::{default_band_hz, num, CommonArgs, OrderArgs, Progress, SpeedSweepArgs};
+use super::sweep::{
+    default_band_hz, num, CommonArgs, OrderArgs, Progress, SolverArgs, SpeedSweepArgs,
+};
 use crate::analysis::campbell::campbell_with_progress;
 use crate::analysis::{
     critical_speeds_from_campbell, linspace, Campbell, CampbellOptions, CriticalOptions,
@@ -23,9 +25,16 @@ pub struct CampbellArgs {
     pub sweep: SpeedSweepArgs,
     #[command(flatten)]
     pub orders: OrderArgs,
+    #[command(flatten)]
+    pub solver: SolverArgs,
     /// Upper edge of the frequency band [default: 5 % above the highest order frequency at --to-rpm].
     #[arg(long)]
     pub max_frequency_hz: Option<f64>,
+    /// At most the lowest K modes at each speed (rigid-body ones counted, as
+    /// `modal --modes`), like ROSS's `run_campbell(frequencies=K)` [default: every mode
+    /// in the band].
+    #[arg(long)]
+    pub modes: Option<usize>,
     /// Lower edge of the frequency band.
     #[arg(long, default_value_t = 0.0)]
     pub min_frequency_hz: f64,
@@ -57,6 +66,8 @@ pub fn run(args: &CampbellArgs) -> anyhow::Result<ExitCode> {
         &CampbellOptions {
             min_frequency_hz: args.min_frequency_hz,
             max_frequency_hz: band,
+            solver: args.solver.solver.into(),
+            mode_count: args.modes,
             ..CampbellOptions::default()
         },
         &|| progress.tick(),
@@ -70,8 +81,16 @@ pub fn run(args: &CampbellArgs) -> anyhow::Result<ExitCode> {
     progress.finish();
     let solve_ms = ms_since(start);
     let start = Instant::now();
-    let found = critical_speeds_from_campbell(&l.system, &c, &orders, &CriticalOptions::default())
-        .context("refining critical speeds")?;
+    let found = critical_speeds_from_campbell(
+        &l.system,
+        &c,
+        &orders,
+        &CriticalOptions {
+            solver: args.solver.solver.into(),
+            ..CriticalOptions::default()
+        },
+    )
+    .context("refining critical speeds")?;
     let timing = args.timing.then(|| {
         json!({
             "model_ms": model_ms,

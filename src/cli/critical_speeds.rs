@@ -2,7 +2,7 @@
 //! separation margins. Exit code 0 when every margin passes, 2 when any fails.
 
 use super::format::{json_number, Format};
-use super::sweep::{num, CommonArgs, OrderArgs, Progress, SpeedSweepArgs};
+use super::sweep::{num, CommonArgs, OrderArgs, Progress, SolverArgs, SpeedSweepArgs};
 use crate::analysis::{
     campbell::campbell_with_progress, critical_speeds_from_campbell, linspace, CampbellOptions,
     CriticalOptions, CriticalSpeed,
@@ -24,6 +24,8 @@ pub struct CriticalSpeedsArgs {
     pub sweep: SpeedSweepArgs,
     #[command(flatten)]
     pub orders: OrderArgs,
+    #[command(flatten)]
+    pub solver: SolverArgs,
     /// Upper edge of the natural-frequency band [default: 5 % above the highest order frequency at --to-rpm].
     #[arg(long)]
     pub max_frequency_hz: Option<f64>,
@@ -43,6 +45,7 @@ pub fn run(args: &CriticalSpeedsArgs) -> anyhow::Result<ExitCode> {
         &linspace(from, to, args.sweep.steps),
         &CampbellOptions {
             max_frequency_hz: band,
+            solver: args.solver.solver.into(),
             ..CampbellOptions::default()
         },
         &|| progress.tick(),
@@ -54,9 +57,16 @@ pub fn run(args: &CriticalSpeedsArgs) -> anyhow::Result<ExitCode> {
         )
     })?;
     progress.finish();
-    let found =
-        critical_speeds_from_campbell(&l.system, &sweep, &orders, &CriticalOptions::default())
-            .context("refining critical speeds")?;
+    let found = critical_speeds_from_campbell(
+        &l.system,
+        &sweep,
+        &orders,
+        &CriticalOptions {
+            solver: args.solver.solver.into(),
+            ..CriticalOptions::default()
+        },
+    )
+    .context("refining critical speeds")?;
     match args.common.format {
         Format::Json => println!(
             "{}",

@@ -12,6 +12,25 @@ pub enum Format {
     Csv,
 }
 
+/// Which eigen-solver computes the modes (`--solver`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Solver {
+    /// Full dense state-space eigen-solution at every point (all modes).
+    Dense,
+    /// The lowest modes only: continuation from point to point on small models,
+    /// shift-invert Arnoldi on large ones; equal to dense to 1e-6 (checked in the tests).
+    Fast,
+}
+
+impl From<Solver> for crate::modal::Solver {
+    fn from(s: Solver) -> Self {
+        match s {
+            Solver::Dense => Self::Dense,
+            Solver::Fast => Self::Fast,
+        }
+    }
+}
+
 /// A number for JSON: non-finite values become null (JSON has no Inf/NaN).
 pub fn json_number(v: f64) -> serde_json::Value {
     serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, serde_json::Value::Number)

@@ -2,7 +2,7 @@
 //! and the band each sweeps under the mesh-stiffness ripple.
 
 use super::format::Format;
-use super::sweep::{num, CommonArgs, OrderArgs, Progress, SpeedSweepArgs};
+use super::sweep::{num, CommonArgs, OrderArgs, Progress, SolverArgs, SpeedSweepArgs};
 use crate::analysis::{
     linspace, mesh_map::mesh_map_with_progress, CriticalOptions, MeshMapOptions,
 };
@@ -18,6 +18,8 @@ pub struct MeshMapArgs {
     pub sweep: SpeedSweepArgs,
     #[command(flatten)]
     pub orders: OrderArgs,
+    #[command(flatten)]
+    pub solver: SolverArgs,
     #[arg(long, default_value_t = 0.5)]
     pub from_factor: f64,
     #[arg(long, default_value_t = 1.5)]
@@ -76,6 +78,7 @@ pub fn run(args: &MeshMapArgs) -> anyhow::Result<ExitCode> {
             critical: CriticalOptions {
                 coarse_steps: args.sweep.steps.min(1000),
                 max_frequency_hz: args.max_frequency_hz,
+                solver: args.solver.solver.into(),
                 ..CriticalOptions::default()
             },
             ripple: !args.no_ripple,

@@ -1,6 +1,6 @@
 //! `modal`: the modes at one operating point.
 
-use super::format::{json_number, Format};
+use super::format::{json_number, Format, Solver};
 use crate::fem::System;
 use crate::modal::{self, ModalOptions, ModalResult};
 use crate::model::Model;
@@ -35,13 +35,6 @@ pub struct ModalArgs {
     /// formats: one line on stderr.
     #[arg(long)]
     timing: bool,
-}
-
-/// Which eigen-solver computes the modes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Solver {
-    Dense,
-    Fast,
 }
 
 pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {

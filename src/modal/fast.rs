@@ -77,6 +77,29 @@ pub fn solve_sparse_lowest(
     spin_signs: &[f64],
     wanted: usize,
 ) -> Result<Vec<Mode>, ModalError> {
+    solve_sparse_covering(system, mats, spin_signs, wanted, |_| true)
+}
+
+/// The lowest modes at `op`: at least `wanted`, and more (the same Krylov space,
+/// grown) until `enough` accepts them or there are no more modes, e.g. until they
+/// reach past a frequency band. Each answer `enough` sees is a complete lowest set.
+pub fn solve_lowest_covering(
+    system: &System,
+    op: &OperatingPoint,
+    wanted: usize,
+    enough: impl Fn(&[Mode]) -> bool,
+) -> Result<Vec<Mode>, ModalError> {
+    let spin = spin_signs(system, op);
+    solve_sparse_covering(system, system.sparse_matrices(op), &spin, wanted, enough)
+}
+
+fn solve_sparse_covering(
+    system: &System,
+    mats: SparseMatrices,
+    spin_signs: &[f64],
+    mut wanted: usize,
+    enough: impl Fn(&[Mode]) -> bool,
+) -> Result<Vec<Mode>, ModalError> {
     let space = SparseSpace::new(mats)?;
     let n = space.n();
     let mut krylov = Krylov::new(&space, SHIFT_RAD_S)?;
@@ -97,7 +120,13 @@ pub fn solve_sparse_lowest(
             for (i, m) in modes.iter_mut().enumerate() {
                 m.index = i;
             }
-            return Ok(modes);
+            if modes.len() < wanted || enough(&modes) {
+                return Ok(modes);
+            }
+            // Not far enough: half as many again, in a space grown to match.
+            wanted += wanted / 2 + 4;
+            target = target.max(2 * wanted + 20).min(2 * n);
+            continue;
         }
         if krylov.exhausted() {
             return Err(ModalError::NoConvergence);

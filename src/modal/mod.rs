@@ -18,6 +18,17 @@ pub use solve::{solve, solve_matrices, ModalError, ModalOptions};
 use num_complex::Complex64;
 use serde::Serialize;
 
+/// Which eigen-solver an analysis uses for its modal solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Solver {
+    /// The full dense state-space solve at every point ([`solve`]).
+    Dense,
+    /// The lowest modes only: continuation ([`online`]) or shift-invert Arnoldi
+    /// ([`fast`]), each equal to the dense solve to 1e-6 on what it reports.
+    #[default]
+    Fast,
+}
+
 /// One mode. Frequencies in Hz.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Mode {
