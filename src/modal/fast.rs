@@ -103,9 +103,11 @@ fn solve_sparse_covering(
     let space = SparseSpace::new(mats)?;
     let n = space.n();
     let mut krylov = Krylov::new(&space, SHIFT_RAD_S)?;
-    // Each mode is one conjugate pair (or one real root): room for both, plus slack;
+    // Each mode is one conjugate pair (or one real root): room for both, and as much
+    // again for the Ritz values to settle (with 2× + 20 the rotor models needed a
+    // second pass, whose extra Hessenberg eigen-solution cost more than the columns);
     // the space then grows in small steps, keeping what it has.
-    let mut target = (2 * wanted + 20).min(2 * n);
+    let mut target = (3 * wanted + 20).min(2 * n);
     loop {
         krylov.extend_to(target);
         if let Some(roots) = krylov.roots(wanted)? {
@@ -125,7 +127,7 @@ fn solve_sparse_covering(
             }
             // Not far enough: half as many again, in a space grown to match.
             wanted += wanted / 2 + 4;
-            target = target.max(2 * wanted + 20).min(2 * n);
+            target = target.max(3 * wanted + 20).min(2 * n);
             continue;
         }
         if krylov.exhausted() {
