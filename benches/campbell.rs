@@ -5,6 +5,8 @@
 //! size so the run stays under a minute or two.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+#[path = "support/ratio.rs"]
+mod ratio;
 use geared_rotor_monitor::analysis::campbell::{find_veerings, track_modes, ModeSample};
 use geared_rotor_monitor::analysis::{campbell, linspace, CampbellOptions};
 use geared_rotor_monitor::fem::System;
@@ -37,6 +39,7 @@ fn bench(c: &mut Criterion) {
         ..CampbellOptions::default()
     };
     let load = model.operating.rated_load_nm;
+    let medians = ratio::Medians::new();
     let mut group = c.benchmark_group("campbell");
     group
         .sample_size(10)
@@ -77,6 +80,12 @@ fn bench(c: &mut Criterion) {
         })
     });
     group.finish();
+    medians.print_ratio(
+        "campbell",
+        "double_helical_rig_201_steps/dense_baseline",
+        "double_helical_rig_201_steps",
+        Some(100e6),
+    );
 }
 
 criterion_group!(benches, bench);

@@ -11,6 +11,8 @@
 
 #[path = "support/gearbox.rs"]
 mod gearbox;
+#[path = "support/ratio.rs"]
+mod ratio;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use geared_rotor_monitor::modal::{self, fast, ModalOptions, ModalResult};
@@ -40,10 +42,13 @@ fn bench_gearbox(c: &mut Criterion) {
     let op = system
         .operating_point(2500.0, 350.0)
         .expect("operating point");
+    let medians = ratio::Medians::new();
+    let mut dense_ns = None;
     if std::env::var_os("GEARBOX_BENCH_SKIP_DENSE").is_none() {
         let start = Instant::now();
         let dense = modal::solve(&system, &op, &options).expect("dense");
         let dense_time = start.elapsed();
+        dense_ns = Some(dense_time.as_secs_f64() * 1e9);
         let quick = fast::solve_lowest(&system, &op, &options).expect("fast");
         let (f, z) = deviation(&quick, &dense);
         println!(
@@ -69,6 +74,23 @@ fn bench_gearbox(c: &mut Criterion) {
         })
     });
     group.finish();
+    let fast_id = format!("{dof}_dof/fast");
+    match dense_ns {
+        Some(ns) => medians.print_ratio_to(
+            "gearbox_lowest_20",
+            "dense (one run)",
+            ns,
+            &fast_id,
+            Some(100e6),
+        ),
+        None => medians.print_ratio_to(
+            "gearbox_lowest_20",
+            "no dense baseline (GEARBOX_BENCH_SKIP_DENSE)",
+            f64::NAN,
+            &fast_id,
+            Some(100e6),
+        ),
+    }
 }
 
 criterion_group!(benches, bench_gearbox);

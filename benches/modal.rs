@@ -6,6 +6,8 @@
 //! counterpart is benches/gearbox.rs.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+#[path = "support/ratio.rs"]
+mod ratio;
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, fast, ModalOptions};
 use geared_rotor_monitor::model::Model;
@@ -47,6 +49,7 @@ fn bench_models(c: &mut Criterion) {
 }
 
 fn bench_online_update(c: &mut Criterion) {
+    let medians = ratio::Medians::new();
     let mut group = c.benchmark_group("online_update_lowest_30");
     group.sample_size(20);
     for (name, file) in [
@@ -94,6 +97,14 @@ fn bench_online_update(c: &mut Criterion) {
         });
     }
     group.finish();
+    for (name, target_ns) in [("rig_12_nodes", 0.5e6), ("rig_42_nodes", 2e6)] {
+        medians.print_ratio(
+            "online_update_lowest_30",
+            &format!("{name}/dense"),
+            &format!("{name}/fast"),
+            Some(target_ns),
+        );
+    }
 }
 
 criterion_group!(benches, bench_models, bench_online_update);

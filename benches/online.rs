@@ -5,6 +5,8 @@
 //! from its last solution.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+#[path = "support/ratio.rs"]
+mod ratio;
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, ModalOptions, OnlineOptions, OnlineSolver};
 use geared_rotor_monitor::model::Model;
@@ -26,6 +28,7 @@ fn bench(c: &mut Criterion) {
         Ok(Err(e)) => panic!("{e}"),
         Err(e) => panic!("{e}"),
     };
+    let medians = ratio::Medians::new();
     let mut group = c.benchmark_group("online_update_lowest_30");
     group.sample_size(30);
     let mut k = 0u64;
@@ -58,6 +61,12 @@ fn bench(c: &mut Criterion) {
     });
     group.finish();
     println!("online solver: {:?}", solver.stats());
+    medians.print_ratio(
+        "online_update_lowest_30",
+        "rig_12_nodes/dense",
+        "rig_12_nodes/online",
+        Some(0.5e6),
+    );
 }
 
 criterion_group!(benches, bench);

@@ -262,3 +262,156 @@ fn monitor_search_finds_the_critical_speeds_of_the_dense_search() {
         }
     }
 }
+
+/// In-band (damped frequency, ζ) of every speed step of a Campbell sweep, sorted.
+fn campbell_steps(c: &geared_rotor_monitor::analysis::Campbell) -> Vec<Vec<(f64, f64)>> {
+    (0..c.speeds_rpm.len())
+        .map(|k| {
+            let mut got: Vec<(f64, f64)> = c
+                .tracks
+                .iter()
+                .filter(|t| t.present(k))
+                .map(|t| (t.frequencies_hz[k], t.damping_ratios[k]))
+                .collect();
+            got.sort_by(|a, b| a.0.total_cmp(&b.0));
+            got
+        })
+        .collect()
+}
+
+fn assert_same_steps(got: &[Vec<(f64, f64)>], want: &[Vec<(f64, f64)>], what: &str) {
+    assert_eq!(got.len(), want.len());
+    for (k, (g, w)) in got.iter().zip(want).enumerate() {
+        assert_eq!(g.len(), w.len(), "{what}, step {k}: in-band mode count");
+        for ((gf, gz), (wf, wz)) in g.iter().zip(w) {
+            assert!(
+                (gf - wf).abs() <= 1e-6 * wf,
+                "{what}, step {k}: {gf} vs {wf} Hz"
+            );
+            assert!((gz - wz).abs() <= 1e-6, "{what}, step {k}: ζ {gz} vs {wz}");
+        }
+    }
+}
+
+#[test]
+fn arnoldi_campbell_of_a_large_model_has_the_dense_modes_at_every_step() {
+    use geared_rotor_monitor::analysis::campbell::ONLINE_MAX_DOF;
+    use geared_rotor_monitor::modal::Solver;
+    // Above the continuation's size limit, so every step is a shift-invert Arnoldi solve.
+    let system = rig("config/double_helical_rig_fine.yaml");
+    assert!(system.dof_count() > ONLINE_MAX_DOF);
+    let speeds = linspace(1500.0, 5500.0, 5);
+    let options = CampbellOptions {
+        max_frequency_hz: 1200.0,
+        ..CampbellOptions::default()
+    };
+    let fast = campbell(&system, 600.0, &speeds, &options).unwrap();
+    let dense = campbell(
+        &system,
+        600.0,
+        &speeds,
+        &CampbellOptions {
+            solver: Solver::Dense,
+            ..options.clone()
+        },
+    )
+    .unwrap();
+    let want = campbell_steps(&dense);
+    let counts: Vec<usize> = want.iter().map(Vec::len).collect();
+    assert!(
+        counts.iter().all(|&c| c >= 5),
+        "in-band modes per step: {counts:?}"
+    );
+    assert_same_steps(&campbell_steps(&fast), &want, "fine rig, band 1200 Hz");
+}
+
+#[test]
+fn campbell_mode_count_keeps_the_lowest_modes_on_both_fast_paths() {
+    use geared_rotor_monitor::modal::Solver;
+    // The rig takes the continuation path, the fine rig the Arnoldi one; a 21-step sweep
+    // is one continuation run (fewer than 16 steps per core).
+    for (file, steps) in [
+        ("config/double_helical_rig.yaml", 21),
+        ("config/double_helical_rig_fine.yaml", 4),
+    ] {
+        let system = rig(file);
+        let speeds = linspace(1000.0, 6000.0, steps);
+        let options = CampbellOptions {
+            mode_count: Some(14),
+            ..CampbellOptions::default()
+        };
+        let fast = campbell(&system, 400.0, &speeds, &options).unwrap();
+        let dense = campbell(
+            &system,
+            400.0,
+            &speeds,
+            &CampbellOptions {
+                solver: Solver::Dense,
+                ..options.clone()
+            },
+        )
+        .unwrap();
+        // The reference: the lowest 14 modes of a plain dense solve, oscillating ones kept.
+        let want: Vec<Vec<(f64, f64)>> = speeds
+            .iter()
+            .map(|&n| {
+                let mut v: Vec<(f64, f64)> = dense_lowest(&system, n, 400.0, 14);
+                v.sort_by(|a, b| a.0.total_cmp(&b.0));
+                v
+            })
+            .collect();
+        assert_same_steps(&campbell_steps(&dense), &want, &format!("{file}: dense"));
+        assert_same_steps(&campbell_steps(&fast), &want, &format!("{file}: fast"));
+    }
+}
+
+fn dense_lowest(system: &System, speed: f64, load: f64, count: usize) -> Vec<(f64, f64)> {
+    dense(system, speed, load, None)
+        .modes
+        .iter()
+        .take(count)
+        .filter(|m| !m.rigid_body && !m.overdamped)
+        .map(|m| (m.damped_frequency_hz, m.damping_ratio))
+        .collect()
+}
+
+#[test]
+fn fast_critical_speeds_of_a_large_model_are_the_dense_ones() {
+    use geared_rotor_monitor::analysis::{
+        critical_speeds_in_window, excitation_orders, CriticalOptions,
+    };
+    use geared_rotor_monitor::modal::Solver;
+    let system = rig("config/double_helical_rig_fine.yaml");
+    let orders = excitation_orders(system.model());
+    let options = CriticalOptions {
+        max_frequency_hz: Some(900.0),
+        ..CriticalOptions::default()
+    };
+    let (lo, hi) = (1000.0, 1700.0);
+    let got = critical_speeds_in_window(&system, 600.0, lo, hi, &orders, &options).unwrap();
+    let want = critical_speeds_in_window(
+        &system,
+        600.0,
+        lo,
+        hi,
+        &orders,
+        &CriticalOptions {
+            solver: Solver::Dense,
+            ..options.clone()
+        },
+    )
+    .unwrap();
+    assert!(!want.is_empty(), "the window must hold critical speeds");
+    assert_eq!(got.len(), want.len());
+    for (g, w) in got.iter().zip(&want) {
+        assert_eq!((g.order.as_str(), g.mode), (w.order.as_str(), w.mode));
+        assert!(
+            (g.speed_rpm - w.speed_rpm).abs() <= 2.0 * options.tolerance_rpm,
+            "{}: {} vs {} rpm",
+            w.order,
+            g.speed_rpm,
+            w.speed_rpm
+        );
+        assert!((g.damping_ratio - w.damping_ratio).abs() <= 1e-6);
+    }
+}

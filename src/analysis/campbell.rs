@@ -323,7 +323,9 @@ fn count_to_cover(all: &[Mode], options: &CampbellOptions) -> usize {
     } else {
         all.len()
     };
-    count.min(options.mode_count.unwrap_or(usize::MAX)).min(all.len())
+    count
+        .min(options.mode_count.unwrap_or(usize::MAX))
+        .min(all.len())
 }
 
 /// True when `modes` (a complete lowest set) are all the step needs: they reach the
