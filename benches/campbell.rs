@@ -6,6 +6,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 #[path = "support/ratio.rs"]
+#[allow(dead_code)] // each bench uses a part of it
 mod ratio;
 use geared_rotor_monitor::analysis::campbell::{find_veerings, track_modes, ModeSample};
 use geared_rotor_monitor::analysis::{campbell, linspace, CampbellOptions};

@@ -12,6 +12,7 @@
 #[path = "support/gearbox.rs"]
 mod gearbox;
 #[path = "support/ratio.rs"]
+#[allow(dead_code)] // each bench uses a part of it
 mod ratio;
 
 use criterion::{criterion_group, criterion_main, Criterion};

@@ -7,6 +7,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 #[path = "support/ratio.rs"]
+#[allow(dead_code)] // each bench uses a part of it
 mod ratio;
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, fast, ModalOptions};
