@@ -33,7 +33,7 @@ use crate::msgs::{
     CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState, ModalState,
     RosMessage, WrenchStamped,
 };
-use crate::ros::diagnostics::{build_diagnostics, levels, DiagnosticsInput, NodeHealth};
+use crate::ros::diagnostics::{build_diagnostics, diagnostic_levels, DiagnosticsInput, NodeHealth};
 use crate::ros::input;
 use crate::ros::params::{LoadTopicType, MonitorParams, SpeedTopicType};
 use crate::ros::{MonitorPort, PortOutput};
@@ -402,9 +402,35 @@ impl Run<'_> {
         self.diagnostics(log_ns, false)
     }
 
+    fn diagnostics_input<'a>(&'a self, health: &'a NodeHealth) -> DiagnosticsInput<'a> {
+        DiagnosticsInput {
+            node_fqn: &self.node_fqn,
+            hardware_id: &self.params.hardware_id,
+            margins: self.latest_margins.as_ref(),
+            alerts: self.latest_alerts.as_ref(),
+            modal: self.latest_modal.as_ref(),
+            health,
+        }
+    }
+
     fn diagnostics(&mut self, now_ns: i64, always: bool) -> Result<(), BagError> {
         let age = |t: Option<i64>| t.map(|t| (now_ns - t) as f64 * 1e-9);
-        let mut values = vec![
+        // The key/values are filled in only when the array is built: levels do not
+        // depend on them, and this runs after every output.
+        let mut health = NodeHealth {
+            engine_failure: None,
+            speed_age_s: age(self.last_speed_ns),
+            load_age_s: age(self.last_load_ns),
+            stale_timeout_s: self.params.stale_timeout_s,
+            // Offline nothing is dropped: every message is fed to the engine.
+            dropped_samples: 0,
+            values: Vec::new(),
+        };
+        let lv = diagnostic_levels(&self.diagnostics_input(&health));
+        if !always && lv == self.published_levels {
+            return Ok(());
+        }
+        health.values = vec![
             (
                 "speed_samples".to_string(),
                 self.report.speed_samples.to_string(),
@@ -418,31 +444,8 @@ impl Run<'_> {
                 self.report.decode_failures.to_string(),
             ),
         ];
-        values.extend(self.port_diagnostics.iter().cloned());
-        let health = NodeHealth {
-            engine_failure: None,
-            speed_age_s: age(self.last_speed_ns),
-            load_age_s: age(self.last_load_ns),
-            stale_timeout_s: self.params.stale_timeout_s,
-            // Offline nothing is dropped: every message is fed to the engine.
-            dropped_samples: 0,
-            values,
-        };
-        let array: DiagnosticArray = build_diagnostics(
-            &DiagnosticsInput {
-                node_fqn: &self.node_fqn,
-                hardware_id: &self.params.hardware_id,
-                margins: self.latest_margins.as_ref(),
-                alerts: self.latest_alerts.as_ref(),
-                modal: self.latest_modal.as_ref(),
-                health: &health,
-            },
-            now_ns,
-        );
-        let lv = levels(&array);
-        if !always && lv == self.published_levels {
-            return Ok(());
-        }
+        health.values.extend(self.port_diagnostics.iter().cloned());
+        let array: DiagnosticArray = build_diagnostics(&self.diagnostics_input(&health), now_ns);
         self.published_levels = lv;
         self.last_diag_ns = Some(now_ns);
         self.write(self.outputs.diagnostics, now_ns, &array)

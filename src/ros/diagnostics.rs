@@ -83,6 +83,49 @@ fn pair_level(m: &CriticalSpeedMargin, alerts: Option<&CriticalSpeedAlerts>) -> 
         .unwrap_or(m.level)
 }
 
+/// Level of `<node>: <order>`: the worst of the order's pairs.
+fn order_level(input: &DiagnosticsInput<'_>, margins: &CriticalSpeedMargins, order: &str) -> u8 {
+    margins
+        .margins
+        .iter()
+        .filter(|m| m.order == order)
+        .map(|m| pair_level(m, input.alerts))
+        .max()
+        .unwrap_or(0)
+}
+
+fn modes_level(modal: &ModalState) -> u8 {
+    if modal.solve_ok {
+        DiagnosticStatus::OK
+    } else {
+        DiagnosticStatus::WARN
+    }
+}
+
+/// Level of `<node>: node`.
+fn node_level(h: &NodeHealth) -> u8 {
+    if h.engine_failure.is_some() {
+        return DiagnosticStatus::ERROR;
+    }
+    match h.speed_age_s {
+        None => DiagnosticStatus::STALE,
+        Some(age) if age > h.stale_timeout_s => DiagnosticStatus::STALE,
+        Some(_) if h.dropped_samples > 0 => DiagnosticStatus::WARN,
+        Some(_) => DiagnosticStatus::OK,
+    }
+}
+
+/// The excitation orders of `margins`, in first-seen order.
+fn orders_of(margins: &CriticalSpeedMargins) -> Vec<&str> {
+    let mut orders: Vec<&str> = Vec::new();
+    for m in &margins.margins {
+        if !orders.contains(&m.order.as_str()) {
+            orders.push(&m.order);
+        }
+    }
+    orders
+}
+
 fn order_status(
     input: &DiagnosticsInput<'_>,
     margins: &CriticalSpeedMargins,
@@ -94,7 +137,7 @@ fn order_status(
         .filter(|m| m.order == order)
         .map(|m| (m, pair_level(m, input.alerts)))
         .collect();
-    let level = pairs.iter().map(|(_, l)| *l).max().unwrap_or(0);
+    let level = order_level(input, margins, order);
     // Worst pair: highest level, then the smallest |frequency separation|.
     let worst = pairs.iter().max_by(|(a, la), (b, lb)| {
         la.cmp(lb).then(
@@ -169,11 +212,7 @@ fn order_status(
 }
 
 fn modes_status(input: &DiagnosticsInput<'_>, modal: &ModalState) -> DiagnosticStatus {
-    let level = if modal.solve_ok {
-        DiagnosticStatus::OK
-    } else {
-        DiagnosticStatus::WARN
-    };
+    let level = modes_level(modal);
     let lowest = modal
         .modes
         .first()
@@ -215,21 +254,15 @@ fn modes_status(input: &DiagnosticsInput<'_>, modal: &ModalState) -> DiagnosticS
 
 fn node_status(input: &DiagnosticsInput<'_>) -> DiagnosticStatus {
     let h = input.health;
-    let (level, message) = if let Some(why) = &h.engine_failure {
-        (
-            DiagnosticStatus::ERROR,
-            format!("ERROR: engine stopped: {why}"),
-        )
+    let level = node_level(h);
+    let message = if let Some(why) = &h.engine_failure {
+        format!("ERROR: engine stopped: {why}")
     } else {
         match h.speed_age_s {
-            None => (
-                DiagnosticStatus::STALE,
-                "STALE: no shaft speed received yet".to_string(),
-            ),
-            Some(age) if age > h.stale_timeout_s => (
-                DiagnosticStatus::STALE,
-                format!("STALE: no shaft speed for {age:.1} s"),
-            ),
+            None => "STALE: no shaft speed received yet".to_string(),
+            Some(age) if age > h.stale_timeout_s => {
+                format!("STALE: no shaft speed for {age:.1} s")
+            }
             Some(_) => {
                 let load = match h.load_age_s {
                     None => "no mesh load yet",
@@ -237,18 +270,12 @@ fn node_status(input: &DiagnosticsInput<'_>) -> DiagnosticStatus {
                     Some(_) => "receiving mesh load",
                 };
                 if h.dropped_samples > 0 {
-                    (
-                        DiagnosticStatus::WARN,
-                        format!(
-                            "WARN: engine fell behind, {} input samples dropped; receiving shaft speed, {load}",
-                            h.dropped_samples
-                        ),
+                    format!(
+                        "WARN: engine fell behind, {} input samples dropped; receiving shaft speed, {load}",
+                        h.dropped_samples
                     )
                 } else {
-                    (
-                        DiagnosticStatus::OK,
-                        format!("OK: receiving shaft speed, {load}"),
-                    )
+                    format!("OK: receiving shaft speed, {load}")
                 }
             }
         }
@@ -273,13 +300,7 @@ fn node_status(input: &DiagnosticsInput<'_>) -> DiagnosticStatus {
 pub fn build_diagnostics(input: &DiagnosticsInput<'_>, stamp_ns: i64) -> DiagnosticArray {
     let mut status = Vec::new();
     if let Some(margins) = input.margins {
-        let mut orders: Vec<&str> = Vec::new();
-        for m in &margins.margins {
-            if !orders.contains(&m.order.as_str()) {
-                orders.push(&m.order);
-            }
-        }
-        for order in orders {
+        for order in orders_of(margins) {
             status.push(order_status(input, margins, order));
         }
     }
@@ -294,6 +315,29 @@ pub fn build_diagnostics(input: &DiagnosticsInput<'_>, stamp_ns: i64) -> Diagnos
         },
         status,
     }
+}
+
+/// `(name, level)` of each status [`build_diagnostics`] would build, without building
+/// the messages and key/values (the node and replay check this after every output,
+/// and publish only when it changed).
+pub fn diagnostic_levels(input: &DiagnosticsInput<'_>) -> Vec<(String, u8)> {
+    let mut out = Vec::new();
+    if let Some(margins) = input.margins {
+        for order in orders_of(margins) {
+            out.push((
+                format!("{}: {order}", input.node_fqn),
+                order_level(input, margins, order),
+            ));
+        }
+    }
+    if let Some(modal) = input.modal {
+        out.push((format!("{}: modes", input.node_fqn), modes_level(modal)));
+    }
+    out.push((
+        format!("{}: node", input.node_fqn),
+        node_level(input.health),
+    ));
+    out
 }
 
 /// `(name, level)` of each status: publish at once when this changes.
@@ -485,5 +529,77 @@ mod tests {
         let a = mk(&h);
         assert_eq!(a.status[1].level, DiagnosticStatus::ERROR);
         assert!(a.status[1].message.contains("panic"));
+    }
+
+    /// The cheap level check agrees with the built array on every kind of status:
+    /// orders with and without alert overrides, modes OK and WARN, node OK, WARN,
+    /// STALE and ERROR, and no margins or modes at all.
+    #[test]
+    fn diagnostic_levels_are_the_levels_of_the_built_array() {
+        let m = margins();
+        let alerts = CriticalSpeedAlerts {
+            alerts: vec![CriticalSpeedAlert {
+                order: "mesh A 1x".into(),
+                mode_index: 3,
+                level: LEVEL_ERROR,
+                ..Default::default()
+            }],
+            ..Default::default()
+        };
+        let mut healths = Vec::new();
+        for speed_age_s in [None, Some(0.1), Some(5.0)] {
+            for dropped_samples in [0, 3] {
+                for engine_failure in [None, Some("stopped".to_string())] {
+                    healths.push(NodeHealth {
+                        speed_age_s,
+                        dropped_samples,
+                        engine_failure,
+                        ..health()
+                    });
+                }
+            }
+        }
+        let modal_ok = ModalState {
+            solve_ok: true,
+            ..Default::default()
+        };
+        let modal_failed = ModalState::default();
+        let mut checked = 0;
+        for h in &healths {
+            for margins in [None, Some(&m)] {
+                for alerts in [None, Some(&alerts)] {
+                    for modal in [None, Some(&modal_ok), Some(&modal_failed)] {
+                        let input = DiagnosticsInput {
+                            node_fqn: "/rig1/geared_rotor_monitor",
+                            hardware_id: "rig1",
+                            margins,
+                            alerts,
+                            modal,
+                            health: h,
+                        };
+                        assert_eq!(
+                            diagnostic_levels(&input),
+                            levels(&build_diagnostics(&input, 0)),
+                            "{input:?}"
+                        );
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 12 * 2 * 2 * 3);
+        // And the override is seen: mesh A 1x is ERROR through the alert state.
+        let input = DiagnosticsInput {
+            node_fqn: "/n",
+            hardware_id: "h",
+            margins: Some(&m),
+            alerts: Some(&alerts),
+            modal: None,
+            health: &healths[2],
+        };
+        assert_eq!(
+            diagnostic_levels(&input)[0],
+            ("/n: mesh A 1x".into(), LEVEL_ERROR)
+        );
     }
 }

@@ -27,7 +27,7 @@ use thiserror::Error;
 
 use super::args::{ArgsError, RosArgs};
 use super::context::{create_context, ContextError, DdsEnv};
-use super::diagnostics::{build_diagnostics, levels, DiagnosticsInput, NodeHealth};
+use super::diagnostics::{build_diagnostics, diagnostic_levels, DiagnosticsInput, NodeHealth};
 use super::input;
 use super::log::NodeLog;
 use super::params::{LoadTopicType, MonitorParams, ParamsError, SpeedTopicType};
@@ -333,19 +333,15 @@ impl State {
         }
     }
 
-    fn diagnostics(&self, worker: &Worker, now_ns: i64) -> DiagnosticArray {
-        let health = self.health(worker);
-        build_diagnostics(
-            &DiagnosticsInput {
-                node_fqn: &self.node_fqn,
-                hardware_id: &self.params.hardware_id,
-                margins: self.latest_margins.as_ref(),
-                alerts: self.latest_alerts.as_ref(),
-                modal: self.latest_modal.as_ref(),
-                health: &health,
-            },
-            now_ns,
-        )
+    fn diagnostics_input<'a>(&'a self, health: &'a NodeHealth) -> DiagnosticsInput<'a> {
+        DiagnosticsInput {
+            node_fqn: &self.node_fqn,
+            hardware_id: &self.params.hardware_id,
+            margins: self.latest_margins.as_ref(),
+            alerts: self.latest_alerts.as_ref(),
+            modal: self.latest_modal.as_ref(),
+            health,
+        }
     }
 
     /// Publishes `/diagnostics` if `always` or when any level changed.
@@ -356,11 +352,14 @@ impl State {
         now_ns: i64,
         always: bool,
     ) {
-        let array = self.diagnostics(worker, now_ns);
-        let lv = levels(&array);
+        let health = self.health(worker);
+        // Levels first: the full array (a formatted key/value per mode and order) is
+        // built only when it is published.
+        let lv = diagnostic_levels(&self.diagnostics_input(&health));
         if !always && lv == self.published_levels {
             return;
         }
+        let array = build_diagnostics(&self.diagnostics_input(&health), now_ns);
         self.published_levels = lv;
         if let Err(e) = out.diagnostics.async_publish(array).await {
             self.counters.publish_failures += 1;
