@@ -279,6 +279,31 @@ fn campbell_steps(c: &geared_rotor_monitor::analysis::Campbell) -> Vec<Vec<(f64,
         .collect()
 }
 
+/// The same sweep with the default (fast) solver and with the dense one.
+fn fast_and_dense(
+    system: &System,
+    load: f64,
+    speeds: &[f64],
+    options: &CampbellOptions,
+) -> (
+    geared_rotor_monitor::analysis::Campbell,
+    geared_rotor_monitor::analysis::Campbell,
+) {
+    use geared_rotor_monitor::modal::Solver;
+    let fast = campbell(system, load, speeds, options).unwrap();
+    let dense = campbell(
+        system,
+        load,
+        speeds,
+        &CampbellOptions {
+            solver: Solver::Dense,
+            ..options.clone()
+        },
+    )
+    .unwrap();
+    (fast, dense)
+}
+
 fn assert_same_steps(got: &[Vec<(f64, f64)>], want: &[Vec<(f64, f64)>], what: &str) {
     assert_eq!(got.len(), want.len());
     for (k, (g, w)) in got.iter().zip(want).enumerate() {
@@ -296,7 +321,6 @@ fn assert_same_steps(got: &[Vec<(f64, f64)>], want: &[Vec<(f64, f64)>], what: &s
 #[test]
 fn arnoldi_campbell_of_a_large_model_has_the_dense_modes_at_every_step() {
     use geared_rotor_monitor::analysis::campbell::ONLINE_MAX_DOF;
-    use geared_rotor_monitor::modal::Solver;
     // Above the continuation's size limit, so every step is a shift-invert Arnoldi solve.
     let system = rig("config/double_helical_rig_fine.yaml");
     assert!(system.dof_count() > ONLINE_MAX_DOF);
@@ -305,17 +329,7 @@ fn arnoldi_campbell_of_a_large_model_has_the_dense_modes_at_every_step() {
         max_frequency_hz: 1200.0,
         ..CampbellOptions::default()
     };
-    let fast = campbell(&system, 600.0, &speeds, &options).unwrap();
-    let dense = campbell(
-        &system,
-        600.0,
-        &speeds,
-        &CampbellOptions {
-            solver: Solver::Dense,
-            ..options.clone()
-        },
-    )
-    .unwrap();
+    let (fast, dense) = fast_and_dense(&system, 600.0, &speeds, &options);
     let want = campbell_steps(&dense);
     let counts: Vec<usize> = want.iter().map(Vec::len).collect();
     assert!(
@@ -327,7 +341,6 @@ fn arnoldi_campbell_of_a_large_model_has_the_dense_modes_at_every_step() {
 
 #[test]
 fn campbell_mode_count_keeps_the_lowest_modes_on_both_fast_paths() {
-    use geared_rotor_monitor::modal::Solver;
     // The rig takes the continuation path, the fine rig the Arnoldi one; a 21-step sweep
     // is one continuation run (fewer than 16 steps per core).
     for (file, steps) in [
@@ -340,17 +353,7 @@ fn campbell_mode_count_keeps_the_lowest_modes_on_both_fast_paths() {
             mode_count: Some(14),
             ..CampbellOptions::default()
         };
-        let fast = campbell(&system, 400.0, &speeds, &options).unwrap();
-        let dense = campbell(
-            &system,
-            400.0,
-            &speeds,
-            &CampbellOptions {
-                solver: Solver::Dense,
-                ..options.clone()
-            },
-        )
-        .unwrap();
+        let (fast, dense) = fast_and_dense(&system, 400.0, &speeds, &options);
         // The reference: the lowest 14 modes of a plain dense solve, oscillating ones kept.
         let want: Vec<Vec<(f64, f64)>> = speeds
             .iter()

@@ -34,7 +34,7 @@
 //! that damped is not tracked. Both agree with the dense solve to 1e-6 on every mode
 //! they report (tests/online_solver.rs, tests/fast_solver.rs).
 
-use super::{check_speed_range, solve_at, tracking, AnalysisError, MeshScale};
+use super::{check_speed_range, operating_point_at, solve_at, tracking, AnalysisError, MeshScale};
 use crate::fem::System;
 use crate::modal::{fast, Mode, ModeKind, OnlineOptions, OnlineSolver, Solver, Whirl};
 use num_complex::Complex64;
@@ -349,15 +349,7 @@ fn sweep_online(
     // Modes in the last dense solve: reporting that many covers everything.
     let mut all_modes = usize::MAX;
     for &n in speeds {
-        let mut op =
-            system
-                .operating_point(n, load_nm)
-                .map_err(|source| AnalysisError::OperatingPoint {
-                    speed_rpm: n,
-                    load_nm,
-                    source,
-                })?;
-        options.mesh_scale.apply(system, &mut op);
+        let op = operating_point_at(system, load_nm, n, &options.mesh_scale)?;
         let modal = |source| AnalysisError::Modal {
             speed_rpm: n,
             load_nm,
@@ -399,15 +391,7 @@ fn sweep_arnoldi(
     let mut wanted = options.mode_count.unwrap_or(12).max(1);
     let mut out = Vec::with_capacity(speeds.len());
     for &n in speeds {
-        let mut op =
-            system
-                .operating_point(n, load_nm)
-                .map_err(|source| AnalysisError::OperatingPoint {
-                    speed_rpm: n,
-                    load_nm,
-                    source,
-                })?;
-        options.mesh_scale.apply(system, &mut op);
+        let op = operating_point_at(system, load_nm, n, &options.mesh_scale)?;
         let modes = fast::solve_lowest_covering(system, &op, wanted, |m| covers(m, options))
             .map_err(|source| AnalysisError::Modal {
                 speed_rpm: n,

@@ -148,14 +148,14 @@ impl MeshScale {
     }
 }
 
-/// One modal solve at reference speed `speed_rpm`, input torque `load_nm`, with the
-/// mesh stiffness modified by `scale`.
-pub(crate) fn solve_at(
+/// The operating point at reference speed `speed_rpm`, input torque `load_nm`, with
+/// the mesh stiffness modified by `scale`.
+pub(crate) fn operating_point_at(
     system: &System,
     load_nm: f64,
     speed_rpm: f64,
     scale: &MeshScale,
-) -> Result<ModalResult, AnalysisError> {
+) -> Result<OperatingPoint, AnalysisError> {
     let mut op = system
         .operating_point(speed_rpm, load_nm)
         .map_err(|source| AnalysisError::OperatingPoint {
@@ -164,6 +164,18 @@ pub(crate) fn solve_at(
             source,
         })?;
     scale.apply(system, &mut op);
+    Ok(op)
+}
+
+/// One modal solve at reference speed `speed_rpm`, input torque `load_nm`, with the
+/// mesh stiffness modified by `scale`.
+pub(crate) fn solve_at(
+    system: &System,
+    load_nm: f64,
+    speed_rpm: f64,
+    scale: &MeshScale,
+) -> Result<ModalResult, AnalysisError> {
+    let op = operating_point_at(system, load_nm, speed_rpm, scale)?;
     modal::solve(system, &op, &ModalOptions::default()).map_err(|source| AnalysisError::Modal {
         speed_rpm,
         load_nm,
@@ -190,14 +202,7 @@ pub(crate) fn solve_covering_at(
     {
         return solve_at(system, load_nm, speed_rpm, scale);
     }
-    let mut op = system
-        .operating_point(speed_rpm, load_nm)
-        .map_err(|source| AnalysisError::OperatingPoint {
-            speed_rpm,
-            load_nm,
-            source,
-        })?;
-    scale.apply(system, &mut op);
+    let op = operating_point_at(system, load_nm, speed_rpm, scale)?;
     let modes = modal::fast::solve_lowest_covering(system, &op, 12, |m| {
         m.last().map_or(0.0, |x| x.frequency_hz) >= cover_hz
     })

@@ -186,14 +186,7 @@ fn refine(
     let slack = FREQUENCY_WINDOW * f2 + (f2 - f1);
     let mut dense_trials = 0usize;
     let mut trial = |speed: f64, a: &Point, b: &Point| -> Result<Option<Point>, AnalysisError> {
-        let mut op = system.operating_point(speed, load_nm).map_err(|source| {
-            AnalysisError::OperatingPoint {
-                speed_rpm: speed,
-                load_nm,
-                source,
-            }
-        })?;
-        options.mesh_scale.apply(system, &mut op);
+        let op = analysis::operating_point_at(system, load_nm, speed, &options.mesh_scale)?;
         let acceptable = |m: &Mode| {
             !m.rigid_body
                 && !m.overdamped
