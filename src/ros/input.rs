@@ -44,7 +44,8 @@ pub enum SampleError {
     },
 }
 
-fn stamp_or(header: &Header, receipt_ns: i64) -> i64 {
+/// The header stamp, or the receipt time when the header carries none.
+pub fn stamp_or(header: &Header, receipt_ns: i64) -> i64 {
     if header.stamp.is_zero() {
         receipt_ns
     } else {

@@ -15,7 +15,7 @@
 //!
 //! Must not: contain engine logic or block on the port.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 use std::future::Future;
 use std::pin::Pin;
 use std::sync::atomic::Ordering;
@@ -177,7 +177,95 @@ enum InputMsg {
     LoadJoints(JointState),
 }
 
-type InputStream = Pin<Box<dyn Stream<Item = Result<InputMsg, String>> + Send>>;
+impl InputMsg {
+    /// The stamp the engine will give this sample: its header stamp, or the receipt
+    /// time where it has none (as `input` decides).
+    fn stamp_ns(&self, receipt_ns: i64) -> i64 {
+        match self {
+            InputMsg::SpeedFloat64(_) | InputMsg::LoadFloat64(_) => receipt_ns,
+            InputMsg::SpeedJoints(m) | InputMsg::LoadJoints(m) => {
+                input::stamp_or(&m.header, receipt_ns)
+            }
+            InputMsg::LoadWrench(m) => input::stamp_or(&m.header, receipt_ns),
+        }
+    }
+}
+
+type InputItem = Result<InputMsg, String>;
+type InputStream = Pin<Box<dyn Stream<Item = InputItem> + Send>>;
+
+/// Which input a sample came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Source {
+    Speed,
+    Load,
+}
+
+/// Most samples taken from the inputs in one go, so a flood cannot starve the loop's
+/// other work (outputs, ticks, shutdown).
+const MAX_READY_BATCH: usize = 1024;
+
+/// `first` and every sample already waiting on either input, merged by stamp. Each
+/// input keeps its own order; between them the earlier stamp goes first (speed on a
+/// tie). Samples that arrive together over DDS would otherwise be taken in whatever
+/// order the select loop polls them, and a load overtaking an earlier speed could move
+/// a solve; the offline replay takes them in bag order, which this reproduces when the
+/// stamps follow the recording. A sample that failed to decode keeps its place in its
+/// input's order.
+fn ready_batch(
+    first: (Source, InputItem),
+    speed: &mut InputStream,
+    load: &mut InputStream,
+    receipt_ns: i64,
+) -> Vec<(Source, InputItem)> {
+    use futures::FutureExt;
+    let mut speeds: VecDeque<(i64, InputItem)> = VecDeque::new();
+    let mut loads: VecDeque<(i64, InputItem)> = VecDeque::new();
+    let push = |queue: &mut VecDeque<(i64, InputItem)>, item: InputItem| {
+        let key = match &item {
+            Ok(m) => m.stamp_ns(receipt_ns),
+            Err(_) => queue.back().map_or(i64::MIN, |(k, _)| *k),
+        };
+        queue.push_back((key, item));
+    };
+    match first {
+        (Source::Speed, item) => push(&mut speeds, item),
+        (Source::Load, item) => push(&mut loads, item),
+    }
+    let mut open = (true, true);
+    while (open.0 || open.1) && speeds.len() + loads.len() < MAX_READY_BATCH {
+        if open.0 {
+            match speed.next().now_or_never() {
+                Some(Some(item)) => push(&mut speeds, item),
+                _ => open.0 = false,
+            }
+        }
+        if open.1 {
+            match load.next().now_or_never() {
+                Some(Some(item)) => push(&mut loads, item),
+                _ => open.1 = false,
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(speeds.len() + loads.len());
+    loop {
+        let take_speed = match (speeds.front(), loads.front()) {
+            (Some((s, _)), Some((l, _))) => s <= l,
+            (Some(_), None) => true,
+            (None, Some(_)) => false,
+            (None, None) => break,
+        };
+        let (source, queue) = if take_speed {
+            (Source::Speed, &mut speeds)
+        } else {
+            (Source::Load, &mut loads)
+        };
+        if let Some((_, item)) = queue.pop_front() {
+            out.push((source, item));
+        }
+    }
+    out
+}
 
 /// A stream that owns its subscription.
 fn input_stream<M>(sub: Subscription<M>, wrap: fn(M) -> InputMsg) -> InputStream
@@ -368,6 +456,36 @@ impl State {
                 now_ns,
                 &format!("cannot publish /diagnostics: {e}"),
             );
+        }
+    }
+
+    /// One sample of `source` (`topics`: the speed and load topic names, for messages).
+    fn on_input_item(
+        &mut self,
+        source: Source,
+        item: InputItem,
+        now_ns: i64,
+        worker: &Worker,
+        topics: (&str, &str),
+    ) {
+        match (item, source) {
+            (Ok(msg), _) => self.on_input(msg, now_ns, worker),
+            (Err(e), Source::Speed) => {
+                self.counters.speed_decode_failures += 1;
+                self.log.warn(
+                    "speed_decode",
+                    now_ns,
+                    &format!("{}: cannot decode a sample: {e}", topics.0),
+                );
+            }
+            (Err(e), Source::Load) => {
+                self.counters.load_decode_failures += 1;
+                self.log.warn(
+                    "load_decode",
+                    now_ns,
+                    &format!("{}: cannot decode a sample: {e}", topics.1),
+                );
+            }
         }
     }
 
@@ -584,22 +702,16 @@ pub async fn run_node_until(
             _ = &mut shutdown => break,
             Some(item) = speed_stream.next() => {
                 let now_ns = node.time_now().to_nanos();
-                match item {
-                    Ok(msg) => state.on_input(msg, now_ns, &worker),
-                    Err(e) => {
-                        state.counters.speed_decode_failures += 1;
-                        state.log.warn("speed_decode", now_ns, &format!("{speed_topic}: cannot decode a sample: {e}"));
-                    }
+                let batch = ready_batch((Source::Speed, item), &mut speed_stream, &mut load_stream, now_ns);
+                for (source, item) in batch {
+                    state.on_input_item(source, item, now_ns, &worker, (&speed_topic, &load_topic));
                 }
             }
             Some(item) = load_stream.next() => {
                 let now_ns = node.time_now().to_nanos();
-                match item {
-                    Ok(msg) => state.on_input(msg, now_ns, &worker),
-                    Err(e) => {
-                        state.counters.load_decode_failures += 1;
-                        state.log.warn("load_decode", now_ns, &format!("{load_topic}: cannot decode a sample: {e}"));
-                    }
+                let batch = ready_batch((Source::Load, item), &mut speed_stream, &mut load_stream, now_ns);
+                for (source, item) in batch {
+                    state.on_input_item(source, item, now_ns, &worker, (&speed_topic, &load_topic));
                 }
             }
             Some(event) = events.recv() => {
@@ -642,4 +754,72 @@ pub async fn run_node_until(
     let _ = tokio::time::timeout(Duration::from_millis(300), spinner_task).await;
     drop(context);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msgs::{Header, Time};
+
+    fn joints(stamp_ns: i64) -> InputItem {
+        Ok(InputMsg::SpeedJoints(JointState {
+            header: Header {
+                stamp: Time::from_nanos(stamp_ns),
+                frame_id: String::new(),
+            },
+            ..Default::default()
+        }))
+    }
+
+    fn wrench(stamp_ns: i64) -> InputItem {
+        Ok(InputMsg::LoadWrench(WrenchStamped {
+            header: Header {
+                stamp: Time::from_nanos(stamp_ns),
+                frame_id: String::new(),
+            },
+            ..Default::default()
+        }))
+    }
+
+    fn stream(items: Vec<InputItem>) -> InputStream {
+        Box::pin(futures::stream::iter(items))
+    }
+
+    /// (source, stamp or -1 for a decode failure) of a batch.
+    fn order(batch: &[(Source, InputItem)]) -> Vec<(Source, i64)> {
+        batch
+            .iter()
+            .map(|(s, item)| (*s, item.as_ref().map_or(-1, |m| m.stamp_ns(0))))
+            .collect()
+    }
+
+    #[test]
+    fn ready_samples_are_merged_by_stamp_keeping_each_inputs_order() {
+        use Source::{Load, Speed};
+        let mut speeds = stream(vec![joints(30), joints(50)]);
+        let mut loads = stream(vec![wrench(20), wrench(25), Err("bad".into()), wrench(60)]);
+        let batch = ready_batch((Speed, joints(10)), &mut speeds, &mut loads, 0);
+        assert_eq!(
+            order(&batch),
+            vec![
+                (Speed, 10),
+                (Load, 20),
+                (Load, 25),
+                (Load, -1),
+                (Speed, 30),
+                (Speed, 50),
+                (Load, 60)
+            ]
+        );
+        // Ties go to speed; a Float64 sample carries the receipt time (40 here), and
+        // each input's own order is kept.
+        let mut speeds = stream(vec![joints(5), joints(40)]);
+        let mut loads = stream(vec![Ok(InputMsg::LoadFloat64(Float64 { data: 1.0 }))]);
+        let batch = ready_batch((Load, wrench(40)), &mut speeds, &mut loads, 40);
+        // (The Float64 load shows as 0 here: `order` reads stamps at receipt time 0.)
+        assert_eq!(
+            order(&batch),
+            vec![(Speed, 5), (Speed, 40), (Load, 40), (Load, 0)]
+        );
+    }
 }
