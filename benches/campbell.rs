@@ -1,19 +1,17 @@
 //! The 201-step Campbell sweep of the paper rig (`config/double_helical_rig.yaml`,
 //! 1000–6000 rpm, band up to 3000 Hz, rated load), MAC tracking and veering test
-//! included. `dense_baseline`: the same sweep with a full dense solve per speed (in
-//! parallel), tracked and veering-tested the same way, in the same run. Small sample
+//! included. `dense_baseline`: the same sweep with `Solver::Dense` (a full dense solve
+//! per speed, in parallel), tracked and veering-tested the same way, in the same run. Small sample
 //! size so the run stays under a minute or two.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 #[path = "support/ratio.rs"]
 #[allow(dead_code)] // each bench uses a part of it
 mod ratio;
-use geared_rotor_monitor::analysis::campbell::{find_veerings, track_modes, ModeSample};
 use geared_rotor_monitor::analysis::{campbell, linspace, CampbellOptions};
 use geared_rotor_monitor::fem::System;
-use geared_rotor_monitor::modal::{self, ModalOptions};
+use geared_rotor_monitor::modal::Solver;
 use geared_rotor_monitor::model::Model;
-use rayon::prelude::*;
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
@@ -49,36 +47,12 @@ fn bench(c: &mut Criterion) {
     group.bench_function("double_helical_rig_201_steps", |b| {
         b.iter(|| black_box(campbell(&system, load, &speeds, &options).map(|c| c.tracks.len())))
     });
+    let dense = CampbellOptions {
+        solver: Solver::Dense,
+        ..options.clone()
+    };
     group.bench_function("double_helical_rig_201_steps/dense_baseline", |b| {
-        b.iter(|| {
-            let steps: Vec<Vec<ModeSample>> = speeds
-                .par_iter()
-                .map(|&n| {
-                    let op = system.operating_point(n, load).expect("op");
-                    modal::solve(&system, &op, &ModalOptions::default())
-                        .expect("dense")
-                        .modes
-                        .into_iter()
-                        .filter(|m| {
-                            !m.rigid_body
-                                && !m.overdamped
-                                && m.damped_frequency_hz <= options.max_frequency_hz
-                        })
-                        .map(|m| ModeSample {
-                            index: m.index,
-                            damped_hz: m.damped_frequency_hz,
-                            undamped_hz: m.frequency_hz,
-                            zeta: m.damping_ratio,
-                            whirl: m.whirl,
-                            kind: m.kind,
-                            shape: m.shape,
-                        })
-                        .collect()
-                })
-                .collect();
-            let tracks = track_modes(steps, options.min_mac);
-            black_box(find_veerings(&tracks, &speeds, options.veering_max_gap_fraction).len())
-        })
+        b.iter(|| black_box(campbell(&system, load, &speeds, &dense).map(|c| c.tracks.len())))
     });
     group.finish();
     medians.print_ratio(

@@ -84,13 +84,7 @@ fn bench_gearbox(c: &mut Criterion) {
             &fast_id,
             Some(100e6),
         ),
-        None => medians.print_ratio_to(
-            "gearbox_lowest_20",
-            "no dense baseline (GEARBOX_BENCH_SKIP_DENSE)",
-            f64::NAN,
-            &fast_id,
-            Some(100e6),
-        ),
+        None => medians.print_target("gearbox_lowest_20", &fast_id, 100e6),
     }
 }
 

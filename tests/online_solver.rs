@@ -186,27 +186,20 @@ fn online_campbell_has_the_dense_modes_at_every_step() {
         ..CampbellOptions::default()
     };
     let c = campbell(&system, 600.0, &speeds, &options).unwrap();
-    for (k, &speed) in speeds.iter().enumerate() {
-        let mut want: Vec<(f64, f64)> = dense(&system, speed, 600.0, None)
-            .modes
-            .iter()
-            .filter(|m| !m.rigid_body && !m.overdamped && m.damped_frequency_hz <= 3000.0)
-            .map(|m| (m.damped_frequency_hz, m.damping_ratio))
-            .collect();
-        let mut got: Vec<(f64, f64)> = c
-            .tracks
-            .iter()
-            .filter(|t| t.present(k))
-            .map(|t| (t.frequencies_hz[k], t.damping_ratios[k]))
-            .collect();
-        want.sort_by(|a, b| a.0.total_cmp(&b.0));
-        got.sort_by(|a, b| a.0.total_cmp(&b.0));
-        assert_eq!(got.len(), want.len(), "{speed} rpm: in-band mode count");
-        for ((gf, gz), (wf, wz)) in got.iter().zip(&want) {
-            assert!((gf - wf).abs() <= 1e-6 * wf, "{speed} rpm: {gf} vs {wf} Hz");
-            assert!((gz - wz).abs() <= 1e-6, "{speed} rpm: ζ {gz} vs {wz}");
-        }
-    }
+    let want: Vec<Vec<(f64, f64)>> = speeds
+        .iter()
+        .map(|&speed| {
+            let mut v: Vec<(f64, f64)> = dense(&system, speed, 600.0, None)
+                .modes
+                .iter()
+                .filter(|m| !m.rigid_body && !m.overdamped && m.damped_frequency_hz <= 3000.0)
+                .map(|m| (m.damped_frequency_hz, m.damping_ratio))
+                .collect();
+            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+            v
+        })
+        .collect();
+    assert_same_steps(&campbell_steps(&c), &want, "rig, band 3000 Hz");
     // The same sweep in parallel (one solver per core) gives the same tracks.
     let par = campbell(
         &system,

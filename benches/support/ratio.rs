@@ -98,6 +98,19 @@ impl Medians {
         self.print_line(group, baseline, baseline_ns, fast_id, fast, target_ns);
     }
 
+    /// The median of `group`/`id` against `target_ns`, when there is no baseline.
+    pub fn print_target(&self, group: &str, id: &str, target_ns: f64) {
+        match self.median_ns(group, id) {
+            Some(t) => println!(
+                "target {group}: {id} {} (median); target ≤ {}: {}",
+                show_ns(t),
+                show_ns(target_ns),
+                if t <= target_ns { "met" } else { "missed" }
+            ),
+            None => println!("target {group}: {id} not measured in this run"),
+        }
+    }
+
     fn print_line(
         &self,
         group: &str,

@@ -217,7 +217,7 @@ pub fn campbell_with_progress(
     };
     let bounded = options.max_frequency_hz.is_finite() || options.mode_count.is_some();
     let steps: Vec<Vec<ModeSample>> = if options.solver == Solver::Fast && bounded {
-        let online = system.dof_count() <= ONLINE_MAX_DOF;
+        let online = small_model(system);
         let runs = if online {
             cores.min(speeds_rpm.len() / MIN_STEPS_PER_RUN).max(1)
         } else {
@@ -274,6 +274,12 @@ pub const MIN_STEPS_PER_RUN: usize = 16;
 /// every step. On the rig (72 DOF) a continued step of 44 modes costs 1.4 ms against
 /// 5.2 ms for Arnoldi; at 300 DOF it is 25–45 ms against 8–9 ms.
 pub const ONLINE_MAX_DOF: usize = 200;
+
+/// A model small enough that dense solves and the continuation beat shift-invert
+/// Arnoldi on the dozens of modes a band holds (at most [`ONLINE_MAX_DOF`] DOF).
+pub(crate) fn small_model(system: &System) -> bool {
+    system.dof_count() <= ONLINE_MAX_DOF
+}
 /// Reported modes must cover |λ|/2π up to this × the band's top (see the module docs).
 pub const BAND_COVER: f64 = 1.25;
 

@@ -196,10 +196,7 @@ pub(crate) fn solve_covering_at(
     solver: Solver,
     cover_hz: f64,
 ) -> Result<ModalResult, AnalysisError> {
-    if solver == Solver::Dense
-        || system.dof_count() <= campbell::ONLINE_MAX_DOF
-        || !cover_hz.is_finite()
-    {
+    if solver == Solver::Dense || campbell::small_model(system) || !cover_hz.is_finite() {
         return solve_at(system, load_nm, speed_rpm, scale);
     }
     let op = operating_point_at(system, load_nm, speed_rpm, scale)?;

@@ -33,7 +33,7 @@ use crate::msgs::{
     CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState, ModalState,
     RosMessage, WrenchStamped,
 };
-use crate::ros::diagnostics::{build_diagnostics, diagnostic_levels, DiagnosticsInput, NodeHealth};
+use crate::ros::diagnostics::{DiagnosticsState, NodeHealth};
 use crate::ros::input;
 use crate::ros::params::{LoadTopicType, MonitorParams, SpeedTopicType};
 use crate::ros::{MonitorPort, PortOutput};
@@ -330,18 +330,15 @@ impl Csv {
 struct Run<'a> {
     port: Box<dyn MonitorPort>,
     params: &'a MonitorParams,
-    node_fqn: String,
     writer: BagWriter,
     outputs: Outputs,
     report: ReplayReport,
     csv: Csv,
-    latest_modal: Option<ModalState>,
-    latest_margins: Option<CriticalSpeedMargins>,
-    latest_alerts: Option<CriticalSpeedAlerts>,
+    /// Latest outputs and the `/diagnostics` publication rule (the node's).
+    diagnostics: DiagnosticsState,
     minimum: BTreeMap<(String, u32), MinimumMargin>,
     last_speed_ns: Option<i64>,
     last_load_ns: Option<i64>,
-    published_levels: Vec<(String, u8)>,
     last_diag_ns: Option<i64>,
     port_diagnostics: Vec<(String, String)>,
 }
@@ -359,7 +356,7 @@ impl Run<'_> {
         }
         if let Some(m) = out.modal_state {
             self.write(self.outputs.modal, log_ns, &m)?;
-            self.latest_modal = Some(m);
+            self.diagnostics.modal = Some(m);
         }
         if let Some(m) = out.margins {
             self.write(self.outputs.margins, log_ns, &m)?;
@@ -390,47 +387,21 @@ impl Run<'_> {
                     };
                 }
             }
-            self.latest_margins = Some(m);
+            self.diagnostics.margins = Some(m);
         }
         if let Some(a) = out.alerts {
             self.write(self.outputs.alerts, log_ns, &a)?;
             self.report
                 .transitions
                 .extend(transitions_of(&a, self.report.bag_start_ns));
-            self.latest_alerts = Some(a);
+            self.diagnostics.alerts = Some(a);
         }
         self.diagnostics(log_ns, false)
     }
 
-    fn diagnostics_input<'a>(&'a self, health: &'a NodeHealth) -> DiagnosticsInput<'a> {
-        DiagnosticsInput {
-            node_fqn: &self.node_fqn,
-            hardware_id: &self.params.hardware_id,
-            margins: self.latest_margins.as_ref(),
-            alerts: self.latest_alerts.as_ref(),
-            modal: self.latest_modal.as_ref(),
-            health,
-        }
-    }
-
     fn diagnostics(&mut self, now_ns: i64, always: bool) -> Result<(), BagError> {
         let age = |t: Option<i64>| t.map(|t| (now_ns - t) as f64 * 1e-9);
-        // The key/values are filled in only when the array is built: levels do not
-        // depend on them, and this runs after every output.
-        let mut health = NodeHealth {
-            engine_failure: None,
-            speed_age_s: age(self.last_speed_ns),
-            load_age_s: age(self.last_load_ns),
-            stale_timeout_s: self.params.stale_timeout_s,
-            // Offline nothing is dropped: every message is fed to the engine.
-            dropped_samples: 0,
-            values: Vec::new(),
-        };
-        let lv = diagnostic_levels(&self.diagnostics_input(&health));
-        if !always && lv == self.published_levels {
-            return Ok(());
-        }
-        health.values = vec![
+        let mut values = vec![
             (
                 "speed_samples".to_string(),
                 self.report.speed_samples.to_string(),
@@ -444,9 +415,19 @@ impl Run<'_> {
                 self.report.decode_failures.to_string(),
             ),
         ];
-        health.values.extend(self.port_diagnostics.iter().cloned());
-        let array: DiagnosticArray = build_diagnostics(&self.diagnostics_input(&health), now_ns);
-        self.published_levels = lv;
+        values.extend(self.port_diagnostics.iter().cloned());
+        let health = NodeHealth {
+            engine_failure: None,
+            speed_age_s: age(self.last_speed_ns),
+            load_age_s: age(self.last_load_ns),
+            stale_timeout_s: self.params.stale_timeout_s,
+            // Offline nothing is dropped: every message is fed to the engine.
+            dropped_samples: 0,
+            values,
+        };
+        let Some(array) = self.diagnostics.to_publish(&health, now_ns, always) else {
+            return Ok(());
+        };
         self.last_diag_ns = Some(now_ns);
         self.write(self.outputs.diagnostics, now_ns, &array)
     }
@@ -541,7 +522,7 @@ pub fn replay(
     let mut run = Run {
         port,
         params,
-        node_fqn,
+        diagnostics: DiagnosticsState::new(&node_fqn, &params.hardware_id),
         writer,
         outputs,
         report: ReplayReport {
@@ -551,13 +532,9 @@ pub fn replay(
             ..ReplayReport::default()
         },
         csv: Csv::new(out_dir.join(".margins.csv.spool")),
-        latest_modal: None,
-        latest_margins: None,
-        latest_alerts: None,
         minimum: BTreeMap::new(),
         last_speed_ns: None,
         last_load_ns: None,
-        published_levels: Vec::new(),
         last_diag_ns: None,
         port_diagnostics: Vec::new(),
     };

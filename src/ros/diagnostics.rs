@@ -340,6 +340,60 @@ pub fn diagnostic_levels(input: &DiagnosticsInput<'_>) -> Vec<(String, u8)> {
     out
 }
 
+/// What `/diagnostics` is built from between publications, and when it goes out: on
+/// every change of a status's level (or of the set of statuses), and whenever the
+/// caller says a publication is due (the 1 Hz period). The node and the offline replay
+/// keep one each. The check runs after every output, so it compares levels
+/// ([`diagnostic_levels`]) and builds the array only for a publication.
+#[derive(Debug, Default)]
+pub struct DiagnosticsState {
+    node_fqn: String,
+    hardware_id: String,
+    /// Latest outputs of the engine.
+    pub modal: Option<ModalState>,
+    pub margins: Option<CriticalSpeedMargins>,
+    pub alerts: Option<CriticalSpeedAlerts>,
+    published_levels: Vec<(String, u8)>,
+}
+
+impl DiagnosticsState {
+    pub fn new(node_fqn: &str, hardware_id: &str) -> Self {
+        Self {
+            node_fqn: node_fqn.to_string(),
+            hardware_id: hardware_id.to_string(),
+            ..Self::default()
+        }
+    }
+
+    fn input<'a>(&'a self, health: &'a NodeHealth) -> DiagnosticsInput<'a> {
+        DiagnosticsInput {
+            node_fqn: &self.node_fqn,
+            hardware_id: &self.hardware_id,
+            margins: self.margins.as_ref(),
+            alerts: self.alerts.as_ref(),
+            modal: self.modal.as_ref(),
+            health,
+        }
+    }
+
+    /// The array to publish now, stamped `stamp_ns`: always when `due`, otherwise only
+    /// when a level changed since the last one returned.
+    pub fn to_publish(
+        &mut self,
+        health: &NodeHealth,
+        stamp_ns: i64,
+        due: bool,
+    ) -> Option<DiagnosticArray> {
+        let levels = diagnostic_levels(&self.input(health));
+        if !due && levels == self.published_levels {
+            return None;
+        }
+        let array = build_diagnostics(&self.input(health), stamp_ns);
+        self.published_levels = levels;
+        Some(array)
+    }
+}
+
 /// `(name, level)` of each status: publish at once when this changes.
 pub fn levels(array: &DiagnosticArray) -> Vec<(String, u8)> {
     array
@@ -601,5 +655,26 @@ mod tests {
             diagnostic_levels(&input)[0],
             ("/n: mesh A 1x".into(), LEVEL_ERROR)
         );
+    }
+
+    /// Published on the first call, then only when due or when a level changes.
+    #[test]
+    fn state_publishes_on_level_changes_and_when_due() {
+        let mut state = DiagnosticsState::new("/n", "h");
+        let ok = health();
+        assert!(state.to_publish(&ok, 1, false).is_some(), "first call");
+        assert!(state.to_publish(&ok, 2, false).is_none(), "nothing changed");
+        let due = state.to_publish(&ok, 3, true).expect("due");
+        assert_eq!(due.header.stamp.to_nanos(), 3);
+        state.margins = Some(margins());
+        let changed = state.to_publish(&ok, 4, false).expect("new statuses");
+        assert_eq!(changed.status.len(), 3);
+        assert!(state.to_publish(&ok, 5, false).is_none());
+        let stale = NodeHealth {
+            speed_age_s: None,
+            ..health()
+        };
+        let a = state.to_publish(&stale, 6, false).expect("node went STALE");
+        assert_eq!(a.status.last().map(|s| s.level), Some(LEVEL_STALE));
     }
 }

@@ -27,7 +27,7 @@ use thiserror::Error;
 
 use super::args::{ArgsError, RosArgs};
 use super::context::{create_context, ContextError, DdsEnv};
-use super::diagnostics::{build_diagnostics, diagnostic_levels, DiagnosticsInput, NodeHealth};
+use super::diagnostics::{DiagnosticsState, NodeHealth};
 use super::input;
 use super::log::NodeLog;
 use super::params::{LoadTopicType, MonitorParams, ParamsError, SpeedTopicType};
@@ -355,16 +355,13 @@ struct Outputs {
 /// Everything the loop keeps between events.
 struct State {
     params: MonitorParams,
-    node_fqn: String,
     counters: Counters,
     last_speed: Option<Instant>,
     last_load: Option<Instant>,
-    latest_modal: Option<ModalState>,
-    latest_margins: Option<CriticalSpeedMargins>,
-    latest_alerts: Option<CriticalSpeedAlerts>,
+    /// Latest outputs and the `/diagnostics` publication rule.
+    diagnostics: DiagnosticsState,
     port_diagnostics: Vec<(String, String)>,
     engine_failure: Option<String>,
-    published_levels: Vec<(String, u8)>,
     log: NodeLog,
 }
 
@@ -421,17 +418,6 @@ impl State {
         }
     }
 
-    fn diagnostics_input<'a>(&'a self, health: &'a NodeHealth) -> DiagnosticsInput<'a> {
-        DiagnosticsInput {
-            node_fqn: &self.node_fqn,
-            hardware_id: &self.params.hardware_id,
-            margins: self.latest_margins.as_ref(),
-            alerts: self.latest_alerts.as_ref(),
-            modal: self.latest_modal.as_ref(),
-            health,
-        }
-    }
-
     /// Publishes `/diagnostics` if `always` or when any level changed.
     async fn publish_diagnostics(
         &mut self,
@@ -441,14 +427,9 @@ impl State {
         always: bool,
     ) {
         let health = self.health(worker);
-        // Levels first: the full array (a formatted key/value per mode and order) is
-        // built only when it is published.
-        let lv = diagnostic_levels(&self.diagnostics_input(&health));
-        if !always && lv == self.published_levels {
+        let Some(array) = self.diagnostics.to_publish(&health, now_ns, always) else {
             return;
-        }
-        let array = build_diagnostics(&self.diagnostics_input(&health), now_ns);
-        self.published_levels = lv;
+        };
         if let Err(e) = out.diagnostics.async_publish(array).await {
             self.counters.publish_failures += 1;
             self.log.warn(
@@ -551,21 +532,21 @@ impl State {
                 Ok(()) => self.counters.published_modal_state += 1,
                 Err(e) => self.publish_failed("modal_state", now_ns, &e.to_string()),
             }
-            self.latest_modal = Some(m);
+            self.diagnostics.modal = Some(m);
         }
         if let Some(m) = out.margins {
             match pubs.margins.async_publish(m.clone()).await {
                 Ok(()) => self.counters.published_margins += 1,
                 Err(e) => self.publish_failed("critical_speed_margins", now_ns, &e.to_string()),
             }
-            self.latest_margins = Some(m);
+            self.diagnostics.margins = Some(m);
         }
         if let Some(a) = out.alerts {
             match pubs.alerts.async_publish(a.clone()).await {
                 Ok(()) => self.counters.published_alerts += 1,
                 Err(e) => self.publish_failed("critical_speed_alerts", now_ns, &e.to_string()),
             }
-            self.latest_alerts = Some(a);
+            self.diagnostics.alerts = Some(a);
         }
     }
 
@@ -664,16 +645,12 @@ pub async fn run_node_until(
 
     let mut state = State {
         params: params.clone(),
-        node_fqn: node_fqn.clone(),
         counters: Counters::default(),
         last_speed: None,
         last_load: None,
-        latest_modal: None,
-        latest_margins: None,
-        latest_alerts: None,
+        diagnostics: DiagnosticsState::new(&node_fqn, &params.hardware_id),
         port_diagnostics: Vec::new(),
         engine_failure: None,
-        published_levels: Vec::new(),
         log: NodeLog::new(node.logging_handle(), rosout),
     };
     state.log.info(&format!(
