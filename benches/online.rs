@@ -1,7 +1,7 @@
 //! Online update of the paper rig (config/double_helical_rig.yaml, 72 DOF): the
 //! lowest 30 modes at a new speed and load, as the monitor asks for them (≈ 5 rpm and
 //! a few N·m from the last solve). `dense`: the full dense state-space solve of the
-//! same points, in the same run; `online`: `modal::online::OnlineSolver` continuing
+//! same points, in the same run; `online`: `modal::continuation::Continuation` continuing
 //! from its last solution.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -9,7 +9,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 #[allow(dead_code)] // each bench uses a part of it
 mod ratio;
 use geared_rotor_monitor::fem::System;
-use geared_rotor_monitor::modal::{self, ModalOptions, OnlineOptions, OnlineSolver};
+use geared_rotor_monitor::modal::{self, ModalOptions, ContinuationOptions, Continuation};
 use geared_rotor_monitor::model::Model;
 use std::hint::black_box;
 use std::path::Path;
@@ -50,7 +50,7 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
-    let mut solver = OnlineSolver::new(OnlineOptions::default());
+    let mut solver = Continuation::new(ContinuationOptions::default());
     let mut k = 0u64;
     group.bench_function("rig_12_nodes/online", |b| {
         b.iter(|| {

@@ -85,7 +85,7 @@ fn gear_train_ratios_chain_through_two_meshes() {
     let system = System::new(&m).unwrap();
     let op = system.operating_point(2000.0, 0.0).unwrap();
     let mats = system.matrices(&op);
-    let shaft_k = system.shaft_stiffness()[(0, 0)];
+    let shaft_k = system.shaft_stiffness_matrix()[(0, 0)];
     assert!((mats.stiffness[(0, 0)] - shaft_k - 2.0e8).abs() < 1.0);
 }
 

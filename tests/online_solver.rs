@@ -1,4 +1,4 @@
-//! The continuation solver (`modal::online`) and the Campbell sweep built on it,
+//! The continuation solver (`modal::continuation`) and the Campbell sweep built on it,
 //! against the dense state-space solve at the same operating points: frequencies to
 //! 1e-6 relative, damping ratios to 1e-6 absolute (ζ is −Re λ/|λ|, so a relative
 //! error ε in λ moves ζ by at most ε: an absolute bound is the natural one, and it
@@ -12,7 +12,7 @@ use common::*;
 use geared_rotor_monitor::analysis::{campbell, linspace, CampbellOptions};
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{
-    self, ModalOptions, ModalResult, OnlineOptions, OnlineSolver, UpdateKind,
+    self, ModalOptions, ModalResult, ContinuationOptions, Continuation, UpdateKind,
 };
 use geared_rotor_monitor::model::Model;
 
@@ -80,9 +80,9 @@ fn agree(fast: &ModalResult, dense: &ModalResult, what: &str) -> f64 {
 /// then a jump in speed and load that the continuation must refuse.
 fn run_up_then_jump(file: &str, count: usize) {
     let system = rig(file);
-    let mut solver = OnlineSolver::new(OnlineOptions {
+    let mut solver = Continuation::new(ContinuationOptions {
         mode_count: count,
-        ..OnlineOptions::default()
+        ..ContinuationOptions::default()
     });
     let mut continued = 0;
     let steps = 60;
@@ -108,9 +108,9 @@ fn run_up_then_jump(file: &str, count: usize) {
     // Large jumps from one solution: whatever path is taken (the continuation may
     // well converge across 2500 rpm), the result must be the dense one.
     for (s2, l2) in [(5300.0, 200.0), (1000.0, 1500.0), (200.0, 50.0)] {
-        let mut probe = OnlineSolver::new(OnlineOptions {
+        let mut probe = Continuation::new(ContinuationOptions {
             mode_count: count,
-            ..OnlineOptions::default()
+            ..ContinuationOptions::default()
         });
         probe
             .solve(&system, &system.operating_point(2795.0, 600.0).unwrap())
@@ -158,7 +158,7 @@ fn online_matches_dense_with_40_modes() {
 #[test]
 fn online_matches_dense_through_standstill_and_a_load_ramp() {
     let system = rig("config/double_helical_rig.yaml");
-    let mut solver = OnlineSolver::new(OnlineOptions::default());
+    let mut solver = Continuation::new(ContinuationOptions::default());
     // Speed through zero (gyroscopics vanish) and a load ramp at constant speed.
     let points: Vec<(f64, f64)> = (0..8)
         .map(|k| (-35.0 + 10.0 * k as f64, 400.0))

@@ -19,12 +19,12 @@
 //! finite band or a [`CampbellOptions::mode_count`] (without either every step is
 //! dense). The speeds are split into contiguous runs, one per core, and each run
 //! carries what it learnt from one step to the next:
-//! - models up to [`ONLINE_MAX_DOF`] DOF: one [`OnlineSolver`] per run (continuation
-//!   from the step before, dense re-solve when a check fails; see `modal::online`);
+//! - models up to [`ONLINE_MAX_DOF`] DOF: one [`Continuation`] per run (continuation
+//!   from the step before, dense re-solve when a check fails; see `modal::continuation`);
 //!   its first step is dense, so a run gets at least [`MIN_STEPS_PER_RUN`] speeds;
 //! - larger models, where the continuation's dense reference and per-mode bordered
 //!   factorisations cost more than they save: the shift-invert Arnoldi solve
-//!   (`modal::fast`) at every step, starting from the mode count of the step before.
+//!   (`modal::arnoldi`) at every step, starting from the mode count of the step before.
 //!
 //! Both report the lowest modes by |λ|; with a band, the count is chosen to cover
 //! |λ|/2π up to [`BAND_COVER`] × the band's top and every in-band mode, and grown
@@ -36,7 +36,7 @@
 
 use super::{check_speed_range, operating_point_at, solve_at, tracking, AnalysisError, MeshScale};
 use crate::fem::System;
-use crate::modal::{fast, Mode, ModeKind, OnlineOptions, OnlineSolver, Solver, Whirl};
+use crate::modal::{arnoldi, Mode, ModeKind, ContinuationOptions, Continuation, Solver, Whirl};
 use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -349,7 +349,7 @@ fn sweep_online(
     options: &CampbellOptions,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Vec<Vec<ModeSample>>, AnalysisError> {
-    let mut solver = OnlineSolver::new(OnlineOptions::default());
+    let mut solver = Continuation::new(ContinuationOptions::default());
     let mut out = Vec::with_capacity(speeds.len());
     let mut first = true;
     // Modes in the last dense solve: reporting that many covers everything.
@@ -361,7 +361,7 @@ fn sweep_online(
             load_nm,
             source,
         };
-        let dense = |solver: &mut OnlineSolver, all_modes: &mut usize| {
+        let dense = |solver: &mut Continuation, all_modes: &mut usize| {
             solver
                 .solve_dense_choosing(system, &op, |all| {
                     *all_modes = all.len();
@@ -398,7 +398,7 @@ fn sweep_arnoldi(
     let mut out = Vec::with_capacity(speeds.len());
     for &n in speeds {
         let op = operating_point_at(system, load_nm, n, &options.mesh_scale)?;
-        let modes = fast::solve_lowest_covering(system, &op, wanted, |m| covers(m, options))
+        let modes = arnoldi::solve_lowest_covering(system, &op, wanted, |m| covers(m, options))
             .map_err(|source| AnalysisError::Modal {
                 speed_rpm: n,
                 load_nm,

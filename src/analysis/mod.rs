@@ -187,7 +187,7 @@ pub(crate) fn solve_at(
 /// [`Solver::Dense`], or on a model of at most [`campbell::ONLINE_MAX_DOF`] DOF (where
 /// the dense solve is the quicker way to the dozens of modes a band holds), all of them
 /// ([`solve_at`]); otherwise the lowest ones, as many as reach |λ|/2π ≥ `cover_hz`
-/// (shift-invert Arnoldi, `modal::fast`), indexed as the dense solve indexes them.
+/// (shift-invert Arnoldi, `modal::arnoldi`), indexed as the dense solve indexes them.
 pub(crate) fn solve_covering_at(
     system: &System,
     load_nm: f64,
@@ -200,7 +200,7 @@ pub(crate) fn solve_covering_at(
         return solve_at(system, load_nm, speed_rpm, scale);
     }
     let op = operating_point_at(system, load_nm, speed_rpm, scale)?;
-    let modes = modal::fast::solve_lowest_covering(system, &op, 12, |m| {
+    let modes = modal::arnoldi::solve_lowest_covering(system, &op, 12, |m| {
         m.last().map_or(0.0, |x| x.frequency_hz) >= cover_hz
     })
     .map_err(|source| AnalysisError::Modal {

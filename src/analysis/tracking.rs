@@ -3,27 +3,7 @@
 //! Campbell tracker, the critical-speed refinement, the mesh map and the
 //! convergence study. No modal solves here.
 
-use num_complex::Complex64;
-
-/// MAC(φa, φb) = |φaᴴφb|² / ((φaᴴφa)(φbᴴφb)) (Allemang & Brown 1982), in [0, 1];
-/// 0 when either shape is zero or the lengths differ.
-pub fn mac(a: &[Complex64], b: &[Complex64]) -> f64 {
-    if a.len() != b.len() {
-        return 0.0;
-    }
-    let mut ab = Complex64::new(0.0, 0.0);
-    let (mut aa, mut bb) = (0.0, 0.0);
-    for (x, y) in a.iter().zip(b) {
-        ab += x.conj() * y;
-        aa += x.norm_sqr();
-        bb += y.norm_sqr();
-    }
-    if aa > 0.0 && bb > 0.0 {
-        (ab.norm_sqr() / (aa * bb)).clamp(0.0, 1.0)
-    } else {
-        0.0
-    }
-}
+pub use crate::modal::mac;
 
 /// Assignment of rows to columns maximising the total score (each row and column used
 /// at most once), by the Hungarian method on cost = −score (Kuhn 1955, the O(n²m)
@@ -115,6 +95,7 @@ pub fn assign(score: &[Vec<f64>], min_score: f64) -> Vec<Option<usize>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use num_complex::Complex64;
 
     #[test]
     fn mac_of_parallel_and_orthogonal_shapes() {

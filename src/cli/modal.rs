@@ -49,7 +49,7 @@ pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {
     };
     let result = match args.solver {
         Solver::Dense => modal::solve(&system, &op, &options),
-        Solver::Fast => modal::fast::solve_lowest(&system, &op, &options),
+        Solver::Fast => modal::arnoldi::solve_lowest(&system, &op, &options),
     }
     .with_context(|| {
         format!(

@@ -2,13 +2,19 @@
 //!
 //! [`System::new`] assembles everything that does not depend on the operating
 //! point once: mass, shaft stiffness, one unit-speed gyroscopic matrix per shaft,
-//! and each helix's line-of-action vector. [`System::matrices`] then builds
+//! and each helix's line-of-action vector. [`System::sparse_matrices`] then builds
 //! M, C + Σ_s Ω_s G_s and K for an [`OperatingPoint`] (speed, load, mesh
 //! stiffness) — the only work repeated when the rig's speed or load moves.
+//!
+//! Storage is sparse throughout: every matrix lives on one [`SparsePattern`] (the
+//! 6×6 blocks of the node pairs an element couples), so a 12,000-DOF shaft costs
+//! megabytes, not gigabytes. [`System::matrices`] gives the dense n×n form for the
+//! solvers that need it (the dense modal solve, the time integrator) and costs O(n²).
 
 use super::{mesh, rigid_body, shaft::TimoshenkoShaft, Dof};
 use crate::model::{MeshDamping, Model, NodeId};
 use faer::Mat;
+use std::sync::Arc;
 use thiserror::Error;
 
 /// The model cannot be turned into a well-posed system.
@@ -27,15 +33,21 @@ pub struct MeshCoupling {
     pub equivalent_mass_kg: f64,
 }
 
-/// The assembled, operating-point-independent part of the model.
+/// The assembled, operating-point-independent part of the model, on one sparse
+/// pattern.
 #[derive(Debug, Clone)]
 pub struct System {
     model: Model,
-    mass: Mat<f64>,
-    shaft_stiffness: Mat<f64>,
-    /// Per shaft, per unit spin speed of that shaft (rad/s).
-    gyroscopic: Vec<Mat<f64>>,
+    pattern: Arc<SparsePattern>,
+    mass: Vec<f64>,
+    shaft_stiffness: Vec<f64>,
+    /// Per shaft, per unit spin speed of that shaft (rad/s), on the pattern.
+    gyroscopic: Vec<Vec<f64>>,
     couplings: Vec<MeshCoupling>,
+    /// Positions of each bearing's 6×6 block and each mesh's 12×12 block in the
+    /// pattern (row-major within the block), found once.
+    bearing_blocks: Vec<[usize; 36]>,
+    mesh_blocks: Vec<[usize; 144]>,
 }
 
 /// Everything that sets the matrices at one instant of running.
@@ -53,7 +65,7 @@ pub struct OperatingPoint {
     pub mesh_damping_n_s_per_m: Vec<f64>,
 }
 
-/// M q̈ + D q̇ + K q = 0 at one operating point, D = C + Σ_s Ω_s G_s.
+/// M q̈ + D q̇ + K q = 0 at one operating point, D = C + Σ_s Ω_s G_s, dense.
 #[derive(Debug, Clone)]
 pub struct Matrices {
     pub mass: Mat<f64>,
@@ -61,13 +73,37 @@ pub struct Matrices {
     pub stiffness: Mat<f64>,
 }
 
+/// Positions, in the pattern's value arrays, of the dense block that couples the
+/// DOFs of `nodes` with each other, row-major over (6·nodes.len())².
+fn block_positions(pattern: &SparsePattern, nodes: &[usize]) -> Vec<usize> {
+    let w = 6 * nodes.len();
+    let mut out = vec![0usize; w * w];
+    for (cb, &col_node) in nodes.iter().enumerate() {
+        for c in 0..6 {
+            let col = 6 * col_node + c;
+            for (rb, &row_node) in nodes.iter().enumerate() {
+                // The pattern holds each coupled node pair as a full block whose six rows
+                // are contiguous and sorted, so one search per block suffices.
+                let start = pattern.position(6 * row_node, col).unwrap_or_else(|| {
+                    unreachable!("node pair ({row_node}, {col_node}) is in the pattern by construction")
+                });
+                for r in 0..6 {
+                    out[(6 * rb + r) * w + 6 * cb + c] = start + r;
+                }
+            }
+        }
+    }
+    out
+}
+
 impl System {
     /// Assembles the speed- and load-independent matrices.
     pub fn new(model: &Model) -> Result<Self, AssemblyError> {
-        let n = model.dof_count();
-        let mut mass = Mat::<f64>::zeros(n, n);
-        let mut stiffness = Mat::<f64>::zeros(n, n);
-        let mut gyroscopic = vec![Mat::<f64>::zeros(n, n); model.shafts.len()];
+        let pattern = Arc::new(pattern_of(model));
+        let nnz = pattern.nnz();
+        let mut mass = vec![0.0; nnz];
+        let mut stiffness = vec![0.0; nnz];
+        let mut gyroscopic = vec![vec![0.0; nnz]; model.shafts.len()];
         for (si, shaft) in model.shafts.iter().enumerate() {
             for e in &shaft.elements {
                 let em = TimoshenkoShaft {
@@ -77,26 +113,31 @@ impl System {
                     material: e.material,
                 }
                 .matrices();
-                let base = 6 * e.left.0;
+                let at = block_positions(&pattern, &[e.left.0, e.left.0 + 1]);
                 for r in 0..12 {
                     for c in 0..12 {
-                        mass[(base + r, base + c)] += em.mass[(r, c)];
-                        stiffness[(base + r, base + c)] += em.stiffness[(r, c)];
-                        gyroscopic[si][(base + r, base + c)] += em.gyroscopic[(r, c)];
+                        let p = at[r * 12 + c];
+                        mass[p] += em.mass[(r, c)];
+                        stiffness[p] += em.stiffness[(r, c)];
+                        gyroscopic[si][p] += em.gyroscopic[(r, c)];
                     }
                 }
             }
         }
         for body in &model.rigid_bodies {
             let (m, g) = (rigid_body::mass(body), rigid_body::gyroscopic(body));
-            let base = 6 * body.node.0;
+            let at = block_positions(&pattern, &[body.node.0]);
             for r in 0..6 {
                 for c in 0..6 {
-                    mass[(base + r, base + c)] += m[(r, c)];
-                    gyroscopic[body.shaft][(base + r, base + c)] += g[(r, c)];
+                    let p = at[r * 6 + c];
+                    mass[p] += m[(r, c)];
+                    gyroscopic[body.shaft][p] += g[(r, c)];
                 }
             }
         }
+        let diagonal: Vec<f64> = (0..pattern.n)
+            .map(|i| pattern.position(i, i).map_or(0.0, |p| mass[p]))
+            .collect();
         let couplings = model
             .meshes
             .iter()
@@ -110,7 +151,7 @@ impl System {
                 let inv_me: f64 = dofs
                     .iter()
                     .zip(&direction)
-                    .map(|(&i, g)| g * g / mass[(i, i)])
+                    .map(|(&i, g)| g * g / diagonal[i])
                     .sum();
                 MeshCoupling {
                     dofs,
@@ -119,12 +160,35 @@ impl System {
                 }
             })
             .collect();
+        let bearing_blocks = model
+            .bearings
+            .iter()
+            .map(|b| {
+                let at = block_positions(&pattern, &[b.node.0]);
+                let mut block = [0usize; 36];
+                block.copy_from_slice(&at);
+                block
+            })
+            .collect();
+        let mesh_blocks = model
+            .meshes
+            .iter()
+            .map(|m| {
+                let at = block_positions(&pattern, &[m.node_a.0, m.node_b.0]);
+                let mut block = [0usize; 144];
+                block.copy_from_slice(&at);
+                block
+            })
+            .collect();
         Ok(Self {
             model: model.clone(),
+            pattern,
             mass,
             shaft_stiffness: stiffness,
             gyroscopic,
             couplings,
+            bearing_blocks,
+            mesh_blocks,
         })
     }
 
@@ -135,22 +199,45 @@ impl System {
 
     /// Number of DOF.
     pub fn dof_count(&self) -> usize {
-        self.mass.nrows()
+        self.pattern.n
     }
 
-    /// The global mass matrix.
-    pub fn mass(&self) -> &Mat<f64> {
+    /// The pattern every operating point's matrices live on.
+    pub fn pattern(&self) -> &SparsePattern {
+        &self.pattern
+    }
+
+    /// The global mass matrix, dense (O(n²); for small models and tests).
+    pub fn mass_matrix(&self) -> Mat<f64> {
+        self.pattern.to_dense(&self.mass)
+    }
+
+    /// The global mass matrix's values on [`Self::pattern`].
+    pub fn mass_values(&self) -> &[f64] {
         &self.mass
     }
 
-    /// Shaft-only stiffness (no bearings, no meshes).
-    pub fn shaft_stiffness(&self) -> &Mat<f64> {
-        &self.shaft_stiffness
+    /// Shaft-only stiffness (no bearings, no meshes), dense (O(n²)).
+    pub fn shaft_stiffness_matrix(&self) -> Mat<f64> {
+        self.pattern.to_dense(&self.shaft_stiffness)
     }
 
-    /// Unit-speed gyroscopic matrix of each shaft.
-    pub fn gyroscopic(&self) -> &[Mat<f64>] {
+    /// Unit-speed gyroscopic matrix of each shaft, values on [`Self::pattern`].
+    pub fn gyroscopic_values(&self) -> &[Vec<f64>] {
         &self.gyroscopic
+    }
+
+    /// ∂D/∂Ω_ref of the gyroscopic part: Σ_s ratio_s G_s per rad/s of the reference
+    /// shaft, on [`Self::pattern`] (the direction in which speed moves the damping
+    /// matrix; speed-dependent bearings aside).
+    pub fn gyroscopic_direction(&self) -> Vec<f64> {
+        let mut out = vec![0.0; self.mass.len()];
+        for (g, shaft) in self.gyroscopic.iter().zip(&self.model.shafts) {
+            out.iter_mut()
+                .zip(g)
+                .for_each(|(o, v)| *o += shaft.speed_ratio * v);
+        }
+        out
     }
 
     /// Each helix's line-of-action coupling.
@@ -224,56 +311,107 @@ impl System {
             .collect();
     }
 
-    /// M, C + Σ Ω_s G_s and K at an operating point.
+    /// M, C + Σ Ω_s G_s and K at an operating point, dense (O(n²) storage: the dense
+    /// modal solve and the time integrator take these).
     pub fn matrices(&self, op: &OperatingPoint) -> Matrices {
-        let mut k = self.shaft_stiffness.clone();
-        let n = self.dof_count();
-        let mut d = Mat::<f64>::zeros(n, n);
-        for (g, &omega) in self.gyroscopic.iter().zip(&op.shaft_speeds_rad_s) {
-            if omega != 0.0 {
-                d += faer::Scale(omega) * g;
-            }
-        }
-        for b in &self.model.bearings {
-            let shaft_rpm = op.shaft_speeds_rad_s[b.shaft] * 30.0 / std::f64::consts::PI;
-            let (kb, cb) = b.at(shaft_rpm);
-            let base = 6 * b.node.0;
-            for r in 0..6 {
-                for c in 0..6 {
-                    k[(base + r, base + c)] += kb[r][c];
-                    d[(base + r, base + c)] += cb[r][c];
-                }
-            }
-        }
-        for ((cpl, &km), &cm) in self
-            .couplings
-            .iter()
-            .zip(&op.mesh_stiffness_n_per_m)
-            .zip(&op.mesh_damping_n_s_per_m)
-        {
-            for (i, &gi) in cpl.dofs.iter().zip(&cpl.direction) {
-                for (j, &gj) in cpl.dofs.iter().zip(&cpl.direction) {
-                    k[(*i, *j)] += km * gi * gj;
-                    d[(*i, *j)] += cm * gi * gj;
-                }
-            }
-        }
-        Matrices {
-            mass: self.mass.clone(),
-            damping: d,
-            stiffness: k,
-        }
+        self.sparse_matrices(op).to_dense()
     }
 
     /// Global DOF index of a node's local DOF.
     pub fn dof(&self, node: NodeId, local: Dof) -> usize {
         node.dof(local)
     }
+
+    /// The pattern every operating point's matrices fit (see [`pattern_of`]).
+    pub fn sparse_pattern(&self) -> SparsePattern {
+        (*self.pattern).clone()
+    }
+
+    /// M, D and K at `op` on [`Self::pattern`], without forming any n×n matrix:
+    /// O(nnz).
+    pub fn sparse_matrices(&self, op: &OperatingPoint) -> SparseMatrices {
+        let mut stiffness = self.shaft_stiffness.clone();
+        let mut damping = vec![0.0; self.mass.len()];
+        for (g, &w) in self.gyroscopic.iter().zip(&op.shaft_speeds_rad_s) {
+            if w != 0.0 {
+                damping.iter_mut().zip(g).for_each(|(d, gv)| *d += w * gv);
+            }
+        }
+        for (b, block) in self.model.bearings.iter().zip(&self.bearing_blocks) {
+            let shaft_rpm = op.shaft_speeds_rad_s[b.shaft] * 30.0 / std::f64::consts::PI;
+            let (kb, cb) = b.at(shaft_rpm);
+            for r in 0..6 {
+                for c in 0..6 {
+                    stiffness[block[r * 6 + c]] += kb[r][c];
+                    damping[block[r * 6 + c]] += cb[r][c];
+                }
+            }
+        }
+        for (((cpl, block), &km), &cm) in self
+            .couplings
+            .iter()
+            .zip(&self.mesh_blocks)
+            .zip(&op.mesh_stiffness_n_per_m)
+            .zip(&op.mesh_damping_n_s_per_m)
+        {
+            // The coupling's DOFs are the block's: node a's six, then node b's six.
+            for (r, &gr) in cpl.direction.iter().enumerate() {
+                for (c, &gc) in cpl.direction.iter().enumerate() {
+                    stiffness[block[r * 12 + c]] += km * gr * gc;
+                    damping[block[r * 12 + c]] += cm * gr * gc;
+                }
+            }
+        }
+        SparseMatrices {
+            pattern: Arc::clone(&self.pattern),
+            mass: self.mass.clone(),
+            damping,
+            stiffness,
+        }
+    }
+}
+
+/// The pattern every operating point's matrices fit: the full 6×6 blocks of each
+/// node pair a shaft element or mesh couples, and each node's own block (rigid
+/// bodies, bearings). Built from the topology in O(nodes).
+fn pattern_of(model: &Model) -> SparsePattern {
+    let nodes = model.node_count;
+    let mut adjacent: Vec<Vec<usize>> = (0..nodes).map(|a| vec![a]).collect();
+    let mut couple = |a: usize, b: usize| {
+        adjacent[a].push(b);
+        adjacent[b].push(a);
+    };
+    for shaft in &model.shafts {
+        for e in &shaft.elements {
+            couple(e.left.0, e.left.0 + 1);
+        }
+    }
+    for m in &model.meshes {
+        couple(m.node_a.0, m.node_b.0);
+    }
+    let n = 6 * nodes;
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    let mut row_idx = Vec::new();
+    col_ptr.push(0);
+    for list in &mut adjacent {
+        list.sort_unstable();
+        list.dedup();
+    }
+    for j in 0..n {
+        for &a in &adjacent[j / 6] {
+            row_idx.extend(6 * a..6 * a + 6);
+        }
+        col_ptr.push(row_idx.len());
+    }
+    SparsePattern {
+        n,
+        col_ptr,
+        row_idx,
+    }
 }
 
 /// The shared sparsity pattern of M, D and K in compressed sparse columns: row indices
-/// of each column sorted and unique. The fast modal path factors and multiplies on it
-/// instead of on n×n dense storage.
+/// of each column sorted and unique.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SparsePattern {
     /// Matrix dimension (square).
@@ -297,116 +435,70 @@ impl SparsePattern {
     pub fn nnz(&self) -> usize {
         self.row_idx.len()
     }
+
+    /// The dense n×n matrix with `values` on this pattern.
+    pub fn to_dense(&self, values: &[f64]) -> Mat<f64> {
+        let mut out = Mat::<f64>::zeros(self.n, self.n);
+        for j in 0..self.n {
+            for p in self.col_ptr[j]..self.col_ptr[j + 1] {
+                out[(self.row_idx[p], j)] = values[p];
+            }
+        }
+        out
+    }
+
+    /// Diagonal entry (i, i) of `values` (0 when not stored).
+    pub fn diagonal(&self, values: &[f64], i: usize) -> f64 {
+        self.position(i, i).map_or(0.0, |p| values[p])
+    }
+
+    /// y += A x for A with `values` on this pattern (x, y of any field over f64).
+    pub fn mul_add<T>(&self, values: &[f64], x: &[T], y: &mut [T])
+    where
+        T: Copy + std::ops::AddAssign + std::ops::Mul<f64, Output = T>,
+    {
+        for (j, &xj) in x.iter().enumerate().take(self.n) {
+            for p in self.col_ptr[j]..self.col_ptr[j + 1] {
+                y[self.row_idx[p]] += xj * values[p];
+            }
+        }
+    }
+
+    /// ‖A‖₁ (largest column sum of |a_ij|) of `values` on this pattern.
+    pub fn norm_1(&self, values: &[f64]) -> f64 {
+        (0..self.n)
+            .map(|j| {
+                values[self.col_ptr[j]..self.col_ptr[j + 1]]
+                    .iter()
+                    .map(|v| v.abs())
+                    .sum::<f64>()
+            })
+            .fold(0.0, f64::max)
+    }
 }
 
 /// M, D = C + Σ_s Ω_s G_s and K at one operating point, stored on one [`SparsePattern`]:
 /// `mass[p]`, `damping[p]` and `stiffness[p]` are the entries at position `p`.
 #[derive(Debug, Clone)]
 pub struct SparseMatrices {
-    pub pattern: SparsePattern,
+    pub pattern: Arc<SparsePattern>,
     pub mass: Vec<f64>,
     pub damping: Vec<f64>,
     pub stiffness: Vec<f64>,
 }
 
-impl System {
-    /// The pattern every operating point's matrices fit: the full 6×6 blocks of each
-    /// node pair a shaft element, rigid body, bearing or mesh couples. Built from the
-    /// topology in O(nodes), so it costs nothing to recompute.
-    pub fn sparse_pattern(&self) -> SparsePattern {
-        let nodes = self.model.node_count;
-        let mut adjacent: Vec<Vec<usize>> = (0..nodes).map(|a| vec![a]).collect();
-        let mut couple = |a: usize, b: usize| {
-            adjacent[a].push(b);
-            adjacent[b].push(a);
-        };
-        for shaft in &self.model.shafts {
-            for e in &shaft.elements {
-                couple(e.left.0, e.left.0 + 1);
-            }
-        }
-        for m in &self.model.meshes {
-            couple(m.node_a.0, m.node_b.0);
-        }
-        let n = self.dof_count();
-        let mut col_ptr = Vec::with_capacity(n + 1);
-        let mut row_idx = Vec::new();
-        col_ptr.push(0);
-        for list in &mut adjacent {
-            list.sort_unstable();
-            list.dedup();
-        }
-        for j in 0..n {
-            for &a in &adjacent[j / 6] {
-                row_idx.extend(6 * a..6 * a + 6);
-            }
-            col_ptr.push(row_idx.len());
-        }
-        SparsePattern {
-            n,
-            col_ptr,
-            row_idx,
-        }
+impl SparseMatrices {
+    /// Dimension.
+    pub fn n(&self) -> usize {
+        self.pattern.n
     }
 
-    /// The same M, D and K as [`Self::matrices`], assembled on [`Self::sparse_pattern`]
-    /// without forming any n×n matrix: O(nnz) per shaft instead of O(n²).
-    pub fn sparse_matrices(&self, op: &OperatingPoint) -> SparseMatrices {
-        let pattern = self.sparse_pattern();
-        let nnz = pattern.nnz();
-        let mut mass = vec![0.0; nnz];
-        let mut stiffness = vec![0.0; nnz];
-        let mut damping = vec![0.0; nnz];
-        let spinning: Vec<(&Mat<f64>, f64)> = self
-            .gyroscopic
-            .iter()
-            .zip(&op.shaft_speeds_rad_s)
-            .filter(|(_, &w)| w != 0.0)
-            .map(|(g, &w)| (g, w))
-            .collect();
-        for j in 0..pattern.n {
-            for p in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
-                let i = pattern.row_idx[p];
-                mass[p] = self.mass[(i, j)];
-                stiffness[p] = self.shaft_stiffness[(i, j)];
-                damping[p] = spinning.iter().map(|(g, w)| w * g[(i, j)]).sum();
-            }
-        }
-        let add = |values: &mut [f64], i: usize, j: usize, v: f64| {
-            // Every bearing and mesh block is in the pattern by construction.
-            if let Some(p) = pattern.position(i, j) {
-                values[p] += v;
-            }
-        };
-        for b in &self.model.bearings {
-            let shaft_rpm = op.shaft_speeds_rad_s[b.shaft] * 30.0 / std::f64::consts::PI;
-            let (kb, cb) = b.at(shaft_rpm);
-            let base = 6 * b.node.0;
-            for r in 0..6 {
-                for c in 0..6 {
-                    add(&mut stiffness, base + r, base + c, kb[r][c]);
-                    add(&mut damping, base + r, base + c, cb[r][c]);
-                }
-            }
-        }
-        for ((cpl, &km), &cm) in self
-            .couplings
-            .iter()
-            .zip(&op.mesh_stiffness_n_per_m)
-            .zip(&op.mesh_damping_n_s_per_m)
-        {
-            for (i, &gi) in cpl.dofs.iter().zip(&cpl.direction) {
-                for (j, &gj) in cpl.dofs.iter().zip(&cpl.direction) {
-                    add(&mut stiffness, *i, *j, km * gi * gj);
-                    add(&mut damping, *i, *j, cm * gi * gj);
-                }
-            }
-        }
-        SparseMatrices {
-            pattern,
-            mass,
-            damping,
-            stiffness,
+    /// The dense form (O(n²)).
+    pub fn to_dense(&self) -> Matrices {
+        Matrices {
+            mass: self.pattern.to_dense(&self.mass),
+            damping: self.pattern.to_dense(&self.damping),
+            stiffness: self.pattern.to_dense(&self.stiffness),
         }
     }
 }
@@ -437,11 +529,11 @@ impl Matrices {
             col_ptr.push(row_idx.len());
         }
         SparseMatrices {
-            pattern: SparsePattern {
+            pattern: Arc::new(SparsePattern {
                 n,
                 col_ptr,
                 row_idx,
-            },
+            }),
             mass,
             damping,
             stiffness,

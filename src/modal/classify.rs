@@ -197,3 +197,23 @@ pub fn whirl(
     }
     (Whirl::None, 0.0)
 }
+
+/// MAC(φa, φb) = |φaᴴφb|² / ((φaᴴφa)(φbᴴφb)) (Allemang & Brown 1982), in [0, 1];
+/// 0 when either shape is zero or the lengths differ.
+pub fn mac(a: &[Complex64], b: &[Complex64]) -> f64 {
+    if a.len() != b.len() {
+        return 0.0;
+    }
+    let mut ab = Complex64::new(0.0, 0.0);
+    let (mut aa, mut bb) = (0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        ab += x.conj() * y;
+        aa += x.norm_sqr();
+        bb += y.norm_sqr();
+    }
+    if aa > 0.0 && bb > 0.0 {
+        (ab.norm_sqr() / (aa * bb)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
+}

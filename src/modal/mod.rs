@@ -5,15 +5,19 @@
 //! damping, whirl, kind: [`classify`]) and the immutable [`ModalResult`]. It
 //! reads matrices from `fem` and knows nothing of files, topics or plots.
 
+pub mod arnoldi;
 pub mod classify;
-pub mod fast;
-pub mod online;
-pub mod solve;
+pub(crate) mod cluster;
+pub mod continuation;
+pub mod dense;
 pub(crate) mod sparse;
+pub mod verify;
 
-pub use classify::{EnergyShares, ModeKind, Whirl};
-pub use online::{polish_mode, Fallback, OnlineOptions, OnlineSolver, OnlineStats, UpdateKind};
-pub use solve::{solve, solve_matrices, ModalError, ModalOptions};
+pub use classify::{mac, EnergyShares, ModeKind, Whirl};
+pub use continuation::{
+    polish_mode, Continuation, ContinuationOptions, ContinuationStats, Fallback, UpdateKind,
+};
+pub use dense::{solve, solve_matrices, solve_sparse, ModalError, ModalOptions};
 
 use num_complex::Complex64;
 use serde::Serialize;
@@ -34,7 +38,9 @@ pub enum Solver {
 pub struct Mode {
     /// Position in [`ModalResult::modes`], sorted by `frequency_hz`.
     pub index: usize,
-    /// Eigenvalue λ = σ + iω with ω ≥ 0, rad/s.
+    /// Eigenvalue λ = σ + iω, rad/s: ω > 0 for an oscillating mode; for an overdamped
+    /// root the exact value, whose ω is 0 or, for the two roots of a pair near
+    /// critical damping, ±|ω| ≤ 1e-2 |λ|; 0 for a rigid-body mode.
     #[serde(skip)]
     pub eigenvalue: Complex64,
     /// Undamped natural frequency |λ|/2π.
@@ -54,6 +60,9 @@ pub struct Mode {
     pub forward_fraction: f64,
     pub kind: ModeKind,
     pub energy: EnergyShares,
+    /// Backward error η of (λ, shape) in the quadratic problem ([`verify`]): the
+    /// relative change of M, D, K that would make this mode exact.
+    pub backward_error: f64,
     /// Right eigenvector, displacement part (one entry per DOF), scaled so the
     /// largest entry is 1 + 0i.
     #[serde(skip)]

@@ -2,12 +2,12 @@
 //! on the shared [`SparsePattern`] of M, D and K, and the per-mode quantities
 //! (energy shares, rigid-body shapes) computed in O(nnz) instead of O(n²) or O(n³).
 //!
-//! Owns no solver logic: [`super::fast`] drives the Arnoldi iteration and
+//! Owns no solver logic: [`super::arnoldi`] drives the Arnoldi iteration and
 //! [`super::solve`] turns roots into modes through [`ModeSpace`], which the dense
 //! solve implements with its n×n matrices and [`SparseSpace`] implements here.
 
 use super::classify::{family_index, shares_of};
-use super::solve::{rigid_body_family_weight, ModalError, ModeSpace};
+use super::dense::{rigid_body_family_weight, ModalError, ModeSpace};
 use super::EnergyShares;
 use crate::fem::{Dof, SparseMatrices, SparsePattern};
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -52,7 +52,7 @@ impl SparseSpace {
             n,
             col_ptr,
             row_idx,
-        } = &mats.pattern;
+        } = &*mats.pattern;
         let symbolic =
             SymbolicSparseColMat::new_checked(*n, *n, col_ptr.clone(), None, row_idx.clone());
         // The sparse Cholesky is the positive-definiteness check the dense path's LLᵀ is.
@@ -203,6 +203,23 @@ impl Factor<'_> {
     }
 }
 
+/// φᴴ M_f φ per family f, M restricted to the family's DOF pairs (O(nnz)), as shares.
+pub(crate) fn energy_shares(mats: &SparseMatrices, shape: &[Complex64]) -> EnergyShares {
+    let p = &mats.pattern;
+    let mut e = [0.0f64; 3];
+    for (j, &sj) in shape.iter().enumerate().take(p.n) {
+        let fj = family_index(Dof::of_index(j).family());
+        for q in p.col_ptr[j]..p.col_ptr[j + 1] {
+            let i = p.row_idx[q];
+            let m = mats.mass[q];
+            if m != 0.0 && family_index(Dof::of_index(i).family()) == fj {
+                e[fj] += (shape[i].conj() * sj * m).re;
+            }
+        }
+    }
+    shares_of(e)
+}
+
 impl ModeSpace for SparseSpace {
     fn frequency_scale(&self) -> f64 {
         (0..self.n())
@@ -214,21 +231,8 @@ impl ModeSpace for SparseSpace {
             .max(1.0)
     }
 
-    /// φᴴ M_f φ per family f, M restricted to the family's DOF pairs (O(nnz)).
     fn energy_shares(&self, shape: &[Complex64]) -> EnergyShares {
-        let p = &self.mats.pattern;
-        let mut e = [0.0f64; 3];
-        for (j, &sj) in shape.iter().enumerate().take(p.n) {
-            let fj = family_index(Dof::of_index(j).family());
-            for q in p.col_ptr[j]..p.col_ptr[j + 1] {
-                let i = p.row_idx[q];
-                let m = self.mats.mass[q];
-                if m != 0.0 && family_index(Dof::of_index(i).family()) == fj {
-                    e[fj] += (shape[i].conj() * sj * m).re;
-                }
-            }
-        }
-        shares_of(e)
+        energy_shares(&self.mats, shape)
     }
 
     /// Block inverse iteration with (K + τM)⁻¹M and a Rayleigh–Ritz step on the

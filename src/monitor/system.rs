@@ -4,8 +4,8 @@
 //! `analysis::critical`'s method with continued modal solves). With
 //! `super::search`, the only place in `monitor` that calls into `analysis`.
 //!
-//! Modal solves go through one [`OnlineSolver`] (continuation from the last
-//! solve, dense re-solve when a check fails: `modal::online`). It keeps the last
+//! Modal solves go through one [`Continuation`] (continuation from the last
+//! solve, dense re-solve when a check fails: `modal::continuation`). It keeps the last
 //! solution only as a starting guess: results equal the dense solve to 1e-6 (in
 //! practice 1e-9) whatever the history, so the analyzer stays a function of its
 //! arguments in everything the engine decides on.
@@ -17,7 +17,7 @@ use super::config::EngineConfig;
 use super::engine::{Engine, EngineError};
 use crate::analysis::{self, CriticalOptions, ExcitationOrder, MarginRule, SpeedRegion};
 use crate::fem::System;
-use crate::modal::{self, ModalOptions, ModeKind, OnlineOptions, OnlineSolver, OnlineStats};
+use crate::modal::{self, ModalOptions, ModeKind, ContinuationOptions, Continuation, ContinuationStats};
 use std::sync::Mutex;
 
 /// The real physics of one machine.
@@ -27,7 +27,7 @@ pub struct SystemAnalyzer {
     options: CriticalOptions,
     /// Behind a mutex because [`Analyzer::solve`] takes `&self`; only the engine's
     /// thread ever locks it.
-    online: Mutex<OnlineSolver>,
+    online: Mutex<Continuation>,
     /// Every solve dense (the baseline the benches compare against).
     dense_only: bool,
 }
@@ -40,7 +40,7 @@ impl SystemAnalyzer {
             system,
             orders,
             options: CriticalOptions::default(),
-            online: Mutex::new(OnlineSolver::new(OnlineOptions::default())),
+            online: Mutex::new(Continuation::new(ContinuationOptions::default())),
             dense_only: false,
         }
     }
@@ -54,11 +54,11 @@ impl SystemAnalyzer {
     }
 
     /// Counters of the online solver (continued vs dense solves).
-    pub fn online_stats(&self) -> OnlineStats {
+    pub fn online_stats(&self) -> ContinuationStats {
         self.lock().stats()
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, OnlineSolver> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Continuation> {
         // A panic while holding the lock cannot leave the solver inconsistent in a way
         // that matters: its state is only a starting guess, and every result is checked.
         self.online.lock().unwrap_or_else(|p| p.into_inner())
@@ -160,9 +160,9 @@ impl Analyzer for SystemAnalyzer {
             .map_err(|e| e.to_string())?;
         let mut online = self.lock();
         if online.options().mode_count != mode_count {
-            *online = OnlineSolver::new(OnlineOptions {
+            *online = Continuation::new(ContinuationOptions {
                 mode_count,
-                ..OnlineOptions::default()
+                ..ContinuationOptions::default()
             });
         }
         let (result, _) = online.solve(&self.system, &op).map_err(|e| e.to_string())?;

@@ -575,7 +575,7 @@ impl<'a> Simulation<'a> {
             ));
         }
 
-        let mass_mat = system.mass().clone();
+        let mass_mat = system.mass_matrix();
         let mut sim = Self {
             system,
             n,

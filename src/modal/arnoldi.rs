@@ -16,15 +16,12 @@
 //! with M and D are sparse, the Krylov basis is one 2n × m block orthogonalised
 //! with matrix–vector products, and the per-mode work is O(nnz) ([`super::sparse`]).
 
-use super::solve::{
+use super::dense::{
     modes_from_roots_in, spin_signs, zero_root_threshold, ModalError, ModalOptions, RootClass,
 };
 use super::sparse::{Factor, SparseSpace};
 use super::{ModalResult, Mode};
 use crate::fem::{Matrices, OperatingPoint, SparseMatrices, System};
-use faer::diag::Diag;
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::evd::{evd_real, evd_scratch, ComputeEigenvectors};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Col, Mat, Par};
 use num_complex::Complex64;
@@ -272,7 +269,7 @@ impl<'a> Krylov<'a> {
         if !hm.as_ref().is_all_finite() {
             return Err(ModalError::NoConvergence);
         }
-        let (theta, s) = eigen_sequential(&hm)?;
+        let (theta, s) = super::dense::real_eigen(&hm, Par::Seq)?;
         let beta = if self.invariant {
             0.0
         } else {
@@ -365,57 +362,4 @@ impl<'a> Krylov<'a> {
                 .collect(),
         ))
     }
-}
-
-/// Eigenvalues and right eigenvectors of a small real matrix, sequentially (faer's
-/// default spreads this over threads, which on an m ≲ 200 Hessenberg matrix costs more
-/// than the work). Complex pairs come back as conjugate columns, as `Mat::eigen` gives.
-fn eigen_sequential(a: &Mat<f64>) -> Result<(Vec<Complex64>, Mat<Complex64>), ModalError> {
-    let m = a.nrows();
-    let mut u = Mat::<f64>::zeros(m, m);
-    let mut s_re = Diag::<f64>::zeros(m);
-    let mut s_im = Diag::<f64>::zeros(m);
-    let mut scratch = MemBuffer::try_new(evd_scratch::<f64>(
-        m,
-        ComputeEigenvectors::No,
-        ComputeEigenvectors::Yes,
-        Par::Seq,
-        Default::default(),
-    ))
-    .map_err(|_| ModalError::NoConvergence)?;
-    evd_real(
-        a.as_ref(),
-        s_re.as_mut(),
-        s_im.as_mut(),
-        None,
-        Some(u.as_mut()),
-        Par::Seq,
-        MemStack::new(&mut scratch),
-        Default::default(),
-    )
-    .map_err(|_| ModalError::NoConvergence)?;
-    let (s_re, s_im) = (s_re.column_vector(), s_im.column_vector());
-    let mut values = Vec::with_capacity(m);
-    let mut vectors = Mat::<Complex64>::zeros(m, m);
-    let mut j = 0;
-    while j < m {
-        if s_im[j] == 0.0 || j + 1 == m {
-            values.push(Complex64::new(s_re[j], 0.0));
-            for i in 0..m {
-                vectors[(i, j)] = Complex64::new(u[(i, j)], 0.0);
-            }
-            j += 1;
-        } else {
-            // A pair: columns j and j + 1 hold the real and imaginary parts.
-            values.push(Complex64::new(s_re[j], s_im[j]));
-            values.push(Complex64::new(s_re[j + 1], s_im[j + 1]));
-            for i in 0..m {
-                let (re, im) = (u[(i, j)], u[(i, j + 1)]);
-                vectors[(i, j)] = Complex64::new(re, im);
-                vectors[(i, j + 1)] = Complex64::new(re, -im);
-            }
-            j += 2;
-        }
-    }
-    Ok((values, vectors))
 }

@@ -1,0 +1,1117 @@
+//! Continuation of the lowest modes from the last accepted operating point, with a
+//! dense re-solve whenever a check fails.
+//!
+//! Owns [`Continuation`], the stateful solver the modal session uses on small models
+//! when the operating point moves in small steps (the monitor, Campbell sweeps). It
+//! holds the last solution of P(λ)φ = (λ²M + λD + K)φ = 0 for the wanted modes plus a
+//! guard band, taken at a *reference* point (a complete dense solve,
+//! [`super::dense::solve_sparse`]) and carried from point to point. At a new point:
+//!
+//! - a **simple root** (no other root within [`CLUSTER_RELATIVE`] at the reference) is
+//!   found by chord-Newton on F(φ, μ) = [P(μ)φ; cᴴφ − 1] with the LU of the bordered
+//!   Jacobian J = [[P(λ₀), P′(λ₀)φ₀], [cᴴ, 0]] taken at the reference (one pair of
+//!   triangular solves a step; a slow chord gets a fresh J: true Newton). It is
+//!   accepted when the error left after its last step, ρ/(1 − ρ) times that step with ρ
+//!   the measured contraction, is below [`STEP_TOLERANCE`] × |μ| (1e-9 relative, three
+//!   orders inside the 1e-6 promised against the dense solve);
+//! - a **cluster** (roots within [`CLUSTER_RELATIVE`] of each other at the reference:
+//!   the near-degenerate whirl pairs of a rotor at low speed, the equal relaxation
+//!   roots of c = k·1 s bearings) has no individually well-defined eigenvectors, so
+//!   Newton is not used on it: the cluster is followed as one invariant subspace by
+//!   block inverse iteration and Rayleigh–Ritz ([`super::cluster::resolve`], with the
+//!   LU of P(σ) at the reference), until its Ritz values stop moving (1e-11 relative).
+//!   A cluster that splits as the speed rises splits inside that subspace, so each
+//!   member follows its own root; an exactly degenerate one keeps the split basis;
+//! - a **rigid-body mode** (a defective double zero root) is kept while ‖Kφ‖ and ‖Dφ‖
+//!   stay at round-off, the exact condition for q = φ(a + bt) to solve the equations.
+//!
+//! # Why no mode is missed
+//!
+//! The reference is complete (all 2n roots). It tracks the wanted modes plus
+//! [`ContinuationOptions::guard_modes`] more (and whole clusters at the edge); the
+//! lowest untracked root there has |λ| = R. Roots move continuously with speed and
+//! load, so an untracked root can only enter the reported range by crossing the guard
+//! band. Each update checks that
+//! 1. every tracked root converged to a distinct root that is the continuation of its
+//!    own (it moved less than half its distance to the nearest other tracked root);
+//! 2. the drift since the reference, δ = max |λ − λ_ref|/|λ_ref| over the tracked
+//!    roots, is below [`ContinuationOptions::max_drift`] (a trust region);
+//! 3. the highest reported |λ| is below R·(1 − [`GUARD_FACTOR`]·δ − [`GUARD_MARGIN`]):
+//!    an untracked root would have had to move [`GUARD_FACTOR`] times further,
+//!    relative to its size, than any tracked root did.
+//!
+//! Check 3 is an assumption about how differently roots move (all speed dependence
+//! enters through Ω·G and the bearings, all load dependence through the rank-1 mesh
+//! springs), not a proof; the trust region bounds how far it is stretched, any failed
+//! check falls back to the dense solve (which becomes the new reference), and the
+//! session verifies every returned mode independently ([`super::verify`]).
+//! `tests/modal_session.rs` holds the whole thing to the dense solve over random
+//! sweeps.
+
+use super::classify::{self, EnergyShares};
+use super::cluster::{self, DenseComplexLu, DenseShifted};
+use super::dense::{describe, normalised, solve_sparse, spin_signs, ModalError, REAL_ROOT_RELATIVE};
+use super::{ModalOptions, ModalResult, Mode};
+use crate::fem::{Dof, Matrices, OperatingPoint, SparseMatrices, System};
+use faer::linalg::matmul::matmul;
+use faer::{c64, Accum, Mat, Par};
+use num_complex::Complex64;
+
+/// A chord or Newton step below this × |μ| ends the iteration (see the module docs).
+pub const STEP_TOLERANCE: f64 = 1e-9;
+/// Relative accuracy of the shapes (the ∞-norm of the last shape step).
+pub const SHAPE_TOLERANCE: f64 = 1e-7;
+/// A chord iteration contracting slower than this gets a fresh Jacobian.
+pub const MAX_CONTRACTION: f64 = 0.3;
+/// Chord steps before the Jacobian is refreshed, then Newton steps before giving up.
+const MAX_CHORD_STEPS: usize = 4;
+const MAX_NEWTON_STEPS: usize = 5;
+/// Roots closer than this (relative) to another root at the reference are followed as
+/// one cluster. Farther apart, chord-Newton tells them apart (a predictor in a sweep is
+/// off by far less), and check 1 catches a jump to a neighbour.
+pub const CLUSTER_RELATIVE: f64 = 1e-5;
+/// A cluster member this far (relative) from every other member is polished by Newton
+/// after the subspace step: the Ritz values of the subspace are only as accurate as the
+/// backward error lets a badly scaled problem be (rotations and translations in one
+/// vector), while Newton's step measures the error itself.
+const POLISH_SEPARATION: f64 = 1e-7;
+/// Overdamped (real-class) roots closer than this (relative) are one cluster: a pair
+/// about to coalesce into a critically damped mode, or just split from one, is
+/// near-defective, where Newton's Jacobian is nearly singular and a Newton iteration
+/// started on the real axis cannot leave it for the complex pair the roots become.
+/// Farther apart, Newton follows each; if they coalesce before the next reference,
+/// Newton stops converging and the dense solve re-references with them grouped.
+pub const REAL_CLUSTER_RELATIVE: f64 = 1e-3;
+/// ‖Kφ‖/(‖K‖‖φ‖) and ‖Dφ‖/(‖D‖‖φ‖) up to which a rigid-body shape is still free
+/// (the dense null vector sits at ~1e-16).
+pub const RIGID_BODY_BACKWARD_ERROR: f64 = 1e-10;
+/// Check 3 of the module docs: untracked roots may move this many times the largest
+/// relative drift of the tracked ones, plus [`GUARD_MARGIN`].
+pub const GUARD_FACTOR: f64 = 3.0;
+pub const GUARD_MARGIN: f64 = 0.01;
+
+/// Settings of a [`Continuation`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContinuationOptions {
+    /// Modes reported (the lowest by |λ|, as [`super::solve`] sorts them).
+    pub mode_count: usize,
+    /// Extra modes tracked above the reported ones (the guard band).
+    pub guard_modes: usize,
+    /// Trust region: largest relative drift of a tracked root from the reference.
+    pub max_drift: f64,
+}
+
+impl Default for ContinuationOptions {
+    fn default() -> Self {
+        Self {
+            mode_count: 30,
+            guard_modes: 6,
+            max_drift: 0.05,
+        }
+    }
+}
+
+/// How an update was obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UpdateKind {
+    /// Continued from the last solution.
+    Continued,
+    /// Dense solve: no solution yet, the mode count changed, or a check failed.
+    Dense(Fallback),
+}
+
+/// Why an update fell back to the dense solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fallback {
+    /// No previous solution (or a different mode count).
+    NoReference,
+    /// A mode's iteration did not converge.
+    NotConverged,
+    /// Two tracked modes reached the same root, or a root jumped to a neighbour's.
+    LostTrack,
+    /// Drift beyond the trust region.
+    Drift,
+    /// The guard band may have been crossed (check 3).
+    Guard,
+    /// A cluster did not settle, or a rigid-body mode stopped being free.
+    Cluster,
+}
+
+impl Fallback {
+    /// Name in logs and `--timing`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Fallback::NoReference => "no_reference",
+            Fallback::NotConverged => "not_converged",
+            Fallback::LostTrack => "lost_track",
+            Fallback::Drift => "drift",
+            Fallback::Guard => "guard",
+            Fallback::Cluster => "cluster",
+        }
+    }
+}
+
+/// Counters of a [`Continuation`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ContinuationStats {
+    pub continued: u64,
+    pub dense: u64,
+    /// Jacobians refreshed at a continued point.
+    pub refreshed_jacobians: u64,
+    /// Chord/Newton steps over all simple modes and updates.
+    pub steps: u64,
+    /// Cluster subspace iterations run.
+    pub cluster_updates: u64,
+}
+
+/// What a tracked root is.
+enum Root {
+    RigidBody,
+    /// A simple root: chord-Newton with the bordered Jacobian's LU.
+    Simple {
+        lu: DenseComplexLu,
+        /// Normalisation cᴴφ = 1.
+        c: Vec<Complex64>,
+        /// Contraction of the chord iteration measured at the last update (NaN: not
+        /// measured since the Jacobian was factored).
+        contraction: f64,
+    },
+    /// A member of cluster `group`.
+    Member { group: usize },
+}
+
+struct Tracked {
+    root: Root,
+    lambda: Complex64,
+    /// λ at the reference (drift).
+    lambda_ref: Complex64,
+    /// λ and φ one accepted point earlier (predictor).
+    lambda_prev: Option<Complex64>,
+    /// λ two accepted points earlier (second-order predictor).
+    lambda_prev2: Option<Complex64>,
+    phi: Vec<Complex64>,
+    phi_prev: Option<Vec<Complex64>>,
+}
+
+/// How a cluster's correction equation is preconditioned: P(σ) factored at the
+/// reference next to it, in real arithmetic for a cluster of real-class roots.
+enum Shift {
+    Complex(DenseShifted),
+    Real(cluster::RealShifted),
+}
+
+/// A cluster: its members (positions in `State::tracked`) and its preconditioner.
+struct Group {
+    members: Vec<usize>,
+    shift: Shift,
+    /// Every member a real (overdamped) root at the reference.
+    real: bool,
+    /// Worst backward error of the members in the dense solve at the reference.
+    floor: f64,
+    /// Largest distance of a member from the members' mean at the reference, relative.
+    spread: f64,
+}
+
+struct State {
+    count: usize,
+    tracked: Vec<Tracked>,
+    groups: Vec<Group>,
+    /// |λ| of the lowest untracked root at the reference.
+    untracked_floor: f64,
+    /// (speed, load) of the last accepted point and of the one before.
+    point: (f64, f64),
+    point_prev: Option<(f64, f64)>,
+    point_prev2: Option<(f64, f64)>,
+}
+
+/// The stateful continuation solver (see the module docs). One per stream of
+/// operating points; results do not depend on the history beyond round-off.
+pub struct Continuation {
+    options: ContinuationOptions,
+    state: Option<State>,
+    stats: ContinuationStats,
+    /// The mass matrix couples no two DOF families (checked once), so energy shares
+    /// can come from Mφ, which the residual needs anyway.
+    mass_family_diagonal: Option<bool>,
+}
+
+impl Continuation {
+    pub fn new(options: ContinuationOptions) -> Self {
+        Self {
+            options,
+            state: None,
+            stats: ContinuationStats::default(),
+            mass_family_diagonal: None,
+        }
+    }
+
+    pub fn options(&self) -> &ContinuationOptions {
+        &self.options
+    }
+
+    pub fn stats(&self) -> ContinuationStats {
+        self.stats
+    }
+
+    /// True when a reference is held (the next update may continue).
+    pub fn has_reference(&self) -> bool {
+        self.state.is_some()
+    }
+
+    /// Forgets the last solution: the next update is a dense solve.
+    pub fn reset(&mut self) {
+        self.state = None;
+    }
+
+    /// The lowest `options.mode_count` modes at `op`, and how they were obtained.
+    pub fn solve(
+        &mut self,
+        system: &System,
+        op: &OperatingPoint,
+    ) -> Result<(ModalResult, UpdateKind), ModalError> {
+        let sparse = system.sparse_matrices(op);
+        let mats = sparse.to_dense();
+        let spin = spin_signs(system, op);
+        self.check_families(&mats);
+        let point = (op.speed_rpm, op.load_nm);
+        let fallback = match self.state.as_ref() {
+            Some(s) if s.count == self.options.mode_count => {
+                match self.continue_to(system, &sparse, &mats, &spin, point) {
+                    Ok(modes) => {
+                        self.stats.continued += 1;
+                        return Ok((result(system, op, modes), UpdateKind::Continued));
+                    }
+                    Err(f) => f,
+                }
+            }
+            _ => Fallback::NoReference,
+        };
+        tracing::trace!(
+            speed_rpm = op.speed_rpm,
+            load_nm = op.load_nm,
+            reason = fallback.as_str(),
+            "continuation falls back to the dense solve"
+        );
+        let all = solve_sparse(system, &sparse, &spin, &ModalOptions::default())?;
+        let modes = self.adopt_reference(system, &sparse, &mats, all, point);
+        self.stats.dense += 1;
+        Ok((result(system, op, modes), UpdateKind::Dense(fallback)))
+    }
+
+    /// A dense solve at `op` that becomes the reference, with the mode count chosen by
+    /// `choose` from all the modes there (e.g. enough to cover a frequency band).
+    pub fn solve_dense_choosing(
+        &mut self,
+        system: &System,
+        op: &OperatingPoint,
+        choose: impl FnOnce(&[Mode]) -> usize,
+    ) -> Result<ModalResult, ModalError> {
+        let sparse = system.sparse_matrices(op);
+        let mats = sparse.to_dense();
+        let spin = spin_signs(system, op);
+        self.check_families(&mats);
+        let all = solve_sparse(system, &sparse, &spin, &ModalOptions::default())?;
+        self.options.mode_count = choose(&all);
+        let modes = self.adopt_reference(system, &sparse, &mats, all, (op.speed_rpm, op.load_nm));
+        self.stats.dense += 1;
+        Ok(result(system, op, modes))
+    }
+
+    fn check_families(&mut self, mats: &Matrices) {
+        if self.mass_family_diagonal.is_none() {
+            self.mass_family_diagonal = Some(mass_couples_no_families(mats));
+        }
+    }
+
+    /// Makes the complete dense solution `all` at `point` the reference; returns the
+    /// reported modes.
+    fn adopt_reference(
+        &mut self,
+        system: &System,
+        sparse: &SparseMatrices,
+        mats: &Matrices,
+        mut all: Vec<Mode>,
+        point: (f64, f64),
+    ) -> Vec<Mode> {
+        self.state = None;
+        let count = self.options.mode_count.min(all.len());
+        let near_values = |a: Complex64, b: Complex64, relative: f64| {
+            (a - b).norm() <= relative * a.norm().max(b.norm()).max(1e-300)
+        };
+        let near_modes = |a: &Mode, b: &Mode| {
+            let relative = if a.overdamped && b.overdamped {
+                REAL_CLUSTER_RELATIVE
+            } else {
+                CLUSTER_RELATIVE
+            };
+            near_values(a.eigenvalue, b.eigenvalue, relative)
+        };
+        // Track whole clusters: extend past the guard band while the next root is a
+        // cluster partner of the last tracked one.
+        let mut tracked_count = (count + self.options.guard_modes).min(all.len());
+        while tracked_count > 0
+            && tracked_count < all.len()
+            && !all[tracked_count].rigid_body
+            && near_modes(&all[tracked_count], &all[tracked_count - 1])
+        {
+            tracked_count += 1;
+        }
+        let untracked_floor = all
+            .get(tracked_count)
+            .map_or(f64::INFINITY, |m| m.eigenvalue.norm());
+        // Clusters among the tracked non-rigid roots: connected components of `near`.
+        let mut group_of: Vec<Option<usize>> = vec![None; tracked_count];
+        let mut groups: Vec<Vec<usize>> = Vec::new();
+        for k in 0..tracked_count {
+            if all[k].rigid_body {
+                continue;
+            }
+            for j in 0..k {
+                if all[j].rigid_body || !near_modes(&all[j], &all[k]) {
+                    continue;
+                }
+                match (group_of[j], group_of[k]) {
+                    (Some(g), None) => {
+                        group_of[k] = Some(g);
+                        groups[g].push(k);
+                    }
+                    (Some(g), Some(h)) if g != h => {
+                        let moved = std::mem::take(&mut groups[h]);
+                        for &m in &moved {
+                            group_of[m] = Some(g);
+                        }
+                        groups[g].extend(moved);
+                    }
+                    (None, None) => {
+                        group_of[j] = Some(groups.len());
+                        group_of[k] = Some(groups.len());
+                        groups.push(vec![j, k]);
+                    }
+                    _ => {}
+                }
+            }
+        }
+        let mut group_index: Vec<Option<usize>> = vec![None; groups.len()];
+        let mut kept_groups = Vec::new();
+        for (g, members) in groups.into_iter().enumerate() {
+            if members.is_empty() {
+                continue;
+            }
+            let values: Vec<Complex64> = members.iter().map(|&m| all[m].eigenvalue).collect();
+            let centre = values.iter().sum::<Complex64>() / values.len() as f64;
+            let spread = values
+                .iter()
+                .map(|v| (v - centre).norm())
+                .fold(0.0, f64::max)
+                / centre.norm().max(1e-300);
+            group_index[g] = Some(kept_groups.len());
+            let real = members.iter().all(|&m| all[m].overdamped);
+            kept_groups.push(Group {
+                shift: if real {
+                    Shift::Real(cluster::RealShifted::new(
+                        mats,
+                        cluster::real_shift_near(centre, spread),
+                    ))
+                } else {
+                    Shift::Complex(DenseShifted::new(sparse, cluster::shift_near(centre, spread)))
+                },
+                real,
+                spread,
+                floor: members
+                    .iter()
+                    .map(|&m| all[m].backward_error)
+                    .fold(0.0, f64::max),
+                members,
+            });
+        }
+        let mut tracked = Vec::with_capacity(tracked_count);
+        for (k, m) in all.iter().take(tracked_count).enumerate() {
+            let lambda = m.eigenvalue;
+            let phi = m.shape.clone();
+            let root = if m.rigid_body {
+                Root::RigidBody
+            } else if let Some(g) = group_of[k].and_then(|g| group_index[g]) {
+                Root::Member { group: g }
+            } else {
+                let norm2: f64 = phi.iter().map(|v| v.norm_sqr()).sum();
+                let c: Vec<Complex64> = phi.iter().map(|v| v / norm2).collect();
+                Root::Simple {
+                    lu: DenseComplexLu::factor(bordered(mats, lambda, &phi, &c)),
+                    c,
+                    contraction: f64::NAN,
+                }
+            };
+            tracked.push(Tracked {
+                root,
+                lambda,
+                lambda_ref: lambda,
+                lambda_prev: None,
+                lambda_prev2: None,
+                phi,
+                phi_prev: None,
+            });
+        }
+        let _ = system;
+        self.state = Some(State {
+            count: self.options.mode_count,
+            tracked,
+            groups: kept_groups,
+            untracked_floor,
+            point,
+            point_prev: None,
+            point_prev2: None,
+        });
+        all.truncate(count);
+        all
+    }
+
+    /// Continuation from the stored solution; `Err` names the failed check.
+    fn continue_to(
+        &mut self,
+        system: &System,
+        sparse: &SparseMatrices,
+        mats: &Matrices,
+        spin: &[f64],
+        point: (f64, f64),
+    ) -> Result<Vec<Mode>, Fallback> {
+        let options = self.options;
+        let family_diagonal = self.mass_family_diagonal.unwrap_or(false);
+        let Some(state) = self.state.as_mut() else {
+            return Err(Fallback::NoReference);
+        };
+        let (mut lambda, mut phi) = predict(state, point);
+        let mut products = Products::new(mats.mass.nrows(), state.tracked.len());
+        check_rigid_bodies(state, mats, &phi, &mut products)?;
+        newton_simple_roots(
+            state,
+            mats,
+            &mut lambda,
+            &mut phi,
+            &mut products,
+            &mut self.stats,
+        )?;
+        let mut gyroscopic: Option<Vec<f64>> = None;
+        for group in &state.groups {
+            let targets: Vec<Complex64> = group.members.iter().map(|&k| lambda[k]).collect();
+            // The predicted shapes and (for a cluster resolved member by member) the
+            // ones a point earlier: the space then holds the shapes' first-order change,
+            // and the Ritz step starts second-order close.
+            let mut start: Vec<Vec<Complex64>> =
+                group.members.iter().map(|&k| phi[k].clone()).collect();
+            if group.spread >= cluster::UNRESOLVABLE_SPREAD {
+                start.extend(
+                    group
+                        .members
+                        .iter()
+                        .filter_map(|&k| state.tracked[k].phi_prev.clone()),
+                );
+            }
+            let pairs = match &group.shift {
+                Shift::Complex(shifted) => cluster::follow(
+                    sparse,
+                    shifted,
+                    &targets,
+                    &start,
+                    Some(gyroscopic.get_or_insert_with(|| system.gyroscopic_direction())),
+                    group.floor,
+                ),
+                Shift::Real(shifted) => cluster::follow_real(
+                    mats,
+                    shifted,
+                    &targets,
+                    &start,
+                    group.floor,
+                    group.spread < cluster::UNRESOLVABLE_SPREAD,
+                ),
+            };
+            let pairs = pairs.ok_or(Fallback::Cluster)?;
+            self.stats.cluster_updates += 1;
+            let values: Vec<Complex64> = pairs.iter().map(|p| p.0).collect();
+            for (m, (&k, (l, x))) in group.members.iter().zip(pairs).enumerate() {
+                // Real roots keep their Ritz value as it is: a "real" root is one with
+                // |Im λ| ≤ 1e-2 |λ| (the dense rule), and its frequency is |λ|.
+                lambda[k] = l;
+                phi[k] = x;
+                let separation = values
+                    .iter()
+                    .enumerate()
+                    .filter(|&(j, _)| j != m)
+                    .map(|(_, v)| (v - l).norm())
+                    .fold(f64::INFINITY, f64::min)
+                    / l.norm().max(1e-300);
+                if !group.real && separation > POLISH_SEPARATION {
+                    let (pl, px) = newton(mats, l, &phi[k], &mut self.stats)
+                        .ok_or(Fallback::Cluster)?;
+                    // It must stay this member: nearer its Ritz value than any other.
+                    if (pl - l).norm() > 0.25 * separation * l.norm() {
+                        return Err(Fallback::LostTrack);
+                    }
+                    lambda[k] = pl;
+                    phi[k] = px;
+                }
+            }
+        }
+        check_tracks(state, &lambda)?;
+        let drift = check_drift(state, &lambda, options.max_drift)?;
+        let order = check_guard(state, &lambda, drift)?;
+        // Accepted: describe the reported modes and store the new solution.
+        let reported = &order[..state.count.min(order.len())];
+        if family_diagonal {
+            products.compute_mass(mats, &phi, reported);
+        }
+        let mut modes = Vec::with_capacity(reported.len());
+        for &k in reported {
+            let rigid = matches!(state.tracked[k].root, Root::RigidBody);
+            let energy = if family_diagonal {
+                energy_from_products(&phi[k], products.mass_of(k))
+            } else {
+                super::sparse::energy_shares(sparse, &phi[k])
+            };
+            let l = if rigid { Complex64::new(0.0, 0.0) } else { lambda[k] };
+            modes.push(describe_root(system, spin, l, rigid, &phi[k], energy));
+        }
+        for (k, t) in state.tracked.iter_mut().enumerate() {
+            t.lambda_prev2 = t.lambda_prev;
+            t.lambda_prev = Some(t.lambda);
+            t.phi_prev = Some(std::mem::take(&mut t.phi));
+            t.lambda = lambda[k];
+            t.phi = std::mem::take(&mut phi[k]);
+        }
+        state.point_prev2 = state.point_prev;
+        state.point_prev = Some(state.point);
+        state.point = point;
+        for (i, m) in modes.iter_mut().enumerate() {
+            m.index = i;
+        }
+        Ok(modes)
+    }
+}
+
+/// Predictor: along a straight path (a run-up, a sweep), extrapolation of λ through
+/// the last three points (second order) or two (first order) and of φ through the
+/// last two; off such a path, the last solution.
+fn predict(state: &State, point: (f64, f64)) -> (Vec<Complex64>, Vec<Vec<Complex64>>) {
+    // Load counts a tenth of speed in the path coordinate (rpm vs N·m).
+    let coordinate = |p: (f64, f64)| (p.0, p.1 / 10.0);
+    let direction = {
+        let (a, b) = (coordinate(state.point), coordinate(point));
+        (b.0 - a.0, b.1 - a.1)
+    };
+    let length = (direction.0 * direction.0 + direction.1 * direction.1).sqrt();
+    // Position of a past point along the new step's line, in units of the new step,
+    // when it lies on that line (and not beyond four steps back).
+    let on_line = |p: (f64, f64)| -> Option<f64> {
+        if length == 0.0 {
+            return None;
+        }
+        let (a, q) = (coordinate(state.point), coordinate(p));
+        let d = (q.0 - a.0, q.1 - a.1);
+        let along = (d.0 * direction.0 + d.1 * direction.1) / (length * length);
+        let across = (d.0 * direction.1 - d.1 * direction.0).abs() / length;
+        let dist = (d.0 * d.0 + d.1 * d.1).sqrt();
+        (along < 0.0 && along >= -8.0 && across <= 1e-3 * dist).then_some(along)
+    };
+    let s1 = state.point_prev.and_then(on_line);
+    let s2 = s1.and(state.point_prev2.and_then(on_line)).filter(|&s2| s2 < s1.unwrap_or(0.0));
+    let mut lambda = Vec::with_capacity(state.tracked.len());
+    let mut phi = Vec::with_capacity(state.tracked.len());
+    for t in &state.tracked {
+        let movable = !matches!(t.root, Root::RigidBody);
+        match (movable, s1, t.lambda_prev, &t.phi_prev) {
+            (true, Some(s1), Some(l1), Some(p1)) => {
+                // Newton form through (0, λ), (s1, λ₁)[, (s2, λ₂)], evaluated at 1.
+                let d1 = (t.lambda - l1) / (0.0 - s1);
+                let mut l = t.lambda + d1 * 1.0;
+                if let (Some(s2), Some(l2)) = (s2, t.lambda_prev2) {
+                    let d12 = (l1 - l2) / (s1 - s2);
+                    let dd = (d1 - d12) / (0.0 - s2);
+                    l += dd * (1.0 - 0.0) * (1.0 - s1);
+                }
+                lambda.push(l);
+                let w = -1.0 / s1;
+                phi.push(t.phi.iter().zip(p1).map(|(a, b)| a + (a - b) * w).collect());
+            }
+            _ => {
+                lambda.push(t.lambda);
+                phi.push(t.phi.clone());
+            }
+        }
+    }
+    (lambda, phi)
+}
+
+/// K φ = 0 and D φ = 0 keep q = φ(a + bt) a solution for every rigid-body mode.
+fn check_rigid_bodies(
+    state: &State,
+    mats: &Matrices,
+    phi: &[Vec<Complex64>],
+    products: &mut Products,
+) -> Result<(), Fallback> {
+    let rigid: Vec<usize> = (0..state.tracked.len())
+        .filter(|&k| matches!(state.tracked[k].root, Root::RigidBody))
+        .collect();
+    if rigid.is_empty() {
+        return Ok(());
+    }
+    let scales = Scales::of(mats);
+    products.compute(mats, phi, &rigid);
+    for &k in &rigid {
+        let (_, dv, kv) = products.get(k);
+        let phin = inf_norm(&phi[k]);
+        if inf_norm(&kv) > RIGID_BODY_BACKWARD_ERROR * scales.k * phin
+            || inf_norm(&dv) > RIGID_BODY_BACKWARD_ERROR * scales.d.max(1.0) * phin
+        {
+            return Err(Fallback::Cluster);
+        }
+    }
+    Ok(())
+}
+
+/// Chord-Newton on every simple root (see the module docs), in place.
+fn newton_simple_roots(
+    state: &mut State,
+    mats: &Matrices,
+    lambda: &mut [Complex64],
+    phi: &mut [Vec<Complex64>],
+    products: &mut Products,
+    stats: &mut ContinuationStats,
+) -> Result<(), Fallback> {
+    let n = mats.mass.nrows();
+    let count = state.tracked.len();
+    let mut active: Vec<usize> = (0..count)
+        .filter(|&k| matches!(state.tracked[k].root, Root::Simple { .. }))
+        .collect();
+    let mut previous_step = vec![f64::NAN; count];
+    let mut newton_steps = vec![0usize; count];
+    let mut chord_steps = vec![0usize; count];
+    while !active.is_empty() {
+        // Products with M, D, K of every active shape at once: the residuals.
+        products.compute(mats, phi, &active);
+        let mut still = Vec::new();
+        for &k in &active {
+            let Root::Simple { lu, c, contraction } = &mut state.tracked[k].root else {
+                continue;
+            };
+            let (mu, v) = (lambda[k], &mut phi[k]);
+            let (mv, dv, kv) = products.get(k);
+            // F = [P(μ)φ; cᴴφ − 1]; J δ = −F.
+            let mut delta: Vec<Complex64> = (0..n)
+                .map(|i| -(mu * mu * mv[i] + mu * dv[i] + kv[i]))
+                .collect();
+            let ctphi: Complex64 = c.iter().zip(v.iter()).map(|(a, b)| a.conj() * b).sum();
+            delta.push(Complex64::new(1.0, 0.0) - ctphi);
+            lu.solve_in_place(&mut delta);
+            let dmu = delta[n];
+            for i in 0..n {
+                v[i] += delta[i];
+            }
+            lambda[k] = mu + dmu;
+            stats.steps += 1;
+            if !lambda[k].is_finite() {
+                return Err(Fallback::NotConverged);
+            }
+            let step = dmu.norm() / lambda[k].norm().max(1e-300);
+            let shape_step = inf_norm(&delta[..n]) / inf_norm(v).max(1e-300);
+            // Shapes need less accuracy than λ (MAC, energy shares, whirl).
+            let size = step.max(shape_step * STEP_TOLERANCE / SHAPE_TOLERANCE);
+            let ratio = size / previous_step[k]; // NaN after the first step
+            previous_step[k] = size;
+
+            // Error left after this step: ρ/(1 − ρ) of it, with ρ measured from the
+            // last two steps. After a single step ρ is not measured yet: the chord's
+            // contraction of the last update, doubled (it grows slowly as the point
+            // moves away from where the Jacobian was factored), stands in; without
+            // one, the step itself must be ten times smaller.
+            let chord = newton_steps[k] == 0;
+            if ratio.is_finite() && chord {
+                *contraction = ratio;
+            }
+            let carried = (2.0 * *contraction).max(1e-3);
+            let converged = if ratio.is_finite() {
+                ratio <= MAX_CONTRACTION && size * ratio / (1.0 - ratio) <= STEP_TOLERANCE
+            } else if chord && carried <= MAX_CONTRACTION {
+                size * carried / (1.0 - carried) <= STEP_TOLERANCE
+            } else {
+                size <= 0.1 * STEP_TOLERANCE
+            };
+            if converged {
+                continue;
+            }
+            if newton_steps[k] > 0 {
+                newton_steps[k] += 1;
+                if newton_steps[k] > MAX_NEWTON_STEPS {
+                    return Err(Fallback::NotConverged);
+                }
+                *lu = DenseComplexLu::factor(bordered(mats, lambda[k], v, c));
+                *contraction = f64::NAN;
+            } else {
+                chord_steps[k] += 1;
+                if chord_steps[k] >= MAX_CHORD_STEPS
+                    || (chord_steps[k] >= 2 && ratio > MAX_CONTRACTION)
+                {
+                    // Slow chord: Newton from here, with a fresh Jacobian that also
+                    // serves the following updates.
+                    newton_steps[k] = 1;
+                    stats.refreshed_jacobians += 1;
+                    *lu = DenseComplexLu::factor(bordered(mats, lambda[k], v, c));
+                    *contraction = f64::NAN;
+                }
+            }
+            still.push(k);
+        }
+        active = still;
+    }
+    Ok(())
+}
+
+/// Newton's method with a fresh bordered Jacobian at every step from (λ, φ), to the
+/// [`STEP_TOLERANCE`] of the simple roots; `None` when it does not converge.
+fn newton(
+    mats: &Matrices,
+    lambda: Complex64,
+    shape: &[Complex64],
+    stats: &mut ContinuationStats,
+) -> Option<(Complex64, Vec<Complex64>)> {
+    let n = mats.mass.nrows();
+    let norm2: f64 = shape.iter().map(|v| v.norm_sqr()).sum();
+    if !(norm2 > 0.0 && norm2.is_finite()) {
+        return None;
+    }
+    let c: Vec<Complex64> = shape.iter().map(|v| v / norm2).collect();
+    let (mut mu, mut phi) = (lambda, shape.to_vec());
+    let mut previous = f64::NAN;
+    for _ in 0..MAX_NEWTON_STEPS + MAX_CHORD_STEPS {
+        let lu = DenseComplexLu::factor(bordered(mats, mu, &phi, &c));
+        stats.steps += 1;
+        let mut delta = dense_residual(mats, mu, &phi);
+        delta.iter_mut().for_each(|x| *x = -*x);
+        let ctphi: Complex64 = c.iter().zip(&phi).map(|(a, b)| a.conj() * b).sum();
+        delta.push(Complex64::new(1.0, 0.0) - ctphi);
+        lu.solve_in_place(&mut delta);
+        mu += delta[n];
+        for (p, d) in phi.iter_mut().zip(&delta) {
+            *p += d;
+        }
+        if !mu.is_finite() {
+            return None;
+        }
+        let size = (delta[n].norm() / mu.norm().max(1e-300)).max(
+            inf_norm(&delta[..n]) / inf_norm(&phi).max(1e-300) * STEP_TOLERANCE / SHAPE_TOLERANCE,
+        );
+        let ratio = size / previous;
+        previous = size;
+        let converged = if ratio.is_finite() {
+            ratio <= MAX_CONTRACTION && size * ratio / (1.0 - ratio) <= STEP_TOLERANCE
+        } else {
+            size <= 0.1 * STEP_TOLERANCE
+        };
+        if converged {
+            return Some((mu, phi));
+        }
+    }
+    None
+}
+
+/// P(μ)φ on dense matrices.
+fn dense_residual(mats: &Matrices, mu: Complex64, phi: &[Complex64]) -> Vec<Complex64> {
+    let n = mats.mass.nrows();
+    let mu2 = mu * mu;
+    (0..n)
+        .map(|i| {
+            let mut acc = Complex64::new(0.0, 0.0);
+            for (j, p) in phi.iter().enumerate() {
+                acc += (mu2 * mats.mass[(i, j)] + mu * mats.damping[(i, j)] + mats.stiffness[(i, j)])
+                    * p;
+            }
+            acc
+        })
+        .collect()
+}
+
+/// Check 1: distinct roots, each the continuation of its own.
+fn check_tracks(state: &State, lambda: &[Complex64]) -> Result<(), Fallback> {
+    let count = state.tracked.len();
+    for k in 0..count {
+        if matches!(state.tracked[k].root, Root::RigidBody) {
+            continue;
+        }
+        let old = state.tracked[k].lambda;
+        let group = match state.tracked[k].root {
+            Root::Member { group } => Some(group),
+            _ => None,
+        };
+        let partner = |j: usize| matches!(state.tracked[j].root, Root::Member { group: g } if Some(g) == group);
+        // Members of one cluster may come as close as they like; anything else is at
+        // least half a step's distance away.
+        let nearest = (0..count)
+            .filter(|&j| j != k && !partner(j))
+            .map(|j| (state.tracked[j].lambda - old).norm())
+            .fold(f64::INFINITY, f64::min);
+        if (lambda[k] - old).norm() > 0.5 * nearest {
+            return Err(Fallback::LostTrack);
+        }
+        if group.is_none() {
+            for j in 0..k {
+                if (lambda[j] - lambda[k]).norm() <= 1e-6 * lambda[k].norm() {
+                    return Err(Fallback::LostTrack);
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Check 2: the trust region; returns the drift δ.
+fn check_drift(state: &State, lambda: &[Complex64], max_drift: f64) -> Result<f64, Fallback> {
+    let drift = state
+        .tracked
+        .iter()
+        .zip(lambda)
+        .filter(|(t, _)| !matches!(t.root, Root::RigidBody))
+        .map(|(t, l)| (l - t.lambda_ref).norm() / t.lambda_ref.norm().max(1e-300))
+        .fold(0.0, f64::max);
+    if drift > max_drift {
+        Err(Fallback::Drift)
+    } else {
+        Ok(drift)
+    }
+}
+
+/// Check 3: the guard band; returns the tracked roots in order of |λ|.
+fn check_guard(state: &State, lambda: &[Complex64], drift: f64) -> Result<Vec<usize>, Fallback> {
+    let magnitude = |k: usize| {
+        if matches!(state.tracked[k].root, Root::RigidBody) {
+            0.0
+        } else {
+            lambda[k].norm()
+        }
+    };
+    let mut order: Vec<usize> = (0..state.tracked.len()).collect();
+    order.sort_by(|&a, &b| magnitude(a).total_cmp(&magnitude(b)));
+    let reported = state.count.min(order.len());
+    let top = order[..reported]
+        .iter()
+        .map(|&k| magnitude(k))
+        .fold(0.0, f64::max);
+    if top >= state.untracked_floor * (1.0 - GUARD_FACTOR * drift - GUARD_MARGIN) {
+        return Err(Fallback::Guard);
+    }
+    Ok(order)
+}
+
+/// One simple mode at `op` by Newton's method on the quadratic problem from a guess
+/// (λ, φ) — e.g. the same mode at a nearby speed — with a fresh bordered Jacobian at
+/// every step (quadratic convergence). Converged when the error left after a step,
+/// estimated as for [`Continuation`], is below [`STEP_TOLERANCE`]; `NoConvergence`
+/// otherwise. Which root it reaches is the caller's to check (e.g. by MAC with the
+/// guess): Newton converges to the root nearest the guess only when the guess is close.
+pub fn polish_mode(
+    system: &System,
+    op: &OperatingPoint,
+    lambda: Complex64,
+    shape: &[Complex64],
+) -> Result<Mode, ModalError> {
+    let sparse = system.sparse_matrices(op);
+    let mats = sparse.to_dense();
+    if shape.len() != mats.mass.nrows() || !lambda.is_finite() || lambda.norm() == 0.0 {
+        return Err(ModalError::NoConvergence);
+    }
+    let (mu, phi) = newton(&mats, lambda, shape, &mut ContinuationStats::default())
+        .ok_or(ModalError::NoConvergence)?;
+    let spin = spin_signs(system, op);
+    let energy = super::sparse::energy_shares(&sparse, &phi);
+    let mut mode = describe_root(system, &spin, mu, false, &phi, energy);
+    super::verify::annotate(&sparse, std::slice::from_mut(&mut mode));
+    Ok(mode)
+}
+
+fn result(system: &System, op: &OperatingPoint, modes: Vec<Mode>) -> ModalResult {
+    ModalResult {
+        speed_rpm: op.speed_rpm,
+        load_nm: op.load_nm,
+        dof: system.dof_count(),
+        modes,
+    }
+}
+
+/// [[P(λ), P′(λ)φ], [cᴴ, 0]], (n + 1)², P′(λ) = 2λM + D.
+fn bordered(mats: &Matrices, lambda: Complex64, phi: &[Complex64], c: &[Complex64]) -> Mat<c64> {
+    let n = mats.mass.nrows();
+    let mut j = Mat::<c64>::zeros(n + 1, n + 1);
+    let l2 = lambda * lambda;
+    for col in 0..n {
+        for row in 0..n {
+            let (m, d, k) = (
+                mats.mass[(row, col)],
+                mats.damping[(row, col)],
+                mats.stiffness[(row, col)],
+            );
+            j[(row, col)] = l2 * m + lambda * d + k;
+        }
+    }
+    for row in 0..n {
+        let mut pphi = Complex64::new(0.0, 0.0);
+        for col in 0..n {
+            pphi += (2.0 * lambda * mats.mass[(row, col)] + mats.damping[(row, col)]) * phi[col];
+        }
+        j[(row, n)] = pphi;
+    }
+    for col in 0..n {
+        j[(n, col)] = c[col].conj();
+    }
+    j
+}
+
+/// Norms that make a residual a backward error.
+struct Scales {
+    d: f64,
+    k: f64,
+}
+
+impl Scales {
+    fn of(mats: &Matrices) -> Self {
+        let inf = |a: &Mat<f64>| {
+            (0..a.nrows())
+                .map(|i| (0..a.ncols()).map(|j| a[(i, j)].abs()).sum::<f64>())
+                .fold(0.0, f64::max)
+        };
+        Self {
+            d: inf(&mats.damping),
+            k: inf(&mats.stiffness),
+        }
+    }
+}
+
+fn inf_norm(v: &[Complex64]) -> f64 {
+    v.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max).sqrt()
+}
+
+/// M φ, D φ, K φ for many φ by three real matrix products (real and imaginary parts
+/// as separate columns).
+struct Products {
+    n: usize,
+    /// Column of each tracked mode's real part in the last product (imaginary: +1).
+    column: Vec<Option<usize>>,
+    mv: Mat<f64>,
+    dv: Mat<f64>,
+    kv: Mat<f64>,
+}
+
+impl Products {
+    fn new(n: usize, count: usize) -> Self {
+        Self {
+            n,
+            column: vec![None; count],
+            mv: Mat::zeros(0, 0),
+            dv: Mat::zeros(0, 0),
+            kv: Mat::zeros(0, 0),
+        }
+    }
+
+    fn compute(&mut self, mats: &Matrices, phi: &[Vec<Complex64>], which: &[usize]) {
+        self.compute_some(mats, phi, which, true);
+    }
+
+    /// Mφ only (D φ and K φ are left stale: only [`Self::mass_of`] may follow).
+    fn compute_mass(&mut self, mats: &Matrices, phi: &[Vec<Complex64>], which: &[usize]) {
+        self.compute_some(mats, phi, which, false);
+    }
+
+    fn compute_some(
+        &mut self,
+        mats: &Matrices,
+        phi: &[Vec<Complex64>],
+        which: &[usize],
+        all: bool,
+    ) {
+        let n = self.n;
+        let x = Mat::<f64>::from_fn(n, 2 * which.len(), |i, c| {
+            let v = phi[which[c / 2]][i];
+            if c % 2 == 0 {
+                v.re
+            } else {
+                v.im
+            }
+        });
+        self.column.iter_mut().for_each(|c| *c = None);
+        for (c, &k) in which.iter().enumerate() {
+            self.column[k] = Some(2 * c);
+        }
+        // Sequential: these products are small, and a sweep runs one chunk per core.
+        let product = |a: &Mat<f64>| {
+            let mut out = Mat::<f64>::zeros(n, x.ncols());
+            matmul(out.as_mut(), Accum::Replace, a, &x, 1.0, Par::Seq);
+            out
+        };
+        self.mv = product(&mats.mass);
+        if all {
+            self.dv = product(&mats.damping);
+            self.kv = product(&mats.stiffness);
+        }
+    }
+
+    /// Mφ of tracked mode `k` (zeros if it was not in the last product).
+    fn mass_of(&self, k: usize) -> Vec<Complex64> {
+        match self.column[k] {
+            Some(c) => (0..self.n)
+                .map(|i| Complex64::new(self.mv[(i, c)], self.mv[(i, c + 1)]))
+                .collect(),
+            None => vec![Complex64::new(0.0, 0.0); self.n],
+        }
+    }
+
+    /// (Mφ, Dφ, Kφ) of tracked mode `k` (zeros if it was not in the last product).
+    fn get(&self, k: usize) -> (Vec<Complex64>, Vec<Complex64>, Vec<Complex64>) {
+        let Some(c) = self.column[k] else {
+            let z = vec![Complex64::new(0.0, 0.0); self.n];
+            return (z.clone(), z.clone(), z);
+        };
+        let col = |a: &Mat<f64>| -> Vec<Complex64> {
+            (0..self.n)
+                .map(|i| Complex64::new(a[(i, c)], a[(i, c + 1)]))
+                .collect()
+        };
+        (col(&self.mv), col(&self.dv), col(&self.kv))
+    }
+}
+
+/// True when M has no entry between DOFs of different families.
+fn mass_couples_no_families(mats: &Matrices) -> bool {
+    let n = mats.mass.nrows();
+    (0..n).all(|i| {
+        (0..n).all(|j| {
+            Dof::of_index(i).family() == Dof::of_index(j).family() || mats.mass[(i, j)] == 0.0
+        })
+    })
+}
+
+/// [`classify::energy_shares`] from a precomputed Mφ (valid when M couples no families).
+fn energy_from_products(phi: &[Complex64], mphi: Vec<Complex64>) -> EnergyShares {
+    let mut e = [0.0f64; 3];
+    for (i, (p, m)) in phi.iter().zip(&mphi).enumerate() {
+        e[classify::family_index(Dof::of_index(i).family())] += (p.conj() * m).re;
+    }
+    classify::shares_of(e)
+}
+
+/// A [`Mode`] from a converged root by the dense solver's rules (real roots
+/// overdamped, zero roots rigid-body), shape scaled as the dense solver does.
+fn describe_root(
+    system: &System,
+    spin: &[f64],
+    lambda: Complex64,
+    rigid_body: bool,
+    phi: &[Complex64],
+    energy: EnergyShares,
+) -> Mode {
+    let is_real = rigid_body || lambda.im.abs() <= REAL_ROOT_RELATIVE * lambda.norm();
+    describe(
+        system,
+        spin,
+        lambda,
+        is_real,
+        rigid_body,
+        normalised(phi.to_vec()),
+        energy,
+    )
+}
