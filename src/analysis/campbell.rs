@@ -14,29 +14,24 @@
 //!   tracks end (their later entries are absent: NaN / `None`).
 //! - A track's frequency is the damped natural frequency |Im λ|/2π.
 //!
-//! Solver ([`CampbellOptions::solver`]). [`Solver::Dense`]: a full dense solve at every
-//! speed. [`Solver::Fast`] (the default) reports the lowest modes only, so it needs a
-//! finite band or a [`CampbellOptions::mode_count`] (without either every step is
-//! dense). The speeds are split into contiguous runs, one per core, and each run
-//! carries what it learnt from one step to the next:
-//! - models up to [`ONLINE_MAX_DOF`] DOF: one [`Continuation`] per run (continuation
-//!   from the step before, dense re-solve when a check fails; see `modal::continuation`);
-//!   its first step is dense, so a run gets at least [`MIN_STEPS_PER_RUN`] speeds;
-//! - larger models, where the continuation's dense reference and per-mode bordered
-//!   factorisations cost more than they save: the shift-invert Arnoldi solve
-//!   (`modal::arnoldi`) at every step, starting from the mode count of the step before.
+//! - Modes with ζ ≥ [`RESONANT_DAMPING_LIMIT`] are not tracked: at resonance they
+//!   amplify by at most 1/(2ζ√(1−ζ²)) ≈ 1.04, so no order line makes a critical speed of
+//!   them (and a fast solve need not reach past [`BAND_COVER`] × the band's top for
+//!   the damped frequencies below it).
 //!
-//! Both report the lowest modes by |λ|; with a band, the count is chosen to cover
-//! |λ|/2π up to [`BAND_COVER`] × the band's top and every in-band mode, and grown
-//! whenever a step's reported modes stop covering that. An in-band mode could then
-//! only be missed if its damped frequency were below the band's top while its
-//! undamped one is above [`BAND_COVER`] times it, i.e. ζ > 0.6 — an oscillating root
-//! that damped is not tracked. Both agree with the dense solve to 1e-6 on every mode
-//! they report (tests/online_solver.rs, tests/fast_solver.rs).
+//! Modal solves ([`CampbellOptions::solver`]) go through one [`ModalSession`] per
+//! contiguous run of speeds, one run per worker thread: the session continues the
+//! lowest modes from speed to speed on small models and runs shift-invert Arnoldi on
+//! large ones, asked for every mode up to [`BAND_COVER`] × the band's top (or the
+//! lowest [`CampbellOptions::mode_count`]); with [`Solver::Dense`], or with neither a
+//! finite band nor a count, every speed is a full dense solve. Every answer is
+//! verified by the session, and the sweep's result does not depend on how the speeds
+//! were split between threads (tests/modal_session.rs). A sweep may run in either
+//! direction and through 0 rpm.
 
-use super::{check_speed_range, operating_point_at, solve_at, tracking, AnalysisError, MeshScale};
+use super::{check_speed_range, operating_point_at, tracking, AnalysisError, MeshScale};
 use crate::fem::System;
-use crate::modal::{arnoldi, Mode, ModeKind, ContinuationOptions, Continuation, Solver, Whirl};
+use crate::modal::{ModalSession, Mode, ModeKind, SessionStats, Solver, Want, Whirl};
 use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -175,6 +170,9 @@ pub struct Campbell {
     pub veerings: Vec<Veering>,
     #[serde(skip)]
     pub mesh_scale: MeshScale,
+    /// How the modal solves were obtained (methods, fallbacks, verification).
+    #[serde(skip)]
+    pub solver_stats: SessionStats,
 }
 
 /// One mode at one speed step, as the tracker sees it.
@@ -190,7 +188,8 @@ pub struct ModeSample {
     pub shape: Vec<Complex64>,
 }
 
-/// Campbell diagram over `speeds_rpm` (strictly increasing) at input torque `load_nm`.
+/// Campbell diagram over `speeds_rpm` (strictly monotonic, either way, any sign) at
+/// input torque `load_nm`.
 pub fn campbell(
     system: &System,
     load_nm: f64,
@@ -210,51 +209,34 @@ pub fn campbell_with_progress(
 ) -> Result<Campbell, AnalysisError> {
     check_options(speeds_rpm, load_nm, options)?;
     options.mesh_scale.check(system)?;
-    let cores = if options.parallel {
+    let want = want_of(options);
+    let workers = if options.parallel {
         rayon::current_num_threads().max(1)
     } else {
         1
     };
-    let bounded = options.max_frequency_hz.is_finite() || options.mode_count.is_some();
-    let steps: Vec<Vec<ModeSample>> = if options.solver == Solver::Fast && bounded {
-        let online = small_model(system);
-        let runs = if online {
-            cores.min(speeds_rpm.len() / MIN_STEPS_PER_RUN).max(1)
-        } else {
-            cores.min(speeds_rpm.len())
-        };
-        let chunk = speeds_rpm.len().div_ceil(runs);
-        let sweep = |speeds: &[f64]| {
-            if online {
-                sweep_online(system, load_nm, speeds, options, tick)
-            } else {
-                sweep_arnoldi(system, load_nm, speeds, options, tick)
-            }
-        };
-        let parts: Vec<Vec<Vec<ModeSample>>> = if runs > 1 {
-            speeds_rpm
-                .par_chunks(chunk)
-                .map(sweep)
-                .collect::<Result<_, _>>()?
-        } else {
-            vec![sweep(speeds_rpm)?]
-        };
-        parts.into_iter().flatten().collect()
+    // Contiguous runs, one per worker, so each run's session continues from speed to
+    // speed; a continuation pays for its dense first point, so a run gets at least
+    // MIN_STEPS_PER_RUN speeds.
+    let runs = workers
+        .min(speeds_rpm.len().div_ceil(MIN_STEPS_PER_RUN))
+        .max(1);
+    let chunk = speeds_rpm.len().div_ceil(runs);
+    let sweep = |speeds: &[f64]| sweep_run(system, load_nm, speeds, options, &want, tick);
+    let parts: Vec<(Vec<Vec<ModeSample>>, SessionStats)> = if runs > 1 {
+        speeds_rpm
+            .par_chunks(chunk)
+            .map(sweep)
+            .collect::<Result<_, _>>()?
     } else {
-        let solve = |&n: &f64| -> Result<Vec<ModeSample>, AnalysisError> {
-            let mut r = solve_at(system, load_nm, n, &options.mesh_scale)?;
-            if let Some(count) = options.mode_count {
-                r.modes.truncate(count);
-            }
-            tick();
-            Ok(samples(r.modes, options))
-        };
-        if options.parallel {
-            speeds_rpm.par_iter().map(solve).collect::<Result<_, _>>()?
-        } else {
-            speeds_rpm.iter().map(solve).collect::<Result<_, _>>()?
-        }
+        vec![sweep(speeds_rpm)?]
     };
+    let mut stats = SessionStats::default();
+    let mut steps: Vec<Vec<ModeSample>> = Vec::with_capacity(speeds_rpm.len());
+    for (part, s) in parts {
+        merge_stats(&mut stats, &s);
+        steps.extend(part);
+    }
     let tracks = track_modes(steps, options.min_mac);
     let veerings = find_veerings(&tracks, speeds_rpm, options.veering_max_gap_fraction);
     Ok(Campbell {
@@ -265,31 +247,41 @@ pub fn campbell_with_progress(
         tracks,
         veerings,
         mesh_scale: options.mesh_scale.clone(),
+        solver_stats: stats,
     })
 }
 
-/// The online path needs this many steps per run to pay for its dense first step.
+/// A continuation needs this many speeds per run to pay for its dense first point.
 pub const MIN_STEPS_PER_RUN: usize = 16;
-/// Largest model (DOF) swept by continuation; larger ones take the Arnoldi solve at
-/// every step. On the rig (72 DOF) a continued step of 44 modes costs 1.4 ms against
-/// 5.2 ms for Arnoldi; at 300 DOF it is 25–45 ms against 8–9 ms.
-pub const ONLINE_MAX_DOF: usize = 200;
-
-/// A model small enough that dense solves and the continuation beat shift-invert
-/// Arnoldi on the dozens of modes a band holds (at most [`ONLINE_MAX_DOF`] DOF).
-pub(crate) fn small_model(system: &System) -> bool {
-    system.dof_count() <= ONLINE_MAX_DOF
-}
-/// Reported modes must cover |λ|/2π up to this × the band's top (see the module docs).
+/// Reported modes must cover |λ|/2π up to this × the band's top (see the module docs:
+/// 1/√(1 − 0.6²)).
 pub const BAND_COVER: f64 = 1.25;
+/// Modes at least this damped are not tracked (see the module docs).
+pub const RESONANT_DAMPING_LIMIT: f64 = 0.6;
 
-/// The in-band oscillating modes of one step, as the tracker sees them.
+/// What each speed's solve must return.
+fn want_of(options: &CampbellOptions) -> Want {
+    if options.solver == Solver::Dense {
+        return Want::All;
+    }
+    match options.mode_count {
+        Some(count) => Want::Lowest(count),
+        None if options.max_frequency_hz.is_finite() => Want::Cover {
+            up_to_hz: BAND_COVER * options.max_frequency_hz,
+        },
+        None => Want::All,
+    }
+}
+
+/// The modes the tracker takes from one speed: oscillating, resonant (ζ below
+/// [`RESONANT_DAMPING_LIMIT`]), damped frequency in the band.
 fn samples(modes: Vec<Mode>, options: &CampbellOptions) -> Vec<ModeSample> {
     modes
         .into_iter()
         .filter(|m| {
             !m.rigid_body
                 && !m.overdamped
+                && m.damping_ratio < RESONANT_DAMPING_LIMIT
                 && m.damped_frequency_hz >= options.min_frequency_hz
                 && m.damped_frequency_hz <= options.max_frequency_hz
         })
@@ -305,110 +297,49 @@ fn samples(modes: Vec<Mode>, options: &CampbellOptions) -> Vec<ModeSample> {
         .collect()
 }
 
-/// |λ|/2π the reported modes must reach: [`BAND_COVER`] × the larger of the band's top
-/// and the highest undamped frequency of an in-band mode.
-fn needed_cover_hz(modes: &[Mode], options: &CampbellOptions) -> f64 {
-    let in_band_top = modes
-        .iter()
-        .filter(|m| {
-            !m.rigid_body && !m.overdamped && m.damped_frequency_hz <= options.max_frequency_hz
-        })
-        .map(|m| m.frequency_hz)
-        .fold(0.0, f64::max);
-    BAND_COVER * options.max_frequency_hz.max(in_band_top)
-}
-
-/// Modes (lowest first) needed at a dense step: through the last one below the cover,
-/// at most [`CampbellOptions::mode_count`].
-fn count_to_cover(all: &[Mode], options: &CampbellOptions) -> usize {
-    let cover = needed_cover_hz(all, options);
-    let count = if cover.is_finite() {
-        all.iter()
-            .rposition(|m| m.frequency_hz <= cover)
-            .map_or(1, |k| k + 2)
-    } else {
-        all.len()
-    };
-    count
-        .min(options.mode_count.unwrap_or(usize::MAX))
-        .min(all.len())
-}
-
-/// True when `modes` (a complete lowest set) are all the step needs: they reach the
-/// cover, or number [`CampbellOptions::mode_count`].
-fn covers(modes: &[Mode], options: &CampbellOptions) -> bool {
-    options.mode_count.is_some_and(|c| modes.len() >= c)
-        || modes.last().map_or(0.0, |m| m.frequency_hz) >= needed_cover_hz(modes, options)
-}
-
-/// One contiguous run of speeds with one online solver.
-fn sweep_online(
+/// One contiguous run of speeds through one modal session.
+fn sweep_run(
     system: &System,
     load_nm: f64,
     speeds: &[f64],
     options: &CampbellOptions,
+    want: &Want,
     tick: &(dyn Fn() + Sync),
-) -> Result<Vec<Vec<ModeSample>>, AnalysisError> {
-    let mut solver = Continuation::new(ContinuationOptions::default());
-    let mut out = Vec::with_capacity(speeds.len());
-    let mut first = true;
-    // Modes in the last dense solve: reporting that many covers everything.
-    let mut all_modes = usize::MAX;
-    for &n in speeds {
-        let op = operating_point_at(system, load_nm, n, &options.mesh_scale)?;
-        let modal = |source| AnalysisError::Modal {
-            speed_rpm: n,
-            load_nm,
-            source,
-        };
-        let dense = |solver: &mut Continuation, all_modes: &mut usize| {
-            solver
-                .solve_dense_choosing(system, &op, |all| {
-                    *all_modes = all.len();
-                    count_to_cover(all, options)
-                })
-                .map_err(modal)
-        };
-        let mut r = if first {
-            dense(&mut solver, &mut all_modes)?
-        } else {
-            solver.solve(system, &op).map_err(modal)?.0
-        };
-        first = false;
-        // The band's modes moved up past what is reported: re-solve with more.
-        if r.modes.len() < all_modes && !covers(&r.modes, options) {
-            r = dense(&mut solver, &mut all_modes)?;
-        }
-        tick();
-        out.push(samples(r.modes, options));
-    }
-    Ok(out)
-}
-
-/// One contiguous run of speeds, a shift-invert Arnoldi solve at each, starting from
-/// the mode count the step before needed.
-fn sweep_arnoldi(
-    system: &System,
-    load_nm: f64,
-    speeds: &[f64],
-    options: &CampbellOptions,
-    tick: &(dyn Fn() + Sync),
-) -> Result<Vec<Vec<ModeSample>>, AnalysisError> {
-    let mut wanted = options.mode_count.unwrap_or(12).max(1);
+) -> Result<(Vec<Vec<ModeSample>>, SessionStats), AnalysisError> {
+    let mut session = ModalSession::new(options.solver);
     let mut out = Vec::with_capacity(speeds.len());
     for &n in speeds {
         let op = operating_point_at(system, load_nm, n, &options.mesh_scale)?;
-        let modes = arnoldi::solve_lowest_covering(system, &op, wanted, |m| covers(m, options))
+        let mut r = session
+            .solve(system, &op, want)
             .map_err(|source| AnalysisError::Modal {
                 speed_rpm: n,
                 load_nm,
                 source,
             })?;
-        wanted = modes.len().max(1);
+        if let Some(count) = options.mode_count {
+            r.modes.truncate(count);
+        }
         tick();
-        out.push(samples(modes, options));
+        out.push(samples(r.modes, options));
     }
-    Ok(out)
+    Ok((out, session.stats()))
+}
+
+/// Adds the counters of `b` to `a`.
+pub(crate) fn merge_stats(a: &mut SessionStats, b: &SessionStats) {
+    for (k, v) in &b.answers {
+        *a.answers.entry(*k).or_insert(0) += v;
+    }
+    for (k, v) in &b.continuation_fallbacks {
+        *a.continuation_fallbacks.entry(k).or_insert(0) += v;
+    }
+    a.recomputed += b.recomputed;
+    a.unverified += b.unverified;
+    a.worst_backward_error = a.worst_backward_error.max(b.worst_backward_error);
+    a.newton_steps += b.newton_steps;
+    a.refreshed_jacobians += b.refreshed_jacobians;
+    a.cluster_updates += b.cluster_updates;
 }
 
 fn check_options(
@@ -425,15 +356,17 @@ fn check_options(
             "a speed is not finite",
         ));
     }
-    if speeds_rpm.windows(2).any(|w| w[1] <= w[0]) {
+    let rising = speeds_rpm.windows(2).all(|w| w[1] > w[0]);
+    let falling = speeds_rpm.windows(2).all(|w| w[1] < w[0]);
+    if !(rising || falling) {
         return Err(AnalysisError::invalid(
             "speed sweep",
-            "speeds must be strictly increasing",
+            "speeds must be strictly increasing or strictly decreasing",
         ));
     }
     if let (Some(&a), Some(&b)) = (speeds_rpm.first(), speeds_rpm.last()) {
         if speeds_rpm.len() > 1 {
-            check_speed_range(a, b)?;
+            check_speed_range(a.min(b), a.max(b))?;
         }
     }
     if !load_nm.is_finite() {
@@ -465,16 +398,12 @@ pub fn track_modes(steps: Vec<Vec<ModeSample>>, min_mac: f64) -> Vec<Track> {
     // Tracks alive at the previous step, with their last shape.
     let mut alive: Vec<usize> = Vec::new();
     for (k, modes) in steps.into_iter().enumerate() {
-        let score: Vec<Vec<f64>> = alive
+        let previous: Vec<&[Complex64]> = alive
             .iter()
-            .map(|&t| {
-                let prev = tracks[t].shapes[k - 1].as_deref().unwrap_or(&[]);
-                modes
-                    .iter()
-                    .map(|m| tracking::mac(prev, &m.shape))
-                    .collect()
-            })
+            .map(|&t| tracks[t].shapes[k - 1].as_deref().unwrap_or(&[]))
             .collect();
+        let current: Vec<&[Complex64]> = modes.iter().map(|m| m.shape.as_slice()).collect();
+        let score = tracking::mac_matrix(&previous, &current);
         let assignment = tracking::assign(&score, min_mac);
         let mut owner: Vec<Option<usize>> = vec![None; modes.len()];
         for (row, col) in assignment.iter().enumerate() {

@@ -1,27 +1,39 @@
 //! Critical speeds: where an excitation order line meets a tracked natural
-//! frequency, refined by Brent's method on g(N) = f_mode(N) − f_order(N) with a
-//! fresh modal solve at every trial speed, and judged against the separation-margin
-//! rules. Owns bracketing, refinement and re-identification of the mode at trial
-//! speeds; the sweep itself is `campbell`, the margin arithmetic `margins`.
+//! frequency, and their separation-margin verdicts. The one critical-speed pipeline:
+//! `critical-speeds`, the Campbell command and the online monitor all call it.
 //!
-//! The intersection uses the **damped** natural frequency |Im λ|/2π: it is the
-//! frequency at which the lightly damped rotor resonates. At a trial speed the mode
-//! is the oscillating root, within 5 % of the frequencies at the two current bracket
-//! ends, whose shape has the largest MAC with the shapes there (the bracket narrows
-//! around the root, so those shapes stay close to the one sought). With
-//! [`Solver::Fast`] on a model larger than [`super::campbell::ONLINE_MAX_DOF`] DOF, a
-//! trial speed solves only the lowest modes up to |λ|/2π = [`BAND_COVER`] × the
-//! window's top (shift-invert Arnoldi): every candidate of the window is among them
-//! unless its damping ratio exceeds 0.6, so the pick is the dense one's, index included.
+//! 1. **Brackets** come from a Campbell sweep ([`super::campbell`]): the speeds
+//!    between two grid points where a MAC-tracked mode's damped frequency crosses an
+//!    order line, g(N) = f_mode(N) − f_order(N) changing sign.
+//! 2. **Refinement** of each bracket to `tolerance_rpm`, by one of two trial solves:
+//!    - *Newton* ([`Solver::Fast`], models up to [`CONTINUATION_MAX_DOF`] DOF): Newton's
+//!      method on the whole system P(λ; N)φ = 0, cᴴφ = 1, Im λ = 2π f_order(N) in
+//!      (φ, λ, N) at once, from the bracket end; one bordered LU per step, quadratic
+//!      convergence. Its root must pass the same tests the plain pick applies (inside
+//!      the bracket, in its frequency window, MAC with the bracket's shapes, backward
+//!      error), or the bracket falls back to the plain refinement;
+//!    - *plain*: Brent's method on g(N), each trial speed solved by a modal session
+//!      (dense with [`Solver::Dense`]; else the session's fast choice covering the
+//!      bracket's frequency window) and the mode picked as the oscillating root,
+//!      within 5 % of the frequencies at the current bracket ends, of largest MAC with
+//!      their shapes.
+//! 3. **Clean-up**: one root reached from two brackets is kept once; sorted by speed.
+//! 4. **Verdicts**: API 684 / API 617 margins against the operating envelope
+//!    ([`super::margins`]).
+//!
+//! The intersection uses the **damped** natural frequency |Im λ|/2π: the frequency
+//! at which the lightly damped rotor resonates. Only modes with ζ below
+//! [`RESONANT_DAMPING_LIMIT`] make critical speeds.
 
-use super::campbell::{campbell, Campbell, CampbellOptions, BAND_COVER};
+use super::campbell::{campbell, Campbell, CampbellOptions, BAND_COVER, RESONANT_DAMPING_LIMIT};
 use super::margins::{assess_margin, MarginRule, SpeedRegion};
 use super::{
-    check_speed_range, linspace, solve_covering_at, tracking, AnalysisError, ExcitationOrder,
+    check_speed_range, linspace, operating_point_at, tracking, AnalysisError, ExcitationOrder,
     MeshScale,
 };
 use crate::fem::System;
-use crate::modal::{ModeKind, Solver, Whirl};
+use crate::modal::session::CONTINUATION_MAX_DOF;
+use crate::modal::{self, ModalSession, Mode, ModeKind, Solver, Want, Whirl};
 use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -287,69 +299,18 @@ fn refine(
         return Ok(None);
     };
     let (n_lo, n_hi) = (sweep.speeds_rpm[b.lo], sweep.speeds_rpm[b.hi]);
-    let g = |n: f64, p: &Pick| p.damped_hz - order.frequency_hz(n);
+    let newton = options.solver == Solver::Fast && system.dof_count() <= CONTINUATION_MAX_DOF;
     let mut solves = 0usize;
-    let found = if b.lo == b.hi {
-        Some((n_lo, p_lo))
+    let mut found = if b.lo == b.hi {
+        Some((n_lo, p_lo.clone()))
+    } else if newton {
+        newton_root(system, sweep, order, (n_lo, &p_lo), (n_hi, &p_hi), options, &mut solves)?
     } else {
-        let (g_lo, g_hi) = (g(n_lo, &p_lo), g(n_hi, &p_hi));
-        let mut eval =
-            |n: f64, r1: &Pick, r2: &Pick| -> Result<Option<(f64, Pick)>, AnalysisError> {
-                solves += 1;
-                // Candidates near the bracket's frequencies: MAC alone can favour a far-off
-                // mode when the reference is a mixture of a (near-)degenerate pair.
-                let (f1, f2) = (
-                    r1.damped_hz.min(r2.damped_hz),
-                    r1.damped_hz.max(r2.damped_hz),
-                );
-                let slack = FREQUENCY_WINDOW * f2 + (f2 - f1);
-                let result = solve_covering_at(
-                    system,
-                    sweep.load_nm,
-                    n,
-                    &sweep.mesh_scale,
-                    options.solver,
-                    BAND_COVER * (f2 + slack),
-                )?;
-                let best = result
-                    .modes
-                    .into_iter()
-                    .filter(|m| {
-                        !m.rigid_body
-                            && !m.overdamped
-                            && (m.damped_frequency_hz - f1) >= -slack
-                            && (m.damped_frequency_hz - f2) <= slack
-                    })
-                    .map(|m| {
-                        let s = tracking::mac(&m.shape, &r1.shape)
-                            .max(tracking::mac(&m.shape, &r2.shape));
-                        (s, m)
-                    })
-                    .max_by(|a, b| a.0.total_cmp(&b.0));
-                match best {
-                    Some((s, m)) if s >= options.min_mac => {
-                        let p = Pick {
-                            index: m.index,
-                            damped_hz: m.damped_frequency_hz,
-                            undamped_hz: m.frequency_hz,
-                            zeta: m.damping_ratio,
-                            whirl: m.whirl,
-                            kind: m.kind,
-                            shape: m.shape,
-                        };
-                        Ok(Some((g(n, &p), p)))
-                    }
-                    _ => Ok(None),
-                }
-            };
-        brent(
-            &mut eval,
-            (n_lo, g_lo, p_lo),
-            (n_hi, g_hi, p_hi),
-            options.tolerance_rpm,
-            options.max_iterations,
-        )?
+        None
     };
+    if found.is_none() && b.lo != b.hi {
+        found = plain_root(system, sweep, order, (n_lo, &p_lo), (n_hi, &p_hi), options, &mut solves)?;
+    }
     let Some((speed_rpm, p)) = found else {
         tracing::warn!(
             order = %order.name,
@@ -381,6 +342,163 @@ fn refine(
         refinement_solves: solves,
         shape: p.shape,
     }))
+}
+
+/// The pick's frequency window of a bracket: the mode sought lies within
+/// [`FREQUENCY_WINDOW`] of the bracket ends' frequencies (plus their spread).
+fn window(r1: &Pick, r2: &Pick) -> (f64, f64, f64) {
+    let (f1, f2) = (r1.damped_hz.min(r2.damped_hz), r1.damped_hz.max(r2.damped_hz));
+    (f1, f2, FREQUENCY_WINDOW * f2 + (f2 - f1))
+}
+
+/// The plain pick's test: `m` is the bracketed mode if it is a resonant oscillating
+/// root in the window, alike enough to the bracket ends; its score is the MAC.
+fn pick_score(m: &Mode, r1: &Pick, r2: &Pick, options: &CriticalOptions) -> Option<f64> {
+    let (f1, f2, slack) = window(r1, r2);
+    let inside = !m.rigid_body
+        && !m.overdamped
+        && m.damping_ratio < RESONANT_DAMPING_LIMIT
+        && (m.damped_frequency_hz - f1) >= -slack
+        && (m.damped_frequency_hz - f2) <= slack;
+    let score = tracking::mac(&m.shape, &r1.shape).max(tracking::mac(&m.shape, &r2.shape));
+    (inside && score >= options.min_mac).then_some(score)
+}
+
+fn pick_of(m: Mode) -> Pick {
+    Pick {
+        index: m.index,
+        damped_hz: m.damped_frequency_hz,
+        undamped_hz: m.frequency_hz,
+        zeta: m.damping_ratio,
+        whirl: m.whirl,
+        kind: m.kind,
+        shape: m.shape,
+    }
+}
+
+/// Plain refinement: Brent on g(N), a session solve and the pick at every trial.
+fn plain_root(
+    system: &System,
+    sweep: &Campbell,
+    order: &ExcitationOrder,
+    (n_lo, p_lo): (f64, &Pick),
+    (n_hi, p_hi): (f64, &Pick),
+    options: &CriticalOptions,
+    solves: &mut usize,
+) -> Result<Option<(f64, Pick)>, AnalysisError> {
+    let g = |n: f64, p: &Pick| p.damped_hz - order.frequency_hz(n);
+    let (g_lo, g_hi) = (g(n_lo, p_lo), g(n_hi, p_hi));
+    // One session per bracket: its trial speeds are close, so it continues between them.
+    let mut session = ModalSession::new(options.solver);
+    let mut eval = |n: f64, r1: &Pick, r2: &Pick| -> Result<Option<(f64, Pick)>, AnalysisError> {
+        *solves += 1;
+        let (_, f2, slack) = window(r1, r2);
+        let op = operating_point_at(system, sweep.load_nm, n, &sweep.mesh_scale)?;
+        let want = Want::Cover {
+            up_to_hz: BAND_COVER * (f2 + slack),
+        };
+        let result = session.solve(system, &op, &want).map_err(|source| AnalysisError::Modal {
+            speed_rpm: n,
+            load_nm: sweep.load_nm,
+            source,
+        })?;
+        let best = result
+            .modes
+            .into_iter()
+            .filter_map(|m| pick_score(&m, r1, r2, options).map(|s| (s, m)))
+            .max_by(|a, b| a.0.total_cmp(&b.0));
+        Ok(best.map(|(_, m)| {
+            let p = pick_of(m);
+            (g(n, &p), p)
+        }))
+    };
+    brent(
+        &mut eval,
+        (n_lo, g_lo, p_lo.clone()),
+        (n_hi, g_hi, p_hi.clone()),
+        options.tolerance_rpm,
+        options.max_iterations,
+    )
+}
+
+/// Newton steps of the joint refinement before giving up (it converges in 3–5 from a
+/// bracket end on the rig).
+const MAX_JOINT_NEWTON_STEPS: usize = 12;
+
+/// Joint Newton refinement (see the module docs); `None` when it does not converge or
+/// its root fails the pick's tests.
+fn newton_root(
+    system: &System,
+    sweep: &Campbell,
+    order: &ExcitationOrder,
+    (n_lo, p_lo): (f64, &Pick),
+    (n_hi, p_hi): (f64, &Pick),
+    options: &CriticalOptions,
+    solves: &mut usize,
+) -> Result<Option<(f64, Pick)>, AnalysisError> {
+    let g = |n: f64, p: &Pick| p.damped_hz - order.frequency_hz(n);
+    let (g_lo, g_hi) = (g(n_lo, p_lo), g(n_hi, p_hi));
+    // Start from the linear interpolation of g, with the nearer end's mode.
+    let t = (g_lo / (g_lo - g_hi)).clamp(0.0, 1.0);
+    let speed = n_lo + t * (n_hi - n_lo);
+    let near = if t <= 0.5 { p_lo } else { p_hi };
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let lambda_of = |p: &Pick| {
+        let w = two_pi * p.undamped_hz;
+        Complex64::new(-p.zeta * w, two_pi * p.damped_hz)
+    };
+    let lambda = lambda_of(p_lo) + (lambda_of(p_hi) - lambda_of(p_lo)) * t;
+    let omega_per_rpm = two_pi * order.per_rev / 60.0 * speed.signum();
+    let start = modal::crossing::CrossingStart {
+        lambda,
+        shape: near.shape.clone(),
+        speed_rpm: speed,
+    };
+    let slack = 0.05 * (n_hi - n_lo).abs() + options.tolerance_rpm;
+    let (lo, hi) = (n_lo.min(n_hi) - slack, n_lo.max(n_hi) + slack);
+    let op_at = |n: f64| operating_point_at(system, sweep.load_nm, n, &sweep.mesh_scale).ok();
+    let solved = modal::crossing::solve_crossing(
+        system,
+        &op_at,
+        start,
+        omega_per_rpm,
+        (lo, hi),
+        options.tolerance_rpm,
+        MAX_JOINT_NEWTON_STEPS,
+    );
+    let Some(crossing) = solved else {
+        return Ok(None);
+    };
+    *solves += crossing.steps;
+    let (n, mode) = (crossing.speed_rpm, crossing.mode);
+    let inside = n >= n_lo.min(n_hi) - options.tolerance_rpm && n <= n_lo.max(n_hi) + options.tolerance_rpm;
+    if !inside || pick_score(&mode, p_lo, p_hi, options).is_none() {
+        return Ok(None);
+    }
+    let mut p = pick_of(mode);
+    // The mode's index (as `modal` lists it) is the track's at the bracket ends when
+    // they agree; otherwise a solve at the root ranks it.
+    let (i_lo, i_hi) = (p_lo.index, p_hi.index);
+    p.index = if i_lo == i_hi {
+        i_lo
+    } else {
+        let op = operating_point_at(system, sweep.load_nm, n, &sweep.mesh_scale)?;
+        let mut session = ModalSession::new(options.solver);
+        *solves += 1;
+        let r = session
+            .solve(system, &op, &Want::Cover { up_to_hz: 1.01 * p.undamped_hz })
+            .map_err(|source| AnalysisError::Modal {
+                speed_rpm: n,
+                load_nm: sweep.load_nm,
+                source,
+            })?;
+        r.modes
+            .iter()
+            .filter_map(|m| pick_score(m, p_lo, p_hi, options).map(|s| (s, m.index)))
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .map_or(i_lo, |(_, i)| i)
+    };
+    Ok(Some((n, p)))
 }
 
 type Eval<'a, T> = dyn FnMut(f64, &T, &T) -> Result<Option<(f64, T)>, AnalysisError> + 'a;

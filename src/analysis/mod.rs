@@ -29,7 +29,7 @@ pub use mesh_map::{mesh_map, MeshMap, MeshMapCurve, MeshMapOptions, RippleBand};
 pub use orders::{excitation_orders, find_order, select_orders, ExcitationOrder};
 
 use crate::fem::{AssemblyError, OperatingPoint, System};
-use crate::modal::{self, ModalError, ModalOptions, ModalResult, Solver};
+use crate::modal::ModalError;
 use thiserror::Error;
 
 /// Why an analysis could not be carried out.
@@ -165,55 +165,6 @@ pub(crate) fn operating_point_at(
         })?;
     scale.apply(system, &mut op);
     Ok(op)
-}
-
-/// One modal solve at reference speed `speed_rpm`, input torque `load_nm`, with the
-/// mesh stiffness modified by `scale`.
-pub(crate) fn solve_at(
-    system: &System,
-    load_nm: f64,
-    speed_rpm: f64,
-    scale: &MeshScale,
-) -> Result<ModalResult, AnalysisError> {
-    let op = operating_point_at(system, load_nm, speed_rpm, scale)?;
-    modal::solve(system, &op, &ModalOptions::default()).map_err(|source| AnalysisError::Modal {
-        speed_rpm,
-        load_nm,
-        source,
-    })
-}
-
-/// The modes at reference speed `speed_rpm` that a search needs: with
-/// [`Solver::Dense`], or on a model of at most [`campbell::ONLINE_MAX_DOF`] DOF (where
-/// the dense solve is the quicker way to the dozens of modes a band holds), all of them
-/// ([`solve_at`]); otherwise the lowest ones, as many as reach |λ|/2π ≥ `cover_hz`
-/// (shift-invert Arnoldi, `modal::arnoldi`), indexed as the dense solve indexes them.
-pub(crate) fn solve_covering_at(
-    system: &System,
-    load_nm: f64,
-    speed_rpm: f64,
-    scale: &MeshScale,
-    solver: Solver,
-    cover_hz: f64,
-) -> Result<ModalResult, AnalysisError> {
-    if solver == Solver::Dense || campbell::small_model(system) || !cover_hz.is_finite() {
-        return solve_at(system, load_nm, speed_rpm, scale);
-    }
-    let op = operating_point_at(system, load_nm, speed_rpm, scale)?;
-    let modes = modal::arnoldi::solve_lowest_covering(system, &op, 12, |m| {
-        m.last().map_or(0.0, |x| x.frequency_hz) >= cover_hz
-    })
-    .map_err(|source| AnalysisError::Modal {
-        speed_rpm,
-        load_nm,
-        source,
-    })?;
-    Ok(ModalResult {
-        speed_rpm: op.speed_rpm,
-        load_nm: op.load_nm,
-        dof: system.dof_count(),
-        modes,
-    })
 }
 
 /// `n` equally spaced values from `a` to `b` inclusive (`n` ≥ 2; `n` = 1 gives `[a]`).

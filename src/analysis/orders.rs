@@ -15,9 +15,10 @@ pub struct ExcitationOrder {
 }
 
 impl ExcitationOrder {
-    /// Excitation frequency at a reference shaft speed.
+    /// Excitation frequency at a reference shaft speed (either direction of rotation
+    /// excites at |speed|).
     pub fn frequency_hz(&self, speed_rpm: f64) -> f64 {
-        self.per_rev * speed_rpm / 60.0
+        self.per_rev * speed_rpm.abs() / 60.0
     }
 }
 

@@ -5,6 +5,49 @@
 
 pub use crate::modal::mac;
 
+use faer::{c64, Mat};
+use num_complex::Complex64;
+
+/// MAC of every pair (row from `a`, column from `b`), by one complex matrix product
+/// AᴴB of the shapes (the tracker's score matrix). Shapes of another length than the
+/// first of `a` score 0.
+pub fn mac_matrix(a: &[&[Complex64]], b: &[&[Complex64]]) -> Vec<Vec<f64>> {
+    let n = a
+        .iter()
+        .chain(b.iter())
+        .map(|s| s.len())
+        .find(|&l| l > 0)
+        .unwrap_or(0);
+    let usable = |s: &[Complex64]| s.len() == n && n > 0;
+    let stack = |shapes: &[&[Complex64]]| {
+        Mat::<c64>::from_fn(n, shapes.len(), |i, j| {
+            if usable(shapes[j]) {
+                shapes[j][i]
+            } else {
+                c64::new(0.0, 0.0)
+            }
+        })
+    };
+    let (ma, mb) = (stack(a), stack(b));
+    let ab = ma.adjoint() * &mb;
+    let norm2 = |m: &Mat<c64>, j: usize| (0..n).map(|i| m[(i, j)].norm_sqr()).sum::<f64>();
+    let na: Vec<f64> = (0..a.len()).map(|j| norm2(&ma, j)).collect();
+    let nb: Vec<f64> = (0..b.len()).map(|j| norm2(&mb, j)).collect();
+    (0..a.len())
+        .map(|r| {
+            (0..b.len())
+                .map(|c| {
+                    if na[r] > 0.0 && nb[c] > 0.0 {
+                        (ab[(r, c)].norm_sqr() / (na[r] * nb[c])).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
 /// Assignment of rows to columns maximising the total score (each row and column used
 /// at most once), by the Hungarian method on cost = −score (Kuhn 1955, the O(n²m)
 /// potentials form). `score[r][c]`; rows may outnumber columns and vice versa. Pairs

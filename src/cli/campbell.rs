@@ -96,6 +96,7 @@ pub fn run(args: &CampbellArgs) -> anyhow::Result<ExitCode> {
             "model_ms": model_ms,
             "solve_ms": solve_ms,
             "critical_speeds_ms": ms_since(start),
+            "solver": &c.solver_stats,
         })
     });
     if let Some(path) = &args.plot {

@@ -154,7 +154,10 @@ pub fn whirl(
             (shape[6 * node + 4], -shape[6 * node + 3])
         };
         let i = Complex64::new(0.0, 1.0);
-        ((x + i * y).norm() / 2.0, (x - i * y).norm() / 2.0)
+        // |z| as √(re² + im²): hypot's overflow care is not needed on unit-scaled shapes
+        // and costs ten times more in this inner loop.
+        let abs = |z: Complex64| (z.re * z.re + z.im * z.im).sqrt();
+        (abs(x + i * y) / 2.0, abs(x - i * y) / 2.0)
     };
     for translational in [true, false] {
         let mut largest = 0.0f64;

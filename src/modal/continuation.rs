@@ -50,17 +50,17 @@
 
 use super::classify::{self, EnergyShares};
 use super::cluster::{self, DenseComplexLu, DenseShifted};
+use super::crossing::bordered;
 use super::dense::{describe, normalised, solve_sparse, spin_signs, ModalError, REAL_ROOT_RELATIVE};
 use super::{ModalOptions, ModalResult, Mode};
 use crate::fem::{Dof, Matrices, OperatingPoint, SparseMatrices, System};
-use faer::linalg::matmul::matmul;
-use faer::{c64, Accum, Mat, Par};
+use faer::Mat;
 use num_complex::Complex64;
 
 /// A chord or Newton step below this × |μ| ends the iteration (see the module docs).
-pub const STEP_TOLERANCE: f64 = 1e-9;
+pub const STEP_TOLERANCE: f64 = 1e-8;
 /// Relative accuracy of the shapes (the ∞-norm of the last shape step).
-pub const SHAPE_TOLERANCE: f64 = 1e-7;
+pub const SHAPE_TOLERANCE: f64 = 1e-6;
 /// A chord iteration contracting slower than this gets a fresh Jacobian.
 pub const MAX_CONTRACTION: f64 = 0.3;
 /// Chord steps before the Jacobian is refreshed, then Newton steps before giving up.
@@ -480,7 +480,7 @@ impl Continuation {
             return Err(Fallback::NoReference);
         };
         let (mut lambda, mut phi) = predict(state, point);
-        let mut products = Products::new(mats.mass.nrows(), state.tracked.len());
+        let mut products = Products::new(sparse, state.tracked.len());
         check_rigid_bodies(state, mats, &phi, &mut products)?;
         newton_simple_roots(
             state,
@@ -557,7 +557,7 @@ impl Continuation {
         // Accepted: describe the reported modes and store the new solution.
         let reported = &order[..state.count.min(order.len())];
         if family_diagonal {
-            products.compute_mass(mats, &phi, reported);
+            products.compute_mass(&phi, reported);
         }
         let mut modes = Vec::with_capacity(reported.len());
         for &k in reported {
@@ -645,7 +645,7 @@ fn check_rigid_bodies(
     state: &State,
     mats: &Matrices,
     phi: &[Vec<Complex64>],
-    products: &mut Products,
+    products: &mut Products<'_>,
 ) -> Result<(), Fallback> {
     let rigid: Vec<usize> = (0..state.tracked.len())
         .filter(|&k| matches!(state.tracked[k].root, Root::RigidBody))
@@ -654,7 +654,7 @@ fn check_rigid_bodies(
         return Ok(());
     }
     let scales = Scales::of(mats);
-    products.compute(mats, phi, &rigid);
+    products.compute(phi, &rigid);
     for &k in &rigid {
         let (_, dv, kv) = products.get(k);
         let phin = inf_norm(&phi[k]);
@@ -673,7 +673,7 @@ fn newton_simple_roots(
     mats: &Matrices,
     lambda: &mut [Complex64],
     phi: &mut [Vec<Complex64>],
-    products: &mut Products,
+    products: &mut Products<'_>,
     stats: &mut ContinuationStats,
 ) -> Result<(), Fallback> {
     let n = mats.mass.nrows();
@@ -686,18 +686,15 @@ fn newton_simple_roots(
     let mut chord_steps = vec![0usize; count];
     while !active.is_empty() {
         // Products with M, D, K of every active shape at once: the residuals.
-        products.compute(mats, phi, &active);
+        products.compute(phi, &active);
         let mut still = Vec::new();
         for &k in &active {
             let Root::Simple { lu, c, contraction } = &mut state.tracked[k].root else {
                 continue;
             };
             let (mu, v) = (lambda[k], &mut phi[k]);
-            let (mv, dv, kv) = products.get(k);
             // F = [P(μ)φ; cᴴφ − 1]; J δ = −F.
-            let mut delta: Vec<Complex64> = (0..n)
-                .map(|i| -(mu * mu * mv[i] + mu * dv[i] + kv[i]))
-                .collect();
+            let mut delta = products.negated_residual(k, mu);
             let ctphi: Complex64 = c.iter().zip(v.iter()).map(|(a, b)| a.conj() * b).sum();
             delta.push(Complex64::new(1.0, 0.0) - ctphi);
             lu.solve_in_place(&mut delta);
@@ -843,16 +840,18 @@ fn check_tracks(state: &State, lambda: &[Complex64]) -> Result<(), Fallback> {
         let partner = |j: usize| matches!(state.tracked[j].root, Root::Member { group: g } if Some(g) == group);
         // Members of one cluster may come as close as they like; anything else is at
         // least half a step's distance away.
-        let nearest = (0..count)
+        // Squared distances: this runs over every pair of tracked roots.
+        let nearest2 = (0..count)
             .filter(|&j| j != k && !partner(j))
-            .map(|j| (state.tracked[j].lambda - old).norm())
+            .map(|j| (state.tracked[j].lambda - old).norm_sqr())
             .fold(f64::INFINITY, f64::min);
-        if (lambda[k] - old).norm() > 0.5 * nearest {
+        if (lambda[k] - old).norm_sqr() > 0.25 * nearest2 {
             return Err(Fallback::LostTrack);
         }
         if group.is_none() {
+            let limit2 = 1e-12 * lambda[k].norm_sqr();
             for j in 0..k {
-                if (lambda[j] - lambda[k]).norm() <= 1e-6 * lambda[k].norm() {
+                if (lambda[j] - lambda[k]).norm_sqr() <= limit2 {
                     return Err(Fallback::LostTrack);
                 }
             }
@@ -926,40 +925,7 @@ pub fn polish_mode(
 }
 
 fn result(system: &System, op: &OperatingPoint, modes: Vec<Mode>) -> ModalResult {
-    ModalResult {
-        speed_rpm: op.speed_rpm,
-        load_nm: op.load_nm,
-        dof: system.dof_count(),
-        modes,
-    }
-}
-
-/// [[P(λ), P′(λ)φ], [cᴴ, 0]], (n + 1)², P′(λ) = 2λM + D.
-fn bordered(mats: &Matrices, lambda: Complex64, phi: &[Complex64], c: &[Complex64]) -> Mat<c64> {
-    let n = mats.mass.nrows();
-    let mut j = Mat::<c64>::zeros(n + 1, n + 1);
-    let l2 = lambda * lambda;
-    for col in 0..n {
-        for row in 0..n {
-            let (m, d, k) = (
-                mats.mass[(row, col)],
-                mats.damping[(row, col)],
-                mats.stiffness[(row, col)],
-            );
-            j[(row, col)] = l2 * m + lambda * d + k;
-        }
-    }
-    for row in 0..n {
-        let mut pphi = Complex64::new(0.0, 0.0);
-        for col in 0..n {
-            pphi += (2.0 * lambda * mats.mass[(row, col)] + mats.damping[(row, col)]) * phi[col];
-        }
-        j[(row, n)] = pphi;
-    }
-    for col in 0..n {
-        j[(n, col)] = c[col].conj();
-    }
-    j
+    ModalResult::checked(op.speed_rpm, op.load_nm, system.dof_count(), modes)
 }
 
 /// Norms that make a residual a backward error.
@@ -986,76 +952,118 @@ fn inf_norm(v: &[Complex64]) -> f64 {
     v.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max).sqrt()
 }
 
-/// M φ, D φ, K φ for many φ by three real matrix products (real and imaginary parts
-/// as separate columns).
-struct Products {
+/// M φ, D φ, K φ for many φ in one pass over the sparse pattern: the shapes as a
+/// row-major block of real and imaginary parts, every stored entry applied to a whole
+/// row of the block (contiguous, so the inner loop vectorises).
+struct Products<'a> {
+    mats: &'a SparseMatrices,
     n: usize,
     /// Column of each tracked mode's real part in the last product (imaginary: +1).
     column: Vec<Option<usize>>,
-    mv: Mat<f64>,
-    dv: Mat<f64>,
-    kv: Mat<f64>,
+    /// Block width (2 × modes in the last product).
+    width: usize,
+    mv: Vec<f64>,
+    dv: Vec<f64>,
+    kv: Vec<f64>,
 }
 
-impl Products {
-    fn new(n: usize, count: usize) -> Self {
+impl<'a> Products<'a> {
+    fn new(mats: &'a SparseMatrices, count: usize) -> Self {
         Self {
-            n,
+            mats,
+            n: mats.n(),
             column: vec![None; count],
-            mv: Mat::zeros(0, 0),
-            dv: Mat::zeros(0, 0),
-            kv: Mat::zeros(0, 0),
+            width: 0,
+            mv: Vec::new(),
+            dv: Vec::new(),
+            kv: Vec::new(),
         }
     }
 
-    fn compute(&mut self, mats: &Matrices, phi: &[Vec<Complex64>], which: &[usize]) {
-        self.compute_some(mats, phi, which, true);
+    fn compute(&mut self, phi: &[Vec<Complex64>], which: &[usize]) {
+        self.compute_some(phi, which, true);
     }
 
     /// Mφ only (D φ and K φ are left stale: only [`Self::mass_of`] may follow).
-    fn compute_mass(&mut self, mats: &Matrices, phi: &[Vec<Complex64>], which: &[usize]) {
-        self.compute_some(mats, phi, which, false);
+    fn compute_mass(&mut self, phi: &[Vec<Complex64>], which: &[usize]) {
+        self.compute_some(phi, which, false);
     }
 
-    fn compute_some(
-        &mut self,
-        mats: &Matrices,
-        phi: &[Vec<Complex64>],
-        which: &[usize],
-        all: bool,
-    ) {
-        let n = self.n;
-        let x = Mat::<f64>::from_fn(n, 2 * which.len(), |i, c| {
-            let v = phi[which[c / 2]][i];
-            if c % 2 == 0 {
-                v.re
-            } else {
-                v.im
-            }
-        });
+    fn compute_some(&mut self, phi: &[Vec<Complex64>], which: &[usize], all: bool) {
+        let (n, w) = (self.n, 2 * which.len());
+        let mut x = vec![0.0f64; n * w];
         self.column.iter_mut().for_each(|c| *c = None);
         for (c, &k) in which.iter().enumerate() {
             self.column[k] = Some(2 * c);
+            for (i, v) in phi[k].iter().enumerate() {
+                x[i * w + 2 * c] = v.re;
+                x[i * w + 2 * c + 1] = v.im;
+            }
         }
-        // Sequential: these products are small, and a sweep runs one chunk per core.
-        let product = |a: &Mat<f64>| {
-            let mut out = Mat::<f64>::zeros(n, x.ncols());
-            matmul(out.as_mut(), Accum::Replace, a, &x, 1.0, Par::Seq);
-            out
-        };
-        self.mv = product(&mats.mass);
+        self.width = w;
+        self.mv = vec![0.0; n * w];
         if all {
-            self.dv = product(&mats.damping);
-            self.kv = product(&mats.stiffness);
+            self.dv = vec![0.0; n * w];
+            self.kv = vec![0.0; n * w];
         }
+        let p = &self.mats.pattern;
+        for j in 0..n {
+            let xj = &x[j * w..(j + 1) * w];
+            for q in p.col_ptr[j]..p.col_ptr[j + 1] {
+                let i = p.row_idx[q];
+                let rows = i * w..(i + 1) * w;
+                let m = self.mats.mass[q];
+                if m != 0.0 {
+                    self.mv[rows.clone()]
+                        .iter_mut()
+                        .zip(xj)
+                        .for_each(|(y, v)| *y += m * v);
+                }
+                if all {
+                    let (d, k) = (self.mats.damping[q], self.mats.stiffness[q]);
+                    if d != 0.0 {
+                        self.dv[rows.clone()]
+                            .iter_mut()
+                            .zip(xj)
+                            .for_each(|(y, v)| *y += d * v);
+                    }
+                    if k != 0.0 {
+                        self.kv[rows]
+                            .iter_mut()
+                            .zip(xj)
+                            .for_each(|(y, v)| *y += k * v);
+                    }
+                }
+            }
+        }
+    }
+
+    fn at(&self, values: &[f64], i: usize, c: usize) -> Complex64 {
+        Complex64::new(values[i * self.width + c], values[i * self.width + c + 1])
+    }
+
+    /// −P(μ)φ of tracked mode `k` from the last product, with room for one more entry.
+    fn negated_residual(&self, k: usize, mu: Complex64) -> Vec<Complex64> {
+        let mut out = Vec::with_capacity(self.n + 1);
+        let Some(c) = self.column[k] else {
+            out.resize(self.n, Complex64::new(0.0, 0.0));
+            return out;
+        };
+        let mu2 = mu * mu;
+        for i in 0..self.n {
+            out.push(
+                -(mu2 * self.at(&self.mv, i, c)
+                    + mu * self.at(&self.dv, i, c)
+                    + self.at(&self.kv, i, c)),
+            );
+        }
+        out
     }
 
     /// Mφ of tracked mode `k` (zeros if it was not in the last product).
     fn mass_of(&self, k: usize) -> Vec<Complex64> {
         match self.column[k] {
-            Some(c) => (0..self.n)
-                .map(|i| Complex64::new(self.mv[(i, c)], self.mv[(i, c + 1)]))
-                .collect(),
+            Some(c) => (0..self.n).map(|i| self.at(&self.mv, i, c)).collect(),
             None => vec![Complex64::new(0.0, 0.0); self.n],
         }
     }
@@ -1066,11 +1074,7 @@ impl Products {
             let z = vec![Complex64::new(0.0, 0.0); self.n];
             return (z.clone(), z.clone(), z);
         };
-        let col = |a: &Mat<f64>| -> Vec<Complex64> {
-            (0..self.n)
-                .map(|i| Complex64::new(a[(i, c)], a[(i, c + 1)]))
-                .collect()
-        };
+        let col = |a: &[f64]| -> Vec<Complex64> { (0..self.n).map(|i| self.at(a, i, c)).collect() };
         (col(&self.mv), col(&self.dv), col(&self.kv))
     }
 }

@@ -85,12 +85,7 @@ pub fn solve(
 ) -> Result<ModalResult, ModalError> {
     let sparse = system.sparse_matrices(op);
     let spin = spin_signs(system, op);
-    Ok(ModalResult {
-        speed_rpm: op.speed_rpm,
-        load_nm: op.load_nm,
-        dof: system.dof_count(),
-        modes: solve_sparse(system, &sparse, &spin, options)?,
-    })
+    Ok(ModalResult::checked(op.speed_rpm, op.load_nm, system.dof_count(), solve_sparse(system, &sparse, &spin, options)?))
 }
 
 /// The dense solve of sparse matrices (densified here, after the memory check), with
@@ -621,11 +616,12 @@ pub(crate) fn normalised(mut shape: Vec<Complex64>) -> Vec<Complex64> {
     let peak = shape
         .iter()
         .copied()
-        .max_by(|a, b| a.norm().total_cmp(&b.norm()))
+        .max_by(|a, b| a.norm_sqr().total_cmp(&b.norm_sqr()))
         .unwrap_or(Complex64::new(1.0, 0.0));
-    if peak.norm() > 0.0 {
+    if peak.norm_sqr() > 0.0 {
+        let inverse = Complex64::new(1.0, 0.0) / peak;
         for v in &mut shape {
-            *v /= peak;
+            *v *= inverse;
         }
     }
     shape

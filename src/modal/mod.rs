@@ -9,7 +9,9 @@ pub mod arnoldi;
 pub mod classify;
 pub(crate) mod cluster;
 pub mod continuation;
+pub mod crossing;
 pub mod dense;
+pub mod session;
 pub(crate) mod sparse;
 pub mod verify;
 
@@ -18,17 +20,19 @@ pub use continuation::{
     polish_mode, Continuation, ContinuationOptions, ContinuationStats, Fallback, UpdateKind,
 };
 pub use dense::{solve, solve_matrices, solve_sparse, ModalError, ModalOptions};
+pub use session::{Choice, Method, ModalSession, SessionStats, Want};
 
 use num_complex::Complex64;
 use serde::Serialize;
 
-/// Which eigen-solver an analysis uses for its modal solves.
+/// Which eigen-solver a [`ModalSession`] uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Solver {
     /// The full dense state-space solve at every point ([`solve`]).
     Dense,
-    /// The lowest modes only: continuation ([`online`]) or shift-invert Arnoldi
-    /// ([`fast`]), each equal to the dense solve to 1e-6 on what it reports.
+    /// The session's choice for the want and the model: continuation
+    /// ([`continuation`]) or shift-invert Arnoldi ([`arnoldi`]) for the lowest modes,
+    /// each verified and equal to the dense solve to 1e-6 on what it reports.
     #[default]
     Fast,
 }
@@ -75,6 +79,25 @@ pub struct ModalResult {
     pub speed_rpm: f64,
     pub load_nm: f64,
     pub dof: usize,
+    /// Every mode passed the a-posteriori checks ([`verify`]).
+    pub verified: bool,
+    /// Largest backward error of the modes.
+    pub worst_backward_error: f64,
     /// Sorted by `frequency_hz`, rigid-body modes first.
     pub modes: Vec<Mode>,
+}
+
+impl ModalResult {
+    /// A result of `modes` with its verification filled in.
+    pub fn checked(speed_rpm: f64, load_nm: f64, dof: usize, modes: Vec<Mode>) -> Self {
+        let f = verify::check(&modes);
+        Self {
+            speed_rpm,
+            load_nm,
+            dof,
+            verified: f.passed(),
+            worst_backward_error: f.worst_backward_error,
+            modes,
+        }
+    }
 }

@@ -88,15 +88,71 @@ pub fn backward_error(
 }
 
 /// Fills in every mode's `backward_error` (rigid-body modes at λ = 0: ‖Kφ‖ relative).
+/// All shapes go through M, D and K in one pass over the pattern (a sparse times
+/// row-major block product), so checking every answer costs a few matrix–vector
+/// products' time.
 pub fn annotate(mats: &SparseMatrices, modes: &mut [Mode]) {
     let norms = Norms::of(mats);
-    for m in modes.iter_mut() {
-        let lambda = if m.rigid_body {
+    let (n, m) = (mats.n(), modes.len());
+    if m == 0 {
+        return;
+    }
+    let w = 2 * m;
+    // X[i][2k], X[i][2k + 1]: real and imaginary part of mode k's entry i.
+    let mut x = vec![0.0f64; n * w];
+    for (k, mode) in modes.iter().enumerate() {
+        if mode.shape.len() != n {
+            continue;
+        }
+        for (i, v) in mode.shape.iter().enumerate() {
+            x[i * w + 2 * k] = v.re;
+            x[i * w + 2 * k + 1] = v.im;
+        }
+    }
+    let product = |values: &[f64]| {
+        let p = &mats.pattern;
+        let mut y = vec![0.0f64; n * w];
+        for j in 0..n {
+            let xj = &x[j * w..(j + 1) * w];
+            for q in p.col_ptr[j]..p.col_ptr[j + 1] {
+                let a = values[q];
+                if a == 0.0 {
+                    continue;
+                }
+                let i = p.row_idx[q];
+                for (yi, xv) in y[i * w..(i + 1) * w].iter_mut().zip(xj) {
+                    *yi += a * xv;
+                }
+            }
+        }
+        y
+    };
+    let (mx, dx, kx) = (product(&mats.mass), product(&mats.damping), product(&mats.stiffness));
+    for (k, mode) in modes.iter_mut().enumerate() {
+        if mode.shape.len() != n {
+            mode.backward_error = f64::INFINITY;
+            continue;
+        }
+        let lambda = if mode.rigid_body {
             Complex64::new(0.0, 0.0)
         } else {
-            m.eigenvalue
+            mode.eigenvalue
         };
-        m.backward_error = backward_error(mats, &norms, lambda, &m.shape);
+        let l2 = lambda * lambda;
+        let at = |y: &[f64], i: usize| Complex64::new(y[i * w + 2 * k], y[i * w + 2 * k + 1]);
+        let (mut r2, mut p2) = (0.0, 0.0);
+        for i in 0..n {
+            let r = l2 * at(&mx, i) + lambda * at(&dx, i) + at(&kx, i);
+            r2 += r.norm_sqr();
+            p2 += mode.shape[i].norm_sqr();
+        }
+        let a = lambda.norm();
+        let scale = (a * a * norms.mass + a * norms.damping + norms.stiffness) * p2.sqrt();
+        mode.backward_error = if scale > 0.0 && lambda.is_finite() && p2 > 0.0 {
+            r2.sqrt() / scale
+        } else {
+            f64::INFINITY
+        };
     }
 }
 

@@ -1,7 +1,6 @@
-//! The alert state machine of one (order, mode) pair.
+//! The alert state machine of one (order, critical speed) pair.
 //!
-//! Levels: OK 0 < WARN 1 < ERROR 2 (< STALE 3, set from outside by
-//! [`AlertMachine::force`]). With `req = max(required, floor)`:
+//! Levels: OK < WARN < ERROR (< STALE, set from outside by [`AlertMachine::force`]). With `req = max(required, floor)`:
 //! ERROR when |margin| < error_factor·req, WARN when < warn_factor·req.
 //! Worsening uses those thresholds; improving needs the margin to exceed
 //! the threshold by `hysteresis_percent` points. A new level must be the
@@ -11,7 +10,7 @@
 //!
 //! Must not: read clocks; time is the stamps passed in.
 
-use crate::msgs::{LEVEL_ERROR, LEVEL_OK, LEVEL_WARN};
+use super::Level;
 
 /// Thresholds shared by all pairs.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -37,34 +36,39 @@ impl Thresholds {
     }
 
     /// Level of |margin| with the thresholds shifted up by `shift` points.
-    fn level(&self, margin_abs: f64, required_percent: f64, shift: f64) -> u8 {
+    fn level(&self, margin_abs: f64, required_percent: f64, shift: f64) -> Level {
         let req = self.effective_required(required_percent);
         if margin_abs < self.error_factor * req + shift {
-            LEVEL_ERROR
+            Level::Error
         } else if margin_abs < self.warn_factor * req + shift {
-            LEVEL_WARN
+            Level::Warn
         } else {
-            LEVEL_OK
+            Level::Ok
         }
     }
 
     /// Level without hysteresis (`None` margin = no critical speed = OK).
-    pub fn raw_level(&self, margin_abs: Option<f64>, required_percent: f64) -> u8 {
+    pub fn raw_level(&self, margin_abs: Option<f64>, required_percent: f64) -> Level {
         match margin_abs {
             Some(m) if !m.is_nan() => self.level(m, required_percent, 0.0),
-            _ => LEVEL_OK,
+            _ => Level::Ok,
         }
     }
 
     /// The level a pair at `current` moves towards.
-    pub fn candidate(&self, current: u8, margin_abs: Option<f64>, required_percent: f64) -> u8 {
+    pub fn candidate(
+        &self,
+        current: Level,
+        margin_abs: Option<f64>,
+        required_percent: f64,
+    ) -> Level {
         let raw = self.raw_level(margin_abs, required_percent);
         if raw >= current {
             return raw;
         }
         let with_hysteresis = match margin_abs {
             Some(m) if !m.is_nan() => self.level(m, required_percent, self.hysteresis_percent),
-            _ => LEVEL_OK,
+            _ => Level::Ok,
         };
         with_hysteresis.min(current)
     }
@@ -79,15 +83,15 @@ struct Pending {
 /// State of one pair.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AlertMachine {
-    level: u8,
-    previous_level: u8,
+    level: Level,
+    previous_level: Level,
     pending: Option<Pending>,
     last_change_ns: Option<i64>,
 }
 
 impl AlertMachine {
     /// Starting at `level`.
-    pub fn new(level: u8) -> AlertMachine {
+    pub fn new(level: Level) -> AlertMachine {
         AlertMachine {
             level,
             previous_level: level,
@@ -97,12 +101,12 @@ impl AlertMachine {
     }
 
     /// Committed level.
-    pub fn level(&self) -> u8 {
+    pub fn level(&self) -> Level {
         self.level
     }
 
     /// Level before the last change.
-    pub fn previous_level(&self) -> u8 {
+    pub fn previous_level(&self) -> Level {
         self.previous_level
     }
 
@@ -122,7 +126,7 @@ impl AlertMachine {
     }
 
     /// Sets the level at once (STALE, recovery, first assessment); true when it changed.
-    pub fn force(&mut self, level: u8, stamp_ns: i64) -> bool {
+    pub fn force(&mut self, level: Level, stamp_ns: i64) -> bool {
         self.pending = None;
         if level == self.level {
             return false;
@@ -169,7 +173,6 @@ impl AlertMachine {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::msgs::LEVEL_STALE;
 
     const TH: Thresholds = Thresholds {
         warn_factor: 1.5,
@@ -182,52 +185,52 @@ mod tests {
     #[test]
     fn thresholds_floor_and_hysteresis() {
         // required 10 %: ERROR < 10, WARN < 15.
-        assert_eq!(TH.raw_level(Some(9.9), 10.0), LEVEL_ERROR);
-        assert_eq!(TH.raw_level(Some(10.0), 10.0), LEVEL_WARN);
-        assert_eq!(TH.raw_level(Some(14.9), 10.0), LEVEL_WARN);
-        assert_eq!(TH.raw_level(Some(15.0), 10.0), LEVEL_OK);
-        assert_eq!(TH.raw_level(None, 10.0), LEVEL_OK);
+        assert_eq!(TH.raw_level(Some(9.9), 10.0), Level::Error);
+        assert_eq!(TH.raw_level(Some(10.0), 10.0), Level::Warn);
+        assert_eq!(TH.raw_level(Some(14.9), 10.0), Level::Warn);
+        assert_eq!(TH.raw_level(Some(15.0), 10.0), Level::Ok);
+        assert_eq!(TH.raw_level(None, 10.0), Level::Ok);
         // required 0 (AF < 2.5): floor 3 % → ERROR < 3, WARN < 4.5.
-        assert_eq!(TH.raw_level(Some(2.9), 0.0), LEVEL_ERROR);
-        assert_eq!(TH.raw_level(Some(4.4), 0.0), LEVEL_WARN);
-        assert_eq!(TH.raw_level(Some(4.5), 0.0), LEVEL_OK);
+        assert_eq!(TH.raw_level(Some(2.9), 0.0), Level::Error);
+        assert_eq!(TH.raw_level(Some(4.4), 0.0), Level::Warn);
+        assert_eq!(TH.raw_level(Some(4.5), 0.0), Level::Ok);
         // From ERROR, 10.5 is not enough to improve (needs 11), 11 is.
-        assert_eq!(TH.candidate(LEVEL_ERROR, Some(10.5), 10.0), LEVEL_ERROR);
-        assert_eq!(TH.candidate(LEVEL_ERROR, Some(11.0), 10.0), LEVEL_WARN);
-        assert_eq!(TH.candidate(LEVEL_WARN, Some(15.5), 10.0), LEVEL_WARN);
-        assert_eq!(TH.candidate(LEVEL_WARN, Some(16.0), 10.0), LEVEL_OK);
-        assert_eq!(TH.candidate(LEVEL_ERROR, Some(50.0), 10.0), LEVEL_OK);
+        assert_eq!(TH.candidate(Level::Error, Some(10.5), 10.0), Level::Error);
+        assert_eq!(TH.candidate(Level::Error, Some(11.0), 10.0), Level::Warn);
+        assert_eq!(TH.candidate(Level::Warn, Some(15.5), 10.0), Level::Warn);
+        assert_eq!(TH.candidate(Level::Warn, Some(16.0), 10.0), Level::Ok);
+        assert_eq!(TH.candidate(Level::Error, Some(50.0), 10.0), Level::Ok);
     }
 
     #[test]
     fn dwell_delays_a_change_and_a_blip_does_not_change_the_level() {
-        let mut m = AlertMachine::new(LEVEL_OK);
+        let mut m = AlertMachine::new(Level::Ok);
         // A 60 ms dip below the WARN threshold with a 500 ms dwell: no change.
         assert!(!m.update(0, Some(12.0), 10.0, &TH, 500 * MS));
         assert_eq!(m.pending_since_ns(), Some(0));
         assert!(!m.update(60 * MS, Some(12.0), 10.0, &TH, 500 * MS));
         assert!(!m.update(80 * MS, Some(20.0), 10.0, &TH, 500 * MS));
         assert_eq!(m.pending_since_ns(), None);
-        assert_eq!(m.level(), LEVEL_OK);
+        assert_eq!(m.level(), Level::Ok);
         // Held for 500 ms: WARN committed at exactly 500 ms after it began.
         for k in 0..=25 {
             let changed = m.update(1000 * MS + k * 20 * MS, Some(12.0), 10.0, &TH, 500 * MS);
             assert_eq!(changed, k == 25, "k = {k}");
         }
-        assert_eq!(m.level(), LEVEL_WARN);
+        assert_eq!(m.level(), Level::Warn);
         assert_eq!(m.last_change_ns(), Some(1500 * MS));
         // Worsening further to ERROR while a worsening is pending keeps the start.
-        let mut m = AlertMachine::new(LEVEL_OK);
+        let mut m = AlertMachine::new(Level::Ok);
         m.update(0, Some(12.0), 10.0, &TH, 500 * MS);
         m.update(300 * MS, Some(5.0), 10.0, &TH, 500 * MS);
         assert!(m.update(500 * MS, Some(5.0), 10.0, &TH, 500 * MS));
-        assert_eq!(m.level(), LEVEL_ERROR);
-        assert_eq!(m.previous_level(), LEVEL_OK);
+        assert_eq!(m.level(), Level::Error);
+        assert_eq!(m.previous_level(), Level::Ok);
     }
 
     #[test]
     fn noisy_margin_at_a_threshold_does_not_chatter() {
-        let mut m = AlertMachine::new(LEVEL_OK);
+        let mut m = AlertMachine::new(Level::Ok);
         let mut changes = 0;
         // Margin oscillating ±0.8 points around the WARN threshold (15 %) every sample.
         for k in 0..1000 {
@@ -238,16 +241,16 @@ mod tests {
         }
         // Dwell 0: first dip → WARN; the peaks at 15.8 < 16 never clear it.
         assert_eq!(changes, 1);
-        assert_eq!(m.level(), LEVEL_WARN);
+        assert_eq!(m.level(), Level::Warn);
     }
 
     #[test]
     fn force_sets_stale_and_back() {
-        let mut m = AlertMachine::new(LEVEL_WARN);
-        assert!(m.force(LEVEL_STALE, 7));
-        assert_eq!((m.level(), m.previous_level()), (LEVEL_STALE, LEVEL_WARN));
-        assert!(!m.force(LEVEL_STALE, 8));
-        assert!(m.force(LEVEL_OK, 9));
+        let mut m = AlertMachine::new(Level::Warn);
+        assert!(m.force(Level::Stale, 7));
+        assert_eq!((m.level(), m.previous_level()), (Level::Stale, Level::Warn));
+        assert!(!m.force(Level::Stale, 8));
+        assert!(m.force(Level::Ok, 9));
         assert_eq!(m.last_change_ns(), Some(9));
     }
 }

@@ -8,48 +8,53 @@
 //! - **Input checks**: NaN, ±Inf, negative and absurd (> max) values are
 //!   rejected and counted by reason; so are samples stamped before the last
 //!   accepted one of the same input (a jump back by more than the stale
-//!   timeout is a time reset instead: trend, dwell timers and the rate limit
+//!   timeout is a time reset instead: trend, dwell timers and the rate limits
 //!   start over, as after a bag loop).
-//! - **Recompute policy**: the modes are solved when speed or load moved
+//! - **Modal state**: the lowest `modes` modes are solved when speed or load moved
 //!   beyond its deadband since the last good solve, at most
-//!   `max_recompute_rate_hz` in stamp time; a sample inside the rate limit is
-//!   not queued — the next sample after it solves at the latest operating
-//!   point. A failed solve keeps the last good modes, flagged `solve_ok = false`.
+//!   `max_recompute_rate_hz` in stamp time (latest wins). A failed solve keeps the
+//!   last good modes, flagged `solve_ok = false`. The modal state is reported; no
+//!   verdict depends on it.
 //! - **Critical speeds** for the current load come from
-//!   [`Analyzer::critical_speeds`] over a window that always covers the
-//!   envelope (widened by `critical_window_fraction`) and
-//!   the current speed ± that fraction; results are cached per load bucket
-//!   (`round(load / load_deadband)`, searched at the bucket's centre load so the
-//!   result does not depend on which sample entered the bucket first; the
-//!   current bucket is kept while the load stays within 0.75 of a bucket
-//!   width of its centre, so noise at a bucket edge does not flip-flop).
-//! - **Margins** per (order, mode in band): frequency separation, the
-//!   critical speed attributed to the mode (nearest frequency), speed margin
-//!   (N_c − N)/N, the API 684 required margin (upper formula for a critical
-//!   above the speed, lower below), time to critical at the speed trend.
-//! - **Alerts**: one [`AlertMachine`] per pair, evaluated on every valid
-//!   speed sample (a load sample updates the load and may trigger a solve;
-//!   the next speed sample assesses with it). STALE when no valid speed came for
-//!   `stale_timeout_s`, detected on ticks and stamped at the deadline.
+//!   [`Analyzer::critical_speeds`] over [0, hi] with hi = max(envelope top, speed) ×
+//!   (1 + m), m the judged margin ([`EngineConfig::judged_margin_fraction`]: beyond
+//!   m no critical can make a pair other than OK), and **every mode any watched
+//!   order reaches below hi** (the band is max f_order(hi), whatever `modes` says).
+//!   Results are cached per load bucket (searched at the bucket's centre load; the
+//!   current bucket is kept while the load stays within 0.75 bucket of its centre).
+//!   A new search starts at most every `min_search_interval_s` of stamp time; in
+//!   between, the nearest cached bucket within one bucket width stands in.
+//! - **Pairs**: one per (watched order, critical speed of that order in the
+//!   window), keyed by the order and the mode index at the critical speed (as
+//!   `critical-speeds` lists it). Margin (N_c − N)/N, required margin by API
+//!   684/617 (the above- or below-speed formula), alert machine per pair.
+//! - **Coverage**: when an order's frequencies within the judged window around the
+//!   speed reach above the modes the search examined (the model has none there), the
+//!   search failed, or no search for this load exists yet, the order gets a
+//!   *coverage* pair at WARN with the reason. Never OK where nothing was looked at.
+//! - **Alerts** are evaluated on every valid speed sample (a load sample updates
+//!   the load and may trigger a solve; the next speed sample assesses with it).
+//!   STALE when no valid speed came for `stale_timeout_s`, detected on ticks and
+//!   stamped at the deadline.
 //!
-//! Ticks: their clock (the node's) need not be the stamps' (header stamps
-//! of a replayed bag). The engine measures the time since the last valid
-//! speed sample in tick time from the first tick after it, so STALE works
-//! with either; ticks decide nothing else (dwell is judged on samples only),
-//! so live and replay agree while data flows.
+//! Ticks: their clock (the node's) need not be the stamps' (header stamps of a
+//! replayed bag). The engine measures the time since the last valid speed sample in
+//! tick time from the first tick after it, so STALE works with either; ticks decide
+//! nothing else.
 
 use std::collections::BTreeMap;
 
 use thiserror::Error;
 
 use super::alert::{AlertMachine, Thresholds};
-use super::analyzer::{Analyzer, CriticalSpeed, ModalSnapshot, Order};
-use super::config::EngineConfig;
+use super::analyzer::{Analyzer, AnalyzerError, CriticalSpeed, ModalSnapshot, Order, Search};
+use super::config::{ConfigError, EngineConfig};
 use super::trend::Trend;
-use crate::msgs::{LEVEL_OK, LEVEL_STALE};
+use super::Level;
+use crate::modal::{ModeKind, Whirl};
 
 /// Why an engine cannot be built.
-#[derive(Debug, Error, PartialEq)]
+#[derive(Debug, Error, Clone, PartialEq)]
 pub enum EngineError {
     /// A name in `orders` is not an order of the model.
     #[error(
@@ -62,13 +67,8 @@ pub enum EngineError {
         known: String,
     },
     /// A setting is out of range.
-    #[error("engine setting '{key}': {reason}")]
-    Setting {
-        /// Which.
-        key: &'static str,
-        /// Why.
-        reason: String,
-    },
+    #[error(transparent)]
+    Config(#[from] ConfigError),
 }
 
 /// Why a sample was rejected.
@@ -135,6 +135,8 @@ pub struct Counters {
     pub critical_search_failures: u64,
     /// Last search error.
     pub last_critical_error: Option<String>,
+    /// Searches put off by `min_search_interval_s`.
+    pub searches_deferred: u64,
     /// Stamp time jumped back by more than the stale timeout.
     pub time_resets: u64,
     /// Times the speed went STALE.
@@ -150,43 +152,106 @@ impl Counters {
     pub fn rejected_load(&self, r: Rejection) -> u64 {
         self.rejected_load[r.index()]
     }
+    /// Rejected samples of either input.
+    pub fn rejected_total(&self) -> u64 {
+        self.rejected_speed.iter().chain(&self.rejected_load).sum()
+    }
 }
 
-/// One (order, mode) pair at the operating point.
+/// What a pair watches.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Target {
+    /// A critical speed of the order: the mode index at the critical speed and, when
+    /// the order line meets that mode more than once in the window, which meeting.
+    Critical { mode_index: u32, occurrence: u32 },
+    /// The order's coverage: WARN whenever the analysis cannot vouch for it.
+    Coverage,
+}
+
+/// Why an order is not covered.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Uncovered {
+    /// The order reaches above every mode the model has (`covered_hz`).
+    AboveModel { reach_hz: f64, covered_hz: f64 },
+    /// The critical-speed search for this load failed.
+    SearchFailed(String),
+    /// No search for this load yet (deferred by `min_search_interval_s`).
+    Pending { load_nm: f64 },
+}
+
+impl std::fmt::Display for Uncovered {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Uncovered::AboveModel {
+                reach_hz,
+                covered_hz,
+            } => write!(
+                f,
+                "not covered: the order reaches {reach_hz:.0} Hz within the judged window, above the model's highest mode ({covered_hz:.0} Hz)"
+            ),
+            Uncovered::SearchFailed(e) => write!(f, "not covered: critical-speed search failed: {e}"),
+            Uncovered::Pending { load_nm } => write!(
+                f,
+                "not covered: critical speeds at {load_nm:.0} N·m not searched yet"
+            ),
+        }
+    }
+}
+
+/// One (order, target) pair at the operating point.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PairAssessment {
     /// Position of the order in [`Engine::orders`].
     pub order_index: usize,
     /// Order name.
     pub order: String,
+    pub target: Target,
     /// Order frequency at the current speed, Hz.
     pub excitation_frequency_hz: f64,
-    /// Mode index in the modal snapshot.
-    pub mode_index: u32,
-    /// Hz.
-    pub mode_frequency_hz: f64,
-    /// (f_mode − f_order)/f_order·100; +Inf at standstill.
-    pub frequency_separation_percent: f64,
-    /// The critical speed attributed to this mode, if one is in the window.
+    /// The critical speed (None for a coverage pair).
     pub critical: Option<CriticalSpeed>,
-    /// (N_c − N)/N·100, NaN without a critical speed.
+    /// (f_resonance − f_order)/f_order·100 with f_resonance the mode's damped
+    /// frequency at the critical speed; +Inf at standstill; NaN for coverage.
+    pub frequency_separation_percent: f64,
+    /// (N_c − N)/N·100; NaN for coverage or at standstill.
     pub speed_margin_percent: f64,
-    /// API 684 required margin (before the floor), %; NaN without a critical.
+    /// API 684/617 required margin (before the floor), %; NaN for coverage.
     pub required_margin_percent: f64,
-    /// Damping ratio of the mode now.
-    pub damping_ratio: f64,
-    /// Whirl of the mode now.
-    pub whirl: String,
-    /// Kind of the mode now.
-    pub kind: String,
     /// At the speed trend; +Inf when not heading for the critical, s.
     pub time_to_critical_s: f64,
+    /// Why the order is not covered (coverage pairs).
+    pub uncovered: Option<Uncovered>,
+    /// The critical speeds come from a neighbouring load bucket (the search for this
+    /// one is deferred).
+    pub from_load_nm: Option<f64>,
     /// Committed alert level.
-    pub level: u8,
+    pub level: Level,
     /// Level before the last change.
-    pub previous_level: u8,
+    pub previous_level: Level,
     /// The level changed in the last call.
     pub changed: bool,
+}
+
+impl PairAssessment {
+    /// Mode index of the pair's critical (None for coverage).
+    pub fn mode_index(&self) -> Option<u32> {
+        match self.target {
+            Target::Critical { mode_index, .. } => Some(mode_index),
+            Target::Coverage => None,
+        }
+    }
+    /// Damping ratio of the critical's mode (NaN for coverage).
+    pub fn damping_ratio(&self) -> f64 {
+        self.critical.as_ref().map_or(f64::NAN, |c| c.damping_ratio)
+    }
+    /// Whirl of the critical's mode.
+    pub fn whirl(&self) -> Whirl {
+        self.critical.as_ref().map_or(Whirl::None, |c| c.whirl)
+    }
+    /// Kind of the critical's mode.
+    pub fn kind(&self) -> Option<ModeKind> {
+        self.critical.as_ref().map(|c| c.kind)
+    }
 }
 
 /// Everything assessed at the latest operating point.
@@ -200,14 +265,16 @@ pub struct Assessment {
     pub load_nm: f64,
     /// Speed trend, rpm/s.
     pub speed_trend_rpm_per_s: f64,
-    /// The pairs, by order then mode index.
+    /// The pairs, by order, then critical speed (mode index), coverage last.
     pub pairs: Vec<PairAssessment>,
     /// Worst level.
-    pub worst_level: u8,
+    pub worst_level: Level,
     /// Speed window the critical speeds were searched in, rpm.
     pub window_rpm: (f64, f64),
-    /// False when the critical-speed search for this load failed (an older
-    /// load's result or none is used).
+    /// Frequency up to which the search examined every mode, Hz.
+    pub covered_hz: f64,
+    /// False when the critical speeds of this load are not its own (failed,
+    /// deferred, or from a neighbouring bucket).
     pub criticals_ok: bool,
     /// The speed input is STALE.
     pub stale: bool,
@@ -231,9 +298,62 @@ pub struct StepOutput {
 #[derive(Clone, Debug)]
 struct CacheEntry {
     bucket: i64,
-    window: (f64, f64),
-    result: Result<Vec<CriticalSpeed>, String>,
+    /// Upper end of the searched window, rpm (it starts at 0).
+    hi_rpm: f64,
+    result: Result<Search, AnalyzerError>,
     used: u64,
+}
+
+/// The critical speeds one assessment judges by.
+struct Criticals {
+    search: Result<Search, Uncovered>,
+    hi_rpm: f64,
+    /// From a neighbouring bucket: its centre load.
+    from_load_nm: Option<f64>,
+}
+
+/// Times in ns of stamp time.
+struct Timing {
+    dwell_ns: i64,
+    stale_ns: i64,
+    solve_interval_ns: i64,
+    search_interval_ns: i64,
+}
+
+/// The latest accepted inputs.
+#[derive(Default)]
+struct Inputs {
+    speed: Option<(i64, f64)>,
+    load: Option<(i64, f64)>,
+    load_before: Option<(i64, f64)>,
+    /// (tick time, stamp) at the first tick after the last speed sample.
+    tick_anchor: Option<(i64, i64)>,
+}
+
+/// The reported modes.
+struct Modes {
+    snapshot: Option<ModalSnapshot>,
+    stamp_ns: i64,
+    ok: bool,
+    last_attempt_ns: Option<i64>,
+}
+
+/// The critical-speed cache.
+#[derive(Default)]
+struct Cache {
+    entries: Vec<CacheEntry>,
+    clock: u64,
+    current_bucket: Option<i64>,
+    last_search_ns: Option<i64>,
+}
+
+/// The alert state.
+#[derive(Default)]
+struct Alerts {
+    machines: BTreeMap<(usize, Target), AlertMachine>,
+    assessment: Option<Assessment>,
+    stale: bool,
+    stamp_ns: i64,
 }
 
 /// The engine. See the module docs.
@@ -242,26 +362,13 @@ pub struct Engine {
     config: EngineConfig,
     orders: Vec<Order>,
     thresholds: Thresholds,
-    dwell_ns: i64,
-    stale_ns: i64,
-    solve_interval_ns: i64,
-    speed: Option<(i64, f64)>,
-    load: Option<(i64, f64)>,
-    load_before: Option<(i64, f64)>,
-    counters: Counters,
-    modal: Option<ModalSnapshot>,
-    modal_stamp_ns: i64,
-    solve_ok: bool,
-    last_solve_attempt_ns: Option<i64>,
-    cache: Vec<CacheEntry>,
-    cache_clock: u64,
-    current_bucket: Option<i64>,
+    timing: Timing,
+    inputs: Inputs,
     trend: Trend,
-    machines: BTreeMap<(usize, u32), AlertMachine>,
-    assessment: Option<Assessment>,
-    stale: bool,
-    tick_anchor: Option<(i64, i64)>,
-    alerts_stamp_ns: i64,
+    modes: Modes,
+    cache: Cache,
+    alerts: Alerts,
+    counters: Counters,
 }
 
 fn normalize_order_name(s: &str) -> String {
@@ -296,39 +403,7 @@ impl Engine {
         analyzer: Box<dyn Analyzer>,
         config: EngineConfig,
     ) -> Result<Engine, EngineError> {
-        let positive = |key: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(EngineError::Setting {
-                    key,
-                    reason: format!("must be finite and > 0, got {v}"),
-                })
-            }
-        };
-        let non_negative = |key: &'static str, v: f64| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(EngineError::Setting {
-                    key,
-                    reason: format!("must be finite and >= 0, got {v}"),
-                })
-            }
-        };
-        positive("max_recompute_rate_hz", config.max_recompute_rate_hz)?;
-        positive("stale_timeout_s", config.stale_timeout_s)?;
-        positive("max_speed_rpm", config.max_speed_rpm)?;
-        positive("max_load_nm", config.max_load_nm)?;
-        non_negative("speed_deadband_rpm", config.speed_deadband_rpm)?;
-        non_negative("load_deadband_nm", config.load_deadband_nm)?;
-        non_negative("min_dwell_s", config.min_dwell_s)?;
-        non_negative("hysteresis_percent", config.hysteresis_percent)?;
-        non_negative(
-            "required_margin_floor_percent",
-            config.required_margin_floor_percent,
-        )?;
-        positive("critical_window_fraction", config.critical_window_fraction)?;
+        config.validate()?;
         let all = analyzer.orders();
         let orders = if config.orders.is_empty() {
             all
@@ -360,29 +435,26 @@ impl Engine {
         };
         Ok(Engine {
             analyzer,
-            dwell_ns: secs_to_ns(config.min_dwell_s),
-            stale_ns: secs_to_ns(config.stale_timeout_s),
-            solve_interval_ns: secs_to_ns(1.0 / config.max_recompute_rate_hz),
+            timing: Timing {
+                dwell_ns: secs_to_ns(config.min_dwell_s),
+                stale_ns: secs_to_ns(config.stale_timeout_s),
+                solve_interval_ns: secs_to_ns(1.0 / config.max_recompute_rate_hz),
+                search_interval_ns: secs_to_ns(config.min_search_interval_s),
+            },
             trend: Trend::new(config.trend_window_s),
             config,
             orders,
             thresholds,
-            speed: None,
-            load: None,
-            load_before: None,
+            inputs: Inputs::default(),
+            modes: Modes {
+                snapshot: None,
+                stamp_ns: 0,
+                ok: true,
+                last_attempt_ns: None,
+            },
+            cache: Cache::default(),
+            alerts: Alerts::default(),
             counters: Counters::default(),
-            modal: None,
-            modal_stamp_ns: 0,
-            solve_ok: true,
-            last_solve_attempt_ns: None,
-            cache: Vec::new(),
-            cache_clock: 0,
-            current_bucket: None,
-            machines: BTreeMap::new(),
-            assessment: None,
-            stale: false,
-            tick_anchor: None,
-            alerts_stamp_ns: 0,
         })
     }
 
@@ -400,39 +472,39 @@ impl Engine {
     }
     /// The last good modes.
     pub fn modal(&self) -> Option<&ModalSnapshot> {
-        self.modal.as_ref()
+        self.modes.snapshot.as_ref()
     }
     /// Stamp of the sample that triggered the last solve attempt.
     pub fn modal_stamp_ns(&self) -> i64 {
-        self.modal_stamp_ns
+        self.modes.stamp_ns
     }
     /// Whether the last solve attempt succeeded.
     pub fn solve_ok(&self) -> bool {
-        self.solve_ok
+        self.modes.ok
     }
     /// The latest assessment (whole alert state included).
     pub fn assessment(&self) -> Option<&Assessment> {
-        self.assessment.as_ref()
+        self.alerts.assessment.as_ref()
     }
     /// Stamp of the last alert change.
     pub fn alerts_stamp_ns(&self) -> i64 {
-        self.alerts_stamp_ns
+        self.alerts.stamp_ns
     }
     /// Speed input STALE.
     pub fn is_stale(&self) -> bool {
-        self.stale
+        self.alerts.stale
     }
-    /// The analyzer's thresholds.
+    /// The thresholds.
     pub fn thresholds(&self) -> &Thresholds {
         &self.thresholds
     }
     /// Latest valid speed `(stamp_ns, rpm)`.
     pub fn speed(&self) -> Option<(i64, f64)> {
-        self.speed
+        self.inputs.speed
     }
     /// Latest valid load `(stamp_ns, N·m)`.
     pub fn load(&self) -> Option<(i64, f64)> {
-        self.load
+        self.inputs.load
     }
     /// The analyzer's envelope, rpm.
     pub fn envelope_rpm(&self) -> (f64, f64) {
@@ -445,24 +517,31 @@ impl Engine {
     /// Load buckets in the critical-speed cache.
     pub fn cached_loads_nm(&self) -> Vec<f64> {
         self.cache
+            .entries
             .iter()
             .map(|e| self.bucket_load(e.bucket))
             .collect()
     }
 
-    /// Runs the critical-speed search for these loads now (at `speed_rpm`'s
-    /// window), so a later load step finds them cached. Results are the
-    /// same as on demand: the search runs at the bucket centre either way.
-    pub fn prewarm(&mut self, loads_nm: &[f64], speed_rpm: f64) {
-        let current = self.current_bucket;
+    /// Runs the critical-speed search for these loads now, so a later load step
+    /// finds them cached. Results are the same as on demand (the search runs at the
+    /// bucket centre either way); the search interval is not charged.
+    pub fn prewarm(&mut self, loads_nm: &[f64]) {
+        let current = self.cache.current_bucket;
+        let last = self.cache.last_search_ns;
+        let (_, top) = self.analyzer.envelope_rpm();
         for &l in loads_nm {
             if l.is_finite() && l >= 0.0 {
-                self.current_bucket = None;
-                let _ = self.criticals_for(l, speed_rpm);
+                let bucket = self.bucket_of(l);
+                if !self.cache.entries.iter().any(|e| e.bucket == bucket) {
+                    self.search(bucket, self.search_hi_rpm(top));
+                }
             }
         }
-        // Prewarming must not change which bucket the next sample picks.
-        self.current_bucket = current;
+        // Prewarming must not change which bucket the next sample picks, nor when the
+        // next search may run.
+        self.cache.current_bucket = current;
+        self.cache.last_search_ns = last;
     }
 
     /// A speed sample.
@@ -474,9 +553,9 @@ impl Engine {
                 ..StepOutput::default()
             };
         }
-        if let Some((last, _)) = self.speed {
+        if let Some((last, _)) = self.inputs.speed {
             if stamp_ns < last {
-                if last - stamp_ns > self.stale_ns {
+                if last - stamp_ns > self.timing.stale_ns {
                     self.time_reset();
                 } else {
                     self.counters.rejected_speed[Rejection::OutOfOrder.index()] += 1;
@@ -488,8 +567,8 @@ impl Engine {
             }
         }
         self.counters.speed_samples += 1;
-        self.speed = Some((stamp_ns, speed_rpm));
-        self.tick_anchor = None;
+        self.inputs.speed = Some((stamp_ns, speed_rpm));
+        self.inputs.tick_anchor = None;
         self.trend.push(stamp_ns, speed_rpm);
         self.step(stamp_ns)
     }
@@ -503,8 +582,8 @@ impl Engine {
                 ..StepOutput::default()
             };
         }
-        if let Some((last, _)) = self.load {
-            if stamp_ns < last && last - stamp_ns <= self.stale_ns {
+        if let Some((last, _)) = self.inputs.load {
+            if stamp_ns < last && last - stamp_ns <= self.timing.stale_ns {
                 self.counters.rejected_load[Rejection::OutOfOrder.index()] += 1;
                 return StepOutput {
                     rejected: Some(Rejection::OutOfOrder),
@@ -513,15 +592,15 @@ impl Engine {
             }
         }
         self.counters.load_samples += 1;
-        self.load_before = self.load;
-        self.load = Some((stamp_ns, load_nm));
-        // A load may trigger a solve but assesses nothing: alert machines
-        // advance on speed samples only, so the order in which a speed and a
-        // load of the same stamp arrive cannot change a decision.
-        let Some((_, speed_rpm)) = self.speed else {
+        self.inputs.load_before = self.inputs.load;
+        self.inputs.load = Some((stamp_ns, load_nm));
+        // A load may trigger a solve but assesses nothing: alert machines advance on
+        // speed samples only, so the order in which a speed and a load of the same
+        // stamp arrive cannot change a decision.
+        let Some((_, speed_rpm)) = self.inputs.speed else {
             return StepOutput::default();
         };
-        if self.stale {
+        if self.alerts.stale {
             return StepOutput::default();
         }
         StepOutput {
@@ -532,51 +611,63 @@ impl Engine {
 
     /// A periodic tick at `now_ns` of the tick clock: STALE detection only.
     pub fn on_tick(&mut self, now_ns: i64) -> StepOutput {
-        let Some((last_ns, _)) = self.speed else {
+        let Some((last_ns, _)) = self.inputs.speed else {
             return StepOutput::default();
         };
-        if self.stale {
+        if self.alerts.stale {
             return StepOutput::default();
         }
-        let (anchor_tick, anchor_stamp) = *self.tick_anchor.get_or_insert((now_ns, last_ns));
+        let (anchor_tick, anchor_stamp) = *self.inputs.tick_anchor.get_or_insert((now_ns, last_ns));
         let estimated_ns = anchor_stamp.saturating_add(now_ns.saturating_sub(anchor_tick));
-        if estimated_ns.saturating_sub(last_ns) < self.stale_ns {
+        if estimated_ns.saturating_sub(last_ns) < self.timing.stale_ns {
             return StepOutput::default();
         }
-        self.go_stale(last_ns.saturating_add(self.stale_ns))
+        self.go_stale(last_ns.saturating_add(self.timing.stale_ns))
+    }
+
+    /// STALE now, whatever the ticks say: the shell saw the input stop (a replayed
+    /// bag whose next message is farther away than the stale timeout). Stamped at
+    /// the deadline after the last valid speed.
+    pub fn expire(&mut self) -> StepOutput {
+        match (self.inputs.speed, self.alerts.stale) {
+            (Some((last_ns, _)), false) => self.go_stale(last_ns.saturating_add(self.timing.stale_ns)),
+            _ => StepOutput::default(),
+        }
     }
 
     fn time_reset(&mut self) {
         self.counters.time_resets += 1;
         self.trend.clear();
-        self.last_solve_attempt_ns = None;
+        self.modes.last_attempt_ns = None;
+        self.cache.last_search_ns = None;
         // Keep the load value; its stamp no longer orders anything.
-        self.load = self.load.map(|(_, l)| (i64::MIN, l));
-        self.load_before = None;
-        for m in self.machines.values_mut() {
+        self.inputs.load = self.inputs.load.map(|(_, l)| (i64::MIN, l));
+        self.inputs.load_before = None;
+        for m in self.alerts.machines.values_mut() {
             m.clear_pending();
         }
     }
 
     fn go_stale(&mut self, deadline_ns: i64) -> StepOutput {
-        self.stale = true;
+        self.alerts.stale = true;
         self.counters.stale_events += 1;
-        self.alerts_stamp_ns = deadline_ns;
+        self.alerts.stamp_ns = deadline_ns;
         let mut changed_any = false;
-        if let Some(a) = self.assessment.as_mut() {
+        if let Some(a) = self.alerts.assessment.as_mut() {
             a.stamp_ns = deadline_ns;
             a.stale = true;
             for p in &mut a.pairs {
                 let m = self
+                    .alerts
                     .machines
-                    .entry((p.order_index, p.mode_index))
-                    .or_insert_with(|| AlertMachine::new(LEVEL_OK));
-                p.changed = m.force(LEVEL_STALE, deadline_ns);
+                    .entry((p.order_index, p.target))
+                    .or_insert_with(|| AlertMachine::new(Level::Ok));
+                p.changed = m.force(Level::Stale, deadline_ns);
                 p.previous_level = m.previous_level();
                 p.level = m.level();
                 changed_any |= p.changed;
             }
-            a.worst_level = LEVEL_STALE;
+            a.worst_level = Level::Stale;
         }
         StepOutput {
             assessed: false,
@@ -585,13 +676,13 @@ impl Engine {
         }
     }
 
-    /// The load a speed sample at `stamp_ns` is assessed with: the latest
-    /// load stamped strictly before it. A load of the same stamp counts from
-    /// the next speed sample on, whichever of the two arrived first, so the
-    /// live node (arrival order of two topics is not fixed) and the replay
-    /// (bag order) agree. When no load is older (clocks disagree) the latest.
+    /// The load a speed sample at `stamp_ns` is assessed with: the latest load
+    /// stamped strictly before it. A load of the same stamp counts from the next speed
+    /// sample on, whichever of the two arrived first, so the live node (arrival order
+    /// of two topics is not fixed) and the replay (bag order) agree. When no load is
+    /// older (clocks disagree) the latest.
     fn load_for(&self, stamp_ns: i64) -> Option<f64> {
-        match (self.load, self.load_before) {
+        match (self.inputs.load, self.inputs.load_before) {
             (Some((t, l)), _) if t < stamp_ns => Some(l),
             (Some(_), Some((t, l))) if t < stamp_ns => Some(l),
             (Some((_, l)), _) => Some(l),
@@ -600,16 +691,11 @@ impl Engine {
     }
 
     fn step(&mut self, stamp_ns: i64) -> StepOutput {
-        let (Some((_, speed_rpm)), Some(load_nm)) = (self.speed, self.load_for(stamp_ns)) else {
+        let (Some((_, speed_rpm)), Some(load_nm)) = (self.inputs.speed, self.load_for(stamp_ns))
+        else {
             return StepOutput::default();
         };
         let solved = self.maybe_solve(stamp_ns, speed_rpm, load_nm);
-        if self.modal.is_none() {
-            return StepOutput {
-                solved,
-                ..StepOutput::default()
-            };
-        }
         let (searched, alerts_changed) = self.assess(stamp_ns, speed_rpm, load_nm);
         StepOutput {
             rejected: None,
@@ -621,7 +707,7 @@ impl Engine {
     }
 
     fn maybe_solve(&mut self, stamp_ns: i64, speed_rpm: f64, load_nm: f64) -> bool {
-        let moved = match &self.modal {
+        let moved = match &self.modes.snapshot {
             None => true,
             Some(m) => {
                 (speed_rpm - m.speed_rpm).abs() > self.config.speed_deadband_rpm
@@ -631,37 +717,30 @@ impl Engine {
         if !moved {
             return false;
         }
-        if let Some(t) = self.last_solve_attempt_ns {
-            if stamp_ns.saturating_sub(t) < self.solve_interval_ns {
+        if let Some(t) = self.modes.last_attempt_ns {
+            if stamp_ns.saturating_sub(t) < self.timing.solve_interval_ns {
                 return false;
             }
         }
-        self.last_solve_attempt_ns = Some(stamp_ns);
+        self.modes.last_attempt_ns = Some(stamp_ns);
         self.counters.solves += 1;
-        self.modal_stamp_ns = stamp_ns;
+        self.modes.stamp_ns = stamp_ns;
         match self.analyzer.solve(speed_rpm, load_nm, self.config.modes) {
             Ok(snapshot) => {
-                self.modal = Some(snapshot);
-                self.solve_ok = true;
+                self.modes.snapshot = Some(snapshot);
+                self.modes.ok = true;
             }
             Err(e) => {
                 self.counters.solve_failures += 1;
-                self.counters.last_solve_error =
-                    Some(format!("at {speed_rpm:.1} rpm, {load_nm:.1} N·m: {e}"));
-                self.solve_ok = false;
+                self.counters.last_solve_error = Some(e.to_string());
+                self.modes.ok = false;
             }
         }
         true
     }
 
-    fn bucket_width_nm(&self) -> f64 {
-        self.config
-            .critical_bucket_nm
-            .unwrap_or(self.config.load_deadband_nm)
-    }
-
     fn bucket_of(&self, load_nm: f64) -> i64 {
-        let width = self.bucket_width_nm();
+        let width = self.config.bucket_width_nm();
         if width > 0.0 {
             (load_nm / width).round() as i64
         } else {
@@ -671,7 +750,7 @@ impl Engine {
     }
 
     fn bucket_load(&self, bucket: i64) -> f64 {
-        let width = self.bucket_width_nm();
+        let width = self.config.bucket_width_nm();
         if width > 0.0 {
             bucket as f64 * width
         } else {
@@ -679,240 +758,325 @@ impl Engine {
         }
     }
 
-    /// The critical speeds for `load_nm` covering `speed_rpm`; (result, searched now, window).
-    fn criticals_for(
-        &mut self,
-        load_nm: f64,
-        speed_rpm: f64,
-    ) -> (Vec<CriticalSpeed>, bool, bool, (f64, f64)) {
-        let w = self.config.critical_window_fraction;
-        let need = (speed_rpm * (1.0 - w), speed_rpm * (1.0 + w));
-        // Hysteresis: stay in the current bucket while the load is within
-        // 0.75 of a bucket width of its centre, so noise at a bucket edge
-        // does not alternate between two searches.
-        let bucket = match self.current_bucket {
-            Some(b)
-                if self.bucket_width_nm() > 0.0
-                    && (load_nm - self.bucket_load(b)).abs() <= 0.75 * self.bucket_width_nm() =>
-            {
-                b
-            }
-            _ => self.bucket_of(load_nm),
-        };
-        self.current_bucket = Some(bucket);
-        self.cache_clock += 1;
-        let clock = self.cache_clock;
-        if let Some(e) = self
-            .cache
-            .iter_mut()
-            .find(|e| e.bucket == bucket && e.window.0 <= need.0 && e.window.1 >= need.1)
-        {
-            e.used = clock;
-            let window = e.window;
-            return match &e.result {
-                Ok(c) => (c.clone(), false, true, window),
-                Err(_) => {
-                    let (c, _) = self.fallback_criticals(bucket);
-                    (c, false, false, window)
-                }
-            };
-        }
-        let (env_lo, env_hi) = self.analyzer.envelope_rpm();
-        // 10 % of slack beyond the envelope and the need, so speed noise at
-        // the envelope's edge or around a point outside it does not re-search.
-        let slack = 0.1 * speed_rpm;
-        let mut window = (
-            (0.9 * env_lo * (1.0 - w)).min(need.0 - slack).max(1.0),
-            (1.1 * env_hi * (1.0 + w)).max(need.1 + slack),
-        );
-        if let Some(old) = self.cache.iter().find(|e| e.bucket == bucket) {
-            window = (window.0.min(old.window.0), window.1.max(old.window.1));
-        }
+    /// Upper end of the window a search for a speed up to `speed_rpm` covers: past the
+    /// envelope and the speed by the judged margin, with 10 % more so speed noise at
+    /// the edge does not search again.
+    fn search_hi_rpm(&self, speed_rpm: f64) -> f64 {
+        let (_, top) = self.analyzer.envelope_rpm();
+        1.1 * top.max(speed_rpm) * (1.0 + self.config.judged_margin_fraction())
+    }
+
+    /// Runs and caches the search of `bucket` over [0, `hi_rpm`].
+    fn search(&mut self, bucket: i64, hi_rpm: f64) {
         let centre = self.bucket_load(bucket);
+        let band_hz = self
+            .orders
+            .iter()
+            .map(|o| o.frequency_hz(hi_rpm))
+            .fold(0.0, f64::max);
         self.counters.critical_searches += 1;
-        let result = self.analyzer.critical_speeds(
-            centre,
-            window.0,
-            window.1,
-            &self.orders,
-            self.config.modes,
-        );
+        let result = self
+            .analyzer
+            .critical_speeds(centre, hi_rpm, band_hz, &self.orders);
         if let Err(e) = &result {
             self.counters.critical_search_failures += 1;
-            self.counters.last_critical_error = Some(format!(
-                "at {centre:.1} N·m over {:.0}–{:.0} rpm: {e}",
-                window.0, window.1
-            ));
+            self.counters.last_critical_error = Some(e.to_string());
         }
-        self.cache.retain(|e| e.bucket != bucket);
-        self.cache.push(CacheEntry {
+        self.cache.clock += 1;
+        self.cache.entries.retain(|e| e.bucket != bucket);
+        self.cache.entries.push(CacheEntry {
             bucket,
-            window,
-            result: result.clone(),
-            used: clock,
+            hi_rpm,
+            result,
+            used: self.cache.clock,
         });
         let capacity = self.config.critical_cache_entries.max(1);
-        while self.cache.len() > capacity {
+        while self.cache.entries.len() > capacity {
             if let Some(i) = self
                 .cache
+                .entries
                 .iter()
                 .enumerate()
                 .min_by_key(|(_, e)| e.used)
                 .map(|(i, _)| i)
             {
-                self.cache.remove(i);
-            }
-        }
-        match result {
-            Ok(c) => (c, true, true, window),
-            Err(_) => {
-                let (c, _) = self.fallback_criticals(bucket);
-                (c, true, false, window)
+                self.cache.entries.remove(i);
             }
         }
     }
 
-    /// The successful search of the nearest load bucket, if any.
-    fn fallback_criticals(&self, bucket: i64) -> (Vec<CriticalSpeed>, bool) {
-        self.cache
+    /// The critical speeds to judge (`speed_rpm`, `load_nm`) by; true when a search
+    /// ran now.
+    fn criticals_for(&mut self, stamp_ns: i64, load_nm: f64, speed_rpm: f64) -> (Criticals, bool) {
+        let need_hi = speed_rpm * (1.0 + self.config.judged_margin_fraction());
+        let width = self.config.bucket_width_nm();
+        // Stay in the current bucket while the load is within 0.75 of a bucket width
+        // of its centre, so noise at a bucket edge does not alternate two searches.
+        let bucket = match self.cache.current_bucket {
+            Some(b) if width > 0.0 && (load_nm - self.bucket_load(b)).abs() <= 0.75 * width => b,
+            _ => self.bucket_of(load_nm),
+        };
+        self.cache.current_bucket = Some(bucket);
+        self.cache.clock += 1;
+        let clock = self.cache.clock;
+        let usable = |e: &CacheEntry| e.hi_rpm >= need_hi;
+        if let Some(e) = self
+            .cache
+            .entries
+            .iter_mut()
+            .find(|e| e.bucket == bucket && usable(e))
+        {
+            e.used = clock;
+            return (Self::criticals_of(e, None), false);
+        }
+        let due = self
+            .cache
+            .last_search_ns
+            .is_none_or(|t| stamp_ns.saturating_sub(t) >= self.timing.search_interval_ns);
+        if due {
+            self.cache.last_search_ns = Some(stamp_ns);
+            let old_hi = self
+                .cache
+                .entries
+                .iter()
+                .find(|e| e.bucket == bucket)
+                .map_or(0.0, |e| e.hi_rpm);
+            let hi = self.search_hi_rpm(speed_rpm).max(old_hi);
+            self.search(bucket, hi);
+            let e = self
+                .cache
+                .entries
+                .iter()
+                .find(|e| e.bucket == bucket)
+                .map(|e| Self::criticals_of(e, None));
+            return (
+                e.unwrap_or(Criticals {
+                    search: Err(Uncovered::Pending { load_nm }),
+                    hi_rpm: need_hi,
+                    from_load_nm: None,
+                }),
+                true,
+            );
+        }
+        // The search is deferred: the nearest cached bucket within one bucket width
+        // stands in; beyond that this load is not covered yet.
+        self.counters.searches_deferred += 1;
+        let neighbour = self
+            .cache
+            .entries
             .iter()
-            .filter_map(|e| {
-                e.result
-                    .as_ref()
-                    .ok()
-                    .map(|c| (e.bucket.abs_diff(bucket), c))
-            })
-            .min_by_key(|(d, _)| *d)
-            .map(|(_, c)| (c.clone(), true))
-            .unwrap_or_default()
+            .filter(|e| usable(e) && e.result.is_ok() && e.bucket.abs_diff(bucket) <= 1)
+            .min_by_key(|e| e.bucket.abs_diff(bucket))
+            .map(|e| (e.bucket, Self::criticals_of(e, None)));
+        match neighbour {
+            Some((b, mut c)) => {
+                c.from_load_nm = Some(self.bucket_load(b));
+                (c, false)
+            }
+            None => (
+                Criticals {
+                    search: Err(Uncovered::Pending {
+                        load_nm: self.bucket_load(bucket),
+                    }),
+                    hi_rpm: need_hi,
+                    from_load_nm: None,
+                },
+                false,
+            ),
+        }
+    }
+
+    fn criticals_of(e: &CacheEntry, from_load_nm: Option<f64>) -> Criticals {
+        Criticals {
+            search: e
+                .result
+                .clone()
+                .map_err(|err| Uncovered::SearchFailed(err.to_string())),
+            hi_rpm: e.hi_rpm,
+            from_load_nm,
+        }
     }
 
     fn assess(&mut self, stamp_ns: i64, speed_rpm: f64, load_nm: f64) -> (bool, bool) {
-        let (criticals, searched, criticals_ok, window) = self.criticals_for(load_nm, speed_rpm);
+        let (criticals, searched) = self.criticals_for(stamp_ns, load_nm, speed_rpm);
         let trend = self.trend.rpm_per_s();
-        let Some(modal) = self.modal.as_ref() else {
-            return (searched, false);
-        };
-        let band: Vec<_> = modal.modes.iter().filter(|m| m.in_band()).collect();
-        let first = self.assessment.is_none();
-        let recovering = self.stale;
-        self.stale = false;
-        let mut pairs = Vec::with_capacity(band.len() * self.orders.len());
-        let mut changed_any = first;
-        let tol = self.config.mode_match_tolerance;
+        let first = self.alerts.assessment.is_none();
+        let recovering = self.alerts.stale;
+        self.alerts.stale = false;
+        let reach_rpm = speed_rpm * (1.0 + self.config.judged_margin_fraction());
+        let mut pairs = Vec::new();
         for (oi, order) in self.orders.iter().enumerate() {
             let f_order = order.frequency_hz(speed_rpm);
-            // Attribute each critical of this order to the band mode of nearest
-            // frequency (a different whirl counts as far); per mode keep the
-            // critical nearest to the current speed.
-            let mut attributed: BTreeMap<u32, &CriticalSpeed> = BTreeMap::new();
-            for c in criticals.iter().filter(|c| c.order == order.name) {
-                let best = band
-                    .iter()
-                    .map(|m| {
-                        let f = c.undamped_frequency_hz;
-                        let mut d = (m.frequency_hz - f).abs() / f.abs().max(1e-9);
-                        let directional = |w: &str| w == "forward" || w == "backward";
-                        if directional(&m.whirl) && directional(&c.whirl) && m.whirl != c.whirl {
-                            d += 1.0;
-                        }
-                        (d, m.index)
-                    })
-                    .filter(|(d, _)| *d <= tol)
-                    .min_by(|a, b| a.0.total_cmp(&b.0));
-                if let Some((_, idx)) = best {
-                    let closer = attributed.get(&idx).is_none_or(|old| {
-                        (c.speed_rpm - speed_rpm).abs() < (old.speed_rpm - speed_rpm).abs()
-                    });
-                    if closer {
-                        attributed.insert(idx, c);
-                    }
+            let search = match &criticals.search {
+                Ok(s) => s,
+                Err(why) => {
+                    pairs.push(coverage_pair(oi, order, f_order, why.clone()));
+                    continue;
                 }
+            };
+            let mut seen: BTreeMap<u32, u32> = BTreeMap::new();
+            for c in search.criticals.iter().filter(|c| c.order == order.name) {
+                let occurrence = seen.entry(c.mode_index).or_insert(0);
+                let target = Target::Critical {
+                    mode_index: c.mode_index,
+                    occurrence: *occurrence,
+                };
+                *occurrence += 1;
+                pairs.push(self.critical_pair(oi, order, target, c, speed_rpm, trend, &criticals));
             }
-            for m in &band {
-                let critical = attributed.get(&m.index).map(|c| (*c).clone());
-                let (margin, required, ttc) = match &critical {
-                    Some(c) if speed_rpm >= 1.0 => {
-                        let margin = (c.speed_rpm - speed_rpm) / speed_rpm * 100.0;
-                        let above = c.speed_rpm > speed_rpm;
-                        let required = self.analyzer.required_margin_percent(c, above);
-                        let heading = trend.abs() > self.config.trend_deadband_rpm_per_s
-                            && (c.speed_rpm - speed_rpm).signum() == trend.signum();
-                        let ttc = if heading {
-                            (c.speed_rpm - speed_rpm) / trend
-                        } else {
-                            f64::INFINITY
-                        };
-                        (margin, required, ttc)
-                    }
-                    _ => (f64::NAN, f64::NAN, f64::INFINITY),
-                };
-                let margin_abs = (!margin.is_nan()).then_some(margin.abs());
-                let key = (oi, m.index);
-                let machine = self
-                    .machines
-                    .entry(key)
-                    .or_insert_with(|| AlertMachine::new(LEVEL_OK));
-                // The first assessment and the one after STALE take the level
-                // as it is now: there is no committed level to dwell from.
-                let changed = if first || recovering {
-                    let raw = self.thresholds.raw_level(margin_abs, required);
-                    machine.force(raw, stamp_ns)
-                } else {
-                    machine.update(
-                        stamp_ns,
-                        margin_abs,
-                        required,
-                        &self.thresholds,
-                        self.dwell_ns,
-                    )
-                };
-                changed_any |= changed;
-                pairs.push(PairAssessment {
-                    order_index: oi,
-                    order: order.name.clone(),
-                    excitation_frequency_hz: f_order,
-                    mode_index: m.index,
-                    mode_frequency_hz: m.frequency_hz,
-                    frequency_separation_percent: if f_order > 0.0 {
-                        (m.frequency_hz - f_order) / f_order * 100.0
-                    } else {
-                        f64::INFINITY
+            let reach_hz = order.frequency_hz(reach_rpm);
+            if reach_hz > search.covered_hz {
+                pairs.push(coverage_pair(
+                    oi,
+                    order,
+                    f_order,
+                    Uncovered::AboveModel {
+                        reach_hz,
+                        covered_hz: search.covered_hz,
                     },
-                    critical,
-                    speed_margin_percent: margin,
-                    required_margin_percent: required,
-                    damping_ratio: m.damping_ratio,
-                    whirl: m.whirl.clone(),
-                    kind: m.kind.clone(),
-                    time_to_critical_s: ttc,
-                    level: machine.level(),
-                    previous_level: machine.previous_level(),
-                    changed,
-                });
+                ));
             }
         }
-        // Pairs whose mode left the band are forgotten.
-        let present: std::collections::BTreeSet<(usize, u32)> = pairs
-            .iter()
-            .map(|p| (p.order_index, p.mode_index))
-            .collect();
-        self.machines.retain(|k, _| present.contains(k));
-        if changed_any {
-            self.alerts_stamp_ns = stamp_ns;
+        let mut changed_any = first;
+        for p in &mut pairs {
+            let raw = self.raw_level(p);
+            let machine = self
+                .alerts
+                .machines
+                .entry((p.order_index, p.target))
+                .or_insert_with(|| AlertMachine::new(Level::Ok));
+            // The first assessment and the one after STALE take the level as it is
+            // now: there is no committed level to dwell from.
+            // So do coverage pairs: not being covered is a state of knowledge, not a
+            // noisy measurement, and must never read OK for a dwell time.
+            let changed = if first || recovering || p.target == Target::Coverage {
+                machine.force(raw, stamp_ns)
+            } else {
+                let margin_abs = (!p.speed_margin_percent.is_nan())
+                    .then_some(p.speed_margin_percent.abs());
+                machine.update(
+                    stamp_ns,
+                    margin_abs,
+                    p.required_margin_percent,
+                    &self.thresholds,
+                    self.timing.dwell_ns,
+                )
+            };
+            p.level = machine.level();
+            p.previous_level = machine.previous_level();
+            p.changed = changed;
+            changed_any |= changed;
         }
-        let worst_level = pairs.iter().map(|p| p.level).max().unwrap_or(LEVEL_OK);
-        self.assessment = Some(Assessment {
+        // Pairs no longer watched (a critical out of the window, another load's
+        // criticals) are forgotten.
+        let present: std::collections::BTreeSet<(usize, Target)> =
+            pairs.iter().map(|p| (p.order_index, p.target)).collect();
+        self.alerts.machines.retain(|k, _| present.contains(k));
+        if changed_any {
+            self.alerts.stamp_ns = stamp_ns;
+        }
+        let worst_level = pairs.iter().map(|p| p.level).max().unwrap_or(Level::Ok);
+        let covered_hz = criticals
+            .search
+            .as_ref()
+            .map_or(f64::NAN, |s| s.covered_hz);
+        self.alerts.assessment = Some(Assessment {
             stamp_ns,
             speed_rpm,
             load_nm,
             speed_trend_rpm_per_s: trend,
             pairs,
             worst_level,
-            window_rpm: window,
-            criticals_ok,
+            window_rpm: (0.0, criticals.hi_rpm),
+            covered_hz,
+            criticals_ok: criticals.search.is_ok() && criticals.from_load_nm.is_none(),
             stale: false,
         });
         (searched, changed_any)
+    }
+
+    /// The pair of one critical speed at the operating point (level still to set).
+    #[allow(clippy::too_many_arguments)]
+    fn critical_pair(
+        &self,
+        oi: usize,
+        order: &Order,
+        target: Target,
+        c: &CriticalSpeed,
+        speed_rpm: f64,
+        trend: f64,
+        criticals: &Criticals,
+    ) -> PairAssessment {
+        let f_order = order.frequency_hz(speed_rpm);
+        let (margin, required, ttc) = if speed_rpm > 0.0 {
+            let margin = (c.speed_rpm - speed_rpm) / speed_rpm * 100.0;
+            let above = c.speed_rpm > speed_rpm;
+            let required = self.analyzer.required_margin_percent(c, above);
+            let heading = trend.abs() > self.config.trend_deadband_rpm_per_s
+                && (c.speed_rpm - speed_rpm).signum() == trend.signum();
+            let ttc = if heading {
+                (c.speed_rpm - speed_rpm) / trend
+            } else {
+                f64::INFINITY
+            };
+            (margin, required, ttc)
+        } else {
+            // Standstill: no excitation, every critical infinitely far in per cent.
+            let required = self.analyzer.required_margin_percent(c, true);
+            (f64::INFINITY, required, f64::INFINITY)
+        };
+        PairAssessment {
+            order_index: oi,
+            order: order.name.clone(),
+            target,
+            excitation_frequency_hz: f_order,
+            critical: Some(c.clone()),
+            frequency_separation_percent: if f_order > 0.0 {
+                (c.frequency_hz - f_order) / f_order * 100.0
+            } else {
+                f64::INFINITY
+            },
+            speed_margin_percent: margin,
+            required_margin_percent: required,
+            time_to_critical_s: ttc,
+            uncovered: None,
+            from_load_nm: criticals.from_load_nm,
+            level: Level::Ok,
+            previous_level: Level::Ok,
+            changed: false,
+        }
+    }
+
+    /// The level a pair's numbers give, without hysteresis.
+    fn raw_level(&self, p: &PairAssessment) -> Level {
+        match p.target {
+            Target::Coverage => Level::Warn,
+            Target::Critical { .. } => {
+                let margin_abs =
+                    (!p.speed_margin_percent.is_nan()).then_some(p.speed_margin_percent.abs());
+                self.thresholds
+                    .raw_level(margin_abs, p.required_margin_percent)
+            }
+        }
+    }
+}
+
+/// A coverage pair of `order` (level still to set).
+fn coverage_pair(oi: usize, order: &Order, f_order: f64, why: Uncovered) -> PairAssessment {
+    PairAssessment {
+        order_index: oi,
+        order: order.name.clone(),
+        target: Target::Coverage,
+        excitation_frequency_hz: f_order,
+        critical: None,
+        frequency_separation_percent: f64::NAN,
+        speed_margin_percent: f64::NAN,
+        required_margin_percent: f64::NAN,
+        time_to_critical_s: f64::INFINITY,
+        uncovered: Some(why),
+        from_load_nm: None,
+        level: Level::Ok,
+        previous_level: Level::Ok,
+        changed: false,
     }
 }

@@ -18,14 +18,13 @@ use anyhow::Context;
 
 use super::engine::{Engine, Rejection, StepOutput};
 use super::system::SystemAnalyzer;
-use super::{Assessment, EngineConfig, PairAssessment};
+use super::{Assessment, EngineConfig, Level, PairAssessment};
 use crate::fem::System;
 use crate::model::Model;
 use crate::msgs::{
     CriticalSpeedAlert, CriticalSpeedAlerts, CriticalSpeedMargin, CriticalSpeedMargins, Header,
     ModalState, Mode, Time,
 };
-use crate::ros::diagnostics::level_name;
 use crate::ros::{MonitorParams, MonitorPort, PortOutput};
 
 /// The engine as a [`MonitorPort`].
@@ -50,43 +49,48 @@ fn fmt_rpm(v: f64) -> String {
     }
 }
 
-/// The readable line of one pair.
+/// The readable line of one pair, built from the current operating point (with the
+/// level it has now, named once).
 pub fn alert_message(p: &PairAssessment, speed_rpm: f64, stale_timeout_s: f64) -> String {
-    let level = level_name(p.level);
-    let mode = format!(
-        "mode {} ({:.1} Hz, {} {})",
-        p.mode_index, p.mode_frequency_hz, p.kind, p.whirl
-    );
-    if p.level == crate::msgs::LEVEL_STALE {
+    let level = p.level.name();
+    if p.level == Level::Stale {
         return format!(
-            "{level}: {} × {mode}: no valid speed for {stale_timeout_s:.1} s (last {})",
+            "{level}: {}: no valid speed for {stale_timeout_s:.1} s (last {})",
             p.order,
             fmt_rpm(speed_rpm)
         );
     }
-    match &p.critical {
-        Some(c) => format!(
-            "{level}: {} × {mode}: critical speed {} is {:.1} % {} {} (required {:.1} %, AF {:.1})",
-            p.order,
-            fmt_rpm(c.speed_rpm),
-            p.speed_margin_percent.abs(),
-            if p.speed_margin_percent >= 0.0 {
+    match (&p.critical, &p.uncovered) {
+        (Some(c), _) => {
+            let side = if p.speed_margin_percent >= 0.0 {
                 "above"
             } else {
                 "below"
-            },
-            fmt_rpm(speed_rpm),
-            p.required_margin_percent,
-            c.amplification_factor
-        ),
-        None => format!(
-            "{level}: {} × {mode}: no critical speed near {}; frequency separation {:.1} %",
-            p.order,
-            fmt_rpm(speed_rpm),
-            p.frequency_separation_percent
-        ),
+            };
+            let from = p
+                .from_load_nm
+                .map_or(String::new(), |l| format!("; from the {l:.0} N·m search"));
+            format!(
+                "{level}: {} × mode {} ({:.1} Hz, {} {}): critical speed {} is {:.1} % {side} {} (required {:.1} %, AF {:.1}){from}",
+                p.order,
+                c.mode_index,
+                c.frequency_hz,
+                c.kind.as_str(),
+                c.whirl.as_str(),
+                fmt_rpm(c.speed_rpm),
+                p.speed_margin_percent.abs(),
+                fmt_rpm(speed_rpm),
+                p.required_margin_percent,
+                c.amplification_factor
+            )
+        }
+        (None, Some(why)) => format!("{level}: {}: {why}", p.order),
+        (None, None) => format!("{level}: {}", p.order),
     }
 }
+
+/// `mode_index` of a coverage pair in our messages: no mode.
+pub const NO_MODE: u32 = u32::MAX;
 
 impl EnginePort {
     /// Wraps an engine.
@@ -103,22 +107,21 @@ impl EnginePort {
     /// load so the first samples do not wait for it.
     pub fn from_params(params: &MonitorParams) -> anyhow::Result<EnginePort> {
         let mut port = EnginePort::from_params_cold(params)?;
-        let (lo, hi) = port.engine.envelope_rpm();
         if let Some(rated) = port.engine.rated_load_nm() {
-            port.prewarm(&[rated], 0.5 * (lo + hi));
+            port.prewarm(&[rated]);
         }
         Ok(port)
     }
 
     /// As [`EnginePort::from_params`] without the initial search.
     pub fn from_params_cold(params: &MonitorParams) -> anyhow::Result<EnginePort> {
-        EnginePort::with_config(params, EngineConfig::from_params(params))
+        EnginePort::with_config(params, params.engine_config())
     }
 
     /// As [`EnginePort::from_params_cold`] with every modal solve dense (no
     /// continuation): the baseline of the benches.
     pub fn from_params_cold_dense(params: &MonitorParams) -> anyhow::Result<EnginePort> {
-        EnginePort::build(params, EngineConfig::from_params(params), true)
+        EnginePort::build(params, params.engine_config(), true)
     }
 
     /// The model of `params.model_file` with an explicit engine configuration.
@@ -154,9 +157,9 @@ impl EnginePort {
     }
 
     /// Runs the critical-speed search for `loads_nm` now (see [`Engine::prewarm`]).
-    pub fn prewarm(&mut self, loads_nm: &[f64], speed_rpm: f64) {
+    pub fn prewarm(&mut self, loads_nm: &[f64]) {
         let start = Instant::now();
-        self.engine.prewarm(loads_nm, speed_rpm);
+        self.engine.prewarm(loads_nm);
         if !loads_nm.is_empty() {
             self.last_search_ms = Some(start.elapsed().as_secs_f64() * 1e3 / loads_nm.len() as f64);
         }
@@ -181,12 +184,16 @@ impl EnginePort {
                     damping_ratio: x.damping_ratio,
                     log_dec: x.log_dec,
                     overdamped: x.overdamped,
-                    whirl: x.whirl.clone(),
+                    whirl: x.whirl.as_str().to_string(),
                     forward_fraction: x.forward_fraction,
-                    kind: x.kind.clone(),
-                    lateral_energy: x.lateral_energy,
-                    axial_energy: x.axial_energy,
-                    torsional_energy: x.torsional_energy,
+                    kind: if x.rigid_body {
+                        "rigid_body".to_string()
+                    } else {
+                        x.kind.as_str().to_string()
+                    },
+                    lateral_energy: x.energy.lateral,
+                    axial_energy: x.energy.axial,
+                    torsional_energy: x.energy.torsional,
                 })
                 .collect(),
         })
@@ -198,15 +205,15 @@ impl EnginePort {
             speed_rpm: a.speed_rpm,
             speed_trend_rpm_per_s: a.speed_trend_rpm_per_s,
             load_nm: a.load_nm,
-            worst_level: a.worst_level,
+            worst_level: a.worst_level.as_u8(),
             margins: a
                 .pairs
                 .iter()
                 .map(|p| CriticalSpeedMargin {
                     order: p.order.clone(),
                     excitation_frequency_hz: p.excitation_frequency_hz,
-                    mode_index: p.mode_index,
-                    mode_frequency_hz: p.mode_frequency_hz,
+                    mode_index: p.mode_index().unwrap_or(NO_MODE),
+                    mode_frequency_hz: p.critical.as_ref().map_or(f64::NAN, |c| c.frequency_hz),
                     frequency_separation_percent: p.frequency_separation_percent,
                     has_critical_speed: p.critical.is_some(),
                     critical_speed_rpm: p.critical.as_ref().map_or(f64::NAN, |c| c.speed_rpm),
@@ -216,11 +223,11 @@ impl EnginePort {
                         .critical
                         .as_ref()
                         .map_or(f64::NAN, |c| c.amplification_factor),
-                    damping_ratio: p.damping_ratio,
-                    whirl: p.whirl.clone(),
-                    kind: p.kind.clone(),
+                    damping_ratio: p.damping_ratio(),
+                    whirl: p.whirl().as_str().to_string(),
+                    kind: p.kind().map_or("coverage", |k| k.as_str()).to_string(),
                     time_to_critical_s: p.time_to_critical_s,
-                    level: p.level,
+                    level: p.level.as_u8(),
                 })
                 .collect(),
         }
@@ -230,15 +237,15 @@ impl EnginePort {
         let stale_s = self.engine.config().stale_timeout_s;
         CriticalSpeedAlerts {
             header: header(self.engine.alerts_stamp_ns()),
-            worst_level: a.worst_level,
+            worst_level: a.worst_level.as_u8(),
             alerts: a
                 .pairs
                 .iter()
                 .map(|p| CriticalSpeedAlert {
                     order: p.order.clone(),
-                    mode_index: p.mode_index,
-                    level: p.level,
-                    previous_level: p.previous_level,
+                    mode_index: p.mode_index().unwrap_or(NO_MODE),
+                    level: p.level.as_u8(),
+                    previous_level: p.previous_level.as_u8(),
                     changed: p.changed,
                     speed_rpm: a.speed_rpm,
                     critical_speed_rpm: p.critical.as_ref().map_or(f64::NAN, |c| c.speed_rpm),
@@ -330,6 +337,10 @@ impl MonitorPort for EnginePort {
         }
         push("critical_searches".into(), c.critical_searches.to_string());
         push(
+            "critical_searches_deferred".into(),
+            c.searches_deferred.to_string(),
+        );
+        push(
             "critical_search_failures".into(),
             c.critical_search_failures.to_string(),
         );
@@ -355,8 +366,21 @@ impl MonitorPort for EnginePort {
                     .to_string(),
             );
             push(
-                "critical_window_rpm".into(),
-                format!("{:.0}-{:.0}", a.window_rpm.0, a.window_rpm.1),
+                "critical_window_lo_rpm".into(),
+                format!("{:.0}", a.window_rpm.0),
+            );
+            push(
+                "critical_window_hi_rpm".into(),
+                format!("{:.0}", a.window_rpm.1),
+            );
+            push("covered_hz".into(), format!("{:.0}", a.covered_hz));
+            push(
+                "pairs_not_covered".into(),
+                a.pairs
+                    .iter()
+                    .filter(|p| p.uncovered.is_some())
+                    .count()
+                    .to_string(),
             );
             push(
                 "speed_trend_rpm_per_s".into(),

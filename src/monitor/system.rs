@@ -1,110 +1,98 @@
-//! [`SystemAnalyzer`]: the engine's [`Analyzer`] over the real physics — the
-//! modal solver on an assembled [`System`] and `analysis` (excitation orders,
-//! API 684/617 margins; critical speeds by `super::search`, which is
-//! `analysis::critical`'s method with continued modal solves). With
-//! `super::search`, the only place in `monitor` that calls into `analysis`.
+//! [`SystemAnalyzer`]: the engine's [`Analyzer`] over the real physics — a modal
+//! session on an assembled [`System`] for the reported modes, the critical-speed
+//! pipeline of `analysis::critical` for the verdicts, `analysis::margins` for the
+//! required margins. The only place in `monitor` that calls into `modal` and
+//! `analysis`.
 //!
-//! Modal solves go through one [`Continuation`] (continuation from the last
-//! solve, dense re-solve when a check fails: `modal::continuation`). It keeps the last
-//! solution only as a starting guess: results equal the dense solve to 1e-6 (in
-//! practice 1e-9) whatever the history, so the analyzer stays a function of its
-//! arguments in everything the engine decides on.
+//! Coverage: a search is asked for every mode whose damped frequency a watched order
+//! reaches (the engine's band); the modes exist up to the model's highest mode, which
+//! is found once (dense) on models small enough for that and taken as unbounded on
+//! larger ones, whose highest mode lies decades above any excitation. The engine turns
+//! a band above it into "not covered".
 //!
 //! Must not: cache results (the engine does), read clocks or files.
 
-use super::analyzer::{Analyzer, CriticalSpeed, ModalSnapshot, ModeInfo, Order};
+use super::analyzer::{Analyzer, AnalyzerError, CriticalSpeed, ModalSnapshot, ModeInfo, Order, Search};
 use super::config::EngineConfig;
 use super::engine::{Engine, EngineError};
 use crate::analysis::{self, CriticalOptions, ExcitationOrder, MarginRule, SpeedRegion};
 use crate::fem::System;
-use crate::modal::{self, ModalOptions, ModeKind, ContinuationOptions, Continuation, ContinuationStats};
-use std::sync::Mutex;
+use crate::modal::session::CONTINUATION_MAX_DOF;
+use crate::modal::{self, ModalSession, ModeKind, SessionStats, Solver, Want};
+
+/// Coarse Campbell steps of a monitor search over [0, hi]: with the window from
+/// standstill to 1.1 × (top speed) × (1 + judged margin), ~5 % of the top speed per
+/// step (MAC tracking and brackets; every bracket is then refined to 0.004 rpm).
+pub const MONITOR_COARSE_STEPS: usize = 33;
 
 /// The real physics of one machine.
 pub struct SystemAnalyzer {
     system: System,
     orders: Vec<ExcitationOrder>,
-    options: CriticalOptions,
-    /// Behind a mutex because [`Analyzer::solve`] takes `&self`; only the engine's
-    /// thread ever locks it.
-    online: Mutex<Continuation>,
-    /// Every solve dense (the baseline the benches compare against).
-    dense_only: bool,
+    solver: Solver,
+    /// Session of the reported modes: it continues from solve to solve.
+    session: ModalSession,
+    /// Highest mode of the model, Hz (+∞ when not computed).
+    highest_mode_hz: Option<f64>,
 }
 
 impl SystemAnalyzer {
-    /// Over `system` with the default critical-speed search settings.
+    /// Over `system`, with the session's own choice of solver.
     pub fn new(system: System) -> SystemAnalyzer {
+        SystemAnalyzer::with_solver(system, Solver::Fast)
+    }
+
+    /// As [`SystemAnalyzer::new`] with every modal solve dense (the baseline the
+    /// benches compare against).
+    pub fn dense_only(system: System) -> SystemAnalyzer {
+        SystemAnalyzer::with_solver(system, Solver::Dense)
+    }
+
+    fn with_solver(system: System, solver: Solver) -> SystemAnalyzer {
         let orders = analysis::excitation_orders(system.model());
         SystemAnalyzer {
+            session: ModalSession::new(solver),
             system,
             orders,
-            options: CriticalOptions::default(),
-            online: Mutex::new(Continuation::new(ContinuationOptions::default())),
-            dense_only: false,
+            solver,
+            highest_mode_hz: None,
         }
     }
 
-    /// As [`SystemAnalyzer::new`] with every modal solve dense (no continuation).
-    pub fn dense_only(system: System) -> SystemAnalyzer {
-        SystemAnalyzer {
-            dense_only: true,
-            ..SystemAnalyzer::new(system)
-        }
-    }
-
-    /// Counters of the online solver (continued vs dense solves).
-    pub fn online_stats(&self) -> ContinuationStats {
-        self.lock().stats()
-    }
-
-    fn lock(&self) -> std::sync::MutexGuard<'_, Continuation> {
-        // A panic while holding the lock cannot leave the solver inconsistent in a way
-        // that matters: its state is only a starting guess, and every result is checked.
-        self.online.lock().unwrap_or_else(|p| p.into_inner())
-    }
-
-    /// The dense solve of the lowest `mode_count` modes (no continuation state).
-    fn solve_dense(
-        &self,
-        speed_rpm: f64,
-        load_nm: f64,
-        mode_count: usize,
-    ) -> Result<ModalSnapshot, String> {
-        let op = self
-            .system
-            .operating_point(speed_rpm, load_nm)
-            .map_err(|e| e.to_string())?;
-        let result = modal::solve(
-            &self.system,
-            &op,
-            &ModalOptions {
-                mode_count: Some(mode_count),
-            },
-        )
-        .map_err(|e| e.to_string())?;
-        Ok(snapshot(speed_rpm, load_nm, &op, &result))
-    }
-}
-
-fn snapshot(
-    speed_rpm: f64,
-    load_nm: f64,
-    op: &crate::fem::OperatingPoint,
-    result: &modal::ModalResult,
-) -> ModalSnapshot {
-    ModalSnapshot {
-        speed_rpm,
-        load_nm,
-        mesh_stiffness_n_per_m: op.mesh_stiffness_n_per_m.clone(),
-        modes: result.modes.iter().map(mode_info).collect(),
-    }
-}
-
-impl SystemAnalyzer {
     /// The system.
     pub fn system(&self) -> &System {
         &self.system
+    }
+
+    /// Counters of the reported modes' session.
+    pub fn session_stats(&self) -> SessionStats {
+        self.session.stats()
+    }
+
+    /// The model's highest mode, Hz (dense, once, at standstill and `load_nm`), or +∞
+    /// on a model too large for a dense solve to be worth it.
+    fn highest_mode_hz(&mut self, load_nm: f64) -> f64 {
+        if let Some(f) = self.highest_mode_hz {
+            return f;
+        }
+        let f = if self.system.dof_count() <= CONTINUATION_MAX_DOF {
+            self.system
+                .operating_point(0.0, load_nm)
+                .ok()
+                .and_then(|op| modal::solve(&self.system, &op, &modal::ModalOptions::default()).ok())
+                .and_then(|r| {
+                    r.modes
+                        .iter()
+                        .filter(|m| !m.overdamped && !m.rigid_body)
+                        .map(|m| m.damped_frequency_hz)
+                        .reduce(f64::max)
+                })
+                .unwrap_or(f64::INFINITY)
+        } else {
+            f64::INFINITY
+        };
+        self.highest_mode_hz = Some(f);
+        f
     }
 }
 
@@ -115,7 +103,7 @@ impl Engine {
     }
 }
 
-/// Our message fields of one modal mode.
+/// The engine's view of one modal mode.
 pub fn mode_info(m: &modal::Mode) -> ModeInfo {
     ModeInfo {
         index: m.index as u32,
@@ -125,12 +113,10 @@ pub fn mode_info(m: &modal::Mode) -> ModeInfo {
         log_dec: m.log_dec,
         overdamped: m.overdamped,
         rigid_body: m.rigid_body,
-        whirl: m.whirl.as_str().to_string(),
+        whirl: m.whirl,
         forward_fraction: m.forward_fraction,
-        kind: m.kind.as_str().to_string(),
-        lateral_energy: m.energy.lateral,
-        axial_energy: m.energy.axial,
-        torsional_energy: m.energy.torsional,
+        kind: m.kind,
+        energy: m.energy,
     }
 }
 
@@ -146,90 +132,98 @@ impl Analyzer for SystemAnalyzer {
     }
 
     fn solve(
-        &self,
+        &mut self,
         speed_rpm: f64,
         load_nm: f64,
         mode_count: usize,
-    ) -> Result<ModalSnapshot, String> {
-        if self.dense_only {
-            return self.solve_dense(speed_rpm, load_nm, mode_count);
-        }
+    ) -> Result<ModalSnapshot, AnalyzerError> {
+        let error = |reason: String| AnalyzerError::Solve {
+            speed_rpm,
+            load_nm,
+            reason,
+        };
         let op = self
             .system
             .operating_point(speed_rpm, load_nm)
-            .map_err(|e| e.to_string())?;
-        let mut online = self.lock();
-        if online.options().mode_count != mode_count {
-            *online = Continuation::new(ContinuationOptions {
-                mode_count,
-                ..ContinuationOptions::default()
-            });
-        }
-        let (result, _) = online.solve(&self.system, &op).map_err(|e| e.to_string())?;
-        Ok(snapshot(speed_rpm, load_nm, &op, &result))
+            .map_err(|e| error(e.to_string()))?;
+        let result = self
+            .session
+            .solve(&self.system, &op, &Want::Lowest(mode_count))
+            .map_err(|e| error(e.to_string()))?;
+        Ok(ModalSnapshot {
+            speed_rpm,
+            load_nm,
+            mesh_stiffness_n_per_m: op.mesh_stiffness_n_per_m.clone(),
+            modes: result.modes.iter().map(mode_info).collect(),
+            verified: result.verified,
+        })
     }
 
     fn critical_speeds(
-        &self,
+        &mut self,
         load_nm: f64,
-        lo_rpm: f64,
         hi_rpm: f64,
+        band_hz: f64,
         orders: &[Order],
-        mode_count: usize,
-    ) -> Result<Vec<CriticalSpeed>, String> {
+    ) -> Result<Search, AnalyzerError> {
         let wanted: Vec<ExcitationOrder> = self
             .orders
             .iter()
             .filter(|o| orders.iter().any(|w| w.name == o.name))
             .cloned()
             .collect();
-        // Band: up to 10 % above the highest of the reported modes at the
-        // window's low end (a deterministic solve, so the cached result
-        // depends on the arguments only). Modes above it are not watched.
-        // Dense, not the online solver: a one-off point far from the running one.
-        let low = self.solve_dense(lo_rpm, load_nm, mode_count)?;
-        let top_hz = low.modes.iter().map(|m| m.frequency_hz).fold(0.0, f64::max);
+        let highest = self.highest_mode_hz(load_nm);
         let options = CriticalOptions {
-            max_frequency_hz: Some(1.1 * top_hz + 1.0),
-            ..self.options.clone()
+            coarse_steps: MONITOR_COARSE_STEPS,
+            // 5 % above the band: a critical at the band's edge is still bracketed.
+            max_frequency_hz: Some(1.05 * band_hz.max(1.0)),
+            solver: self.solver,
+            ..CriticalOptions::default()
         };
-        let found = super::search::critical_speeds(
+        let found = analysis::critical_speeds_in_window(
             &self.system,
             load_nm,
-            lo_rpm,
+            0.0,
             hi_rpm,
             &wanted,
             &options,
         )
-        .map_err(|e| e.to_string())?;
-        Ok(found
-            .into_iter()
-            .map(|c| CriticalSpeed {
-                amplification_factor: super::search::amplification_factor(&c),
-                order: c.order,
-                speed_rpm: c.speed_rpm,
-                frequency_hz: c.mode.damped_frequency_hz,
-                undamped_frequency_hz: c.mode.frequency_hz,
-                damping_ratio: c.mode.damping_ratio,
-                whirl: c.mode.whirl.as_str().to_string(),
-                kind: c.mode.kind.as_str().to_string(),
-            })
-            .collect())
+        .map_err(|e| AnalyzerError::Search {
+            load_nm,
+            hi_rpm,
+            reason: e.to_string(),
+        })?;
+        Ok(Search {
+            criticals: found
+                .into_iter()
+                .map(|c| CriticalSpeed {
+                    order: c.order,
+                    mode_index: c.mode as u32,
+                    speed_rpm: c.speed_rpm,
+                    frequency_hz: c.frequency_hz,
+                    undamped_frequency_hz: c.undamped_frequency_hz,
+                    damping_ratio: c.damping_ratio,
+                    amplification_factor: c.amplification_factor,
+                    whirl: c.whirl,
+                    kind: c.kind,
+                })
+                .collect(),
+            covered_hz: highest,
+        })
     }
 
     fn required_margin_percent(&self, critical: &CriticalSpeed, above: bool) -> f64 {
-        let kind = if critical.kind == ModeKind::Torsional.as_str() {
-            ModeKind::Torsional
-        } else {
-            ModeKind::Lateral
-        };
         let region = if above {
             SpeedRegion::AboveUpper
         } else {
             SpeedRegion::BelowMinimum
         };
         analysis::required_margin_percent(
-            MarginRule::for_kind(kind),
+            MarginRule::for_kind(if critical.kind == ModeKind::Torsional {
+                ModeKind::Torsional
+            } else {
+                ModeKind::Lateral
+            }),
             region,
             critical.amplification_factor,
             above,

@@ -3,22 +3,39 @@
 //! meets them, API 684 margins.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
-use super::analyzer::{Analyzer, CriticalSpeed, ModalSnapshot, ModeInfo, Order};
-use super::engine::{Engine, EngineError, Rejection};
-use super::EngineConfig;
-use crate::msgs::{LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN};
+use super::analyzer::{
+    Analyzer, AnalyzerError, CriticalSpeed, ModalSnapshot, ModeInfo, Order, Search,
+};
+use super::engine::{Engine, EngineError, Rejection, Target, Uncovered};
+use super::{EngineConfig, Level};
+use crate::modal::{EnergyShares, ModeKind, Whirl};
 
 const S: i64 = 1_000_000_000;
 const MS: i64 = 1_000_000;
 const T0: i64 = 1_700_000_000 * S;
 
-#[derive(Clone, Default)]
+#[derive(Clone)]
 struct Probe {
     solves: Arc<AtomicUsize>,
     searches: Arc<AtomicUsize>,
     fail_solves: Arc<AtomicBool>,
+    fail_searches: Arc<AtomicBool>,
+    /// What the fake's searches report as the model's highest mode, Hz.
+    covered_hz: Arc<Mutex<f64>>,
+}
+
+impl Default for Probe {
+    fn default() -> Self {
+        Probe {
+            solves: Arc::default(),
+            searches: Arc::default(),
+            fail_solves: Arc::default(),
+            fail_searches: Arc::default(),
+            covered_hz: Arc::new(Mutex::new(f64::INFINITY)),
+        }
+    }
 }
 
 struct Fake {
@@ -27,7 +44,10 @@ struct Fake {
 
 /// (frequency at 0 N·m, ζ, whirl) of the fake's band modes; index 0 is a
 /// rigid-body mode and index 1 an overdamped one.
-const MODES: [(f64, f64, &str); 2] = [(1565.0, 0.012, "forward"), (1866.0, 0.25, "backward")];
+const MODES: [(f64, f64, Whirl); 2] = [
+    (1565.0, 0.012, Whirl::Forward),
+    (1866.0, 0.25, Whirl::Backward),
+];
 
 fn api684(af: f64, above: bool) -> f64 {
     if af < 2.5 {
@@ -45,6 +65,14 @@ fn freq(f0: f64, load_nm: f64) -> f64 {
     f0 * (1.0 + 1e-5 * load_nm)
 }
 
+fn lateral() -> EnergyShares {
+    EnergyShares {
+        lateral: 1.0,
+        axial: 0.0,
+        torsional: 0.0,
+    }
+}
+
 impl Analyzer for Fake {
     fn orders(&self) -> Vec<Order> {
         vec![
@@ -58,12 +86,21 @@ impl Analyzer for Fake {
             },
         ]
     }
-    fn solve(&self, speed_rpm: f64, load_nm: f64, _n: usize) -> Result<ModalSnapshot, String> {
+    fn solve(
+        &mut self,
+        speed_rpm: f64,
+        load_nm: f64,
+        _n: usize,
+    ) -> Result<ModalSnapshot, AnalyzerError> {
         self.probe.solves.fetch_add(1, Ordering::Relaxed);
         if self.probe.fail_solves.load(Ordering::Relaxed) {
-            return Err("the eigen-solver did not converge".into());
+            return Err(AnalyzerError::Solve {
+                speed_rpm,
+                load_nm,
+                reason: "the eigen-solver did not converge".into(),
+            });
         }
-        let mode = |index: u32, f: f64, z: f64, whirl: &str, rigid: bool, over: bool| ModeInfo {
+        let mode = |index: u32, f: f64, z: f64, whirl: Whirl, rigid: bool, over: bool| ModeInfo {
             index,
             frequency_hz: f,
             damped_frequency_hz: f * (1.0 - z * z).max(0.0).sqrt(),
@@ -71,56 +108,66 @@ impl Analyzer for Fake {
             log_dec: 0.0,
             overdamped: over,
             rigid_body: rigid,
-            whirl: whirl.into(),
+            whirl,
             forward_fraction: 1.0,
-            kind: "lateral".into(),
-            lateral_energy: 1.0,
-            axial_energy: 0.0,
-            torsional_energy: 0.0,
+            kind: ModeKind::Lateral,
+            energy: lateral(),
         };
         let mut modes = vec![
-            mode(0, 0.0, 0.0, "none", true, false),
-            mode(1, 40.0, 1.0, "none", false, true),
+            mode(0, 0.0, 0.0, Whirl::None, true, false),
+            mode(1, 40.0, 1.0, Whirl::None, false, true),
         ];
         for (i, (f0, z, w)) in MODES.iter().enumerate() {
-            modes.push(mode(i as u32 + 2, freq(*f0, load_nm), *z, w, false, false));
+            modes.push(mode(i as u32 + 2, freq(*f0, load_nm), *z, *w, false, false));
         }
         Ok(ModalSnapshot {
             speed_rpm,
             load_nm,
             mesh_stiffness_n_per_m: vec![1e9 + load_nm],
             modes,
+            verified: true,
         })
     }
     fn critical_speeds(
-        &self,
+        &mut self,
         load_nm: f64,
-        lo: f64,
         hi: f64,
+        _band_hz: f64,
         orders: &[Order],
-        _n: usize,
-    ) -> Result<Vec<CriticalSpeed>, String> {
+    ) -> Result<Search, AnalyzerError> {
         self.probe.searches.fetch_add(1, Ordering::Relaxed);
+        if self.probe.fail_searches.load(Ordering::Relaxed) {
+            return Err(AnalyzerError::Search {
+                load_nm,
+                hi_rpm: hi,
+                reason: "no convergence".into(),
+            });
+        }
+        let covered_hz = *self.probe.covered_hz.lock().expect("lock");
         let mut out = Vec::new();
         for o in orders {
-            for (f0, z, w) in MODES {
-                let f = freq(f0, load_nm);
+            for (i, (f0, z, w)) in MODES.iter().enumerate() {
+                let f = freq(*f0, load_nm);
                 let n = 60.0 * f / o.per_rev;
-                if n >= lo && n <= hi {
+                if n <= hi && f <= covered_hz {
                     out.push(CriticalSpeed {
                         order: o.name.clone(),
+                        mode_index: i as u32 + 2,
                         speed_rpm: n,
                         frequency_hz: f,
                         undamped_frequency_hz: f,
-                        damping_ratio: z,
+                        damping_ratio: *z,
                         amplification_factor: 1.0 / (2.0 * z),
-                        whirl: w.into(),
-                        kind: "lateral".into(),
+                        whirl: *w,
+                        kind: ModeKind::Lateral,
                     });
                 }
             }
         }
-        Ok(out)
+        Ok(Search {
+            criticals: out,
+            covered_hz,
+        })
     }
     fn required_margin_percent(&self, c: &CriticalSpeed, above: bool) -> f64 {
         api684(c.amplification_factor, above)
@@ -156,7 +203,7 @@ fn pair(e: &Engine, order: usize, mode: u32) -> super::PairAssessment {
         .expect("assessment")
         .pairs
         .iter()
-        .find(|p| p.order_index == order && p.mode_index == mode)
+        .find(|p| p.order_index == order && p.mode_index() == Some(mode))
         .expect("pair")
         .clone()
 }
@@ -242,6 +289,7 @@ fn separation_margin_and_required_margin_at_the_operating_point() {
     e.on_speed(T0, 2500.0);
     let p = pair(&e, 0, 2);
     let f_order = 31.0 * 2500.0 / 60.0;
+    // The resonance: the mode's damped frequency at its critical speed.
     let f_mode = freq(1565.0, 400.0);
     let rel = |a: f64, b: f64| ((a - b) / b).abs();
     assert!(rel(p.excitation_frequency_hz, f_order) < 1e-12);
@@ -265,21 +313,18 @@ fn separation_margin_and_required_margin_at_the_operating_point() {
     // AF = 1/(2·0.012) = 41.7, above: min(26, 10 + 17(1 − 1/40.2)) = 26.
     assert_eq!(p.required_margin_percent, 26.0);
     // Margin 21.2 % < 26 → ERROR straight away (first assessment, no dwell).
-    assert_eq!(p.level, LEVEL_ERROR);
+    assert_eq!(p.level, Level::Error);
     // The well-damped mode 3 (ζ 0.25, AF 2 < 2.5) needs no API margin: the floor (3 %) applies.
     let p3 = pair(&e, 0, 3);
     assert_eq!(p3.required_margin_percent, 0.0);
     assert!(p3.speed_margin_percent > 4.5);
-    assert_eq!(p3.level, LEVEL_OK);
-    // Input 1× meets nothing in the window; rigid and overdamped modes are not watched.
-    assert!(pair(&e, 1, 2).critical.is_none());
-    assert!(e
-        .assessment()
-        .expect("a")
-        .pairs
-        .iter()
-        .all(|p| p.mode_index >= 2));
-    assert_eq!(e.assessment().expect("a").pairs.len(), 4);
+    assert_eq!(p3.level, Level::Ok);
+    // Input 1× meets nothing in the window (its criticals lie near 94 000 rpm):
+    // no pair; a pair is a critical speed, not a mode.
+    let a = e.assessment().expect("a");
+    assert!(a.pairs.iter().all(|p| p.order_index == 0), "{:?}", a.pairs);
+    assert_eq!(a.pairs.len(), 2);
+    assert!(a.pairs.iter().all(|p| p.uncovered.is_none()));
 }
 
 #[test]
@@ -316,7 +361,7 @@ fn critical_speeds_are_searched_once_per_load_bucket() {
     e.on_speed(T0 + 63 * S, 9000.0);
     assert_eq!(probe.searches.load(Ordering::Relaxed), 3);
     let w = e.assessment().expect("a").window_rpm;
-    assert!(w.0 <= 9000.0 * (1.0 - e.config().critical_window_fraction) && w.1 >= 9000.0 * 1.4);
+    assert!(w.0 == 0.0 && w.1 >= 9000.0 * (1.0 + e.config().judged_margin_fraction()));
     // Noise around that speed stays inside the widened window.
     for k in 0..100 {
         e.on_speed(
@@ -358,7 +403,12 @@ fn trend_and_time_to_critical() {
 
 /// Run-up at 20 rpm/s from 1700 rpm at 50 Hz: (stamp of each committed
 /// change, new level) of (mesh, mode 2).
-fn runup_transitions(e: &mut Engine, from_rpm: f64, rate: f64, seconds: i64) -> Vec<(i64, u8)> {
+fn runup_transitions(
+    e: &mut Engine,
+    from_rpm: f64,
+    rate: f64,
+    seconds: i64,
+) -> Vec<(i64, Level)> {
     let mut out = Vec::new();
     e.on_load(T0, 400.0);
     for k in 0..seconds * 50 {
@@ -384,8 +434,8 @@ fn run_up_goes_warn_then_error_after_the_dwell() {
     let t_error = (n_c / 1.26 - 1700.0) / 20.0;
     assert_eq!(changes.len(), 2, "{changes:?}");
     let at = |t: f64| ((t / 0.02).ceil() * 0.02 * 1e9).round() as i64;
-    assert_eq!(changes[0], (at(t_warn) + 500 * MS, LEVEL_WARN));
-    assert_eq!(changes[1], (at(t_error) + 500 * MS, LEVEL_ERROR));
+    assert_eq!(changes[0], (at(t_warn) + 500 * MS, Level::Warn));
+    assert_eq!(changes[1], (at(t_error) + 500 * MS, Level::Error));
 }
 
 #[test]
@@ -400,11 +450,11 @@ fn coast_down_clears_with_hysteresis() {
     let at = |t: f64| ((t / 0.02).ceil() * 0.02 * 1e9).round() as i64;
     assert_eq!(
         changes.first().map(|c| c.1),
-        Some(LEVEL_ERROR),
+        Some(Level::Error),
         "{changes:?}"
     );
-    assert_eq!(changes[1], (at(t_warn) + 500 * MS, LEVEL_WARN));
-    assert_eq!(changes[2], (at(t_ok) + 500 * MS, LEVEL_OK));
+    assert_eq!(changes[1], (at(t_warn) + 500 * MS, Level::Warn));
+    assert_eq!(changes[2], (at(t_ok) + 500 * MS, Level::Ok));
     assert_eq!(changes.len(), 3);
 }
 
@@ -425,7 +475,7 @@ fn noisy_speed_at_a_threshold_does_not_chatter() {
     // First assessment forces the raw level (counted), after that at most
     // one change: the dwell never completes on an alternating candidate.
     assert!(changes <= 2, "{changes}");
-    assert_eq!(pair(&e, 0, 2).level, LEVEL_WARN);
+    assert_eq!(pair(&e, 0, 2).level, Level::Warn);
 }
 
 #[test]
@@ -436,7 +486,7 @@ fn stale_after_the_timeout_on_ticks_of_another_clock_and_back() {
         e.on_speed(T0 + k * 20 * MS, 2500.0);
     }
     let last = T0 + 49 * 20 * MS;
-    assert_eq!(pair(&e, 0, 2).level, LEVEL_ERROR);
+    assert_eq!(pair(&e, 0, 2).level, Level::Error);
     // Ticks on a wall clock that has nothing to do with the stamps.
     let wall = 5 * S;
     let mut stale_at = None;
@@ -452,17 +502,28 @@ fn stale_after_the_timeout_on_ticks_of_another_clock_and_back() {
     assert!(e.is_stale());
     let a = e.assessment().expect("a");
     assert_eq!(a.stamp_ns, last + 2 * S, "stamped at the deadline");
-    assert!(a.pairs.iter().all(|p| p.level == LEVEL_STALE && p.changed));
-    assert_eq!(pair(&e, 0, 2).previous_level, LEVEL_ERROR);
+    assert!(a.pairs.iter().all(|p| p.level == Level::Stale && p.changed));
+    assert_eq!(pair(&e, 0, 2).previous_level, Level::Error);
     assert_eq!(e.counters().stale_events, 1);
     // Loads alone do not clear STALE; a valid speed does, at once.
     assert!(!e.on_load(last + 5 * S, 400.0).assessed);
     let step = e.on_speed(last + 5 * S, 2500.0);
     assert!(step.alerts_changed);
     assert!(!e.is_stale());
-    assert_eq!(pair(&e, 0, 2).level, LEVEL_ERROR);
-    assert_eq!(pair(&e, 0, 2).previous_level, LEVEL_STALE);
-    assert_eq!(pair(&e, 0, 3).level, LEVEL_OK);
+    assert_eq!(pair(&e, 0, 2).level, Level::Error);
+    assert_eq!(pair(&e, 0, 2).previous_level, Level::Stale);
+    assert_eq!(pair(&e, 0, 3).level, Level::Ok);
+}
+
+#[test]
+fn a_bag_gap_goes_stale_at_once_without_ticks() {
+    let (mut e, _) = engine();
+    e.on_load(T0, 400.0);
+    e.on_speed(T0, 2500.0);
+    let step = e.expire();
+    assert!(step.alerts_changed && e.is_stale());
+    assert_eq!(e.assessment().expect("a").stamp_ns, T0 + 2 * S);
+    assert!(!e.expire().alerts_changed, "once");
 }
 
 #[test]
@@ -485,6 +546,7 @@ fn a_failed_solve_keeps_the_last_good_modes_flagged() {
     // Margins still follow the speed with the old modes.
     let p = pair(&e, 0, 2);
     assert!((p.speed_margin_percent - (nc(400.0) - 2600.0) / 26.0).abs() < 1e-9);
+    assert!(e.counters().last_solve_error.is_some());
     // Recovery.
     probe.fail_solves.store(false, Ordering::Relaxed);
     assert!(e.on_speed(T0 + 2 * S, 2610.0).solved);
@@ -544,18 +606,19 @@ fn port_messages_carry_the_whole_state() {
     let out = port.on_speed(T0, 2500.0);
     let modal = out.modal_state.expect("modal");
     assert_eq!(modal.modes.len(), 4);
+    assert_eq!(modal.modes[0].kind, "rigid_body");
     assert!(modal.solve_ok);
     assert_eq!(modal.solve_count, 1);
     assert_eq!(modal.header.stamp.to_nanos(), T0);
     let margins = out.margins.expect("margins");
-    assert_eq!(margins.margins.len(), 4);
-    assert_eq!(margins.worst_level, LEVEL_ERROR);
+    assert_eq!(margins.margins.len(), 2);
+    assert_eq!(margins.worst_level, Level::Error.as_u8());
     let alerts = out.alerts.expect("first state is published");
-    assert_eq!(alerts.alerts.len(), 4);
+    assert_eq!(alerts.alerts.len(), 2);
     let a = &alerts.alerts[0];
     assert_eq!(
         (a.order.as_str(), a.mode_index, a.level),
-        ("mesh A 1×", 2, LEVEL_ERROR)
+        ("mesh A 1×", 2, Level::Error.as_u8())
     );
     assert!(a.changed);
     assert!(
@@ -574,5 +637,97 @@ fn port_messages_carry_the_whole_state() {
     assert_eq!(get("solves").as_deref(), Some("1"));
     assert_eq!(get("critical_searches").as_deref(), Some("1"));
     assert_eq!(get("stale").as_deref(), Some("false"));
-    assert_eq!(get("watched_pairs").as_deref(), Some("4"));
+    assert_eq!(get("watched_pairs").as_deref(), Some("2"));
+    assert_eq!(get("critical_window_lo_rpm").as_deref(), Some("0"));
+}
+
+#[test]
+fn an_order_reaching_above_every_mode_of_the_model_is_warn_not_ok() {
+    let (mut e, probe) = engine();
+    // The model's highest mode is 1700 Hz: mode 3 (1866 Hz) does not exist, and mesh
+    // 1× reaches 1700 Hz at 1700·60/31 = 3290 rpm / (1 + judged margin).
+    *probe.covered_hz.lock().expect("lock") = 1700.0;
+    e.on_load(T0, 400.0);
+    e.on_speed(T0, 1500.0);
+    let a = e.assessment().expect("a");
+    assert!(a.pairs.iter().all(|p| p.uncovered.is_none()), "covered at 1500 rpm");
+    let margin = e.config().judged_margin_fraction();
+    let reach = |n: f64| 31.0 * n * (1.0 + margin) / 60.0;
+    assert!(reach(1500.0) < 1700.0);
+    e.on_speed(T0 + S, 2600.0);
+    assert!(reach(2600.0) > 1700.0);
+    let a = e.assessment().expect("a");
+    let coverage: Vec<_> = a
+        .pairs
+        .iter()
+        .filter(|p| p.target == Target::Coverage)
+        .collect();
+    assert_eq!(coverage.len(), 1, "{:?}", a.pairs);
+    assert_eq!(coverage[0].order_index, 0);
+    assert_eq!(coverage[0].level, Level::Warn, "at once, no dwell");
+    assert!(matches!(
+        coverage[0].uncovered,
+        Some(Uncovered::AboveModel { covered_hz, .. }) if covered_hz == 1700.0
+    ));
+    let text = super::port::alert_message(coverage[0], 2600.0, 2.0);
+    assert!(text.starts_with("WARN: mesh A 1×: not covered"), "{text}");
+    assert_eq!(text.matches("WARN").count(), 1, "one prefix: {text}");
+    // Input 1× reaches 2600·1.445/60 ≈ 63 Hz: covered.
+    assert!(coverage.iter().all(|p| p.order_index != 1));
+}
+
+#[test]
+fn a_failed_search_makes_every_order_warn_with_the_reason() {
+    let (mut e, probe) = engine();
+    probe.fail_searches.store(true, Ordering::Relaxed);
+    e.on_load(T0, 400.0);
+    e.on_speed(T0, 2500.0);
+    let a = e.assessment().expect("a");
+    assert_eq!(a.pairs.len(), 2, "one coverage pair per order");
+    for p in &a.pairs {
+        assert_eq!(p.target, Target::Coverage);
+        assert_eq!(p.level, Level::Warn);
+        assert!(matches!(p.uncovered, Some(Uncovered::SearchFailed(_))));
+    }
+    assert!(!a.criticals_ok);
+    assert_eq!(e.counters().critical_search_failures, 1);
+}
+
+#[test]
+fn standstill_and_crawl_speeds_search_once() {
+    let (mut e, probe) = engine();
+    e.on_load(T0, 400.0);
+    for k in 0..2000 {
+        let v = match k % 4 {
+            0 => 0.0,
+            1 => 0.5,
+            2 => 1.0,
+            _ => 0.2,
+        };
+        let step = e.on_speed(T0 + k * MS, v);
+        assert!(step.assessed);
+    }
+    assert_eq!(probe.searches.load(Ordering::Relaxed), 1);
+    let a = e.assessment().expect("a");
+    assert!(a.pairs.iter().all(|p| p.level == Level::Ok), "{:?}", a.pairs);
+}
+
+#[test]
+fn a_load_jumping_between_many_buckets_searches_at_the_bounded_rate() {
+    let (mut e, probe) = engine(); // min_search_interval_s 0.5, buckets 20 N·m
+    e.on_speed(T0, 2500.0);
+    // 10 s at 100 Hz, every sample a different load bucket (0…980 N·m).
+    for k in 0..1000 {
+        let t = T0 + 10 * MS + k * 10 * MS;
+        e.on_load(t, (k * 37 % 50) as f64 * 20.0);
+        e.on_speed(t + 5 * MS, 2500.0);
+    }
+    let searches = probe.searches.load(Ordering::Relaxed);
+    assert!(searches <= 21, "{searches} searches in 10 s");
+    assert!(e.counters().searches_deferred >= 500, "{}", e.counters().searches_deferred);
+    // A load nothing was searched near is not judged OK.
+    let a = e.assessment().expect("a");
+    if !a.criticals_ok && a.pairs.iter().all(|p| p.critical.is_none()) {
+        assert!(a.pairs.iter().all(|p| p.level == Level::Warn));
+    }
 }

@@ -579,6 +579,26 @@ impl Setter<'_> {
 }
 
 impl MonitorParams {
+    /// The engine settings these parameters give (the engine's own defaults for what
+    /// is not a parameter).
+    pub fn engine_config(&self) -> crate::monitor::EngineConfig {
+        crate::monitor::EngineConfig {
+            speed_deadband_rpm: self.speed_deadband_rpm,
+            load_deadband_nm: self.load_deadband_nm,
+            max_recompute_rate_hz: self.max_recompute_rate_hz,
+            stale_timeout_s: self.stale_timeout_s,
+            warn_margin_factor: self.warn_margin_factor,
+            error_margin_factor: self.error_margin_factor,
+            hysteresis_percent: self.hysteresis_percent,
+            min_dwell_s: self.min_dwell_s,
+            orders: self.orders.clone(),
+            modes: self.modes as usize,
+            max_speed_rpm: self.max_speed_rpm,
+            max_load_nm: self.max_load_nm,
+            ..crate::monitor::EngineConfig::default()
+        }
+    }
+
     /// Defaults, then `files` in order, then `overrides` in order; validated.
     /// `node_fqn` (`/ns/name`) selects the blocks of the files.
     pub fn load(
