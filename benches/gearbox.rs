@@ -16,7 +16,7 @@ mod gearbox;
 mod ratio;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use geared_rotor_monitor::modal::{self, fast, ModalOptions, ModalResult};
+use geared_rotor_monitor::modal::{self, arnoldi, ModalOptions, ModalResult};
 use std::time::Instant;
 
 const MODES: usize = 20;
@@ -50,7 +50,7 @@ fn bench_gearbox(c: &mut Criterion) {
         let dense = modal::solve(&system, &op, &options).expect("dense");
         let dense_time = start.elapsed();
         dense_ns = Some(dense_time.as_secs_f64() * 1e9);
-        let quick = fast::solve_lowest(&system, &op, &options).expect("fast");
+        let quick = arnoldi::solve_lowest(&system, &op, &options).expect("fast");
         let (f, z) = deviation(&quick, &dense);
         println!(
             "gearbox_lowest_20/{dof}_dof/dense: one timed run (criterion's 10 samples would take too long): {:.1} s; fast vs dense: max |Δf|/f = {f:.1e}, max |Δζ|/max(ζ, 0.1) = {z:.1e}",
@@ -71,7 +71,7 @@ fn bench_gearbox(c: &mut Criterion) {
             let op = system
                 .operating_point(2000.0 + (k % 100) as f64, 300.0 + (k % 7) as f64)
                 .expect("op");
-            fast::solve_lowest(&system, &op, &options).expect("fast")
+            arnoldi::solve_lowest(&system, &op, &options).expect("fast")
         })
     });
     group.finish();

@@ -10,7 +10,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 #[allow(dead_code)] // each bench uses a part of it
 mod ratio;
 use geared_rotor_monitor::fem::System;
-use geared_rotor_monitor::modal::{self, fast, ModalOptions};
+use geared_rotor_monitor::modal::{self, arnoldi, ModalOptions};
 use geared_rotor_monitor::model::Model;
 use std::path::Path;
 
@@ -63,7 +63,7 @@ fn bench_online_update(c: &mut Criterion) {
         };
         let op = system.operating_point(4050.0, 503.0).expect("op");
         let dense = modal::solve(&system, &op, &options).expect("dense");
-        let quick = fast::solve_lowest(&system, &op, &options).expect("fast");
+        let quick = arnoldi::solve_lowest(&system, &op, &options).expect("fast");
         assert_eq!(quick.modes.len(), dense.modes.len());
         for (q, d) in quick.modes.iter().zip(&dense.modes) {
             // Clustered overdamped roots of the c = k·1 s bearings are as uncertain in
@@ -93,7 +93,7 @@ fn bench_online_update(c: &mut Criterion) {
                 let op = system
                     .operating_point(4000.0 + (k % 100) as f64, 500.0 + (k % 7) as f64)
                     .expect("op");
-                fast::solve_lowest(&system, &op, &options).expect("fast")
+                arnoldi::solve_lowest(&system, &op, &options).expect("fast")
             })
         });
     }

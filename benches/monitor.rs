@@ -38,7 +38,7 @@ fn params() -> MonitorParams {
 fn warm_port() -> EnginePort {
     let p = params();
     let mut port = EnginePort::from_params_cold(&p).expect("port");
-    port.prewarm(&[400.0], 3000.0);
+    port.prewarm(&[400.0]);
     port.on_load(T0, 400.0);
     port.on_speed(T0 + 1, 3000.0);
     port

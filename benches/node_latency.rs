@@ -80,7 +80,7 @@ fn start_node(
                     return Ok(Box::new(ros_common::FakePort::new()) as Box<dyn MonitorPort>);
                 }
                 let mut port = EnginePort::from_params_cold(p)?;
-                port.prewarm(&[600.0], 3000.0);
+                port.prewarm(&[600.0]);
                 Ok(Box::new(port) as Box<dyn MonitorPort>)
             },
             async {

@@ -21,7 +21,7 @@ mod common;
 mod gearbox;
 use common::*;
 use geared_rotor_monitor::fem::System;
-use geared_rotor_monitor::modal::{self, fast, ModalOptions};
+use geared_rotor_monitor::modal::{self, arnoldi, ModalOptions};
 use geared_rotor_monitor::model::Model;
 
 /// Below this damping ratio the ζ check is absolute (see the module doc).
@@ -39,7 +39,7 @@ fn compare(label: &str, system: &System, count: usize, points: &[(f64, f64)]) {
             },
         )
         .unwrap();
-        let quick = fast::solve_lowest(
+        let quick = arnoldi::solve_lowest(
             system,
             &op,
             &ModalOptions {

@@ -80,8 +80,8 @@ fn start_node_with(
             &argv,
             DdsEnv::localhost(domain),
             move |p| {
-                let mut port = EnginePort::with_config(p, tweak(EngineConfig::from_params(p)))?;
-                port.prewarm(&prewarm, 3000.0);
+                let mut port = EnginePort::with_config(p, tweak(p.engine_config()))?;
+                port.prewarm(&prewarm);
                 Ok(Box::new(port) as Box<dyn MonitorPort>)
             },
             async {
@@ -467,7 +467,7 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
         &bag,
         &params,
         Box::new(
-            EnginePort::with_config(&params, buckets_of_20(EngineConfig::from_params(&params)))
+            EnginePort::with_config(&params, buckets_of_20(params.engine_config()))
                 .expect("port"),
         ),
         &dir.path().join("out"),

@@ -3,12 +3,13 @@
 //! 1e-6 relative, damping ratios to 1e-6 absolute (ζ is −Re λ/|λ|, so a relative
 //! error ε in λ moves ζ by at most ε: an absolute bound is the natural one, and it
 //! also covers the near-zero ζ of the lightly damped axial and torsional modes, where
-//! a relative one would be meaningless). Members of tight clusters (the equal
-//! relaxation roots of the c = k·1 s bearings, split only by round-off) and the
-//! rigid-body mode are compared to 2e-3, as tests/fast_solver.rs does.
+//! a relative one would be meaningless). Every mode is held to that, the members of
+//! the near-defective clusters (the equal relaxation roots of the c = k·1 s bearings)
+//! and near-critically damped pairs included; the rigid-body mode is 0 Hz in both.
 
 mod common;
 use common::*;
+use geared_rotor_monitor::analysis::campbell::RESONANT_DAMPING_LIMIT;
 use geared_rotor_monitor::analysis::{campbell, linspace, CampbellOptions};
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{
@@ -30,25 +31,19 @@ fn dense(system: &System, speed: f64, load: f64, count: Option<usize>) -> ModalR
 /// error over the simple (non-cluster) modes.
 fn agree(fast: &ModalResult, dense: &ModalResult, what: &str) -> f64 {
     assert_eq!(fast.modes.len(), dense.modes.len(), "{what}: mode count");
-    let freqs: Vec<f64> = dense.modes.iter().map(|m| m.frequency_hz).collect();
-    let clustered = |f: f64| {
-        freqs
-            .iter()
-            .filter(|&&g| (g - f).abs() <= 1e-3 * f.max(1e-9))
-            .count()
-            > 1
+    // Members of a cluster no solver resolves (the equal relaxation roots: within 1e-4
+    // of another root) have no individual shapes, so no individual kind or whirl.
+    let clustered = |d: &geared_rotor_monitor::modal::Mode| {
+        dense.modes.iter().filter(|o| {
+            (o.eigenvalue - d.eigenvalue).norm() <= 1e-4 * d.eigenvalue.norm()
+        }).count() > 1
     };
     let mut worst = 0.0f64;
     for (k, (m, d)) in fast.modes.iter().zip(&dense.modes).enumerate() {
         assert_eq!(m.rigid_body, d.rigid_body, "{what} mode {k}");
         assert_eq!(m.overdamped, d.overdamped, "{what} mode {k}");
-        if clustered(d.frequency_hz) || d.rigid_body {
-            assert!(
-                (m.frequency_hz - d.frequency_hz).abs() <= 2e-3 * d.frequency_hz.max(1e-9),
-                "{what} mode {k}: {} vs {} Hz",
-                m.frequency_hz,
-                d.frequency_hz
-            );
+        if d.rigid_body {
+            assert_eq!(m.frequency_hz, 0.0, "{what} mode {k}");
             continue;
         }
         let rel = (m.frequency_hz - d.frequency_hz).abs() / d.frequency_hz;
@@ -70,8 +65,10 @@ fn agree(fast: &ModalResult, dense: &ModalResult, what: &str) -> f64 {
                 <= 1e-6 * d.frequency_hz.max(1e-9),
             "{what} mode {k}: damped frequency"
         );
-        assert_eq!(m.kind, d.kind, "{what} mode {k} at {} Hz", d.frequency_hz);
-        assert_eq!(m.whirl, d.whirl, "{what} mode {k} at {} Hz", d.frequency_hz);
+        if !clustered(d) {
+            assert_eq!(m.kind, d.kind, "{what} mode {k} at {} Hz", d.frequency_hz);
+            assert_eq!(m.whirl, d.whirl, "{what} mode {k} at {} Hz", d.frequency_hz);
+        }
     }
     worst
 }
@@ -192,7 +189,12 @@ fn online_campbell_has_the_dense_modes_at_every_step() {
             let mut v: Vec<(f64, f64)> = dense(&system, speed, 600.0, None)
                 .modes
                 .iter()
-                .filter(|m| !m.rigid_body && !m.overdamped && m.damped_frequency_hz <= 3000.0)
+                .filter(|m| {
+                    !m.rigid_body
+                        && !m.overdamped
+                        && m.damping_ratio < RESONANT_DAMPING_LIMIT
+                        && m.damped_frequency_hz <= 3000.0
+                })
                 .map(|m| (m.damped_frequency_hz, m.damping_ratio))
                 .collect();
             v.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -223,24 +225,35 @@ fn online_campbell_has_the_dense_modes_at_every_step() {
 }
 
 #[test]
-fn monitor_search_finds_the_critical_speeds_of_the_dense_search() {
+fn newton_critical_speeds_are_the_plain_dense_ones() {
     use geared_rotor_monitor::analysis::{
         critical_speeds_in_window, excitation_orders, CriticalOptions,
     };
-    use geared_rotor_monitor::monitor::search;
+    use geared_rotor_monitor::modal::Solver;
     let system = rig("config/double_helical_rig.yaml");
     let orders = excitation_orders(system.model());
     for (load, lo, hi) in [(600.0, 1500.0, 2500.0), (200.0, 3000.0, 4400.0)] {
         let options = CriticalOptions {
-            max_frequency_hz: Some(2500.0),
+            max_frequency_hz: Some(5000.0),
             ..CriticalOptions::default()
         };
-        let want = critical_speeds_in_window(&system, load, lo, hi, &orders, &options).unwrap();
-        let got = search::critical_speeds(&system, load, lo, hi, &orders, &options).unwrap();
+        let got = critical_speeds_in_window(&system, load, lo, hi, &orders, &options).unwrap();
+        let want = critical_speeds_in_window(
+            &system,
+            load,
+            lo,
+            hi,
+            &orders,
+            &CriticalOptions {
+                solver: Solver::Dense,
+                ..options.clone()
+            },
+        )
+        .unwrap();
         assert!(!want.is_empty(), "the window must hold critical speeds");
         assert_eq!(got.len(), want.len(), "{load} N·m {lo}..{hi} rpm");
         for (g, w) in got.iter().zip(&want) {
-            assert_eq!(g.order, w.order);
+            assert_eq!((g.order.as_str(), g.mode), (w.order.as_str(), w.mode));
             // Both are within the tolerance of the same root.
             assert!(
                 (g.speed_rpm - w.speed_rpm).abs() <= 2.0 * options.tolerance_rpm,
@@ -249,9 +262,9 @@ fn monitor_search_finds_the_critical_speeds_of_the_dense_search() {
                 g.speed_rpm,
                 w.speed_rpm
             );
-            assert!((g.mode.damping_ratio - w.damping_ratio).abs() < 1e-6);
-            assert_eq!(g.mode.kind, w.kind);
-            assert_eq!(g.mode.whirl, w.whirl);
+            assert!((g.damping_ratio - w.damping_ratio).abs() < 1e-6);
+            assert_eq!(g.kind, w.kind);
+            assert_eq!(g.whirl, w.whirl);
         }
     }
 }
@@ -313,10 +326,10 @@ fn assert_same_steps(got: &[Vec<(f64, f64)>], want: &[Vec<(f64, f64)>], what: &s
 
 #[test]
 fn arnoldi_campbell_of_a_large_model_has_the_dense_modes_at_every_step() {
-    use geared_rotor_monitor::analysis::campbell::ONLINE_MAX_DOF;
+    use geared_rotor_monitor::modal::session::CONTINUATION_MAX_DOF;
     // Above the continuation's size limit, so every step is a shift-invert Arnoldi solve.
     let system = rig("config/double_helical_rig_fine.yaml");
-    assert!(system.dof_count() > ONLINE_MAX_DOF);
+    assert!(system.dof_count() > CONTINUATION_MAX_DOF);
     let speeds = linspace(1500.0, 5500.0, 5);
     let options = CampbellOptions {
         max_frequency_hz: 1200.0,
@@ -366,7 +379,7 @@ fn dense_lowest(system: &System, speed: f64, load: f64, count: usize) -> Vec<(f6
         .modes
         .iter()
         .take(count)
-        .filter(|m| !m.rigid_body && !m.overdamped)
+        .filter(|m| !m.rigid_body && !m.overdamped && m.damping_ratio < RESONANT_DAMPING_LIMIT)
         .map(|m| (m.damped_frequency_hz, m.damping_ratio))
         .collect()
 }

@@ -336,7 +336,7 @@ pub(crate) fn merge_stats(a: &mut SessionStats, b: &SessionStats) {
     }
     a.recomputed += b.recomputed;
     a.unverified += b.unverified;
-    a.worst_backward_error = a.worst_backward_error.max(b.worst_backward_error);
+    a.worst_residual = a.worst_residual.max(b.worst_residual);
     a.newton_steps += b.newton_steps;
     a.refreshed_jacobians += b.refreshed_jacobians;
     a.cluster_updates += b.cluster_updates;
@@ -521,7 +521,7 @@ fn parabola_min(x0: f64, x1: f64, x2: f64, y0: f64, y1: f64, y2: f64) -> (f64, f
     }
     // Newton form y = y0 + d0 (x − x0) + curv (x − x0)(x − x1); y′ = 0 at the vertex.
     let slope_at_x1 = d0 + curv * (x1 - x0);
-    let x = (x1 - slope_at_x1 / (2.0 * curv)).clamp(x0, x2);
+    let x = (x1 - slope_at_x1 / (2.0 * curv)).clamp(x0.min(x2), x0.max(x2));
     let y = y0 + d0 * (x - x0) + curv * (x - x0) * (x - x1);
     (x, y.max(0.0).min(y1))
 }

@@ -31,7 +31,7 @@ pub const DEGENERATE_RELATIVE: f64 = 1e-10;
 /// Block iteration sweeps before giving up.
 const MAX_SWEEPS: usize = 12;
 /// The iteration has converged when the Ritz values moved less than this (relative)
-/// in the last sweep and the backward errors are below [`super::verify::MAX_BACKWARD_ERROR`].
+/// in the last sweep and the relative residuals are at the fast paths' convergence.
 const VALUE_TOLERANCE: f64 = 1e-11;
 
 /// LU with partial pivoting of a dense complex matrix (faer's), solved on the
@@ -103,10 +103,12 @@ impl ShiftedSolve for DenseShifted {
 }
 
 /// A shift next to a cluster centred at `centre` of relative spread `spread`: off the
-/// cluster by more than its spread (so no member is nearly singular in P(σ)) and off
-/// the real axis's conjugate symmetry.
+/// cluster by more than its spread and by at least 1e-5 relative — close enough that
+/// the block iteration gains ~1e3 per sweep over roots a percent away, far enough that
+/// P(σ) is not so nearly singular that the solves' round-off (ε × 1e5) spoils the
+/// shapes — and off the real axis's conjugate symmetry.
 pub(crate) fn shift_near(centre: Complex64, spread: f64) -> Complex64 {
-    let offset = (4.0 * spread).max(1e-7) * centre.norm().max(1.0);
+    let offset = (4.0 * spread).max(1e-5) * centre.norm().max(1.0);
     centre + Complex64::new(offset, offset) * std::f64::consts::FRAC_1_SQRT_2
 }
 
@@ -146,7 +148,6 @@ pub(crate) fn resolve(
         seed += 1;
     }
     let mut previous: Option<(Vec<Complex64>, f64)> = None;
-    let norms = super::verify::Norms::of(mats);
     for _ in 0..MAX_SWEEPS {
         // [x; y] ← [x′; x + σx′] with P(σ)x′ = −(M y + (D + σM) x).
         for (x, y) in block.iter_mut() {
@@ -175,10 +176,10 @@ pub(crate) fn resolve(
         let worst = values
             .iter()
             .zip(&vectors)
-            .map(|(l, x)| super::verify::backward_error(mats, &norms, *l, x))
+            .map(|(l, x)| super::verify::relative_residual(mats, *l, x))
             .fold(0.0, f64::max);
         if let Some((p, previous_worst)) = &previous {
-            if settled(p, &values, worst, *previous_worst, ROUND_OFF_BACKWARD_ERROR) {
+            if settled(p, &values, worst, *previous_worst, ROUND_OFF_RESIDUAL) {
                 return Some(finish(mats, &basis, targets, values, vectors, split));
             }
         }
@@ -198,7 +199,7 @@ const MAX_CORRECTIONS: usize = 10;
 /// result is the current problem's whatever σ is. Stops as [`resolve`] does; `None`
 /// when it does not settle.
 ///
-/// `floor` is the worst backward error the dense solve left on these roots (at the
+/// `floor` is the worst relative residual the dense solve left on these roots (at the
 /// reference): an ill-conditioned cluster cannot be resolved better by anyone. When the
 /// Ritz pairs of the start space are already within twice that floor and moved less
 /// than [`ILL_CONDITIONED_TOLERANCE`] from `targets`, they are taken as they are: for
@@ -217,7 +218,6 @@ pub(crate) fn follow(
         return Some(Vec::new());
     }
     let n = mats.n();
-    let norms = super::verify::Norms::of(mats);
     let mut basis = independent_columns(start);
     let mut seed = 0usize;
     while basis.len() < c {
@@ -228,22 +228,12 @@ pub(crate) fn follow(
     let mut previous: Option<(Vec<Complex64>, f64)> = None;
     for _iteration in 0..MAX_CORRECTIONS {
         let (values, vectors) = ritz(mats, &basis, targets, None)?;
-        let residuals: Vec<Vec<Complex64>> = values
+        let (residuals, relative): (Vec<Vec<Complex64>>, Vec<f64>) = values
             .iter()
             .zip(&vectors)
-            .map(|(l, x)| super::verify::residual(mats, *l, x))
-            .collect();
-        let worst = values
-            .iter()
-            .zip(&vectors)
-            .zip(&residuals)
-            .map(|((l, x), r)| {
-                let a = l.norm();
-                let scale = (a * a * norms.mass + a * norms.damping + norms.stiffness)
-                    * x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
-                r.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt() / scale
-            })
-            .fold(0.0, f64::max);
+            .map(|(l, x)| super::verify::residual_and_relative(mats, *l, x))
+            .unzip();
+        let worst = relative.iter().copied().fold(0.0, f64::max);
         let floor = (2.0 * floor).max(1e-13);
         if previous.is_none()
             && worst <= floor
@@ -335,18 +325,16 @@ pub(crate) fn follow_real(
         return Some(Vec::new());
     }
     let n = mats.mass.nrows();
-    let norms = dense_norms(mats);
     let floor = (2.0 * floor).max(1e-13);
     // An unresolvable cluster that has not moved: the members as they are still have
-    // the backward error the dense solve left on them (the relaxation roots move by
+    // the residual the dense solve left on them (the relaxation roots move by
     // ~1e-7 over the whole speed range, inside their own spread).
     if unresolvable
         && start.len() >= c
-        && targets.iter().zip(start).all(|(l, x)| {
-            let a = l.norm();
-            let scale = (a * a * norms.0 + a * norms.1 + norms.2) * l2(x);
-            l2(&dense_residual(mats, *l, x)) <= floor * scale
-        })
+        && targets
+            .iter()
+            .zip(start)
+            .all(|(l, x)| dense_residual(mats, *l, x).1 <= floor)
     {
         return Some(targets.iter().copied().zip(start.iter().cloned()).collect());
     }
@@ -362,21 +350,12 @@ pub(crate) fn follow_real(
     let mut previous: Option<(Vec<Complex64>, f64)> = None;
     for _ in 0..MAX_CORRECTIONS {
         let (values, vectors) = ritz_real(mats, &basis, targets)?;
-        let residuals: Vec<Vec<Complex64>> = values
+        let (residuals, relative): (Vec<Vec<Complex64>>, Vec<f64>) = values
             .iter()
             .zip(&vectors)
             .map(|(l, x)| dense_residual(mats, *l, x))
-            .collect();
-        let worst = values
-            .iter()
-            .zip(&vectors)
-            .zip(&residuals)
-            .map(|((l, x), r)| {
-                let a = l.norm();
-                let scale = (a * a * norms.0 + a * norms.1 + norms.2) * l2(x);
-                l2(r) / scale
-            })
-            .fold(0.0, f64::max);
+            .unzip();
+        let worst = relative.iter().copied().fold(0.0, f64::max);
         let accept = match &previous {
             None => unresolvable && worst <= floor,
             Some((p, previous_worst)) => settled(p, &values, worst, *previous_worst, floor),
@@ -422,33 +401,22 @@ fn l2(v: &[Complex64]) -> f64 {
     v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt()
 }
 
-/// ‖M‖₁, ‖D‖₁, ‖K‖₁ of dense matrices.
-fn dense_norms(mats: &Matrices) -> (f64, f64, f64) {
-    let norm = |a: &Mat<f64>| {
-        (0..a.ncols())
-            .map(|j| (0..a.nrows()).map(|i| a[(i, j)].abs()).sum::<f64>())
-            .fold(0.0, f64::max)
-    };
-    (norm(&mats.mass), norm(&mats.damping), norm(&mats.stiffness))
-}
-
-/// P(λ)x on dense matrices, by real products of the real and imaginary parts.
-fn dense_residual(mats: &Matrices, lambda: Complex64, x: &[Complex64]) -> Vec<Complex64> {
+/// P(λ)x on dense matrices, by real products of the real and imaginary parts, and the
+/// relative residual of (λ, x) ([`super::verify`]).
+fn dense_residual(mats: &Matrices, lambda: Complex64, x: &[Complex64]) -> (Vec<Complex64>, f64) {
     let n = x.len();
     let parts = Mat::<f64>::from_fn(n, 2, |i, k| if k == 0 { x[i].re } else { x[i].im });
     let product = |a: &Mat<f64>| {
         let mut out = Mat::<f64>::zeros(n, 2);
         matmul(out.as_mut(), Accum::Replace, a, &parts, 1.0, Par::Seq);
-        out
+        (0..n)
+            .map(|i| Complex64::new(out[(i, 0)], out[(i, 1)]))
+            .collect::<Vec<_>>()
     };
     let (mx, dx, kx) = (product(&mats.mass), product(&mats.damping), product(&mats.stiffness));
     let l2 = lambda * lambda;
-    (0..n)
-        .map(|i| {
-            let c = |m: &Mat<f64>| Complex64::new(m[(i, 0)], m[(i, 1)]);
-            l2 * c(&mx) + lambda * c(&dx) + c(&kx)
-        })
-        .collect()
+    let r = (0..n).map(|i| l2 * mx[i] + lambda * dx[i] + kx[i]).collect();
+    (r, super::verify::relative_residual_of(lambda, &mx, &dx, &kx))
 }
 
 /// Rayleigh–Ritz of the quadratic problem on the real orthonormal `basis` (n × p):
@@ -533,6 +501,36 @@ fn independent_real(columns: &[Vec<f64>]) -> Mat<f64> {
     Mat::<f64>::from_fn(n, out.len(), |i, j| out[j][i])
 }
 
+/// Largest model (DOF) whose cluster spaces [`resolve_by_svd`] finds: its SVD costs
+/// O(n³) (~2 ms at 72 DOF).
+pub const SVD_MAX_DOF: usize = 400;
+
+/// The eigenpairs of a cluster of roots within ~1e-8 of each other (an isotropic rotor
+/// at standstill): the space they span is the null space of P(λ̄) at their mean, read
+/// off the SVD as the right singular vectors of the `targets.len()` smallest singular
+/// values — accurate to round-off, where the dense eigenvectors of a (numerically)
+/// repeated root are not (one of a pair may come back with a 1e-2 residual) and an
+/// inverse iteration stalls at the conditioning of its shift. The pairs are then the
+/// Ritz pairs on that space, split along speed when exactly degenerate ([`finish`]).
+pub(crate) fn resolve_by_svd(
+    mats: &SparseMatrices,
+    targets: &[Complex64],
+    split: Option<&[f64]>,
+) -> Option<Vec<(Complex64, Vec<Complex64>)>> {
+    let (n, c) = (mats.n(), targets.len());
+    if c == 0 || c > n || n > SVD_MAX_DOF {
+        return None;
+    }
+    let mean = targets.iter().sum::<Complex64>() / c as f64;
+    let svd = shifted_dense(mats, mean).svd().ok()?;
+    let v = svd.V();
+    let basis: Vec<Vec<Complex64>> = (n - c..n)
+        .map(|j| (0..n).map(|i| v[(i, j)]).collect())
+        .collect();
+    let (values, vectors) = ritz(mats, &basis, targets, None)?;
+    Some(finish(mats, &basis, targets, values, vectors, split))
+}
+
 /// Orthonormal state columns spanning `block` (Gram–Schmidt, twice, in the 2n-space),
 /// leaving out each column whose part outside the earlier ones is below 1e-10 of it.
 fn independent_states(
@@ -549,10 +547,9 @@ fn independent_states(
         .collect()
 }
 
-/// Backward error below which a cluster member is a root as far as round-off lets
-/// any solver tell (the dense solve leaves the relaxation roots of c = k·1 s bearings
-/// at 1e-10…1e-8).
-const ROUND_OFF_BACKWARD_ERROR: f64 = 1e-9;
+/// Relative residual below which an oscillating cluster member is a root as far as
+/// round-off lets the subspace tell.
+const ROUND_OFF_RESIDUAL: f64 = 1e-9;
 /// A member of an ill-conditioned (near-defective) cluster moves between sweeps by up
 /// to this much relative while its backward error sits at round-off: its value is
 /// then known to this accuracy and no better, in any solver (the 8–9 equal relaxation
@@ -560,9 +557,9 @@ const ROUND_OFF_BACKWARD_ERROR: f64 = 1e-9;
 const ILL_CONDITIONED_TOLERANCE: f64 = 5e-7;
 
 /// True when a sweep has settled the cluster: every value moved less than
-/// [`VALUE_TOLERANCE`] with backward errors well inside the verification bound, or —
+/// [`VALUE_TOLERANCE`] with relative residuals at the fast paths' convergence, or —
 /// an ill-conditioned cluster, whose values wander under round-off — every value moved
-/// less than [`ILL_CONDITIONED_TOLERANCE`], the worst backward error is at round-off
+/// less than [`ILL_CONDITIONED_TOLERANCE`], the worst relative residual is at round-off
 /// and stopped falling (it fell by less than half in the last sweep: a cluster still
 /// converging keeps going).
 fn settled(
@@ -573,11 +570,11 @@ fn settled(
     round_off: f64,
 ) -> bool {
     let change = relative_change(previous, values);
-    if change <= VALUE_TOLERANCE && worst <= 1e-3 * super::verify::MAX_BACKWARD_ERROR {
+    if change <= VALUE_TOLERANCE && worst <= super::verify::CONVERGED_RESIDUAL {
         return true;
     }
     change <= ILL_CONDITIONED_TOLERANCE
-        && worst <= round_off.max(ROUND_OFF_BACKWARD_ERROR)
+        && worst <= round_off.max(ROUND_OFF_RESIDUAL)
         && worst > 0.5 * previous_worst
 }
 
@@ -622,8 +619,27 @@ fn finish(
         let epsilon = 1e-6 * centre.norm() * m_norm / g_norm;
         ritz(mats, basis, targets, Some((g, epsilon))).map(|(_, v)| v)
     });
-    let chosen = split_vectors.unwrap_or(vectors);
-    let orthonormal_shapes = orthonormal(&chosen).unwrap_or(chosen);
+    // The perturbed problem's vectors are eigenvectors of the perturbed problem only;
+    // their projections on the eigenspace (spanned by the unperturbed Ritz vectors)
+    // are eigenvectors of this one, split the way speed splits them.
+    let Some(space) = orthonormal(&vectors) else {
+        return values.into_iter().zip(vectors).collect();
+    };
+    let chosen: Vec<Vec<Complex64>> = match split_vectors {
+        Some(split) => split
+            .iter()
+            .map(|s| {
+                let mut p = vec![Complex64::new(0.0, 0.0); s.len()];
+                for q in &space {
+                    let h: Complex64 = q.iter().zip(s).map(|(a, b)| a.conj() * b).sum();
+                    p.iter_mut().zip(q).for_each(|(x, y)| *x += h * y);
+                }
+                p
+            })
+            .collect(),
+        None => space.clone(),
+    };
+    let orthonormal_shapes = orthonormal(&chosen).unwrap_or(space);
     values.into_iter().zip(orthonormal_shapes).collect()
 }
 

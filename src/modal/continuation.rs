@@ -11,9 +11,9 @@
 //!   found by chord-Newton on F(φ, μ) = [P(μ)φ; cᴴφ − 1] with the LU of the bordered
 //!   Jacobian J = [[P(λ₀), P′(λ₀)φ₀], [cᴴ, 0]] taken at the reference (one pair of
 //!   triangular solves a step; a slow chord gets a fresh J: true Newton). It is
-//!   accepted when the error left after its last step, ρ/(1 − ρ) times that step with ρ
-//!   the measured contraction, is below [`STEP_TOLERANCE`] × |μ| (1e-9 relative, three
-//!   orders inside the 1e-6 promised against the dense solve);
+//!   accepted when its relative residual ‖P(μ)φ‖/(|μ|²‖Mφ‖ + |μ|‖Dφ‖ + ‖Kφ‖) is at
+//!   [`verify::CONVERGED_RESIDUAL`] (1e-9, three orders inside the 1e-6 promised
+//!   against the dense solve; the residual, not a step-size estimate, is the test);
 //! - a **cluster** (roots within [`CLUSTER_RELATIVE`] of each other at the reference:
 //!   the near-degenerate whirl pairs of a rotor at low speed, the equal relaxation
 //!   roots of c = k·1 s bearings) has no individually well-defined eigenvectors, so
@@ -52,15 +52,11 @@ use super::classify::{self, EnergyShares};
 use super::cluster::{self, DenseComplexLu, DenseShifted};
 use super::crossing::bordered;
 use super::dense::{describe, normalised, solve_sparse, spin_signs, ModalError, REAL_ROOT_RELATIVE};
-use super::{ModalOptions, ModalResult, Mode};
+use super::{verify, ModalOptions, ModalResult, Mode};
 use crate::fem::{Dof, Matrices, OperatingPoint, SparseMatrices, System};
 use faer::Mat;
 use num_complex::Complex64;
 
-/// A chord or Newton step below this × |μ| ends the iteration (see the module docs).
-pub const STEP_TOLERANCE: f64 = 1e-8;
-/// Relative accuracy of the shapes (the ∞-norm of the last shape step).
-pub const SHAPE_TOLERANCE: f64 = 1e-6;
 /// A chord iteration contracting slower than this gets a fresh Jacobian.
 pub const MAX_CONTRACTION: f64 = 0.3;
 /// Chord steps before the Jacobian is refreshed, then Newton steps before giving up.
@@ -135,6 +131,10 @@ pub enum Fallback {
     Guard,
     /// A cluster did not settle, or a rigid-body mode stopped being free.
     Cluster,
+    /// A root crossed between oscillating and overdamped (|Im λ| against 1e-2 |λ|):
+    /// the dense solve counts such a pair as one mode on one side and two on the other,
+    /// so the modes are counted afresh.
+    ClassChange,
 }
 
 impl Fallback {
@@ -147,6 +147,7 @@ impl Fallback {
             Fallback::Drift => "drift",
             Fallback::Guard => "guard",
             Fallback::Cluster => "cluster",
+            Fallback::ClassChange => "class_change",
         }
     }
 }
@@ -172,9 +173,6 @@ enum Root {
         lu: DenseComplexLu,
         /// Normalisation cᴴφ = 1.
         c: Vec<Complex64>,
-        /// Contraction of the chord iteration measured at the last update (NaN: not
-        /// measured since the Jacobian was factored).
-        contraction: f64,
     },
     /// A member of cluster `group`.
     Member { group: usize },
@@ -419,7 +417,7 @@ impl Continuation {
                 spread,
                 floor: members
                     .iter()
-                    .map(|&m| all[m].backward_error)
+                    .map(|&m| all[m].relative_residual)
                     .fold(0.0, f64::max),
                 members,
             });
@@ -438,7 +436,6 @@ impl Continuation {
                 Root::Simple {
                     lu: DenseComplexLu::factor(bordered(mats, lambda, &phi, &c)),
                     c,
-                    contraction: f64::NAN,
                 }
             };
             tracked.push(Tracked {
@@ -551,6 +548,7 @@ impl Continuation {
                 }
             }
         }
+        check_classes(state, &lambda)?;
         check_tracks(state, &lambda)?;
         let drift = check_drift(state, &lambda, options.max_drift)?;
         let order = check_guard(state, &lambda, drift)?;
@@ -667,7 +665,11 @@ fn check_rigid_bodies(
     Ok(())
 }
 
-/// Chord-Newton on every simple root (see the module docs), in place.
+/// Chord-Newton on every simple root (see the module docs), in place, until each
+/// one's relative residual ([`verify`]) is at [`verify::CONVERGED_RESIDUAL`]: the
+/// residual is the test, measured on the iterate itself, so a slowly contracting chord
+/// cannot pass for converged. All active shapes' products come from one pass over the
+/// pattern per round.
 fn newton_simple_roots(
     state: &mut State,
     mats: &Matrices,
@@ -681,78 +683,55 @@ fn newton_simple_roots(
     let mut active: Vec<usize> = (0..count)
         .filter(|&k| matches!(state.tracked[k].root, Root::Simple { .. }))
         .collect();
-    let mut previous_step = vec![f64::NAN; count];
+    let mut previous = vec![f64::NAN; count];
     let mut newton_steps = vec![0usize; count];
     let mut chord_steps = vec![0usize; count];
     while !active.is_empty() {
-        // Products with M, D, K of every active shape at once: the residuals.
         products.compute(phi, &active);
         let mut still = Vec::new();
         for &k in &active {
-            let Root::Simple { lu, c, contraction } = &mut state.tracked[k].root else {
+            let Root::Simple { lu, c, .. } = &mut state.tracked[k].root else {
                 continue;
             };
             let (mu, v) = (lambda[k], &mut phi[k]);
-            // F = [P(μ)φ; cᴴφ − 1]; J δ = −F.
-            let mut delta = products.negated_residual(k, mu);
-            let ctphi: Complex64 = c.iter().zip(v.iter()).map(|(a, b)| a.conj() * b).sum();
-            delta.push(Complex64::new(1.0, 0.0) - ctphi);
-            lu.solve_in_place(&mut delta);
-            let dmu = delta[n];
-            for i in 0..n {
-                v[i] += delta[i];
-            }
-            lambda[k] = mu + dmu;
-            stats.steps += 1;
-            if !lambda[k].is_finite() {
-                return Err(Fallback::NotConverged);
-            }
-            let step = dmu.norm() / lambda[k].norm().max(1e-300);
-            let shape_step = inf_norm(&delta[..n]) / inf_norm(v).max(1e-300);
-            // Shapes need less accuracy than λ (MAC, energy shares, whirl).
-            let size = step.max(shape_step * STEP_TOLERANCE / SHAPE_TOLERANCE);
-            let ratio = size / previous_step[k]; // NaN after the first step
-            previous_step[k] = size;
-
-            // Error left after this step: ρ/(1 − ρ) of it, with ρ measured from the
-            // last two steps. After a single step ρ is not measured yet: the chord's
-            // contraction of the last update, doubled (it grows slowly as the point
-            // moves away from where the Jacobian was factored), stands in; without
-            // one, the step itself must be ten times smaller.
-            let chord = newton_steps[k] == 0;
-            if ratio.is_finite() && chord {
-                *contraction = ratio;
-            }
-            let carried = (2.0 * *contraction).max(1e-3);
-            let converged = if ratio.is_finite() {
-                ratio <= MAX_CONTRACTION && size * ratio / (1.0 - ratio) <= STEP_TOLERANCE
-            } else if chord && carried <= MAX_CONTRACTION {
-                size * carried / (1.0 - carried) <= STEP_TOLERANCE
-            } else {
-                size <= 0.1 * STEP_TOLERANCE
-            };
-            if converged {
+            let relative = products.relative_residual(k, mu);
+            if relative <= verify::CONVERGED_RESIDUAL {
                 continue;
             }
+            if !relative.is_finite() {
+                return Err(Fallback::NotConverged);
+            }
+            let ratio = relative / previous[k]; // NaN before the first step
+            previous[k] = relative;
             if newton_steps[k] > 0 {
                 newton_steps[k] += 1;
                 if newton_steps[k] > MAX_NEWTON_STEPS {
                     return Err(Fallback::NotConverged);
                 }
-                *lu = DenseComplexLu::factor(bordered(mats, lambda[k], v, c));
-                *contraction = f64::NAN;
+                *lu = DenseComplexLu::factor(bordered(mats, mu, v, c));
+            } else if chord_steps[k] >= MAX_CHORD_STEPS
+                || (chord_steps[k] >= 2 && ratio > MAX_CONTRACTION)
+            {
+                // Slow chord: Newton from here, with a fresh Jacobian that also serves
+                // the following updates.
+                newton_steps[k] = 1;
+                stats.refreshed_jacobians += 1;
+                *lu = DenseComplexLu::factor(bordered(mats, mu, v, c));
             } else {
                 chord_steps[k] += 1;
-                if chord_steps[k] >= MAX_CHORD_STEPS
-                    || (chord_steps[k] >= 2 && ratio > MAX_CONTRACTION)
-                {
-                    // Slow chord: Newton from here, with a fresh Jacobian that also
-                    // serves the following updates.
-                    newton_steps[k] = 1;
-                    stats.refreshed_jacobians += 1;
-                    *lu = DenseComplexLu::factor(bordered(mats, lambda[k], v, c));
-                    *contraction = f64::NAN;
-                }
+            }
+            // F = [P(μ)φ; cᴴφ − 1]; J δ = −F.
+            let mut delta = products.negated_residual(k, mu);
+            let ctphi: Complex64 = c.iter().zip(v.iter()).map(|(a, b)| a.conj() * b).sum();
+            delta.push(Complex64::new(1.0, 0.0) - ctphi);
+            lu.solve_in_place(&mut delta);
+            for i in 0..n {
+                v[i] += delta[i];
+            }
+            lambda[k] = mu + delta[n];
+            stats.steps += 1;
+            if !lambda[k].is_finite() {
+                return Err(Fallback::NotConverged);
             }
             still.push(k);
         }
@@ -761,68 +740,44 @@ fn newton_simple_roots(
     Ok(())
 }
 
-/// Newton's method with a fresh bordered Jacobian at every step from (λ, φ), to the
-/// [`STEP_TOLERANCE`] of the simple roots; `None` when it does not converge.
+/// Newton's method with a fresh bordered Jacobian at every step from (λ, φ), until
+/// the relative residual is at [`verify::CONVERGED_RESIDUAL`]; `None` when it does not
+/// get there.
 fn newton(
     mats: &Matrices,
     lambda: Complex64,
     shape: &[Complex64],
     stats: &mut ContinuationStats,
 ) -> Option<(Complex64, Vec<Complex64>)> {
-    let n = mats.mass.nrows();
-    let norm2: f64 = shape.iter().map(|v| v.norm_sqr()).sum();
-    if !(norm2 > 0.0 && norm2.is_finite()) {
-        return None;
-    }
-    let c: Vec<Complex64> = shape.iter().map(|v| v / norm2).collect();
-    let (mut mu, mut phi) = (lambda, shape.to_vec());
-    let mut previous = f64::NAN;
-    for _ in 0..MAX_NEWTON_STEPS + MAX_CHORD_STEPS {
-        let lu = DenseComplexLu::factor(bordered(mats, mu, &phi, &c));
-        stats.steps += 1;
-        let mut delta = dense_residual(mats, mu, &phi);
-        delta.iter_mut().for_each(|x| *x = -*x);
-        let ctphi: Complex64 = c.iter().zip(&phi).map(|(a, b)| a.conj() * b).sum();
-        delta.push(Complex64::new(1.0, 0.0) - ctphi);
-        lu.solve_in_place(&mut delta);
-        mu += delta[n];
-        for (p, d) in phi.iter_mut().zip(&delta) {
-            *p += d;
-        }
-        if !mu.is_finite() {
-            return None;
-        }
-        let size = (delta[n].norm() / mu.norm().max(1e-300)).max(
-            inf_norm(&delta[..n]) / inf_norm(&phi).max(1e-300) * STEP_TOLERANCE / SHAPE_TOLERANCE,
-        );
-        let ratio = size / previous;
-        previous = size;
-        let converged = if ratio.is_finite() {
-            ratio <= MAX_CONTRACTION && size * ratio / (1.0 - ratio) <= STEP_TOLERANCE
-        } else {
-            size <= 0.1 * STEP_TOLERANCE
-        };
-        if converged {
-            return Some((mu, phi));
-        }
-    }
-    None
+    let (mu, phi, steps) = super::crossing::polish(
+        mats,
+        lambda,
+        shape,
+        verify::CONVERGED_RESIDUAL,
+        MAX_NEWTON_STEPS + MAX_CHORD_STEPS,
+    )?;
+    stats.steps += steps as u64;
+    Some((mu, phi))
 }
 
-/// P(μ)φ on dense matrices.
-fn dense_residual(mats: &Matrices, mu: Complex64, phi: &[Complex64]) -> Vec<Complex64> {
-    let n = mats.mass.nrows();
-    let mu2 = mu * mu;
-    (0..n)
-        .map(|i| {
-            let mut acc = Complex64::new(0.0, 0.0);
-            for (j, p) in phi.iter().enumerate() {
-                acc += (mu2 * mats.mass[(i, j)] + mu * mats.damping[(i, j)] + mats.stiffness[(i, j)])
-                    * p;
-            }
-            acc
-        })
-        .collect()
+/// Every tracked root is still of the class (oscillating, overdamped, conjugate) it
+/// had at the reference.
+fn check_classes(state: &State, lambda: &[Complex64]) -> Result<(), Fallback> {
+    let class = |l: Complex64| {
+        if l.im.abs() <= REAL_ROOT_RELATIVE * l.norm() {
+            0
+        } else if l.im > 0.0 {
+            1
+        } else {
+            -1
+        }
+    };
+    for (t, &l) in state.tracked.iter().zip(lambda) {
+        if !matches!(t.root, Root::RigidBody) && class(l) != class(t.lambda_ref) {
+            return Err(Fallback::ClassChange);
+        }
+    }
+    Ok(())
 }
 
 /// Check 1: distinct roots, each the continuation of its own.
@@ -900,8 +855,8 @@ fn check_guard(state: &State, lambda: &[Complex64], drift: f64) -> Result<Vec<us
 
 /// One simple mode at `op` by Newton's method on the quadratic problem from a guess
 /// (λ, φ) — e.g. the same mode at a nearby speed — with a fresh bordered Jacobian at
-/// every step (quadratic convergence). Converged when the error left after a step,
-/// estimated as for [`Continuation`], is below [`STEP_TOLERANCE`]; `NoConvergence`
+/// every step (quadratic convergence). Converged when the relative residual is at
+/// [`verify::CONVERGED_RESIDUAL`]; `NoConvergence`
 /// otherwise. Which root it reaches is the caller's to check (e.g. by MAC with the
 /// guess): Newton converges to the root nearest the guess only when the guess is close.
 pub fn polish_mode(
@@ -1040,6 +995,15 @@ impl<'a> Products<'a> {
 
     fn at(&self, values: &[f64], i: usize, c: usize) -> Complex64 {
         Complex64::new(values[i * self.width + c], values[i * self.width + c + 1])
+    }
+
+    /// Relative residual of (μ, φ_k) from the last product ([`verify`]).
+    fn relative_residual(&self, k: usize, mu: Complex64) -> f64 {
+        let Some(c) = self.column[k] else {
+            return f64::INFINITY;
+        };
+        let col = |a: &[f64]| -> Vec<Complex64> { (0..self.n).map(|i| self.at(a, i, c)).collect() };
+        verify::relative_residual_of(mu, &col(&self.mv), &col(&self.dv), &col(&self.kv))
     }
 
     /// −P(μ)φ of tracked mode `k` from the last product, with room for one more entry.

@@ -129,7 +129,7 @@ pub fn solve_crossing(
                 energy,
             );
             verify::annotate(&sparse, std::slice::from_mut(&mut mode));
-            if !(mode.backward_error <= verify::MAX_BACKWARD_ERROR) {
+            if !(mode.relative_residual <= verify::allowed_residual(&mode)) {
                 return None;
             }
             return Some(Crossing {
@@ -140,6 +140,69 @@ pub fn solve_crossing(
         }
     }
     None
+}
+
+/// Newton's method on a simple eigenpair (φ, λ) of the dense matrices, a fresh
+/// bordered Jacobian at every step (quadratic convergence), until the relative
+/// residual is at `residual` or `max_steps` steps were taken; `None` when it does not
+/// get there. Returns the pair and the steps taken.
+pub(crate) fn polish(
+    mats: &Matrices,
+    lambda: Complex64,
+    shape: &[Complex64],
+    residual: f64,
+    max_steps: usize,
+) -> Option<(Complex64, Vec<Complex64>, usize)> {
+    let n = mats.mass.nrows();
+    let norm2: f64 = shape.iter().map(|v| v.norm_sqr()).sum();
+    if shape.len() != n || !(norm2 > 0.0 && norm2.is_finite()) || !lambda.is_finite() {
+        return None;
+    }
+    let c: Vec<Complex64> = shape.iter().map(|v| v / norm2).collect();
+    let (mut mu, mut phi) = (lambda, shape.to_vec());
+    for step in 0..=max_steps {
+        let (r, relative) = dense_residual(mats, mu, &phi);
+        if relative <= residual {
+            return Some((mu, phi, step));
+        }
+        if !relative.is_finite() || step == max_steps {
+            return None;
+        }
+        let lu = DenseComplexLu::factor(bordered(mats, mu, &phi, &c));
+        let mut delta: Vec<Complex64> = r.iter().map(|x| -x).collect();
+        let ctphi: Complex64 = c.iter().zip(&phi).map(|(a, b)| a.conj() * b).sum();
+        delta.push(Complex64::new(1.0, 0.0) - ctphi);
+        lu.solve_in_place(&mut delta);
+        mu += delta[n];
+        for (p, d) in phi.iter_mut().zip(&delta) {
+            *p += d;
+        }
+        if !mu.is_finite() {
+            return None;
+        }
+    }
+    None
+}
+
+/// P(μ)φ on dense matrices and the relative residual of (μ, φ).
+pub(crate) fn dense_residual(
+    mats: &Matrices,
+    mu: Complex64,
+    phi: &[Complex64],
+) -> (Vec<Complex64>, f64) {
+    let n = mats.mass.nrows();
+    let z = Complex64::new(0.0, 0.0);
+    let (mut m, mut d, mut k) = (vec![z; n], vec![z; n], vec![z; n]);
+    for (j, p) in phi.iter().enumerate() {
+        for i in 0..n {
+            m[i] += *p * mats.mass[(i, j)];
+            d[i] += *p * mats.damping[(i, j)];
+            k[i] += *p * mats.stiffness[(i, j)];
+        }
+    }
+    let mu2 = mu * mu;
+    let r = (0..n).map(|i| mu2 * m[i] + mu * d[i] + k[i]).collect();
+    (r, verify::relative_residual_of(mu, &m, &d, &k))
 }
 
 /// [[P(λ), P′(λ)φ], [cᴴ, 0]], (n + 1)², P′(λ) = 2λM + D.

@@ -120,7 +120,54 @@ pub fn solve_sparse(
         m.index = i;
     }
     verify::annotate(sparse, &mut modes);
+    polish_inaccurate(system, &mats, sparse, &space, spin_signs, &mut modes);
     Ok(modes)
+}
+
+/// Oscillating simple roots whose dense eigenvectors the Schur form gave less well than
+/// the fast paths' convergence (a lightly damped torsional mode near standstill, a high
+/// mode of a badly scaled model: relative residuals up to 1e-6) are refined by Newton's
+/// method on the quadratic problem (models up to [`cluster::SVD_MAX_DOF`] DOF). A root
+/// with a neighbour within 1e-8 is left as it is (the cluster handling owns it), and so
+/// is a refinement that moved the root by more than 1e-6 (it went elsewhere).
+fn polish_inaccurate(
+    system: &System,
+    mats: &Matrices,
+    sparse: &SparseMatrices,
+    space: &impl ModeSpace,
+    spin_signs: &[f64],
+    modes: &mut [Mode],
+) {
+    if mats.mass.nrows() > cluster::SVD_MAX_DOF {
+        return;
+    }
+    for k in 0..modes.len() {
+        let m = &modes[k];
+        if m.rigid_body || m.overdamped || m.relative_residual <= verify::CONVERGED_RESIDUAL {
+            continue;
+        }
+        let lambda = m.eigenvalue;
+        let crowded = modes.iter().enumerate().any(|(j, o)| {
+            j != k && (o.eigenvalue - lambda).norm() <= DENSE_CLUSTER_RELATIVE * lambda.norm()
+        });
+        if crowded {
+            continue;
+        }
+        let Some((mu, phi, _)) =
+            super::crossing::polish(mats, lambda, &m.shape, verify::CONVERGED_RESIDUAL, 6)
+        else {
+            continue;
+        };
+        if (mu - lambda).norm() > 1e-6 * lambda.norm() || mu.im <= 0.0 {
+            continue;
+        }
+        let shape = normalised(phi);
+        let energy = space.energy_shares(&shape);
+        let index = m.index;
+        modes[k] = describe(system, spin_signs, mu, false, false, shape, energy);
+        modes[k].index = index;
+        verify::annotate(sparse, std::slice::from_mut(&mut modes[k]));
+    }
 }
 
 /// `Err(DenseTooLarge)` when a dense solve of `dof` DOF would exceed
@@ -187,8 +234,14 @@ pub(crate) fn split_degenerate_clusters(
             continue;
         }
         let start: Vec<Vec<Complex64>> = group.iter().map(|&k| modes[k].shape.clone()).collect();
-        let shifted = cluster::DenseShifted::new(sparse, cluster::shift_near(centre, spread));
-        let Some(pairs) = cluster::resolve(sparse, &shifted, &values, &start, Some(&split)) else {
+        // The cluster's space from the SVD of P at the cluster's mean (small models), or
+        // by block inverse iteration from the dense vectors (larger ones).
+        let pairs = cluster::resolve_by_svd(sparse, &values, Some(&split)).or_else(|| {
+            let shifted =
+                cluster::DenseShifted::new(sparse, cluster::shift_near(centre, spread));
+            cluster::resolve(sparse, &shifted, &values, &start, Some(&split))
+        });
+        let Some(pairs) = pairs else {
             tracing::debug!(
                 frequency_hz = centre.norm() / (2.0 * std::f64::consts::PI),
                 "degenerate cluster did not settle; shapes kept"
@@ -679,7 +732,8 @@ pub(crate) fn describe(
         forward_fraction,
         kind: classify::kind(&energy),
         energy,
-        backward_error: f64::NAN,
+        relative_residual: f64::NAN,
+        componentwise_residual: f64::NAN,
         shape,
     }
 }

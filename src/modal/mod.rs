@@ -64,9 +64,13 @@ pub struct Mode {
     pub forward_fraction: f64,
     pub kind: ModeKind,
     pub energy: EnergyShares,
-    /// Backward error η of (λ, shape) in the quadratic problem ([`verify`]): the
-    /// relative change of M, D, K that would make this mode exact.
-    pub backward_error: f64,
+    /// Relative residual of (λ, shape) in the quadratic problem ([`verify`]): about the
+    /// relative error of λ for a simple root.
+    pub relative_residual: f64,
+    /// ‖P(λ)φ‖ / ‖(|λ|²|M| + |λ||D| + |K|)|φ|‖: at round-off (≲ 1e-13) when the pair is
+    /// exact for this problem's own entries, whatever cancellation inflates the
+    /// relative residual ([`verify`]).
+    pub componentwise_residual: f64,
     /// Right eigenvector, displacement part (one entry per DOF), scaled so the
     /// largest entry is 1 + 0i.
     #[serde(skip)]
@@ -81,8 +85,8 @@ pub struct ModalResult {
     pub dof: usize,
     /// Every mode passed the a-posteriori checks ([`verify`]).
     pub verified: bool,
-    /// Largest backward error of the modes.
-    pub worst_backward_error: f64,
+    /// Largest relative residual of an oscillating mode.
+    pub worst_residual: f64,
     /// Sorted by `frequency_hz`, rigid-body modes first.
     pub modes: Vec<Mode>,
 }
@@ -96,7 +100,7 @@ impl ModalResult {
             load_nm,
             dof,
             verified: f.passed(),
-            worst_backward_error: f.worst_backward_error,
+            worst_residual: f.worst_residual,
             modes,
         }
     }

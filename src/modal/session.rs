@@ -91,8 +91,8 @@ pub struct SessionStats {
     pub recomputed: u64,
     /// Answers returned unverified (the safest method available failed too).
     pub unverified: u64,
-    /// Largest backward error among returned modes.
-    pub worst_backward_error: f64,
+    /// Largest relative residual of a returned oscillating mode.
+    pub worst_residual: f64,
     /// Chord/Newton steps of the continuation's simple roots.
     pub newton_steps: u64,
     /// Jacobians the continuation refactored at a continued point.
@@ -201,19 +201,19 @@ impl ModalSession {
         }
         let findings = verify::check(&result.modes);
         result.verified = findings.passed();
-        result.worst_backward_error = findings.worst_backward_error;
+        result.worst_residual = findings.worst_residual;
         if !result.verified {
             self.stats.unverified += 1;
             tracing::warn!(
                 method = used.as_str(),
                 speed_rpm = op.speed_rpm,
                 load_nm = op.load_nm,
-                worst_backward_error = findings.worst_backward_error,
+                worst_residual = findings.worst_residual,
                 "modal answer fails verification with the safest method available"
             );
         }
-        self.stats.worst_backward_error =
-            self.stats.worst_backward_error.max(findings.worst_backward_error);
+        self.stats.worst_residual =
+            self.stats.worst_residual.max(findings.worst_residual);
         *self.stats.answers.entry(used).or_insert(0) += 1;
         self.last = Some(Choice {
             method: used,
@@ -342,7 +342,7 @@ fn result(system: &System, op: &OperatingPoint, modes: Vec<Mode>) -> ModalResult
         load_nm: op.load_nm,
         dof: system.dof_count(),
         verified: true,
-        worst_backward_error: 0.0,
+        worst_residual: 0.0,
         modes,
     }
 }

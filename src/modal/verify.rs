@@ -1,98 +1,140 @@
 //! A-posteriori checks of computed modes, whatever solver produced them.
 //!
-//! Owns the backward error of an eigenpair of the quadratic problem
+//! Owns the **relative residual** of an eigenpair of the quadratic problem
 //!
 //! ```text
-//! η(λ, φ) = ‖P(λ)φ‖₂ / ((|λ|²‖M‖₁ + |λ|‖D‖₁ + ‖K‖₁) ‖φ‖₂),   P(λ) = λ²M + λD + K,
+//! ρ(λ, φ) = ‖P(λ)φ‖ / (|λ|²‖Mφ‖ + |λ|‖Dφ‖ + ‖Kφ‖),   P(λ) = λ²M + λD + K,
 //! ```
 //!
-//! (Tisseur 2000, "Backward error and condition of polynomial eigenvalue problems":
-//! the smallest relative perturbation of M, D, K that makes (λ, φ) exact, up to the
-//! choice of norms), and the shape check of a cluster: two modes of (nearly) equal
-//! eigenvalue must not return (nearly) the same shape. O(nnz) per mode on the sparse
-//! matrices, so every answer can afford it.
+//! the residual measured against the size of the three forces it balances for this
+//! mode (2-norms). For a simple, well-separated root it is close to the relative
+//! error of λ; unlike the normwise backward error (which divides by ‖M‖, ‖D‖, ‖K‖ and
+//! so by the stiffest axial and torsional entries of the whole model) it does not
+//! hide a 1e-6 error of a lateral mode behind a 1e-10. A pair whose componentwise
+//! residual ‖P(λ)φ‖ / ‖(|λ|²|M| + |λ||D| + |K|)|φ|‖ is at round-off passes too: it is
+//! exact for the problem's own entries, and only cancellation in Kφ (stiff elements
+//! moving together in a high mode) inflates its relative residual. A rigid-body mode (λ = 0) is
+//! checked by ‖Kφ‖/(‖K‖₁‖φ‖), the condition for a free motion. And the shape check
+//! of a cluster: two oscillating modes of (nearly) equal eigenvalue must not return
+//! (nearly) the same shape.
 //!
-//! Must not: decide what to do about a failure; the session does.
+//! O(nnz) per mode on the sparse matrices (all modes in one pass), so every answer can
+//! afford it. Must not: decide what to do about a failure; the session does.
 
 use super::classify::mac as tracking_mac;
 use super::Mode;
 use crate::fem::SparseMatrices;
 use num_complex::Complex64;
 
-/// Backward error a returned mode may have. The dense solve leaves well-separated
-/// roots at 1e-16…1e-13 and the near-defective relaxation roots of c = k·1 s bearings
-/// (eight or nine equal real roots) at up to ~1e-8, which is the accuracy those roots
-/// have in any solver; a root beyond this is not a root.
-pub const MAX_BACKWARD_ERROR: f64 = 5e-8;
-/// Roots closer than this (relative) form a cluster whose shapes are checked.
-pub const CLUSTER_RELATIVE: f64 = 1e-3;
-/// Two oscillating members of a cluster may not share a shape beyond this MAC: the
-/// members of a degenerate pair span a two-dimensional space and are returned as an
-/// orthonormal basis of it, near-degenerate ones as their own (distinct) shapes.
+/// Relative residual an oscillating mode may have. The dense solve leaves oscillating
+/// roots at 1e-16…5e-8 on the bundled models (the worst: a lightly damped torsional
+/// root of the rig near standstill, whose eigenvector the Schur form gives less well
+/// than its eigenvalue); a fast path converges to [`CONVERGED_RESIDUAL`].
+pub const MAX_RELATIVE_RESIDUAL: f64 = 2e-7;
+/// Relative residual an overdamped root may have: the near-defective roots of
+/// c = k·1 s bearings (the equal relaxation roots, the pairs coalescing into critically
+/// damped modes) sit at up to ~3e-7 in the dense solve, the accuracy those roots have
+/// in any solver.
+pub const MAX_OVERDAMPED_RESIDUAL: f64 = 1e-5;
+/// ‖Kφ‖/(‖K‖₁‖φ‖) a rigid-body shape may have (the dense null vector: 1e-16 on the
+/// rig, 5e-10 on a 312-DOF gearbox).
+pub const MAX_RIGID_BODY_RESIDUAL: f64 = 1e-8;
+/// Componentwise residual at which a pair is exact to round-off for the problem's own
+/// entries: it passes whatever its relative residual (a high mode of a badly scaled
+/// model, whose relative residual cancellation inflates to 1e-6 in any solver).
+pub const ROUND_OFF_COMPONENTWISE: f64 = 1e-13;
+/// What the fast paths iterate a simple root to.
+pub const CONVERGED_RESIDUAL: f64 = 1e-9;
+/// Oscillating roots closer than this (relative) are numerically one root: their
+/// eigenvectors are not determined one by one, and must come as distinct shapes of the
+/// space they span. Farther apart each has its own eigenvector, and two of them may be
+/// nearly parallel (a damped pair near coalescence): no shape check applies there.
+pub const CLUSTER_RELATIVE: f64 = 1e-8;
+/// Two oscillating members of such a cluster may not share a shape beyond this MAC
+/// (a degenerate pair is returned as an orthonormal basis of its eigenspace).
 pub const MAX_CLUSTER_MAC: f64 = 0.5;
 
-/// ‖M‖₁, ‖D‖₁, ‖K‖₁ of one operating point.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Norms {
-    pub mass: f64,
-    pub damping: f64,
-    pub stiffness: f64,
+/// ‖K‖₁ of one operating point (the rigid-body check's scale).
+fn stiffness_norm(mats: &SparseMatrices) -> f64 {
+    mats.pattern.norm_1(&mats.stiffness)
 }
 
-impl Norms {
-    pub fn of(mats: &SparseMatrices) -> Self {
-        let p = &mats.pattern;
-        Self {
-            mass: p.norm_1(&mats.mass),
-            damping: p.norm_1(&mats.damping),
-            stiffness: p.norm_1(&mats.stiffness),
-        }
-    }
+fn l2(v: &[Complex64]) -> f64 {
+    v.iter().map(|x| x.norm_sqr()).sum::<f64>().sqrt()
 }
 
 /// P(λ)φ on the sparse matrices.
 pub fn residual(mats: &SparseMatrices, lambda: Complex64, phi: &[Complex64]) -> Vec<Complex64> {
-    let n = mats.n();
-    let mut mphi = vec![Complex64::new(0.0, 0.0); n];
-    let mut dphi = vec![Complex64::new(0.0, 0.0); n];
-    let mut kphi = vec![Complex64::new(0.0, 0.0); n];
-    mats.pattern.mul_add(&mats.mass, phi, &mut mphi);
-    mats.pattern.mul_add(&mats.damping, phi, &mut dphi);
-    mats.pattern.mul_add(&mats.stiffness, phi, &mut kphi);
+    let (mphi, dphi, kphi) = products(mats, phi);
     let l2 = lambda * lambda;
-    (0..n)
+    (0..mats.n())
         .map(|i| l2 * mphi[i] + lambda * dphi[i] + kphi[i])
         .collect()
 }
 
-/// η(λ, φ) of the module docs; +∞ for a zero or non-finite shape.
-pub fn backward_error(
+/// Mφ, Dφ, Kφ.
+fn products(
     mats: &SparseMatrices,
-    norms: &Norms,
-    lambda: Complex64,
     phi: &[Complex64],
+) -> (Vec<Complex64>, Vec<Complex64>, Vec<Complex64>) {
+    let n = mats.n();
+    let z = Complex64::new(0.0, 0.0);
+    let (mut mphi, mut dphi, mut kphi) = (vec![z; n], vec![z; n], vec![z; n]);
+    mats.pattern.mul_add(&mats.mass, phi, &mut mphi);
+    mats.pattern.mul_add(&mats.damping, phi, &mut dphi);
+    mats.pattern.mul_add(&mats.stiffness, phi, &mut kphi);
+    (mphi, dphi, kphi)
+}
+
+/// ρ(λ, φ) of the module docs from Mφ, Dφ, Kφ; +∞ for a zero or non-finite input.
+pub fn relative_residual_of(
+    lambda: Complex64,
+    mphi: &[Complex64],
+    dphi: &[Complex64],
+    kphi: &[Complex64],
 ) -> f64 {
-    let phi_norm = phi.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
-    if !(phi_norm > 0.0 && phi_norm.is_finite() && lambda.is_finite()) {
-        return f64::INFINITY;
-    }
-    let r = residual(mats, lambda, phi);
-    let r_norm = r.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
-    let a = lambda.norm();
-    let scale = (a * a * norms.mass + a * norms.damping + norms.stiffness) * phi_norm;
-    if scale > 0.0 {
-        r_norm / scale
+    let l2 = lambda * lambda;
+    let r: f64 = (0..mphi.len())
+        .map(|i| (l2 * mphi[i] + lambda * dphi[i] + kphi[i]).norm_sqr())
+        .sum::<f64>()
+        .sqrt();
+    let scale = lambda.norm_sqr() * l2_norm(mphi) + lambda.norm() * l2_norm(dphi) + l2_norm(kphi);
+    if scale > 0.0 && scale.is_finite() && r.is_finite() {
+        r / scale
     } else {
         f64::INFINITY
     }
 }
 
-/// Fills in every mode's `backward_error` (rigid-body modes at λ = 0: ‖Kφ‖ relative).
-/// All shapes go through M, D and K in one pass over the pattern (a sparse times
-/// row-major block product), so checking every answer costs a few matrix–vector
-/// products' time.
+fn l2_norm(v: &[Complex64]) -> f64 {
+    l2(v)
+}
+
+/// P(λ)φ and ρ(λ, φ) together (one set of products).
+pub fn residual_and_relative(
+    mats: &SparseMatrices,
+    lambda: Complex64,
+    phi: &[Complex64],
+) -> (Vec<Complex64>, f64) {
+    let (m, d, k) = products(mats, phi);
+    let l2 = lambda * lambda;
+    let r = (0..mats.n()).map(|i| l2 * m[i] + lambda * d[i] + k[i]).collect();
+    (r, relative_residual_of(lambda, &m, &d, &k))
+}
+
+/// ρ(λ, φ) of the module docs on the sparse matrices.
+pub fn relative_residual(mats: &SparseMatrices, lambda: Complex64, phi: &[Complex64]) -> f64 {
+    if phi.len() != mats.n() || !lambda.is_finite() {
+        return f64::INFINITY;
+    }
+    let (m, d, k) = products(mats, phi);
+    relative_residual_of(lambda, &m, &d, &k)
+}
+
+/// Fills in every mode's `relative_residual` (rigid-body modes: ‖Kφ‖/(‖K‖₁‖φ‖)). All
+/// shapes go through M, D and K in one pass over the pattern (a sparse times row-major
+/// block product), so checking every answer costs a few matrix–vector products' time.
 pub fn annotate(mats: &SparseMatrices, modes: &mut [Mode]) {
-    let norms = Norms::of(mats);
     let (n, m) = (mats.n(), modes.len());
     if m == 0 {
         return;
@@ -109,7 +151,7 @@ pub fn annotate(mats: &SparseMatrices, modes: &mut [Mode]) {
             x[i * w + 2 * k + 1] = v.im;
         }
     }
-    let product = |values: &[f64]| {
+    let product = |values: &[f64], x: &[f64]| {
         let p = &mats.pattern;
         let mut y = vec![0.0f64; n * w];
         for j in 0..n {
@@ -127,45 +169,87 @@ pub fn annotate(mats: &SparseMatrices, modes: &mut [Mode]) {
         }
         y
     };
-    let (mx, dx, kx) = (product(&mats.mass), product(&mats.damping), product(&mats.stiffness));
+    let (mx, dx, kx) = (
+        product(&mats.mass, &x),
+        product(&mats.damping, &x),
+        product(&mats.stiffness, &x),
+    );
+    // |M||φ|, |D||φ|, |K||φ| for the componentwise residual (shapes' moduli in column
+    // 2k, the 2k + 1 columns left at 0).
+    let mut moduli = vec![0.0f64; n * w];
+    for (k, mode) in modes.iter().enumerate() {
+        if mode.shape.len() == n {
+            for (i, v) in mode.shape.iter().enumerate() {
+                moduli[i * w + 2 * k] = v.norm();
+            }
+        }
+    }
+    let abs = |values: &[f64]| -> Vec<f64> {
+        let a: Vec<f64> = values.iter().map(|v| v.abs()).collect();
+        product(&a, &moduli)
+    };
+    let (ma, da, ka) = (abs(&mats.mass), abs(&mats.damping), abs(&mats.stiffness));
+    let k_norm = stiffness_norm(mats);
     for (k, mode) in modes.iter_mut().enumerate() {
         if mode.shape.len() != n {
-            mode.backward_error = f64::INFINITY;
+            mode.relative_residual = f64::INFINITY;
             continue;
         }
+        let column = |y: &[f64]| -> Vec<Complex64> {
+            (0..n)
+                .map(|i| Complex64::new(y[i * w + 2 * k], y[i * w + 2 * k + 1]))
+                .collect()
+        };
+        let (mphi, dphi, kphi) = (column(&mx), column(&dx), column(&kx));
         let lambda = if mode.rigid_body {
             Complex64::new(0.0, 0.0)
         } else {
             mode.eigenvalue
         };
-        let l2 = lambda * lambda;
-        let at = |y: &[f64], i: usize| Complex64::new(y[i * w + 2 * k], y[i * w + 2 * k + 1]);
-        let (mut r2, mut p2) = (0.0, 0.0);
+        let l2c = lambda * lambda;
+        let (mut r2, mut s2) = (0.0, 0.0);
         for i in 0..n {
-            let r = l2 * at(&mx, i) + lambda * at(&dx, i) + at(&kx, i);
-            r2 += r.norm_sqr();
-            p2 += mode.shape[i].norm_sqr();
+            r2 += (l2c * mphi[i] + lambda * dphi[i] + kphi[i]).norm_sqr();
+            let a = lambda.norm_sqr() * ma[i * w + 2 * k]
+                + lambda.norm() * da[i * w + 2 * k]
+                + ka[i * w + 2 * k];
+            s2 += a * a;
         }
-        let a = lambda.norm();
-        let scale = (a * a * norms.mass + a * norms.damping + norms.stiffness) * p2.sqrt();
-        mode.backward_error = if scale > 0.0 && lambda.is_finite() && p2 > 0.0 {
-            r2.sqrt() / scale
+        mode.componentwise_residual = if s2 > 0.0 { (r2 / s2).sqrt() } else { f64::INFINITY };
+        mode.relative_residual = if mode.rigid_body {
+            let scale = k_norm * l2(&mode.shape);
+            if scale > 0.0 {
+                l2(&kphi) / scale
+            } else {
+                0.0
+            }
         } else {
-            f64::INFINITY
+            relative_residual_of(mode.eigenvalue, &mphi, &dphi, &kphi)
         };
+    }
+}
+
+/// The largest relative residual `mode` may have (see the constants).
+pub fn allowed_residual(mode: &Mode) -> f64 {
+    if mode.rigid_body {
+        MAX_RIGID_BODY_RESIDUAL
+    } else if mode.overdamped {
+        MAX_OVERDAMPED_RESIDUAL
+    } else {
+        MAX_RELATIVE_RESIDUAL
     }
 }
 
 /// What the checks found in one set of modes.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Findings {
-    /// Modes whose backward error exceeds [`MAX_BACKWARD_ERROR`] (positions in the set).
+    /// Modes whose relative residual exceeds what their class allows (positions).
     pub inaccurate: Vec<usize>,
     /// Pairs of oscillating cluster members with the same shape (MAC above
     /// [`MAX_CLUSTER_MAC`]).
     pub same_shape: Vec<(usize, usize)>,
-    /// Largest backward error seen.
-    pub worst_backward_error: f64,
+    /// Largest relative residual of an oscillating mode.
+    pub worst_residual: f64,
 }
 
 impl Findings {
@@ -178,8 +262,11 @@ impl Findings {
 pub fn check(modes: &[Mode]) -> Findings {
     let mut f = Findings::default();
     for (k, m) in modes.iter().enumerate() {
-        f.worst_backward_error = f.worst_backward_error.max(m.backward_error);
-        if !(m.backward_error <= MAX_BACKWARD_ERROR) {
+        if !m.rigid_body && !m.overdamped {
+            f.worst_residual = f.worst_residual.max(m.relative_residual);
+        }
+        let exact = m.componentwise_residual <= ROUND_OFF_COMPONENTWISE;
+        if !(m.relative_residual <= allowed_residual(m) || exact) {
             f.inaccurate.push(k);
         }
     }
