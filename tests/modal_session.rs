@@ -48,7 +48,10 @@ fn models() -> Vec<(String, System)> {
             System::new(&model).expect("assembly"),
         ));
     }
-    out.push(("isotropic rotor".into(), System::new(&isotropic_rotor()).expect("iso")));
+    out.push((
+        "isotropic rotor".into(),
+        System::new(&isotropic_rotor()).expect("iso"),
+    ));
     for subdivide in [1, 2] {
         let m = model_from_yaml(&gearbox::gearbox_yaml(subdivide));
         out.push((
@@ -72,8 +75,14 @@ fn isotropic_rotor() -> Model {
             "stiffness: { x_x: 5.0e7, y_y: 7.0e7, x_y: 1.0e7, y_x: -1.0e7 }",
             "stiffness: { x_x: 5.0e7, y_y: 5.0e7 }",
         )
-        .replace("damping: { x_x: 5.0e4, y_y: 6.0e4 }", "damping: { x_x: 5.0e4, y_y: 5.0e4 }");
-    assert!(!text.contains("7.0e7"), "the isotropic edit no longer applies");
+        .replace(
+            "damping: { x_x: 5.0e4, y_y: 6.0e4 }",
+            "damping: { x_x: 5.0e4, y_y: 5.0e4 }",
+        );
+    assert!(
+        !text.contains("7.0e7"),
+        "the isotropic edit no longer applies"
+    );
     model_from_yaml(&text)
 }
 
@@ -118,7 +127,11 @@ fn assert_modes_agree(fast: &[Mode], dense: &[Mode], what: &str) {
             m.damping_ratio,
             d.damping_ratio
         );
-        assert_eq!(m.overdamped, d.overdamped, "{what}: mode {k} at {} Hz", d.frequency_hz);
+        assert_eq!(
+            m.overdamped, d.overdamped,
+            "{what}: mode {k} at {} Hz",
+            d.frequency_hz
+        );
     }
 }
 
@@ -133,9 +146,17 @@ fn assert_pairs_split(modes: &[Mode], what: &str) {
             let rel = (a.eigenvalue - b.eigenvalue).norm() / a.eigenvalue.norm();
             if rel <= 1e-8 {
                 let m = mac(&a.shape, &b.shape);
-                assert!(m <= 0.5, "{what}: pair at {} Hz shares a shape (MAC {m})", a.frequency_hz);
+                assert!(
+                    m <= 0.5,
+                    "{what}: pair at {} Hz shares a shape (MAC {m})",
+                    a.frequency_hz
+                );
                 if rel <= 1e-10 {
-                    assert!(m <= 1e-6, "{what}: degenerate pair at {} Hz not orthogonal (MAC {m})", a.frequency_hz);
+                    assert!(
+                        m <= 1e-6,
+                        "{what}: degenerate pair at {} Hz not orthogonal (MAC {m})",
+                        a.frequency_hz
+                    );
                 }
             }
         }
@@ -151,9 +172,20 @@ fn session_agrees(system: &System, name: &str, speeds: &[f64], load: f64, up_to_
             .solve(system, &op, &Want::Cover { up_to_hz })
             .unwrap_or_else(|e| panic!("{name} at {n} rpm: {e}"));
         let dense = modal::solve(system, &op, &ModalOptions::default()).expect("dense");
-        let what = format!("{name} at {n:.3} rpm, {load} N·m ({:?})", session.last_choice());
-        assert!(fast.verified, "{what}: unverified ({:.1e})", fast.worst_residual);
-        assert!(fast.modes.last().is_none_or(|m| m.frequency_hz > up_to_hz) || fast.modes.len() == dense.modes.len(), "{what}: does not cover {up_to_hz} Hz");
+        let what = format!(
+            "{name} at {n:.3} rpm, {load} N·m ({:?})",
+            session.last_choice()
+        );
+        assert!(
+            fast.verified,
+            "{what}: unverified ({:.1e})",
+            fast.worst_residual
+        );
+        assert!(
+            fast.modes.last().is_none_or(|m| m.frequency_hz > up_to_hz)
+                || fast.modes.len() == dense.modes.len(),
+            "{what}: does not cover {up_to_hz} Hz"
+        );
         assert_modes_agree(&fast.modes, &dense.modes, &what);
         assert_pairs_split(&fast.modes, &what);
         assert_pairs_split(&dense.modes, &format!("{what} (dense)"));
@@ -177,7 +209,14 @@ fn steps_of(c: &Campbell) -> Vec<Vec<(f64, f64)>> {
 }
 
 /// The fast Campbell sweep on `threads` workers against the dense one.
-fn campbell_agrees(system: &System, name: &str, speeds: &[f64], load: f64, band_hz: f64, threads: usize) {
+fn campbell_agrees(
+    system: &System,
+    name: &str,
+    speeds: &[f64],
+    load: f64,
+    band_hz: f64,
+    threads: usize,
+) {
     let options = CampbellOptions {
         max_frequency_hz: band_hz,
         ..CampbellOptions::default()
@@ -199,7 +238,11 @@ fn campbell_agrees(system: &System, name: &str, speeds: &[f64], load: f64, band_
         },
     )
     .expect("dense sweep");
-    assert_eq!(fast.solver_stats.unverified, 0, "{name}: {:?}", fast.solver_stats);
+    assert_eq!(
+        fast.solver_stats.unverified, 0,
+        "{name}: {:?}",
+        fast.solver_stats
+    );
     let (f, d) = (steps_of(&fast), steps_of(&dense));
     for (k, (a, b)) in f.iter().zip(&d).enumerate() {
         let what = format!("{name}, {threads} threads, step {k} ({:.2} rpm)", speeds[k]);
@@ -279,12 +322,22 @@ fn isotropic_rotor_through_standstill() {
 
 #[test]
 fn gearbox_on_the_continuation_path() {
-    check(index_of(&format!("gearbox {} DOF", gearbox::dof_count(1))), 4, 60, 3_000.0);
+    check(
+        index_of(&format!("gearbox {} DOF", gearbox::dof_count(1))),
+        4,
+        60,
+        3_000.0,
+    );
 }
 
 #[test]
 fn rig_42_nodes_and_gearbox_on_the_arnoldi_path() {
     // 252 and 312 DOF: dense is ~0.3 s a point here, so short grids.
     check(index_of("double_helical_rig_fine.yaml"), 2, 5, 3_000.0);
-    check(index_of(&format!("gearbox {} DOF", gearbox::dof_count(2))), 2, 5, 3_000.0);
+    check(
+        index_of(&format!("gearbox {} DOF", gearbox::dof_count(2))),
+        2,
+        5,
+        3_000.0,
+    );
 }

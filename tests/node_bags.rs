@@ -467,8 +467,7 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
         &bag,
         &params,
         Box::new(
-            EnginePort::with_config(&params, buckets_of_20(params.engine_config()))
-                .expect("port"),
+            EnginePort::with_config(&params, buckets_of_20(params.engine_config())).expect("port"),
         ),
         &dir.path().join("out"),
         &ReplayOptions::default(),

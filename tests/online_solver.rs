@@ -13,7 +13,7 @@ use geared_rotor_monitor::analysis::campbell::RESONANT_DAMPING_LIMIT;
 use geared_rotor_monitor::analysis::{campbell, linspace, CampbellOptions};
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{
-    self, ModalOptions, ModalResult, ContinuationOptions, Continuation, UpdateKind,
+    self, Continuation, ContinuationOptions, ModalOptions, ModalResult, UpdateKind,
 };
 use geared_rotor_monitor::model::Model;
 
@@ -34,9 +34,12 @@ fn agree(fast: &ModalResult, dense: &ModalResult, what: &str) -> f64 {
     // Members of a cluster no solver resolves (the equal relaxation roots: within 1e-4
     // of another root) have no individual shapes, so no individual kind or whirl.
     let clustered = |d: &geared_rotor_monitor::modal::Mode| {
-        dense.modes.iter().filter(|o| {
-            (o.eigenvalue - d.eigenvalue).norm() <= 1e-4 * d.eigenvalue.norm()
-        }).count() > 1
+        dense
+            .modes
+            .iter()
+            .filter(|o| (o.eigenvalue - d.eigenvalue).norm() <= 1e-4 * d.eigenvalue.norm())
+            .count()
+            > 1
     };
     let mut worst = 0.0f64;
     for (k, (m, d)) in fast.modes.iter().zip(&dense.modes).enumerate() {

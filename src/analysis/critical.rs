@@ -304,12 +304,28 @@ fn refine(
     let mut found = if b.lo == b.hi {
         Some((n_lo, p_lo.clone()))
     } else if newton {
-        newton_root(system, sweep, order, (n_lo, &p_lo), (n_hi, &p_hi), options, &mut solves)?
+        newton_root(
+            system,
+            sweep,
+            order,
+            (n_lo, &p_lo),
+            (n_hi, &p_hi),
+            options,
+            &mut solves,
+        )?
     } else {
         None
     };
     if found.is_none() && b.lo != b.hi {
-        found = plain_root(system, sweep, order, (n_lo, &p_lo), (n_hi, &p_hi), options, &mut solves)?;
+        found = plain_root(
+            system,
+            sweep,
+            order,
+            (n_lo, &p_lo),
+            (n_hi, &p_hi),
+            options,
+            &mut solves,
+        )?;
     }
     let Some((speed_rpm, p)) = found else {
         tracing::warn!(
@@ -347,7 +363,10 @@ fn refine(
 /// The pick's frequency window of a bracket: the mode sought lies within
 /// [`FREQUENCY_WINDOW`] of the bracket ends' frequencies (plus their spread).
 fn window(r1: &Pick, r2: &Pick) -> (f64, f64, f64) {
-    let (f1, f2) = (r1.damped_hz.min(r2.damped_hz), r1.damped_hz.max(r2.damped_hz));
+    let (f1, f2) = (
+        r1.damped_hz.min(r2.damped_hz),
+        r1.damped_hz.max(r2.damped_hz),
+    );
     (f1, f2, FREQUENCY_WINDOW * f2 + (f2 - f1))
 }
 
@@ -397,11 +416,13 @@ fn plain_root(
         let want = Want::Cover {
             up_to_hz: BAND_COVER * (f2 + slack),
         };
-        let result = session.solve(system, &op, &want).map_err(|source| AnalysisError::Modal {
-            speed_rpm: n,
-            load_nm: sweep.load_nm,
-            source,
-        })?;
+        let result = session
+            .solve(system, &op, &want)
+            .map_err(|source| AnalysisError::Modal {
+                speed_rpm: n,
+                load_nm: sweep.load_nm,
+                source,
+            })?;
         let best = result
             .modes
             .into_iter()
@@ -471,7 +492,8 @@ fn newton_root(
     };
     *solves += crossing.steps;
     let (n, mode) = (crossing.speed_rpm, crossing.mode);
-    let inside = n >= n_lo.min(n_hi) - options.tolerance_rpm && n <= n_lo.max(n_hi) + options.tolerance_rpm;
+    let inside =
+        n >= n_lo.min(n_hi) - options.tolerance_rpm && n <= n_lo.max(n_hi) + options.tolerance_rpm;
     if !inside || pick_score(&mode, p_lo, p_hi, options).is_none() {
         return Ok(None);
     }
@@ -486,7 +508,13 @@ fn newton_root(
         let mut session = ModalSession::new(options.solver);
         *solves += 1;
         let r = session
-            .solve(system, &op, &Want::Cover { up_to_hz: 1.01 * p.undamped_hz })
+            .solve(
+                system,
+                &op,
+                &Want::Cover {
+                    up_to_hz: 1.01 * p.undamped_hz,
+                },
+            )
             .map_err(|source| AnalysisError::Modal {
                 speed_rpm: n,
                 load_nm: sweep.load_nm,

@@ -234,7 +234,12 @@ impl Csv {
             m.load_nm,
             m.worst_level
         );
-        for p in m.margins.iter().filter(|p| p.has_critical_speed) {
+        // Critical-speed pairs and coverage pairs (no mode: the order is not covered).
+        for p in m
+            .margins
+            .iter()
+            .filter(|p| p.has_critical_speed || p.mode_index == crate::monitor::port::NO_MODE)
+        {
             let n = self.columns.len();
             let col = *self
                 .columns
@@ -276,7 +281,12 @@ impl Csv {
         write!(f, "time_s,stamp_ns,speed_rpm,load_nm,worst_level")?;
         for (i, ((o, mode), col)) in order.iter().enumerate() {
             position[**col] = i;
-            let name = format!("{o} mode {mode}").replace(',', " ");
+            let name = if *mode == crate::monitor::port::NO_MODE {
+                format!("{o} coverage")
+            } else {
+                format!("{o} mode {mode}")
+            }
+            .replace(',', " ");
             write!(f, ",{name} margin_percent,{name} level")?;
         }
         writeln!(f)?;
@@ -362,7 +372,12 @@ impl Run<'_> {
             self.write(self.outputs.margins, log_ns, &m)?;
             self.csv.add(&m);
             let t = (m.header.stamp.to_nanos() - self.report.bag_start_ns) as f64 * 1e-9;
-            for p in m.margins.iter().filter(|p| p.has_critical_speed) {
+            // Critical-speed pairs and coverage pairs (no mode: the order is not covered).
+            for p in m
+                .margins
+                .iter()
+                .filter(|p| p.has_critical_speed || p.mode_index == crate::monitor::port::NO_MODE)
+            {
                 let entry = self
                     .minimum
                     .entry((p.order.clone(), p.mode_index))

@@ -85,7 +85,9 @@ fn block_positions(pattern: &SparsePattern, nodes: &[usize]) -> Vec<usize> {
                 // The pattern holds each coupled node pair as a full block whose six rows
                 // are contiguous and sorted, so one search per block suffices.
                 let start = pattern.position(6 * row_node, col).unwrap_or_else(|| {
-                    unreachable!("node pair ({row_node}, {col_node}) is in the pattern by construction")
+                    unreachable!(
+                        "node pair ({row_node}, {col_node}) is in the pattern by construction"
+                    )
                 });
                 for r in 0..6 {
                     out[(6 * rb + r) * w + 6 * cb + c] = start + r;

@@ -49,7 +49,12 @@ pub fn solve_lowest(
 ) -> Result<ModalResult, ModalError> {
     let wanted = options.mode_count.unwrap_or(30);
     let spin = spin_signs(system, op);
-    Ok(ModalResult::checked(op.speed_rpm, op.load_nm, system.dof_count(), solve_sparse_lowest(system, system.sparse_matrices(op), &spin, wanted)?))
+    Ok(ModalResult::checked(
+        op.speed_rpm,
+        op.load_nm,
+        system.dof_count(),
+        solve_sparse_lowest(system, system.sparse_matrices(op), &spin, wanted)?,
+    ))
 }
 
 /// The lowest `wanted` modes of given dense matrices (taken to their nonzero pattern).

@@ -244,7 +244,8 @@ pub(crate) fn follow(
         if let Some((p, previous_worst)) = &previous {
             // At the dense solve's own floor, a cluster whose values stopped moving by
             // more than its conditioning allows is as resolved as any solver has it.
-            let at_floor = worst <= floor && relative_change(p, &values) <= ILL_CONDITIONED_TOLERANCE;
+            let at_floor =
+                worst <= floor && relative_change(p, &values) <= ILL_CONDITIONED_TOLERANCE;
             if at_floor || settled(p, &values, worst, *previous_worst, floor) {
                 return Some(finish(mats, &basis, targets, values, vectors, split));
             }
@@ -278,7 +279,9 @@ impl RealShifted {
     pub fn new(mats: &Matrices, sigma: f64) -> Self {
         let n = mats.mass.nrows();
         let a = Mat::<f64>::from_fn(n, n, |i, j| {
-            sigma * sigma * mats.mass[(i, j)] + sigma * mats.damping[(i, j)] + mats.stiffness[(i, j)]
+            sigma * sigma * mats.mass[(i, j)]
+                + sigma * mats.damping[(i, j)]
+                + mats.stiffness[(i, j)]
         });
         Self {
             lu: a.partial_piv_lu(),
@@ -413,10 +416,19 @@ fn dense_residual(mats: &Matrices, lambda: Complex64, x: &[Complex64]) -> (Vec<C
             .map(|i| Complex64::new(out[(i, 0)], out[(i, 1)]))
             .collect::<Vec<_>>()
     };
-    let (mx, dx, kx) = (product(&mats.mass), product(&mats.damping), product(&mats.stiffness));
+    let (mx, dx, kx) = (
+        product(&mats.mass),
+        product(&mats.damping),
+        product(&mats.stiffness),
+    );
     let l2 = lambda * lambda;
-    let r = (0..n).map(|i| l2 * mx[i] + lambda * dx[i] + kx[i]).collect();
-    (r, super::verify::relative_residual_of(lambda, &mx, &dx, &kx))
+    let r = (0..n)
+        .map(|i| l2 * mx[i] + lambda * dx[i] + kx[i])
+        .collect();
+    (
+        r,
+        super::verify::relative_residual_of(lambda, &mx, &dx, &kx),
+    )
 }
 
 /// Rayleigh–Ritz of the quadratic problem on the real orthonormal `basis` (n × p):
@@ -431,10 +443,21 @@ fn ritz_real(
         let mut ab = Mat::<f64>::zeros(n, p);
         matmul(ab.as_mut(), Accum::Replace, a, basis, 1.0, Par::Seq);
         let mut out = Mat::<f64>::zeros(p, p);
-        matmul(out.as_mut(), Accum::Replace, basis.transpose(), &ab, 1.0, Par::Seq);
+        matmul(
+            out.as_mut(),
+            Accum::Replace,
+            basis.transpose(),
+            &ab,
+            1.0,
+            Par::Seq,
+        );
         out
     };
-    let (mr, dr, kr) = (project(&mats.mass), project(&mats.damping), project(&mats.stiffness));
+    let (mr, dr, kr) = (
+        project(&mats.mass),
+        project(&mats.damping),
+        project(&mats.stiffness),
+    );
     let lu = mr.partial_piv_lu();
     let mk = lu.solve(&kr);
     let md = lu.solve(&dr);
@@ -787,7 +810,7 @@ fn pseudo_random(n: usize, seed: usize) -> Vec<Complex64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fem::{SparsePattern, SparseMatrices};
+    use crate::fem::{SparseMatrices, SparsePattern};
     use std::sync::Arc;
 
     /// Uncoupled undamped oscillators of stiffness `k` (M = I, D = 0, dense pattern),
@@ -828,8 +851,8 @@ mod tests {
         let (mats, gyro) = diagonal(&[1.0, 1.0, 4.0, 9.0, 16.0, 25.0], Some(1.0));
         let lambda = Complex64::new(0.0, 1.0);
         let shifted = DenseShifted::new(&mats, shift_near(lambda, 0.0));
-        let pairs = resolve(&mats, &shifted, &[lambda, lambda], &[], Some(&gyro))
-            .expect("resolves");
+        let pairs =
+            resolve(&mats, &shifted, &[lambda, lambda], &[], Some(&gyro)).expect("resolves");
         assert_eq!(pairs.len(), 2);
         for (l, _) in &pairs {
             assert!((l - lambda).norm() < 1e-12, "{l}");

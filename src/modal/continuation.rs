@@ -51,7 +51,9 @@
 use super::classify::{self, EnergyShares};
 use super::cluster::{self, DenseComplexLu, DenseShifted};
 use super::crossing::bordered;
-use super::dense::{describe, normalised, solve_sparse, spin_signs, ModalError, REAL_ROOT_RELATIVE};
+use super::dense::{
+    describe, normalised, solve_sparse, spin_signs, ModalError, REAL_ROOT_RELATIVE,
+};
 use super::{verify, ModalOptions, ModalResult, Mode};
 use crate::fem::{Dof, Matrices, OperatingPoint, SparseMatrices, System};
 use faer::Mat;
@@ -175,7 +177,9 @@ enum Root {
         c: Vec<Complex64>,
     },
     /// A member of cluster `group`.
-    Member { group: usize },
+    Member {
+        group: usize,
+    },
 }
 
 struct Tracked {
@@ -411,7 +415,10 @@ impl Continuation {
                         cluster::real_shift_near(centre, spread),
                     ))
                 } else {
-                    Shift::Complex(DenseShifted::new(sparse, cluster::shift_near(centre, spread)))
+                    Shift::Complex(DenseShifted::new(
+                        sparse,
+                        cluster::shift_near(centre, spread),
+                    ))
                 },
                 real,
                 spread,
@@ -537,8 +544,8 @@ impl Continuation {
                     .fold(f64::INFINITY, f64::min)
                     / l.norm().max(1e-300);
                 if !group.real && separation > POLISH_SEPARATION {
-                    let (pl, px) = newton(mats, l, &phi[k], &mut self.stats)
-                        .ok_or(Fallback::Cluster)?;
+                    let (pl, px) =
+                        newton(mats, l, &phi[k], &mut self.stats).ok_or(Fallback::Cluster)?;
                     // It must stay this member: nearer its Ritz value than any other.
                     if (pl - l).norm() > 0.25 * separation * l.norm() {
                         return Err(Fallback::LostTrack);
@@ -565,7 +572,11 @@ impl Continuation {
             } else {
                 super::sparse::energy_shares(sparse, &phi[k])
             };
-            let l = if rigid { Complex64::new(0.0, 0.0) } else { lambda[k] };
+            let l = if rigid {
+                Complex64::new(0.0, 0.0)
+            } else {
+                lambda[k]
+            };
             modes.push(describe_root(system, spin, l, rigid, &phi[k], energy));
         }
         for (k, t) in state.tracked.iter_mut().enumerate() {
@@ -607,10 +618,12 @@ fn predict(state: &State, point: (f64, f64)) -> (Vec<Complex64>, Vec<Vec<Complex
         let along = (d.0 * direction.0 + d.1 * direction.1) / (length * length);
         let across = (d.0 * direction.1 - d.1 * direction.0).abs() / length;
         let dist = (d.0 * d.0 + d.1 * d.1).sqrt();
-        (along < 0.0 && along >= -8.0 && across <= 1e-3 * dist).then_some(along)
+        ((-8.0..0.0).contains(&along) && across <= 1e-3 * dist).then_some(along)
     };
     let s1 = state.point_prev.and_then(on_line);
-    let s2 = s1.and(state.point_prev2.and_then(on_line)).filter(|&s2| s2 < s1.unwrap_or(0.0));
+    let s2 = s1
+        .and(state.point_prev2.and_then(on_line))
+        .filter(|&s2| s2 < s1.unwrap_or(0.0));
     let mut lambda = Vec::with_capacity(state.tracked.len());
     let mut phi = Vec::with_capacity(state.tracked.len());
     for t in &state.tracked {

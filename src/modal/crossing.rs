@@ -129,7 +129,9 @@ pub fn solve_crossing(
                 energy,
             );
             verify::annotate(&sparse, std::slice::from_mut(&mut mode));
-            if !(mode.relative_residual <= verify::allowed_residual(&mode)) {
+            // NaN fails too.
+            let accurate = mode.relative_residual <= verify::allowed_residual(&mode);
+            if !accurate {
                 return None;
             }
             return Some(Crossing {
@@ -227,8 +229,8 @@ pub(crate) fn bordered(
     }
     for row in 0..n {
         let mut pphi = Complex64::new(0.0, 0.0);
-        for col in 0..n {
-            pphi += (2.0 * lambda * mats.mass[(row, col)] + mats.damping[(row, col)]) * phi[col];
+        for (col, p) in phi.iter().enumerate() {
+            pphi += (2.0 * lambda * mats.mass[(row, col)] + mats.damping[(row, col)]) * p;
         }
         j[(row, n)] = pphi;
     }

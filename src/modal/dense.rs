@@ -61,7 +61,6 @@ const GIB: f64 = (1u64 << 30) as f64;
 /// against 2.2 ms), and sweeps already run one solve per core.
 const SEQUENTIAL_STATE_DIMENSION: usize = 600;
 
-
 /// What to compute.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ModalOptions {
@@ -85,7 +84,12 @@ pub fn solve(
 ) -> Result<ModalResult, ModalError> {
     let sparse = system.sparse_matrices(op);
     let spin = spin_signs(system, op);
-    Ok(ModalResult::checked(op.speed_rpm, op.load_nm, system.dof_count(), solve_sparse(system, &sparse, &spin, options)?))
+    Ok(ModalResult::checked(
+        op.speed_rpm,
+        op.load_nm,
+        system.dof_count(),
+        solve_sparse(system, &sparse, &spin, options)?,
+    ))
 }
 
 /// The dense solve of sparse matrices (densified here, after the memory check), with
@@ -237,8 +241,7 @@ pub(crate) fn split_degenerate_clusters(
         // The cluster's space from the SVD of P at the cluster's mean (small models), or
         // by block inverse iteration from the dense vectors (larger ones).
         let pairs = cluster::resolve_by_svd(sparse, &values, Some(&split)).or_else(|| {
-            let shifted =
-                cluster::DenseShifted::new(sparse, cluster::shift_near(centre, spread));
+            let shifted = cluster::DenseShifted::new(sparse, cluster::shift_near(centre, spread));
             cluster::resolve(sparse, &shifted, &values, &start, Some(&split))
         });
         let Some(pairs) = pairs else {
@@ -250,7 +253,11 @@ pub(crate) fn split_degenerate_clusters(
         };
         for (&k, (lambda, shape)) in group.iter().zip(pairs) {
             // Keep the upper root of the pair (ω ≥ 0), as every mode is stored.
-            let lambda = if lambda.im < 0.0 { lambda.conj() } else { lambda };
+            let lambda = if lambda.im < 0.0 {
+                lambda.conj()
+            } else {
+                lambda
+            };
             let shape = if modes[k].eigenvalue.im * lambda.im < 0.0 {
                 shape.iter().map(|v| v.conj()).collect()
             } else {

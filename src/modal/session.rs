@@ -212,8 +212,7 @@ impl ModalSession {
                 "modal answer fails verification with the safest method available"
             );
         }
-        self.stats.worst_residual =
-            self.stats.worst_residual.max(findings.worst_residual);
+        self.stats.worst_residual = self.stats.worst_residual.max(findings.worst_residual);
         *self.stats.answers.entry(used).or_insert(0) += 1;
         self.last = Some(Choice {
             method: used,
@@ -333,7 +332,6 @@ impl ModalSession {
     fn count_fallback(&mut self, reason: &'static str) {
         *self.stats.continuation_fallbacks.entry(reason).or_insert(0) += 1;
     }
-
 }
 
 fn result(system: &System, op: &OperatingPoint, modes: Vec<Mode>) -> ModalResult {

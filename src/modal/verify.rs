@@ -118,7 +118,9 @@ pub fn residual_and_relative(
 ) -> (Vec<Complex64>, f64) {
     let (m, d, k) = products(mats, phi);
     let l2 = lambda * lambda;
-    let r = (0..mats.n()).map(|i| l2 * m[i] + lambda * d[i] + k[i]).collect();
+    let r = (0..mats.n())
+        .map(|i| l2 * m[i] + lambda * d[i] + k[i])
+        .collect();
     (r, relative_residual_of(lambda, &m, &d, &k))
 }
 
@@ -156,12 +158,11 @@ pub fn annotate(mats: &SparseMatrices, modes: &mut [Mode]) {
         let mut y = vec![0.0f64; n * w];
         for j in 0..n {
             let xj = &x[j * w..(j + 1) * w];
-            for q in p.col_ptr[j]..p.col_ptr[j + 1] {
-                let a = values[q];
+            let range = p.col_ptr[j]..p.col_ptr[j + 1];
+            for (&a, &i) in values[range.clone()].iter().zip(&p.row_idx[range]) {
                 if a == 0.0 {
                     continue;
                 }
-                let i = p.row_idx[q];
                 for (yi, xv) in y[i * w..(i + 1) * w].iter_mut().zip(xj) {
                     *yi += a * xv;
                 }
@@ -215,7 +216,11 @@ pub fn annotate(mats: &SparseMatrices, modes: &mut [Mode]) {
                 + ka[i * w + 2 * k];
             s2 += a * a;
         }
-        mode.componentwise_residual = if s2 > 0.0 { (r2 / s2).sqrt() } else { f64::INFINITY };
+        mode.componentwise_residual = if s2 > 0.0 {
+            (r2 / s2).sqrt()
+        } else {
+            f64::INFINITY
+        };
         mode.relative_residual = if mode.rigid_body {
             let scale = k_norm * l2(&mode.shape);
             if scale > 0.0 {

@@ -630,7 +630,9 @@ impl Engine {
     /// the deadline after the last valid speed.
     pub fn expire(&mut self) -> StepOutput {
         match (self.inputs.speed, self.alerts.stale) {
-            (Some((last_ns, _)), false) => self.go_stale(last_ns.saturating_add(self.timing.stale_ns)),
+            (Some((last_ns, _)), false) => {
+                self.go_stale(last_ns.saturating_add(self.timing.stale_ns))
+            }
             _ => StepOutput::default(),
         }
     }
@@ -952,8 +954,8 @@ impl Engine {
             let changed = if first || recovering || p.target == Target::Coverage {
                 machine.force(raw, stamp_ns)
             } else {
-                let margin_abs = (!p.speed_margin_percent.is_nan())
-                    .then_some(p.speed_margin_percent.abs());
+                let margin_abs =
+                    (!p.speed_margin_percent.is_nan()).then_some(p.speed_margin_percent.abs());
                 machine.update(
                     stamp_ns,
                     margin_abs,
@@ -976,10 +978,7 @@ impl Engine {
             self.alerts.stamp_ns = stamp_ns;
         }
         let worst_level = pairs.iter().map(|p| p.level).max().unwrap_or(Level::Ok);
-        let covered_hz = criticals
-            .search
-            .as_ref()
-            .map_or(f64::NAN, |s| s.covered_hz);
+        let covered_hz = criticals.search.as_ref().map_or(f64::NAN, |s| s.covered_hz);
         self.alerts.assessment = Some(Assessment {
             stamp_ns,
             speed_rpm,

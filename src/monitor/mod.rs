@@ -31,7 +31,9 @@ pub mod port;
 pub mod system;
 pub mod trend;
 
-pub use analyzer::{Analyzer, AnalyzerError, CriticalSpeed, ModalSnapshot, ModeInfo, Order, Search};
+pub use analyzer::{
+    Analyzer, AnalyzerError, CriticalSpeed, ModalSnapshot, ModeInfo, Order, Search,
+};
 pub use config::{ConfigError, EngineConfig};
 pub use engine::{
     Assessment, Counters, Engine, EngineError, PairAssessment, Rejection, StepOutput, Target,

@@ -12,7 +12,9 @@
 //!
 //! Must not: cache results (the engine does), read clocks or files.
 
-use super::analyzer::{Analyzer, AnalyzerError, CriticalSpeed, ModalSnapshot, ModeInfo, Order, Search};
+use super::analyzer::{
+    Analyzer, AnalyzerError, CriticalSpeed, ModalSnapshot, ModeInfo, Order, Search,
+};
 use super::config::EngineConfig;
 use super::engine::{Engine, EngineError};
 use crate::analysis::{self, CriticalOptions, ExcitationOrder, MarginRule, SpeedRegion};
@@ -79,7 +81,9 @@ impl SystemAnalyzer {
             self.system
                 .operating_point(0.0, load_nm)
                 .ok()
-                .and_then(|op| modal::solve(&self.system, &op, &modal::ModalOptions::default()).ok())
+                .and_then(|op| {
+                    modal::solve(&self.system, &op, &modal::ModalOptions::default()).ok()
+                })
                 .and_then(|r| {
                     r.modes
                         .iter()

@@ -403,12 +403,7 @@ fn trend_and_time_to_critical() {
 
 /// Run-up at 20 rpm/s from 1700 rpm at 50 Hz: (stamp of each committed
 /// change, new level) of (mesh, mode 2).
-fn runup_transitions(
-    e: &mut Engine,
-    from_rpm: f64,
-    rate: f64,
-    seconds: i64,
-) -> Vec<(i64, Level)> {
+fn runup_transitions(e: &mut Engine, from_rpm: f64, rate: f64, seconds: i64) -> Vec<(i64, Level)> {
     let mut out = Vec::new();
     e.on_load(T0, 400.0);
     for k in 0..seconds * 50 {
@@ -650,7 +645,10 @@ fn an_order_reaching_above_every_mode_of_the_model_is_warn_not_ok() {
     e.on_load(T0, 400.0);
     e.on_speed(T0, 1500.0);
     let a = e.assessment().expect("a");
-    assert!(a.pairs.iter().all(|p| p.uncovered.is_none()), "covered at 1500 rpm");
+    assert!(
+        a.pairs.iter().all(|p| p.uncovered.is_none()),
+        "covered at 1500 rpm"
+    );
     let margin = e.config().judged_margin_fraction();
     let reach = |n: f64| 31.0 * n * (1.0 + margin) / 60.0;
     assert!(reach(1500.0) < 1700.0);
@@ -709,7 +707,11 @@ fn standstill_and_crawl_speeds_search_once() {
     }
     assert_eq!(probe.searches.load(Ordering::Relaxed), 1);
     let a = e.assessment().expect("a");
-    assert!(a.pairs.iter().all(|p| p.level == Level::Ok), "{:?}", a.pairs);
+    assert!(
+        a.pairs.iter().all(|p| p.level == Level::Ok),
+        "{:?}",
+        a.pairs
+    );
 }
 
 #[test]
@@ -724,7 +726,11 @@ fn a_load_jumping_between_many_buckets_searches_at_the_bounded_rate() {
     }
     let searches = probe.searches.load(Ordering::Relaxed);
     assert!(searches <= 21, "{searches} searches in 10 s");
-    assert!(e.counters().searches_deferred >= 500, "{}", e.counters().searches_deferred);
+    assert!(
+        e.counters().searches_deferred >= 500,
+        "{}",
+        e.counters().searches_deferred
+    );
     // A load nothing was searched near is not judged OK.
     let a = e.assessment().expect("a");
     if !a.criticals_ok && a.pairs.iter().all(|p| p.critical.is_none()) {
