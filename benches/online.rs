@@ -9,7 +9,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 #[allow(dead_code)] // each bench uses a part of it
 mod ratio;
 use geared_rotor_monitor::fem::System;
-use geared_rotor_monitor::modal::{self, ModalOptions, ContinuationOptions, Continuation};
+use geared_rotor_monitor::modal::{self, Continuation, ContinuationOptions, ModalOptions};
 use geared_rotor_monitor::model::Model;
 use std::hint::black_box;
 use std::path::Path;
