@@ -13,7 +13,7 @@
 
 use super::{tracking, AnalysisError};
 use crate::fem::System;
-use crate::modal::{self, ModalOptions, ModeKind, Whirl};
+use crate::modal::{check_dense_fits, ModalSession, ModeKind, Solver, Want, Whirl};
 use crate::model::Model;
 use num_complex::Complex64;
 use serde::Serialize;
@@ -64,6 +64,21 @@ struct Kept {
     common: Vec<Complex64>,
 }
 
+/// What the study asks of the modal session at one refinement: every mode while a
+/// dense solve fits in memory (a refined mesh can add heavily damped modes in any
+/// place of the spectrum), else every mode with |λ|/2π up to twice the band: a mode of
+/// damped frequency ω_d ≤ f has |λ| = ω_d/√(1 − ζ²), so this keeps every mode with
+/// ζ ≤ 0.86, past which a mode is no resonance anyone tabulates.
+fn convergence_want(system: &System, max_frequency_hz: f64) -> Want {
+    if check_dense_fits(system.dof_count()).is_ok() {
+        Want::All
+    } else {
+        Want::Cover {
+            up_to_hz: 2.0 * max_frequency_hz,
+        }
+    }
+}
+
 /// Runs the study on `model`.
 pub fn convergence_study(
     model: &Model,
@@ -97,13 +112,17 @@ pub fn convergence_study(
                 load_nm: options.load_nm,
                 source,
             })?;
-        let result = modal::solve(&system, &op, &ModalOptions::default()).map_err(|source| {
-            AnalysisError::Modal {
+        let result = ModalSession::new(Solver::Fast)
+            .solve(
+                &system,
+                &op,
+                &convergence_want(&system, options.max_frequency_hz),
+            )
+            .map_err(|source| AnalysisError::Modal {
                 speed_rpm: options.speed_rpm,
                 load_nm: options.load_nm,
                 source,
-            }
-        })?;
+            })?;
         let common_dofs: Vec<usize> = model
             .shafts
             .iter()

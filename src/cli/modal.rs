@@ -2,7 +2,7 @@
 
 use super::format::{json_number, Format, Solver};
 use crate::fem::System;
-use crate::modal::{self, ModalOptions, ModalResult};
+use crate::modal::{ModalResult, ModalSession, Want};
 use crate::model::Model;
 use anyhow::Context;
 use serde_json::json;
@@ -21,17 +21,23 @@ pub struct ModalArgs {
     /// Input torque on the reference shaft (sets load-dependent mesh stiffness).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     load_nm: f64,
-    /// Report the lowest K modes.
-    #[arg(long)]
+    /// Report the lowest K modes (rigid-body and overdamped ones counted).
+    #[arg(long, conflicts_with = "up_to_hz")]
     modes: Option<usize>,
+    /// Report every mode with |λ|/2π up to this frequency, and the next one above it
+    /// (so the list shows nothing below was left out).
+    #[arg(long)]
+    up_to_hz: Option<f64>,
     #[arg(long, value_enum, default_value_t = Format::Table)]
     format: Format,
-    /// `dense`: full state-space eigen-solution (all modes). `fast`: shift-invert
-    /// Arnoldi for the lowest `--modes` (default 30), checked against dense in the tests.
-    #[arg(long, value_enum, default_value_t = Solver::Dense)]
+    /// `fast` (default): the modal session picks the method: the dense solve when all
+    /// modes are asked for, shift-invert Arnoldi for the lowest modes of a model past
+    /// a few hundred DOF; every answer is verified by its residual. `dense`: the full
+    /// state-space solve whatever is asked for.
+    #[arg(long, value_enum, default_value_t = Solver::Fast)]
     solver: Solver,
-    /// Also report in-process wall times: reading and assembling the model, and the
-    /// solve (operating point + eigen-solution). JSON: a `timing` object; other
+    /// Also report in-process wall times (reading and assembling the model; the solve)
+    /// and the method the session chose and why. JSON: a `timing` object; other
     /// formats: one line on stderr.
     #[arg(long)]
     timing: bool,
@@ -44,23 +50,36 @@ pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {
     let model_ms = ms_since(start);
     let start = Instant::now();
     let op = system.operating_point(args.speed_rpm, args.load_nm)?;
-    let options = ModalOptions {
-        mode_count: args.modes,
+    let want = match (args.modes, args.up_to_hz) {
+        (Some(count), _) => Want::Lowest(count),
+        (None, Some(hz)) if hz.is_finite() && hz > 0.0 => Want::Cover { up_to_hz: hz },
+        (None, Some(hz)) => anyhow::bail!("--up-to-hz {hz}: need a frequency > 0 Hz"),
+        (None, None) => Want::All,
     };
-    let result = match args.solver {
-        Solver::Dense => modal::solve(&system, &op, &options),
-        Solver::Fast => modal::arnoldi::solve_lowest(&system, &op, &options),
-    }
-    .with_context(|| {
+    let mut session = ModalSession::new(args.solver.into());
+    let result = session.solve(&system, &op, &want).with_context(|| {
         format!(
             "modal solve at {} rpm, {} N·m",
             args.speed_rpm, args.load_nm
         )
     })?;
+    let solve_ms = ms_since(start);
+    if !result.verified {
+        eprintln!(
+            "warning: the modes fail their residual check (worst relative residual {:.1e}); \
+             the frequencies may be inaccurate",
+            result.worst_residual
+        );
+    }
     let timing = args.timing.then(|| {
+        let choice = session.last_choice();
         json!({
             "model_ms": model_ms,
-            "solve_ms": ms_since(start),
+            "solve_ms": solve_ms,
+            "method": choice.map(|c| c.method.as_str()),
+            "reason": choice.map(|c| c.reason),
+            "verified": result.verified,
+            "worst_residual": json_number(result.worst_residual),
         })
     });
     match args.format {
@@ -91,6 +110,8 @@ pub fn to_json(r: &ModalResult) -> serde_json::Value {
         "speed_rpm": r.speed_rpm,
         "load_nm": r.load_nm,
         "dof": r.dof,
+        "verified": r.verified,
+        "worst_residual": json_number(r.worst_residual),
         "modes": r.modes.iter().map(|m| json!({
             "index": m.index,
             "frequency_hz": json_number(m.frequency_hz),
@@ -102,6 +123,8 @@ pub fn to_json(r: &ModalResult) -> serde_json::Value {
             "whirl": m.whirl.as_str(),
             "forward_fraction": json_number(m.forward_fraction),
             "kind": m.kind.as_str(),
+            "relative_residual": json_number(m.relative_residual),
+            "componentwise_residual": json_number(m.componentwise_residual),
             "energy": {
                 "lateral": json_number(m.energy.lateral),
                 "axial": json_number(m.energy.axial),

@@ -16,10 +16,13 @@
 //! with M and D are sparse, the Krylov basis is one 2n × m block orthogonalised
 //! with matrix–vector products, and the per-mode work is O(nnz) ([`super::sparse`]).
 
+use super::cluster;
 use super::dense::{
-    modes_from_roots_in, spin_signs, zero_root_threshold, ModalError, ModalOptions, RootClass,
+    describe, modes_from_roots_in, normalised, spin_signs, split_degenerate_clusters,
+    zero_root_threshold, ModalError, ModalOptions, ModeSpace, RootClass,
 };
 use super::sparse::{Factor, SparseSpace};
+use super::verify;
 use super::{ModalResult, Mode};
 use crate::fem::{Matrices, OperatingPoint, SparseMatrices, System};
 use faer::linalg::matmul::matmul;
@@ -32,7 +35,7 @@ const SHIFT_RAD_S: f64 = 2.0 * std::f64::consts::PI * 20.0;
 /// A Ritz pair is accurate when its residual ‖T y − θ y‖ ≤ this × |θ|: on the rig models
 /// the eigenvalue error is at most ~40× the residual, well inside the 1e-6 the fast path
 /// promises against the dense solve.
-const ACCURATE_RESIDUAL: f64 = 1e-9;
+const ACCURATE_RESIDUAL: f64 = 1e-12;
 /// A Ritz pair is located (it exists, near this value) below this residual. Roots in
 /// near-defective clusters (the equal relaxation roots of c = k·1 s bearings) stall
 /// between the two, as inaccurate in the dense solver; they are reported when located.
@@ -115,6 +118,8 @@ fn solve_sparse_covering(
                 roots.into_iter(),
                 &ModalOptions::default(),
             )?;
+            // Polished before the cut: a degenerate pair at the edge is split as a pair.
+            polish_inaccurate(system, &space, spin_signs, &mut modes)?;
             modes.truncate(wanted);
             for (i, m) in modes.iter_mut().enumerate() {
                 m.index = i;
@@ -134,6 +139,119 @@ fn solve_sparse_covering(
     }
 }
 
+/// Newton steps of a polish before it gives up.
+const POLISH_STEPS: usize = 4;
+/// Oscillating roots closer than this (relative) are left to the cluster handling: their
+/// eigenvectors are not determined one by one.
+const POLISH_CROWDED: f64 = 1e-8;
+
+/// Refines every elastic mode that would fail its check ([`verify::allowed_residual`],
+/// componentwise residual above round-off) to [`verify::CONVERGED_RESIDUAL`]
+/// by Newton's method on [P(λ)φ; cᴴφ − 1] = 0 (one complex sparse LU of P(λ) a step, on
+/// the shared symbolic analysis). The Ritz pairs of a long, finely meshed shaft come
+/// out of the Krylov space at relative residuals up to ~1e-6 however far it converged
+/// (the torsional and axial modes most: their stiffness entries are the largest), the
+/// accuracy of the operator's solves; one or two Newton steps take them to round-off.
+/// A refinement that moved the root by more than 1e-6 (it went elsewhere) is dropped.
+fn polish_inaccurate(
+    system: &System,
+    space: &SparseSpace,
+    spin_signs: &[f64],
+    modes: &mut [Mode],
+) -> Result<(), ModalError> {
+    verify::annotate(&space.mats, modes);
+    // Clusters first: a Krylov space holds a degenerate pair (an isotropic rotor at
+    // standstill) only as round-off lets it in, and Newton cannot tell its members
+    // apart; block inverse iteration on the pair's space can.
+    let split = system.gyroscopic_direction();
+    let resolve_sparse = |values: &[Complex64], centre, spread, start: &[Vec<Complex64>]| {
+        let shifted =
+            cluster::SparseShifted::new(space, cluster::shift_near(centre, spread)).ok()?;
+        cluster::resolve(&space.mats, &shifted, values, start, Some(&split))
+    };
+    split_degenerate_clusters(system, space, spin_signs, modes, &resolve_sparse, true);
+    verify::annotate(&space.mats, modes);
+    for k in 0..modes.len() {
+        let m = &modes[k];
+        let settled = m.relative_residual <= verify::allowed_residual(m)
+            || m.componentwise_residual <= verify::ROUND_OFF_COMPONENTWISE;
+        if m.rigid_body || settled {
+            continue;
+        }
+        let lambda = m.eigenvalue;
+        let crowded = modes.iter().enumerate().any(|(j, o)| {
+            j != k && (o.eigenvalue - lambda).norm() <= POLISH_CROWDED * lambda.norm()
+        });
+        if crowded {
+            continue;
+        }
+        let Some((mu, phi)) = newton_polish(space, lambda, &m.shape)? else {
+            continue;
+        };
+        let is_real = m.overdamped;
+        let left_its_class = if is_real {
+            mu.im.abs() > 1e-12 * mu.norm()
+        } else {
+            mu.im <= 0.0
+        };
+        if (mu - lambda).norm() > 1e-6 * lambda.norm() || left_its_class {
+            continue;
+        }
+        let mu = if is_real {
+            Complex64::new(mu.re, 0.0)
+        } else {
+            mu
+        };
+        let shape = normalised(phi);
+        let energy = space.energy_shares(&shape);
+        let index = m.index;
+        modes[k] = describe(system, spin_signs, mu, is_real, false, shape, energy);
+        modes[k].index = index;
+        verify::annotate(&space.mats, std::slice::from_mut(&mut modes[k]));
+    }
+    Ok(())
+}
+
+/// Newton on F(φ, λ) = [P(λ)φ; cᴴφ − 1] with c = φ₀/‖φ₀‖²: with x = P(λ)⁻¹P′(λ)φ the
+/// step is λ ← λ − 1/(cᴴx), φ ← x/(cᴴx) (the bordered system solved through P(λ)
+/// alone, so the LU stays on the pattern). `None` when no step met the residual.
+fn newton_polish(
+    space: &SparseSpace,
+    lambda: Complex64,
+    shape: &[Complex64],
+) -> Result<Option<(Complex64, Vec<Complex64>)>, ModalError> {
+    let n = space.n();
+    let norm2: f64 = shape.iter().map(|v| v.norm_sqr()).sum();
+    if norm2 == 0.0 || !norm2.is_finite() {
+        return Ok(None);
+    }
+    let c: Vec<Complex64> = shape.iter().map(|v| v / norm2).collect();
+    let (mut mu, mut phi) = (lambda, shape.to_vec());
+    let mats = &space.mats;
+    for _ in 0..POLISH_STEPS {
+        let lu = space.complex_lu(mu)?;
+        // P′(μ)φ = (2μM + D)φ.
+        let mut x = vec![Complex64::new(0.0, 0.0); n];
+        let two_mu_phi: Vec<Complex64> = phi.iter().map(|v| 2.0 * mu * v).collect();
+        mats.pattern.mul_add(&mats.mass, &two_mu_phi, &mut x);
+        mats.pattern.mul_add(&mats.damping, &phi, &mut x);
+        lu.solve_in_place(&mut x);
+        let cx: Complex64 = c.iter().zip(&x).map(|(c, x)| c.conj() * x).sum();
+        if !cx.is_finite() || cx.norm() == 0.0 {
+            return Ok(None);
+        }
+        mu -= 1.0 / cx;
+        phi = x.iter().map(|v| v / cx).collect();
+        let (relative, componentwise) = verify::residuals(mats, mu, &phi);
+        if relative <= verify::CONVERGED_RESIDUAL
+            || componentwise <= verify::ROUND_OFF_COMPONENTWISE
+        {
+            return Ok(Some((mu, phi)));
+        }
+    }
+    Ok(None)
+}
+
 /// An eigenvalue and the displacement part of its eigenvector.
 type Root = (Complex64, Vec<Complex64>);
 
@@ -144,6 +262,8 @@ struct Krylov<'a> {
     lu: Factor<'a>,
     /// D + σM on the pattern.
     d_sigma_m: Vec<f64>,
+    /// P(σ) = K + σD + σ²M on the pattern (the residual of each solve).
+    p_sigma: Vec<f64>,
     sigma: f64,
     /// Orthonormal basis, 2n × capacity; the first steps + 1 columns are in use.
     basis: Mat<f64>,
@@ -156,7 +276,8 @@ struct Krylov<'a> {
 impl<'a> Krylov<'a> {
     fn new(space: &'a SparseSpace, sigma: f64) -> Result<Self, ModalError> {
         let n = space.n();
-        let lu = space.lu(&space.combine(1.0, sigma, sigma * sigma))?;
+        let p_sigma = space.combine(1.0, sigma, sigma * sigma);
+        let lu = space.lu(&p_sigma)?;
         // A fixed, non-special start vector keeps results deterministic.
         let mut start: Vec<f64> = (0..2 * n)
             .map(|i| 1.0 + ((i * 7919) % 97) as f64 / 97.0)
@@ -173,6 +294,7 @@ impl<'a> Krylov<'a> {
             space,
             lu,
             d_sigma_m: space.combine(0.0, 1.0, sigma),
+            p_sigma,
             sigma,
             basis,
             h: Vec::new(),
@@ -196,7 +318,18 @@ impl<'a> Krylov<'a> {
         self.space
             .mul_add_pair(&self.space.mats.mass, v2, &self.d_sigma_m, v1, &mut x1);
         x1.iter_mut().for_each(|x| *x = -*x);
+        let rhs = x1.clone();
         self.lu.solve_in_place(&mut x1);
+        // One step of iterative refinement: on a long, finely meshed shaft P(σ) holds
+        // axial and torsional entries ~1e6 times the lateral ones, and the LU's error
+        // in the small lateral components alone would leave the modes at a relative
+        // residual of ~1e-6; the refined solve is accurate to round-off componentwise.
+        let mut r = rhs;
+        let mut px = vec![0.0; n];
+        self.space.mul_add(&self.p_sigma, &x1, &mut px);
+        r.iter_mut().zip(&px).for_each(|(r, p)| *r -= p);
+        self.lu.solve_in_place(&mut r);
+        x1.iter_mut().zip(&r).for_each(|(x, d)| *x += d);
         Col::from_fn(2 * n, |i| {
             if i < n {
                 x1[i]

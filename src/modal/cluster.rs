@@ -102,6 +102,33 @@ impl ShiftedSolve for DenseShifted {
     }
 }
 
+/// P(σ)⁻¹ by a complex sparse LU on the model's pattern (large models).
+pub(crate) struct SparseShifted<'a> {
+    sigma: Complex64,
+    lu: super::sparse::ComplexFactor<'a>,
+}
+
+impl<'a> SparseShifted<'a> {
+    pub fn new(
+        space: &'a super::sparse::SparseSpace,
+        sigma: Complex64,
+    ) -> Result<Self, super::ModalError> {
+        Ok(Self {
+            sigma,
+            lu: space.complex_lu(sigma)?,
+        })
+    }
+}
+
+impl ShiftedSolve for SparseShifted<'_> {
+    fn shift(&self) -> Complex64 {
+        self.sigma
+    }
+    fn solve_in_place(&self, x: &mut [Complex64]) {
+        self.lu.solve_in_place(x);
+    }
+}
+
 /// A shift next to a cluster centred at `centre` of relative spread `spread`: off the
 /// cluster by more than its spread and by at least 1e-5 relative — close enough that
 /// the block iteration gains ~1e3 per sweep over roots a percent away, far enough that
@@ -173,11 +200,7 @@ pub(crate) fn resolve(
             return None;
         }
         let (values, vectors) = ritz(mats, &basis, targets, None)?;
-        let worst = values
-            .iter()
-            .zip(&vectors)
-            .map(|(l, x)| super::verify::relative_residual(mats, *l, x))
-            .fold(0.0, f64::max);
+        let worst = worst_unsettled_residual(mats, &values, &vectors);
         if let Some((p, previous_worst)) = &previous {
             if settled(p, &values, worst, *previous_worst, ROUND_OFF_RESIDUAL) {
                 return Some(finish(mats, &basis, targets, values, vectors, split));
@@ -186,6 +209,30 @@ pub(crate) fn resolve(
         previous = Some((values, worst));
     }
     None
+}
+
+/// The largest relative residual of the pairs, a pair exact to round-off for the
+/// problem's own entries (componentwise residual at
+/// [`super::verify::ROUND_OFF_COMPONENTWISE`]) counting as 0: on a long, finely meshed
+/// shaft the low bending modes' relative residual cannot fall below ~1e-5 in double
+/// precision (their elastic forces are differences of entries 1e8 times larger).
+fn worst_unsettled_residual(
+    mats: &SparseMatrices,
+    values: &[Complex64],
+    vectors: &[Vec<Complex64>],
+) -> f64 {
+    values
+        .iter()
+        .zip(vectors)
+        .map(|(l, x)| {
+            let (relative, componentwise) = super::verify::residuals(mats, *l, x);
+            if componentwise <= super::verify::ROUND_OFF_COMPONENTWISE {
+                0.0
+            } else {
+                relative
+            }
+        })
+        .fold(0.0, f64::max)
 }
 
 /// Subspace sweeps of [`follow`] before giving up.
@@ -594,6 +641,11 @@ fn settled(
 ) -> bool {
     let change = relative_change(previous, values);
     if change <= VALUE_TOLERANCE && worst <= super::verify::CONVERGED_RESIDUAL {
+        return true;
+    }
+    // Every member exact to round-off componentwise (worst counted 0): the values are
+    // as good as the problem's conditioning lets any solver make them.
+    if worst == 0.0 && change <= ILL_CONDITIONED_TOLERANCE {
         return true;
     }
     change <= ILL_CONDITIONED_TOLERANCE

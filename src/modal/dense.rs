@@ -116,7 +116,23 @@ pub fn solve_sparse(
         roots.into_iter(),
         &ModalOptions::default(),
     )?;
-    split_degenerate_clusters(system, sparse, &space, spin_signs, &mut modes);
+    let split = system.gyroscopic_direction();
+    let resolve_dense = |values: &[Complex64], centre, spread, start: &[Vec<Complex64>]| {
+        // The cluster's space from the SVD of P at the cluster's mean (small models), or
+        // by block inverse iteration from the dense vectors (larger ones).
+        cluster::resolve_by_svd(sparse, values, Some(&split)).or_else(|| {
+            let shifted = cluster::DenseShifted::new(sparse, cluster::shift_near(centre, spread));
+            cluster::resolve(sparse, &shifted, values, start, Some(&split))
+        })
+    };
+    split_degenerate_clusters(
+        system,
+        &space,
+        spin_signs,
+        &mut modes,
+        &resolve_dense,
+        false,
+    );
     if let Some(count) = options.mode_count {
         modes.truncate(count);
     }
@@ -193,15 +209,22 @@ pub fn check_dense_fits(dof: usize) -> Result<(), ModalError> {
 /// ε/separation, and exactly degenerate ones come back in no particular basis.
 const DENSE_CLUSTER_RELATIVE: f64 = 1e-8;
 
+/// Finds the eigenpairs of one cluster: (its values, their centre, their relative
+/// spread, the shapes it has now) → the pairs, or `None` when it does not settle.
+pub(crate) type ClusterResolver<'a> = dyn Fn(&[Complex64], Complex64, f64, &[Vec<Complex64>]) -> Option<Vec<(Complex64, Vec<Complex64>)>>
+    + 'a;
+
 /// Replaces the shapes of each degenerate or same-shaped cluster of oscillating modes
-/// by the eigenpairs [`cluster::resolve`] finds for it (kept as they are when it does
-/// not settle: the verification then reports them).
+/// (and, with `inaccurate_too`, of each cluster with a member failing its residual
+/// check: annotated modes only) by the eigenpairs `resolve` finds for it (kept as they
+/// are when it does not settle: the verification then reports them).
 pub(crate) fn split_degenerate_clusters(
     system: &System,
-    sparse: &SparseMatrices,
     space: &impl ModeSpace,
     spin_signs: &[f64],
     modes: &mut [Mode],
+    resolve: &ClusterResolver<'_>,
+    inaccurate_too: bool,
 ) {
     let oscillating: Vec<usize> = (0..modes.len())
         .filter(|&k| !modes[k].rigid_body && !modes[k].overdamped)
@@ -220,7 +243,6 @@ pub(crate) fn split_degenerate_clusters(
             _ => groups.push(vec![k]),
         }
     }
-    let split = system.gyroscopic_direction();
     for group in groups.into_iter().filter(|g| g.len() > 1) {
         let values: Vec<Complex64> = group.iter().map(|&k| modes[k].eigenvalue).collect();
         let centre = values.iter().sum::<Complex64>() / values.len() as f64;
@@ -234,17 +256,17 @@ pub(crate) fn split_degenerate_clusters(
                 .iter()
                 .any(|&j| classify::mac(&modes[i].shape, &modes[j].shape) > verify::MAX_CLUSTER_MAC)
         });
-        if spread > cluster::DEGENERATE_RELATIVE && !same_shape {
+        let inaccurate = inaccurate_too
+            && group.iter().any(|&k| {
+                let m = &modes[k];
+                m.relative_residual > verify::allowed_residual(m)
+                    && m.componentwise_residual > verify::ROUND_OFF_COMPONENTWISE
+            });
+        if spread > cluster::DEGENERATE_RELATIVE && !same_shape && !inaccurate {
             continue;
         }
         let start: Vec<Vec<Complex64>> = group.iter().map(|&k| modes[k].shape.clone()).collect();
-        // The cluster's space from the SVD of P at the cluster's mean (small models), or
-        // by block inverse iteration from the dense vectors (larger ones).
-        let pairs = cluster::resolve_by_svd(sparse, &values, Some(&split)).or_else(|| {
-            let shifted = cluster::DenseShifted::new(sparse, cluster::shift_near(centre, spread));
-            cluster::resolve(sparse, &shifted, &values, &start, Some(&split))
-        });
-        let Some(pairs) = pairs else {
+        let Some(pairs) = resolve(&values, centre, spread, &start) else {
             tracing::debug!(
                 frequency_hz = centre.norm() / (2.0 * std::f64::consts::PI),
                 "degenerate cluster did not settle; shapes kept"

@@ -19,7 +19,10 @@ pub use classify::{mac, EnergyShares, ModeKind, Whirl};
 pub use continuation::{
     polish_mode, Continuation, ContinuationOptions, ContinuationStats, Fallback, UpdateKind,
 };
-pub use dense::{solve, solve_matrices, solve_sparse, ModalError, ModalOptions};
+pub use dense::{
+    check_dense_fits, dense_memory_bytes, solve, solve_matrices, solve_sparse, ModalError,
+    ModalOptions,
+};
 pub use session::{Choice, Method, ModalSession, SessionStats, Want};
 
 use num_complex::Complex64;

@@ -97,6 +97,39 @@ impl SparseSpace {
         })
     }
 
+    /// LU of P(λ) = K + λD + λ²M for a complex λ, on the shared symbolic analysis.
+    pub fn complex_lu(&self, lambda: Complex64) -> Result<ComplexFactor<'_>, ModalError> {
+        let s = &self.mats;
+        let l2 = lambda * lambda;
+        let values: Vec<Complex64> = s
+            .stiffness
+            .iter()
+            .zip(&s.damping)
+            .zip(&s.mass)
+            .map(|((k, d), m)| *k + lambda * *d + l2 * *m)
+            .collect();
+        let mut numeric = NumericLu::new();
+        let mut scratch = MemBuffer::try_new(
+            self.symbolic_lu
+                .factorize_numeric_lu_scratch::<Complex64>(Par::Seq, Default::default()),
+        )
+        .map_err(|e| ModalError::Factorization(format!("{e:?}")))?;
+        self.symbolic_lu
+            .factorize_numeric_lu(
+                &mut numeric,
+                SparseColMatRef::new(self.symbolic.as_ref(), &values),
+                Par::Seq,
+                MemStack::new(&mut scratch),
+                Default::default(),
+            )
+            .map_err(|e| ModalError::Factorization(format!("{e:?}")))?;
+        Ok(ComplexFactor {
+            symbolic: &self.symbolic_lu,
+            numeric,
+            n: self.n(),
+        })
+    }
+
     /// a·A + b·B + c·C entrywise on the pattern, with A, B, C = K, D, M.
     pub fn combine(&self, k: f64, d: f64, m: f64) -> Vec<f64> {
         let s = &self.mats;
@@ -194,6 +227,29 @@ impl Factor<'_> {
     /// x ← A⁻¹ x.
     pub fn solve_in_place(&self, x: &mut [f64]) {
         let mut scratch = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
+        LuRef::new_unchecked(self.symbolic, &self.numeric).solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(x, self.n, 1),
+            Par::Seq,
+            MemStack::new(&mut scratch),
+        );
+    }
+}
+
+/// A numeric complex sparse LU on a [`SparseSpace`]'s pattern.
+pub(crate) struct ComplexFactor<'a> {
+    symbolic: &'a SymbolicLu<usize>,
+    numeric: NumericLu<usize, Complex64>,
+    n: usize,
+}
+
+impl ComplexFactor<'_> {
+    /// x ← A⁻¹ x.
+    pub fn solve_in_place(&self, x: &mut [Complex64]) {
+        let mut scratch = MemBuffer::new(
+            self.symbolic
+                .solve_in_place_scratch::<Complex64>(1, Par::Seq),
+        );
         LuRef::new_unchecked(self.symbolic, &self.numeric).solve_in_place_with_conj(
             Conj::No,
             MatMut::from_column_major_slice_mut(x, self.n, 1),

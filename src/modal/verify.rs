@@ -133,6 +133,40 @@ pub fn relative_residual(mats: &SparseMatrices, lambda: Complex64, phi: &[Comple
     relative_residual_of(lambda, &m, &d, &k)
 }
 
+/// The relative and the componentwise residual of one pair (λ, φ).
+pub fn residuals(mats: &SparseMatrices, lambda: Complex64, phi: &[Complex64]) -> (f64, f64) {
+    if phi.len() != mats.n() || !lambda.is_finite() {
+        return (f64::INFINITY, f64::INFINITY);
+    }
+    let (m, d, k) = products(mats, phi);
+    let relative = relative_residual_of(lambda, &m, &d, &k);
+    let moduli: Vec<Complex64> = phi.iter().map(|v| Complex64::new(v.norm(), 0.0)).collect();
+    let abs_product = |values: &[f64]| {
+        let a: Vec<f64> = values.iter().map(|v| v.abs()).collect();
+        let mut y = vec![Complex64::new(0.0, 0.0); phi.len()];
+        mats.pattern.mul_add(&a, &moduli, &mut y);
+        y
+    };
+    let (ma, da, ka) = (
+        abs_product(&mats.mass),
+        abs_product(&mats.damping),
+        abs_product(&mats.stiffness),
+    );
+    let l2c = lambda * lambda;
+    let (mut r2, mut s2) = (0.0, 0.0);
+    for i in 0..phi.len() {
+        r2 += (l2c * m[i] + lambda * d[i] + k[i]).norm_sqr();
+        let a = lambda.norm_sqr() * ma[i].re + lambda.norm() * da[i].re + ka[i].re;
+        s2 += a * a;
+    }
+    let componentwise = if s2 > 0.0 {
+        (r2 / s2).sqrt()
+    } else {
+        f64::INFINITY
+    };
+    (relative, componentwise)
+}
+
 /// Fills in every mode's `relative_residual` (rigid-body modes: ‖Kφ‖/(‖K‖₁‖φ‖)). All
 /// shapes go through M, D and K in one pass over the pattern (a sparse times row-major
 /// block product), so checking every answer costs a few matrix–vector products' time.

@@ -82,7 +82,9 @@ impl SystemAnalyzer {
                 .operating_point(0.0, load_nm)
                 .ok()
                 .and_then(|op| {
-                    modal::solve(&self.system, &op, &modal::ModalOptions::default()).ok()
+                    ModalSession::new(Solver::Fast)
+                        .solve(&self.system, &op, &Want::All)
+                        .ok()
                 })
                 .and_then(|r| {
                     r.modes
