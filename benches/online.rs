@@ -1,15 +1,15 @@
 //! Online update of the paper rig (config/double_helical_rig.yaml, 72 DOF): the
 //! lowest 30 modes at a new speed and load, as the monitor asks for them (≈ 5 rpm and
 //! a few N·m from the last solve). `dense`: the full dense state-space solve of the
-//! same points, in the same run; `online`: `modal::continuation::Continuation` continuing
-//! from its last solution.
+//! same points, in the same run; `online`: the monitor's `ModalSession` (continuation
+//! from its last solution, every answer verified by its residual).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 #[path = "support/ratio.rs"]
 #[allow(dead_code)] // each bench uses a part of it
 mod ratio;
 use geared_rotor_monitor::fem::System;
-use geared_rotor_monitor::modal::{self, Continuation, ContinuationOptions, ModalOptions};
+use geared_rotor_monitor::modal::{self, ModalOptions, ModalSession, Solver, Want};
 use geared_rotor_monitor::model::Model;
 use std::hint::black_box;
 use std::path::Path;
@@ -50,18 +50,22 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
-    let mut solver = Continuation::new(ContinuationOptions::default());
+    let mut session = ModalSession::new(Solver::Fast);
     let mut k = 0u64;
     group.bench_function("rig_12_nodes/online", |b| {
         b.iter(|| {
             k += 1;
             let (speed, load) = point(k);
             let op = system.operating_point(speed, load).expect("op");
-            black_box(solver.solve(&system, &op).expect("online"))
+            black_box(
+                session
+                    .solve(&system, &op, &Want::Lowest(30))
+                    .expect("online"),
+            )
         })
     });
     group.finish();
-    println!("online solver: {:?}", solver.stats());
+    println!("online session: {:?}", session.stats());
     medians.print_ratio(
         "online_update_lowest_30",
         "rig_12_nodes/dense",
