@@ -14,10 +14,11 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use geared_rotor_monitor::bag::replay::{replay, ReplayOptions};
-use geared_rotor_monitor::monitor::EnginePort;
 use geared_rotor_monitor::ros::args::ParamValue;
-use geared_rotor_monitor::ros::{MonitorParams, MonitorPort};
+use geared_rotor_monitor::ros::MonitorParams;
+use geared_rotor_monitor::session::replay::{replay, ReplayOptions};
+use geared_rotor_monitor::session::EnginePort;
+use geared_rotor_monitor::session::MonitorPort;
 
 const S: i64 = 1_000_000_000;
 const T0: i64 = 1_700_000_000 * S;

@@ -26,9 +26,10 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use geared_rotor_monitor::monitor::EnginePort;
 use geared_rotor_monitor::msgs::*;
-use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv, MonitorPort};
+use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv};
+use geared_rotor_monitor::session::EnginePort;
+use geared_rotor_monitor::session::MonitorPort;
 use ros_common::{drain, status, value, Peer};
 
 const DOMAIN: u16 = 91;

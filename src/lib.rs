@@ -13,4 +13,5 @@ pub mod monitor;
 pub mod msgs;
 pub mod plot;
 pub mod ros;
+pub mod session;
 pub mod sim;

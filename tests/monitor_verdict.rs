@@ -340,8 +340,8 @@ fn staircase_bag(dir: &std::path::Path, load: f64, speeds: &[f64]) -> std::path:
 
 #[test]
 fn replay_of_a_recorded_staircase_gives_the_offline_verdicts() {
-    use geared_rotor_monitor::bag::replay::{replay, ReplayOptions};
-    use geared_rotor_monitor::monitor::EnginePort;
+    use geared_rotor_monitor::session::replay::{replay, ReplayOptions};
+    use geared_rotor_monitor::session::EnginePort;
     let system = rig();
     let config = shipped_config();
     let load = 200.0;

@@ -10,18 +10,17 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use geared_rotor_monitor::bag::player::{self, PlaySummary, PlayerOptions};
-use geared_rotor_monitor::bag::replay::{replay, transitions_of, ReplayOptions};
 use geared_rotor_monitor::bag::{Bag, BagWriter, PlayOptions, QosProfile};
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, ModalOptions};
 use geared_rotor_monitor::model::Model;
-use geared_rotor_monitor::monitor::{EngineConfig, EnginePort};
+use geared_rotor_monitor::monitor::EngineConfig;
 use geared_rotor_monitor::msgs::*;
 use geared_rotor_monitor::ros::args::ParamValue;
-use geared_rotor_monitor::ros::{
-    qos, run_node_until, DdsEnv, MonitorParams, MonitorPort, NodeError,
-};
+use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv, MonitorParams, NodeError};
+use geared_rotor_monitor::session::player::{self, PlaySummary, PlayerOptions};
+use geared_rotor_monitor::session::replay::{replay, transitions_of, ReplayOptions};
+use geared_rotor_monitor::session::{EnginePort, MonitorPort};
 use ros_common::{drain, status, value, wait_for, Peer};
 
 /// The node's engine sees every sample in order, however far behind it falls, so the
@@ -474,7 +473,7 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
         &mut |_, _| {},
     )
     .expect("replay");
-    let key = |t: &geared_rotor_monitor::bag::replay::Transition| {
+    let key = |t: &geared_rotor_monitor::session::replay::Transition| {
         (t.stamp_ns, t.order.clone(), t.mode_index, t.level)
     };
     let expected: Vec<_> = offline.transitions.iter().map(key).collect();

@@ -4,12 +4,12 @@
 
 use std::path::{Path, PathBuf};
 
-use geared_rotor_monitor::bag::replay::{replay, ReplayOptions, ReplayReport};
 use geared_rotor_monitor::bag::Bag;
-use geared_rotor_monitor::monitor::EnginePort;
 use geared_rotor_monitor::msgs::{LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN};
 use geared_rotor_monitor::ros::args::ParamValue;
 use geared_rotor_monitor::ros::MonitorParams;
+use geared_rotor_monitor::session::replay::{replay, ReplayOptions, ReplayReport};
+use geared_rotor_monitor::session::EnginePort;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -10,7 +10,8 @@ mod ros_common;
 use std::time::{Duration, Instant};
 
 use geared_rotor_monitor::msgs::*;
-use geared_rotor_monitor::ros::{qos, run_node, MonitorPort};
+use geared_rotor_monitor::ros::{qos, run_node};
+use geared_rotor_monitor::session::MonitorPort;
 use ros_common::*;
 
 const DOMAIN: u16 = 63;

@@ -3,8 +3,9 @@
 
 use std::process::ExitCode;
 
-use crate::monitor::EnginePort;
-use crate::ros::{run_node, MonitorParams, MonitorPort};
+use crate::ros::{run_node, MonitorParams};
+use crate::session::EnginePort;
+use crate::session::MonitorPort;
 
 #[derive(Debug, clap::Args)]
 pub struct NodeArgs {

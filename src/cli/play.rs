@@ -9,9 +9,9 @@ use std::time::Duration;
 
 use anyhow::Context;
 
-use crate::bag::player::{self, PlayerOptions};
 use crate::bag::PlayOptions;
 use crate::ros::DdsEnv;
+use crate::session::player::{self, PlayerOptions};
 
 #[derive(Debug, clap::Args)]
 pub struct PlayArgs {

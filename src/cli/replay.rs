@@ -9,10 +9,10 @@ use std::time::Instant;
 
 use anyhow::Context;
 
-use crate::bag::replay::{self, ReplayOptions, ReplayReport};
-use crate::monitor::EnginePort;
 use crate::ros::diagnostics::level_name;
 use crate::ros::MonitorParams;
+use crate::session::replay::{self, ReplayOptions, ReplayReport};
+use crate::session::EnginePort;
 
 #[derive(Debug, clap::Args)]
 pub struct ReplayArgs {

@@ -27,7 +27,6 @@ pub mod analyzer;
 pub mod config;
 pub mod engine;
 pub mod level;
-pub mod port;
 pub mod system;
 pub mod trend;
 
@@ -40,8 +39,7 @@ pub use engine::{
     Uncovered,
 };
 pub use level::Level;
-pub use port::EnginePort;
 pub use system::SystemAnalyzer;
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -12,18 +12,18 @@ use super::engine::{Engine, EngineError, Rejection, Target, Uncovered};
 use super::{EngineConfig, Level};
 use crate::modal::{EnergyShares, ModeKind, Whirl};
 
-const S: i64 = 1_000_000_000;
-const MS: i64 = 1_000_000;
-const T0: i64 = 1_700_000_000 * S;
+pub(crate) const S: i64 = 1_000_000_000;
+pub(crate) const MS: i64 = 1_000_000;
+pub(crate) const T0: i64 = 1_700_000_000 * S;
 
 #[derive(Clone)]
-struct Probe {
+pub(crate) struct Probe {
     solves: Arc<AtomicUsize>,
     searches: Arc<AtomicUsize>,
     fail_solves: Arc<AtomicBool>,
     fail_searches: Arc<AtomicBool>,
     /// What the fake's searches report as the model's highest mode, Hz.
-    covered_hz: Arc<Mutex<f64>>,
+    pub(crate) covered_hz: Arc<Mutex<f64>>,
 }
 
 impl Default for Probe {
@@ -194,7 +194,7 @@ fn engine_with(config: EngineConfig) -> (Engine, Probe) {
     (e, probe)
 }
 
-fn engine() -> (Engine, Probe) {
+pub(crate) fn engine() -> (Engine, Probe) {
     engine_with(EngineConfig::default())
 }
 
@@ -593,50 +593,6 @@ fn a_jump_back_in_time_resets_timers() {
 }
 
 #[test]
-fn port_messages_carry_the_whole_state() {
-    use crate::ros::MonitorPort;
-    let (e, _) = engine();
-    let mut port = super::EnginePort::new(e);
-    assert!(port.on_load(T0, 400.0).is_empty());
-    let out = port.on_speed(T0, 2500.0);
-    let modal = out.modal_state.expect("modal");
-    assert_eq!(modal.modes.len(), 4);
-    assert_eq!(modal.modes[0].kind, "rigid_body");
-    assert!(modal.solve_ok);
-    assert_eq!(modal.solve_count, 1);
-    assert_eq!(modal.header.stamp.to_nanos(), T0);
-    let margins = out.margins.expect("margins");
-    assert_eq!(margins.margins.len(), 2);
-    assert_eq!(margins.worst_level, Level::Error.as_u8());
-    let alerts = out.alerts.expect("first state is published");
-    assert_eq!(alerts.alerts.len(), 2);
-    let a = &alerts.alerts[0];
-    assert_eq!(
-        (a.order.as_str(), a.mode_index, a.level),
-        ("mesh A 1×", 2, Level::Error.as_u8())
-    );
-    assert!(a.changed);
-    assert!(
-        a.message.starts_with("ERROR: mesh A 1× × mode 2"),
-        "{}",
-        a.message
-    );
-    assert!(a.message.contains("required 26.0 %"), "{}", a.message);
-    // The next sample changes nothing: margins yes, alerts no.
-    let out = port.on_speed(T0 + 20 * MS, 2501.0);
-    assert!(out.margins.is_some() && out.alerts.is_none() && out.modal_state.is_none());
-    port.on_speed(T0 + 40 * MS, f64::NAN);
-    let d = port.diagnostics();
-    let get = |k: &str| d.iter().find(|(key, _)| key == k).map(|(_, v)| v.clone());
-    assert_eq!(get("rejected_speed_nan").as_deref(), Some("1"));
-    assert_eq!(get("solves").as_deref(), Some("1"));
-    assert_eq!(get("critical_searches").as_deref(), Some("1"));
-    assert_eq!(get("stale").as_deref(), Some("false"));
-    assert_eq!(get("watched_pairs").as_deref(), Some("2"));
-    assert_eq!(get("critical_window_lo_rpm").as_deref(), Some("0"));
-}
-
-#[test]
 fn an_order_reaching_above_every_mode_of_the_model_is_warn_not_ok() {
     let (mut e, probe) = engine();
     // The model's highest mode is 1700 Hz: mode 3 (1866 Hz) does not exist, and mesh
@@ -667,9 +623,6 @@ fn an_order_reaching_above_every_mode_of_the_model_is_warn_not_ok() {
         coverage[0].uncovered,
         Some(Uncovered::AboveModel { covered_hz, .. }) if covered_hz == 1700.0
     ));
-    let text = super::port::alert_message(coverage[0], 2600.0, 2.0);
-    assert!(text.starts_with("WARN: mesh A 1×: not covered"), "{text}");
-    assert_eq!(text.matches("WARN").count(), 1, "one prefix: {text}");
     // Input 1× reaches 2600·1.445/60 ≈ 63 Hz: covered.
     assert!(coverage.iter().all(|p| p.order_index != 1));
 }

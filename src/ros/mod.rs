@@ -4,7 +4,7 @@
 //! - [`params`]: [`params::MonitorParams`], params files, validation
 //! - [`context`]: DDS participant from `ROS_DOMAIN_ID` / discovery range
 //! - [`qos`]: the QoS profile of each topic
-//! - [`port`]: [`port::MonitorPort`], the engine boundary
+//! - the engine boundary ([`crate::session::MonitorPort`]) lives in [`crate::session`]
 //! - [`worker`]: the engine thread and its ordered input queue
 //! - [`input`]: input messages → `(stamp_ns, value)` samples
 //! - [`diagnostics`]: building `/diagnostics`
@@ -20,11 +20,9 @@ pub mod input;
 pub mod log;
 pub mod node;
 pub mod params;
-pub mod port;
 pub mod qos;
 pub mod worker;
 
 pub use context::DdsEnv;
 pub use node::{run_node, run_node_until, NodeError, DEFAULT_NODE_NAME};
 pub use params::MonitorParams;
-pub use port::{MonitorPort, PortOutput};

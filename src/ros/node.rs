@@ -31,13 +31,13 @@ use super::diagnostics::{DiagnosticsState, NodeHealth};
 use super::input;
 use super::log::NodeLog;
 use super::params::{LoadTopicType, MonitorParams, ParamsError, SpeedTopicType};
-use super::port::{MonitorPort, PortOutput};
 use super::qos;
 use super::worker::{Worker, WorkerEvent};
 use crate::msgs::{
     CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState, ModalState,
     RosMessage, WrenchStamped,
 };
+use crate::session::{MonitorPort, PortOutput};
 
 /// Node name unless remapped with `-r __node:=...`.
 pub const DEFAULT_NODE_NAME: &str = "geared_rotor_monitor";

@@ -30,7 +30,7 @@ use std::time::{Duration, Instant};
 
 use tokio::sync::mpsc::UnboundedSender;
 
-use super::port::{MonitorPort, PortOutput};
+use crate::session::{MonitorPort, PortOutput};
 
 /// One queued input.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -16,16 +16,17 @@ use std::time::Instant;
 
 use anyhow::Context;
 
-use super::engine::{Engine, Rejection, StepOutput};
-use super::system::SystemAnalyzer;
-use super::{Assessment, EngineConfig, Level, PairAssessment};
+use super::port::{MonitorPort, PortOutput};
 use crate::fem::System;
 use crate::model::Model;
+use crate::monitor::engine::{Engine, Rejection, StepOutput};
+use crate::monitor::system::SystemAnalyzer;
+use crate::monitor::{Assessment, EngineConfig, Level, PairAssessment};
 use crate::msgs::{
     CriticalSpeedAlert, CriticalSpeedAlerts, CriticalSpeedMargin, CriticalSpeedMargins, Header,
     ModalState, Mode, Time,
 };
-use crate::ros::{MonitorParams, MonitorPort, PortOutput};
+use crate::ros::MonitorParams;
 
 /// The engine as a [`MonitorPort`].
 pub struct EnginePort {
@@ -388,5 +389,73 @@ impl MonitorPort for EnginePort {
             );
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::monitor::engine::Target;
+    use crate::monitor::tests::{engine, MS, S, T0};
+    use crate::session::MonitorPort;
+
+    #[test]
+    fn port_messages_carry_the_whole_state() {
+        let (e, _) = engine();
+        let mut port = EnginePort::new(e);
+        assert!(port.on_load(T0, 400.0).is_empty());
+        let out = port.on_speed(T0, 2500.0);
+        let modal = out.modal_state.expect("modal");
+        assert_eq!(modal.modes.len(), 4);
+        assert_eq!(modal.modes[0].kind, "rigid_body");
+        assert!(modal.solve_ok);
+        assert_eq!(modal.solve_count, 1);
+        assert_eq!(modal.header.stamp.to_nanos(), T0);
+        let margins = out.margins.expect("margins");
+        assert_eq!(margins.margins.len(), 2);
+        assert_eq!(margins.worst_level, Level::Error.as_u8());
+        let alerts = out.alerts.expect("first state is published");
+        assert_eq!(alerts.alerts.len(), 2);
+        let a = &alerts.alerts[0];
+        assert_eq!(
+            (a.order.as_str(), a.mode_index, a.level),
+            ("mesh A 1×", 2, Level::Error.as_u8())
+        );
+        assert!(a.changed);
+        assert!(
+            a.message.starts_with("ERROR: mesh A 1× × mode 2"),
+            "{}",
+            a.message
+        );
+        assert!(a.message.contains("required 26.0 %"), "{}", a.message);
+        // The next sample changes nothing: margins yes, alerts no.
+        let out = port.on_speed(T0 + 20 * MS, 2501.0);
+        assert!(out.margins.is_some() && out.alerts.is_none() && out.modal_state.is_none());
+        port.on_speed(T0 + 40 * MS, f64::NAN);
+        let d = port.diagnostics();
+        let get = |k: &str| d.iter().find(|(key, _)| key == k).map(|(_, v)| v.clone());
+        assert_eq!(get("rejected_speed_nan").as_deref(), Some("1"));
+        assert_eq!(get("solves").as_deref(), Some("1"));
+        assert_eq!(get("critical_searches").as_deref(), Some("1"));
+        assert_eq!(get("stale").as_deref(), Some("false"));
+        assert_eq!(get("watched_pairs").as_deref(), Some("2"));
+        assert_eq!(get("critical_window_lo_rpm").as_deref(), Some("0"));
+    }
+
+    #[test]
+    fn a_coverage_alert_reads_not_covered_with_one_prefix() {
+        let (mut e, probe) = engine();
+        *probe.covered_hz.lock().expect("lock") = 1700.0;
+        e.on_load(T0, 400.0);
+        e.on_speed(T0 + S, 2600.0);
+        let a = e.assessment().expect("a");
+        let coverage = a
+            .pairs
+            .iter()
+            .find(|p| p.target == Target::Coverage)
+            .expect("a coverage pair at 2600 rpm");
+        let text = alert_message(coverage, 2600.0, 2.0);
+        assert!(text.starts_with("WARN: mesh A 1×: not covered"), "{text}");
+        assert_eq!(text.matches("WARN").count(), 1, "one prefix: {text}");
     }
 }

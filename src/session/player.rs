@@ -1,9 +1,9 @@
 //! The DDS bag player behind `geared_rotor_monitor play`.
 //!
 //! Owns: publishing a bag's recorded messages over DDS with their recorded
-//! timing ([`super::StreamTiming`]: rate, start offset, loop, topic filter;
+//! timing ([`crate::bag::StreamTiming`]: rate, start offset, loop, topic filter;
 //! the bag is read as a stream, pass after pass, never held in memory)
-//! and each topic's recorded QoS ([`super::playback_qos`]), remapping topic
+//! and each topic's recorded QoS ([`crate::bag::playback_qos`]), remapping topic
 //! names, and stopping when the caller's shutdown future resolves (the CLI
 //! passes SIGINT/SIGTERM).
 //!
@@ -29,12 +29,12 @@ use std::time::Duration;
 use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, Publisher};
 use thiserror::Error;
 
-use super::cdr::{self, ByteOrder};
-use super::play_schedule::{playback_qos, PlayError, PlayOptions, StreamTiming};
-use super::qos as bag_qos;
-use super::reader::Bag;
-use super::schema::TypeName;
-use super::BagError;
+use crate::bag::cdr::{self, ByteOrder};
+use crate::bag::play_schedule::{playback_qos, PlayError, PlayOptions, StreamTiming};
+use crate::bag::qos as bag_qos;
+use crate::bag::reader::Bag;
+use crate::bag::schema::TypeName;
+use crate::bag::BagError;
 use crate::msgs;
 use crate::ros::context::{create_context, ContextError, DdsEnv};
 

@@ -25,10 +25,11 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
-use super::cdr;
-use super::reader::Bag;
-use super::writer::{BagWriter, TopicId};
-use super::{BagError, QosProfile};
+use super::port::{MonitorPort, PortOutput};
+use crate::bag::cdr;
+use crate::bag::reader::Bag;
+use crate::bag::writer::{BagWriter, TopicId};
+use crate::bag::{BagError, QosProfile};
 use crate::msgs::{
     CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState, ModalState,
     RosMessage, WrenchStamped,
@@ -36,7 +37,6 @@ use crate::msgs::{
 use crate::ros::diagnostics::{DiagnosticsState, NodeHealth};
 use crate::ros::input;
 use crate::ros::params::{LoadTopicType, MonitorParams, SpeedTopicType};
-use crate::ros::{MonitorPort, PortOutput};
 
 /// Tick period of the node (`ros::node`), ns.
 pub const TICK_PERIOD_NS: i64 = 100_000_000;
@@ -238,7 +238,7 @@ impl Csv {
         for p in m
             .margins
             .iter()
-            .filter(|p| p.has_critical_speed || p.mode_index == crate::monitor::port::NO_MODE)
+            .filter(|p| p.has_critical_speed || p.mode_index == super::engine_port::NO_MODE)
         {
             let n = self.columns.len();
             let col = *self
@@ -281,7 +281,7 @@ impl Csv {
         write!(f, "time_s,stamp_ns,speed_rpm,load_nm,worst_level")?;
         for (i, ((o, mode), col)) in order.iter().enumerate() {
             position[**col] = i;
-            let name = if *mode == crate::monitor::port::NO_MODE {
+            let name = if *mode == super::engine_port::NO_MODE {
                 format!("{o} coverage")
             } else {
                 format!("{o} mode {mode}")
@@ -376,7 +376,7 @@ impl Run<'_> {
             for p in m
                 .margins
                 .iter()
-                .filter(|p| p.has_critical_speed || p.mode_index == crate::monitor::port::NO_MODE)
+                .filter(|p| p.has_critical_speed || p.mode_index == super::engine_port::NO_MODE)
             {
                 let entry = self
                     .minimum

@@ -10,7 +10,8 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use geared_rotor_monitor::msgs::*;
-use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv, MonitorPort, NodeError, PortOutput};
+use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv, NodeError};
+use geared_rotor_monitor::session::{MonitorPort, PortOutput};
 use ros2_client::{
     MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile, Subscription,
 };

@@ -1,0 +1,20 @@
+//! The monitor session: the shell around the engine that the live node and
+//! the offline replay share.
+//!
+//! Owns: [`MonitorPort`] (the synchronous boundary the shells drive) and
+//! [`EnginePort`] (the engine behind it, turning its state into our
+//! messages and diagnostics), [`replay`] (a recorded bag through the port,
+//! as fast as the CPU allows, into an MCAP bag and CSV) and [`player`] (a
+//! bag published over DDS with its recorded timing).
+//!
+//! Must not: decide anything the engine decides; `bag` stays pure rosbag2
+//! I/O and `monitor` stays free of messages, DDS and files — this module is
+//! where they meet.
+
+pub mod engine_port;
+pub mod player;
+pub mod port;
+pub mod replay;
+
+pub use engine_port::EnginePort;
+pub use port::{MonitorPort, PortOutput};
