@@ -4,14 +4,19 @@
 #![forbid(unsafe_code)]
 
 pub mod analysis;
+#[cfg(feature = "bag")]
 pub mod bag;
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod fem;
 pub mod modal;
 pub mod model;
 pub mod monitor;
 pub mod msgs;
+#[cfg(feature = "plot")]
 pub mod plot;
+#[cfg(feature = "ros")]
 pub mod ros;
+#[cfg(feature = "ros")]
 pub mod session;
 pub mod sim;

@@ -206,8 +206,10 @@ pub fn check_dense_fits(dof: usize) -> Result<(), ModalError> {
 
 /// Oscillating roots closer than this (relative) are examined as one cluster by the
 /// dense solve: faer's eigenvectors of roots that close carry errors of order
-/// ε/separation, and exactly degenerate ones come back in no particular basis.
-const DENSE_CLUSTER_RELATIVE: f64 = 1e-8;
+/// ε/separation, and exactly degenerate ones come back in no particular basis. The
+/// same bound as the verification's, so what the check calls one root is what the
+/// dense solve resolves as one.
+const DENSE_CLUSTER_RELATIVE: f64 = super::verify::REPEATED_ROOT_RELATIVE;
 
 /// Finds the eigenpairs of one cluster: (its values, their centre, their relative
 /// spread, the shapes it has now) → the pairs, or `None` when it does not settle.

@@ -49,7 +49,7 @@ pub const CONVERGED_RESIDUAL: f64 = 1e-9;
 /// eigenvectors are not determined one by one, and must come as distinct shapes of the
 /// space they span. Farther apart each has its own eigenvector, and two of them may be
 /// nearly parallel (a damped pair near coalescence): no shape check applies there.
-pub const CLUSTER_RELATIVE: f64 = 1e-8;
+pub const REPEATED_ROOT_RELATIVE: f64 = 1e-8;
 /// Two oscillating members of such a cluster may not share a shape beyond this MAC
 /// (a degenerate pair is returned as an orthonormal basis of its eigenspace).
 pub const MAX_CLUSTER_MAC: f64 = 0.5;
@@ -319,7 +319,7 @@ pub fn check(modes: &[Mode]) -> Findings {
             if !oscillating(b) {
                 continue;
             }
-            if (a.eigenvalue - b.eigenvalue).norm() > CLUSTER_RELATIVE * a.eigenvalue.norm() {
+            if (a.eigenvalue - b.eigenvalue).norm() > REPEATED_ROOT_RELATIVE * a.eigenvalue.norm() {
                 continue;
             }
             if tracking_mac(&a.shape, &b.shape) > MAX_CLUSTER_MAC {

@@ -37,12 +37,14 @@ impl Time {
     }
 }
 
+#[cfg(feature = "ros")]
 impl From<ros2_client::builtin_interfaces::Time> for Time {
     fn from(t: ros2_client::builtin_interfaces::Time) -> Self {
         Time::from_nanos(t.to_nanos())
     }
 }
 
+#[cfg(feature = "ros")]
 impl From<Time> for ros2_client::builtin_interfaces::Time {
     fn from(t: Time) -> Self {
         ros2_client::builtin_interfaces::Time::from_nanos(t.to_nanos())
