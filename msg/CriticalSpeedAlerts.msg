@@ -3,4 +3,4 @@
 
 std_msgs/Header header
 uint8 worst_level
-geared_rotor_monitor/CriticalSpeedAlert[] alerts
+geared_rotor_monitor_msgs/CriticalSpeedAlert[] alerts

@@ -6,4 +6,4 @@ float64 load_nm               # input torque used for the solve
 float64[] mesh_stiffness_n_per_m  # mean mesh stiffness per helix at this load, model order
 bool solve_ok                 # false: the last solve failed and these modes are the last good ones
 uint32 solve_count            # solves since start
-geared_rotor_monitor/Mode[] modes
+geared_rotor_monitor_msgs/Mode[] modes

@@ -150,7 +150,7 @@ fn write_bag(parent: &Path) -> PathBuf {
     let modal = w
         .add_topic(
             "/geared_rotor_monitor/modal_state",
-            "geared_rotor_monitor/msg/ModalState",
+            "geared_rotor_monitor_msgs/msg/ModalState",
             &[QosProfile::reliable_transient_local(1)],
         )
         .expect("modal topic");
@@ -195,7 +195,10 @@ fn our_bag_reads_back_with_our_reader() {
     let modal_topic = bag
         .topic("/geared_rotor_monitor/modal_state")
         .expect("modal");
-    assert_eq!(modal_topic.type_name, "geared_rotor_monitor/msg/ModalState");
+    assert_eq!(
+        modal_topic.type_name,
+        "geared_rotor_monitor_msgs/msg/ModalState"
+    );
     assert_eq!(modal_topic.message_count, 4);
     assert_eq!(
         modal_topic.offered_qos,
@@ -292,11 +295,11 @@ fn written_mcap_has_the_rosbag2_layout() {
         .values()
         .find(|s| s.0.ends_with("ModalState"))
         .expect("schema");
-    assert_eq!(name, "geared_rotor_monitor/msg/ModalState");
+    assert_eq!(name, "geared_rotor_monitor_msgs/msg/ModalState");
     assert_eq!(encoding, "ros2msg");
     assert_eq!(
         std::str::from_utf8(data).expect("utf8"),
-        full_schema_text("geared_rotor_monitor/msg/ModalState").expect("schema text")
+        full_schema_text("geared_rotor_monitor_msgs/msg/ModalState").expect("schema text")
     );
     let meta = read_metadata(&dir).expect("metadata.yaml");
     for c in channels.iter().filter(|c| c.topic.starts_with('/')) {
@@ -393,7 +396,7 @@ fn rosbags_reads_our_bag() {
     );
     assert_eq!(topics["/rig/shaft_speed"]["qos"][0]["depth"], 5);
     let modal = &topics["/geared_rotor_monitor/modal_state"];
-    assert_eq!(modal["type"], "geared_rotor_monitor/msg/ModalState");
+    assert_eq!(modal["type"], "geared_rotor_monitor_msgs/msg/ModalState");
     assert_eq!(modal["encoding"], "MSG");
     assert_eq!(modal["count"], 4);
     assert_eq!(modal["qos"][0]["durability"], "TRANSIENT_LOCAL");
@@ -411,7 +414,7 @@ fn rosbags_reads_our_bag() {
 
     // rosbags parsed our schema text into the same fields as msg/*.msg.
     assert_eq!(
-        seen["fields"]["geared_rotor_monitor/msg/ModalState"],
+        seen["fields"]["geared_rotor_monitor_msgs/msg/ModalState"],
         serde_json::json!([
             "header",
             "speed_rpm",
@@ -423,7 +426,7 @@ fn rosbags_reads_our_bag() {
         ])
     );
     assert_eq!(
-        seen["fields"]["geared_rotor_monitor/msg/Mode"]
+        seen["fields"]["geared_rotor_monitor_msgs/msg/Mode"]
             .as_array()
             .map(Vec::len),
         Some(12)

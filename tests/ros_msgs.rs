@@ -291,7 +291,7 @@ impl Defs {
     }
 
     fn text(&self, pkg: &str, name: &str) -> String {
-        if pkg == "geared_rotor_monitor" {
+        if pkg == "geared_rotor_monitor_msgs" {
             return self
                 .ours
                 .get(name)
@@ -472,7 +472,7 @@ fn every_msg_file_has_a_struct() {
     let defs = Defs::load();
     let covered: Vec<&str> = samples()
         .iter()
-        .filter(|(p, _, _)| *p == "geared_rotor_monitor")
+        .filter(|(p, _, _)| *p == "geared_rotor_monitor_msgs")
         .map(|(_, n, _)| *n)
         .collect();
     let files: Vec<&str> = defs.ours.keys().map(String::as_str).collect();
@@ -521,7 +521,7 @@ fn checker_catches_drift() {
 fn constants_match() {
     let defs = Defs::load();
     for name in ["CriticalSpeedMargin", "CriticalSpeedAlert"] {
-        let def = parse_msg(&defs.text("geared_rotor_monitor", name));
+        let def = parse_msg(&defs.text("geared_rotor_monitor_msgs", name));
         let want: BTreeMap<String, String> = [
             ("LEVEL_OK", LEVEL_OK),
             ("LEVEL_WARN", LEVEL_WARN),
@@ -542,7 +542,7 @@ fn constants_match() {
 fn ros_type_names() {
     assert_eq!(
         CriticalSpeedAlerts::ros_type(),
-        "geared_rotor_monitor/msg/CriticalSpeedAlerts"
+        "geared_rotor_monitor_msgs/msg/CriticalSpeedAlerts"
     );
     assert_eq!(
         DiagnosticArray::ros_type(),

@@ -441,27 +441,27 @@ const REGISTRY: &[(&str, &str)] = &[
     ("diagnostic_msgs/msg/DiagnosticArray", DIAGNOSTIC_ARRAY),
     ("rcl_interfaces/msg/Log", LOG),
     (
-        "geared_rotor_monitor/msg/Mode",
+        "geared_rotor_monitor_msgs/msg/Mode",
         include_str!("../../msg/Mode.msg"),
     ),
     (
-        "geared_rotor_monitor/msg/ModalState",
+        "geared_rotor_monitor_msgs/msg/ModalState",
         include_str!("../../msg/ModalState.msg"),
     ),
     (
-        "geared_rotor_monitor/msg/CriticalSpeedMargin",
+        "geared_rotor_monitor_msgs/msg/CriticalSpeedMargin",
         include_str!("../../msg/CriticalSpeedMargin.msg"),
     ),
     (
-        "geared_rotor_monitor/msg/CriticalSpeedMargins",
+        "geared_rotor_monitor_msgs/msg/CriticalSpeedMargins",
         include_str!("../../msg/CriticalSpeedMargins.msg"),
     ),
     (
-        "geared_rotor_monitor/msg/CriticalSpeedAlert",
+        "geared_rotor_monitor_msgs/msg/CriticalSpeedAlert",
         include_str!("../../msg/CriticalSpeedAlert.msg"),
     ),
     (
-        "geared_rotor_monitor/msg/CriticalSpeedAlerts",
+        "geared_rotor_monitor_msgs/msg/CriticalSpeedAlerts",
         include_str!("../../msg/CriticalSpeedAlerts.msg"),
     ),
 ];
@@ -688,14 +688,14 @@ mod tests {
 
     #[test]
     fn modal_state_dependencies() {
-        let deps = dependencies("geared_rotor_monitor/msg/ModalState").unwrap();
+        let deps = dependencies("geared_rotor_monitor_msgs/msg/ModalState").unwrap();
         let names: Vec<_> = deps.iter().map(TypeName::short_name).collect();
         assert_eq!(
             names,
             [
                 "std_msgs/Header",
                 "builtin_interfaces/Time",
-                "geared_rotor_monitor/Mode"
+                "geared_rotor_monitor_msgs/Mode"
             ]
         );
         assert!(matches!(

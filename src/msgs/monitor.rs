@@ -44,7 +44,7 @@ pub struct Mode {
     /// Share in θz.
     pub torsional_energy: f64,
 }
-super::ros_message!(Mode, "geared_rotor_monitor", "Mode");
+super::ros_message!(Mode, "geared_rotor_monitor_msgs", "Mode");
 
 /// `ModalState.msg`: modes at the operating point last solved.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -64,7 +64,7 @@ pub struct ModalState {
     /// The modes, by frequency.
     pub modes: Vec<Mode>,
 }
-super::ros_message!(ModalState, "geared_rotor_monitor", "ModalState");
+super::ros_message!(ModalState, "geared_rotor_monitor_msgs", "ModalState");
 
 /// `CriticalSpeedMargin.msg`: one (order, mode) separation.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -102,7 +102,7 @@ pub struct CriticalSpeedMargin {
 }
 super::ros_message!(
     CriticalSpeedMargin,
-    "geared_rotor_monitor",
+    "geared_rotor_monitor_msgs",
     "CriticalSpeedMargin"
 );
 
@@ -124,7 +124,7 @@ pub struct CriticalSpeedMargins {
 }
 super::ros_message!(
     CriticalSpeedMargins,
-    "geared_rotor_monitor",
+    "geared_rotor_monitor_msgs",
     "CriticalSpeedMargins"
 );
 
@@ -154,7 +154,7 @@ pub struct CriticalSpeedAlert {
 }
 super::ros_message!(
     CriticalSpeedAlert,
-    "geared_rotor_monitor",
+    "geared_rotor_monitor_msgs",
     "CriticalSpeedAlert"
 );
 
@@ -170,6 +170,6 @@ pub struct CriticalSpeedAlerts {
 }
 super::ros_message!(
     CriticalSpeedAlerts,
-    "geared_rotor_monitor",
+    "geared_rotor_monitor_msgs",
     "CriticalSpeedAlerts"
 );

@@ -186,11 +186,11 @@ pub fn to_little_endian_body(type_name: &str, payload: &[u8]) -> Result<Vec<u8>,
         "sensor_msgs/msg/JointState" => reencode::<msgs::JointState>(payload),
         "geometry_msgs/msg/WrenchStamped" => reencode::<msgs::WrenchStamped>(payload),
         "diagnostic_msgs/msg/DiagnosticArray" => reencode::<msgs::DiagnosticArray>(payload),
-        "geared_rotor_monitor/msg/ModalState" => reencode::<msgs::ModalState>(payload),
-        "geared_rotor_monitor/msg/CriticalSpeedMargins" => {
+        "geared_rotor_monitor_msgs/msg/ModalState" => reencode::<msgs::ModalState>(payload),
+        "geared_rotor_monitor_msgs/msg/CriticalSpeedMargins" => {
             reencode::<msgs::CriticalSpeedMargins>(payload)
         }
-        "geared_rotor_monitor/msg/CriticalSpeedAlerts" => {
+        "geared_rotor_monitor_msgs/msg/CriticalSpeedAlerts" => {
             reencode::<msgs::CriticalSpeedAlerts>(payload)
         }
         _ => Err(format!(

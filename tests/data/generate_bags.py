@@ -114,7 +114,7 @@ def make_typestore():
     store = get_typestore(Stores.ROS2_JAZZY)
     types = {}
     for path in sorted(MSG_DIR.glob('*.msg')):
-        types.update(get_types_from_msg(path.read_text(), f'geared_rotor_monitor/msg/{path.stem}'))
+        types.update(get_types_from_msg(path.read_text(), f'geared_rotor_monitor_msgs/msg/{path.stem}'))
     store.register(types)
     return store
 
