@@ -27,9 +27,9 @@ use std::time::Duration;
 
 use geared_rotor_monitor::bag::{cdr, read_all};
 use geared_rotor_monitor::msgs::*;
-use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv};
+use geared_rotor_monitor::ros::qos;
 use geared_rotor_monitor::session::{EnginePort, MonitorPort};
-use ros_common::{drain, Peer};
+use ros_common::{drain, start_node_with, Peer};
 use serde_json::Value;
 
 const DOMAIN: u16 = 65;
@@ -152,32 +152,18 @@ fn rclpy_decodes_every_field_of_our_topics_and_our_reader_decodes_rclpy_bytes() 
     let python = python();
     let prefix = interface_install(&python);
 
-    let argv: Vec<String> = [
-        "--ros-args",
-        "-r",
-        &format!("__ns:={NS}"),
-        "-p",
-        "model_file:=config/double_helical_rig.yaml",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let node = std::thread::spawn(move || {
-        let rt = tokio::runtime::Builder::new_multi_thread()
-            .worker_threads(1)
-            .enable_all()
-            .build()
-            .expect("runtime");
-        rt.block_on(run_node_until(
-            &argv,
-            DdsEnv::localhost(DOMAIN),
-            |params| Ok(Box::new(EnginePort::from_params(params)?) as Box<dyn MonitorPort>),
-            async {
-                let _ = stop_rx.await;
-            },
-        ))
-    });
+    let ns_arg = format!("__ns:={NS}");
+    let node = start_node_with(
+        DOMAIN,
+        &[
+            "--ros-args",
+            "-r",
+            &ns_arg,
+            "-p",
+            "model_file:=config/double_helical_rig.yaml",
+        ],
+        |params| Ok(Box::new(EnginePort::from_params(params)?) as Box<dyn MonitorPort>),
+    );
 
     let mut peer = Peer::new(DOMAIN, "interfaces_checker");
     let modal = peer.subscription::<ModalState>(&format!("{NS}/modal_state"), qos::outputs());
@@ -235,8 +221,7 @@ fn rclpy_decodes_every_field_of_our_topics_and_our_reader_decodes_rclpy_bytes() 
     ours_modal.extend(drain(&modal));
     ours_margins.extend(drain(&margins));
     ours_alerts.extend(drain(&alerts));
-    let _ = stop_tx.send(());
-    let node_result = node.join().expect("node thread");
+    let (node_result, _) = node.stop();
     assert!(node_result.is_ok(), "{node_result:?}");
 
     let mut out = String::new();

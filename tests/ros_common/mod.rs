@@ -10,7 +10,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use geared_rotor_monitor::msgs::*;
-use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv, NodeError};
+use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv, MonitorParams, NodeError};
 use geared_rotor_monitor::session::{MonitorPort, PortOutput};
 use ros2_client::{
     MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile, Subscription,
@@ -148,6 +148,18 @@ pub struct RunningNode {
 }
 
 pub fn start_node(domain_id: u16, argv: &[&str]) -> RunningNode {
+    start_node_with(domain_id, argv, |_params| {
+        Ok(Box::new(FakePort::new()) as Box<dyn MonitorPort>)
+    })
+}
+
+/// [`start_node`] with the port `make_port` builds from the node's parameters
+/// (the real engine, say).
+pub fn start_node_with(
+    domain_id: u16,
+    argv: &[&str],
+    make_port: impl FnOnce(&MonitorParams) -> anyhow::Result<Box<dyn MonitorPort>> + Send + 'static,
+) -> RunningNode {
     let argv: Vec<String> = argv.iter().map(|s| s.to_string()).collect();
     let (tx, rx) = tokio::sync::oneshot::channel::<()>();
     let thread = std::thread::spawn(move || {
@@ -159,7 +171,7 @@ pub fn start_node(domain_id: u16, argv: &[&str]) -> RunningNode {
         rt.block_on(run_node_until(
             &argv,
             DdsEnv::localhost(domain_id),
-            |_params| Ok(Box::new(FakePort::new()) as Box<dyn MonitorPort>),
+            make_port,
             async {
                 let _ = rx.await;
             },
