@@ -8,6 +8,7 @@
 //! result; nothing here reads files, prints, plots or keeps state between calls.
 //! Frequencies and speeds at this edge carry their unit in the name (Hz, rpm).
 
+pub mod calibrate;
 pub mod campbell;
 pub mod convergence;
 pub mod critical;

@@ -1,6 +1,7 @@
 //! Command-line shell: argument parsing (clap) and output formatting. Each
 //! subcommand reads inputs, calls the library, prints; no physics here.
 
+mod calibrate;
 mod campbell;
 mod check_model;
 mod convergence;
@@ -41,6 +42,8 @@ enum Command {
     MeshMap(mesh_map::MeshMapArgs),
     /// Mesh convergence: modes of the model refined n times, compared with the finest.
     Convergence(convergence::ConvergenceArgs),
+    /// Fit named machine-file parameters to measured modes, damping ratios and critical speeds (exit 2: a parameter is unidentifiable).
+    Calibrate(calibrate::CalibrateArgs),
     /// Run the ROS 2 monitor node (all further arguments go to the node: --ros-args ...).
     Node(node::NodeArgs),
     /// Publish a recorded bag over DDS with its recorded timing and QoS.
@@ -60,6 +63,7 @@ pub fn main() -> ExitCode {
         Command::CriticalSpeeds(a) => critical_speeds::run(&a),
         Command::MeshMap(a) => mesh_map::run(&a),
         Command::Convergence(a) => convergence::run(&a),
+        Command::Calibrate(a) => calibrate::run(&a),
         Command::Node(a) => node::run(&a),
         Command::Play(a) => play::run(&a),
         Command::Replay(a) => replay::run(&a),

@@ -1,0 +1,191 @@
+//! `calibrate`: fit named parameters of a machine file to modal targets and write
+//! the updated file. Reads the files, calls [`crate::analysis::calibrate`], prints.
+
+use crate::analysis::calibrate::{
+    calibration_from_yaml, fit, parameter_from_arg, targets_from_csv, updated_machine_file,
+    Calibration, FitOptions, Fit, Pairing, Problem,
+};
+use anyhow::Context;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OutFormat {
+    Table,
+    Json,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PairingArg {
+    /// Highest MAC with the shape of the last accepted iteration.
+    Mac,
+    /// Nearest frequency among the selected modes at every iteration.
+    Frequency,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct CalibrateArgs {
+    /// Machine description file (YAML) holding the start values.
+    #[arg(long)]
+    model: PathBuf,
+    /// Targets: a YAML file (`operating`, `parameters`, `targets`, `options`) or a
+    /// CSV of tap-test frequencies (header with `frequency_hz` and optionally
+    /// `name`, `kind`, `whirl`, `damping_ratio`, `weight`, `speed_rpm`, `load_nm`).
+    #[arg(long)]
+    targets: PathBuf,
+    /// A parameter to fit, `PATH=LOWER..UPPER` (e.g.
+    /// `bearings[0].stiffness.x_x=1e7..1e9`); repeatable, added to the file's.
+    #[arg(long = "param")]
+    params: Vec<String>,
+    /// Default speed of the targets (a CSV or a YAML file without `operating`).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    speed_rpm: f64,
+    /// Default input torque of the targets.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    load_nm: f64,
+    /// Write the updated machine file here (each calibrated value marked by a comment).
+    #[arg(long)]
+    output: Option<PathBuf>,
+    #[arg(long, value_enum, default_value_t = OutFormat::Table)]
+    format: OutFormat,
+    /// Override the file's iteration limit.
+    #[arg(long)]
+    max_iterations: Option<usize>,
+    /// Override the file's pairing of targets with modes.
+    #[arg(long, value_enum)]
+    pairing: Option<PairingArg>,
+    /// Solve every point densely (all modes) instead of the session's fast choice.
+    #[arg(long)]
+    dense: bool,
+}
+
+/// Exit code 0: fitted, every parameter identifiable; 2: fitted, but a parameter
+/// is unidentifiable from these targets; 1: error.
+pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
+    let model_text = std::fs::read_to_string(&args.model)
+        .with_context(|| format!("reading {}", args.model.display()))?;
+    let targets_text = std::fs::read_to_string(&args.targets)
+        .with_context(|| format!("reading {}", args.targets.display()))?;
+    let default_op = (args.speed_rpm, args.load_nm);
+    let is_csv = args
+        .targets
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    let mut cal = if is_csv {
+        Calibration {
+            parameters: Vec::new(),
+            targets: targets_from_csv(&targets_text, &args.targets, default_op)?,
+            options: FitOptions::default(),
+        }
+    } else {
+        calibration_from_yaml(&targets_text, &args.targets, Some(default_op))?
+    };
+    for p in &args.params {
+        cal.parameters.push(parameter_from_arg(p)?);
+    }
+    if let Some(n) = args.max_iterations {
+        cal.options.max_iterations = n;
+    }
+    match args.pairing {
+        Some(PairingArg::Mac) => cal.options.pairing = Pairing::Mac,
+        Some(PairingArg::Frequency) => cal.options.pairing = Pairing::Frequency,
+        None => {}
+    }
+    cal.options.solver_dense |= args.dense;
+    let problem = Problem::new(&model_text, &args.model, cal)?;
+    let result = fit(&problem)?;
+    if let Some(out) = &args.output {
+        let header = vec![
+            format!(
+                "Calibrated by `geared_rotor_monitor calibrate` from {} with targets {}.",
+                file_name(&args.model),
+                file_name(&args.targets)
+            ),
+            format!(
+                "Cost {:.3e} (from {:.3e}) after {} iterations{}; see the residual table of the run.",
+                result.cost,
+                result.initial_cost,
+                result.iterations,
+                if result.converged { ", converged" } else { ", NOT converged" }
+            ),
+            "Comments of the source file are not carried over; calibrated values are marked.".into(),
+        ];
+        let text = updated_machine_file(&problem, &result, &header)?;
+        std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?;
+    }
+    match args.format {
+        OutFormat::Json => println!("{}", serde_json::to_string_pretty(&result)?),
+        OutFormat::Table => print_table(&result),
+    }
+    let unidentifiable = result.parameters.iter().any(|p| !p.identifiable);
+    Ok(if unidentifiable {
+        ExitCode::from(2)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+fn file_name(p: &std::path::Path) -> String {
+    p.file_name()
+        .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
+}
+
+fn print_table(f: &Fit) {
+    println!(
+        "cost {:.4e} -> {:.4e}, {} iterations, {}",
+        f.initial_cost,
+        f.cost,
+        f.iterations,
+        if f.converged { "converged" } else { "not converged" }
+    );
+    println!("\nparameters");
+    println!(
+        "{:<44} {:>13} {:>13} {:>13} {:>13} {:>9}  note",
+        "path", "initial", "fitted", "lower", "upper", "1σ %"
+    );
+    for p in &f.parameters {
+        let mut note = p.note.clone().unwrap_or_default();
+        if p.at_bound {
+            note = format!("AT BOUND {note}");
+        }
+        println!(
+            "{:<44} {:>13.6e} {:>13.6e} {:>13.4e} {:>13.4e} {:>9.3}  {}",
+            p.path,
+            p.initial,
+            p.value,
+            p.lower,
+            p.upper,
+            100.0 * p.relative_std,
+            note
+        );
+    }
+    println!("\nresiduals");
+    println!(
+        "{:<28} {:<18} {:>12} {:>12} {:>9} {:>5} {:>10} {:>9} {:>6}",
+        "target", "quantity", "target", "model", "error %", "mode", "kind", "whirl", "MAC"
+    );
+    for r in &f.residuals {
+        println!(
+            "{:<28} {:<18} {:>12.5} {:>12.5} {:>9.3} {:>5} {:>10} {:>9} {:>6.3}",
+            r.target,
+            r.quantity,
+            r.target_value,
+            r.model_value,
+            r.error_percent,
+            r.mode_index,
+            r.kind.as_str(),
+            r.whirl.as_str(),
+            r.mac
+        );
+    }
+    println!("\nsensitivity (% change of the model value per % change of the parameter)");
+    for (r, row) in f.residuals.iter().zip(&f.sensitivity) {
+        let cells: Vec<String> = row.iter().map(|v| format!("{v:>9.4}")).collect();
+        println!("{:<28} {:<18} {}", r.target, r.quantity, cells.join(" "));
+    }
+    println!("\nparameter correlations");
+    for (p, row) in f.parameters.iter().zip(&f.correlation) {
+        let cells: Vec<String> = row.iter().map(|v| format!("{v:>7.3}")).collect();
+        println!("{:<44} {}", p.path, cells.join(" "));
+    }
+}
