@@ -38,7 +38,7 @@
 
 use crate::analysis::orders::{excitation_orders, find_order};
 use crate::fem::{Matrices, OperatingPoint, System};
-use crate::modal::{mac, Mode, ModeKind, ModalSession, Solver, Want, Whirl};
+use crate::modal::{mac, ModalSession, Mode, ModeKind, Solver, Want, Whirl};
 use crate::model::Model;
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
@@ -91,7 +91,9 @@ fn parse_path(path: &str) -> Result<Vec<Segment>, CalibrateError> {
             None => (part, ""),
         };
         if key.is_empty() && out.is_empty() {
-            return Err(err("must start with a key (e.g. bearings[0].stiffness.x_x)".into()));
+            return Err(err(
+                "must start with a key (e.g. bearings[0].stiffness.x_x)".into(),
+            ));
         }
         if !key.is_empty() {
             out.push(Segment::Key(key.to_string()));
@@ -342,7 +344,10 @@ fn finite_positive(what: &str, v: f64) -> Result<f64, CalibrateError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(input(what.to_string(), format!("must be a finite number > 0, got {v}")))
+        Err(input(
+            what.to_string(),
+            format!("must be a finite number > 0, got {v}"),
+        ))
     }
 }
 
@@ -353,12 +358,9 @@ pub fn calibration_from_yaml(
     file: &Path,
     default_op: Option<(f64, f64)>,
 ) -> Result<Calibration, CalibrateError> {
-    let f: CalibrationFile = serde_yaml::from_str(text)
-        .map_err(|e| input(file.display().to_string(), e.to_string()))?;
-    let op = f
-        .operating
-        .map(|o| (o.speed_rpm, o.load_nm))
-        .or(default_op);
+    let f: CalibrationFile =
+        serde_yaml::from_str(text).map_err(|e| input(file.display().to_string(), e.to_string()))?;
+    let op = f.operating.map(|o| (o.speed_rpm, o.load_nm)).or(default_op);
     let mut targets = Vec::new();
     for (i, t) in f.targets.into_iter().enumerate() {
         targets.push(target_of(t, i, op, file)?);
@@ -378,14 +380,22 @@ fn target_of(
     op: Option<(f64, f64)>,
     file: &Path,
 ) -> Result<Target, CalibrateError> {
-    let name = t.name.clone().unwrap_or_else(|| format!("target {}", i + 1));
+    let name = t
+        .name
+        .clone()
+        .unwrap_or_else(|| format!("target {}", i + 1));
     let what = format!("{}: targets[{i}] ({name})", file.display());
-    let speed_rpm = t.speed_rpm.or(op.map(|o| o.0)).ok_or_else(|| {
-        input(
-            &what,
-            "no speed_rpm (give it on the target or in `operating:`)",
-        )
-    })?;
+    let critical_target = t.critical_order.is_some();
+    let speed_rpm = t
+        .speed_rpm
+        .or(op.map(|o| o.0))
+        .or(critical_target.then_some(0.0))
+        .ok_or_else(|| {
+            input(
+                &what,
+                "no speed_rpm (give it on the target or in `operating:`)",
+            )
+        })?;
     let load_nm = t.load_nm.or(op.map(|o| o.1)).unwrap_or(0.0);
     if !speed_rpm.is_finite() || !load_nm.is_finite() {
         return Err(input(&what, "speed_rpm and load_nm must be finite"));
@@ -405,18 +415,19 @@ fn target_of(
     let quantity = match (&t.critical_order, t.critical_speed_rpm) {
         (Some(order), speed) => {
             if t.damping_ratio.is_some() {
-                return Err(input(&what, "a critical-speed target takes no damping_ratio"));
+                return Err(input(
+                    &what,
+                    "a critical-speed target takes no damping_ratio",
+                ));
             }
             let speed_rpm = match (speed, t.frequency_hz) {
                 (Some(s), None) => finite_positive(&format!("{what}: critical_speed_rpm"), s)?,
                 // Resolved against the order's per-rev count when the model is known.
                 (None, Some(f)) => -finite_positive(&format!("{what}: frequency_hz"), f)?,
-                _ => {
-                    return Err(input(
-                        &what,
-                        "a critical-speed target needs exactly one of critical_speed_rpm, frequency_hz",
-                    ))
-                }
+                _ => return Err(input(
+                    &what,
+                    "a critical-speed target needs exactly one of critical_speed_rpm, frequency_hz",
+                )),
             };
             Quantity::Critical {
                 order: order.clone(),
@@ -552,8 +563,14 @@ pub fn parameter_from_arg(arg: &str) -> Result<Parameter, CalibrateError> {
     let (lo, hi) = range
         .split_once("..")
         .ok_or_else(|| bad("expected LOWER..UPPER after '='"))?;
-    let lower = lo.trim().parse().map_err(|_| bad("lower bound is not a number"))?;
-    let upper = hi.trim().parse().map_err(|_| bad("upper bound is not a number"))?;
+    let lower = lo
+        .trim()
+        .parse()
+        .map_err(|_| bad("lower bound is not a number"))?;
+    let upper = hi
+        .trim()
+        .parse()
+        .map_err(|_| bad("upper bound is not a number"))?;
     let p = Parameter {
         path: path.trim().to_string(),
         also: Vec::new(),
@@ -906,12 +923,13 @@ fn matrix_derivatives(
                 values: format!("{vals:?}"),
                 message: e.to_string(),
             })?;
-            let op = system
-                .operating_point(speed_rpm, load_nm)
-                .map_err(|e| CalibrateError::Modal {
-                    speed_rpm,
-                    message: e.to_string(),
-                })?;
+            let op =
+                system
+                    .operating_point(speed_rpm, load_nm)
+                    .map_err(|e| CalibrateError::Modal {
+                        speed_rpm,
+                        message: e.to_string(),
+                    })?;
             Ok(mats_of(&system.matrices(&op)))
         };
         let plus = at(values[k] + h)?;
@@ -1055,7 +1073,11 @@ pub fn evaluate(
         let group: Vec<&Target> = idx.iter().map(|&i| &problem.targets[i]).collect();
         let prev: Vec<Option<Vec<Complex64>>> = idx
             .iter()
-            .map(|&i| previous.get(i).and_then(|p| p.as_ref().map(|p| p.0.clone())))
+            .map(|&i| {
+                previous
+                    .get(i)
+                    .and_then(|p| p.as_ref().map(|p| p.0.clone()))
+            })
             .collect();
         let goals: Vec<f64> = group
             .iter()
@@ -1084,12 +1106,13 @@ pub fn evaluate(
                 ),
             })?;
             let m = &solved.modes[mi];
-            let dl = eigen_derivatives(&mats, m.eigenvalue, &m.shape, &derivs).ok_or_else(|| {
-                CalibrateError::Target {
-                    target: t.name.clone(),
-                    reason: "eigenvalue sensitivity undefined (defective root?)".into(),
-                }
-            })?;
+            let dl =
+                eigen_derivatives(&mats, m.eigenvalue, &m.shape, &derivs).ok_or_else(|| {
+                    CalibrateError::Target {
+                        target: t.name.clone(),
+                        reason: "eigenvalue sensitivity undefined (defective root?)".into(),
+                    }
+                })?;
             paired[ti] = Some(Paired {
                 mode_index: m.index,
                 value: m.frequency_hz,
@@ -1099,11 +1122,16 @@ pub fn evaluate(
                 overdamped: m.overdamped,
                 mac: mac_v,
                 shape: m.shape.clone(),
-                d_value: dl.iter().map(|d| freq_derivative(m.eigenvalue, *d)).collect(),
+                d_value: dl
+                    .iter()
+                    .map(|d| freq_derivative(m.eigenvalue, *d))
+                    .collect(),
                 d_damping: if m.overdamped {
                     vec![0.0; np]
                 } else {
-                    dl.iter().map(|d| zeta_derivative(m.eigenvalue, *d)).collect()
+                    dl.iter()
+                        .map(|d| zeta_derivative(m.eigenvalue, *d))
+                        .collect()
                 },
             });
         }
@@ -1131,7 +1159,13 @@ pub fn evaluate(
     let mut residuals = Vec::new();
     let mut rows: Vec<Vec<f64>> = Vec::new();
     let scale: Vec<f64> = (0..np)
-        .map(|k| if problem.log_scaled(k) { values[k] } else { 1.0 })
+        .map(|k| {
+            if problem.log_scaled(k) {
+                values[k]
+            } else {
+                1.0
+            }
+        })
         .collect();
     for (t, p) in problem.targets.iter().zip(&paired) {
         let goal = match &t.quantity {
@@ -1207,8 +1241,11 @@ fn critical(
             &|m| m.damped_frequency_hz,
         );
         // With MAC pairing the first call has no shape: nearest damped frequency.
-        let (mi, mac_v) = pick[0]
-            .ok_or_else(|| fail(format!("no oscillating mode near the order line at {n_rpm:.1} rpm")))?;
+        let (mi, mac_v) = pick[0].ok_or_else(|| {
+            fail(format!(
+                "no oscillating mode near the order line at {n_rpm:.1} rpm"
+            ))
+        })?;
         let m = &osc[mi];
         let mats = mats_of(&solved.system.matrices(&solved.op));
         let dn = speed_derivative(&solved.system, &solved.op)?;
@@ -1244,7 +1281,9 @@ fn critical(
         // Keep the Newton step within ±10 % of the speed (the window of one mode).
         n_rpm += step.clamp(-0.1 * n_rpm.abs(), 0.1 * n_rpm.abs());
     }
-    Err(fail("critical speed did not converge in 30 Newton steps".into()))
+    Err(fail(
+        "critical speed did not converge in 30 Newton steps".into(),
+    ))
 }
 
 // ---------------------------------------------------------------------------
@@ -1339,11 +1378,19 @@ pub fn fit(problem: &Problem) -> Result<Fit, CalibrateError> {
     let mut converged = false;
     let lo_u = to_u(
         problem,
-        &problem.parameters.iter().map(|p| p.lower).collect::<Vec<_>>(),
+        &problem
+            .parameters
+            .iter()
+            .map(|p| p.lower)
+            .collect::<Vec<_>>(),
     );
     let hi_u = to_u(
         problem,
-        &problem.parameters.iter().map(|p| p.upper).collect::<Vec<_>>(),
+        &problem
+            .parameters
+            .iter()
+            .map(|p| p.upper)
+            .collect::<Vec<_>>(),
     );
     while iterations < opts.max_iterations {
         iterations += 1;
@@ -1372,7 +1419,12 @@ pub fn fit(problem: &Problem) -> Result<Fit, CalibrateError> {
                 converged = true;
                 break;
             }
-            let trial_p = from_u(problem, &trial_u);
+            // A parameter that did not move keeps its value exactly (no exp∘ln round-off).
+            let trial_p: Vec<f64> = from_u(problem, &trial_u)
+                .into_iter()
+                .enumerate()
+                .map(|(k, v)| if trial_u[k] == u[k] { values[k] } else { v })
+                .collect();
             let trial = match evaluate(problem, &trial_p, &memory(&best)) {
                 Ok(e) => e,
                 // A trial model outside validation or without a matching mode: shorter step.
@@ -1520,7 +1572,8 @@ fn report(
                 quantity: q.to_string(),
                 target_value,
                 model_value,
-                error_percent: 100.0 * (model_value - target_value) / target_value.abs().max(1e-300),
+                error_percent: 100.0 * (model_value - target_value)
+                    / target_value.abs().max(1e-300),
                 mode_index: p.mode_index,
                 kind: p.kind,
                 whirl: p.whirl,
@@ -1578,7 +1631,8 @@ fn scalar(v: &Value) -> String {
 fn plain(s: &str) -> bool {
     let mut chars = s.chars();
     chars.next().is_some_and(|c| c.is_ascii_alphabetic())
-        && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == ' ')
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == ' ')
         && !s.ends_with(' ')
         && !matches!(
             s.to_ascii_lowercase().as_str(),
@@ -1659,7 +1713,11 @@ pub fn updated_machine_file(
             p.lower,
             p.upper,
             if p.at_bound { ", AT BOUND" } else { "" },
-            if p.identifiable { "" } else { ", UNIDENTIFIABLE" }
+            if p.identifiable {
+                ""
+            } else {
+                ", UNIDENTIFIABLE"
+            }
         );
         for path in std::iter::once(&p.path).chain(&p.also) {
             marks.push((path.clone(), note.clone()));

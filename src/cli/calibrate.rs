@@ -3,7 +3,7 @@
 
 use crate::analysis::calibrate::{
     calibration_from_yaml, fit, parameter_from_arg, targets_from_csv, updated_machine_file,
-    Calibration, FitOptions, Fit, Pairing, Problem,
+    Calibration, Fit, FitOptions, Pairing, Problem,
 };
 use anyhow::Context;
 use std::path::PathBuf;
@@ -126,8 +126,10 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn file_name(p: &std::path::Path) -> String {
-    p.file_name()
-        .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
+    p.file_name().map_or_else(
+        || p.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
 }
 
 fn print_table(f: &Fit) {
@@ -136,7 +138,11 @@ fn print_table(f: &Fit) {
         f.initial_cost,
         f.cost,
         f.iterations,
-        if f.converged { "converged" } else { "not converged" }
+        if f.converged {
+            "converged"
+        } else {
+            "not converged"
+        }
     );
     println!("\nparameters");
     println!(

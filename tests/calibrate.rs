@@ -1,0 +1,407 @@
+//! `calibrate` (model updating): a generated rotor's known parameters are recovered
+//! from its own computed modes (noise-free to 1e-6, with ±0.5 % noise to the
+//! tolerance the noise allows), bounds hold, a parameter the targets cannot see is
+//! reported unidentifiable, a critical-speed target is met against the independent
+//! critical-speed search, and bad input files give errors naming what and where.
+
+use geared_rotor_monitor::analysis::calibrate::{
+    calibration_from_yaml, fit, get_value, parameter_from_arg, targets_from_csv,
+    updated_machine_file, Calibration, FitOptions, Problem,
+};
+use geared_rotor_monitor::analysis::{
+    critical_speeds_in_window, excitation_orders, CriticalOptions,
+};
+use geared_rotor_monitor::fem::System;
+use geared_rotor_monitor::modal::{self, ModalOptions, Mode, Whirl};
+use geared_rotor_monitor::model::Model;
+use std::path::Path;
+
+/// A two-bearing rotor with a disk, anisotropic bearings: the generated model.
+fn rotor_yaml(kxx: f64, kyy: f64, middle_od_mm: f64) -> String {
+    format!(
+        r#"
+name: generated rotor
+reference_shaft: rotor
+materials:
+  steel: {{ youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3, density_kg_m3: 7800 }}
+shafts:
+  - name: rotor
+    material: steel
+    elements:
+      - {{ length_mm: 250, outer_diameter_mm: 60 }}
+      - {{ length_mm: 300, outer_diameter_mm: {middle_od_mm} }}
+      - {{ length_mm: 250, outer_diameter_mm: 60 }}
+      - {{ length_mm: 120, outer_diameter_mm: 50 }}
+disks:
+  - {{ name: wheel, at: {{ shaft: rotor, node: 2 }}, width_mm: 50, outer_diameter_mm: 320, inner_diameter_mm: 70 }}
+bearings:
+  - name: A
+    at: {{ shaft: rotor, node: 0 }}
+    stiffness: {{ x_x: {kxx}, y_y: {kyy}, z_z: 2.0e8 }}
+    damping: {{ x_x: 2.0e3, y_y: 2.0e3 }}
+  - name: B
+    at: {{ shaft: rotor, node: 3 }}
+    stiffness: {{ x_x: {kxx}, y_y: {kyy} }}
+    damping: {{ x_x: 2.0e3, y_y: 2.0e3 }}
+operating: {{ min_speed_rpm: 1000, max_continuous_speed_rpm: 6000, trip_speed_rpm: 6600 }}
+excitation: {{ mesh_harmonics: [], shaft_orders: [1] }}
+"#
+    )
+}
+
+const TRUTH: (f64, f64, f64) = (4.0e7, 9.0e7, 85.0);
+
+fn truth_modes(speed_rpm: f64) -> Vec<Mode> {
+    let model = Model::from_yaml_str(
+        &rotor_yaml(TRUTH.0, TRUTH.1, TRUTH.2),
+        Path::new("truth.yaml"),
+    )
+    .expect("truth model");
+    let system = System::new(&model).expect("assembly");
+    let op = system.operating_point(speed_rpm, 0.0).expect("op");
+    modal::solve(&system, &op, &ModalOptions::default())
+        .expect("solve")
+        .modes
+        .into_iter()
+        .filter(|m| !m.rigid_body && !m.overdamped)
+        .collect()
+}
+
+const PARAMS: &str = r#"
+parameters:
+  - { path: "bearings[0].stiffness.x_x", also: ["bearings[1].stiffness.x_x"], lower: 1.0e6, upper: 1.0e9 }
+  - { path: "bearings[0].stiffness.y_y", also: ["bearings[1].stiffness.y_y"], lower: 1.0e6, upper: 1.0e9 }
+  - { path: "shafts[0].elements[1].outer_diameter_mm", lower: 62, upper: 120 }
+"#;
+
+/// Targets: the lowest `count` oscillating modes of the truth at 3000 rpm, each
+/// frequency times (1 + noise_k).
+fn targets_yaml(count: usize, noise: &[f64], extra_params: &str) -> String {
+    let modes = truth_modes(3000.0);
+    let mut s =
+        format!("operating: {{ speed_rpm: 3000, load_nm: 0 }}\n{PARAMS}{extra_params}targets:\n");
+    for (k, m) in modes.iter().take(count).enumerate() {
+        let f = m.frequency_hz * (1.0 + noise.get(k).copied().unwrap_or(0.0));
+        // The whirl a measurement would show (forward / backward orbits only).
+        let whirl = match m.whirl {
+            Whirl::Forward | Whirl::Backward => format!(", whirl: {}", m.whirl.as_str()),
+            _ => String::new(),
+        };
+        s.push_str(&format!(
+            "  - {{ name: mode {k}, frequency_hz: {f}, kind: {}{whirl}, overdamped: false }}\n",
+            m.kind.as_str()
+        ));
+    }
+    s
+}
+
+fn problem(model_text: &str, targets: &str) -> Problem {
+    let cal = calibration_from_yaml(targets, Path::new("targets.yaml"), None).expect("targets");
+    Problem::new(model_text, Path::new("start.yaml"), cal).expect("problem")
+}
+
+fn start_model() -> String {
+    // 15 % and 12 % off in stiffness, 6 % off in diameter: close enough that the
+    // first pairing by nearest frequency (within kind and whirl) pairs each target
+    // with its own mode.
+    rotor_yaml(3.4e7, 1.0e8, 80.0)
+}
+
+#[test]
+fn noise_free_frequencies_give_back_the_parameters_to_1e6() {
+    let p = problem(&start_model(), &targets_yaml(8, &[], ""));
+    let f = fit(&p).expect("fit");
+    assert!(f.converged, "{f:#?}");
+    let want = [TRUTH.0, TRUTH.1, TRUTH.2];
+    for (fp, w) in f.parameters.iter().zip(want) {
+        assert!(
+            ((fp.value - w) / w).abs() < 1e-6,
+            "{}: {} vs truth {w}",
+            fp.path,
+            fp.value
+        );
+        assert!(fp.identifiable, "{fp:?}");
+    }
+    for r in &f.residuals {
+        assert!(r.error_percent.abs() < 1e-6, "{r:?}");
+    }
+    // Sensitivities are what a finite difference of the *fitted frequencies* says
+    // (an independent check of (S1), computed here, not in the library): +1 % on the
+    // middle diameter.
+    let base = truth_modes(3000.0);
+    let model = Model::from_yaml_str(
+        &rotor_yaml(TRUTH.0, TRUTH.1, TRUTH.2 * 1.0001),
+        Path::new("x.yaml"),
+    )
+    .expect("model");
+    let system = System::new(&model).expect("assembly");
+    let op = system.operating_point(3000.0, 0.0).expect("op");
+    let moved: Vec<Mode> = modal::solve(&system, &op, &ModalOptions::default())
+        .expect("solve")
+        .modes
+        .into_iter()
+        .filter(|m| !m.rigid_body && !m.overdamped)
+        .collect();
+    for (k, row) in f.sensitivity.iter().enumerate() {
+        let fd = (moved[k].frequency_hz / base[k].frequency_hz).ln() / 1.0001f64.ln();
+        assert!(
+            (row[2] - fd).abs() < 2e-3 * fd.abs().max(0.05),
+            "mode {k}: analytic {} vs finite difference {fd}",
+            row[2]
+        );
+    }
+}
+
+#[test]
+fn half_percent_noise_gives_parameters_within_the_noise_and_reports_their_scatter() {
+    // Fixed ±0.5 % pattern (deterministic).
+    let noise = [0.005, -0.005, 0.003, -0.004, 0.005, -0.002, 0.004, -0.005];
+    let p = problem(&start_model(), &targets_yaml(8, &noise, ""));
+    let f = fit(&p).expect("fit");
+    assert!(f.converged);
+    let want = [TRUTH.0, TRUTH.1, TRUTH.2];
+    for (fp, w) in f.parameters.iter().zip(want) {
+        let err = ((fp.value - w) / w).abs();
+        // A 0.5 % frequency error is a ~1 % stiffness error (f ∝ √k) and less on
+        // a diameter; 3 % bounds what the 8 targets leave.
+        assert!(
+            err < 0.03,
+            "{}: {} vs truth {w} ({err:.4})",
+            fp.path,
+            fp.value
+        );
+        assert!(
+            fp.relative_std.is_finite() && fp.relative_std > 0.0 && fp.relative_std < 0.1,
+            "{fp:?}"
+        );
+    }
+    // The residuals are at the noise level, not above it.
+    for r in &f.residuals {
+        assert!(r.error_percent.abs() < 1.0, "{r:?}");
+    }
+}
+
+#[test]
+fn bounds_hold_when_the_truth_lies_outside_them() {
+    let targets = targets_yaml(8, &[], "").replace("upper: 120", "upper: 80");
+    let p = problem(&start_model(), &targets);
+    let f = fit(&p).expect("fit");
+    let d = &f.parameters[2];
+    assert!(d.value <= 80.0 && d.value >= 62.0, "{d:?}");
+    assert!(d.at_bound, "the truth (85 mm) is above the bound: {d:?}");
+    for fp in &f.parameters {
+        assert!(fp.value >= fp.lower && fp.value <= fp.upper, "{fp:?}");
+    }
+}
+
+#[test]
+fn a_parameter_the_targets_cannot_see_is_reported_unidentifiable() {
+    let extra = "  - { path: \"operating.trip_speed_rpm\", lower: 6100, upper: 9000 }\n";
+    let p = problem(&start_model(), &targets_yaml(8, &[], extra));
+    let f = fit(&p).expect("fit");
+    let trip = &f.parameters[3];
+    assert!(!trip.identifiable, "{trip:?}");
+    assert!(
+        trip.note
+            .as_deref()
+            .is_some_and(|n| n.contains("do not depend")),
+        "{trip:?}"
+    );
+    assert_eq!(
+        trip.value, trip.initial,
+        "an unseen parameter must not move"
+    );
+    // The others are still recovered.
+    assert!(((f.parameters[0].value - TRUTH.0) / TRUTH.0).abs() < 1e-6);
+    assert!(f.parameters[..3].iter().all(|p| p.identifiable));
+}
+
+#[test]
+fn more_parameters_than_targets_are_reported_unidentifiable() {
+    let p = problem(&start_model(), &targets_yaml(2, &[], ""));
+    let f = fit(&p).expect("fit");
+    assert!(f.parameters.iter().any(|p| !p.identifiable), "{f:#?}");
+}
+
+#[test]
+fn a_critical_speed_target_is_met_where_the_critical_speed_search_finds_it() {
+    // Truth: the independent critical-speed search on the 1× order.
+    let truth = Model::from_yaml_str(&rotor_yaml(TRUTH.0, TRUTH.1, TRUTH.2), Path::new("t"))
+        .expect("truth");
+    let system = System::new(&truth).expect("assembly");
+    let orders = excitation_orders(&truth);
+    let cs = critical_speeds_in_window(
+        &system,
+        0.0,
+        1000.0,
+        12000.0,
+        &orders,
+        &CriticalOptions::default(),
+    )
+    .expect("critical speeds");
+    let first = cs.first().expect("a critical speed below 12000 rpm");
+    let targets = format!(
+        "parameters:\n  - {{ path: \"bearings[0].stiffness.x_x\", also: [\"bearings[1].stiffness.x_x\", \"bearings[0].stiffness.y_y\", \"bearings[1].stiffness.y_y\"], lower: 1.0e6, upper: 1.0e9 }}\n\
+         targets:\n  - {{ name: first critical, critical_order: \"{}\", critical_speed_rpm: {} }}\n",
+        first.order, first.speed_rpm
+    );
+    // Start: isotropic bearings at 5e7 (the truth is 4e7/9e7 anisotropic; one
+    // stiffness must move until the critical speed matches).
+    let cal = calibration_from_yaml(&targets, Path::new("t.yaml"), None).expect("targets");
+    let p = Problem::new(&rotor_yaml(1.5e7, 1.5e7, TRUTH.2), Path::new("s.yaml"), cal)
+        .expect("problem");
+    let f = fit(&p).expect("fit");
+    let r = &f.residuals[0];
+    assert!(
+        r.error_percent.abs() < 1e-3,
+        "critical speed {} rpm vs {} rpm of the search",
+        r.model_value,
+        first.speed_rpm
+    );
+}
+
+#[test]
+fn the_updated_file_marks_each_calibrated_value_and_loads_as_the_fitted_model() {
+    let p = problem(&start_model(), &targets_yaml(8, &[], ""));
+    let f = fit(&p).expect("fit");
+    let text = updated_machine_file(&p, &f, &["test header".into()]).expect("file");
+    assert!(text.starts_with("# test header\n"));
+    assert_eq!(text.matches("# calibrated (was").count(), 5, "{text}");
+    let tree: serde_yaml::Value = serde_yaml::from_str(&text).expect("yaml");
+    let kxx = get_value(&tree, "bearings[1].stiffness.x_x").expect("value");
+    assert!(((kxx - TRUTH.0) / TRUTH.0).abs() < 1e-6);
+    Model::from_yaml_str(&text, Path::new("updated.yaml")).expect("loads");
+}
+
+#[test]
+fn tap_test_csv_targets_fit_like_yaml_ones() {
+    // Resonances seen at 3000 rpm with their orbit direction (empty where mixed).
+    let modes = truth_modes(3000.0);
+    let mut csv = String::from("# measured at 3000 rpm\nname,frequency_hz,kind,whirl\n");
+    for (k, m) in modes.iter().take(8).enumerate() {
+        let whirl = match m.whirl {
+            Whirl::Forward | Whirl::Backward => m.whirl.as_str(),
+            _ => "",
+        };
+        csv.push_str(&format!(
+            "tap {k},{},{},{whirl}\n",
+            m.frequency_hz,
+            m.kind.as_str()
+        ));
+    }
+    let targets = targets_from_csv(&csv, Path::new("tap.csv"), (3000.0, 0.0)).expect("csv");
+    assert_eq!(targets.len(), 8);
+    let parameters = PARAMS
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("- "))
+        .map(|l| {
+            let v: serde_yaml::Value = serde_yaml::from_str(l).expect("param");
+            serde_yaml::from_value(v).expect("parameter")
+        })
+        .collect();
+    let cal = Calibration {
+        parameters,
+        targets,
+        options: FitOptions::default(),
+    };
+    let p = Problem::new(&start_model(), Path::new("start.yaml"), cal).expect("problem");
+    let f = fit(&p).expect("fit");
+    assert!(
+        ((f.parameters[1].value - TRUTH.1) / TRUTH.1).abs() < 1e-6,
+        "{f:#?}"
+    );
+}
+
+fn err_of(model: &str, targets: &str) -> String {
+    let cal = match calibration_from_yaml(targets, Path::new("targets.yaml"), None) {
+        Ok(c) => c,
+        Err(e) => return e.to_string(),
+    };
+    match Problem::new(model, Path::new("start.yaml"), cal) {
+        Ok(p) => match fit(&p) {
+            Ok(_) => panic!("expected an error"),
+            Err(e) => e.to_string(),
+        },
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_inputs_give_errors_naming_what_and_where() {
+    let model = start_model();
+    let t = "operating: { speed_rpm: 0 }\ntargets:\n  - { name: a, frequency_hz: 100 }\n";
+    let cases: Vec<(String, &str)> = vec![
+        (
+            format!("parameters:\n  - {{ path: \"bearings[0].stiffness.q_q\", lower: 1, upper: 2 }}\n{t}"),
+            "no key \"q_q\"",
+        ),
+        (
+            format!("parameters:\n  - {{ path: \"bearings[5].stiffness.x_x\", lower: 1, upper: 2 }}\n{t}"),
+            "index 5 out of range",
+        ),
+        (
+            format!("parameters:\n  - {{ path: \"bearings[0].name\", lower: 1, upper: 2 }}\n{t}"),
+            "not a number",
+        ),
+        (
+            format!("parameters:\n  - {{ path: \"bearings[0].stiffness.x_x\", lower: 5, upper: 2 }}\n{t}"),
+            "lower < upper",
+        ),
+        (
+            "parameters:\n  - { path: \"bearings[0].stiffness.x_x\", lower: 1, upper: 2e9 }\ntargets:\n  - { name: a, frequency_hz: -3, speed_rpm: 0 }\n".into(),
+            "targets[0] (a): frequency_hz: must be a finite number > 0",
+        ),
+        (
+            "parameters:\n  - { path: \"bearings[0].stiffness.x_x\", lower: 1, upper: 2e9 }\ntargets:\n  - { name: a, frequency_hz: 30 }\n".into(),
+            "no speed_rpm",
+        ),
+        (
+            "parameters:\n  - { path: \"bearings[0].stiffness.x_x\", lower: 1, upper: 2e9 }\ntargets:\n  - { name: a, frequency_hz: 30, speed_rpm: 0, kind: wobbly }\n".into(),
+            "kind \"wobbly\"",
+        ),
+        (
+            "parameters:\n  - { path: \"bearings[0].stiffness.x_x\", lower: 1, upper: 2e9 }\ntargets:\n  - { name: a, critical_order: \"mesh Z 1x\", critical_speed_rpm: 3000 }\n".into(),
+            "unknown order \"mesh Z 1x\"",
+        ),
+        (
+            "parameters:\n  - { path: \"bearings[0].stiffness.x_x\", lower: 1, upper: 2e9 }\ntargets:\n  - { name: a, frequency_hz: 30, speed_rpm: 0, colour: red }\n".into(),
+            "unknown field `colour`",
+        ),
+        (
+            // A bound the model validation rejects: a negative diameter.
+            "parameters:\n  - { path: \"shafts[0].elements[1].outer_diameter_mm\", lower: -10, upper: -5 }\ntargets:\n  - { name: a, frequency_hz: 30, speed_rpm: 0 }\n".into(),
+            "outer_diameter_mm",
+        ),
+        (t.to_string(), "no parameters to fit"),
+    ];
+    for (targets, want) in cases {
+        let e = err_of(&model, &targets);
+        assert!(
+            e.contains(want),
+            "expected {want:?} in {e:?}\nfor\n{targets}"
+        );
+    }
+    // CSV: missing column, bad number with its line.
+    let e = targets_from_csv("name,freq\na,1\n", Path::new("tap.csv"), (0.0, 0.0))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("tap.csv") && e.contains("unknown column \"freq\""),
+        "{e}"
+    );
+    let e = targets_from_csv(
+        "name,frequency_hz\na,1\nb,x12\n",
+        Path::new("tap.csv"),
+        (0.0, 0.0),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("tap.csv:3") && e.contains("\"x12\" is not a number"),
+        "{e}"
+    );
+    let e = parameter_from_arg("bearings[0].stiffness.x_x=1e7")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("LOWER..UPPER"), "{e}");
+}
