@@ -196,3 +196,41 @@ fn modes_below_the_papers_first_are_the_documented_gap() {
         .collect();
     assert_eq!(below.len(), 5, "{below:?}");
 }
+
+/// Table 2, 42-node column, the modes with ζ < 0.5 (Hz).
+const OSCILLATING_42: [f64; 11] = [
+    624.5, 757.3, 776.1, 796.3, 796.5, 835.1, 1956.3, 2054.9, 2138.6, 2155.1, 2440.4,
+];
+
+#[test]
+fn the_42_node_refinement_converges_like_the_papers_and_keeps_the_12_node_errors() {
+    let fine = Model::from_file(&repo_path("config/double_helical_rig_paper_fine.yaml"))
+        .expect("fine paper rig");
+    assert_eq!(fine.node_count, 42);
+    let coarse = modes_at(&paper(), 5000.0, 600.0);
+    let refined = modes_at(&fine, 5000.0, 600.0);
+    // The paper: 12 vs 42 nodes differ by at most 1.38 % (mode 19) on its 19 modes.
+    // Here the first 30 roots (to 2.9 kHz) in sorted order.
+    let mut worst = 0.0f64;
+    for (a, b) in coarse.modes.iter().zip(&refined.modes).skip(1).take(30) {
+        worst = worst.max(((b.frequency_hz - a.frequency_hz) / a.frequency_hz).abs());
+    }
+    assert!(
+        worst < 0.015,
+        "12 vs 42 nodes: worst {:.3} %",
+        100.0 * worst
+    );
+    // Against the paper's 42-node column: the 12-node errors carry over (the
+    // worst, mode 7, +12.2 % here), so the 1.5 % is not met either.
+    let mut fine_pairs = Vec::new();
+    for (f12, f42) in paired(&refined).into_iter().zip(OSCILLATING_42) {
+        fine_pairs.push((f12.0, f42, f12.2, 100.0 * (f12.2 - f42) / f42));
+    }
+    for &(n, f42, g, err) in &fine_pairs {
+        let bound = OSCILLATING.iter().find(|o| o.0 == n).map_or(0.0, |o| o.2) + 1.5;
+        assert!(
+            err.abs() <= bound,
+            "42-node mode {n}: paper {f42} Hz, model {g:.1} Hz ({err:+.2} %), reached ≤ {bound} %"
+        );
+    }
+}
