@@ -330,7 +330,7 @@ fn err_of(model: &str, targets: &str) -> String {
 fn bad_inputs_give_errors_naming_what_and_where() {
     let model = start_model();
     let t = "operating: { speed_rpm: 0 }\ntargets:\n  - { name: a, frequency_hz: 100 }\n";
-    let cases: Vec<(String, &str)> = vec![
+    let cases: [(String, &str); 11] = [
         (
             format!("parameters:\n  - {{ path: \"bearings[0].stiffness.q_q\", lower: 1, upper: 2 }}\n{t}"),
             "no key \"q_q\"",
@@ -404,4 +404,53 @@ fn bad_inputs_give_errors_naming_what_and_where() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("LOWER..UPPER"), "{e}");
+}
+
+#[test]
+fn the_command_fits_writes_the_marked_file_and_signals_unidentifiable_by_exit_code() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let model = dir.path().join("start.yaml");
+    let targets = dir.path().join("targets.yaml");
+    let out = dir.path().join("fitted.yaml");
+    std::fs::write(&model, start_model()).expect("write");
+    std::fs::write(&targets, targets_yaml(8, &[], "")).expect("write");
+    let run = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_geared_rotor_monitor"))
+            .arg("calibrate")
+            .arg("--model")
+            .arg(&model)
+            .arg("--targets")
+            .arg(&targets)
+            .args(extra)
+            .output()
+            .expect("run")
+    };
+    let o = run(&["--output", out.to_str().expect("path"), "--format", "json"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let kxx = json["parameters"][0]["value"].as_f64().expect("value");
+    assert!(((kxx - TRUTH.0) / TRUTH.0).abs() < 1e-6, "{kxx}");
+    let text = std::fs::read_to_string(&out).expect("fitted file");
+    assert!(text.contains("# calibrated (was 34000000"), "{text}");
+    // A parameter the targets cannot see: fitted, exit code 2, named in the table.
+    let o = run(&["--param", "operating.trip_speed_rpm=6100..9000"]);
+    assert_eq!(o.status.code(), Some(2));
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        table.contains("operating.trip_speed_rpm") && table.contains("do not depend"),
+        "{table}"
+    );
+    // A bad path: exit 1 with the path and what is there.
+    let o = run(&["--param", "bearings[0].stiffness.k_k=1..2"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("bearings[0].stiffness.k_k") && err.contains("no key \"k_k\""),
+        "{err}"
+    );
 }
