@@ -186,3 +186,204 @@ fn a_damaged_bag_is_replayed_as_far_as_it_reads_and_the_command_fails() {
     assert!(dir.path().join("out2/margins.csv").exists());
     let _ = LEVEL_ERROR;
 }
+
+/// A copy of the steady sqlite3 run as a lone `.db3` in `dir`, edited by `sql`
+/// (rosbag2 schema: `topics(id, name, type, …)`, `messages(id, topic_id, timestamp, data)`).
+fn edited_db3(dir: &Path, sql: &str) -> PathBuf {
+    let path = dir.join("edited.db3");
+    std::fs::copy(
+        root().join("tests/data/steady_sqlite3/steady_sqlite3.db3"),
+        &path,
+    )
+    .expect("copy");
+    let conn = rusqlite::Connection::open(&path).expect("open db3");
+    conn.execute_batch(sql).expect("edit db3");
+    path
+}
+
+fn replay_cli(bag: &Path, out: &Path) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_geared_rotor_monitor"))
+        .arg("replay")
+        .arg(bag)
+        .arg("--params")
+        .arg(root().join("config/monitor.params.yaml"))
+        .args(["-p", "modes:=20", "--out"])
+        .arg(out)
+        .output()
+        .expect("run replay")
+}
+
+#[test]
+fn a_speed_topic_declared_as_another_type_is_refused_never_decoded() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let bag = edited_db3(
+        dir.path(),
+        "UPDATE topics SET type = 'std_msgs/msg/String' WHERE name = '/rig/shaft_speed';",
+    );
+    let p = params(&[]);
+    let port = EnginePort::from_params_cold(&p).expect("port");
+    let e = replay(
+        &bag,
+        &p,
+        Box::new(port),
+        &dir.path().join("out"),
+        &ReplayOptions::default(),
+        &mut |_, _| {},
+    )
+    .expect_err("a String speed topic must not be replayed");
+    let text = e.to_string();
+    for part in [
+        "/rig/shaft_speed",
+        "std_msgs/msg/String",
+        "std_msgs/msg/Float64",
+        "speed_topic_type",
+    ] {
+        assert!(text.contains(part), "{part} missing from: {text}");
+    }
+    // Named explicitly, the same check applies; the command exits non-zero.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_geared_rotor_monitor"))
+        .arg("replay")
+        .arg(&bag)
+        .args(["--speed-topic", "/rig/shaft_speed", "--out"])
+        .arg(dir.path().join("out2"))
+        .arg("--params")
+        .arg(root().join("config/monitor.params.yaml"))
+        .output()
+        .expect("run replay");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_ne!(out.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("declares topic /rig/shaft_speed as std_msgs/msg/String"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("out2/margins.csv").exists());
+}
+
+#[test]
+fn a_bag_recorded_in_the_root_namespace_is_picked_by_relative_name_and_type() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let bag = edited_db3(
+        dir.path(),
+        "UPDATE topics SET name = '/shaft_speed' WHERE name = '/rig/shaft_speed';
+         UPDATE topics SET name = '/mesh_load' WHERE name = '/rig/mesh_load';",
+    );
+    let out = dir.path().join("out");
+    let output = replay_cli(&bag, &out);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{stdout}{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(
+        stdout.contains("speed input: picked /shaft_speed [std_msgs/msg/Float64]"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("load input: picked /mesh_load [std_msgs/msg/Float64]"),
+        "{stdout}"
+    );
+    let written = Bag::open(&out).expect("output bag");
+    assert_eq!(
+        written.topic("/shaft_speed").map(|t| t.message_count),
+        Some(3001)
+    );
+    assert!(written
+        .topic("/critical_speed_margins")
+        .is_some_and(|t| t.message_count > 2900));
+}
+
+#[test]
+fn two_fitting_speed_topics_are_ambiguous_and_named() {
+    let dir = tempfile::tempdir().expect("tmp");
+    // A second Float64 topic named …/shaft_speed in another namespace.
+    let bag = edited_db3(
+        dir.path(),
+        "UPDATE topics SET name = '/rig2/shaft_speed' WHERE name = '/rig/mesh_load';",
+    );
+    let p = params(&[]);
+    let port = EnginePort::from_params_cold(&p).expect("port");
+    let e = replay(
+        &bag,
+        &p,
+        Box::new(port),
+        &dir.path().join("out"),
+        &ReplayOptions::default(),
+        &mut |_, _| {},
+    )
+    .expect_err("ambiguous");
+    let text = e.to_string();
+    assert!(
+        text.contains("/rig/shaft_speed, /rig2/shaft_speed") && text.contains("--speed-topic"),
+        "{text}"
+    );
+}
+
+/// Ten years of nanoseconds.
+const TEN_YEARS_NS: i64 = 10 * 365 * 86_400 * 1_000_000_000;
+
+#[test]
+fn one_timestamp_ten_years_ahead_is_skipped_and_a_real_gap_is_jumped_not_ticked() {
+    let dir = tempfile::tempdir().expect("tmp");
+    // Message 1000 (≈ 16 s into the run) is stamped 10 years ahead: isolated, skipped.
+    let bag = edited_db3(
+        dir.path(),
+        &format!("UPDATE messages SET timestamp = timestamp + {TEN_YEARS_NS} WHERE id = 1000;"),
+    );
+    let p = params(&[]);
+    let r = run(&bag, &p, &dir.path().join("out"));
+    assert_eq!(r.skipped_implausible, 1);
+    assert_eq!(r.gaps_skipped, 0);
+    assert_eq!(r.messages_read, 3602);
+    assert!(
+        r.notes.iter().any(|n| n.contains("implausible log time")),
+        "{:?}",
+        r.notes
+    );
+    assert!(
+        (r.bag_end_ns - r.bag_start_ns) < 61_000_000_000,
+        "the corrupt time is not the bag's end"
+    );
+    assert!(r.transitions.iter().all(|t| t.level != LEVEL_STALE));
+
+    // Every message after id 1800 (≈ 30 s) moved 10 years on: a real gap of many
+    // messages on both sides. STALE goes out once, the replay resumes at the next
+    // message, and the output stays the size of the input (no tick per 100 ms of
+    // the gap: that would be 3e9 diagnostics).
+    let bag2 = {
+        let d = dir.path().join("gap");
+        std::fs::create_dir(&d).expect("dir");
+        edited_db3(
+            &d,
+            &format!("UPDATE messages SET timestamp = timestamp + {TEN_YEARS_NS} WHERE id > 1800;"),
+        )
+    };
+    let r = run(&bag2, &p, &dir.path().join("out2"));
+    assert_eq!(r.skipped_implausible, 0);
+    assert_eq!(r.gaps_skipped, 1);
+    assert_eq!(diag(&r, "stale_events"), "1");
+    let stale: Vec<_> = r
+        .transitions
+        .iter()
+        .filter(|t| t.level == LEVEL_STALE)
+        .collect();
+    assert!(!stale.is_empty());
+    let resumed: Vec<_> = r
+        .transitions
+        .iter()
+        .filter(|t| t.previous_level == LEVEL_STALE)
+        .collect();
+    assert_eq!(
+        resumed.len(),
+        stale.len(),
+        "every pair resumes after the gap"
+    );
+    assert!(resumed.iter().all(|t| t.bag_time_s > 3e8));
+    let written = Bag::open(dir.path().join("out2")).expect("output bag");
+    let diagnostics = written.topic("/diagnostics").map_or(0, |t| t.message_count);
+    assert!(
+        (60..200).contains(&diagnostics),
+        "≈ 1 Hz over 60 s of data, none in the gap: {diagnostics}"
+    );
+}

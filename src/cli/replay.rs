@@ -24,12 +24,14 @@ pub struct ReplayArgs {
     /// Output bag directory (must not exist or be empty); margins.csv goes inside.
     #[arg(long)]
     out: PathBuf,
-    /// Bag topic of the speed.
-    #[arg(long, default_value = "/rig/shaft_speed")]
-    speed_topic: String,
-    /// Bag topic of the load.
-    #[arg(long, default_value = "/rig/mesh_load")]
-    load_topic: String,
+    /// Bag topic of the speed (default: the one `…/shaft_speed` topic of the
+    /// configured `speed_topic_type`).
+    #[arg(long)]
+    speed_topic: Option<String>,
+    /// Bag topic of the load (default: the one `…/mesh_load` topic of the
+    /// configured `load_topic_type`, in the speed topic's namespace when several).
+    #[arg(long)]
+    load_topic: Option<String>,
     /// Namespace of the output topics (default: the speed topic's).
     #[arg(long)]
     namespace: Option<String>,
@@ -83,6 +85,12 @@ fn print_report(r: &ReplayReport, wall_s: f64) {
         .map(|(k, v)| format!("{k} {v}"))
         .collect();
     println!("engine: {}", counters.join(", "));
+    if r.skipped_out_of_order + r.skipped_implausible + r.gaps_skipped > 0 {
+        println!(
+            "bag time: {} messages out of order and {} with implausible log times skipped; {} silences longer than stale_timeout_s jumped",
+            r.skipped_out_of_order, r.skipped_implausible, r.gaps_skipped
+        );
+    }
     if let Some(mb) = peak_resident_mb() {
         println!("peak resident memory: {mb:.1} MB");
     }

@@ -44,10 +44,12 @@ pub const TICK_PERIOD_NS: i64 = 100_000_000;
 /// Replay settings.
 #[derive(Clone, Debug)]
 pub struct ReplayOptions {
-    /// Bag topic of the speed input.
-    pub speed_topic: String,
-    /// Bag topic of the load input.
-    pub load_topic: String,
+    /// Bag topic of the speed input; `None`: the one topic named `…/shaft_speed`
+    /// of the configured speed type (see [`pick_topic`]).
+    pub speed_topic: Option<String>,
+    /// Bag topic of the load input; `None`: the one topic named `…/mesh_load` of
+    /// the configured load type (in the speed topic's namespace when several).
+    pub load_topic: Option<String>,
     /// Namespace of the output topics; `None`: the speed topic's namespace.
     pub output_namespace: Option<String>,
     /// Node name used in `/diagnostics` status names.
@@ -57,8 +59,8 @@ pub struct ReplayOptions {
 impl Default for ReplayOptions {
     fn default() -> Self {
         ReplayOptions {
-            speed_topic: "/rig/shaft_speed".into(),
-            load_topic: "/rig/mesh_load".into(),
+            speed_topic: None,
+            load_topic: None,
             output_namespace: None,
             node_name: crate::ros::DEFAULT_NODE_NAME.into(),
         }
@@ -159,6 +161,62 @@ pub struct ReplayReport {
     pub notes: Vec<String>,
     /// The port's diagnostics key/values at the end.
     pub final_diagnostics: Vec<(String, String)>,
+    /// The bag topic read as the speed input.
+    pub speed_topic: String,
+    /// The bag topic read as the load input, if the bag has one.
+    pub load_topic: Option<String>,
+    /// Messages skipped because their log time lies before an earlier one's.
+    pub skipped_out_of_order: u64,
+    /// Messages skipped because their log time is implausible (negative, or an
+    /// isolated message more than [`PLAUSIBLE_GAP_NS`] away from its neighbours).
+    pub skipped_implausible: u64,
+    /// Silences longer than the stale timeout that the ticks jumped over.
+    pub gaps_skipped: u64,
+}
+
+/// A message farther than this (1 day) from both its neighbours in log time is
+/// taken for a corrupt timestamp and skipped: no recording pauses a day for one
+/// message. Two parts of a bag a day apart, each of more than one message, are kept
+/// (and the gap between them costs nothing: ticks never run through a gap).
+pub const PLAUSIBLE_GAP_NS: i64 = 86_400_000_000_000;
+
+/// What [`time_check`] says about one message's log time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TimeCheck {
+    /// In order and plausible.
+    Accept,
+    /// Before the last accepted message.
+    OutOfOrder,
+    /// Negative, or isolated by more than [`PLAUSIBLE_GAP_NS`] on both sides.
+    Implausible,
+}
+
+/// Judges the log time `t` of a message given the last accepted one and the next
+/// message's (bag order).
+pub fn time_check(t: i64, last_accepted: Option<i64>, next: Option<i64>) -> TimeCheck {
+    if t < 0 {
+        return TimeCheck::Implausible;
+    }
+    if last_accepted.is_some_and(|p| t < p) {
+        return TimeCheck::OutOfOrder;
+    }
+    let far = |other: i64| t.abs_diff(other) > PLAUSIBLE_GAP_NS as u64;
+    let isolated = match (last_accepted, next) {
+        (None, None) => false,
+        (Some(p), None) => far(p),
+        (None, Some(n)) => far(n),
+        (Some(p), Some(n)) => far(p) && far(n),
+    };
+    if isolated {
+        TimeCheck::Implausible
+    } else {
+        TimeCheck::Accept
+    }
+}
+
+fn secs_to_ns(s: f64) -> i64 {
+    // Parameters are validated finite and positive; `as` saturates anyway.
+    (s * 1e9).round() as i64
 }
 
 /// Why a replay could not run.
@@ -185,6 +243,117 @@ pub enum ReplayError {
         /// Its topics.
         known: String,
     },
+    /// An input topic's declared type is not the configured input type.
+    #[error(
+        "the bag {} declares topic {topic} as {found}, but the monitor is configured for {expected} ({parameter}); \
+         set -p {parameter}:=<type> or pick another topic"
+    , bag.display())]
+    WrongType {
+        /// Bag.
+        bag: PathBuf,
+        /// The topic.
+        topic: String,
+        /// Its declared type.
+        found: String,
+        /// The configured type.
+        expected: String,
+        /// The parameter that configures it.
+        parameter: &'static str,
+    },
+    /// Several topics fit an input and none was named.
+    #[error(
+        "the bag {} has several {expected} topics named …/{relative}: {candidates}; name one with --{flag}",
+        bag.display()
+    )]
+    Ambiguous {
+        /// Bag.
+        bag: PathBuf,
+        /// Relative name looked for.
+        relative: &'static str,
+        /// The configured type.
+        expected: String,
+        /// The fitting topics.
+        candidates: String,
+        /// The command-line flag that names one.
+        flag: &'static str,
+    },
+}
+
+/// One input of the monitor, as [`pick_topic`] looks for it.
+#[derive(Clone, Copy, Debug)]
+pub struct InputSpec {
+    /// Relative topic name of the node's subscription (`shaft_speed`).
+    pub relative: &'static str,
+    /// Configured message type (`std_msgs/msg/Float64`).
+    pub expected_type: &'static str,
+    /// Parameter configuring the type (`speed_topic_type`).
+    pub parameter: &'static str,
+    /// Command-line flag naming the topic (`speed-topic`).
+    pub flag: &'static str,
+}
+
+/// The bag topic an input reads, checked by declared type.
+///
+/// `named`: the caller's topic; it must exist and every entry of that name must
+/// declare `spec.expected_type`. `None`: the topics whose last name segment is
+/// `spec.relative`; of those with the expected type, the only one — or the only one
+/// in `prefer_namespace` — is picked. `Ok(None)` when nothing of that relative name
+/// exists (the caller decides whether the input is required); a mismatching type is
+/// always an error, never a decode.
+pub fn pick_topic(
+    bag: &Bag,
+    bag_path: &Path,
+    named: Option<&str>,
+    spec: InputSpec,
+    prefer_namespace: Option<&str>,
+) -> Result<Option<String>, ReplayError> {
+    let wrong = |topic: &str, found: &str| ReplayError::WrongType {
+        bag: bag_path.to_path_buf(),
+        topic: topic.to_string(),
+        found: found.to_string(),
+        expected: spec.expected_type.to_string(),
+        parameter: spec.parameter,
+    };
+    if let Some(name) = named {
+        let entries: Vec<_> = bag.topics().iter().filter(|t| t.name == name).collect();
+        if let Some(t) = entries.iter().find(|t| t.type_name != spec.expected_type) {
+            return Err(wrong(name, &t.type_name));
+        }
+        return Ok((!entries.is_empty()).then(|| name.to_string()));
+    }
+    let relative: Vec<_> = bag
+        .topics()
+        .iter()
+        .filter(|t| t.name.rsplit('/').next() == Some(spec.relative))
+        .collect();
+    let fitting: Vec<&str> = relative
+        .iter()
+        .filter(|t| t.type_name == spec.expected_type)
+        .map(|t| t.name.as_str())
+        .collect();
+    match fitting.as_slice() {
+        [] => match relative.first() {
+            Some(t) => Err(wrong(&t.name, &t.type_name)),
+            None => Ok(None),
+        },
+        [one] => Ok(Some((*one).to_string())),
+        several => {
+            let preferred: Vec<&&str> = several
+                .iter()
+                .filter(|n| Some(namespace_of(n).as_str()) == prefer_namespace)
+                .collect();
+            match preferred.as_slice() {
+                [one] => Ok(Some((**one).to_string())),
+                _ => Err(ReplayError::Ambiguous {
+                    bag: bag_path.to_path_buf(),
+                    relative: spec.relative,
+                    expected: spec.expected_type.to_string(),
+                    candidates: several.join(", "),
+                    flag: spec.flag,
+                }),
+            }
+        }
+    }
 }
 
 fn namespace_of(topic: &str) -> String {
@@ -447,6 +616,23 @@ impl Run<'_> {
         self.write(self.outputs.diagnostics, now_ns, &array)
     }
 
+    /// Counts a message skipped for its log time, with a warning (the first of each
+    /// kind; the report gives the totals).
+    fn skip(&mut self, why: TimeCheck, topic: &str, t: i64) {
+        let (count, what) = match why {
+            TimeCheck::OutOfOrder => (&mut self.report.skipped_out_of_order, "out of order"),
+            _ => (&mut self.report.skipped_implausible, "implausible"),
+        };
+        *count += 1;
+        if *count == 1 {
+            let text = format!(
+                "skipped a {topic} message with an {what} log time ({t} ns); further ones are counted"
+            );
+            tracing::warn!("{text}");
+            self.report.notes.push(text);
+        }
+    }
+
     fn tick(&mut self, now_ns: i64) -> Result<(), BagError> {
         let out = self.port.on_tick(now_ns);
         self.port_diagnostics = self.port.diagnostics();
@@ -474,29 +660,72 @@ pub fn replay(
     let known = || {
         bag.topics()
             .iter()
-            .map(|t| t.name.as_str())
+            .map(|t| format!("{} [{}]", t.name, t.type_name))
             .collect::<Vec<_>>()
             .join(", ")
     };
-    if bag.topic(&options.speed_topic).is_none() {
-        return Err(ReplayError::MissingTopic {
-            bag: bag_path.to_path_buf(),
-            topic: options.speed_topic.clone(),
-            known: known(),
-        });
-    }
+    let speed_spec = InputSpec {
+        relative: crate::ros::node::topics::SHAFT_SPEED,
+        expected_type: params.speed_topic_type.as_str(),
+        parameter: "speed_topic_type",
+        flag: "speed-topic",
+    };
+    let load_spec = InputSpec {
+        relative: crate::ros::node::topics::MESH_LOAD,
+        expected_type: params.load_topic_type.as_str(),
+        parameter: "load_topic_type",
+        flag: "load-topic",
+    };
     let mut notes = Vec::new();
-    if bag.topic(&options.load_topic).is_none() {
+    let speed_topic = pick_topic(
+        &bag,
+        bag_path,
+        options.speed_topic.as_deref(),
+        speed_spec,
+        None,
+    )?
+    .ok_or_else(|| ReplayError::MissingTopic {
+        bag: bag_path.to_path_buf(),
+        topic: options
+            .speed_topic
+            .clone()
+            .unwrap_or_else(|| format!("…/{} [{}]", speed_spec.relative, speed_spec.expected_type)),
+        known: known(),
+    })?;
+    let speed_ns = namespace_of(&speed_topic);
+    let load_topic = pick_topic(
+        &bag,
+        bag_path,
+        options.load_topic.as_deref(),
+        load_spec,
+        Some(&speed_ns),
+    )?;
+    if options.speed_topic.is_none() {
         notes.push(format!(
-            "the bag has no load topic {} (topics: {}): no assessment without a load",
-            options.load_topic,
-            known()
+            "speed input: picked {speed_topic} [{}] (the only …/{} of that type)",
+            speed_spec.expected_type, speed_spec.relative
         ));
     }
+    match (&load_topic, &options.load_topic) {
+        (Some(t), None) => notes.push(format!(
+            "load input: picked {t} [{}]",
+            load_spec.expected_type
+        )),
+        (Some(_), Some(_)) => {}
+        (None, named) => notes.push(format!(
+            "the bag has no load topic {} (topics: {}): no assessment without a load",
+            named.clone().unwrap_or_else(|| format!(
+                "…/{} [{}]",
+                load_spec.relative, load_spec.expected_type
+            )),
+            known()
+        )),
+    }
+    let load_topic = load_topic.unwrap_or_default();
     let total: u64 = bag.topics().iter().map(|t| t.message_count).sum();
     let mut writer = BagWriter::create_dir(out_dir)?;
     let mut inputs: BTreeMap<String, TopicId> = BTreeMap::new();
-    for name in [&options.speed_topic, &options.load_topic] {
+    for name in [&speed_topic, &load_topic] {
         if let Some(t) = bag.topic(name) {
             if inputs.contains_key(name) {
                 continue;
@@ -512,7 +741,7 @@ pub fn replay(
     let ns = options
         .output_namespace
         .clone()
-        .unwrap_or_else(|| namespace_of(&options.speed_topic));
+        .unwrap_or_else(|| speed_ns.clone());
     let ns = ns.trim_end_matches('/').to_string();
     let reliable = [QosProfile::reliable_volatile(10)];
     let outputs = Outputs {
@@ -543,6 +772,8 @@ pub fn replay(
         report: ReplayReport {
             out_dir: out_dir.to_path_buf(),
             csv_path: out_dir.join("margins.csv"),
+            speed_topic: speed_topic.clone(),
+            load_topic: (!load_topic.is_empty()).then(|| load_topic.clone()),
             notes,
             ..ReplayReport::default()
         },
@@ -555,7 +786,15 @@ pub fn replay(
     };
 
     let mut next_tick: Option<i64> = None;
-    for item in bag.messages() {
+    // Ticks run through at most this much silence of bag time (enough for STALE and
+    // one more `/diagnostics` period); beyond it the replay jumps to the next message.
+    let period_ns = secs_to_ns(params.diagnostics_period_s).max(TICK_PERIOD_NS);
+    let quiet_ns = secs_to_ns(params.stale_timeout_s)
+        .saturating_add(period_ns)
+        .saturating_add(TICK_PERIOD_NS);
+    let mut last_accepted_ns: Option<i64> = None;
+    let mut messages = bag.messages().peekable();
+    while let Some(item) = messages.next() {
         let m = match item {
             Ok(m) => m,
             Err(e) => {
@@ -566,24 +805,44 @@ pub fn replay(
             }
         };
         let t = m.log_time_ns;
-        if run.report.messages_read == 0 {
-            run.report.bag_start_ns = t;
-        }
         run.report.messages_read += 1;
-        run.report.bag_end_ns = run.report.bag_end_ns.max(t);
         if run.report.messages_read.is_multiple_of(500) {
             progress(run.report.messages_read, total);
         }
-        // The node's ticks, on bag time, due up to this message.
+        let next_ns = match messages.peek() {
+            Some(Ok(next)) => Some(next.log_time_ns),
+            _ => None,
+        };
+        match time_check(t, last_accepted_ns, next_ns) {
+            TimeCheck::Accept => {}
+            skip => {
+                run.skip(skip, &m.topic, t);
+                continue;
+            }
+        }
+        if last_accepted_ns.is_none() {
+            run.report.bag_start_ns = t;
+        }
+        run.report.bag_end_ns = run.report.bag_end_ns.max(t);
+        // The node's ticks, on bag time, due up to this message — through at most
+        // `quiet_ns` of silence after the previous message.
         let mut tick = next_tick.unwrap_or(t);
-        while tick <= t {
+        let limit = last_accepted_ns.map_or(t, |p| p.saturating_add(quiet_ns));
+        while tick <= t && tick <= limit {
             run.tick(tick)?;
             tick += TICK_PERIOD_NS;
         }
+        if tick <= t {
+            // A gap: STALE went out above; resume on the tick grid after this message.
+            run.report.gaps_skipped += 1;
+            let steps = (t - tick) / TICK_PERIOD_NS + 1;
+            tick = tick.saturating_add(steps.saturating_mul(TICK_PERIOD_NS));
+        }
         next_tick = Some(tick);
+        last_accepted_ns = Some(t);
 
-        let is_speed = *m.topic == *options.speed_topic;
-        let is_load = *m.topic == *options.load_topic;
+        let is_speed = *m.topic == *speed_topic;
+        let is_load = !load_topic.is_empty() && *m.topic == *load_topic;
         if !(is_speed || is_load) {
             continue;
         }
@@ -657,4 +916,37 @@ pub fn replay(
         })?;
     report.minimum_margins = minimum.into_values().collect();
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const S: i64 = 1_000_000_000;
+
+    #[test]
+    fn log_times_out_of_order_negative_or_isolated_by_a_day_are_not_accepted() {
+        let t0 = 1_700_000_000 * S;
+        assert_eq!(time_check(t0, None, Some(t0 + S)), TimeCheck::Accept);
+        assert_eq!(time_check(t0, Some(t0), Some(t0)), TimeCheck::Accept);
+        assert_eq!(time_check(t0 - 1, Some(t0), None), TimeCheck::OutOfOrder);
+        assert_eq!(time_check(-5, None, Some(0)), TimeCheck::Implausible);
+        // One message ten years ahead between two ordinary ones.
+        let ahead = t0 + 3650 * 86_400 * S;
+        assert_eq!(
+            time_check(ahead, Some(t0), Some(t0 + S)),
+            TimeCheck::Implausible
+        );
+        // …and as the last message of the bag, or the first.
+        assert_eq!(time_check(ahead, Some(t0), None), TimeCheck::Implausible);
+        assert_eq!(time_check(t0, None, Some(ahead)), TimeCheck::Implausible);
+        // A second part a year later, with a neighbour of its own, is kept.
+        let later = t0 + 365 * 86_400 * S;
+        assert_eq!(
+            time_check(later, Some(t0), Some(later + S)),
+            TimeCheck::Accept
+        );
+        // A lone message is its own bag.
+        assert_eq!(time_check(t0, None, None), TimeCheck::Accept);
+    }
 }
