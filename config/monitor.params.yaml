@@ -48,8 +48,10 @@
     # A new level must hold this long before it is reported, s.
     min_dwell_s: 0.5
 
-    # Excitation orders to watch, by their names in the model; [] = all.
-    orders: []
+    # Excitation orders to watch, by their names in the model; [""] = all.
+    # (An empty list `[]` is what we mean, but rcl's params-file parser refuses
+    # it; empty names are ignored, so [""] reads as no order named.)
+    orders: [""]
     # Number of modes to report in modal_state.
     modes: 30
     # Input samples that may wait for the engine thread; every sample is
@@ -66,3 +68,10 @@
 
     # Standard ROS parameter: use /clock time (e.g. with `ros2 bag play --clock`).
     use_sim_time: false
+
+    # The node status is WARN while a rejected / dropped / undecodable counter
+    # rose within this window; the counters themselves stay cumulative, s.
+    input_warn_window_s: 10.0
+    # Most critical_speed_margins messages per second of stamp time; 0 = one per
+    # speed sample. Alerts are never thinned. Replay honours it the same way.
+    margins_rate_hz: 0.0

@@ -387,3 +387,31 @@ fn one_timestamp_ten_years_ahead_is_skipped_and_a_real_gap_is_jumped_not_ticked(
         "≈ 1 Hz over 60 s of data, none in the gap: {diagnostics}"
     );
 }
+
+#[test]
+fn play_refuses_a_speed_topic_declared_as_another_type_before_publishing() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let bag = edited_db3(
+        dir.path(),
+        "UPDATE topics SET type = 'std_msgs/msg/String' WHERE name = '/rig/shaft_speed';",
+    );
+    // The check runs before any DDS participant exists; the environment still
+    // keeps anything that would start on loopback.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_geared_rotor_monitor"))
+        .arg("play")
+        .arg(&bag)
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env("ROS_DOMAIN_ID", "187")
+        .output()
+        .expect("run play");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_ne!(out.status.code(), Some(0), "{stderr}");
+    for part in [
+        "/rig/shaft_speed",
+        "std_msgs/msg/String",
+        "std_msgs/msg/Float64",
+        "speed_topic_type",
+    ] {
+        assert!(stderr.contains(part), "{part} missing from: {stderr}");
+    }
+}

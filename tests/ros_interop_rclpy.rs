@@ -143,3 +143,58 @@ fn rclpy_peer_drives_the_node_and_reads_diagnostics_and_parameters() {
     assert!(took < Duration::from_secs(1), "shutdown took {took:?}");
     eprintln!("interop test {:?}", t0.elapsed());
 }
+
+/// The shipped params file loads in rclpy with automatic declaration (rcl's YAML
+/// parser refuses an empty list, so `orders` is spelled `[""]`), and our parser
+/// reads the same values from it.
+#[test]
+fn shipped_params_file_loads_in_rclpy_with_automatic_declaration() {
+    let python = python();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let file = root.join("config/monitor.params.yaml");
+    let code = r#"
+import json, sys
+import rclpy
+from rclpy.node import Node
+rclpy.init(args=["--ros-args", "--params-file", sys.argv[1]])
+node = Node("geared_rotor_monitor", namespace="/rig",
+            automatically_declare_parameters_from_overrides=True)
+out = {p.name: p.value for p in node._parameters.values()}
+print(json.dumps(out, default=list))
+node.destroy_node()
+rclpy.shutdown()
+"#;
+    let log_dir = tempfile::tempdir().expect("tempdir");
+    let out = Command::new(&python)
+        .args(["-c", code])
+        .arg(&file)
+        .env("ROS_DOMAIN_ID", "65")
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env_remove("ROS_LOCALHOST_ONLY")
+        .env_remove("ROS_STATIC_PEERS")
+        .env("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+        .env("ROS_LOG_DIR", log_dir.path())
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start {}: {e}", python.display()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "rclpy failed:\n{stderr}");
+    let v: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap_or(""))
+        .unwrap_or_else(|e| panic!("no JSON ({e}): {stdout}\n{stderr}"));
+    let ours = geared_rotor_monitor::ros::MonitorParams::load(
+        "/rig/geared_rotor_monitor",
+        std::slice::from_ref(&file),
+        &[],
+    )
+    .expect("our parser");
+    assert!(ours.orders.is_empty(), "[\"\"] means all orders");
+    assert_eq!(v["orders"], serde_json::json!([""]));
+    assert_eq!(v["stale_timeout_s"], ours.stale_timeout_s);
+    assert_eq!(v["modes"], ours.modes);
+    assert_eq!(v["margins_rate_hz"], ours.margins_rate_hz);
+    assert_eq!(v["hardware_id"], ours.hardware_id.as_str());
+    // Every parameter of the file is one of ours, and rclpy saw all of ours.
+    for (name, _) in geared_rotor_monitor::ros::params::PARAMETERS {
+        assert!(v.get(*name).is_some(), "{name} not declared by rclpy: {v}");
+    }
+}

@@ -39,6 +39,14 @@ pub struct PlayArgs {
     /// time for late subscribers' discovery to complete.
     #[arg(long, default_value_t = 0.0)]
     delay: f64,
+    /// Monitor parameters (as for `replay --params`): the topics named
+    /// `…/shaft_speed` and `…/mesh_load` must declare the configured input types
+    /// (`speed_topic_type`, `load_topic_type`; Float64 by default).
+    #[arg(long)]
+    params: Vec<PathBuf>,
+    /// Override a monitor parameter: NAME:=VALUE (repeatable).
+    #[arg(short = 'p', long = "param", value_name = "NAME:=VALUE")]
+    param: Vec<String>,
 }
 
 #[cfg(unix)]
@@ -76,7 +84,21 @@ pub fn run(args: &PlayArgs) -> anyhow::Result<ExitCode> {
     if !(args.delay.is_finite() && args.delay >= 0.0) {
         anyhow::bail!("--delay must be >= 0 s, got {}", args.delay);
     }
+    let monitor = super::replay::load_params(&args.params, &args.param)?;
+    let inputs = vec![
+        (
+            crate::ros::node::topics::SHAFT_SPEED.to_string(),
+            monitor.speed_topic_type.as_str().to_string(),
+            "speed_topic_type".to_string(),
+        ),
+        (
+            crate::ros::node::topics::MESH_LOAD.to_string(),
+            monitor.load_topic_type.as_str().to_string(),
+            "load_topic_type".to_string(),
+        ),
+    ];
     let options = PlayerOptions {
+        inputs,
         play: PlayOptions {
             rate: args.rate,
             start_offset_s: args.start_offset,

@@ -40,9 +40,11 @@ pub struct ReplayArgs {
     param: Vec<String>,
 }
 
-fn load_params(args: &ReplayArgs) -> anyhow::Result<MonitorParams> {
+/// The monitor parameters of `files` and `-p NAME:=VALUE` overrides (as the node
+/// would load them in the root namespace).
+pub fn load_params(files: &[PathBuf], param: &[String]) -> anyhow::Result<MonitorParams> {
     let mut overrides = Vec::new();
-    for p in &args.param {
+    for p in param {
         let (k, v) = p
             .split_once(":=")
             .with_context(|| format!("-p '{p}': expected NAME:=VALUE"))?;
@@ -51,7 +53,7 @@ fn load_params(args: &ReplayArgs) -> anyhow::Result<MonitorParams> {
         overrides.push((k.to_string(), value));
     }
     let fqn = format!("/{}", crate::ros::DEFAULT_NODE_NAME);
-    Ok(MonitorParams::load(&fqn, &args.params, &overrides)?)
+    Ok(MonitorParams::load(&fqn, files, &overrides)?)
 }
 
 fn print_report(r: &ReplayReport, wall_s: f64) {
@@ -140,7 +142,7 @@ fn peak_resident_mb() -> Option<f64> {
 }
 
 pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
-    let params = load_params(args)?;
+    let params = load_params(&args.params, &args.param)?;
     let port = EnginePort::from_params_cold(&params)?;
     let bar = if std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(0);

@@ -10,10 +10,16 @@
 //! - `<node>: modes`, the modal state (speed, load, solve count, each mode's
 //!   frequency and damping), WARN when the last solve failed;
 //! - `<node>: node`, the node's own health and counters plus the port's
-//!   key/values: ERROR when the engine thread stopped, STALE when no speed
-//!   arrived within `stale_timeout_s`, else OK.
+//!   key/values: ERROR when the engine thread stopped, STALE when no *valid*
+//!   speed (one the engine accepted) came within `stale_timeout_s` whatever
+//!   else arrives, WARN while a drop/reject/decode counter rose within the last
+//!   `input_warn_window_s` (the counters stay cumulative; [`InputWatch`]), else OK;
+//! - the lines `/rosout` gets when pairs change to WARN, ERROR or STALE
+//!   ([`transition_lines`]).
 //!
 //! Must not: publish or read clocks; the node passes times in.
+
+use std::collections::BTreeMap;
 
 use crate::msgs::{
     CriticalSpeedAlerts, CriticalSpeedMargin, CriticalSpeedMargins, DiagnosticArray,
@@ -36,14 +42,19 @@ pub fn level_name(level: u8) -> &'static str {
 pub struct NodeHealth {
     /// Why the engine thread stopped, if it did.
     pub engine_failure: Option<String>,
-    /// Seconds since the last speed sample; `None` = none yet.
+    /// Seconds since the last *valid* speed sample (accepted by the engine);
+    /// `None` = none yet.
     pub speed_age_s: Option<f64>,
+    /// Seconds since the last speed sample of any value; `None` = none yet.
+    pub received_speed_age_s: Option<f64>,
     /// Seconds since the last load sample; `None` = none yet.
     pub load_age_s: Option<f64>,
     /// `stale_timeout_s`.
     pub stale_timeout_s: f64,
-    /// Input samples the engine thread dropped because it fell behind.
+    /// Input samples the engine thread dropped because it fell behind (cumulative).
     pub dropped_samples: u64,
+    /// Which input counters rose within the warn window ([`InputWatch::warning`]).
+    pub input_warning: Option<String>,
     /// Counters and other key/values (node's, then port's), in order.
     pub values: Vec<(String, String)>,
 }
@@ -110,7 +121,7 @@ fn node_level(h: &NodeHealth) -> u8 {
     match h.speed_age_s {
         None => DiagnosticStatus::STALE,
         Some(age) if age > h.stale_timeout_s => DiagnosticStatus::STALE,
-        Some(_) if h.dropped_samples > 0 => DiagnosticStatus::WARN,
+        Some(_) if h.input_warning.is_some() => DiagnosticStatus::WARN,
         Some(_) => DiagnosticStatus::OK,
     }
 }
@@ -146,19 +157,19 @@ fn order_status(
                 .total_cmp(&a.frequency_separation_percent.abs()),
         )
     });
-    let alert_message = worst.and_then(|(m, _)| {
-        input.alerts.and_then(|a| {
-            a.alerts
-                .iter()
-                .find(|x| {
-                    x.order == m.order && x.mode_index == m.mode_index && !x.message.is_empty()
-                })
-                .map(|x| x.message.clone())
-        })
-    });
-    let message = match (worst, alert_message) {
-        (_, Some(text)) => format!("{}: {text}", level_name(level)),
-        (Some((m, _)), None) => {
+    // Built from the latest margins (the current operating point), with one level
+    // prefix; the alerts message's text dates from the last change and is not used.
+    let message = match worst {
+        Some((m, _)) if level == DiagnosticStatus::STALE => format!(
+            "STALE: {order}: no valid speed (last assessed at {:.0} rpm, mode {} at {:.1} Hz)",
+            margins.speed_rpm, m.mode_index, m.mode_frequency_hz
+        ),
+        Some((m, _)) if !m.mode_frequency_hz.is_finite() => format!(
+            "{}: {order} at {:.1} Hz: not covered by the solved modes",
+            level_name(level),
+            m.excitation_frequency_hz
+        ),
+        Some((m, _)) => {
             let margin = if m.has_critical_speed && m.speed_margin_percent.is_finite() {
                 format!(
                     ", speed margin {:.1} % to {:.0} rpm (required {:.1} %)",
@@ -168,16 +179,17 @@ fn order_status(
                 String::new()
             };
             format!(
-                "{}: {} at {:.1} Hz vs mode {} at {:.1} Hz, separation {:+.1} %{margin}",
+                "{}: {} at {:.1} Hz vs mode {} at {:.1} Hz, separation {:+.1} %{margin} at {:.0} rpm",
                 level_name(level),
                 order,
                 m.excitation_frequency_hz,
                 m.mode_index,
                 m.mode_frequency_hz,
-                m.frequency_separation_percent
+                m.frequency_separation_percent,
+                margins.speed_rpm
             )
         }
-        (None, None) => format!("{}: no pairs", level_name(level)),
+        None => format!("{}: no pairs", level_name(level)),
     };
     let mut values = vec![kv("speed_rpm", margins.speed_rpm)];
     if let Some((m, _)) = pairs.first() {
@@ -258,8 +270,18 @@ fn node_status(input: &DiagnosticsInput<'_>) -> DiagnosticStatus {
     let message = if let Some(why) = &h.engine_failure {
         format!("ERROR: engine stopped: {why}")
     } else {
+        let arriving = h
+            .received_speed_age_s
+            .is_some_and(|a| a <= h.stale_timeout_s);
         match h.speed_age_s {
+            None if arriving => {
+                "STALE: shaft speed arrives but no sample was valid yet (see rejected_speed_*)"
+                    .to_string()
+            }
             None => "STALE: no shaft speed received yet".to_string(),
+            Some(age) if age > h.stale_timeout_s && arriving => format!(
+                "STALE: no valid shaft speed for {age:.1} s; samples arrive but are rejected (see rejected_speed_*)"
+            ),
             Some(age) if age > h.stale_timeout_s => {
                 format!("STALE: no shaft speed for {age:.1} s")
             }
@@ -269,11 +291,8 @@ fn node_status(input: &DiagnosticsInput<'_>) -> DiagnosticStatus {
                     Some(a) if a > h.stale_timeout_s => "mesh load stale",
                     Some(_) => "receiving mesh load",
                 };
-                if h.dropped_samples > 0 {
-                    format!(
-                        "WARN: engine fell behind, {} input samples dropped; receiving shaft speed, {load}",
-                        h.dropped_samples
-                    )
+                if let Some(why) = &h.input_warning {
+                    format!("WARN: {why}; receiving shaft speed, {load}")
                 } else {
                     format!("OK: receiving shaft speed, {load}")
                 }
@@ -283,6 +302,7 @@ fn node_status(input: &DiagnosticsInput<'_>) -> DiagnosticStatus {
     let age = |a: Option<f64>| a.map(|v| format!("{v:.3}")).unwrap_or_else(|| "NaN".into());
     let mut values = vec![
         kv("speed_age_s", age(h.speed_age_s)),
+        kv("received_speed_age_s", age(h.received_speed_age_s)),
         kv("load_age_s", age(h.load_age_s)),
     ];
     values.extend(h.values.iter().map(|(k, v)| kv(k.clone(), v)));
@@ -337,6 +357,97 @@ pub fn diagnostic_levels(input: &DiagnosticsInput<'_>) -> Vec<(String, u8)> {
         format!("{}: node", input.node_fqn),
         node_level(input.health),
     ));
+    out
+}
+
+/// Counters whose rise raises the node status to WARN for the warn window.
+fn is_input_problem_counter(key: &str) -> bool {
+    key.starts_with("rejected_")
+        || key.starts_with("dropped_")
+        || key.ends_with("decode_failures")
+        || key.ends_with("missing_joint")
+}
+
+/// Follows the counters of the node status between publications (both shells keep
+/// one, fed the same key/values): when a valid speed last came (the port's
+/// `engine_speed_samples` rose; the shell's `speed_samples` when the port has no
+/// such key), and when an input-problem counter (rejected, dropped, undecodable,
+/// missing joint) last rose. The counters stay cumulative; the WARN they raise
+/// lasts `input_warn_window_s` after the last rise.
+#[derive(Clone, Debug, Default)]
+pub struct InputWatch {
+    valid_speeds: u64,
+    last_valid_ns: Option<i64>,
+    problems: BTreeMap<String, u64>,
+    last_problem: Option<(i64, Vec<String>)>,
+}
+
+impl InputWatch {
+    /// Takes the key/values seen at `now_ns`.
+    pub fn update(&mut self, now_ns: i64, values: &[(String, String)]) {
+        let count = |key: &str| {
+            values
+                .iter()
+                .find(|(k, _)| k == key)
+                .and_then(|(_, v)| v.parse::<u64>().ok())
+        };
+        if let Some(n) = count("engine_speed_samples").or_else(|| count("speed_samples")) {
+            if n > self.valid_speeds {
+                self.last_valid_ns = Some(now_ns);
+            }
+            self.valid_speeds = n;
+        }
+        let mut rose = Vec::new();
+        for (k, v) in values.iter().filter(|(k, _)| is_input_problem_counter(k)) {
+            let Ok(n) = v.parse::<u64>() else { continue };
+            let before = self.problems.insert(k.clone(), n).unwrap_or(0);
+            if n > before {
+                rose.push(format!("{k} {n} (+{})", n - before));
+            }
+        }
+        if !rose.is_empty() {
+            self.last_problem = Some((now_ns, rose));
+        }
+    }
+
+    /// Seconds from the last valid speed to `now_ns`.
+    pub fn valid_speed_age_s(&self, now_ns: i64) -> Option<f64> {
+        self.last_valid_ns
+            .map(|t| now_ns.saturating_sub(t) as f64 * 1e-9)
+    }
+
+    /// Which counters rose at the last rise, if that was within `window_s` of `now_ns`.
+    pub fn warning(&self, now_ns: i64, window_s: f64) -> Option<String> {
+        let (t, keys) = self.last_problem.as_ref()?;
+        let age_s = now_ns.saturating_sub(*t) as f64 * 1e-9;
+        (age_s <= window_s).then(|| {
+            format!(
+                "input problems {age_s:.1} s ago: {} (WARN clears after {window_s:.0} s without new ones)",
+                keys.join(", ")
+            )
+        })
+    }
+}
+
+/// `/rosout` lines for the pairs of `alerts` that changed to WARN, ERROR or STALE:
+/// one `(level, text)` per such level, naming the pairs with their current line.
+pub fn transition_lines(alerts: &CriticalSpeedAlerts) -> Vec<(u8, String)> {
+    let mut out = Vec::new();
+    for level in [
+        DiagnosticStatus::ERROR,
+        DiagnosticStatus::WARN,
+        DiagnosticStatus::STALE,
+    ] {
+        let lines: Vec<&str> = alerts
+            .alerts
+            .iter()
+            .filter(|a| a.changed && a.level == level && a.previous_level != level)
+            .map(|a| a.message.as_str())
+            .collect();
+        if !lines.is_empty() {
+            out.push((level, lines.join(" | ")));
+        }
+    }
     out
 }
 
@@ -534,7 +645,15 @@ mod tests {
         };
         let a = build_diagnostics(&input, 0);
         assert_eq!(a.status[0].level, LEVEL_ERROR);
-        assert_eq!(a.status[0].message, "ERROR: mesh A 1x within 2 % of mode 3");
+        // The text comes from the current margins (mode 3, 40 % away at 1000 rpm),
+        // not the alert's line of the moment it changed, with one prefix.
+        let text = &a.status[0].message;
+        assert!(text.starts_with("ERROR: mesh A 1x at"), "{text}");
+        assert!(
+            text.contains("mode 3") && text.contains("at 1000 rpm"),
+            "{text}"
+        );
+        assert_eq!(text.matches("ERROR").count(), 1, "{text}");
     }
 
     #[test]
@@ -576,9 +695,15 @@ mod tests {
         h.speed_age_s = Some(1.0);
         assert_eq!(mk(&h).status[1].level, DiagnosticStatus::OK);
         h.dropped_samples = 7;
+        assert_eq!(
+            mk(&h).status[1].level,
+            DiagnosticStatus::OK,
+            "a cumulative count alone is no WARN"
+        );
+        h.input_warning = Some("dropped_speed_samples 7 (+7)".into());
         let a = mk(&h);
         assert_eq!(a.status[1].level, DiagnosticStatus::WARN);
-        assert!(a.status[1].message.contains("7 input samples dropped"));
+        assert!(a.status[1].message.contains("dropped_speed_samples 7"));
         h.engine_failure = Some("panic".into());
         let a = mk(&h);
         assert_eq!(a.status[1].level, DiagnosticStatus::ERROR);
@@ -602,11 +727,11 @@ mod tests {
         };
         let mut healths = Vec::new();
         for speed_age_s in [None, Some(0.1), Some(5.0)] {
-            for dropped_samples in [0, 3] {
+            for input_warning in [None, Some("dropped_speed_samples 3 (+3)".to_string())] {
                 for engine_failure in [None, Some("stopped".to_string())] {
                     healths.push(NodeHealth {
                         speed_age_s,
-                        dropped_samples,
+                        input_warning: input_warning.clone(),
                         engine_failure,
                         ..health()
                     });
@@ -676,5 +801,118 @@ mod tests {
         };
         let a = state.to_publish(&stale, 6, false).expect("node went STALE");
         assert_eq!(a.status.last().map(|s| s.level), Some(LEVEL_STALE));
+    }
+
+    fn kvs(pairs: &[(&str, u64)]) -> Vec<(String, String)> {
+        pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect()
+    }
+
+    const S: i64 = 1_000_000_000;
+
+    #[test]
+    fn nan_only_speed_is_stale_and_a_drop_warns_only_for_the_window() {
+        let mut w = InputWatch::default();
+        // Speed samples arrive (the shell counts them) but the engine accepts none.
+        for k in 1..=30u64 {
+            let t = k as i64 * S / 10;
+            w.update(
+                t,
+                &kvs(&[
+                    ("speed_samples", k),
+                    ("engine_speed_samples", 0),
+                    ("rejected_speed_nan", k),
+                ]),
+            );
+        }
+        let now = 3 * S;
+        let h = NodeHealth {
+            speed_age_s: w.valid_speed_age_s(now),
+            received_speed_age_s: Some(0.0),
+            stale_timeout_s: 2.0,
+            input_warning: w.warning(now, 10.0),
+            ..Default::default()
+        };
+        let status = node_status(&DiagnosticsInput {
+            node_fqn: "/n",
+            hardware_id: "h",
+            margins: None,
+            alerts: None,
+            modal: None,
+            health: &h,
+        });
+        assert_eq!(status.level, DiagnosticStatus::STALE);
+        assert!(
+            status.message.contains("no sample was valid"),
+            "{}",
+            status.message
+        );
+        assert!(!status.message.contains("OK"), "{}", status.message);
+
+        // Valid speeds from 3 s on; one drop at 4 s, then quiet.
+        let mut w = InputWatch::default();
+        let mut dropped = 0;
+        for k in 30..=200u64 {
+            let t = k as i64 * S / 10;
+            if k == 40 {
+                dropped = 1;
+            }
+            w.update(
+                t,
+                &kvs(&[
+                    ("engine_speed_samples", k),
+                    ("dropped_speed_samples", dropped),
+                ]),
+            );
+            let warning = w.warning(t, 10.0);
+            let expect_warn = (40..=140).contains(&k);
+            assert_eq!(
+                warning.is_some(),
+                expect_warn,
+                "at {k} × 0.1 s: {warning:?}"
+            );
+            if let Some(text) = warning {
+                assert!(text.contains("dropped_speed_samples 1 (+1)"), "{text}");
+            }
+        }
+        assert_eq!(w.valid_speed_age_s(20 * S), Some(0.0));
+        assert_eq!(w.valid_speed_age_s(23 * S), Some(3.0));
+    }
+
+    #[test]
+    fn transitions_to_warn_error_and_stale_give_one_line_per_level() {
+        let alert = |mode: u32, previous: u8, level: u8, changed: bool| CriticalSpeedAlert {
+            order: "mesh A 1x".into(),
+            mode_index: mode,
+            previous_level: previous,
+            level,
+            changed,
+            message: format!("{}: mode {mode}", level_name(level)),
+            ..Default::default()
+        };
+        let alerts = CriticalSpeedAlerts {
+            alerts: vec![
+                alert(1, LEVEL_OK, LEVEL_WARN, true),
+                alert(2, LEVEL_WARN, LEVEL_ERROR, true),
+                alert(3, LEVEL_OK, LEVEL_ERROR, true),
+                alert(4, LEVEL_ERROR, LEVEL_WARN, false),
+                alert(5, LEVEL_WARN, LEVEL_OK, true),
+            ],
+            ..Default::default()
+        };
+        assert_eq!(
+            transition_lines(&alerts),
+            vec![
+                (LEVEL_ERROR, "ERROR: mode 2 | ERROR: mode 3".to_string()),
+                (LEVEL_WARN, "WARN: mode 1".to_string()),
+            ]
+        );
+        let stale = CriticalSpeedAlerts {
+            alerts: vec![alert(1, LEVEL_WARN, LEVEL_STALE, true)],
+            ..Default::default()
+        };
+        assert_eq!(transition_lines(&stale)[0].0, LEVEL_STALE);
     }
 }

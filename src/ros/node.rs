@@ -19,7 +19,7 @@ use std::collections::{HashMap, VecDeque};
 use std::future::Future;
 use std::pin::Pin;
 use std::sync::atomic::Ordering;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use futures::{Stream, StreamExt};
 use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, Publisher, Subscription};
@@ -27,7 +27,7 @@ use thiserror::Error;
 
 use super::args::{ArgsError, RosArgs};
 use super::context::{create_context, ContextError, DdsEnv};
-use super::diagnostics::{DiagnosticsState, NodeHealth};
+use super::diagnostics::{transition_lines, DiagnosticsState, InputWatch, NodeHealth};
 use super::input;
 use super::log::NodeLog;
 use super::params::{LoadTopicType, MonitorParams, ParamsError, SpeedTopicType};
@@ -35,7 +35,7 @@ use super::qos;
 use super::worker::{Worker, WorkerEvent};
 use crate::msgs::{
     CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState, ModalState,
-    RosMessage, WrenchStamped,
+    RosMessage, WrenchStamped, LEVEL_ERROR, LEVEL_STALE,
 };
 use crate::session::{MonitorPort, PortOutput};
 
@@ -130,20 +130,34 @@ pub fn run_node(
 
 /// A tracing subscriber, unless the program already installed one: our
 /// crate and rosout lines at `--log-level` (default info), other crates
-/// (RustDDS is chatty at info) at warn; `RUST_LOG` replaces this when set
-/// and no `--log-level` is given.
+/// (RustDDS warns many times a second where loopback has no multicast flag)
+/// at error; `RUST_LOG` replaces this when set and no `--log-level` is given.
+/// Colour only when stderr is a terminal.
 fn init_tracing(argv: &[String]) {
+    use std::io::IsTerminal;
     use tracing_subscriber::EnvFilter;
     let level = RosArgs::parse(argv).ok().and_then(|a| a.log_level);
-    let ours = |l: &str| format!("warn,geared_rotor_monitor={l},ros2_client::rosout={l}");
     let filter = match level {
-        Some(l) => EnvFilter::new(ours(l.as_filter())),
-        None => EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(ours("info"))),
+        Some(l) => EnvFilter::new(log_filter(l.as_filter())),
+        None => {
+            EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(log_filter("info")))
+        }
     };
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
+        .with_ansi(std::io::stderr().is_terminal())
         .with_writer(std::io::stderr)
         .try_init();
+}
+
+/// The default `tracing` filter: `level` for our crate and `/rosout` lines, error
+/// for every other crate.
+pub fn log_filter(level: &str) -> String {
+    // RustDDS logs an ERROR when a socket leaves its multicast group at shutdown on
+    // a loopback without multicast; nothing is wrong then, so that target is off.
+    format!(
+        "error,rustdds::network::udp_listener=off,geared_rotor_monitor={level},ros2_client::rosout={level}"
+    )
 }
 
 /// Resolves on SIGINT or SIGTERM.
@@ -356,8 +370,11 @@ struct Outputs {
 struct State {
     params: MonitorParams,
     counters: Counters,
-    last_speed: Option<Instant>,
-    last_load: Option<Instant>,
+    /// Node time (ns) of the last speed / load sample received.
+    last_speed: Option<i64>,
+    last_load: Option<i64>,
+    /// Valid-speed age and the input-problem WARN window.
+    watch: InputWatch,
     /// Latest outputs and the `/diagnostics` publication rule.
     diagnostics: DiagnosticsState,
     port_diagnostics: Vec<(String, String)>,
@@ -366,7 +383,7 @@ struct State {
 }
 
 impl State {
-    fn health(&self, worker: &Worker) -> NodeHealth {
+    fn health(&mut self, worker: &Worker, now_ns: i64) -> NodeHealth {
         let c = &self.counters;
         let s = worker.stats();
         let mut values: Vec<(String, String)> = [
@@ -407,13 +424,17 @@ impl State {
             ms(s.port_call_max_us.load(Ordering::Relaxed)),
         ));
         values.extend(self.port_diagnostics.iter().cloned());
+        self.watch.update(now_ns, &values);
+        let age = |t: Option<i64>| t.map(|t| now_ns.saturating_sub(t) as f64 * 1e-9);
         NodeHealth {
             engine_failure: self.engine_failure.clone(),
             dropped_samples: s.dropped_speed.load(Ordering::Relaxed)
                 + s.dropped_load.load(Ordering::Relaxed),
-            speed_age_s: self.last_speed.map(|t| t.elapsed().as_secs_f64()),
-            load_age_s: self.last_load.map(|t| t.elapsed().as_secs_f64()),
+            speed_age_s: self.watch.valid_speed_age_s(now_ns),
+            received_speed_age_s: age(self.last_speed),
+            load_age_s: age(self.last_load),
             stale_timeout_s: self.params.stale_timeout_s,
+            input_warning: self.watch.warning(now_ns, self.params.input_warn_window_s),
             values,
         }
     }
@@ -426,7 +447,7 @@ impl State {
         now_ns: i64,
         always: bool,
     ) {
-        let health = self.health(worker);
+        let health = self.health(worker, now_ns);
         let Some(array) = self.diagnostics.to_publish(&health, now_ns, always) else {
             return;
         };
@@ -476,11 +497,11 @@ impl State {
         match msg {
             InputMsg::SpeedFloat64(m) => {
                 let (t, v) = input::speed_from_float64(&m, p.speed_unit, queue_now_ns);
-                self.accept_speed(t, v, worker);
+                self.accept_speed(t, v, worker, queue_now_ns);
             }
             InputMsg::SpeedJoints(m) => {
                 match input::speed_from_joint_state(&m, &p.speed_joint, queue_now_ns) {
-                    Ok((t, v)) => self.accept_speed(t, v, worker),
+                    Ok((t, v)) => self.accept_speed(t, v, worker, queue_now_ns),
                     Err(e) => {
                         self.counters.speed_missing_joint += 1;
                         self.log
@@ -490,15 +511,15 @@ impl State {
             }
             InputMsg::LoadFloat64(m) => {
                 let (t, v) = input::load_from_float64(&m, queue_now_ns);
-                self.accept_load(t, v, q);
+                self.accept_load(t, v, q, queue_now_ns);
             }
             InputMsg::LoadWrench(m) => {
                 let (t, v) = input::load_from_wrench(&m, queue_now_ns);
-                self.accept_load(t, v, q);
+                self.accept_load(t, v, q, queue_now_ns);
             }
             InputMsg::LoadJoints(m) => {
                 match input::load_from_joint_state(&m, &p.load_joint, queue_now_ns) {
-                    Ok((t, v)) => self.accept_load(t, v, q),
+                    Ok((t, v)) => self.accept_load(t, v, q, queue_now_ns),
                     Err(e) => {
                         self.counters.load_missing_joint += 1;
                         self.log
@@ -509,9 +530,9 @@ impl State {
         }
     }
 
-    fn accept_speed(&mut self, stamp_ns: i64, speed_rpm: f64, worker: &Worker) {
+    fn accept_speed(&mut self, stamp_ns: i64, speed_rpm: f64, worker: &Worker, now_ns: i64) {
         self.counters.speed_samples += 1;
-        self.last_speed = Some(Instant::now());
+        self.last_speed = Some(now_ns);
         worker.queue().push_speed(stamp_ns, speed_rpm);
     }
 
@@ -520,9 +541,10 @@ impl State {
         stamp_ns: i64,
         load_nm: f64,
         queue: &std::sync::Arc<super::worker::InputQueue>,
+        now_ns: i64,
     ) {
         self.counters.load_samples += 1;
-        self.last_load = Some(Instant::now());
+        self.last_load = Some(now_ns);
         queue.push_load(stamp_ns, load_nm);
     }
 
@@ -542,6 +564,15 @@ impl State {
             self.diagnostics.margins = Some(m);
         }
         if let Some(a) = out.alerts {
+            // Changes to WARN, ERROR or STALE also go to /rosout at that severity
+            // (rate-limited per level by NodeLog).
+            for (level, text) in transition_lines(&a) {
+                match level {
+                    LEVEL_ERROR => self.log.error("alert_error", now_ns, &text),
+                    LEVEL_STALE => self.log.warn("alert_stale", now_ns, &text),
+                    _ => self.log.warn("alert_warn", now_ns, &text),
+                }
+            }
             match pubs.alerts.async_publish(a.clone()).await {
                 Ok(()) => self.counters.published_alerts += 1,
                 Err(e) => self.publish_failed("critical_speed_alerts", now_ns, &e.to_string()),
@@ -648,6 +679,7 @@ pub async fn run_node_until(
         counters: Counters::default(),
         last_speed: None,
         last_load: None,
+        watch: InputWatch::default(),
         diagnostics: DiagnosticsState::new(&node_fqn, &params.hardware_id),
         port_diagnostics: Vec::new(),
         engine_failure: None,

@@ -176,6 +176,13 @@ pub struct MonitorParams {
     pub hardware_id: String,
     /// Standard ROS parameter: take time from `/clock`. Default false.
     pub use_sim_time: bool,
+    /// The node status is WARN while an input-problem counter (rejected, dropped,
+    /// undecodable samples) rose within this window, s; the counters stay
+    /// cumulative. Default 10.
+    pub input_warn_window_s: f64,
+    /// Upper limit on `critical_speed_margins` messages per second of stamp time,
+    /// Hz; 0 (default) = one per assessed speed sample. Alerts are not limited.
+    pub margins_rate_hz: f64,
 }
 
 impl Default for MonitorParams {
@@ -204,6 +211,8 @@ impl Default for MonitorParams {
             max_load_nm: 1e6,
             hardware_id: "geared_rotor".to_string(),
             use_sim_time: false,
+            input_warn_window_s: 10.0,
+            margins_rate_hz: 0.0,
         }
     }
 }
@@ -256,7 +265,10 @@ pub const PARAMETERS: &[(&str, &str)] = &[
         "hysteresis of level changes, margin percentage points",
     ),
     ("min_dwell_s", "a new level must hold this long, s"),
-    ("orders", "orders to watch by name; empty = all"),
+    (
+        "orders",
+        "orders to watch by name; empty (or [\"\"] in a params file) = all",
+    ),
     ("modes", "number of modes to report"),
     (
         "input_queue_depth",
@@ -266,6 +278,14 @@ pub const PARAMETERS: &[(&str, &str)] = &[
     ("max_load_nm", "absurd-load limit, N·m"),
     ("hardware_id", "hardware_id of the /diagnostics statuses"),
     ("use_sim_time", "take time from /clock"),
+    (
+        "input_warn_window_s",
+        "node status WARN while a rejected/dropped/undecodable counter rose within this window, s",
+    ),
+    (
+        "margins_rate_hz",
+        "most critical_speed_margins per second of stamp time, Hz; 0 = every speed sample",
+    ),
 ];
 
 /// Where a parameter value came from, for error messages.
@@ -684,13 +704,17 @@ impl MonitorParams {
             "error_margin_factor" => self.error_margin_factor = s.f64()?,
             "hysteresis_percent" => self.hysteresis_percent = s.f64()?,
             "min_dwell_s" => self.min_dwell_s = s.f64()?,
-            "orders" => self.orders = s.strings()?,
+            // `[""]` is the params file's spelling of "none listed": rcl's YAML
+            // parser refuses an empty list (`[]`), so empty names are dropped.
+            "orders" => self.orders = s.strings()?.into_iter().filter(|o| !o.is_empty()).collect(),
             "modes" => self.modes = s.u32()?,
             "input_queue_depth" => self.input_queue_depth = s.u32()?,
             "max_speed_rpm" => self.max_speed_rpm = s.f64()?,
             "max_load_nm" => self.max_load_nm = s.f64()?,
             "hardware_id" => self.hardware_id = s.string()?,
             "use_sim_time" => self.use_sim_time = s.bool()?,
+            "input_warn_window_s" => self.input_warn_window_s = s.f64()?,
+            "margins_rate_hz" => self.margins_rate_hz = s.f64()?,
             _ => {
                 let known: Vec<&str> = PARAMETERS.iter().map(|(n, _)| *n).collect();
                 return Err(ParamsError::Unknown {
@@ -735,6 +759,8 @@ impl MonitorParams {
         finite_at_least("min_dwell_s", self.min_dwell_s, 0.0)?;
         positive("max_speed_rpm", self.max_speed_rpm)?;
         positive("max_load_nm", self.max_load_nm)?;
+        finite_at_least("input_warn_window_s", self.input_warn_window_s, 0.0)?;
+        finite_at_least("margins_rate_hz", self.margins_rate_hz, 0.0)?;
         if self.warn_margin_factor < self.error_margin_factor {
             return Err(bad(
                 "warn_margin_factor",
@@ -801,6 +827,8 @@ impl MonitorParams {
             V::Double(self.max_load_nm),
             V::String(self.hardware_id.clone()),
             V::Boolean(self.use_sim_time),
+            V::Double(self.input_warn_window_s),
+            V::Double(self.margins_rate_hz),
         ];
         PARAMETERS
             .iter()

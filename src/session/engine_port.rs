@@ -33,6 +33,9 @@ pub struct EnginePort {
     engine: Engine,
     last_solve_ms: Option<f64>,
     last_search_ms: Option<f64>,
+    /// Least stamp time between two margins messages, ns (0 = no limit).
+    margins_period_ns: i64,
+    last_margins_ns: Option<i64>,
 }
 
 fn header(stamp_ns: i64) -> Header {
@@ -100,7 +103,33 @@ impl EnginePort {
             engine,
             last_solve_ms: None,
             last_search_ms: None,
+            margins_period_ns: 0,
+            last_margins_ns: None,
         }
+    }
+
+    /// At most `hz` margins messages per second of stamp time (`margins_rate_hz`;
+    /// 0 = every assessment). A margins message also goes out with every alert
+    /// change, and after a jump back in time. Both shells build the port this
+    /// way, so the node and the replay thin the same samples.
+    pub fn set_margins_rate_hz(&mut self, hz: f64) {
+        self.margins_period_ns = if hz > 0.0 && hz.is_finite() {
+            (1e9 / hz).round() as i64
+        } else {
+            0
+        };
+    }
+
+    fn margins_due(&mut self, stamp_ns: i64, alerts_changed: bool) -> bool {
+        let due = self.margins_period_ns == 0
+            || alerts_changed
+            || self
+                .last_margins_ns
+                .is_none_or(|last| stamp_ns < last || stamp_ns - last >= self.margins_period_ns);
+        if due {
+            self.last_margins_ns = Some(stamp_ns);
+        }
+        due
     }
 
     /// Loads `model_file`, assembles the system and builds the engine from
@@ -149,7 +178,9 @@ impl EnginePort {
         };
         let engine = Engine::with_analyzer(Box::new(analyzer), config)
             .with_context(|| format!("monitor engine for {}", file.display()))?;
-        Ok(EnginePort::new(engine))
+        let mut port = EnginePort::new(engine);
+        port.set_margins_rate_hz(params.margins_rate_hz);
+        Ok(port)
     }
 
     /// The engine.
@@ -264,6 +295,9 @@ impl EnginePort {
         } else if step.solved {
             self.last_solve_ms = Some(elapsed_ms);
         }
+        let stamp = self.engine.assessment().map(|a| a.stamp_ns);
+        let margins_due =
+            step.assessed && stamp.is_some_and(|t| self.margins_due(t, step.alerts_changed));
         let assessment = self.engine.assessment();
         PortOutput {
             modal_state: if step.solved {
@@ -271,7 +305,7 @@ impl EnginePort {
             } else {
                 None
             },
-            margins: if step.assessed {
+            margins: if margins_due {
                 assessment.map(Self::margins)
             } else {
                 None
@@ -323,11 +357,14 @@ impl MonitorPort for EnginePort {
         push("engine_load_samples".into(), c.load_samples.to_string());
         push("solves".into(), c.solves.to_string());
         push("solve_failures".into(), c.solve_failures.to_string());
-        push("solve_ok".into(), self.engine.solve_ok().to_string());
+        push(
+            "solve_ok".into(),
+            u8::from(self.engine.solve_ok()).to_string(),
+        );
         push(
             "last_solve_ms".into(),
             self.last_solve_ms
-                .map_or("n/a".into(), |v| format!("{v:.3}")),
+                .map_or("NaN".into(), |v| format!("{v:.3}")),
         );
         push(
             "last_solve_stamp_s".into(),
@@ -348,13 +385,13 @@ impl MonitorPort for EnginePort {
         push(
             "last_critical_search_ms".into(),
             self.last_search_ms
-                .map_or("n/a".into(), |v| format!("{v:.1}")),
+                .map_or("NaN".into(), |v| format!("{v:.1}")),
         );
         if let Some(e) = &c.last_critical_error {
             push("last_critical_search_error".into(), e.clone());
         }
         push("time_resets".into(), c.time_resets.to_string());
-        push("stale".into(), self.engine.is_stale().to_string());
+        push("stale".into(), u8::from(self.engine.is_stale()).to_string());
         push("stale_events".into(), c.stale_events.to_string());
         if let Some(a) = self.engine.assessment() {
             push("watched_pairs".into(), a.pairs.len().to_string());
@@ -437,7 +474,11 @@ mod tests {
         assert_eq!(get("rejected_speed_nan").as_deref(), Some("1"));
         assert_eq!(get("solves").as_deref(), Some("1"));
         assert_eq!(get("critical_searches").as_deref(), Some("1"));
-        assert_eq!(get("stale").as_deref(), Some("false"));
+        assert_eq!(get("stale").as_deref(), Some("0"));
+        assert_eq!(get("solve_ok").as_deref(), Some("1"));
+        for (k, v) in &d {
+            assert!(v.parse::<f64>().is_ok(), "{k} = {v} is not a number");
+        }
         assert_eq!(get("watched_pairs").as_deref(), Some("2"));
         assert_eq!(get("critical_window_lo_rpm").as_deref(), Some("0"));
     }
@@ -457,5 +498,37 @@ mod tests {
         let text = alert_message(coverage, 2600.0, 2.0);
         assert!(text.starts_with("WARN: mesh A 1×: not covered"), "{text}");
         assert_eq!(text.matches("WARN").count(), 1, "one prefix: {text}");
+    }
+
+    #[test]
+    fn margins_are_thinned_to_the_rate_in_stamp_time_and_alerts_are_not() {
+        let (e, _) = engine();
+        let mut port = EnginePort::new(e);
+        port.set_margins_rate_hz(10.0);
+        port.on_load(T0, 400.0);
+        // 50 speed samples 20 ms apart (1 s): margins at most every 100 ms.
+        let mut stamps = Vec::new();
+        let mut alerts = 0;
+        for k in 0..50 {
+            let out = port.on_speed(T0 + k * 20 * MS, 2500.0 + k as f64 * 0.01);
+            if let Some(m) = out.margins {
+                stamps.push(m.header.stamp.to_nanos() - T0);
+            }
+            alerts += usize::from(out.alerts.is_some());
+        }
+        assert_eq!(alerts, 1, "the first state is published at once");
+        assert_eq!(stamps.len(), 10, "{stamps:?}");
+        assert!(
+            stamps.windows(2).all(|w| w[1] - w[0] >= 100 * MS),
+            "{stamps:?}"
+        );
+        // Unlimited (0): every assessed sample.
+        let (e, _) = engine();
+        let mut port = EnginePort::new(e);
+        port.on_load(T0, 400.0);
+        let n = (0..50)
+            .filter(|k| port.on_speed(T0 + k * 20 * MS, 2500.0).margins.is_some())
+            .count();
+        assert_eq!(n, 50);
     }
 }

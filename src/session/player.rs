@@ -71,6 +71,10 @@ pub struct PlayerOptions {
     pub linger: Duration,
     /// Player node name.
     pub node_name: String,
+    /// The monitor's inputs as `(relative name, configured type, parameter)`: a
+    /// played topic (after remapping) whose last name segment is one of these must
+    /// declare that type, or nothing is played (see [`check_input_types`]).
+    pub inputs: Vec<(String, String, String)>,
 }
 
 impl Default for PlayerOptions {
@@ -82,6 +86,7 @@ impl Default for PlayerOptions {
             delay: Duration::ZERO,
             linger: Duration::from_millis(500),
             node_name: "rosbag2_player".into(),
+            inputs: Vec::new(),
         }
     }
 }
@@ -132,6 +137,58 @@ pub enum PlayerError {
         /// ros2-client's message.
         reason: String,
     },
+    /// A monitor input topic declares another type than the configured one.
+    #[error(
+        "the bag declares topic {topic} (played as {published}) as {found}, but the monitor input is configured as {expected} ({parameter}); pass -p {parameter}:=<type> or leave the topic out with --topics"
+    )]
+    WrongType {
+        /// Recorded name.
+        topic: String,
+        /// Published name.
+        published: String,
+        /// Declared type.
+        found: String,
+        /// Configured type.
+        expected: String,
+        /// The parameter that configures it.
+        parameter: String,
+    },
+}
+
+/// Checks every selected topic of `bag` against `options.inputs` before anything
+/// is published: an input topic of another type would be decoded as the wrong
+/// message by the monitor (DDS readers do not check type names).
+pub fn check_input_types(bag: &Bag, options: &PlayerOptions) -> Result<(), PlayerError> {
+    for info in bag.topics() {
+        if !options
+            .play
+            .topics
+            .as_ref()
+            .is_none_or(|t| t.contains(&info.name))
+        {
+            continue;
+        }
+        let published = options
+            .remaps
+            .iter()
+            .find(|(from, _)| *from == info.name)
+            .map_or(info.name.as_str(), |(_, to)| to.as_str());
+        let relative = published.rsplit('/').next().unwrap_or(published);
+        if let Some((_, expected, parameter)) =
+            options.inputs.iter().find(|(r, _, _)| r == relative)
+        {
+            if info.type_name != *expected {
+                return Err(PlayerError::WrongType {
+                    topic: info.name.clone(),
+                    published: published.to_string(),
+                    found: info.type_name.clone(),
+                    expected: expected.clone(),
+                    parameter: parameter.clone(),
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Parses `from:=to`.
@@ -212,6 +269,7 @@ pub async fn play(
     shutdown: impl Future<Output = ()>,
 ) -> Result<PlaySummary, PlayerError> {
     let bag = Bag::open(bag_path)?;
+    check_input_types(&bag, options)?;
     let mut summary = PlaySummary::default();
     let mut timing = StreamTiming::new(&options.play)?;
     let remap: HashMap<&str, &str> = options

@@ -34,7 +34,7 @@ use crate::msgs::{
     CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState, ModalState,
     RosMessage, WrenchStamped,
 };
-use crate::ros::diagnostics::{DiagnosticsState, NodeHealth};
+use crate::ros::diagnostics::{DiagnosticsState, InputWatch, NodeHealth};
 use crate::ros::input;
 use crate::ros::params::{LoadTopicType, MonitorParams, SpeedTopicType};
 
@@ -520,6 +520,8 @@ struct Run<'a> {
     last_load_ns: Option<i64>,
     last_diag_ns: Option<i64>,
     port_diagnostics: Vec<(String, String)>,
+    /// Valid-speed age and input-problem WARN window (the node's rule).
+    watch: InputWatch,
 }
 
 impl Run<'_> {
@@ -600,13 +602,16 @@ impl Run<'_> {
             ),
         ];
         values.extend(self.port_diagnostics.iter().cloned());
+        self.watch.update(now_ns, &values);
         let health = NodeHealth {
             engine_failure: None,
-            speed_age_s: age(self.last_speed_ns),
+            speed_age_s: self.watch.valid_speed_age_s(now_ns),
+            received_speed_age_s: age(self.last_speed_ns),
             load_age_s: age(self.last_load_ns),
             stale_timeout_s: self.params.stale_timeout_s,
             // Offline nothing is dropped: every message is fed to the engine.
             dropped_samples: 0,
+            input_warning: self.watch.warning(now_ns, self.params.input_warn_window_s),
             values,
         };
         let Some(array) = self.diagnostics.to_publish(&health, now_ns, always) else {
@@ -783,6 +788,7 @@ pub fn replay(
         last_load_ns: None,
         last_diag_ns: None,
         port_diagnostics: Vec::new(),
+        watch: InputWatch::default(),
     };
 
     let mut next_tick: Option<i64> = None;
