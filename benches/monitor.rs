@@ -5,7 +5,11 @@
 //!   (21.7 rpm/s, default deadbands: solves as they come);
 //! - offline replay of tests/data/runup as a multiple of real time, with the online
 //!   (continuation) solver and, as the baseline in the same run, with every modal
-//!   solve dense.
+//!   solve dense;
+//! - near standstill (issue 13: once 0.3 s of critical search per sample): 600 s
+//!   bags at 0 and 1 rpm, 100 Hz speed and 10 Hz load, replayed with a margins
+//!   message per sample and with `margins_rate_hz` 10, as a multiple of real time
+//!   (target ≥ 100×), and the share of the one cold critical-speed search.
 //!
 //! Run: `cargo bench --bench monitor` (the figures print on stdout).
 //! No DDS here.
@@ -132,9 +136,77 @@ fn throughput_and_replay(_c: &mut Criterion) {
     }
 }
 
+/// A bag of `duration_s` at a constant `speed_rpm` (100 Hz) and 200 N·m (10 Hz).
+fn constant_speed_bag(dir: &std::path::Path, speed_rpm: f64, duration_s: i64) -> PathBuf {
+    use geared_rotor_monitor::bag::writer::BagWriter;
+    use geared_rotor_monitor::bag::QosProfile;
+    use geared_rotor_monitor::msgs::Float64;
+    let path = dir.join(format!("constant_{speed_rpm}_rpm.mcap"));
+    let mut w = BagWriter::create_file(&path).expect("bag");
+    let qos = [QosProfile::reliable_volatile(10)];
+    let speed = w
+        .add_topic("/rig/shaft_speed", "std_msgs/msg/Float64", &qos)
+        .expect("topic");
+    let load = w
+        .add_topic("/rig/mesh_load", "std_msgs/msg/Float64", &qos)
+        .expect("topic");
+    for k in 0..=duration_s * 100 {
+        let t = T0 + k * 10_000_000;
+        if k % 10 == 0 {
+            w.write(load, t, &Float64 { data: 200.0 }).expect("write");
+        }
+        w.write(speed, t, &Float64 { data: speed_rpm })
+            .expect("write");
+    }
+    w.finish().expect("finish");
+    path
+}
+
+fn near_standstill(_c: &mut Criterion) {
+    let dir = tempfile::tempdir().expect("tmp");
+    for speed_rpm in [0.0, 1.0] {
+        let bag = constant_speed_bag(dir.path(), speed_rpm, 600);
+        for rate_hz in [0.0, 10.0] {
+            let p = MonitorParams::load(
+                "/geared_rotor_monitor",
+                &[root().join("config/monitor.params.yaml")],
+                &[("margins_rate_hz".into(), ParamValue::Double(rate_hz))],
+            )
+            .expect("params");
+            let port = EnginePort::from_params_cold(&p).expect("port");
+            let out = dir.path().join(format!("out_{speed_rpm}_{rate_hz}"));
+            let start = Instant::now();
+            let r = replay(
+                &bag,
+                &p,
+                Box::new(port),
+                &out,
+                &ReplayOptions::default(),
+                &mut |_, _| {},
+            )
+            .expect("replay");
+            let wall = start.elapsed().as_secs_f64();
+            let bag_s = (r.bag_end_ns - r.bag_start_ns) as f64 * 1e-9;
+            let get = |k: &str| {
+                r.final_diagnostics
+                    .iter()
+                    .find(|(key, _)| key == k)
+                    .map(|(_, v)| v.clone())
+                    .unwrap_or_default()
+            };
+            println!(
+                "replay at {speed_rpm} rpm, margins_rate_hz {rate_hz}: {bag_s:.0} s of bag in {wall:.2} s = {:.0}x real time (target >= 100x; {} critical searches, the cold one {} ms)",
+                bag_s / wall,
+                get("critical_searches"),
+                get("last_critical_search_ms")
+            );
+        }
+    }
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(Duration::from_secs(5));
-    targets = latency, throughput_and_replay
+    targets = latency, throughput_and_replay, near_standstill
 }
 criterion_main!(benches);
