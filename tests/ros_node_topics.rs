@@ -148,3 +148,85 @@ fn namespace_remap_outputs_diagnostics_alerts_and_shutdown() {
     assert!(took < Duration::from_secs(1), "shutdown took {took:?}");
     eprintln!("whole test {:?}, shutdown {took:?}", t0.elapsed());
 }
+
+/// `use_sim_time`: the node follows `rosgraph_msgs/msg/Clock` on `/clock` (what
+/// `ros2 bag play --clock` publishes) — `/diagnostics` is stamped with it, and STALE
+/// comes from sim time: a frozen clock never goes stale however long the wall
+/// waits, an advanced one does at once. Domain 66.
+#[test]
+fn sim_time_follows_a_rosgraph_clock_for_stamps_and_stale() {
+    const SIM_DOMAIN: u16 = 66;
+    const SIM_NODE: &str = "/sim/geared_rotor_monitor";
+    const T: i64 = 1_000_000_000_000; // 1000 s of sim time
+    let node = start_node(
+        SIM_DOMAIN,
+        &[
+            "--ros-args",
+            "-r",
+            "__ns:=/sim",
+            "-p",
+            "use_sim_time:=true",
+            "-p",
+            "stale_timeout_s:=1.0",
+            "-p",
+            "diagnostics_period_s:=0.2",
+        ],
+    );
+    let mut peer = Peer::new(SIM_DOMAIN, "sim_peer");
+    let clock = peer.publisher::<Clock>("/clock", reliable());
+    let speed = peer.publisher::<Float64>("/sim/shaft_speed", reliable());
+    let diag = peer.subscription::<DiagnosticArray>("/diagnostics", qos::diagnostics());
+    let node_level_at = |arrays: &[DiagnosticArray], stamp_ns: i64, level: u8| {
+        arrays.iter().any(|a| {
+            a.header.stamp.to_nanos() == stamp_ns
+                && status(a, &format!("{SIM_NODE}: node")).is_some_and(|s| s.level == level)
+        })
+    };
+    let tick = |t: i64| {
+        clock
+            .publish(Clock {
+                clock: Time::from_nanos(t),
+            })
+            .expect("publish clock");
+    };
+
+    // Clock at 1000 s and speed flowing: OK, stamped 1000 s.
+    wait_for(
+        "/diagnostics stamped with the sim clock, node OK",
+        Duration::from_secs(20),
+        Duration::from_millis(20),
+        || {
+            tick(T);
+            speed.publish(Float64 { data: 1500.0 }).expect("speed");
+            node_level_at(&drain(&diag), T, DiagnosticStatus::OK).then_some(())
+        },
+    );
+    // Speed stops, the clock stands still for longer than stale_timeout_s of wall time.
+    let start = Instant::now();
+    let mut frozen = Vec::new();
+    while start.elapsed() < Duration::from_millis(1500) {
+        tick(T);
+        frozen.extend(drain(&diag));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(!frozen.is_empty(), "diagnostics keep coming at the period");
+    assert!(
+        !frozen.iter().any(|a| {
+            status(a, &format!("{SIM_NODE}: node"))
+                .is_some_and(|s| s.level == DiagnosticStatus::STALE)
+        }),
+        "sim time did not move: no STALE"
+    );
+    // Sim time moves 3 s on: STALE, stamped at the new sim time.
+    wait_for(
+        "STALE once the sim clock passed stale_timeout_s",
+        Duration::from_secs(10),
+        Duration::from_millis(20),
+        || {
+            tick(T + 3_000_000_000);
+            node_level_at(&drain(&diag), T + 3_000_000_000, DiagnosticStatus::STALE).then_some(())
+        },
+    );
+    let (result, _) = node.stop();
+    result.expect("node stops cleanly");
+}

@@ -12,6 +12,7 @@ pub mod builtin_interfaces;
 pub mod diagnostic_msgs;
 pub mod geometry_msgs;
 pub mod monitor;
+pub mod rosgraph_msgs;
 pub mod sensor_msgs;
 pub mod std_msgs;
 
@@ -22,6 +23,7 @@ pub use monitor::{
     CriticalSpeedAlert, CriticalSpeedAlerts, CriticalSpeedMargin, CriticalSpeedMargins, ModalState,
     Mode, LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN,
 };
+pub use rosgraph_msgs::Clock;
 pub use sensor_msgs::JointState;
 pub use std_msgs::{Float64, Header};
 

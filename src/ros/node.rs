@@ -34,8 +34,8 @@ use super::params::{LoadTopicType, MonitorParams, ParamsError, SpeedTopicType};
 use super::qos;
 use super::worker::{Worker, WorkerEvent};
 use crate::msgs::{
-    CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState, ModalState,
-    RosMessage, WrenchStamped, LEVEL_ERROR, LEVEL_STALE,
+    Clock, CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState,
+    ModalState, RosMessage, WrenchStamped, LEVEL_ERROR, LEVEL_STALE,
 };
 use crate::session::{MonitorPort, PortOutput};
 
@@ -294,6 +294,39 @@ where
             .map_err(|e| e.to_string());
         Some((item, sub))
     }))
+}
+
+type ClockStream = Pin<Box<dyn Stream<Item = i64> + Send>>;
+
+/// With `use_sim_time`: the stamps (ns) of `rosgraph_msgs/msg/Clock` on `/clock`
+/// (what `ros2 bag play --clock` and simulators publish; ros2-client's own sim
+/// time listens for `builtin_interfaces/msg/Time`, which they never match).
+/// Without: a stream that never yields.
+fn clock_stream(
+    node: &mut ros2_client::Node,
+    use_sim_time: bool,
+) -> Result<ClockStream, NodeError> {
+    if !use_sim_time {
+        return Ok(Box::pin(futures::stream::pending()));
+    }
+    let qos = qos::sensor_data();
+    let topic = node
+        .create_topic(
+            &topic_name("/clock")?,
+            MessageTypeName::new(Clock::PACKAGE, Clock::NAME),
+            &qos,
+        )
+        .map_err(|e| dds_err("topic /clock")(e.to_string()))?;
+    let sub = node
+        .create_subscription::<Clock>(&topic, Some(qos))
+        .map_err(|e| dds_err("subscription to /clock")(e.to_string()))?;
+    Ok(Box::pin(futures::stream::unfold(sub, |sub| async move {
+        loop {
+            if let Ok((m, _)) = sub.async_take().await {
+                return Some((m.clock.to_nanos(), sub));
+            }
+        }
+    })))
 }
 
 fn topic_name(resolved: &str) -> Result<Name, NodeError> {
@@ -699,6 +732,12 @@ pub async fn run_node_until(
         params.load_topic_type.as_str()
     ));
 
+    // Node time: with `use_sim_time` the last `/clock` (0 before the first), so
+    // receipt stamps, ticks (STALE) and every age in /diagnostics follow it.
+    let mut clock = clock_stream(&mut node, params.use_sim_time)?;
+    let mut sim_now_ns: Option<i64> = params.use_sim_time.then_some(0);
+    let now = |sim: Option<i64>| sim.unwrap_or_else(|| node.time_now().to_nanos());
+
     let mut tick = tokio::time::interval(Duration::from_millis(100));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut diag_timer =
@@ -709,22 +748,23 @@ pub async fn run_node_until(
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
+            Some(t) = clock.next() => sim_now_ns = Some(t),
             Some(item) = speed_stream.next() => {
-                let now_ns = node.time_now().to_nanos();
+                let now_ns = now(sim_now_ns);
                 let batch = ready_batch((Source::Speed, item), &mut speed_stream, &mut load_stream, now_ns);
                 for (source, item) in batch {
                     state.on_input_item(source, item, now_ns, &worker, (&speed_topic, &load_topic));
                 }
             }
             Some(item) = load_stream.next() => {
-                let now_ns = node.time_now().to_nanos();
+                let now_ns = now(sim_now_ns);
                 let batch = ready_batch((Source::Load, item), &mut speed_stream, &mut load_stream, now_ns);
                 for (source, item) in batch {
                     state.on_input_item(source, item, now_ns, &worker, (&speed_topic, &load_topic));
                 }
             }
             Some(event) = events.recv() => {
-                let now_ns = node.time_now().to_nanos();
+                let now_ns = now(sim_now_ns);
                 match event {
                     WorkerEvent::Output(out) => {
                         state.on_output(*out, &outputs, now_ns).await;
@@ -739,13 +779,13 @@ pub async fn run_node_until(
                 }
             }
             _ = tick.tick() => {
-                let now_ns = node.time_now().to_nanos();
+                let now_ns = now(sim_now_ns);
                 worker.queue().push_tick(now_ns);
                 // Node-status level changes (e.g. input going stale).
                 state.publish_diagnostics(&outputs, &worker, now_ns, false).await;
             }
             _ = diag_timer.tick() => {
-                let now_ns = node.time_now().to_nanos();
+                let now_ns = now(sim_now_ns);
                 state.publish_diagnostics(&outputs, &worker, now_ns, true).await;
             }
         }
