@@ -198,3 +198,70 @@ rclpy.shutdown()
         assert!(v.get(*name).is_some(), "{name} not declared by rclpy: {v}");
     }
 }
+
+/// `use_sim_time` with a real `/clock`: an rclpy node (Fast DDS) publishes
+/// `rosgraph_msgs/msg/Clock` at 1000 s, as `ros2 bag play --clock` does, and a
+/// speed; our node's `/diagnostics` comes back stamped with that sim time.
+/// Domain 67.
+#[test]
+fn rclpy_clock_drives_the_node_time() {
+    const SIM_DOMAIN: u16 = 67;
+    let python = python();
+    let node = start_node(
+        SIM_DOMAIN,
+        &[
+            "--ros-args",
+            "-r",
+            "__ns:=/simpy",
+            "-p",
+            "use_sim_time:=true",
+            "-p",
+            "diagnostics_period_s:=0.2",
+        ],
+    );
+    let code = r#"
+import json, time
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+from diagnostic_msgs.msg import DiagnosticArray
+rclpy.init()
+node = Node("clock_peer")
+clock_pub = node.create_publisher(Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST))
+speed_pub = node.create_publisher(Float64, "/simpy/shaft_speed", 10)
+seen = []
+node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: seen.append(m.header.stamp.sec), 10)
+deadline = time.time() + 30
+while time.time() < deadline and 1000 not in seen:
+    c = Clock(); c.clock.sec = 1000
+    clock_pub.publish(c)
+    speed_pub.publish(Float64(data=1500.0))
+    rclpy.spin_once(node, timeout_sec=0.05)
+print(json.dumps({"stamps": sorted(set(seen))[-5:], "got_sim": 1000 in seen}))
+node.destroy_node()
+rclpy.shutdown()
+"#;
+    let log_dir = tempfile::tempdir().expect("tempdir");
+    let out = Command::new(&python)
+        .args(["-c", code])
+        .env("ROS_DOMAIN_ID", SIM_DOMAIN.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env_remove("ROS_LOCALHOST_ONLY")
+        .env_remove("ROS_STATIC_PEERS")
+        .env("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+        .env("ROS_LOG_DIR", log_dir.path())
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start {}: {e}", python.display()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "rclpy failed:\n{stderr}");
+    let v: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap_or(""))
+        .unwrap_or_else(|e| panic!("no JSON ({e}): {stdout}\n{stderr}"));
+    assert_eq!(
+        v["got_sim"], true,
+        "no /diagnostics stamped with the rclpy clock: {v}"
+    );
+    assert!(node.is_running());
+}
