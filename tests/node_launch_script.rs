@@ -28,6 +28,7 @@ fn start_script_node_answers_and_stops_on_sigterm() {
         .env("GRM_BIN", env!("CARGO_BIN_EXE_geared_rotor_monitor"))
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         .env_remove("GRM_PARAMS")
+        .env_remove("RUST_LOG")
         .stdout(Stdio::null())
         .stderr(Stdio::from(log))
         .spawn()
@@ -68,4 +69,24 @@ fn start_script_node_answers_and_stops_on_sigterm() {
         std::thread::sleep(Duration::from_millis(20));
     };
     assert_eq!(status.code(), Some(0), "exit after SIGTERM");
+    // Quiet by default: stderr is a file here, so no colour; RustDDS only at error
+    // level (no WARN flood), no ROS_DISTRO warning, no shutdown multicast ERROR.
+    let text = std::fs::read_to_string(log_dir.path().join("node.log")).expect("node log");
+    assert!(
+        !text.contains('\x1b'),
+        "ANSI escapes in a redirected log:\n{text}"
+    );
+    for noise in ["ROS_DISTRO", "leave_multicast_group"] {
+        assert!(!text.contains(noise), "{noise} in the log:\n{text}");
+    }
+    assert!(
+        !text
+            .lines()
+            .any(|l| l.contains("rustdds") && (l.contains("WARN") || l.contains("INFO"))),
+        "RustDDS below error level in the log:\n{text}"
+    );
+    assert!(
+        text.contains("/rig9/geared_rotor_monitor on domain 74"),
+        "our own start line stays:\n{text}"
+    );
 }
