@@ -24,12 +24,14 @@ pub struct ReplayArgs {
     /// Output bag directory (must not exist or be empty); margins.csv goes inside.
     #[arg(long)]
     out: PathBuf,
-    /// Bag topic of the speed.
-    #[arg(long, default_value = "/rig/shaft_speed")]
-    speed_topic: String,
-    /// Bag topic of the load.
-    #[arg(long, default_value = "/rig/mesh_load")]
-    load_topic: String,
+    /// Bag topic of the speed (default: the one `…/shaft_speed` topic of the
+    /// configured `speed_topic_type`).
+    #[arg(long)]
+    speed_topic: Option<String>,
+    /// Bag topic of the load (default: the one `…/mesh_load` topic of the
+    /// configured `load_topic_type`, in the speed topic's namespace when several).
+    #[arg(long)]
+    load_topic: Option<String>,
     /// Namespace of the output topics (default: the speed topic's).
     #[arg(long)]
     namespace: Option<String>,
@@ -38,9 +40,11 @@ pub struct ReplayArgs {
     param: Vec<String>,
 }
 
-fn load_params(args: &ReplayArgs) -> anyhow::Result<MonitorParams> {
+/// The monitor parameters of `files` and `-p NAME:=VALUE` overrides (as the node
+/// would load them in the root namespace).
+pub fn load_params(files: &[PathBuf], param: &[String]) -> anyhow::Result<MonitorParams> {
     let mut overrides = Vec::new();
-    for p in &args.param {
+    for p in param {
         let (k, v) = p
             .split_once(":=")
             .with_context(|| format!("-p '{p}': expected NAME:=VALUE"))?;
@@ -49,7 +53,7 @@ fn load_params(args: &ReplayArgs) -> anyhow::Result<MonitorParams> {
         overrides.push((k.to_string(), value));
     }
     let fqn = format!("/{}", crate::ros::DEFAULT_NODE_NAME);
-    Ok(MonitorParams::load(&fqn, &args.params, &overrides)?)
+    Ok(MonitorParams::load(&fqn, files, &overrides)?)
 }
 
 fn print_report(r: &ReplayReport, wall_s: f64) {
@@ -83,6 +87,12 @@ fn print_report(r: &ReplayReport, wall_s: f64) {
         .map(|(k, v)| format!("{k} {v}"))
         .collect();
     println!("engine: {}", counters.join(", "));
+    if r.skipped_out_of_order + r.skipped_implausible + r.gaps_skipped > 0 {
+        println!(
+            "bag time: {} messages out of order and {} with implausible log times skipped; {} silences longer than stale_timeout_s jumped",
+            r.skipped_out_of_order, r.skipped_implausible, r.gaps_skipped
+        );
+    }
     if let Some(mb) = peak_resident_mb() {
         println!("peak resident memory: {mb:.1} MB");
     }
@@ -132,7 +142,7 @@ fn peak_resident_mb() -> Option<f64> {
 }
 
 pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
-    let params = load_params(args)?;
+    let params = load_params(&args.params, &args.param)?;
     let port = EnginePort::from_params_cold(&params)?;
     let bar = if std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(0);
