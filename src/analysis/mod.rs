@@ -1,8 +1,8 @@
 //! Analyses over an assembled [`System`]: excitation orders ([`orders`]), Campbell
 //! diagrams with MAC mode tracking and veering detection ([`campbell`]), critical
 //! speeds by root finding ([`critical`]), API 684 / API 617 separation margins
-//! ([`margins`]), mesh-stiffness maps ([`mesh_map`]) and the mesh convergence study
-//! ([`convergence`]).
+//! ([`margins`]), mesh-stiffness maps ([`mesh_map`]), the mesh convergence study
+//! ([`convergence`]) and the unbalance response ([`response`]).
 //!
 //! Every analysis is a function of `&System` (or `&Model`) returning an immutable
 //! result; nothing here reads files, prints, plots or keeps state between calls.
@@ -14,6 +14,7 @@ pub mod critical;
 pub mod margins;
 pub mod mesh_map;
 pub mod orders;
+pub mod response;
 pub mod tracking;
 
 pub use campbell::{campbell, Campbell, CampbellOptions, Track, Veering};

@@ -11,6 +11,7 @@ mod modal;
 mod node;
 mod play;
 mod replay;
+mod response;
 mod simulate;
 mod sweep;
 
@@ -41,6 +42,8 @@ enum Command {
     MeshMap(mesh_map::MeshMapArgs),
     /// Mesh convergence: modes of the model refined n times, compared with the finest.
     Convergence(convergence::ConvergenceArgs),
+    /// Unbalance response at probes over a speed sweep: Bode/polar, peaks with API 684 AF and margins.
+    Response(response::ResponseArgs),
     /// Run the ROS 2 monitor node (all further arguments go to the node: --ros-args ...).
     Node(node::NodeArgs),
     /// Publish a recorded bag over DDS with its recorded timing and QoS.
@@ -60,6 +63,7 @@ pub fn main() -> ExitCode {
         Command::CriticalSpeeds(a) => critical_speeds::run(&a),
         Command::MeshMap(a) => mesh_map::run(&a),
         Command::Convergence(a) => convergence::run(&a),
+        Command::Response(a) => response::run(&a),
         Command::Node(a) => node::run(&a),
         Command::Play(a) => play::run(&a),
         Command::Replay(a) => replay::run(&a),

@@ -71,6 +71,9 @@ pub struct Shaft {
     pub elements: Vec<ShaftElement>,
     /// Axial position of each node from the shaft's left end, m.
     pub node_positions_m: Vec<f64>,
+    /// Global node of each node of the description file (the element ends before
+    /// `subdivide`): what `at: { shaft, node }` and the command line's `SHAFT:NODE` name.
+    pub file_nodes: Vec<NodeId>,
 }
 
 impl Shaft {
@@ -82,6 +85,11 @@ impl Shaft {
     /// Global id of local node `k`.
     pub fn node(&self, k: usize) -> NodeId {
         NodeId(self.first_node.0 + k)
+    }
+
+    /// Global id of file node `k`, if the shaft has it.
+    pub fn file_node(&self, k: usize) -> Option<NodeId> {
+        self.file_nodes.get(k).copied()
     }
 }
 
@@ -327,6 +335,11 @@ impl Model {
             let s = self.shaft_of(n);
             NodeId(maps[s][n.0 - self.shafts[s].first_node.0])
         };
+        for shaft in &mut out.shafts {
+            for n in &mut shaft.file_nodes {
+                *n = remap(*n);
+            }
+        }
         for b in &mut out.rigid_bodies {
             b.node = remap(b.node);
         }

@@ -242,6 +242,7 @@ fn shafts(
             first_node: NodeId(first),
             elements,
             node_positions_m: positions,
+            file_nodes: Vec::new(),
         });
     }
     // Nodes of the file are the element boundaries before subdivision; map them.
@@ -259,6 +260,9 @@ fn shafts(
             map
         })
         .collect();
+    for (shaft, map) in shafts.iter_mut().zip(&file_nodes) {
+        shaft.file_nodes = map.iter().map(|&n| NodeId(n)).collect();
+    }
     Ok((shafts, file_nodes, next_node))
 }
 

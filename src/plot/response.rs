@@ -1,0 +1,255 @@
+//! Unbalance response figure: Bode plot (amplitude and phase against speed, one
+//! colour per probe, peaks marked with their half-power band) beside the polar plot
+//! (the complex response in the plane, speed along each curve). Draws a finished
+//! [`Response`](crate::analysis::response::Response); does no analysis.
+
+use super::PlotError;
+use crate::analysis::response::Response;
+use crate::model::OperatingEnvelope;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// Title, size and the envelope to shade.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResponsePlotOptions {
+    pub title: String,
+    pub width_px: u32,
+    pub height_px: u32,
+    pub envelope: Option<OperatingEnvelope>,
+}
+
+pub(crate) const PALETTE: [RGBColor; 6] = [
+    RGBColor(0, 90, 200),
+    RGBColor(200, 30, 30),
+    RGBColor(20, 140, 60),
+    RGBColor(150, 60, 170),
+    RGBColor(230, 130, 0),
+    RGBColor(0, 150, 160),
+];
+
+/// Writes the Bode and polar plots of `response` to `path` (.svg or .png).
+pub fn response_plot(
+    path: &Path,
+    response: &Response,
+    options: &ResponsePlotOptions,
+) -> Result<(), PlotError> {
+    super::render!(path, (options.width_px, options.height_px), |root| draw(
+        root, response, options
+    ))
+}
+
+/// A tick label without a needless ".0".
+pub(crate) fn tick(v: f64) -> String {
+    if (v - v.round()).abs() < 1e-9 * v.abs().max(1.0) {
+        format!("{v:.0}")
+    } else {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    r: &Response,
+    options: &ResponsePlotOptions,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let root = root.titled(&options.title, ("sans-serif", 24)).map_err(e)?;
+    let (left, right) = root.split_horizontally((62).percent_width());
+    let (amp_area, phase_area) = left.split_vertically((58).percent_height());
+    let x0 = r.speeds_rpm.first().copied().unwrap_or(0.0);
+    let x1 = r.speeds_rpm.last().copied().unwrap_or(1.0).max(x0 + 1.0);
+    let um = |v: f64| v * 1e6;
+    let top = r
+        .probes
+        .iter()
+        .flat_map(|p| p.amplitude_m.iter())
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::max);
+    let y1 = 1.08 * um(top).max(1e-9);
+
+    let mut amp = ChartBuilder::on(&amp_area)
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, 0.0..y1)
+        .map_err(e)?;
+    amp.configure_mesh()
+        .y_desc("Amplitude 0-pk (µm)")
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .draw()
+        .map_err(e)?;
+    if let Some(env) = &options.envelope {
+        let lo = env.min_speed_rpm.clamp(x0, x1);
+        let hi = env.max_continuous_speed_rpm.clamp(x0, x1);
+        if hi > lo {
+            amp.draw_series(std::iter::once(Rectangle::new(
+                [(lo, 0.0), (hi, y1)],
+                RGBColor(120, 200, 120).mix(0.12).filled(),
+            )))
+            .map_err(e)?
+            .label("operating envelope")
+            .legend(|(x, y)| {
+                Rectangle::new(
+                    [(x, y - 6), (x + 20, y + 6)],
+                    RGBColor(120, 200, 120).mix(0.3).filled(),
+                )
+            });
+        }
+    }
+    for (k, p) in r.probes.iter().enumerate() {
+        let colour = PALETTE[k % PALETTE.len()];
+        amp.draw_series(LineSeries::new(
+            r.speeds_rpm
+                .iter()
+                .zip(&p.amplitude_m)
+                .map(|(&n, &a)| (n, um(a))),
+            colour.stroke_width(2),
+        ))
+        .map_err(e)?
+        .label(format!("{} ({})", p.name, p.direction.as_str()))
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
+        for peak in r.peaks.iter().filter(|q| q.probe == p.name) {
+            amp.draw_series(std::iter::once(Circle::new(
+                (peak.speed_rpm, um(peak.amplitude_m)),
+                5,
+                colour.filled(),
+            )))
+            .map_err(e)?;
+            if let Some((n1, n2)) = peak.half_power_rpm {
+                let h = um(peak.amplitude_m) / std::f64::consts::SQRT_2;
+                amp.draw_series(std::iter::once(PathElement::new(
+                    vec![(n1, h), (n2, h)],
+                    colour.stroke_width(1),
+                )))
+                .map_err(e)?;
+                let label = match peak.amplification_factor {
+                    Some(af) => format!("{:.0} rpm, AF {:.1}", peak.speed_rpm, af),
+                    None => format!("{:.0} rpm", peak.speed_rpm),
+                };
+                let at = amp.backend_coord(&(peak.speed_rpm, um(peak.amplitude_m)));
+                amp_area
+                    .draw(&Text::new(
+                        label,
+                        (at.0 + 8, at.1 - 4),
+                        ("sans-serif", 14).into_font().color(&colour),
+                    ))
+                    .map_err(e)?;
+            }
+        }
+    }
+    amp.configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.9))
+        .border_style(RGBColor(150, 150, 150))
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(e)?;
+
+    let phases: Vec<f64> = r
+        .probes
+        .iter()
+        .flat_map(|p| p.phase_deg.iter())
+        .copied()
+        .filter(|v| v.is_finite())
+        .collect();
+    let p_lo = phases.iter().copied().fold(f64::INFINITY, f64::min);
+    let p_hi = phases.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let (p_lo, p_hi) = if p_lo.is_finite() && p_hi > p_lo {
+        (
+            (p_lo / 45.0).floor() * 45.0,
+            (p_hi / 45.0).ceil() * 45.0 + 1e-9,
+        )
+    } else {
+        (-180.0, 180.0)
+    };
+    let mut ph = ChartBuilder::on(&phase_area)
+        .margin(12)
+        .x_label_area_size(46)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, p_lo..p_hi)
+        .map_err(e)?;
+    ph.configure_mesh()
+        .x_desc("Reference shaft speed (rpm)")
+        .y_desc("Phase (deg)")
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .draw()
+        .map_err(e)?;
+    for (k, p) in r.probes.iter().enumerate() {
+        let colour = PALETTE[k % PALETTE.len()];
+        ph.draw_series(LineSeries::new(
+            r.speeds_rpm
+                .iter()
+                .zip(&p.phase_deg)
+                .filter(|(_, v)| v.is_finite())
+                .map(|(&n, &v)| (n, v)),
+            colour.stroke_width(2),
+        ))
+        .map_err(e)?;
+    }
+
+    // Polar: the response vector A e^{iφ} in µm, one curve per probe.
+    let lim = y1;
+    let mut polar = ChartBuilder::on(&right)
+        .margin(20)
+        .caption("Polar (µm; 0° along +x)", ("sans-serif", 17))
+        .x_label_area_size(36)
+        .y_label_area_size(60)
+        .build_cartesian_2d(-lim..lim, -lim..lim)
+        .map_err(e)?;
+    polar
+        .configure_mesh()
+        .label_style(("sans-serif", 14))
+        .light_line_style(RGBColor(235, 235, 235))
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .draw()
+        .map_err(e)?;
+    for (k, p) in r.probes.iter().enumerate() {
+        let colour = PALETTE[k % PALETTE.len()];
+        let pts: Vec<(f64, f64)> = p
+            .amplitude_m
+            .iter()
+            .zip(&p.phase_deg)
+            .filter(|(a, v)| a.is_finite() && v.is_finite())
+            .map(|(&a, &v)| {
+                let (s, c) = v.to_radians().sin_cos();
+                (um(a) * c, um(a) * s)
+            })
+            .collect();
+        polar
+            .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
+            .map_err(e)?;
+        if let (Some(first), Some(last)) = (pts.first(), pts.last()) {
+            polar
+                .draw_series([
+                    Circle::new(*first, 4, colour.filled()),
+                    Circle::new(*last, 4, colour.stroke_width(2)),
+                ])
+                .map_err(e)?;
+        }
+    }
+    let note = ("sans-serif", 13).into_font().color(&RGBColor(90, 90, 90));
+    right
+        .draw(&Text::new(
+            format!("filled dot {x0:.0} rpm, open dot {x1:.0} rpm"),
+            (30, right.dim_in_pixel().1 as i32 - 18),
+            note,
+        ))
+        .map_err(e)?;
+    Ok(())
+}
