@@ -13,6 +13,7 @@ mod play;
 mod replay;
 mod response;
 mod simulate;
+mod stability;
 mod sweep;
 
 use clap::{Parser, Subcommand};
@@ -44,6 +45,8 @@ enum Command {
     Convergence(convergence::ConvergenceArgs),
     /// Unbalance response at probes over a speed sweep: Bode/polar, peaks with API 684 AF and margins.
     Response(response::ResponseArgs),
+    /// API 684 level I stability: log dec of the first forward mode vs added cross-coupled stiffness Q at a node.
+    Stability(stability::StabilityArgs),
     /// Run the ROS 2 monitor node (all further arguments go to the node: --ros-args ...).
     Node(node::NodeArgs),
     /// Publish a recorded bag over DDS with its recorded timing and QoS.
@@ -54,6 +57,7 @@ enum Command {
 
 /// Parses the command line, runs the subcommand and maps errors to exit codes.
 pub fn main() -> ExitCode {
+    quiet_on_closed_stdout();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Modal(a) => modal::run(&a),
@@ -64,6 +68,7 @@ pub fn main() -> ExitCode {
         Command::MeshMap(a) => mesh_map::run(&a),
         Command::Convergence(a) => convergence::run(&a),
         Command::Response(a) => response::run(&a),
+        Command::Stability(a) => stability::run(&a),
         Command::Node(a) => node::run(&a),
         Command::Play(a) => play::run(&a),
         Command::Replay(a) => replay::run(&a),
@@ -75,4 +80,24 @@ pub fn main() -> ExitCode {
             ExitCode::from(1)
         }
     }
+}
+
+/// A closed stdout (`… | head`) ends the process quietly with exit code 0, as Unix
+/// tools do: `println!` panics with "failed printing to stdout: Broken pipe" when the
+/// reader has gone, and this hook turns exactly that panic into a silent exit. Every
+/// other panic keeps the default report.
+fn quiet_on_closed_stdout() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if payload.starts_with("failed printing to stdout") && payload.contains("Broken pipe") {
+            std::process::exit(0);
+        }
+        default(info);
+    }));
 }

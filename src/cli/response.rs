@@ -36,7 +36,12 @@ pub struct ResponseArgs {
     pub min_peak_fraction: f64,
 }
 
-fn node_of(model: &Model, shaft: &str, node: &str, what: &str) -> anyhow::Result<(usize, NodeId)> {
+pub(super) fn node_of(
+    model: &Model,
+    shaft: &str,
+    node: &str,
+    what: &str,
+) -> anyhow::Result<(usize, NodeId)> {
     let s = model
         .shafts
         .iter()

@@ -1,0 +1,152 @@
+//! `stability`: API 684 level I — log decrement of the first forward (and the lowest
+//! lateral) mode against added cross-coupled stiffness Q at a node, at one speed.
+
+use super::format::{json_number, Format};
+use super::response::node_of;
+use super::sweep::num;
+use crate::analysis::linspace;
+use crate::analysis::stability::{stability, Stability, StabilityOptions};
+use crate::fem::System;
+use crate::model::Model;
+use crate::plot::{stability_plot, StabilityPlotOptions};
+use anyhow::Context;
+use serde_json::json;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, clap::Args)]
+pub struct StabilityArgs {
+    /// Machine description file (YAML).
+    #[arg(long)]
+    model: PathBuf,
+    /// Speed of the reference (input) shaft.
+    #[arg(long, allow_negative_numbers = true)]
+    speed_rpm: f64,
+    /// Input torque on the reference shaft, N·m [default: the model's rated load].
+    #[arg(long, allow_negative_numbers = true)]
+    load_nm: Option<f64>,
+    /// Where Q acts: SHAFT:NODE (NODE as in the file's `at:`), e.g. the impeller or
+    /// the gear.
+    #[arg(long)]
+    node: String,
+    /// Largest Q, N/m.
+    #[arg(long, default_value_t = 1.0e7, allow_negative_numbers = true)]
+    q_max: f64,
+    /// Number of Q values from 0 to --q-max.
+    #[arg(long, default_value_t = 41)]
+    steps: usize,
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    format: Format,
+    /// Write log dec vs Q to this file (.svg or .png).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+pub fn run(args: &StabilityArgs) -> anyhow::Result<ExitCode> {
+    let model = Model::from_file(&args.model)?;
+    let system =
+        System::new(&model).with_context(|| format!("assembling {}", args.model.display()))?;
+    let load_nm = args.load_nm.unwrap_or(model.operating.rated_load_nm);
+    let parts: Vec<&str> = args.node.split(':').collect();
+    let [shaft, node] = parts[..] else {
+        anyhow::bail!("--node {}: expected SHAFT:NODE", args.node);
+    };
+    let (_, node) = node_of(&model, shaft, node, &format!("--node {}", args.node))?;
+    if !(args.q_max.is_finite() && args.q_max > 0.0) || args.steps < 2 {
+        anyhow::bail!(
+            "--q-max {} --steps {}: need Q > 0 N/m and at least 2 steps",
+            args.q_max,
+            args.steps
+        );
+    }
+    if !args.speed_rpm.is_finite() || !load_nm.is_finite() {
+        anyhow::bail!("--speed-rpm and --load-nm must be finite");
+    }
+    let s = stability(
+        &system,
+        &StabilityOptions {
+            speed_rpm: args.speed_rpm,
+            load_nm,
+            node,
+            q_n_per_m: linspace(0.0, args.q_max, args.steps),
+        },
+    )
+    .with_context(|| {
+        format!(
+            "stability of {} at {} rpm",
+            args.model.display(),
+            args.speed_rpm
+        )
+    })?;
+    if let Some(path) = &args.plot {
+        stability_plot(
+            path,
+            &s,
+            &StabilityPlotOptions {
+                title: format!(
+                    "Level I stability: {} at {:.0} rpm, Q at {}",
+                    model.name, args.speed_rpm, args.node
+                ),
+                width_px: 1100,
+                height_px: 700,
+            },
+        )?;
+    }
+    match args.format {
+        Format::Json => println!("{}", serde_json::to_string_pretty(&to_json(&s))?),
+        Format::Csv => {
+            println!("q_n_per_m,log_dec,frequency_hz,lowest_log_dec,lowest_frequency_hz");
+            for (k, q) in s.q_n_per_m.iter().enumerate() {
+                println!(
+                    "{q:.6e},{},{},{},{}",
+                    num(s.first_forward.log_dec[k], 6),
+                    num(s.first_forward.frequency_hz[k], 6),
+                    num(s.lowest.log_dec[k], 6),
+                    num(s.lowest.frequency_hz[k], 6)
+                );
+            }
+        }
+        Format::Table => print_table(&s),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The documented JSON shape of `stability`.
+pub fn to_json(s: &Stability) -> serde_json::Value {
+    let list = |v: &[f64]| v.iter().map(|&x| json_number(x)).collect::<Vec<_>>();
+    json!({
+        "speed_rpm": s.speed_rpm,
+        "q_n_per_m": s.q_n_per_m,
+        "log_dec": list(&s.first_forward.log_dec),
+        "frequency_hz": list(&s.first_forward.frequency_hz),
+        "lowest_log_dec": list(&s.lowest.log_dec),
+        "lowest_frequency_hz": list(&s.lowest.frequency_hz),
+        "q_at_log_dec_0_1": s.q_at_log_dec_0_1.map(json_number),
+        "q_at_log_dec_0": s.q_at_log_dec_0.map(json_number),
+    })
+}
+
+fn print_table(s: &Stability) {
+    println!("level I stability at {:.0} rpm", s.speed_rpm);
+    println!(
+        "{:>14} {:>10} {:>12} {:>12} {:>12}",
+        "Q N/m", "log dec", "freq Hz", "lowest ld", "lowest Hz"
+    );
+    for (k, q) in s.q_n_per_m.iter().enumerate() {
+        println!(
+            "{:>14.4e} {:>10} {:>12} {:>12} {:>12}",
+            q,
+            num(s.first_forward.log_dec[k], 4),
+            num(s.first_forward.frequency_hz[k], 2),
+            num(s.lowest.log_dec[k], 4),
+            num(s.lowest.frequency_hz[k], 2)
+        );
+    }
+    let show = |q: Option<f64>| {
+        q.map_or("not reached in the range".into(), |q| {
+            format!("{q:.4e} N/m")
+        })
+    };
+    println!("Q at log dec 0.1: {}", show(s.q_at_log_dec_0_1));
+    println!("Q at log dec 0:   {}", show(s.q_at_log_dec_0));
+}
