@@ -2,8 +2,8 @@
 //! diagrams with MAC mode tracking and veering detection ([`campbell`]), critical
 //! speeds by root finding ([`critical`]), API 684 / API 617 separation margins
 //! ([`margins`]), mesh-stiffness maps ([`mesh_map`]), the mesh convergence study
-//! ([`convergence`]) the unbalance response ([`response`]) and
-//! API 684 level I stability ([`stability`]).
+//! ([`convergence`]), the unbalance response ([`response`]), mode shapes per node
+//! ([`shapes`]) and API 684 level I stability ([`stability`]).
 //!
 //! Every analysis is a function of `&System` (or `&Model`) returning an immutable
 //! result; nothing here reads files, prints, plots or keeps state between calls.
@@ -16,6 +16,7 @@ pub mod margins;
 pub mod mesh_map;
 pub mod orders;
 pub mod response;
+pub mod shapes;
 pub mod stability;
 pub mod tracking;
 

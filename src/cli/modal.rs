@@ -1,9 +1,11 @@
 //! `modal`: the modes at one operating point.
 
 use super::format::{json_number, Format, Solver};
+use crate::analysis::shapes::{mode_shape, NodeShape};
 use crate::fem::System;
 use crate::modal::{ModalResult, ModalSession, Want};
 use crate::model::Model;
+use crate::plot::{mode_shape_plot, ModeShapePlotOptions};
 use anyhow::Context;
 use serde_json::json;
 use std::path::PathBuf;
@@ -18,9 +20,10 @@ pub struct ModalArgs {
     /// Speed of the model's reference (input) shaft.
     #[arg(long, allow_negative_numbers = true)]
     speed_rpm: f64,
-    /// Input torque on the reference shaft (sets load-dependent mesh stiffness).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    load_nm: f64,
+    /// Input torque on the reference shaft (sets load-dependent mesh stiffness)
+    /// [default: the model's rated load, as every analysis command].
+    #[arg(long, allow_negative_numbers = true)]
+    load_nm: Option<f64>,
     /// Report the lowest K modes (rigid-body and overdamped ones counted).
     #[arg(long, conflicts_with = "up_to_hz")]
     modes: Option<usize>,
@@ -41,6 +44,14 @@ pub struct ModalArgs {
     /// formats: one line on stderr.
     #[arg(long)]
     timing: bool,
+    /// JSON: add each mode's complex shape per node (`"shape"`), normalised so the
+    /// largest translational amplitude (x, y or z over all nodes) is 1 + 0i.
+    #[arg(long)]
+    shapes: bool,
+    /// Draw mode K (its `index`) to FILE (.svg or .png): the deflected shape along
+    /// each shaft and the orbit at every node.
+    #[arg(long, num_args = 2, value_names = ["K", "FILE"])]
+    plot_mode: Option<Vec<String>>,
 }
 
 pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {
@@ -49,7 +60,8 @@ pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {
     let system = System::new(&model).context("assembling the model")?;
     let model_ms = ms_since(start);
     let start = Instant::now();
-    let op = system.operating_point(args.speed_rpm, args.load_nm)?;
+    let load_nm = args.load_nm.unwrap_or(model.operating.rated_load_nm);
+    let op = system.operating_point(args.speed_rpm, load_nm)?;
     let want = match (args.modes, args.up_to_hz) {
         (Some(count), _) => Want::Lowest(count),
         (None, Some(hz)) if hz.is_finite() && hz > 0.0 => Want::Cover { up_to_hz: hz },
@@ -57,12 +69,9 @@ pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {
         (None, None) => Want::All,
     };
     let mut session = ModalSession::new(args.solver.into());
-    let result = session.solve(&system, &op, &want).with_context(|| {
-        format!(
-            "modal solve at {} rpm, {} N·m",
-            args.speed_rpm, args.load_nm
-        )
-    })?;
+    let result = session
+        .solve(&system, &op, &want)
+        .with_context(|| format!("modal solve at {} rpm, {} N·m", args.speed_rpm, load_nm))?;
     let solve_ms = ms_since(start);
     if !result.verified {
         eprintln!(
@@ -82,9 +91,46 @@ pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {
             "worst_residual": json_number(result.worst_residual),
         })
     });
+    if let Some(spec) = &args.plot_mode {
+        let k: usize = spec[0]
+            .parse()
+            .with_context(|| format!("--plot-mode {}: not a mode index", spec[0]))?;
+        let mode = result.modes.get(k).with_context(|| {
+            format!(
+                "--plot-mode {k}: the solve reported modes 0..{}",
+                result.modes.len()
+            )
+        })?;
+        let shape = mode_shape(&model, &mode.shape);
+        mode_shape_plot(
+            std::path::Path::new(&spec[1]),
+            &model,
+            &shape,
+            &ModeShapePlotOptions {
+                title: format!(
+                    "{}: mode {k}, {:.2} Hz, ζ {:.4}, {} {}, {:.0} rpm",
+                    model.name,
+                    mode.frequency_hz,
+                    mode.damping_ratio,
+                    mode.whirl.as_str(),
+                    mode.kind.as_str(),
+                    args.speed_rpm
+                ),
+                width_px: 1300,
+                height_px: 420 * model.shafts.len() as u32 + 80,
+            },
+        )?;
+    }
     match args.format {
         Format::Json => {
             let mut out = to_json(&result);
+            if args.shapes {
+                if let Some(modes) = out["modes"].as_array_mut() {
+                    for (j, m) in modes.iter_mut().zip(&result.modes) {
+                        j["shape"] = shape_json(&model, &mode_shape(&model, &m.shape));
+                    }
+                }
+            }
             if let Some(t) = &timing {
                 out["timing"] = t.clone();
             }
@@ -134,6 +180,28 @@ pub fn to_json(r: &ModalResult) -> serde_json::Value {
     })
 }
 
+/// `[{"shaft", "node", "file_node", "position_m", "x": [re, im], …}]` of a normalised
+/// shape: `node` is the FE node's index along its shaft, `file_node` the node number
+/// of the description file (`at:`, `SHAFT:NODE`) or null for a node `subdivide` made.
+fn shape_json(model: &Model, shape: &[NodeShape]) -> serde_json::Value {
+    let c = |z: num_complex::Complex64| json!([json_number(z.re), json_number(z.im)]);
+    serde_json::Value::Array(
+        shape
+            .iter()
+            .map(|n| {
+                json!({
+                    "shaft": model.shafts[n.shaft].name,
+                    "node": n.local_node,
+                    "file_node": n.file_node,
+                    "position_m": n.position_m,
+                    "x": c(n.dofs[0]), "y": c(n.dofs[1]), "z": c(n.dofs[2]),
+                    "rx": c(n.dofs[3]), "ry": c(n.dofs[4]), "rz": c(n.dofs[5]),
+                })
+            })
+            .collect(),
+    )
+}
+
 fn print_csv(r: &ModalResult) {
     println!("index,frequency_hz,damped_frequency_hz,damping_ratio,log_dec,overdamped,rigid_body,whirl,forward_fraction,kind,lateral,axial,torsional");
     for m in &r.modes {
@@ -172,7 +240,7 @@ fn print_table(r: &ModalResult) {
         "damped Hz",
         "zeta",
         "logdec",
-        "over",
+        "note",
         "whirl",
         "fwd",
         "kind",
@@ -188,10 +256,16 @@ fn print_table(r: &ModalResult) {
             m.damped_frequency_hz,
             m.damping_ratio,
             m.log_dec,
-            if m.overdamped { "yes" } else { "" },
+            if m.rigid_body {
+                "rigid"
+            } else if m.overdamped {
+                "yes"
+            } else {
+                ""
+            },
             m.whirl.as_str(),
             m.forward_fraction,
-            if m.rigid_body { "rigid" } else { m.kind.as_str() },
+            m.kind.as_str(),
             m.energy.lateral,
             m.energy.axial,
             m.energy.torsional

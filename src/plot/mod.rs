@@ -3,12 +3,12 @@
 
 pub mod campbell;
 pub mod response;
-// pub mod shapes;
+pub mod shapes;
 pub mod stability;
 
 pub use campbell::{campbell_plot, CampbellPlotOptions};
 pub use response::{response_plot, ResponsePlotOptions};
-// pub use shapes::{mode_shape_plot, ModeShapePlotOptions};
+pub use shapes::{mode_shape_plot, ModeShapePlotOptions};
 pub use stability::{stability_plot, StabilityPlotOptions};
 
 use thiserror::Error;

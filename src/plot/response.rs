@@ -41,6 +41,9 @@ pub fn response_plot(
 
 /// A tick label without a needless ".0".
 pub(crate) fn tick(v: f64) -> String {
+    if v.abs() < 1e-12 {
+        return "0".into();
+    }
     if (v - v.round()).abs() < 1e-9 * v.abs().max(1.0) {
         format!("{v:.0}")
     } else {
