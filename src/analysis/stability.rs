@@ -69,6 +69,9 @@ fn oscillating(m: &Mode) -> bool {
     !m.overdamped && !m.rigid_body && m.eigenvalue.im.abs() > 0.0
 }
 
+/// (log dec, frequency Hz) of one mode; NaN when there is none.
+pub type LogDecHz = (f64, f64);
+
 /// (first forward, lowest lateral) mode (log dec, Hz) with Q added at the node.
 pub fn modes_with_q(
     system: &System,
@@ -76,7 +79,7 @@ pub fn modes_with_q(
     load_nm: f64,
     node: NodeId,
     q_n_per_m: f64,
-) -> Result<((f64, f64), (f64, f64)), AnalysisError> {
+) -> Result<(LogDecHz, LogDecHz), AnalysisError> {
     let op = operating_point_at(system, load_nm, speed_rpm, &MeshScale::Nominal)?;
     let spin = spin_signs(system, &op);
     let model = system.model();

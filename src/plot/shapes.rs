@@ -34,6 +34,9 @@ pub fn mode_shape_plot(
     ))
 }
 
+/// One plotted quantity of a node's shape.
+type Reading = Box<dyn Fn(&NodeShape) -> f64>;
+
 fn major(n: &NodeShape) -> f64 {
     let i = Complex64::new(0.0, 1.0);
     let (x, y) = (n.dofs[0], n.dofs[1]);
@@ -93,7 +96,7 @@ where
                 RGBColor(160, 160, 160).stroke_width(1),
             ))
             .map_err(e)?;
-        let series: [(&str, RGBColor, Box<dyn Fn(&NodeShape) -> f64>); 4] = [
+        let series: [(&str, RGBColor, Reading); 4] = [
             ("Re x", PALETTE[0], Box::new(|n: &NodeShape| n.dofs[0].re)),
             ("Re y", PALETTE[1], Box::new(|n: &NodeShape| n.dofs[1].re)),
             ("orbit major semi-axis", PALETTE[3], Box::new(major)),
