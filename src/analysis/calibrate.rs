@@ -1529,8 +1529,8 @@ fn report(
             }
         }
     }
-    for k in 0..np {
-        correlation[k][k] = 1.0;
+    for (k, row) in correlation.iter_mut().enumerate() {
+        row[k] = 1.0;
     }
     let initial = problem.initial();
     let parameters = problem
