@@ -1,5 +1,5 @@
 # The seed paper's rig calibrated to its Table 2 (12 nodes) by `geared_rotor_monitor calibrate`
-# (targets: config/double_helical_rig_paper.targets.yaml). Start: the bundled
+# (targets: config/calibration/double_helical_rig_paper.targets.yaml). Start: the bundled
 # config/double_helical_rig.yaml with a constant mean mesh stiffness, bearing damping
 # c = tau * k (tau a fitted parameter, see docs/decisions/analysis-0002-paper-conventions.md),
 # thrust stiffness 5e9 N/m, refined by a first fit on the oscillating modes, then this fit

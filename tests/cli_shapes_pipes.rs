@@ -181,3 +181,66 @@ fn commands_end_quietly_on_a_closed_stdout() {
         "3",
     ]);
 }
+
+/// Axial and torsional modes are normalised like lateral ones: the largest
+/// translation (z for an axial mode) is 1 + 0i, or, for a torsional mode that hardly
+/// translates, the largest rotation (rz) is.
+#[test]
+fn axial_and_torsional_shapes_are_normalised_too() {
+    let out = bin()
+        .args(["modal", "--model"])
+        .arg(repo_path("config/single_shaft_rotor.yaml"))
+        .args([
+            "--speed-rpm",
+            "3000",
+            "--modes",
+            "8",
+            "--format",
+            "json",
+            "--shapes",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut seen = Vec::new();
+    for m in v["modes"].as_array().unwrap() {
+        let kind = m["kind"].as_str().unwrap();
+        if m["rigid_body"] == true || !(kind == "axial" || kind == "torsional") {
+            continue;
+        }
+        let largest = |keys: &[&str]| {
+            let mut best = (0.0f64, 0.0f64, 0.0f64);
+            for n in m["shape"].as_array().expect("shape") {
+                for key in keys {
+                    let (re, im) = (n[key][0].as_f64().unwrap(), n[key][1].as_f64().unwrap());
+                    if re.hypot(im) > best.0 {
+                        best = (re.hypot(im), re, im);
+                    }
+                }
+            }
+            best
+        };
+        let translation = largest(&["x", "y", "z"]);
+        let rotation = largest(&["rx", "ry", "rz"]);
+        let pivot = if translation.0 >= 1e-3 * rotation.0 {
+            translation
+        } else {
+            rotation
+        };
+        assert!(
+            (pivot.1 - 1.0).abs() < 1e-9 && pivot.2.abs() < 1e-9,
+            "{kind} mode {}: pivot {pivot:?}",
+            m["index"]
+        );
+        seen.push(kind.to_string());
+    }
+    assert!(
+        seen.iter().any(|k| k == "axial") && seen.iter().any(|k| k == "torsional"),
+        "{seen:?}"
+    );
+}

@@ -3,7 +3,7 @@
 //!
 //! The "Done when" asks for 1 % on the eleven modes with ζ < 0.5. The fit
 //! does not reach that: each bound below is the value reached with the plausibility
-//! bounds of `config/double_helical_rig_paper.targets.yaml`, rounded up, and
+//! bounds of `config/calibration/double_helical_rig_paper.targets.yaml`, rounded up, and
 //! docs/decisions/analysis-0002-paper-conventions.md explains why it stops there.
 //! What it does reproduce is asserted as such: eight ζ = 1 lateral roots in four
 //! x/y pairs inside the paper's 0.65–1.0 kHz band, and the mesh line through the
@@ -76,8 +76,10 @@ fn calibrated_values_lie_within_their_plausibility_bounds() {
         std::fs::read_to_string(repo_path("config/double_helical_rig_paper.yaml")).expect("file");
     let tree: serde_yaml::Value = serde_yaml::from_str(&text).expect("yaml");
     let targets: serde_yaml::Value = serde_yaml::from_str(
-        &std::fs::read_to_string(repo_path("config/double_helical_rig_paper.targets.yaml"))
-            .expect("targets"),
+        &std::fs::read_to_string(repo_path(
+            "config/calibration/double_helical_rig_paper.targets.yaml",
+        ))
+        .expect("targets"),
     )
     .expect("yaml");
     let params = targets["parameters"].as_sequence().expect("parameters");
