@@ -3,12 +3,7 @@
 //! written, and errors (exit 1) on bad input.
 
 mod common;
-use common::repo_path;
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_geared_rotor_monitor"))
-}
+use common::{bin, repo_path};
 
 fn run(args: &[&str]) -> (i32, serde_json::Value, String) {
     let out = bin().args(args).output().expect("run binary");

@@ -1,12 +1,7 @@
 //! The `modal` and `check-model` commands as a user runs them.
 
 mod common;
-use common::repo_path;
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_geared_rotor_monitor"))
-}
+use common::{bin, repo_path};
 
 #[test]
 fn modal_json_has_the_documented_shape_and_matches_the_library() {

@@ -4,11 +4,7 @@
 mod common;
 use common::*;
 use std::io::Read;
-use std::process::{Command, Stdio};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_geared_rotor_monitor"))
-}
+use std::process::Stdio;
 
 #[test]
 fn modal_shapes_are_normalised_to_a_real_unit_translation() {

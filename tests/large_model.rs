@@ -10,19 +10,15 @@
 //! in tests are flaky).
 
 mod common;
+use common::bin;
 use std::f64::consts::PI;
 use std::path::PathBuf;
-use std::process::Command;
 
 const E: f64 = 2.1e11;
 const RHO: f64 = 7800.0;
 const NU: f64 = 0.3;
 const LENGTH: f64 = 20.0;
 const DIAMETER: f64 = 0.2;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_geared_rotor_monitor"))
-}
 
 /// A 20 m, 200 mm steel shaft in 2000 elements (2001 nodes, 12,006 DOF), pinned at
 /// both ends by stiff springs (1e14 N/m against a bending stiffness ~1e5 N/m: the

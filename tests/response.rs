@@ -223,10 +223,6 @@ fn two_unbalances_superpose_and_phase_rotates_the_response() {
     assert!(none.0 < 1e-12 * one.0, "{}", none.0);
 }
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_geared_rotor_monitor"))
-}
-
 #[test]
 fn response_command_json_has_the_documented_shape() {
     let out = bin()

@@ -6,6 +6,12 @@ use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, ModalOptions, ModalResult};
 use geared_rotor_monitor::model::Model;
 use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The command-line binary of this package, as a user runs it.
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_geared_rotor_monitor"))
+}
 
 pub fn repo_path(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
