@@ -19,48 +19,12 @@ use geared_rotor_monitor::analysis::response::{
     response_at, unbalance_response, Probe, ProbeDirection, ResponseOptions, Unbalance,
 };
 use geared_rotor_monitor::fem::System;
-use geared_rotor_monitor::model::Model;
 use std::f64::consts::PI;
 use std::path::Path;
 use std::process::Command;
 
-const K_BEARING: f64 = 2.0e5;
-const ZETA: f64 = 0.05;
-const DISK_KG: f64 = 100.0;
+const ZETA: f64 = JEFFCOTT_ZETA;
 const ME_KG_M: f64 = 1.0e-4;
-
-/// A 0.2 m long, 0.2 m diameter steel shaft (bending + shear stiffness ~2e10 N/m,
-/// 5e4 times the bearings': rigid to ~2e-5) with a disk at its centre, on two isotropic
-/// bearings with the damping that gives the cylindrical mode ζ = 0.05.
-fn jeffcott() -> (Model, f64, f64, f64) {
-    let shaft_kg = 7800.0 * PI * 0.01 * 0.2;
-    let m = DISK_KG + shaft_kg;
-    let k = 2.0 * K_BEARING;
-    let c = 2.0 * ZETA * (k * m).sqrt();
-    let yaml = format!(
-        r#"
-name: jeffcott
-reference_shaft: s
-materials:
-  steel: {{ youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3, density_kg_m3: 7800 }}
-shafts:
-  - name: s
-    material: steel
-    elements:
-      - {{ length_mm: 100, outer_diameter_mm: 200 }}
-      - {{ length_mm: 100, outer_diameter_mm: 200 }}
-disks:
-  - {{ name: disk, at: {{ shaft: s, node: 1 }}, mass_kg: {DISK_KG}, diametral_inertia_kg_m2: 0.5, polar_inertia_kg_m2: 1.0 }}
-bearings:
-  - {{ name: a, at: {{ shaft: s, node: 0 }}, stiffness: {{ x_x: {K_BEARING}, y_y: {K_BEARING}, z_z: 1.0e8 }}, damping: {{ x_x: {cb}, y_y: {cb} }} }}
-  - {{ name: b, at: {{ shaft: s, node: 2 }}, stiffness: {{ x_x: {K_BEARING}, y_y: {K_BEARING} }}, damping: {{ x_x: {cb}, y_y: {cb} }} }}
-operating: {{ min_speed_rpm: 1500, max_continuous_speed_rpm: 3000, trip_speed_rpm: 3300 }}
-excitation: {{ mesh_harmonics: [], shaft_orders: [1] }}
-"#,
-        cb = c / 2.0
-    );
-    (model_from_yaml(&yaml), m, k, c)
-}
 
 fn analytic(m: f64, k: f64, c: f64, w: f64) -> num_complex::Complex64 {
     num_complex::Complex64::new(ME_KG_M * w * w, 0.0)

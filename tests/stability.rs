@@ -11,43 +11,11 @@ use common::*;
 use geared_rotor_monitor::analysis::linspace;
 use geared_rotor_monitor::analysis::stability::{stability, StabilityOptions};
 use geared_rotor_monitor::fem::System;
-use geared_rotor_monitor::model::Model;
 use num_complex::Complex64;
 use std::f64::consts::PI;
 use std::process::Command;
 
-const K_BEARING: f64 = 2.0e5;
-const ZETA: f64 = 0.05;
-const DISK_KG: f64 = 100.0;
-
-fn jeffcott() -> (Model, f64, f64, f64) {
-    let m = DISK_KG + 7800.0 * PI * 0.01 * 0.2;
-    let k = 2.0 * K_BEARING;
-    let c = 2.0 * ZETA * (k * m).sqrt();
-    let yaml = format!(
-        r#"
-name: jeffcott
-reference_shaft: s
-materials:
-  steel: {{ youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3, density_kg_m3: 7800 }}
-shafts:
-  - name: s
-    material: steel
-    elements:
-      - {{ length_mm: 100, outer_diameter_mm: 200 }}
-      - {{ length_mm: 100, outer_diameter_mm: 200 }}
-disks:
-  - {{ name: disk, at: {{ shaft: s, node: 1 }}, mass_kg: {DISK_KG}, diametral_inertia_kg_m2: 0.5, polar_inertia_kg_m2: 1.0 }}
-bearings:
-  - {{ name: a, at: {{ shaft: s, node: 0 }}, stiffness: {{ x_x: {K_BEARING}, y_y: {K_BEARING}, z_z: 1.0e8 }}, damping: {{ x_x: {cb}, y_y: {cb} }} }}
-  - {{ name: b, at: {{ shaft: s, node: 2 }}, stiffness: {{ x_x: {K_BEARING}, y_y: {K_BEARING} }}, damping: {{ x_x: {cb}, y_y: {cb} }} }}
-operating: {{ min_speed_rpm: 1500, max_continuous_speed_rpm: 3000, trip_speed_rpm: 3300 }}
-excitation: {{ mesh_harmonics: [], shaft_orders: [1] }}
-"#,
-        cb = c / 2.0
-    );
-    (model_from_yaml(&yaml), m, k, c)
-}
+const ZETA: f64 = JEFFCOTT_ZETA;
 
 fn analytic_log_dec(m: f64, k: f64, c: f64, q: f64) -> f64 {
     let disc = (Complex64::new(c * c, 0.0) - 4.0 * m * Complex64::new(k, -q)).sqrt();

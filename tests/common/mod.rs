@@ -5,6 +5,7 @@
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, ModalOptions, ModalResult};
 use geared_rotor_monitor::model::Model;
+use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -74,4 +75,45 @@ pub fn distinct(
         }
     }
     out
+}
+
+/// Bearing stiffness of [`jeffcott`] (each bearing, x and y), N/m.
+pub const JEFFCOTT_K_BEARING_N_PER_M: f64 = 2.0e5;
+/// Damping ratio of [`jeffcott`]'s cylindrical mode.
+pub const JEFFCOTT_ZETA: f64 = 0.05;
+/// Disk mass of [`jeffcott`], kg.
+pub const JEFFCOTT_DISK_KG: f64 = 100.0;
+
+/// A 0.2 m long, 0.2 m diameter steel shaft (bending + shear stiffness ~2e10 N/m,
+/// 5e4 times the bearings': rigid to ~2e-5) with a disk at its centre, on two isotropic
+/// bearings with the damping that gives the cylindrical mode ζ = [`JEFFCOTT_ZETA`].
+/// Returns the model and the rigid-shaft Jeffcott m, k, c (kg, N/m, N·s/m).
+pub fn jeffcott() -> (Model, f64, f64, f64) {
+    let shaft_kg = 7800.0 * PI * 0.01 * 0.2;
+    let m = JEFFCOTT_DISK_KG + shaft_kg;
+    let k = 2.0 * JEFFCOTT_K_BEARING_N_PER_M;
+    let c = 2.0 * JEFFCOTT_ZETA * (k * m).sqrt();
+    let yaml = format!(
+        r#"
+name: jeffcott
+reference_shaft: s
+materials:
+  steel: {{ youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3, density_kg_m3: 7800 }}
+shafts:
+  - name: s
+    material: steel
+    elements:
+      - {{ length_mm: 100, outer_diameter_mm: 200 }}
+      - {{ length_mm: 100, outer_diameter_mm: 200 }}
+disks:
+  - {{ name: disk, at: {{ shaft: s, node: 1 }}, mass_kg: {JEFFCOTT_DISK_KG}, diametral_inertia_kg_m2: 0.5, polar_inertia_kg_m2: 1.0 }}
+bearings:
+  - {{ name: a, at: {{ shaft: s, node: 0 }}, stiffness: {{ x_x: {JEFFCOTT_K_BEARING_N_PER_M}, y_y: {JEFFCOTT_K_BEARING_N_PER_M}, z_z: 1.0e8 }}, damping: {{ x_x: {cb}, y_y: {cb} }} }}
+  - {{ name: b, at: {{ shaft: s, node: 2 }}, stiffness: {{ x_x: {JEFFCOTT_K_BEARING_N_PER_M}, y_y: {JEFFCOTT_K_BEARING_N_PER_M} }}, damping: {{ x_x: {cb}, y_y: {cb} }} }}
+operating: {{ min_speed_rpm: 1500, max_continuous_speed_rpm: 3000, trip_speed_rpm: 3300 }}
+excitation: {{ mesh_harmonics: [], shaft_orders: [1] }}
+"#,
+        cb = c / 2.0
+    );
+    (model_from_yaml(&yaml), m, k, c)
 }
