@@ -1449,8 +1449,11 @@ pub fn fit(problem: &Problem) -> Result<Fit, CalibrateError> {
         if converged || !accepted {
             converged = converged || cost(&best.residuals) < 1e-20;
             if !accepted && !converged {
-                // No decrease along any damped step: a (local) minimum.
-                converged = true;
+                // No damped step decreased the cost. That is a (local) minimum only where
+                // the gradient, projected on the bounds, vanishes; otherwise the fit
+                // stalled (a pairing that changes between trials, failing trial models)
+                // and must not be reported as converged.
+                converged = projected_gradient_vanishes(&g, &best.jacobian, &r, &u, &lo_u, &hi_u);
             }
             break;
         }
@@ -1460,6 +1463,30 @@ pub fn fit(problem: &Problem) -> Result<Fit, CalibrateError> {
         }
     }
     Ok(report(problem, &best, initial_cost, iterations, converged))
+}
+
+/// First-order optimality of the bounded least-squares problem: ‖P(Jᵀr)‖ ≤ 1e-6·‖J‖·‖r‖,
+/// where P drops the components whose descent direction leaves the bounds.
+fn projected_gradient_vanishes(
+    g: &DVector<f64>,
+    j: &DMatrix<f64>,
+    r: &DVector<f64>,
+    u: &[f64],
+    lo_u: &[f64],
+    hi_u: &[f64],
+) -> bool {
+    let projected: f64 = (0..g.len())
+        .map(|k| {
+            let pushes_out = (u[k] <= lo_u[k] && g[k] > 0.0) || (u[k] >= hi_u[k] && g[k] < 0.0);
+            if pushes_out {
+                0.0
+            } else {
+                g[k] * g[k]
+            }
+        })
+        .sum::<f64>()
+        .sqrt();
+    projected <= 1e-6 * j.norm() * r.norm()
 }
 
 fn report(
