@@ -1646,12 +1646,31 @@ fn scalar(v: &Value) -> String {
         Value::Bool(b) => b.to_string(),
         Value::Number(n) => n.to_string(),
         Value::String(s) if plain(s) => s.clone(),
-        Value::String(s) => serde_json::to_string(s).unwrap_or_else(|_| format!("{s:?}")),
+        Value::String(s) => double_quoted(s),
         Value::Tagged(t) => scalar(&t.value),
         Value::Mapping(m) if m.is_empty() => "{}".into(),
         Value::Sequence(s) if s.is_empty() => "[]".into(),
         _ => String::new(),
     }
+}
+
+/// `s` as a YAML double-quoted scalar: `"` and `\` escaped, control characters as
+/// `\uXXXX` (YAML's double-quoted style accepts JSON's escapes).
+fn double_quoted(s: &str) -> String {
+    let mut out = String::with_capacity(s.len() + 2);
+    out.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            '\t' => out.push_str("\\t"),
+            c if c.is_control() => out.push_str(&format!("\\u{:04X}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
 }
 
 /// A string YAML reads back as the same string without quotes.
@@ -1766,6 +1785,22 @@ pub fn updated_machine_file(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn double_quoted_strings_read_back_unchanged() {
+        for s in [
+            "plain",
+            "a: b",
+            "quote \" and \\ back",
+            "tab\tnew\nline",
+            "bell\u{7}",
+            "# not a comment",
+            "",
+        ] {
+            let back: String = serde_yaml::from_str(&double_quoted(s)).unwrap();
+            assert_eq!(back, s);
+        }
+    }
 
     #[test]
     fn paths_parse_and_reject_bad_syntax() {
