@@ -7,9 +7,10 @@
 //!   (continuation) solver and, as the baseline in the same run, with every modal
 //!   solve dense;
 //! - near standstill (issue 13: once 0.3 s of critical search per sample): 600 s
-//!   bags at 0 and 1 rpm, 100 Hz speed and 10 Hz load, replayed with a margins
-//!   message per sample and with `margins_rate_hz` 10, as a multiple of real time
-//!   (target ≥ 100×), and the share of the one cold critical-speed search.
+//!   bags at 0 and 1 rpm, 100 Hz speed and 10 Hz load, replayed with the shipped
+//!   `margins_rate_hz` (20) and with a margins message per sample (0), as a
+//!   multiple of real time (target ≥ 100× with the shipped parameters), and the
+//!   share of the one cold critical-speed search.
 //!
 //! Run: `cargo bench --bench monitor` (the figures print on stdout).
 //! No DDS here.
@@ -166,7 +167,7 @@ fn near_standstill(_c: &mut Criterion) {
     let dir = tempfile::tempdir().expect("tmp");
     for speed_rpm in [0.0, 1.0] {
         let bag = constant_speed_bag(dir.path(), speed_rpm, 600);
-        for rate_hz in [0.0, 10.0] {
+        for rate_hz in [20.0, 0.0] {
             let p = MonitorParams::load(
                 "/geared_rotor_monitor",
                 &[root().join("config/monitor.params.yaml")],

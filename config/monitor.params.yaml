@@ -73,5 +73,6 @@
     # rose within this window; the counters themselves stay cumulative, s.
     input_warn_window_s: 10.0
     # Most critical_speed_margins messages per second of stamp time; 0 = one per
-    # speed sample. Alerts are never thinned. Replay honours it the same way.
-    margins_rate_hz: 0.0
+    # speed sample (a 100 Hz speed input then writes ~1 MB/s of margins on the
+    # bundled rig). Alerts are never thinned. Replay honours it the same way.
+    margins_rate_hz: 20.0

@@ -280,6 +280,9 @@ fn bad_samples_leave_the_node_alive_counted_and_the_gap_goes_stale() {
             "stale_timeout_s:=1.0",
             "-p",
             "speed_deadband_rpm:=100.0",
+            // A margins message per speed sample: the count below is of samples.
+            "-p",
+            "margins_rate_hz:=0.0",
         ],
         vec![400.0],
     );

@@ -51,7 +51,8 @@ fn diag<'a>(r: &'a ReplayReport, key: &str) -> &'a str {
 fn runup_replay_writes_inputs_outputs_csv_and_raises_warn_then_error() {
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("out");
-    let p = params(&[]);
+    // A margins message per assessed speed sample (the shipped file thins to 20 Hz).
+    let p = params(&[("margins_rate_hz", ParamValue::Double(0.0))]);
     let r = run(&root().join("tests/data/runup"), &p, &out);
     assert_eq!(r.bag_error, None);
     assert_eq!(
@@ -112,6 +113,36 @@ fn runup_replay_writes_inputs_outputs_csv_and_raises_warn_then_error() {
         "mode 30: WARN at {:.0} rpm, ERROR at {:.0}, WARN at {:.0}, OK at {:.0}",
         seq[0].speed_rpm, seq[1].speed_rpm, seq[2].speed_rpm, seq[3].speed_rpm
     );
+
+    // The shipped parameters thin the margins to 20 Hz of stamp time (the bag has
+    // 50 Hz of speed): fewer margins messages and CSV rows, every alert transition
+    // and the same minimum margins, which are taken over every assessment.
+    let out20 = dir.path().join("out20");
+    let r20 = run(&root().join("tests/data/runup"), &params(&[]), &out20);
+    let margins20 = Bag::open(&out20)
+        .expect("output bag")
+        .topic("/rig/critical_speed_margins")
+        .map(|t| t.message_count)
+        .expect("margins topic");
+    // 20 ms samples, at least 50 ms apart: every third sample (120 s · 50/3 Hz),
+    // plus one per alert change.
+    assert!(
+        (2000..2100).contains(&margins20),
+        "{margins20} margins messages in 120 s at <= 20 Hz plus alert changes"
+    );
+    assert_eq!(
+        format!("{:?}", r20.transitions),
+        format!("{:?}", r.transitions)
+    );
+    assert_eq!(
+        format!("{:?}", r20.minimum_margins),
+        format!("{:?}", r.minimum_margins)
+    );
+    let rows20 = std::fs::read_to_string(out20.join("margins.csv"))
+        .expect("csv")
+        .lines()
+        .count();
+    assert_eq!(rows20 as u64, margins20 + 1, "a row per margins message");
 }
 
 #[test]
@@ -289,9 +320,10 @@ fn a_bag_recorded_in_the_root_namespace_is_picked_by_relative_name_and_type() {
         written.topic("/shaft_speed").map(|t| t.message_count),
         Some(3001)
     );
+    // In the root namespace too; thinned to 20 Hz (every third 50 Hz sample).
     assert!(written
         .topic("/critical_speed_margins")
-        .is_some_and(|t| t.message_count > 2900));
+        .is_some_and(|t| (990..1100).contains(&t.message_count)));
 }
 
 #[test]

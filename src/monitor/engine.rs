@@ -43,6 +43,7 @@
 //! nothing else.
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 use thiserror::Error;
 
@@ -295,18 +296,44 @@ pub struct StepOutput {
     pub alerts_changed: bool,
 }
 
+/// A search with its critical speeds listed per watched order. Shared (`Arc`) by the
+/// cache and the assessments judged by it, so a sample judged by a cached search
+/// copies none of it.
+#[derive(Debug)]
+struct IndexedSearch {
+    search: Search,
+    /// For each watched order (position in [`Engine::orders`]), the positions of its
+    /// critical speeds in `search.criticals`, in the search's order.
+    by_order: Vec<Vec<usize>>,
+}
+
+impl IndexedSearch {
+    fn new(search: Search, orders: &[Order]) -> IndexedSearch {
+        let by_order = orders
+            .iter()
+            .map(|o| {
+                (search.criticals.iter().enumerate())
+                    .filter(|(_, c)| c.order == o.name)
+                    .map(|(i, _)| i)
+                    .collect()
+            })
+            .collect();
+        IndexedSearch { search, by_order }
+    }
+}
+
 #[derive(Clone, Debug)]
 struct CacheEntry {
     bucket: i64,
     /// Upper end of the searched window, rpm (it starts at 0).
     hi_rpm: f64,
-    result: Result<Search, AnalyzerError>,
+    result: Result<Arc<IndexedSearch>, AnalyzerError>,
     used: u64,
 }
 
 /// The critical speeds one assessment judges by.
 struct Criticals {
-    search: Result<Search, Uncovered>,
+    search: Result<Arc<IndexedSearch>, Uncovered>,
     hi_rpm: f64,
     /// From a neighbouring bucket: its centre load.
     from_load_nm: Option<f64>,
@@ -347,11 +374,24 @@ struct Cache {
     last_search_ns: Option<i64>,
 }
 
+/// What the pairs of the last assessment were built from. A sample judged by the
+/// same search, window and stand-in load, whose orders need the same coverage pairs,
+/// has the same list of pairs: they are updated in place (numbers, then levels)
+/// instead of rebuilt, which is what keeps a plateau or standstill cheap.
+struct Layout {
+    search: Arc<IndexedSearch>,
+    hi_rpm: f64,
+    from_load_nm: Option<f64>,
+    /// Per watched order: it has an "above the model" coverage pair.
+    above_model: Vec<bool>,
+}
+
 /// The alert state.
 #[derive(Default)]
 struct Alerts {
     machines: BTreeMap<(usize, Target), AlertMachine>,
     assessment: Option<Assessment>,
+    layout: Option<Layout>,
     stale: bool,
     stamp_ns: i64,
 }
@@ -369,6 +409,11 @@ pub struct Engine {
     cache: Cache,
     alerts: Alerts,
     counters: Counters,
+    /// Update the pairs in place when the layout allows (off only in the tests that
+    /// prove it gives what rebuilding gives).
+    reuse_pairs: bool,
+    /// Assessments whose pairs were updated in place.
+    reused_assessments: u64,
 }
 
 fn normalize_order_name(s: &str) -> String {
@@ -455,7 +500,22 @@ impl Engine {
             cache: Cache::default(),
             alerts: Alerts::default(),
             counters: Counters::default(),
+            reuse_pairs: true,
+            reused_assessments: 0,
         })
+    }
+
+    /// Rebuild every pair on every sample instead of updating them in place (the
+    /// plain path the in-place update is tested against).
+    #[cfg(test)]
+    pub(crate) fn rebuild_pairs_always(&mut self) {
+        self.reuse_pairs = false;
+    }
+
+    /// Assessments whose pairs were updated in place rather than rebuilt.
+    #[cfg(test)]
+    pub(crate) fn reused_assessments(&self) -> u64 {
+        self.reused_assessments
     }
 
     /// The configuration.
@@ -779,7 +839,8 @@ impl Engine {
         self.counters.critical_searches += 1;
         let result = self
             .analyzer
-            .critical_speeds(centre, hi_rpm, band_hz, &self.orders);
+            .critical_speeds(centre, hi_rpm, band_hz, &self.orders)
+            .map(|s| Arc::new(IndexedSearch::new(s, &self.orders)));
         if let Err(e) = &result {
             self.counters.critical_search_failures += 1;
             self.counters.last_critical_error = Some(e.to_string());
@@ -906,6 +967,77 @@ impl Engine {
         let recovering = self.alerts.stale;
         self.alerts.stale = false;
         let reach_rpm = speed_rpm * (1.0 + self.config.judged_margin_fraction());
+        let above_model =
+            |o: &Order, s: &IndexedSearch| o.frequency_hz(reach_rpm) > s.search.covered_hz;
+        let same_layout = match (&self.alerts.layout, &criticals.search) {
+            (Some(l), Ok(s)) => {
+                Arc::ptr_eq(&l.search, s)
+                    && l.hi_rpm == criticals.hi_rpm
+                    && l.from_load_nm == criticals.from_load_nm
+                    && (self.orders.iter().zip(&l.above_model))
+                        .all(|(o, &a)| above_model(o, s) == a)
+            }
+            _ => false,
+        };
+        let previous = self.alerts.assessment.take();
+        let mut pairs = match previous {
+            Some(a) if same_layout && self.reuse_pairs => {
+                self.reused_assessments += 1;
+                let mut pairs = a.pairs;
+                for p in &mut pairs {
+                    self.refresh_pair(p, speed_rpm, reach_rpm, trend);
+                }
+                pairs
+            }
+            _ => {
+                let pairs = self.build_pairs(&criticals, speed_rpm, reach_rpm, trend);
+                self.alerts.layout = criticals.search.as_ref().ok().map(|s| Layout {
+                    search: Arc::clone(s),
+                    hi_rpm: criticals.hi_rpm,
+                    from_load_nm: criticals.from_load_nm,
+                    above_model: self.orders.iter().map(|o| above_model(o, s)).collect(),
+                });
+                // Pairs no longer watched (a critical out of the window, another load's
+                // criticals) are forgotten. (An unchanged layout has the same pairs.)
+                let present: std::collections::BTreeSet<(usize, Target)> =
+                    pairs.iter().map(|p| (p.order_index, p.target)).collect();
+                self.alerts.machines.retain(|k, _| present.contains(k));
+                pairs
+            }
+        };
+        let changed_any = self.commit_levels(&mut pairs, stamp_ns, first || recovering) || first;
+        if changed_any {
+            self.alerts.stamp_ns = stamp_ns;
+        }
+        let worst_level = pairs.iter().map(|p| p.level).max().unwrap_or(Level::Ok);
+        let covered_hz = criticals
+            .search
+            .as_ref()
+            .map_or(f64::NAN, |s| s.search.covered_hz);
+        self.alerts.assessment = Some(Assessment {
+            stamp_ns,
+            speed_rpm,
+            load_nm,
+            speed_trend_rpm_per_s: trend,
+            pairs,
+            worst_level,
+            window_rpm: (0.0, criticals.hi_rpm),
+            covered_hz,
+            criticals_ok: criticals.search.is_ok() && criticals.from_load_nm.is_none(),
+            stale: false,
+        });
+        (searched, changed_any)
+    }
+
+    /// The pairs at the operating point from scratch (levels still to set): per
+    /// watched order its critical speeds, then its coverage pair if it has one.
+    fn build_pairs(
+        &self,
+        criticals: &Criticals,
+        speed_rpm: f64,
+        reach_rpm: f64,
+        trend: f64,
+    ) -> Vec<PairAssessment> {
         let mut pairs = Vec::new();
         for (oi, order) in self.orders.iter().enumerate() {
             let f_order = order.frequency_hz(speed_rpm);
@@ -917,41 +1049,65 @@ impl Engine {
                 }
             };
             let mut seen: BTreeMap<u32, u32> = BTreeMap::new();
-            for c in search.criticals.iter().filter(|c| c.order == order.name) {
+            for c in search.by_order[oi]
+                .iter()
+                .map(|&i| &search.search.criticals[i])
+            {
                 let occurrence = seen.entry(c.mode_index).or_insert(0);
                 let target = Target::Critical {
                     mode_index: c.mode_index,
                     occurrence: *occurrence,
                 };
                 *occurrence += 1;
-                pairs.push(self.critical_pair(oi, order, target, c, speed_rpm, trend, &criticals));
+                pairs.push(self.critical_pair(oi, order, target, c, speed_rpm, trend, criticals));
             }
             let reach_hz = order.frequency_hz(reach_rpm);
-            if reach_hz > search.covered_hz {
+            if reach_hz > search.search.covered_hz {
                 pairs.push(coverage_pair(
                     oi,
                     order,
                     f_order,
                     Uncovered::AboveModel {
                         reach_hz,
-                        covered_hz: search.covered_hz,
+                        covered_hz: search.search.covered_hz,
                     },
                 ));
             }
         }
-        let mut changed_any = first;
-        for p in &mut pairs {
+        pairs
+    }
+
+    /// A pair of an unchanged layout moved to the new operating point: the numbers
+    /// [`Engine::build_pairs`] would give it (levels still to set).
+    fn refresh_pair(&self, p: &mut PairAssessment, speed_rpm: f64, reach_rpm: f64, trend: f64) {
+        let order = &self.orders[p.order_index];
+        p.excitation_frequency_hz = order.frequency_hz(speed_rpm);
+        if let Some(c) = &p.critical {
+            let n = self.critical_numbers(c, p.excitation_frequency_hz, speed_rpm, trend);
+            p.frequency_separation_percent = n.frequency_separation_percent;
+            p.speed_margin_percent = n.speed_margin_percent;
+            p.required_margin_percent = n.required_margin_percent;
+            p.time_to_critical_s = n.time_to_critical_s;
+        } else if let Some(Uncovered::AboveModel { reach_hz, .. }) = &mut p.uncovered {
+            *reach_hz = order.frequency_hz(reach_rpm);
+        }
+    }
+
+    /// Commits each pair's level through its alert machine; true when one changed.
+    /// `force`: the first assessment and the one after STALE take the level as it is
+    /// now (there is no committed level to dwell from).
+    fn commit_levels(&mut self, pairs: &mut [PairAssessment], stamp_ns: i64, force: bool) -> bool {
+        let mut changed_any = false;
+        for p in pairs {
             let raw = self.raw_level(p);
             let machine = self
                 .alerts
                 .machines
                 .entry((p.order_index, p.target))
                 .or_insert_with(|| AlertMachine::new(Level::Ok));
-            // The first assessment and the one after STALE take the level as it is
-            // now: there is no committed level to dwell from.
             // So do coverage pairs: not being covered is a state of knowledge, not a
             // noisy measurement, and must never read OK for a dwell time.
-            let changed = if first || recovering || p.target == Target::Coverage {
+            let changed = if force || p.target == Target::Coverage {
                 machine.force(raw, stamp_ns)
             } else {
                 let margin_abs =
@@ -969,29 +1125,7 @@ impl Engine {
             p.changed = changed;
             changed_any |= changed;
         }
-        // Pairs no longer watched (a critical out of the window, another load's
-        // criticals) are forgotten.
-        let present: std::collections::BTreeSet<(usize, Target)> =
-            pairs.iter().map(|p| (p.order_index, p.target)).collect();
-        self.alerts.machines.retain(|k, _| present.contains(k));
-        if changed_any {
-            self.alerts.stamp_ns = stamp_ns;
-        }
-        let worst_level = pairs.iter().map(|p| p.level).max().unwrap_or(Level::Ok);
-        let covered_hz = criticals.search.as_ref().map_or(f64::NAN, |s| s.covered_hz);
-        self.alerts.assessment = Some(Assessment {
-            stamp_ns,
-            speed_rpm,
-            load_nm,
-            speed_trend_rpm_per_s: trend,
-            pairs,
-            worst_level,
-            window_rpm: (0.0, criticals.hi_rpm),
-            covered_hz,
-            criticals_ok: criticals.search.is_ok() && criticals.from_load_nm.is_none(),
-            stale: false,
-        });
-        (searched, changed_any)
+        changed_any
     }
 
     /// The pair of one critical speed at the operating point (level still to set).
@@ -1007,42 +1141,61 @@ impl Engine {
         criticals: &Criticals,
     ) -> PairAssessment {
         let f_order = order.frequency_hz(speed_rpm);
-        let (margin, required, ttc) = if speed_rpm > 0.0 {
-            let margin = (c.speed_rpm - speed_rpm) / speed_rpm * 100.0;
-            let above = c.speed_rpm > speed_rpm;
-            let required = self.analyzer.required_margin_percent(c, above);
-            let heading = trend.abs() > self.config.trend_deadband_rpm_per_s
-                && (c.speed_rpm - speed_rpm).signum() == trend.signum();
-            let ttc = if heading {
-                (c.speed_rpm - speed_rpm) / trend
-            } else {
-                f64::INFINITY
-            };
-            (margin, required, ttc)
-        } else {
-            // Standstill: no excitation, every critical infinitely far in per cent.
-            let required = self.analyzer.required_margin_percent(c, true);
-            (f64::INFINITY, required, f64::INFINITY)
-        };
+        let n = self.critical_numbers(c, f_order, speed_rpm, trend);
         PairAssessment {
             order_index: oi,
             order: order.name.clone(),
             target,
             excitation_frequency_hz: f_order,
             critical: Some(c.clone()),
-            frequency_separation_percent: if f_order > 0.0 {
-                (c.frequency_hz - f_order) / f_order * 100.0
-            } else {
-                f64::INFINITY
-            },
-            speed_margin_percent: margin,
-            required_margin_percent: required,
-            time_to_critical_s: ttc,
+            frequency_separation_percent: n.frequency_separation_percent,
+            speed_margin_percent: n.speed_margin_percent,
+            required_margin_percent: n.required_margin_percent,
+            time_to_critical_s: n.time_to_critical_s,
             uncovered: None,
             from_load_nm: criticals.from_load_nm,
             level: Level::Ok,
             previous_level: Level::Ok,
             changed: false,
+        }
+    }
+
+    /// Where the operating point stands to critical speed `c` (order frequency
+    /// `f_order`).
+    fn critical_numbers(
+        &self,
+        c: &CriticalSpeed,
+        f_order: f64,
+        speed_rpm: f64,
+        trend: f64,
+    ) -> CriticalNumbers {
+        let frequency_separation_percent = if f_order > 0.0 {
+            (c.frequency_hz - f_order) / f_order * 100.0
+        } else {
+            f64::INFINITY
+        };
+        if speed_rpm > 0.0 {
+            let above = c.speed_rpm > speed_rpm;
+            let heading = trend.abs() > self.config.trend_deadband_rpm_per_s
+                && (c.speed_rpm - speed_rpm).signum() == trend.signum();
+            CriticalNumbers {
+                frequency_separation_percent,
+                speed_margin_percent: (c.speed_rpm - speed_rpm) / speed_rpm * 100.0,
+                required_margin_percent: self.analyzer.required_margin_percent(c, above),
+                time_to_critical_s: if heading {
+                    (c.speed_rpm - speed_rpm) / trend
+                } else {
+                    f64::INFINITY
+                },
+            }
+        } else {
+            // Standstill: no excitation, every critical infinitely far in per cent.
+            CriticalNumbers {
+                frequency_separation_percent,
+                speed_margin_percent: f64::INFINITY,
+                required_margin_percent: self.analyzer.required_margin_percent(c, true),
+                time_to_critical_s: f64::INFINITY,
+            }
         }
     }
 
@@ -1058,6 +1211,14 @@ impl Engine {
             }
         }
     }
+}
+
+/// The numbers of a critical pair ([`PairAssessment`] has their meaning).
+struct CriticalNumbers {
+    frequency_separation_percent: f64,
+    speed_margin_percent: f64,
+    required_margin_percent: f64,
+    time_to_critical_s: f64,
 }
 
 /// A coverage pair of `order` (level still to set).

@@ -690,3 +690,90 @@ fn a_load_jumping_between_many_buckets_searches_at_the_bounded_rate() {
         assert!(a.pairs.iter().all(|p| p.level == Level::Warn));
     }
 }
+
+/// One input event of the in-place property test.
+#[derive(Clone, Debug)]
+enum Event {
+    Speed(f64),
+    Load(f64),
+    Tick,
+    BadSpeed,
+}
+
+fn event() -> impl proptest::strategy::Strategy<Value = (i64, Event)> {
+    use proptest::prelude::*;
+    let speed = prop_oneof![
+        // Plateaus and standstill (where the in-place update carries the load),
+        // crawl, the envelope and past it, and the band where coverage flips.
+        Just(0.0),
+        Just(1.0),
+        Just(2500.0),
+        0.0..5.0f64,
+        0.0..7000.0f64,
+        2900.0..3200.0f64,
+    ];
+    let event = prop_oneof![
+        6 => speed.prop_map(Event::Speed),
+        2 => prop_oneof![Just(400.0), Just(410.0), 0.0..1000.0f64].prop_map(Event::Load),
+        1 => Just(Event::Tick),
+        1 => Just(Event::BadSpeed),
+    ];
+    // Steps from 1 ms up to past the stale timeout, and now and then back in time.
+    let dt_ms = prop_oneof![8 => 1i64..200, 1 => 200i64..6000, 1 => -3000i64..0];
+    (dt_ms, event)
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(96))]
+
+    /// Updating the pairs in place when the layout is unchanged gives exactly what
+    /// rebuilding them on every sample gives: the same outputs, assessments (levels
+    /// and every number) and counters after every call, whatever the input pattern.
+    #[test]
+    fn pairs_updated_in_place_equal_pairs_rebuilt(
+        covered_hz in proptest::prop_oneof![proptest::strategy::Just(f64::INFINITY), 1500.0..2000.0f64],
+        events in proptest::collection::vec(event(), 1..400),
+    ) {
+        let (mut fast, fast_probe) = engine();
+        let (mut plain, plain_probe) = engine();
+        plain.rebuild_pairs_always();
+        *fast_probe.covered_hz.lock().expect("lock") = covered_hz;
+        *plain_probe.covered_hz.lock().expect("lock") = covered_hz;
+        let mut t = T0;
+        for (dt_ms, ev) in &events {
+            t += dt_ms * MS;
+            let call = |e: &mut Engine| match ev {
+                Event::Speed(v) => e.on_speed(t, *v),
+                Event::Load(v) => e.on_load(t, *v),
+                Event::Tick => e.on_tick(t),
+                Event::BadSpeed => e.on_speed(t, f64::NAN),
+            };
+            let a = call(&mut fast);
+            let b = call(&mut plain);
+            proptest::prop_assert_eq!(a, b, "{:?}", ev);
+            // Debug text compares every number exactly (shortest round-trip form) and
+            // NaN equal to NaN, which `==` on the structs does not.
+            proptest::prop_assert_eq!(
+                format!("{:?}", fast.assessment()),
+                format!("{:?}", plain.assessment()),
+                "{:?}",
+                ev
+            );
+            proptest::prop_assert_eq!(fast.counters(), plain.counters());
+            proptest::prop_assert_eq!(fast.alerts_stamp_ns(), plain.alerts_stamp_ns());
+        }
+        proptest::prop_assert_eq!(plain.reused_assessments(), 0);
+    }
+}
+
+/// The property above is not vacuous: on a plateau every assessment after the first
+/// of a layout is an in-place update.
+#[test]
+fn a_plateau_updates_its_pairs_in_place() {
+    let (mut e, _) = engine();
+    e.on_load(T0, 400.0);
+    for k in 0..100 {
+        e.on_speed(T0 + MS + k * 10 * MS, 2500.0);
+    }
+    assert_eq!(e.reused_assessments(), 99);
+}

@@ -83,24 +83,50 @@ fn kv(key: impl Into<String>, value: impl ToString) -> KeyValue {
     }
 }
 
-fn pair_level(m: &CriticalSpeedMargin, alerts: Option<&CriticalSpeedAlerts>) -> u8 {
+/// The level of margin pair `m`, the `i`-th of its message: the alert state's when
+/// it has the pair, else the margin's own. Margins and alerts of one assessment list
+/// the pairs in the same order, so the alert at `i` is tried first (a search only
+/// when the two lists differ, which keeps this linear per message).
+fn pair_level(i: usize, m: &CriticalSpeedMargin, alerts: Option<&CriticalSpeedAlerts>) -> u8 {
+    let same =
+        |x: &&crate::msgs::CriticalSpeedAlert| x.mode_index == m.mode_index && x.order == m.order;
     alerts
         .and_then(|a| {
             a.alerts
-                .iter()
-                .find(|x| x.order == m.order && x.mode_index == m.mode_index)
+                .get(i)
+                .filter(same)
+                .or_else(|| a.alerts.iter().find(same))
         })
         .map(|x| x.level)
         .unwrap_or(m.level)
 }
 
+/// Each excitation order of `margins` in first-seen order with its level, the worst
+/// of its pairs (one pass: a message lists an order's pairs together).
+fn order_levels<'a>(
+    input: &DiagnosticsInput<'a>,
+    margins: &'a CriticalSpeedMargins,
+) -> Vec<(&'a str, u8)> {
+    let mut out: Vec<(&'a str, u8)> = Vec::new();
+    for (i, m) in margins.margins.iter().enumerate() {
+        let level = pair_level(i, m, input.alerts);
+        let slot = match out.last_mut() {
+            Some(last) if last.0 == m.order => Some(last),
+            _ => out.iter_mut().find(|(o, _)| *o == m.order),
+        };
+        match slot {
+            Some(slot) => slot.1 = slot.1.max(level),
+            None => out.push((&m.order, level)),
+        }
+    }
+    out
+}
+
 /// Level of `<node>: <order>`: the worst of the order's pairs.
 fn order_level(input: &DiagnosticsInput<'_>, margins: &CriticalSpeedMargins, order: &str) -> u8 {
-    margins
-        .margins
-        .iter()
-        .filter(|m| m.order == order)
-        .map(|m| pair_level(m, input.alerts))
+    (margins.margins.iter().enumerate())
+        .filter(|(_, m)| m.order == order)
+        .map(|(i, m)| pair_level(i, m, input.alerts))
         .max()
         .unwrap_or(0)
 }
@@ -142,11 +168,9 @@ fn order_status(
     margins: &CriticalSpeedMargins,
     order: &str,
 ) -> DiagnosticStatus {
-    let pairs: Vec<(&CriticalSpeedMargin, u8)> = margins
-        .margins
-        .iter()
-        .filter(|m| m.order == order)
-        .map(|m| (m, pair_level(m, input.alerts)))
+    let pairs: Vec<(&CriticalSpeedMargin, u8)> = (margins.margins.iter().enumerate())
+        .filter(|(_, m)| m.order == order)
+        .map(|(i, m)| (m, pair_level(i, m, input.alerts)))
         .collect();
     let level = order_level(input, margins, order);
     // Worst pair: highest level, then the smallest |frequency separation|.
@@ -341,22 +365,22 @@ pub fn build_diagnostics(input: &DiagnosticsInput<'_>, stamp_ns: i64) -> Diagnos
 /// the messages and key/values (the node and replay check this after every output,
 /// and publish only when it changed).
 pub fn diagnostic_levels(input: &DiagnosticsInput<'_>) -> Vec<(String, u8)> {
-    let mut out = Vec::new();
-    if let Some(margins) = input.margins {
-        for order in orders_of(margins) {
-            out.push((
-                format!("{}: {order}", input.node_fqn),
-                order_level(input, margins, order),
-            ));
-        }
-    }
+    level_signature(input)
+        .into_iter()
+        .map(|(name, level)| (format!("{}: {name}", input.node_fqn), level))
+        .collect()
+}
+
+/// [`diagnostic_levels`] with the statuses named without the node prefix (the same
+/// for every message of a node) and borrowed: what is compared after every output.
+fn level_signature<'a>(input: &DiagnosticsInput<'a>) -> Vec<(&'a str, u8)> {
+    let mut out = input
+        .margins
+        .map_or_else(Vec::new, |m| order_levels(input, m));
     if let Some(modal) = input.modal {
-        out.push((format!("{}: modes", input.node_fqn), modes_level(modal)));
+        out.push(("modes", modes_level(modal)));
     }
-    out.push((
-        format!("{}: node", input.node_fqn),
-        node_level(input.health),
-    ));
+    out.push(("node", node_level(input.health)));
     out
 }
 
@@ -400,7 +424,10 @@ impl InputWatch {
         let mut rose = Vec::new();
         for (k, v) in values.iter().filter(|(k, _)| is_input_problem_counter(k)) {
             let Ok(n) = v.parse::<u64>() else { continue };
-            let before = self.problems.insert(k.clone(), n).unwrap_or(0);
+            let before = match self.problems.get_mut(k) {
+                Some(count) => std::mem::replace(count, n),
+                None => self.problems.insert(k.clone(), n).unwrap_or(0),
+            };
             if n > before {
                 rose.push(format!("{k} {n} (+{})", n - before));
             }
@@ -464,6 +491,7 @@ pub struct DiagnosticsState {
     pub modal: Option<ModalState>,
     pub margins: Option<CriticalSpeedMargins>,
     pub alerts: Option<CriticalSpeedAlerts>,
+    /// [`level_signature`] of the last array returned.
     published_levels: Vec<(String, u8)>,
 }
 
@@ -495,11 +523,19 @@ impl DiagnosticsState {
         stamp_ns: i64,
         due: bool,
     ) -> Option<DiagnosticArray> {
-        let levels = diagnostic_levels(&self.input(health));
-        if !due && levels == self.published_levels {
+        let input = self.input(health);
+        let levels = level_signature(&input);
+        let unchanged = levels.len() == self.published_levels.len()
+            && (levels.iter().zip(&self.published_levels))
+                .all(|((n, l), (pn, pl))| l == pl && n == pn);
+        if !due && unchanged {
             return None;
         }
-        let array = build_diagnostics(&self.input(health), stamp_ns);
+        let array = build_diagnostics(&input, stamp_ns);
+        let levels = levels
+            .into_iter()
+            .map(|(n, l)| (n.to_string(), l))
+            .collect();
         self.published_levels = levels;
         Some(array)
     }

@@ -181,7 +181,7 @@ pub struct MonitorParams {
     /// cumulative. Default 10.
     pub input_warn_window_s: f64,
     /// Upper limit on `critical_speed_margins` messages per second of stamp time,
-    /// Hz; 0 (default) = one per assessed speed sample. Alerts are not limited.
+    /// Hz; 0 = one per assessed speed sample. Default 20. Alerts are not limited.
     pub margins_rate_hz: f64,
 }
 
@@ -212,7 +212,7 @@ impl Default for MonitorParams {
             hardware_id: "geared_rotor".to_string(),
             use_sim_time: false,
             input_warn_window_s: 10.0,
-            margins_rate_hz: 0.0,
+            margins_rate_hz: 20.0,
         }
     }
 }

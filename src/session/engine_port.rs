@@ -12,11 +12,12 @@
 //!
 //! Must not: decide anything the engine decides.
 
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 use anyhow::Context;
 
-use super::port::{MonitorPort, PortOutput};
+use super::port::{ClosestApproach, MonitorPort, PortOutput};
 use crate::fem::System;
 use crate::model::Model;
 use crate::monitor::engine::{Engine, Rejection, StepOutput};
@@ -36,6 +37,9 @@ pub struct EnginePort {
     /// Least stamp time between two margins messages, ns (0 = no limit).
     margins_period_ns: i64,
     last_margins_ns: Option<i64>,
+    /// Closest approach per (order index, mode index or [`NO_MODE`]), over every
+    /// assessment (the margins messages may be thinned).
+    closest: BTreeMap<(usize, u32), ClosestApproach>,
 }
 
 fn header(stamp_ns: i64) -> Header {
@@ -105,6 +109,7 @@ impl EnginePort {
             last_search_ms: None,
             margins_period_ns: 0,
             last_margins_ns: None,
+            closest: BTreeMap::new(),
         }
     }
 
@@ -289,7 +294,43 @@ impl EnginePort {
         }
     }
 
+    /// Folds the latest assessment into the closest approaches.
+    fn track_closest(&mut self) {
+        let Some(a) = self.engine.assessment() else {
+            return;
+        };
+        for p in &a.pairs {
+            let mode_index = p.mode_index().unwrap_or(NO_MODE);
+            let record = || ClosestApproach {
+                order: p.order.clone(),
+                mode_index,
+                critical_speed_rpm: p.critical.as_ref().map_or(f64::NAN, |c| c.speed_rpm),
+                speed_margin_percent: p.speed_margin_percent,
+                required_margin_percent: p.required_margin_percent,
+                stamp_ns: a.stamp_ns,
+                speed_rpm: a.speed_rpm,
+            };
+            match self.closest.get_mut(&(p.order_index, mode_index)) {
+                Some(c) if p.speed_margin_percent.abs() < c.speed_margin_percent.abs() => {
+                    *c = record();
+                }
+                Some(_) => {}
+                None => {
+                    let mut first = record();
+                    if !first.speed_margin_percent.is_finite() {
+                        // Standstill, coverage: no distance yet.
+                        first.speed_margin_percent = f64::INFINITY;
+                    }
+                    self.closest.insert((p.order_index, mode_index), first);
+                }
+            }
+        }
+    }
+
     fn output(&mut self, step: StepOutput, elapsed_ms: f64) -> PortOutput {
+        if step.assessed {
+            self.track_closest();
+        }
         if step.searched {
             self.last_search_ms = Some(elapsed_ms);
         } else if step.solved {
@@ -335,6 +376,12 @@ impl MonitorPort for EnginePort {
     fn on_tick(&mut self, now_ns: i64) -> PortOutput {
         let step = self.engine.on_tick(now_ns);
         self.output(step, 0.0)
+    }
+
+    fn closest_approaches(&self) -> Option<Vec<ClosestApproach>> {
+        let mut all: Vec<ClosestApproach> = self.closest.values().cloned().collect();
+        all.sort_by(|a, b| (a.order.as_str(), a.mode_index).cmp(&(b.order.as_str(), b.mode_index)));
+        Some(all)
     }
 
     fn diagnostics(&self) -> Vec<(String, String)> {

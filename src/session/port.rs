@@ -41,6 +41,27 @@ impl PortOutput {
     }
 }
 
+/// The closest the operating point came to one critical speed of an order (or, with
+/// `mode_index` = no mode, the order's coverage pair) over every assessment, thinned
+/// margins messages or not.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClosestApproach {
+    /// Order name.
+    pub order: String,
+    /// Mode index of the critical speed (`u32::MAX` for coverage).
+    pub mode_index: u32,
+    /// The critical speed then, rpm.
+    pub critical_speed_rpm: f64,
+    /// Signed margin of smallest magnitude, % (+Inf while none was finite).
+    pub speed_margin_percent: f64,
+    /// Required margin then, %.
+    pub required_margin_percent: f64,
+    /// Stamp of that assessment, ns.
+    pub stamp_ns: i64,
+    /// Speed then, rpm.
+    pub speed_rpm: f64,
+}
+
 /// The monitor engine as the node sees it. All calls come from one thread,
 /// in time order of arrival (not necessarily of stamp).
 pub trait MonitorPort: Send + 'static {
@@ -54,6 +75,12 @@ pub trait MonitorPort: Send + 'static {
     /// rejected samples, solve failures, solve time...). Called after each
     /// tick.
     fn diagnostics(&self) -> Vec<(String, String)>;
+    /// The closest approach to each critical speed over every assessment so far, by
+    /// (order, mode index); `None` when the port does not track them (the replay
+    /// then takes them from the margins messages it was given).
+    fn closest_approaches(&self) -> Option<Vec<ClosestApproach>> {
+        None
+    }
 }
 
 impl<P: MonitorPort + ?Sized> MonitorPort for Box<P> {
@@ -68,5 +95,8 @@ impl<P: MonitorPort + ?Sized> MonitorPort for Box<P> {
     }
     fn diagnostics(&self) -> Vec<(String, String)> {
         (**self).diagnostics()
+    }
+    fn closest_approaches(&self) -> Option<Vec<ClosestApproach>> {
+        (**self).closest_approaches()
     }
 }

@@ -370,13 +370,55 @@ struct Outputs {
     diagnostics: TopicId,
 }
 
+/// A map keyed by (order, mode index) in that order, looked up by `&str`: the
+/// margins of every sample are looked up, and a key is built only for a new pair.
+struct PairMap<V> {
+    by_order: BTreeMap<String, BTreeMap<u32, V>>,
+    len: usize,
+}
+
+impl<V> Default for PairMap<V> {
+    fn default() -> Self {
+        PairMap {
+            by_order: BTreeMap::new(),
+            len: 0,
+        }
+    }
+}
+
+impl<V> PairMap<V> {
+    fn len(&self) -> usize {
+        self.len
+    }
+
+    fn get_or_insert_with(&mut self, order: &str, mode: u32, make: impl FnOnce() -> V) -> &mut V {
+        if !self.by_order.contains_key(order) {
+            self.by_order.insert(order.to_string(), BTreeMap::new());
+        }
+        let modes = self.by_order.get_mut(order).expect("inserted above");
+        if !modes.contains_key(&mode) {
+            self.len += 1;
+        }
+        modes.entry(mode).or_insert_with(make)
+    }
+
+    fn iter(&self) -> impl Iterator<Item = ((&str, u32), &V)> {
+        (self.by_order.iter())
+            .flat_map(|(o, modes)| modes.iter().map(move |(m, v)| ((o.as_str(), *m), v)))
+    }
+
+    fn into_values(self) -> impl Iterator<Item = V> {
+        self.by_order.into_values().flat_map(BTreeMap::into_values)
+    }
+}
+
 /// margins.csv, built in two passes so memory stays flat however long the
 /// bag: its columns (one per (order, mode) with a critical speed) are known
 /// only at the end, so each row goes first to a spool file beside it as
 /// `stamp speed load worst col:margin:level ...` (Rust's shortest exact
 /// float text), and [`Csv::write`] turns the spool into the table.
 struct Csv {
-    columns: BTreeMap<(String, u32), usize>,
+    columns: PairMap<usize>,
     spool_path: PathBuf,
     spool: Option<std::io::BufWriter<std::fs::File>>,
     error: Option<std::io::Error>,
@@ -385,7 +427,7 @@ struct Csv {
 impl Csv {
     fn new(spool_path: PathBuf) -> Csv {
         Csv {
-            columns: BTreeMap::new(),
+            columns: PairMap::default(),
             spool_path,
             spool: None,
             error: None,
@@ -393,6 +435,7 @@ impl Csv {
     }
 
     fn add(&mut self, m: &CriticalSpeedMargins) {
+        use std::fmt::Write as _;
         if self.error.is_some() {
             return;
         }
@@ -412,9 +455,8 @@ impl Csv {
             let n = self.columns.len();
             let col = *self
                 .columns
-                .entry((p.order.clone(), p.mode_index))
-                .or_insert(n);
-            line.push_str(&format!(" {col}:{}:{}", p.speed_margin_percent, p.level));
+                .get_or_insert_with(&p.order, p.mode_index, || n);
+            let _ = write!(line, " {col}:{}:{}", p.speed_margin_percent, p.level);
         }
         let result = (|| {
             if self.spool.is_none() {
@@ -445,7 +487,7 @@ impl Csv {
             |what: &str| std::io::Error::new(std::io::ErrorKind::InvalidData, what.to_string());
         let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
         // Columns in (order, mode) order; cells refer to first-seen positions.
-        let order: Vec<(&(String, u32), &usize)> = self.columns.iter().collect();
+        let order: Vec<((&str, u32), &usize)> = self.columns.iter().collect();
         let mut position = vec![0usize; self.columns.len()];
         write!(f, "time_s,stamp_ns,speed_rpm,load_nm,worst_level")?;
         for (i, ((o, mode), col)) in order.iter().enumerate() {
@@ -515,7 +557,7 @@ struct Run<'a> {
     csv: Csv,
     /// Latest outputs and the `/diagnostics` publication rule (the node's).
     diagnostics: DiagnosticsState,
-    minimum: BTreeMap<(String, u32), MinimumMargin>,
+    minimum: PairMap<MinimumMargin>,
     last_speed_ns: Option<i64>,
     last_load_ns: Option<i64>,
     last_diag_ns: Option<i64>,
@@ -549,18 +591,17 @@ impl Run<'_> {
                 .iter()
                 .filter(|p| p.has_critical_speed || p.mode_index == super::engine_port::NO_MODE)
             {
-                let entry = self
-                    .minimum
-                    .entry((p.order.clone(), p.mode_index))
-                    .or_insert_with(|| MinimumMargin {
-                        order: p.order.clone(),
-                        mode_index: p.mode_index,
-                        critical_speed_rpm: p.critical_speed_rpm,
-                        speed_margin_percent: f64::INFINITY,
-                        required_margin_percent: p.required_margin_percent,
-                        bag_time_s: t,
-                        speed_rpm: m.speed_rpm,
-                    });
+                let entry =
+                    self.minimum
+                        .get_or_insert_with(&p.order, p.mode_index, || MinimumMargin {
+                            order: p.order.clone(),
+                            mode_index: p.mode_index,
+                            critical_speed_rpm: p.critical_speed_rpm,
+                            speed_margin_percent: f64::INFINITY,
+                            required_margin_percent: p.required_margin_percent,
+                            bag_time_s: t,
+                            speed_rpm: m.speed_rpm,
+                        });
                 if p.speed_margin_percent.abs() < entry.speed_margin_percent.abs() {
                     *entry = MinimumMargin {
                         order: p.order.clone(),
@@ -783,7 +824,7 @@ pub fn replay(
             ..ReplayReport::default()
         },
         csv: Csv::new(out_dir.join(".margins.csv.spool")),
-        minimum: BTreeMap::new(),
+        minimum: PairMap::default(),
         last_speed_ns: None,
         last_load_ns: None,
         last_diag_ns: None,
@@ -907,6 +948,7 @@ pub fn replay(
     run.port_diagnostics = run.port.diagnostics();
     run.diagnostics(end, true)?;
     run.report.final_diagnostics = run.port_diagnostics.clone();
+    let closest = run.port.closest_approaches();
     let Run {
         writer,
         mut report,
@@ -920,7 +962,23 @@ pub fn replay(
             path: report.csv_path.clone(),
             source,
         })?;
-    report.minimum_margins = minimum.into_values().collect();
+    // Over every assessment where the port tracks them (the margins messages may be
+    // thinned), else over the margins messages.
+    report.minimum_margins = match closest {
+        Some(all) => all
+            .into_iter()
+            .map(|c| MinimumMargin {
+                order: c.order,
+                mode_index: c.mode_index,
+                critical_speed_rpm: c.critical_speed_rpm,
+                speed_margin_percent: c.speed_margin_percent,
+                required_margin_percent: c.required_margin_percent,
+                bag_time_s: (c.stamp_ns - report.bag_start_ns) as f64 * 1e-9,
+                speed_rpm: c.speed_rpm,
+            })
+            .collect(),
+        None => minimum.into_values().collect(),
+    };
     Ok(report)
 }
 
