@@ -10,10 +10,14 @@
 //!   last and 100 ms later (deadband and rate limit passed), so each one
 //!   re-solves the modes.
 //!
-//! Then a 1 kHz run: 5 s of a 21.7 rpm/s run-up published every millisecond
-//! (default deadbands: a solve every 5 rpm, at most 20 Hz by stamp); prints
-//! the samples sent, margins received, the largest lag of a margins message
-//! behind its sample and the node's dropped-sample counters.
+//! These nodes publish a margins message per sample (`margins_rate_hz:=0`).
+//!
+//! Then two 1 kHz runs, 5 s of samples published every millisecond: a 21.7 rpm/s
+//! run-up (default deadbands: a solve every 5 rpm, at most 20 Hz by stamp) to the
+//! node above, and 0 rpm (standstill, issue 13) to a node with the shipped
+//! parameters (margins thinned to 20 Hz); each prints the samples sent, margins
+//! received, the lag of a margins message behind its sample and the node's
+//! dropped-sample counter (target at 0 rpm: nothing dropped).
 //!
 //! Run: `cargo bench --bench node_latency`.
 
@@ -43,6 +47,7 @@ fn root() -> PathBuf {
 /// Runs a node in its own thread until the returned sender is dropped.
 fn start_node(
     fake: bool,
+    margins_every_sample: bool,
 ) -> (
     tokio::sync::oneshot::Sender<()>,
     std::thread::JoinHandle<()>,
@@ -65,6 +70,12 @@ fn start_node(
     ]
     .iter()
     .map(|s| s.to_string())
+    .chain(
+        margins_every_sample
+            .then(|| ["-p".to_string(), "margins_rate_hz:=0.0".to_string()])
+            .into_iter()
+            .flatten(),
+    )
     .collect();
     let (tx, rx) = tokio::sync::oneshot::channel::<()>();
     let thread = std::thread::spawn(move || {
@@ -218,7 +229,7 @@ fn latency(c: &mut Criterion) {
     group.sample_size(200);
     group.measurement_time(Duration::from_secs(8));
     for (name, fake) in [("fake port", true), ("engine, no solve", false)] {
-        let (stop, thread) = start_node(fake);
+        let (stop, thread) = start_node(fake, true);
         let rig = Rig::new();
         let mut stamp = T0;
         rig.wait_ready(stamp, 1200.0);
@@ -237,7 +248,7 @@ fn latency(c: &mut Criterion) {
         drop(stop);
         let _ = thread.join();
     }
-    let (stop, thread) = start_node(false);
+    let (stop, thread) = start_node(false, true);
     let rig = Rig::new();
     let mut stamp = T0;
     rig.wait_ready(stamp, 1200.0);
@@ -256,8 +267,29 @@ fn latency(c: &mut Criterion) {
     });
     group.finish();
 
-    // 1 kHz: 5 s of run-up samples, one per millisecond of wall time.
-    let start_stamp = stamp + S;
+    kilohertz(&rig, stamp + S, "run-up", |k| {
+        2000.0 + 21.7 * (k as f64 * 1e-3)
+    });
+    drop(rig);
+    drop(stop);
+    let _ = thread.join();
+
+    let (stop, thread) = start_node(false, false);
+    let rig = Rig::new();
+    rig.wait_ready(T0, 0.0);
+    kilohertz(
+        &rig,
+        T0 + S,
+        "standstill (0 rpm, shipped parameters)",
+        |_| 0.0,
+    );
+    drop(rig);
+    drop(stop);
+    let _ = thread.join();
+}
+
+/// 5 s of samples at 1 kHz of wall time, speed `rpm_at(k)`; prints what arrived.
+fn kilohertz(rig: &Rig, start_stamp: i64, label: &str, rpm_at: impl Fn(usize) -> f64) {
     let n = 5000;
     let began = Instant::now();
     let mut sent_at = Vec::with_capacity(n);
@@ -267,8 +299,7 @@ fn latency(c: &mut Criterion) {
             std::hint::spin_loop();
         }
         let t = start_stamp + k as i64 * 1_000_000;
-        let rpm = 2000.0 + 21.7 * (k as f64 * 1e-3);
-        let _ = rig.speed.publish(joint_state(t, rpm));
+        let _ = rig.speed.publish(joint_state(t, rpm_at(k)));
         sent_at.push((t, Instant::now()));
     }
     let publish_s = began.elapsed().as_secs_f64();
@@ -300,7 +331,7 @@ fn latency(c: &mut Criterion) {
             .to_string()
     };
     println!(
-        "1 kHz run-up: {n} samples in {publish_s:.2} s, margins for {} of them; lag median {:.2} ms, p99 {:.2} ms, max {:.2} ms; deepest input queue {}, dropped {}",
+        "1 kHz {label}: {n} samples in {publish_s:.2} s, margins for {} of them; lag median {:.2} ms, p99 {:.2} ms, max {:.2} ms; deepest input queue {}, dropped {}",
         lags.len(),
         pick(0.5),
         pick(0.99),
@@ -308,9 +339,6 @@ fn latency(c: &mut Criterion) {
         counter("input_queue_depth_max"),
         counter("dropped_speed_samples"),
     );
-    drop(rig);
-    drop(stop);
-    let _ = thread.join();
 }
 
 criterion_group!(benches, latency);

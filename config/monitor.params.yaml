@@ -76,3 +76,7 @@
     # speed sample (a 100 Hz speed input then writes ~1 MB/s of margins on the
     # bundled rig). Alerts are never thinned. Replay honours it the same way.
     margins_rate_hz: 20.0
+    # More than one writer feeding an input (a bag played on the rig's domain,
+    # a second rig in the namespace): keep_first uses the first one's samples,
+    # refuse uses none (the speed goes STALE). WARN naming them either way.
+    multiple_publishers: keep_first

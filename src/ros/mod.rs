@@ -7,6 +7,7 @@
 //! - the engine boundary ([`crate::session::MonitorPort`]) lives in [`crate::session`]
 //! - [`worker`]: the engine thread and its ordered input queue
 //! - [`input`]: input messages → `(stamp_ns, value)` samples
+//! - [`sources`]: which writers feed each input, and other-type publishers on it
 //! - [`diagnostics`]: building `/diagnostics`
 //! - [`log`]: rate-limited rosout/tracing warnings
 //! - [`node`]: [`node::run_node`], the node itself
@@ -21,6 +22,7 @@ pub mod log;
 pub mod node;
 pub mod params;
 pub mod qos;
+pub mod sources;
 pub mod worker;
 
 pub use context::DdsEnv;

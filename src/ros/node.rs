@@ -15,7 +15,7 @@
 //!
 //! Must not: contain engine logic or block on the port.
 
-use std::collections::{HashMap, VecDeque};
+use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::future::Future;
 use std::pin::Pin;
 use std::sync::atomic::Ordering;
@@ -32,6 +32,7 @@ use super::input;
 use super::log::NodeLog;
 use super::params::{LoadTopicType, MonitorParams, ParamsError, SpeedTopicType};
 use super::qos;
+use super::sources::{self, Gid, InputSources, OtherType};
 use super::worker::{Worker, WorkerEvent};
 use crate::msgs::{
     Clock, CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState,
@@ -205,7 +206,8 @@ impl InputMsg {
     }
 }
 
-type InputItem = Result<InputMsg, String>;
+/// A decoded sample and the GID of the writer that sent it, or why it did not decode.
+type InputItem = Result<(InputMsg, Gid), String>;
 type InputStream = Pin<Box<dyn Stream<Item = InputItem> + Send>>;
 
 /// Which input a sample came from.
@@ -237,7 +239,7 @@ fn ready_batch(
     let mut loads: VecDeque<(i64, InputItem)> = VecDeque::new();
     let push = |queue: &mut VecDeque<(i64, InputItem)>, item: InputItem| {
         let key = match &item {
-            Ok(m) => m.stamp_ns(receipt_ns),
+            Ok((m, _)) => m.stamp_ns(receipt_ns),
             Err(_) => queue.back().map_or(i64::MIN, |(k, _)| *k),
         };
         queue.push_back((key, item));
@@ -290,7 +292,7 @@ where
         let item = sub
             .async_take()
             .await
-            .map(|(m, _info)| wrap(m))
+            .map(|(m, info)| (wrap(m), info.publisher_gid().to_bytes16()))
             .map_err(|e| e.to_string());
         Some((item, sub))
     }))
@@ -392,6 +394,84 @@ struct Counters {
     publish_failures: u64,
 }
 
+/// Who feeds the two inputs, and what discovery shows on their topics.
+struct Feeds {
+    speed: InputSources,
+    load: InputSources,
+    /// Publishers on the input topics with another type (speed, load).
+    speed_other_types: Vec<OtherType>,
+    load_other_types: Vec<OtherType>,
+    /// Publishers on the input topics with the configured type (speed, load).
+    speed_publishers: usize,
+    load_publishers: usize,
+    /// Node names per participant GUID prefix, from `ros_discovery_info`.
+    participant_nodes: BTreeMap<[u8; 12], Vec<String>>,
+}
+
+impl Feeds {
+    /// The node(s) of the participant `gid` belongs to, where discovery gave them.
+    fn node_of(&self, gid: &Gid) -> Option<String> {
+        let mut prefix = [0u8; 12];
+        prefix.copy_from_slice(&gid[..12]);
+        self.participant_nodes
+            .get(&prefix)
+            .filter(|n| !n.is_empty())
+            .map(|n| n.join(" or "))
+    }
+
+    /// Re-reads the discovered writers of the input topics (`(gid, topic, type)`).
+    fn rediscover(&mut self, writers: &[(Gid, String, String)], topics: [(&str, &str); 2]) {
+        let nodes: BTreeMap<Gid, String> = writers
+            .iter()
+            .filter_map(|(g, _, _)| self.node_of(g).map(|n| (*g, n)))
+            .collect();
+        let list = || {
+            writers
+                .iter()
+                .map(|(g, t, ty)| (*g, t.as_str(), ty.as_str()))
+        };
+        let count = |topic: &str, ty: &str| {
+            writers
+                .iter()
+                .filter(|(_, t, y)| t == topic && y == ty)
+                .count()
+        };
+        let [(speed_topic, speed_type), (load_topic, load_type)] = topics;
+        self.speed_other_types = sources::other_types(list(), speed_topic, speed_type, &nodes);
+        self.load_other_types = sources::other_types(list(), load_topic, load_type, &nodes);
+        self.speed_publishers = count(speed_topic, speed_type);
+        self.load_publishers = count(load_topic, load_type);
+    }
+
+    /// The WARN text of the feeds, if any.
+    fn warning(&self, now_ns: i64, topics: (&str, &str)) -> Option<String> {
+        let name = |g: &Gid| self.node_of(g);
+        let mut parts: Vec<String> = [
+            self.speed.warning(topics.0, now_ns, &name),
+            self.load.warning(topics.1, now_ns, &name),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        for (topic, others) in [
+            (topics.0, &self.speed_other_types),
+            (topics.1, &self.load_other_types),
+        ] {
+            if !others.is_empty() {
+                parts.push(format!(
+                    "{topic} also has publishers of another type, never read: {}",
+                    others
+                        .iter()
+                        .map(OtherType::text)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ));
+            }
+        }
+        (!parts.is_empty()).then(|| parts.join("; "))
+    }
+}
+
 struct Outputs {
     modal: Publisher<ModalState>,
     margins: Publisher<CriticalSpeedMargins>,
@@ -413,6 +493,9 @@ struct State {
     port_diagnostics: Vec<(String, String)>,
     engine_failure: Option<String>,
     log: NodeLog,
+    feeds: Feeds,
+    /// Resolved input topic names (speed, load).
+    input_topics: (String, String),
 }
 
 impl State {
@@ -456,8 +539,59 @@ impl State {
             "port_call_max_ms".into(),
             ms(s.port_call_max_us.load(Ordering::Relaxed)),
         ));
+        let f = &self.feeds;
+        let list = |o: &[OtherType]| o.iter().map(OtherType::text).collect::<Vec<_>>().join(", ");
+        values.extend([
+            (
+                "speed_publishers".to_string(),
+                f.speed_publishers.to_string(),
+            ),
+            ("load_publishers".to_string(), f.load_publishers.to_string()),
+            (
+                "speed_writers_feeding".to_string(),
+                f.speed.feeding(now_ns).count().to_string(),
+            ),
+            (
+                "load_writers_feeding".to_string(),
+                f.load.feeding(now_ns).count().to_string(),
+            ),
+            (
+                "dropped_speed_other_source".to_string(),
+                f.speed.refused().to_string(),
+            ),
+            (
+                "dropped_load_other_source".to_string(),
+                f.load.refused().to_string(),
+            ),
+            (
+                "speed_other_type_publishers".to_string(),
+                f.speed_other_types.len().to_string(),
+            ),
+            (
+                "load_other_type_publishers".to_string(),
+                f.load_other_types.len().to_string(),
+            ),
+            (
+                "speed_other_type_publisher_list".to_string(),
+                list(&f.speed_other_types),
+            ),
+            (
+                "load_other_type_publisher_list".to_string(),
+                list(&f.load_other_types),
+            ),
+        ]);
         values.extend(self.port_diagnostics.iter().cloned());
         self.watch.update(now_ns, &values);
+        let feeds_warning = self
+            .feeds
+            .warning(now_ns, (&self.input_topics.0, &self.input_topics.1));
+        let input_warning = match (
+            self.watch.warning(now_ns, self.params.input_warn_window_s),
+            feeds_warning,
+        ) {
+            (Some(a), Some(b)) => Some(format!("{b}; {a}")),
+            (a, b) => b.or(a),
+        };
         let age = |t: Option<i64>| t.map(|t| now_ns.saturating_sub(t) as f64 * 1e-9);
         NodeHealth {
             engine_failure: self.engine_failure.clone(),
@@ -467,7 +601,7 @@ impl State {
             received_speed_age_s: age(self.last_speed),
             load_age_s: age(self.last_load),
             stale_timeout_s: self.params.stale_timeout_s,
-            input_warning: self.watch.warning(now_ns, self.params.input_warn_window_s),
+            input_warning,
             values,
         }
     }
@@ -504,7 +638,29 @@ impl State {
         topics: (&str, &str),
     ) {
         match (item, source) {
-            (Ok(msg), _) => self.on_input(msg, now_ns, worker),
+            (Ok((msg, writer)), _) => {
+                let feed = match source {
+                    Source::Speed => &mut self.feeds.speed,
+                    Source::Load => &mut self.feeds.load,
+                };
+                if feed.admit(writer, now_ns) {
+                    self.on_input(msg, now_ns, worker);
+                } else {
+                    let topic = match source {
+                        Source::Speed => topics.0,
+                        Source::Load => topics.1,
+                    };
+                    self.log.warn(
+                        "other_source",
+                        now_ns,
+                        &format!(
+                            "{topic}: more than one writer feeds it; a sample of {} not used (multiple_publishers: {})",
+                            sources::gid_text(&writer),
+                            self.params.multiple_publishers.as_str()
+                        ),
+                    );
+                }
+            }
             (Err(e), Source::Speed) => {
                 self.counters.speed_decode_failures += 1;
                 self.log.warn(
@@ -717,7 +873,48 @@ pub async fn run_node_until(
         port_diagnostics: Vec::new(),
         engine_failure: None,
         log: NodeLog::new(node.logging_handle(), rosout),
+        feeds: Feeds {
+            speed: InputSources::new(params.multiple_publishers, params.stale_timeout_s),
+            load: InputSources::new(params.multiple_publishers, params.stale_timeout_s),
+            speed_other_types: Vec::new(),
+            load_other_types: Vec::new(),
+            speed_publishers: 0,
+            load_publishers: 0,
+            participant_nodes: BTreeMap::new(),
+        },
+        input_topics: (speed_topic.clone(), load_topic.clone()),
     };
+    // Discovery, for the node status: the writers on the input topics (types, GUIDs)
+    // and which nodes each participant hosts.
+    let dds_topics = (
+        sources::dds_topic_name(&speed_topic),
+        sources::dds_topic_name(&load_topic),
+    );
+    let dds_types = (
+        sources::dds_type_name(params.speed_topic_type.as_str()),
+        sources::dds_type_name(params.load_topic_type.as_str()),
+    );
+    let participant = context.domain_participant();
+    let discovered = || -> Vec<(Gid, String, String)> {
+        participant
+            .discovered_writers()
+            .into_iter()
+            .map(|w| {
+                let t = w.publication_topic_data;
+                (
+                    ros2_client::Gid::from(t.key).to_bytes16(),
+                    t.topic_name,
+                    t.type_name,
+                )
+            })
+            .filter(|(_, topic, _)| *topic == dds_topics.0 || *topic == dds_topics.1)
+            .collect()
+    };
+    let mut node_events: Pin<Box<dyn Stream<Item = ros2_client::NodeEvent> + Send>> =
+        match node.status_receiver() {
+            Some(r) => Box::pin(r),
+            None => Box::pin(futures::stream::pending()),
+        };
     state.log.info(&format!(
         "{node_fqn} on domain {} ({}): {} [{}] and {} [{}] in",
         env.domain_id,
@@ -778,9 +975,21 @@ pub async fn run_node_until(
                     }
                 }
             }
+            Some(event) = node_events.next() => {
+                if let ros2_client::NodeEvent::ParticipantEntities(info) = event {
+                    let mut prefix = [0u8; 12];
+                    prefix.copy_from_slice(&info.gid().to_bytes16()[..12]);
+                    let names = info.nodes().iter().map(|n| n.fully_qualified_name()).collect();
+                    state.feeds.participant_nodes.insert(prefix, names);
+                }
+            }
             _ = tick.tick() => {
                 let now_ns = now(sim_now_ns);
                 worker.queue().push_tick(now_ns);
+                state.feeds.rediscover(
+                    &discovered(),
+                    [(&dds_topics.0, &dds_types.0), (&dds_topics.1, &dds_types.1)],
+                );
                 // Node-status level changes (e.g. input going stale).
                 state.publish_diagnostics(&outputs, &worker, now_ns, false).await;
             }
@@ -810,24 +1019,32 @@ mod tests {
     use super::*;
     use crate::msgs::{Header, Time};
 
+    const WRITER: Gid = [7; 16];
+
     fn joints(stamp_ns: i64) -> InputItem {
-        Ok(InputMsg::SpeedJoints(JointState {
-            header: Header {
-                stamp: Time::from_nanos(stamp_ns),
-                frame_id: String::new(),
-            },
-            ..Default::default()
-        }))
+        Ok((
+            InputMsg::SpeedJoints(JointState {
+                header: Header {
+                    stamp: Time::from_nanos(stamp_ns),
+                    frame_id: String::new(),
+                },
+                ..Default::default()
+            }),
+            WRITER,
+        ))
     }
 
     fn wrench(stamp_ns: i64) -> InputItem {
-        Ok(InputMsg::LoadWrench(WrenchStamped {
-            header: Header {
-                stamp: Time::from_nanos(stamp_ns),
-                frame_id: String::new(),
-            },
-            ..Default::default()
-        }))
+        Ok((
+            InputMsg::LoadWrench(WrenchStamped {
+                header: Header {
+                    stamp: Time::from_nanos(stamp_ns),
+                    frame_id: String::new(),
+                },
+                ..Default::default()
+            }),
+            WRITER,
+        ))
     }
 
     fn stream(items: Vec<InputItem>) -> InputStream {
@@ -838,7 +1055,7 @@ mod tests {
     fn order(batch: &[(Source, InputItem)]) -> Vec<(Source, i64)> {
         batch
             .iter()
-            .map(|(s, item)| (*s, item.as_ref().map_or(-1, |m| m.stamp_ns(0))))
+            .map(|(s, item)| (*s, item.as_ref().map_or(-1, |(m, _)| m.stamp_ns(0))))
             .collect()
     }
 
@@ -863,7 +1080,10 @@ mod tests {
         // Ties go to speed; a Float64 sample carries the receipt time (40 here), and
         // each input's own order is kept.
         let mut speeds = stream(vec![joints(5), joints(40)]);
-        let mut loads = stream(vec![Ok(InputMsg::LoadFloat64(Float64 { data: 1.0 }))]);
+        let mut loads = stream(vec![Ok((
+            InputMsg::LoadFloat64(Float64 { data: 1.0 }),
+            WRITER,
+        ))]);
         let batch = ready_batch((Load, wrench(40)), &mut speeds, &mut loads, 40);
         // (The Float64 load shows as 0 here: `order` reads stamps at receipt time 0.)
         assert_eq!(

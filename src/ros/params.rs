@@ -115,6 +115,27 @@ impl InputQos {
     }
 }
 
+/// What reaches the engine when more than one writer feeds an input
+/// (see [`crate::ros::sources`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MultiplePublishers {
+    /// The samples of the writer that fed the input first, until it is silent for
+    /// `stale_timeout_s`.
+    KeepFirst,
+    /// None while more than one writer feeds the input.
+    Refuse,
+}
+
+impl MultiplePublishers {
+    /// The parameter spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MultiplePublishers::KeepFirst => "keep_first",
+            MultiplePublishers::Refuse => "refuse",
+        }
+    }
+}
+
 /// Parameters of the monitor node. Field names are the ROS parameter names.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MonitorParams {
@@ -183,6 +204,9 @@ pub struct MonitorParams {
     /// Upper limit on `critical_speed_margins` messages per second of stamp time,
     /// Hz; 0 = one per assessed speed sample. Default 20. Alerts are not limited.
     pub margins_rate_hz: f64,
+    /// More than one writer on an input: `keep_first` (default) or `refuse`. Either
+    /// way the node status is WARN naming them.
+    pub multiple_publishers: MultiplePublishers,
 }
 
 impl Default for MonitorParams {
@@ -213,6 +237,7 @@ impl Default for MonitorParams {
             use_sim_time: false,
             input_warn_window_s: 10.0,
             margins_rate_hz: 20.0,
+            multiple_publishers: MultiplePublishers::KeepFirst,
         }
     }
 }
@@ -285,6 +310,10 @@ pub const PARAMETERS: &[(&str, &str)] = &[
     (
         "margins_rate_hz",
         "most critical_speed_margins per second of stamp time, Hz; 0 = every speed sample",
+    ),
+    (
+        "multiple_publishers",
+        "keep_first | refuse: what is used while more than one writer feeds an input (WARN either way)",
     ),
 ];
 
@@ -689,6 +718,12 @@ impl MonitorParams {
                 ])?
             }
             "load_joint" => self.load_joint = s.string()?,
+            "multiple_publishers" => {
+                self.multiple_publishers = s.choice(&[
+                    ("keep_first", MultiplePublishers::KeepFirst),
+                    ("refuse", MultiplePublishers::Refuse),
+                ])?
+            }
             "input_qos" => {
                 self.input_qos = s.choice(&[
                     ("sensor_data", InputQos::SensorData),
@@ -829,6 +864,7 @@ impl MonitorParams {
             V::Boolean(self.use_sim_time),
             V::Double(self.input_warn_window_s),
             V::Double(self.margins_rate_hz),
+            V::String(self.multiple_publishers.as_str().into()),
         ];
         PARAMETERS
             .iter()
