@@ -17,9 +17,9 @@ fn params_file_sets_every_parameter_validly() {
     let text = std::fs::read_to_string(&file).expect("config/monitor.params.yaml");
     let set = parse_params_text(&file, &text, "/rig1/geared_rotor_monitor").expect("parses");
     let names: Vec<&str> = set.iter().map(|(n, _)| n.as_str()).collect();
-    for (name, _) in PARAMETERS {
+    for name in PARAMETERS.iter().map(|p| p.name) {
         assert!(
-            names.contains(name),
+            names.contains(&name),
             "{name} missing from config/monitor.params.yaml"
         );
     }

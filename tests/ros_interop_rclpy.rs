@@ -194,8 +194,11 @@ rclpy.shutdown()
     assert_eq!(v["margins_rate_hz"], ours.margins_rate_hz);
     assert_eq!(v["hardware_id"], ours.hardware_id.as_str());
     // Every parameter of the file is one of ours, and rclpy saw all of ours.
-    for (name, _) in geared_rotor_monitor::ros::params::PARAMETERS {
-        assert!(v.get(*name).is_some(), "{name} not declared by rclpy: {v}");
+    for name in geared_rotor_monitor::ros::params::PARAMETERS
+        .iter()
+        .map(|p| p.name)
+    {
+        assert!(v.get(name).is_some(), "{name} not declared by rclpy: {v}");
     }
 }
 

@@ -5,7 +5,10 @@
 //! patterns `/ns/node`, `node`, `/**`, `/**/node`, `*` for one name token,
 //! namespaces also as nested mappings, nested parameter mappings flattened
 //! with `.`), applying `-p` overrides after the files, validating, and
-//! producing the list of parameters the node declares.
+//! producing the list of parameters the node declares. Each parameter is
+//! spelled once, in [`PARAMETERS`] (name, description, how it is read and
+//! written, its choices); the struct field and its default are the only other
+//! places, and a test checks every entry touches its own field only.
 //!
 //! Precedence: files in command-line order, within a file blocks in document
 //! order, then `-p` overrides in order; a later value wins. A bare node name
@@ -22,6 +25,42 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 use super::args::{param_value_from_yaml, ParamValue};
+
+/// A parameter whose value is one of a few names: [`Choice::ALL`] with the type's
+/// `as_str` is its only spelling (parsing, errors, declaration, tests).
+pub trait Choice: Copy + PartialEq + 'static {
+    /// Every value, in the order errors list them.
+    const ALL: &'static [Self];
+    /// The parameter spelling.
+    fn name(self) -> &'static str;
+}
+
+macro_rules! choice {
+    ($t:ident: $($v:ident),+) => {
+        impl Choice for $t {
+            const ALL: &'static [Self] = &[$($t::$v),+];
+            fn name(self) -> &'static str {
+                self.as_str()
+            }
+        }
+    };
+}
+
+choice!(SpeedTopicType: Float64, JointState);
+choice!(LoadTopicType: Float64, WrenchStamped, JointState);
+choice!(SpeedUnit: Rpm, RadPerS, Hz);
+choice!(InputQos: SensorData, Reliable);
+choice!(MultiplePublishers: KeepFirst, Refuse);
+
+/// The spellings of `T`.
+fn names<T: Choice>() -> Vec<&'static str> {
+    T::ALL.iter().map(|c| c.name()).collect()
+}
+
+/// For parameters that are not a choice.
+fn no_names() -> Vec<&'static str> {
+    Vec::new()
+}
 
 /// Message type of the speed input.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -242,80 +281,327 @@ impl Default for MonitorParams {
     }
 }
 
-/// Every parameter name with a one-line description, in declaration order.
-pub const PARAMETERS: &[(&str, &str)] = &[
-    (
-        "model_file",
-        "machine model YAML (relative to the params file)",
-    ),
-    (
-        "speed_topic_type",
-        "std_msgs/msg/Float64 | sensor_msgs/msg/JointState",
-    ),
-    ("speed_unit", "rpm | rad_per_s | hz (Float64 speed only)"),
-    (
-        "speed_joint",
-        "JointState joint whose velocity (rad/s) is the input-shaft speed",
-    ),
-    (
-        "load_topic_type",
-        "std_msgs/msg/Float64 | geometry_msgs/msg/WrenchStamped | sensor_msgs/msg/JointState",
-    ),
-    (
-        "load_joint",
-        "JointState joint whose effort (N·m) is the load",
-    ),
-    ("input_qos", "sensor_data | reliable"),
-    (
-        "speed_deadband_rpm",
-        "speed change that triggers a new solve, rpm",
-    ),
-    (
-        "load_deadband_nm",
-        "load change that triggers a new solve, N·m",
-    ),
-    ("max_recompute_rate_hz", "upper limit on solves per second"),
-    ("stale_timeout_s", "no input for this long → STALE, s"),
-    ("diagnostics_period_s", "period of /diagnostics, s"),
-    (
-        "warn_margin_factor",
-        "WARN below this × the API 684 required margin",
-    ),
-    (
-        "error_margin_factor",
-        "ERROR below this × the required margin",
-    ),
-    (
-        "hysteresis_percent",
-        "hysteresis of level changes, margin percentage points",
-    ),
-    ("min_dwell_s", "a new level must hold this long, s"),
-    (
-        "orders",
-        "orders to watch by name; empty (or [\"\"] in a params file) = all",
-    ),
-    ("modes", "number of modes to report"),
-    (
-        "input_queue_depth",
-        "input samples waiting for the engine before the oldest is dropped",
-    ),
-    ("max_speed_rpm", "absurd-speed limit, rpm"),
-    ("max_load_nm", "absurd-load limit, N·m"),
-    ("hardware_id", "hardware_id of the /diagnostics statuses"),
-    ("use_sim_time", "take time from /clock"),
-    (
-        "input_warn_window_s",
-        "node status WARN while a rejected/dropped/undecodable counter rose within this window, s",
-    ),
-    (
-        "margins_rate_hz",
-        "most critical_speed_margins per second of stamp time, Hz; 0 = every speed sample",
-    ),
-    (
-        "multiple_publishers",
-        "keep_first | refuse: what is used while more than one writer feeds an input (WARN either way)",
-    ),
+/// One ROS parameter of the node: its name, what it means, and how it is read from
+/// and written to [`MonitorParams`]. [`PARAMETERS`] is the one list: loading, the
+/// unknown-key error, the node's declarations and the tests all go through it.
+pub struct Param {
+    /// ROS parameter name (= the [`MonitorParams`] field).
+    pub name: &'static str,
+    /// One line for `ros2 param describe` and the docs.
+    pub description: &'static str,
+    get: fn(&MonitorParams) -> ParamValue,
+    set: fn(&mut MonitorParams, &Setter<'_>) -> Result<(), ParamsError>,
+    choices: fn() -> Vec<&'static str>,
+}
+
+impl Param {
+    /// The value in `params`, as declared.
+    pub fn get(&self, params: &MonitorParams) -> ParamValue {
+        (self.get)(params)
+    }
+    /// The accepted spellings of a choice parameter; empty for the others.
+    pub fn choices(&self) -> Vec<&'static str> {
+        (self.choices)()
+    }
+}
+
+fn text(s: &str) -> ParamValue {
+    ParamValue::String(s.to_string())
+}
+
+/// Every parameter, in declaration order.
+pub static PARAMETERS: &[Param] = &[
+    Param {
+        name: "model_file",
+        description: "machine model YAML (relative to the params file)",
+        get: |p| {
+            text(&(p.model_file.as_ref()).map(|f| f.display().to_string()).unwrap_or_default())
+        },
+        set: |p, s| {
+            let text = s.string()?;
+            p.model_file = if text.is_empty() {
+                None
+            } else {
+                let path = PathBuf::from(&text);
+                match s.origin {
+                    Origin::File(file) if path.is_relative() => {
+                        Some(file.parent().map(|dir| dir.join(&path)).unwrap_or(path))
+                    }
+                    _ => Some(path),
+                }
+            };
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "speed_topic_type",
+        description: "std_msgs/msg/Float64 | sensor_msgs/msg/JointState",
+        get: |p| text(p.speed_topic_type.as_str()),
+        set: |p, s| {
+            p.speed_topic_type = s.choice()?;
+            Ok(())
+        },
+        choices: names::<SpeedTopicType>,
+    },
+    Param {
+        name: "speed_unit",
+        description: "rpm | rad_per_s | hz (Float64 speed only)",
+        get: |p| text(p.speed_unit.as_str()),
+        set: |p, s| {
+            p.speed_unit = s.choice()?;
+            Ok(())
+        },
+        choices: names::<SpeedUnit>,
+    },
+    Param {
+        name: "speed_joint",
+        description: "JointState joint whose velocity (rad/s) is the input-shaft speed",
+        get: |p| text(&p.speed_joint),
+        set: |p, s| {
+            p.speed_joint = s.string()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "load_topic_type",
+        description: "std_msgs/msg/Float64 | geometry_msgs/msg/WrenchStamped | sensor_msgs/msg/JointState",
+        get: |p| text(p.load_topic_type.as_str()),
+        set: |p, s| {
+            p.load_topic_type = s.choice()?;
+            Ok(())
+        },
+        choices: names::<LoadTopicType>,
+    },
+    Param {
+        name: "load_joint",
+        description: "JointState joint whose effort (N·m) is the load",
+        get: |p| text(&p.load_joint),
+        set: |p, s| {
+            p.load_joint = s.string()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "input_qos",
+        description: "sensor_data | reliable",
+        get: |p| text(p.input_qos.as_str()),
+        set: |p, s| {
+            p.input_qos = s.choice()?;
+            Ok(())
+        },
+        choices: names::<InputQos>,
+    },
+    Param {
+        name: "speed_deadband_rpm",
+        description: "speed change that triggers a new solve, rpm",
+        get: |p| ParamValue::Double(p.speed_deadband_rpm),
+        set: |p, s| {
+            p.speed_deadband_rpm = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "load_deadband_nm",
+        description: "load change that triggers a new solve, N·m",
+        get: |p| ParamValue::Double(p.load_deadband_nm),
+        set: |p, s| {
+            p.load_deadband_nm = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "max_recompute_rate_hz",
+        description: "upper limit on solves per second",
+        get: |p| ParamValue::Double(p.max_recompute_rate_hz),
+        set: |p, s| {
+            p.max_recompute_rate_hz = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "stale_timeout_s",
+        description: "no input for this long → STALE, s",
+        get: |p| ParamValue::Double(p.stale_timeout_s),
+        set: |p, s| {
+            p.stale_timeout_s = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "diagnostics_period_s",
+        description: "period of /diagnostics, s",
+        get: |p| ParamValue::Double(p.diagnostics_period_s),
+        set: |p, s| {
+            p.diagnostics_period_s = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "warn_margin_factor",
+        description: "WARN below this × the API 684 required margin",
+        get: |p| ParamValue::Double(p.warn_margin_factor),
+        set: |p, s| {
+            p.warn_margin_factor = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "error_margin_factor",
+        description: "ERROR below this × the required margin",
+        get: |p| ParamValue::Double(p.error_margin_factor),
+        set: |p, s| {
+            p.error_margin_factor = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "hysteresis_percent",
+        description: "hysteresis of level changes, margin percentage points",
+        get: |p| ParamValue::Double(p.hysteresis_percent),
+        set: |p, s| {
+            p.hysteresis_percent = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "min_dwell_s",
+        description: "a new level must hold this long, s",
+        get: |p| ParamValue::Double(p.min_dwell_s),
+        set: |p, s| {
+            p.min_dwell_s = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "orders",
+        description: "orders to watch by name; empty (or [\"\"] in a params file) = all",
+        get: |p| ParamValue::StringArray(p.orders.clone()),
+        // `[""]` is the params file's spelling of "none listed": rcl's YAML parser
+        // refuses an empty list (`[]`), so empty names are dropped.
+        set: |p, s| {
+            p.orders = s.strings()?.into_iter().filter(|o| !o.is_empty()).collect();
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "modes",
+        description: "number of modes to report",
+        get: |p| ParamValue::Integer(p.modes.into()),
+        set: |p, s| {
+            p.modes = s.u32()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "input_queue_depth",
+        description: "input samples waiting for the engine before the oldest is dropped",
+        get: |p| ParamValue::Integer(p.input_queue_depth.into()),
+        set: |p, s| {
+            p.input_queue_depth = s.u32()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "max_speed_rpm",
+        description: "absurd-speed limit, rpm",
+        get: |p| ParamValue::Double(p.max_speed_rpm),
+        set: |p, s| {
+            p.max_speed_rpm = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "max_load_nm",
+        description: "absurd-load limit, N·m",
+        get: |p| ParamValue::Double(p.max_load_nm),
+        set: |p, s| {
+            p.max_load_nm = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "hardware_id",
+        description: "hardware_id of the /diagnostics statuses",
+        get: |p| text(&p.hardware_id),
+        set: |p, s| {
+            p.hardware_id = s.string()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "use_sim_time",
+        description: "take time from /clock",
+        get: |p| ParamValue::Bool(p.use_sim_time),
+        set: |p, s| {
+            p.use_sim_time = s.bool()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "input_warn_window_s",
+        description: "node status WARN while a rejected/dropped/undecodable counter rose within this window, s",
+        get: |p| ParamValue::Double(p.input_warn_window_s),
+        set: |p, s| {
+            p.input_warn_window_s = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "margins_rate_hz",
+        description: "most critical_speed_margins per second of stamp time, Hz; 0 = every speed sample",
+        get: |p| ParamValue::Double(p.margins_rate_hz),
+        set: |p, s| {
+            p.margins_rate_hz = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+    },
+    Param {
+        name: "multiple_publishers",
+        description: "keep_first | refuse: what is used while more than one writer feeds an input (WARN either way)",
+        get: |p| text(p.multiple_publishers.as_str()),
+        set: |p, s| {
+            p.multiple_publishers = s.choice()?;
+            Ok(())
+        },
+        choices: names::<MultiplePublishers>,
+    },
 ];
+
+/// A parameter value as `ros2_client` declares it.
+fn to_ros(v: ParamValue) -> ros2_client::parameters::ParameterValue {
+    use ros2_client::parameters::ParameterValue as V;
+    match v {
+        ParamValue::Bool(b) => V::Boolean(b),
+        ParamValue::Integer(i) => V::Integer(i),
+        ParamValue::Double(d) => V::Double(d),
+        ParamValue::String(s) => V::String(s),
+        ParamValue::BoolArray(a) => V::BooleanArray(a),
+        ParamValue::IntegerArray(a) => V::IntegerArray(a),
+        ParamValue::DoubleArray(a) => V::DoubleArray(a),
+        ParamValue::StringArray(a) => V::StringArray(a),
+    }
+}
 
 /// Where a parameter value came from, for error messages.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -614,15 +900,15 @@ impl Setter<'_> {
         }
     }
 
-    fn choice<T: Copy>(&self, options: &[(&str, T)]) -> Result<T, ParamsError> {
+    fn choice<T: Choice>(&self) -> Result<T, ParamsError> {
         let text = self.string()?;
-        options
-            .iter()
-            .find(|(name, _)| *name == text)
-            .map(|(_, v)| *v)
+        (T::ALL.iter().copied())
+            .find(|c| c.name() == text)
             .ok_or_else(|| {
-                let names: Vec<&str> = options.iter().map(|(n, _)| *n).collect();
-                self.err(format!("'{text}' is not one of {}", names.join(", ")))
+                self.err(format!(
+                    "'{text}' is not one of {}",
+                    names::<T>().join(", ")
+                ))
             })
     }
 }
@@ -678,88 +964,17 @@ impl MonitorParams {
         value: &ParamValue,
     ) -> Result<(), ParamsError> {
         let s = Setter { origin, key, value };
-        match key {
-            "model_file" => {
-                let text = s.string()?;
-                self.model_file = if text.is_empty() {
-                    None
-                } else {
-                    let path = PathBuf::from(&text);
-                    match origin {
-                        Origin::File(file) if path.is_relative() => {
-                            Some(file.parent().map(|dir| dir.join(&path)).unwrap_or(path))
-                        }
-                        _ => Some(path),
-                    }
-                };
-            }
-            "speed_topic_type" => {
-                self.speed_topic_type = s.choice(&[
-                    ("std_msgs/msg/Float64", SpeedTopicType::Float64),
-                    ("sensor_msgs/msg/JointState", SpeedTopicType::JointState),
-                ])?
-            }
-            "speed_unit" => {
-                self.speed_unit = s.choice(&[
-                    ("rpm", SpeedUnit::Rpm),
-                    ("rad_per_s", SpeedUnit::RadPerS),
-                    ("hz", SpeedUnit::Hz),
-                ])?
-            }
-            "speed_joint" => self.speed_joint = s.string()?,
-            "load_topic_type" => {
-                self.load_topic_type = s.choice(&[
-                    ("std_msgs/msg/Float64", LoadTopicType::Float64),
-                    (
-                        "geometry_msgs/msg/WrenchStamped",
-                        LoadTopicType::WrenchStamped,
-                    ),
-                    ("sensor_msgs/msg/JointState", LoadTopicType::JointState),
-                ])?
-            }
-            "load_joint" => self.load_joint = s.string()?,
-            "multiple_publishers" => {
-                self.multiple_publishers = s.choice(&[
-                    ("keep_first", MultiplePublishers::KeepFirst),
-                    ("refuse", MultiplePublishers::Refuse),
-                ])?
-            }
-            "input_qos" => {
-                self.input_qos = s.choice(&[
-                    ("sensor_data", InputQos::SensorData),
-                    ("reliable", InputQos::Reliable),
-                ])?
-            }
-            "speed_deadband_rpm" => self.speed_deadband_rpm = s.f64()?,
-            "load_deadband_nm" => self.load_deadband_nm = s.f64()?,
-            "max_recompute_rate_hz" => self.max_recompute_rate_hz = s.f64()?,
-            "stale_timeout_s" => self.stale_timeout_s = s.f64()?,
-            "diagnostics_period_s" => self.diagnostics_period_s = s.f64()?,
-            "warn_margin_factor" => self.warn_margin_factor = s.f64()?,
-            "error_margin_factor" => self.error_margin_factor = s.f64()?,
-            "hysteresis_percent" => self.hysteresis_percent = s.f64()?,
-            "min_dwell_s" => self.min_dwell_s = s.f64()?,
-            // `[""]` is the params file's spelling of "none listed": rcl's YAML
-            // parser refuses an empty list (`[]`), so empty names are dropped.
-            "orders" => self.orders = s.strings()?.into_iter().filter(|o| !o.is_empty()).collect(),
-            "modes" => self.modes = s.u32()?,
-            "input_queue_depth" => self.input_queue_depth = s.u32()?,
-            "max_speed_rpm" => self.max_speed_rpm = s.f64()?,
-            "max_load_nm" => self.max_load_nm = s.f64()?,
-            "hardware_id" => self.hardware_id = s.string()?,
-            "use_sim_time" => self.use_sim_time = s.bool()?,
-            "input_warn_window_s" => self.input_warn_window_s = s.f64()?,
-            "margins_rate_hz" => self.margins_rate_hz = s.f64()?,
-            _ => {
-                let known: Vec<&str> = PARAMETERS.iter().map(|(n, _)| *n).collect();
-                return Err(ParamsError::Unknown {
+        match PARAMETERS.iter().find(|p| p.name == key) {
+            Some(p) => (p.set)(self, &s),
+            None => {
+                let known: Vec<&str> = PARAMETERS.iter().map(|p| p.name).collect();
+                Err(ParamsError::Unknown {
                     origin: origin.clone(),
                     key: key.to_string(),
                     known: known.join(", "),
-                });
+                })
             }
         }
-        Ok(())
     }
 
     /// Checks ranges and cross-field rules.
@@ -832,46 +1047,11 @@ impl MonitorParams {
 
     /// The parameters as the node declares them, in [`PARAMETERS`] order.
     pub fn declared_parameters(&self) -> Vec<ros2_client::parameters::Parameter> {
-        use ros2_client::parameters::{Parameter, ParameterValue as V};
-        let model = self
-            .model_file
-            .as_ref()
-            .map(|p| p.display().to_string())
-            .unwrap_or_default();
-        let values = [
-            V::String(model),
-            V::String(self.speed_topic_type.as_str().into()),
-            V::String(self.speed_unit.as_str().into()),
-            V::String(self.speed_joint.clone()),
-            V::String(self.load_topic_type.as_str().into()),
-            V::String(self.load_joint.clone()),
-            V::String(self.input_qos.as_str().into()),
-            V::Double(self.speed_deadband_rpm),
-            V::Double(self.load_deadband_nm),
-            V::Double(self.max_recompute_rate_hz),
-            V::Double(self.stale_timeout_s),
-            V::Double(self.diagnostics_period_s),
-            V::Double(self.warn_margin_factor),
-            V::Double(self.error_margin_factor),
-            V::Double(self.hysteresis_percent),
-            V::Double(self.min_dwell_s),
-            V::StringArray(self.orders.clone()),
-            V::Integer(self.modes as i64),
-            V::Integer(self.input_queue_depth as i64),
-            V::Double(self.max_speed_rpm),
-            V::Double(self.max_load_nm),
-            V::String(self.hardware_id.clone()),
-            V::Boolean(self.use_sim_time),
-            V::Double(self.input_warn_window_s),
-            V::Double(self.margins_rate_hz),
-            V::String(self.multiple_publishers.as_str().into()),
-        ];
         PARAMETERS
             .iter()
-            .zip(values)
-            .map(|((name, _), value)| Parameter {
-                name: (*name).to_string(),
-                value,
+            .map(|p| ros2_client::parameters::Parameter {
+                name: p.name.to_string(),
+                value: to_ros(p.get(self)),
             })
             .collect()
     }
@@ -909,6 +1089,81 @@ mod tests {
             declared[7].value,
             ros2_client::parameters::ParameterValue::Double(5.0)
         );
+    }
+
+    /// A value of the same type as `v` that differs from it and from every other
+    /// parameter's (index `i`), valid for `param`.
+    fn distinct(param: &Param, v: &ParamValue, i: usize) -> ParamValue {
+        let choices = param.choices();
+        match v {
+            ParamValue::Double(_) => ParamValue::Double(1000.0 + i as f64),
+            ParamValue::Integer(_) => ParamValue::Integer(100 + i as i64),
+            ParamValue::Bool(b) => ParamValue::Bool(!b),
+            ParamValue::StringArray(_) => ParamValue::StringArray(vec![format!("order {i}")]),
+            ParamValue::String(s) if !choices.is_empty() => {
+                let other = choices.iter().find(|c| *c != s).expect("a second choice");
+                ParamValue::String(other.to_string())
+            }
+            ParamValue::String(_) => ParamValue::String(format!("value{i}")),
+            other => panic!("{}: no parameter is a {}", param.name, other.type_name()),
+        }
+    }
+
+    /// Each entry of the table reads and writes its own field: a value set through
+    /// one name reads back through that name and leaves every other parameter as it
+    /// was (two fields swapped between entries, of one type or not, fail here), and
+    /// every current value reads back unchanged.
+    #[test]
+    fn every_parameter_round_trips_through_its_own_field_only() {
+        let default = MonitorParams::default();
+        let mut names: Vec<&str> = PARAMETERS.iter().map(|p| p.name).collect();
+        names.sort();
+        names.dedup();
+        assert_eq!(names.len(), PARAMETERS.len(), "a name listed twice");
+        for (i, param) in PARAMETERS.iter().enumerate() {
+            let mut same = default.clone();
+            same.set(&Origin::CommandLine, param.name, &param.get(&default))
+                .unwrap_or_else(|e| panic!("{}: {e}", param.name));
+            assert_eq!(same, default, "{} does not read back", param.name);
+
+            let value = distinct(param, &param.get(&default), i);
+            let mut changed = default.clone();
+            changed
+                .set(&Origin::CommandLine, param.name, &value)
+                .unwrap_or_else(|e| panic!("{} = {value:?}: {e}", param.name));
+            assert_eq!(param.get(&changed), value, "{}", param.name);
+            assert_ne!(changed, default, "{} changes no field", param.name);
+            for other in PARAMETERS.iter().filter(|o| o.name != param.name) {
+                assert_eq!(
+                    other.get(&changed),
+                    other.get(&default),
+                    "setting {} changed {}",
+                    param.name,
+                    other.name
+                );
+            }
+        }
+        // The declarations are the table, in order, with the current values.
+        let declared = default.declared_parameters();
+        assert_eq!(declared.len(), PARAMETERS.len());
+        for (d, p) in declared.iter().zip(PARAMETERS) {
+            assert_eq!(d.name, p.name);
+            assert_eq!(d.value, to_ros(p.get(&default)));
+        }
+    }
+
+    #[test]
+    fn a_choice_error_lists_every_spelling() {
+        let mut p = MonitorParams::default();
+        let e = p
+            .set(
+                &Origin::CommandLine,
+                "multiple_publishers",
+                &ParamValue::String("both".into()),
+            )
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("'both' is not one of keep_first, refuse"), "{e}");
     }
 
     #[test]
