@@ -35,6 +35,11 @@ pub struct PlayArgs {
     /// Wait up to this many seconds for a subscriber on every topic before playing.
     #[arg(long, default_value_t = 0.0)]
     wait_for_subscribers: f64,
+    /// Publish the bag time on /clock (rosgraph_msgs/msg/Clock) at this rate, Hz,
+    /// while playing, for nodes with use_sim_time (as `ros2 bag play --clock`;
+    /// `--clock` alone = 40 Hz).
+    #[arg(long, value_name = "HZ", num_args = 0..=1, default_missing_value = "40")]
+    clock: Option<f64>,
     /// Sleep this many seconds before playing (as `ros2 bag play --delay`):
     /// time for late subscribers' discovery to complete.
     #[arg(long, default_value_t = 0.0)]
@@ -109,6 +114,7 @@ pub fn run(args: &PlayArgs) -> anyhow::Result<ExitCode> {
         remaps,
         wait_for_subscribers: Duration::from_secs_f64(args.wait_for_subscribers),
         delay: Duration::from_secs_f64(args.delay),
+        clock_hz: args.clock,
         ..PlayerOptions::default()
     };
     let env = DdsEnv::from_env()?;
@@ -140,6 +146,9 @@ pub fn run(args: &PlayArgs) -> anyhow::Result<ExitCode> {
             "note: no subscriber on {} when playback started",
             summary.unmatched_topics.join(", ")
         );
+    }
+    if args.clock.is_some() {
+        eprintln!("{} /clock messages published", summary.clock_published);
     }
     eprintln!(
         "{} messages published in {} pass(es){}; latest {:.1} ms behind schedule",

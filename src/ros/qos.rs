@@ -57,6 +57,15 @@ pub fn alerts() -> QosProfile {
         .history(History::KeepLast { depth: 1 })
 }
 
+/// `/clock` as `play --clock` publishes it: reliable, volatile, keep last 1 (only the
+/// latest time matters; a best-effort reader, as the node's, matches it too).
+pub fn clock() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 1 })
+}
+
 /// `/diagnostics`: reliable, volatile, keep last 10.
 pub fn diagnostics() -> QosProfile {
     reliable()

@@ -35,7 +35,7 @@ use crate::bag::qos as bag_qos;
 use crate::bag::reader::Bag;
 use crate::bag::schema::TypeName;
 use crate::bag::BagError;
-use crate::msgs;
+use crate::msgs::{self, RosMessage};
 use crate::ros::context::{create_context, ContextError, DdsEnv};
 
 /// Bytes published as they are (serialised as a tuple: no length prefix).
@@ -75,6 +75,10 @@ pub struct PlayerOptions {
     /// played topic (after remapping) whose last name segment is one of these must
     /// declare that type, or nothing is played (see [`check_input_types`]).
     pub inputs: Vec<(String, String, String)>,
+    /// Publish the bag time on `/clock` (`rosgraph_msgs/msg/Clock`) this many times
+    /// per second of wall time while playing (`ros2 bag play --clock`), for nodes
+    /// with `use_sim_time`; `None` publishes no clock.
+    pub clock_hz: Option<f64>,
 }
 
 impl Default for PlayerOptions {
@@ -87,6 +91,7 @@ impl Default for PlayerOptions {
             linger: Duration::from_millis(500),
             node_name: "rosbag2_player".into(),
             inputs: Vec::new(),
+            clock_hz: None,
         }
     }
 }
@@ -108,6 +113,8 @@ pub struct PlaySummary {
     pub interrupted: bool,
     /// Latest any message went out after its due time, ms.
     pub max_lateness_ms: f64,
+    /// `/clock` messages published.
+    pub clock_published: u64,
     /// The bag could be read only in part: the error.
     pub bag_error: Option<String>,
     /// Topics that had no subscriber when playback started.
@@ -353,6 +360,38 @@ pub async fn play(
         topics.insert(info.name.clone(), PlayTopic { publisher });
     }
 
+    // `/clock`: reliable keep-last 1 reaches best-effort (sensor-data) readers too.
+    let clock = match options.clock_hz {
+        Some(hz) if hz.is_finite() && hz > 0.0 => {
+            let qos = crate::ros::qos::clock();
+            let topic = node
+                .create_topic(
+                    &Name::parse("/clock").expect("a valid name"),
+                    MessageTypeName::new(msgs::Clock::PACKAGE, msgs::Clock::NAME),
+                    &qos,
+                )
+                .map_err(|e| PlayerError::Dds {
+                    what: "topic /clock".into(),
+                    reason: e.to_string(),
+                })?;
+            let publisher = node
+                .create_publisher::<msgs::Clock>(&topic, Some(qos))
+                .map_err(|e| PlayerError::Dds {
+                    what: "publisher of /clock".into(),
+                    reason: e.to_string(),
+                })?;
+            Some((publisher, Duration::from_secs_f64(1.0 / hz)))
+        }
+        Some(hz) => {
+            return Err(PlayerError::Dds {
+                what: "the /clock publisher".into(),
+                reason: format!("--clock rate must be > 0 Hz, got {hz}"),
+            })
+        }
+        None => None,
+    };
+    let mut next_clock = tokio::time::Instant::now();
+
     let mut shutdown = std::pin::pin!(shutdown);
     if !options.wait_for_subscribers.is_zero() {
         let deadline = tokio::time::Instant::now() + options.wait_for_subscribers;
@@ -427,13 +466,44 @@ pub async fn play(
                     }
                 };
                 let due = start + Duration::from_nanos(due_ns.max(0) as u64);
-                tokio::select! {
-                    biased;
-                    _ = &mut shutdown => {
-                        summary.interrupted = true;
-                        break 'passes;
+                // Until the message is due, the clock ticks with the bag time that
+                // corresponds to the wall time: this message's log time less the
+                // wall time still to wait, scaled by the rate.
+                loop {
+                    let wake = match &clock {
+                        Some(_) => due.min(next_clock),
+                        None => due,
+                    };
+                    tokio::select! {
+                        biased;
+                        _ = &mut shutdown => {
+                            summary.interrupted = true;
+                            break 'passes;
+                        }
+                        _ = tokio::time::sleep_until(wake) => {}
                     }
-                    _ = tokio::time::sleep_until(due) => {}
+                    let now = tokio::time::Instant::now();
+                    if let Some((publisher, period)) = &clock {
+                        if now >= next_clock {
+                            let ahead_ns = due.saturating_duration_since(now).as_nanos() as f64;
+                            let bag_ns =
+                                m.log_time_ns - (ahead_ns * options.play.rate).round() as i64;
+                            let stamp = msgs::Clock {
+                                clock: msgs::Time::from_nanos(bag_ns),
+                            };
+                            match publisher.async_publish(stamp).await {
+                                Ok(()) => summary.clock_published += 1,
+                                Err(e) => {
+                                    summary.publish_failures += 1;
+                                    tracing::warn!("cannot publish /clock: {e}");
+                                }
+                            }
+                            next_clock = (next_clock + *period).max(now);
+                        }
+                    }
+                    if now >= due {
+                        break;
+                    }
                 }
                 let late_ms = tokio::time::Instant::now()
                     .saturating_duration_since(due)
