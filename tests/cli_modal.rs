@@ -165,3 +165,61 @@ fn check_model_summarises_a_good_file_and_rejects_a_bad_one() {
         .unwrap()
         .contains("no/such.yaml: cannot read"));
 }
+
+/// `check-model` counts the rigid-body modes at standstill (the null space of K) and
+/// warns when there are more than the drive trains' free rotations: the bundled rig
+/// has exactly its one; the single-shaft rotor with every bearing stiffness zero
+/// (dampers kept) has the 6 of a free body; the rig with none has 2 × 6 less the
+/// two rank-one helix couplings = 10. Still valid (exit 0): free-free models are legal.
+#[test]
+fn check_model_counts_rigid_body_modes_and_warns_about_missing_support() {
+    let run = |path: &std::path::Path| {
+        let out = bin().arg("check-model").arg(path).output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{path:?}");
+        (
+            String::from_utf8(out.stdout).unwrap(),
+            String::from_utf8(out.stderr).unwrap(),
+        )
+    };
+    let (text, err) = run(&repo_path("config/double_helical_rig.yaml"));
+    assert!(
+        text.contains("rigid-body modes at standstill: 1 (expected 1"),
+        "{text}"
+    );
+    assert!(!err.contains("warning"), "{err}");
+
+    let dir = tempfile::tempdir().unwrap();
+    let free = |file: &str, name: &str| {
+        let text = std::fs::read_to_string(repo_path(file)).unwrap();
+        let mut out = String::new();
+        for line in text.lines() {
+            // Every bearing's stiffness zero; its damping stays.
+            match line.find("stiffness: {") {
+                Some(at) if line.trim_start().starts_with("stiffness") => {
+                    out.push_str(&line[..at]);
+                    out.push_str("stiffness: { x_x: 0 }");
+                }
+                _ => out.push_str(line),
+            }
+            out.push('\n');
+        }
+        let path = dir.path().join(name);
+        std::fs::write(&path, out).unwrap();
+        path
+    };
+    let (text, err) = run(&free("config/single_shaft_rotor.yaml", "free_rotor.yaml"));
+    assert!(
+        text.contains("rigid-body modes at standstill: 6 (expected 1"),
+        "{text}"
+    );
+    assert!(
+        err.contains("warning: 6 rigid-body modes where the drive train(s) need 1: no bearing has stiffness in x, y, z (axial)"),
+        "{err}"
+    );
+    let (text, err) = run(&free("config/double_helical_rig.yaml", "free_rig.yaml"));
+    assert!(
+        text.contains("rigid-body modes at standstill: 10 (expected 1"),
+        "{text}"
+    );
+    assert!(err.contains("warning: 10 rigid-body modes"), "{err}");
+}

@@ -1,6 +1,7 @@
 //! `check-model`: validate a machine description and summarise it.
 
 use crate::fem::System;
+use crate::modal::rigid_body_count;
 use crate::model::Model;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -19,10 +20,13 @@ pub fn run(args: &CheckModelArgs) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::from(1));
         }
     };
-    if let Err(e) = System::new(&model) {
-        eprintln!("invalid: {}: {e}", args.file.display());
-        return Ok(ExitCode::from(1));
-    }
+    let system = match System::new(&model) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("invalid: {}: {e}", args.file.display());
+            return Ok(ExitCode::from(1));
+        }
+    };
     println!("model '{}' ({}): valid", model.name, args.file.display());
     println!(
         "  {} shaft(s), {} nodes, {} DOF",
@@ -102,5 +106,69 @@ pub fn run(args: &CheckModelArgs) -> anyhow::Result<ExitCode> {
         "  operating: {:.0}–{:.0} rpm (trip {:.0}), rated load {:.1} N·m",
         o.min_speed_rpm, o.max_continuous_speed_rpm, o.trip_speed_rpm, o.rated_load_nm
     );
+    support(&model, &system)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Models up to this many DOF get their rigid-body modes counted (a dense symmetric
+/// eigenvalue problem: ≈ 0.1 s at 1000 DOF).
+const COUNT_RIGID_MAX_DOF: usize = 1500;
+
+/// Drive trains: shafts connected through gear sets (union–find); each turns freely
+/// as a whole, which is one rigid-body mode a supported model must have.
+fn drive_trains(model: &Model) -> usize {
+    let mut parent: Vec<usize> = (0..model.shafts.len()).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for gs in &model.gear_sets {
+        let (a, b) = (root(&mut parent, gs.shaft_a), root(&mut parent, gs.shaft_b));
+        parent[a] = b;
+    }
+    (0..parent.len())
+        .filter(|&i| root(&mut parent, i) == i)
+        .count()
+}
+
+/// Prints the rigid-body modes at standstill and warns (stderr) when the model has
+/// more than its drive trains' free rotations: a shaft or the whole machine is not
+/// held in some direction, and every analysis will show those zero-frequency modes.
+fn support(model: &Model, system: &System) -> anyhow::Result<()> {
+    let expected = drive_trains(model);
+    let unheld: Vec<&str> = [(0, "x"), (1, "y"), (2, "z (axial)")]
+        .into_iter()
+        .filter(|&(d, _)| model.bearings.iter().all(|b| b.at(0.0).0[d][d] == 0.0))
+        .map(|(_, name)| name)
+        .collect();
+    let dof = model.dof_count();
+    let counted = if dof <= COUNT_RIGID_MAX_DOF {
+        let op = system.operating_point(0.0, model.operating.rated_load_nm)?;
+        Some(rigid_body_count(system, &op)?)
+    } else {
+        None
+    };
+    match counted {
+        Some(n) => println!(
+            "  rigid-body modes at standstill: {n} (expected {expected}: the free rotation of each drive train)"
+        ),
+        None => println!("  rigid-body modes: not counted above {COUNT_RIGID_MAX_DOF} DOF"),
+    }
+    let extra = counted.is_some_and(|n| n > expected);
+    if extra || !unheld.is_empty() {
+        let n = counted.map_or_else(|| "extra".to_string(), |n| n.to_string());
+        let why = if unheld.is_empty() {
+            "a shaft is held at too few points or directions (one bearing leaves it free to tilt)"
+                .to_string()
+        } else {
+            format!("no bearing has stiffness in {}", unheld.join(", "))
+        };
+        eprintln!(
+            "warning: {n} rigid-body modes where the drive train(s) need {expected}: {why}; every analysis will show the extra zero-frequency modes"
+        );
+    }
+    Ok(())
 }

@@ -633,6 +633,32 @@ pub(crate) fn rigid_body_family_weight(i: usize) -> f64 {
     }
 }
 
+/// The number of rigid-body modes at `op`: the dimension of the null space of K (its
+/// symmetric part), as M-normalised eigenvalues ω² of L⁻¹ K L⁻ᵀ below the square of
+/// the zero-root threshold. Damping does not enter: a free direction with a damper to
+/// ground is still free (one zero root instead of two). Dense: for models whose
+/// dense matrices fit ([`check_dense_fits`]).
+pub fn rigid_body_count(system: &System, op: &OperatingPoint) -> Result<usize, ModalError> {
+    use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
+    check_dense_fits(system.dof_count())?;
+    let mats = system.matrices(op);
+    let llt = checked_mass_factor(&mats)?;
+    let n = mats.stiffness.nrows();
+    let l = llt.L();
+    let mut x = Mat::from_fn(n, n, |i, j| {
+        0.5 * (mats.stiffness[(i, j)] + mats.stiffness[(j, i)])
+    });
+    solve_lower_triangular_in_place(l, x.as_mut(), faer::Par::Seq);
+    let mut sym = x.transpose().to_owned();
+    solve_lower_triangular_in_place(l, sym.as_mut(), faer::Par::Seq);
+    let sym = Mat::from_fn(n, n, |i, j| 0.5 * (sym[(i, j)] + sym[(j, i)]));
+    let values = sym
+        .self_adjoint_eigenvalues(Side::Lower)
+        .map_err(|_| ModalError::NoConvergence)?;
+    let zero = RIGID_BODY_RELATIVE * frequency_scale(&mats);
+    Ok(values.iter().filter(|w2| w2.abs() < zero * zero).count())
+}
+
 /// The `count` M-orthonormal shapes spanning the (near) null space of K.
 fn rigid_body_shapes(
     llt: &faer::linalg::solvers::Llt<f64>,

@@ -20,8 +20,8 @@ pub use continuation::{
     polish_mode, Continuation, ContinuationOptions, ContinuationStats, Fallback, UpdateKind,
 };
 pub use dense::{
-    check_dense_fits, dense_memory_bytes, solve, solve_matrices, solve_sparse, ModalError,
-    ModalOptions,
+    check_dense_fits, dense_memory_bytes, rigid_body_count, solve, solve_matrices, solve_sparse,
+    ModalError, ModalOptions,
 };
 pub use session::{Choice, Method, ModalSession, SessionStats, Want};
 
