@@ -18,7 +18,7 @@ use geared_rotor_monitor::monitor::EngineConfig;
 use geared_rotor_monitor::msgs::*;
 use geared_rotor_monitor::ros::args::ParamValue;
 use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv, MonitorParams, NodeError};
-use geared_rotor_monitor::session::player::{self, PlaySummary, PlayerOptions};
+use geared_rotor_monitor::session::player::{PlaySummary, PlayerOptions};
 use geared_rotor_monitor::session::replay::{replay, transitions_of, ReplayOptions};
 use geared_rotor_monitor::session::{EnginePort, MonitorPort};
 use ros_common::{drain, status, value, wait_for, Peer};
@@ -122,33 +122,19 @@ impl Drop for Node {
 
 /// Plays a bag in its own runtime; waits up to 20 s for the node's subscriptions.
 fn play(domain: u16, bag: &Path, rate: f64) -> JoinHandle<PlaySummary> {
-    let bag = bag.to_path_buf();
-    std::thread::spawn(move || {
-        let rt = tokio::runtime::Builder::new_multi_thread()
-            .worker_threads(1)
-            .enable_all()
-            .build()
-            .expect("runtime");
-        let options = PlayerOptions {
-            play: PlayOptions {
-                rate,
-                ..PlayOptions::default()
-            },
-            wait_for_subscribers: Duration::from_secs(20),
-            // The node's readers must have discovered the player's writers
-            // too, or their first samples are dropped (volatile readers).
-            delay: Duration::from_secs(2),
-            linger: Duration::from_millis(1500),
-            ..PlayerOptions::default()
-        };
-        rt.block_on(player::play(
-            &bag,
-            DdsEnv::localhost(domain),
-            &options,
-            std::future::pending(),
-        ))
-        .expect("play")
-    })
+    let options = PlayerOptions {
+        play: PlayOptions {
+            rate,
+            ..PlayOptions::default()
+        },
+        wait_for_subscribers: Duration::from_secs(20),
+        // The node's readers must have discovered the player's writers
+        // too, or their first samples are dropped (volatile readers).
+        delay: Duration::from_secs(2),
+        linger: Duration::from_millis(1500),
+        ..PlayerOptions::default()
+    };
+    ros_common::play_bag(domain, bag, options)
 }
 
 fn join_play(h: JoinHandle<PlaySummary>, timeout: Duration) -> PlaySummary {

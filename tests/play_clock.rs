@@ -11,8 +11,8 @@ use std::time::Duration;
 use geared_rotor_monitor::bag::writer::BagWriter;
 use geared_rotor_monitor::bag::{PlayOptions, QosProfile};
 use geared_rotor_monitor::msgs::*;
-use geared_rotor_monitor::ros::{qos, DdsEnv};
-use geared_rotor_monitor::session::player::{self, PlayerOptions};
+use geared_rotor_monitor::ros::qos;
+use geared_rotor_monitor::session::player::PlayerOptions;
 use ros_common::*;
 
 const DOMAIN: u16 = 73;
@@ -59,30 +59,17 @@ fn play_with_clock_drives_a_sim_time_node_in_bag_time() {
     let clocks: Arc<Mutex<Vec<i64>>> = Arc::default();
     let diags: Arc<Mutex<Vec<i64>>> = Arc::default();
 
-    let player = std::thread::spawn(move || {
-        let rt = tokio::runtime::Builder::new_multi_thread()
-            .worker_threads(1)
-            .enable_all()
-            .build()
-            .expect("runtime");
-        let options = PlayerOptions {
-            play: PlayOptions {
-                rate: 2.0,
-                ..PlayOptions::default()
-            },
-            wait_for_subscribers: Duration::from_secs(20),
-            delay: Duration::from_secs(1),
-            clock_hz: Some(50.0),
-            ..PlayerOptions::default()
-        };
-        rt.block_on(player::play(
-            &bag,
-            DdsEnv::localhost(DOMAIN),
-            &options,
-            std::future::pending(),
-        ))
-        .expect("play")
-    });
+    let options = PlayerOptions {
+        play: PlayOptions {
+            rate: 2.0,
+            ..PlayOptions::default()
+        },
+        wait_for_subscribers: Duration::from_secs(20),
+        delay: Duration::from_secs(1),
+        clock_hz: Some(50.0),
+        ..PlayerOptions::default()
+    };
+    let player = play_bag(DOMAIN, &bag, options);
     while !player.is_finished() {
         clocks
             .lock()

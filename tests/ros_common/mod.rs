@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 
 use geared_rotor_monitor::msgs::*;
 use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv, MonitorParams, NodeError};
+use geared_rotor_monitor::session::player::{self, PlaySummary, PlayerOptions};
 use geared_rotor_monitor::session::{MonitorPort, PortOutput};
 use ros2_client::{
     MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile, Subscription,
@@ -214,6 +215,29 @@ impl Drop for RunningNode {
             let _ = tx.send(());
         }
     }
+}
+
+/// Plays `bag` over loopback DDS on `domain_id` with `options` in a thread of its own.
+pub fn play_bag(
+    domain_id: u16,
+    bag: &std::path::Path,
+    options: PlayerOptions,
+) -> JoinHandle<PlaySummary> {
+    let bag = bag.to_path_buf();
+    std::thread::spawn(move || {
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .expect("runtime");
+        rt.block_on(player::play(
+            &bag,
+            DdsEnv::localhost(domain_id),
+            &options,
+            std::future::pending(),
+        ))
+        .expect("play")
+    })
 }
 
 /// A loopback-only ros2-client participant acting as the rig and the dashboard.
