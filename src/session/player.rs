@@ -366,7 +366,10 @@ pub async fn play(
             let qos = crate::ros::qos::clock();
             let topic = node
                 .create_topic(
-                    &Name::parse("/clock").expect("a valid name"),
+                    &Name::parse("/clock").map_err(|e| PlayerError::Dds {
+                        what: "topic name /clock".into(),
+                        reason: format!("{e:?}"),
+                    })?,
                     MessageTypeName::new(msgs::Clock::PACKAGE, msgs::Clock::NAME),
                     &qos,
                 )

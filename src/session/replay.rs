@@ -373,14 +373,15 @@ struct Outputs {
 /// A map keyed by (order, mode index) in that order, looked up by `&str`: the
 /// margins of every sample are looked up, and a key is built only for a new pair.
 struct PairMap<V> {
-    by_order: BTreeMap<String, BTreeMap<u32, V>>,
+    /// Sorted by order name.
+    by_order: Vec<(String, BTreeMap<u32, V>)>,
     len: usize,
 }
 
 impl<V> Default for PairMap<V> {
     fn default() -> Self {
         PairMap {
-            by_order: BTreeMap::new(),
+            by_order: Vec::new(),
             len: 0,
         }
     }
@@ -392,10 +393,15 @@ impl<V> PairMap<V> {
     }
 
     fn get_or_insert_with(&mut self, order: &str, mode: u32, make: impl FnOnce() -> V) -> &mut V {
-        if !self.by_order.contains_key(order) {
-            self.by_order.insert(order.to_string(), BTreeMap::new());
-        }
-        let modes = self.by_order.get_mut(order).expect("inserted above");
+        let i = match (self.by_order).binary_search_by(|(o, _)| o.as_str().cmp(order)) {
+            Ok(i) => i,
+            Err(i) => {
+                self.by_order
+                    .insert(i, (order.to_string(), BTreeMap::new()));
+                i
+            }
+        };
+        let modes = &mut self.by_order[i].1;
         if !modes.contains_key(&mode) {
             self.len += 1;
         }
@@ -408,7 +414,7 @@ impl<V> PairMap<V> {
     }
 
     fn into_values(self) -> impl Iterator<Item = V> {
-        self.by_order.into_values().flat_map(BTreeMap::into_values)
+        (self.by_order.into_iter()).flat_map(|(_, modes)| modes.into_values())
     }
 }
 
