@@ -986,15 +986,16 @@ pub async fn run_node_until(
             _ = tick.tick() => {
                 let now_ns = now(sim_now_ns);
                 worker.queue().push_tick(now_ns);
-                state.feeds.rediscover(
-                    &discovered(),
-                    [(&dds_topics.0, &dds_types.0), (&dds_topics.1, &dds_types.1)],
-                );
                 // Node-status level changes (e.g. input going stale).
                 state.publish_diagnostics(&outputs, &worker, now_ns, false).await;
             }
             _ = diag_timer.tick() => {
                 let now_ns = now(sim_now_ns);
+                // Discovery changes slowly: re-read it once per diagnostics period.
+                state.feeds.rediscover(
+                    &discovered(),
+                    [(&dds_topics.0, &dds_types.0), (&dds_topics.1, &dds_types.1)],
+                );
                 state.publish_diagnostics(&outputs, &worker, now_ns, true).await;
             }
         }
