@@ -92,12 +92,12 @@ pub fn run(args: &PlayArgs) -> anyhow::Result<ExitCode> {
     let monitor = super::replay::load_params(&args.params, &args.param)?;
     let inputs = vec![
         (
-            crate::ros::node::topics::SHAFT_SPEED.to_string(),
+            crate::session::topics::SHAFT_SPEED.to_string(),
             monitor.speed_topic_type.as_str().to_string(),
             "speed_topic_type".to_string(),
         ),
         (
-            crate::ros::node::topics::MESH_LOAD.to_string(),
+            crate::session::topics::MESH_LOAD.to_string(),
             monitor.load_topic_type.as_str().to_string(),
             "load_topic_type".to_string(),
         ),

@@ -9,8 +9,8 @@ use std::time::Instant;
 
 use anyhow::Context;
 
-use crate::ros::diagnostics::level_name;
 use crate::ros::MonitorParams;
+use crate::session::diagnostics::level_name;
 use crate::session::replay::{self, ReplayOptions, ReplayReport};
 use crate::session::EnginePort;
 

@@ -4,11 +4,11 @@
 //! - [`params`]: [`params::MonitorParams`], params files, validation
 //! - [`context`]: DDS participant from `ROS_DOMAIN_ID` / discovery range
 //! - [`qos`]: the QoS profile of each topic
-//! - the engine boundary ([`crate::session::MonitorPort`]) lives in [`crate::session`]
+//! - the engine boundary ([`crate::session::MonitorPort`]), the input rules,
+//!   `/diagnostics` and the session loop shared with the replay live in
+//!   [`crate::session`]; this module is the DDS side of it
 //! - [`worker`]: the engine thread and its ordered input queue
-//! - [`input`]: input messages → `(stamp_ns, value)` samples
 //! - [`sources`]: which writers feed each input, and other-type publishers on it
-//! - [`diagnostics`]: building `/diagnostics`
 //! - [`log`]: rate-limited rosout/tracing warnings
 //! - [`node`]: [`node::run_node`], the node itself
 //!
@@ -16,8 +16,6 @@
 
 pub mod args;
 pub mod context;
-pub mod diagnostics;
-pub mod input;
 pub mod log;
 pub mod node;
 pub mod params;

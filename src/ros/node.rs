@@ -27,8 +27,6 @@ use thiserror::Error;
 
 use super::args::{ArgsError, RosArgs};
 use super::context::{create_context, ContextError, DdsEnv};
-use super::diagnostics::{transition_lines, DiagnosticsState, InputWatch, NodeHealth};
-use super::input;
 use super::log::NodeLog;
 use super::params::{LoadTopicType, MonitorParams, ParamsError, SpeedTopicType};
 use super::qos;
@@ -36,28 +34,16 @@ use super::sources::{self, Gid, InputSources, OtherType};
 use super::worker::{Worker, WorkerEvent};
 use crate::msgs::{
     Clock, CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState,
-    ModalState, RosMessage, WrenchStamped, LEVEL_ERROR, LEVEL_STALE,
+    ModalState, RosMessage, WrenchStamped,
 };
-use crate::session::{MonitorPort, PortOutput};
+use crate::session::monitor_session::{InputKind, InputMsg, Sample, Severity};
+use crate::session::{
+    topics, MonitorPort, MonitorSession, OutputSink, OutputTopic, PortOutput, ShellHealth,
+    TICK_PERIOD_NS,
+};
 
 /// Node name unless remapped with `-r __node:=...`.
 pub const DEFAULT_NODE_NAME: &str = "geared_rotor_monitor";
-
-/// Relative topic names of the inputs and outputs (before remapping).
-pub mod topics {
-    /// Shaft speed input.
-    pub const SHAFT_SPEED: &str = "shaft_speed";
-    /// Mesh load input.
-    pub const MESH_LOAD: &str = "mesh_load";
-    /// `ModalState` output.
-    pub const MODAL_STATE: &str = "modal_state";
-    /// `CriticalSpeedMargins` output.
-    pub const MARGINS: &str = "critical_speed_margins";
-    /// `CriticalSpeedAlerts` output (transient-local).
-    pub const ALERTS: &str = "critical_speed_alerts";
-    /// `/diagnostics` (absolute).
-    pub const DIAGNOSTICS: &str = "/diagnostics";
-}
 
 /// Why the node could not start or stopped with an error.
 #[derive(Debug, Error)]
@@ -183,39 +169,9 @@ fn shutdown_signal() -> std::io::Result<impl Future<Output = ()>> {
     }
 }
 
-/// One input message, decoded.
-enum InputMsg {
-    SpeedFloat64(Float64),
-    SpeedJoints(JointState),
-    LoadFloat64(Float64),
-    LoadWrench(WrenchStamped),
-    LoadJoints(JointState),
-}
-
-impl InputMsg {
-    /// The stamp the engine will give this sample: its header stamp, or the receipt
-    /// time where it has none (as `input` decides).
-    fn stamp_ns(&self, receipt_ns: i64) -> i64 {
-        match self {
-            InputMsg::SpeedFloat64(_) | InputMsg::LoadFloat64(_) => receipt_ns,
-            InputMsg::SpeedJoints(m) | InputMsg::LoadJoints(m) => {
-                input::stamp_or(&m.header, receipt_ns)
-            }
-            InputMsg::LoadWrench(m) => input::stamp_or(&m.header, receipt_ns),
-        }
-    }
-}
-
 /// A decoded sample and the GID of the writer that sent it, or why it did not decode.
 type InputItem = Result<(InputMsg, Gid), String>;
 type InputStream = Pin<Box<dyn Stream<Item = InputItem> + Send>>;
-
-/// Which input a sample came from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Source {
-    Speed,
-    Load,
-}
 
 /// Most samples taken from the inputs in one go, so a flood cannot starve the loop's
 /// other work (outputs, ticks, shutdown).
@@ -229,11 +185,11 @@ const MAX_READY_BATCH: usize = 1024;
 /// stamps follow the recording. A sample that failed to decode keeps its place in its
 /// input's order.
 fn ready_batch(
-    first: (Source, InputItem),
+    first: (InputKind, InputItem),
     speed: &mut InputStream,
     load: &mut InputStream,
     receipt_ns: i64,
-) -> Vec<(Source, InputItem)> {
+) -> Vec<(InputKind, InputItem)> {
     use futures::FutureExt;
     let mut speeds: VecDeque<(i64, InputItem)> = VecDeque::new();
     let mut loads: VecDeque<(i64, InputItem)> = VecDeque::new();
@@ -245,8 +201,8 @@ fn ready_batch(
         queue.push_back((key, item));
     };
     match first {
-        (Source::Speed, item) => push(&mut speeds, item),
-        (Source::Load, item) => push(&mut loads, item),
+        (InputKind::Speed, item) => push(&mut speeds, item),
+        (InputKind::Load, item) => push(&mut loads, item),
     }
     let mut open = (true, true);
     while (open.0 || open.1) && speeds.len() + loads.len() < MAX_READY_BATCH {
@@ -272,9 +228,9 @@ fn ready_batch(
             (None, None) => break,
         };
         let (source, queue) = if take_speed {
-            (Source::Speed, &mut speeds)
+            (InputKind::Speed, &mut speeds)
         } else {
-            (Source::Load, &mut loads)
+            (InputKind::Load, &mut loads)
         };
         if let Some((_, item)) = queue.pop_front() {
             out.push((source, item));
@@ -379,15 +335,9 @@ fn publisher<M: RosMessage>(
         .map_err(|e| dds_err(format!("publisher of {name}"))(e.to_string()))
 }
 
-/// Counters the node keeps itself.
+/// What the node counts of its own publications.
 #[derive(Debug, Default)]
 struct Counters {
-    speed_samples: u64,
-    load_samples: u64,
-    speed_decode_failures: u64,
-    load_decode_failures: u64,
-    speed_missing_joint: u64,
-    load_missing_joint: u64,
     published_modal_state: u64,
     published_margins: u64,
     published_alerts: u64,
@@ -398,6 +348,8 @@ struct Counters {
 struct Feeds {
     speed: InputSources,
     load: InputSources,
+    /// Resolved input topic names (speed, load).
+    topics: (String, String),
     /// Publishers on the input topics with another type (speed, load).
     speed_other_types: Vec<OtherType>,
     load_other_types: Vec<OtherType>,
@@ -444,7 +396,8 @@ impl Feeds {
     }
 
     /// The WARN text of the feeds, if any.
-    fn warning(&self, now_ns: i64, topics: (&str, &str)) -> Option<String> {
+    fn warning(&self, now_ns: i64) -> Option<String> {
+        let topics = (self.topics.0.as_str(), self.topics.1.as_str());
         let name = |g: &Gid| self.node_of(g);
         let mut parts: Vec<String> = [
             self.speed.warning(topics.0, now_ns, &name),
@@ -479,36 +432,80 @@ struct Outputs {
     diagnostics: Publisher<DiagnosticArray>,
 }
 
+/// A message waiting for its (async) publication.
+enum Outgoing {
+    Modal(ModalState),
+    Margins(CriticalSpeedMargins),
+    Alerts(CriticalSpeedAlerts),
+    Diagnostics(DiagnosticArray),
+}
+
+/// The node's [`OutputSink`]: messages wait in `pending` until the loop publishes
+/// them without blocking; log lines go to `/rosout` at once (rate-limited).
+struct Outbox<'a> {
+    pending: &'a mut Vec<Outgoing>,
+    log: &'a mut NodeLog,
+}
+
+impl OutputSink for Outbox<'_> {
+    type Error = std::convert::Infallible;
+
+    fn modal_state(&mut self, _: i64, m: &ModalState) -> Result<(), Self::Error> {
+        self.pending.push(Outgoing::Modal(m.clone()));
+        Ok(())
+    }
+
+    fn margins(&mut self, _: i64, m: &CriticalSpeedMargins) -> Result<(), Self::Error> {
+        self.pending.push(Outgoing::Margins(m.clone()));
+        Ok(())
+    }
+
+    fn alerts(&mut self, _: i64, a: &CriticalSpeedAlerts) -> Result<(), Self::Error> {
+        self.pending.push(Outgoing::Alerts(a.clone()));
+        Ok(())
+    }
+
+    fn diagnostics(&mut self, _: i64, d: DiagnosticArray) -> Result<(), Self::Error> {
+        self.pending.push(Outgoing::Diagnostics(d));
+        Ok(())
+    }
+
+    fn log(&mut self, severity: Severity, kind: &'static str, now_ns: i64, text: &str) {
+        match severity {
+            Severity::Error => self.log.error(kind, now_ns, text),
+            Severity::Warn => self.log.warn(kind, now_ns, text),
+        }
+    }
+}
+
 /// Everything the loop keeps between events.
 struct State {
-    params: MonitorParams,
+    /// What the node shares with the replay: input rules and counters, `/diagnostics`.
+    session: MonitorSession,
     counters: Counters,
-    /// Node time (ns) of the last speed / load sample received.
-    last_speed: Option<i64>,
-    last_load: Option<i64>,
-    /// Valid-speed age and the input-problem WARN window.
-    watch: InputWatch,
-    /// Latest outputs and the `/diagnostics` publication rule.
-    diagnostics: DiagnosticsState,
-    port_diagnostics: Vec<(String, String)>,
     engine_failure: Option<String>,
     log: NodeLog,
     feeds: Feeds,
-    /// Resolved input topic names (speed, load).
-    input_topics: (String, String),
+    /// Messages the session produced, published by [`State::flush`].
+    pending: Vec<Outgoing>,
 }
 
 impl State {
-    fn health(&mut self, worker: &Worker, now_ns: i64) -> NodeHealth {
+    /// The session and the node's sink, borrowed together.
+    fn parts(&mut self) -> (&mut MonitorSession, Outbox<'_>) {
+        let sink = Outbox {
+            pending: &mut self.pending,
+            log: &mut self.log,
+        };
+        (&mut self.session, sink)
+    }
+
+    /// What only the node knows of its health: the engine thread, the queue, the
+    /// publications and who feeds the inputs.
+    fn shell_health(&self, worker: &Worker, now_ns: i64) -> ShellHealth {
         let c = &self.counters;
         let s = worker.stats();
         let mut values: Vec<(String, String)> = [
-            ("speed_samples", c.speed_samples),
-            ("load_samples", c.load_samples),
-            ("speed_decode_failures", c.speed_decode_failures),
-            ("load_decode_failures", c.load_decode_failures),
-            ("speed_missing_joint", c.speed_missing_joint),
-            ("load_missing_joint", c.load_missing_joint),
             (
                 "dropped_speed_samples",
                 s.dropped_speed.load(Ordering::Relaxed),
@@ -580,33 +577,16 @@ impl State {
                 list(&f.load_other_types),
             ),
         ]);
-        values.extend(self.port_diagnostics.iter().cloned());
-        self.watch.update(now_ns, &values);
-        let feeds_warning = self
-            .feeds
-            .warning(now_ns, (&self.input_topics.0, &self.input_topics.1));
-        let input_warning = match (
-            self.watch.warning(now_ns, self.params.input_warn_window_s),
-            feeds_warning,
-        ) {
-            (Some(a), Some(b)) => Some(format!("{b}; {a}")),
-            (a, b) => b.or(a),
-        };
-        let age = |t: Option<i64>| t.map(|t| now_ns.saturating_sub(t) as f64 * 1e-9);
-        NodeHealth {
+        ShellHealth {
             engine_failure: self.engine_failure.clone(),
             dropped_samples: s.dropped_speed.load(Ordering::Relaxed)
                 + s.dropped_load.load(Ordering::Relaxed),
-            speed_age_s: self.watch.valid_speed_age_s(now_ns),
-            received_speed_age_s: age(self.last_speed),
-            load_age_s: age(self.last_load),
-            stale_timeout_s: self.params.stale_timeout_s,
-            input_warning,
+            warning: self.feeds.warning(now_ns),
             values,
         }
     }
 
-    /// Publishes `/diagnostics` if `always` or when any level changed.
+    /// `/diagnostics` if `always` or when any level changed.
     async fn publish_diagnostics(
         &mut self,
         out: &Outputs,
@@ -614,166 +594,104 @@ impl State {
         now_ns: i64,
         always: bool,
     ) {
-        let health = self.health(worker, now_ns);
-        let Some(array) = self.diagnostics.to_publish(&health, now_ns, always) else {
-            return;
-        };
-        if let Err(e) = out.diagnostics.async_publish(array).await {
-            self.counters.publish_failures += 1;
-            self.log.warn(
-                "publish",
-                now_ns,
-                &format!("cannot publish /diagnostics: {e}"),
-            );
+        let shell = self.shell_health(worker, now_ns);
+        let (session, mut sink) = self.parts();
+        let Ok(()) = session.diagnostics(now_ns, always, shell, &mut sink);
+        self.flush(out, now_ns).await;
+    }
+
+    /// Publishes what the session produced, counting each publication.
+    async fn flush(&mut self, pubs: &Outputs, now_ns: i64) {
+        for message in std::mem::take(&mut self.pending) {
+            let (topic, result) = match message {
+                Outgoing::Modal(m) => (
+                    OutputTopic::ModalState,
+                    pubs.modal.async_publish(m).await.map_err(|e| e.to_string()),
+                ),
+                Outgoing::Margins(m) => (
+                    OutputTopic::Margins,
+                    pubs.margins
+                        .async_publish(m)
+                        .await
+                        .map_err(|e| e.to_string()),
+                ),
+                Outgoing::Alerts(a) => (
+                    OutputTopic::Alerts,
+                    pubs.alerts
+                        .async_publish(a)
+                        .await
+                        .map_err(|e| e.to_string()),
+                ),
+                Outgoing::Diagnostics(d) => (
+                    OutputTopic::Diagnostics,
+                    pubs.diagnostics
+                        .async_publish(d)
+                        .await
+                        .map_err(|e| e.to_string()),
+                ),
+            };
+            let c = &mut self.counters;
+            match (result, topic) {
+                (Ok(()), OutputTopic::ModalState) => c.published_modal_state += 1,
+                (Ok(()), OutputTopic::Margins) => c.published_margins += 1,
+                (Ok(()), OutputTopic::Alerts) => c.published_alerts += 1,
+                (Ok(()), OutputTopic::Diagnostics) => {}
+                (Err(why), _) => {
+                    c.publish_failures += 1;
+                    let text = format!("cannot publish {}: {why}", topic.name());
+                    self.log.warn("publish", now_ns, &text);
+                }
+            }
         }
     }
 
-    /// One sample of `source` (`topics`: the speed and load topic names, for messages).
-    fn on_input_item(
-        &mut self,
-        source: Source,
-        item: InputItem,
-        now_ns: i64,
-        worker: &Worker,
-        topics: (&str, &str),
-    ) {
-        match (item, source) {
-            (Ok((msg, writer)), _) => {
-                let feed = match source {
-                    Source::Speed => &mut self.feeds.speed,
-                    Source::Load => &mut self.feeds.load,
+    /// One sample of `kind` from the writer it names (or why it did not decode).
+    fn on_input_item(&mut self, kind: InputKind, item: InputItem, now_ns: i64, worker: &Worker) {
+        let msg = match item {
+            Ok((msg, writer)) => {
+                let (feed, topic) = match kind {
+                    InputKind::Speed => (&mut self.feeds.speed, &self.feeds.topics.0),
+                    InputKind::Load => (&mut self.feeds.load, &self.feeds.topics.1),
                 };
-                if feed.admit(writer, now_ns) {
-                    self.on_input(msg, now_ns, worker);
-                } else {
-                    let topic = match source {
-                        Source::Speed => topics.0,
-                        Source::Load => topics.1,
-                    };
+                if !feed.admit(writer, now_ns) {
                     self.log.warn(
                         "other_source",
                         now_ns,
                         &format!(
                             "{topic}: more than one writer feeds it; a sample of {} not used (multiple_publishers: {})",
                             sources::gid_text(&writer),
-                            self.params.multiple_publishers.as_str()
+                            self.session.params().multiple_publishers.as_str()
                         ),
                     );
+                    return;
                 }
+                Ok(msg)
             }
-            (Err(e), Source::Speed) => {
-                self.counters.speed_decode_failures += 1;
-                self.log.warn(
-                    "speed_decode",
-                    now_ns,
-                    &format!("{}: cannot decode a sample: {e}", topics.0),
-                );
-            }
-            (Err(e), Source::Load) => {
-                self.counters.load_decode_failures += 1;
-                self.log.warn(
-                    "load_decode",
-                    now_ns,
-                    &format!("{}: cannot decode a sample: {e}", topics.1),
-                );
-            }
+            Err(e) => Err(e),
+        };
+        let (session, mut sink) = self.parts();
+        let Some(Sample {
+            kind,
+            stamp_ns,
+            value,
+        }) = session.accept(kind, msg, now_ns, &mut sink)
+        else {
+            return;
+        };
+        match kind {
+            InputKind::Speed => worker.queue().push_speed(stamp_ns, value),
+            InputKind::Load => worker.queue().push_load(stamp_ns, value),
         }
     }
 
-    fn on_input(&mut self, msg: InputMsg, queue_now_ns: i64, worker: &Worker) {
-        let q = worker.queue();
-        let p = &self.params;
-        match msg {
-            InputMsg::SpeedFloat64(m) => {
-                let (t, v) = input::speed_from_float64(&m, p.speed_unit, queue_now_ns);
-                self.accept_speed(t, v, worker, queue_now_ns);
-            }
-            InputMsg::SpeedJoints(m) => {
-                match input::speed_from_joint_state(&m, &p.speed_joint, queue_now_ns) {
-                    Ok((t, v)) => self.accept_speed(t, v, worker, queue_now_ns),
-                    Err(e) => {
-                        self.counters.speed_missing_joint += 1;
-                        self.log
-                            .warn("speed_joint", queue_now_ns, &format!("shaft_speed: {e}"));
-                    }
-                }
-            }
-            InputMsg::LoadFloat64(m) => {
-                let (t, v) = input::load_from_float64(&m, queue_now_ns);
-                self.accept_load(t, v, q, queue_now_ns);
-            }
-            InputMsg::LoadWrench(m) => {
-                let (t, v) = input::load_from_wrench(&m, queue_now_ns);
-                self.accept_load(t, v, q, queue_now_ns);
-            }
-            InputMsg::LoadJoints(m) => {
-                match input::load_from_joint_state(&m, &p.load_joint, queue_now_ns) {
-                    Ok((t, v)) => self.accept_load(t, v, q, queue_now_ns),
-                    Err(e) => {
-                        self.counters.load_missing_joint += 1;
-                        self.log
-                            .warn("load_joint", queue_now_ns, &format!("mesh_load: {e}"));
-                    }
-                }
-            }
+    /// One output of the engine thread: published, then `/diagnostics` if a level changed.
+    async fn on_output(&mut self, out: PortOutput, pubs: &Outputs, worker: &Worker, now_ns: i64) {
+        let (session, mut sink) = self.parts();
+        let Ok(written) = session.on_output(out, now_ns, &mut sink);
+        self.flush(pubs, now_ns).await;
+        if written {
+            self.publish_diagnostics(pubs, worker, now_ns, false).await;
         }
-    }
-
-    fn accept_speed(&mut self, stamp_ns: i64, speed_rpm: f64, worker: &Worker, now_ns: i64) {
-        self.counters.speed_samples += 1;
-        self.last_speed = Some(now_ns);
-        worker.queue().push_speed(stamp_ns, speed_rpm);
-    }
-
-    fn accept_load(
-        &mut self,
-        stamp_ns: i64,
-        load_nm: f64,
-        queue: &std::sync::Arc<super::worker::InputQueue>,
-        now_ns: i64,
-    ) {
-        self.counters.load_samples += 1;
-        self.last_load = Some(now_ns);
-        queue.push_load(stamp_ns, load_nm);
-    }
-
-    async fn on_output(&mut self, out: PortOutput, pubs: &Outputs, now_ns: i64) {
-        if let Some(m) = out.modal_state {
-            match pubs.modal.async_publish(m.clone()).await {
-                Ok(()) => self.counters.published_modal_state += 1,
-                Err(e) => self.publish_failed("modal_state", now_ns, &e.to_string()),
-            }
-            self.diagnostics.modal = Some(m);
-        }
-        if let Some(m) = out.margins {
-            match pubs.margins.async_publish(m.clone()).await {
-                Ok(()) => self.counters.published_margins += 1,
-                Err(e) => self.publish_failed("critical_speed_margins", now_ns, &e.to_string()),
-            }
-            self.diagnostics.margins = Some(m);
-        }
-        if let Some(a) = out.alerts {
-            // Changes to WARN, ERROR or STALE also go to /rosout at that severity
-            // (rate-limited per level by NodeLog).
-            for (level, text) in transition_lines(&a) {
-                match level {
-                    LEVEL_ERROR => self.log.error("alert_error", now_ns, &text),
-                    LEVEL_STALE => self.log.warn("alert_stale", now_ns, &text),
-                    _ => self.log.warn("alert_warn", now_ns, &text),
-                }
-            }
-            match pubs.alerts.async_publish(a.clone()).await {
-                Ok(()) => self.counters.published_alerts += 1,
-                Err(e) => self.publish_failed("critical_speed_alerts", now_ns, &e.to_string()),
-            }
-            self.diagnostics.alerts = Some(a);
-        }
-    }
-
-    fn publish_failed(&mut self, topic: &str, now_ns: i64, why: &str) {
-        self.counters.publish_failures += 1;
-        self.log
-            .warn("publish", now_ns, &format!("cannot publish {topic}: {why}"));
     }
 }
 
@@ -864,25 +782,25 @@ pub async fn run_node_until(
     let worker = Worker::spawn(port, params.input_queue_depth as usize, events_tx)?;
 
     let mut state = State {
-        params: params.clone(),
+        session: MonitorSession::new(
+            &params,
+            &node_fqn,
+            (speed_topic.clone(), load_topic.clone()),
+        ),
         counters: Counters::default(),
-        last_speed: None,
-        last_load: None,
-        watch: InputWatch::default(),
-        diagnostics: DiagnosticsState::new(&node_fqn, &params.hardware_id),
-        port_diagnostics: Vec::new(),
         engine_failure: None,
         log: NodeLog::new(node.logging_handle(), rosout),
         feeds: Feeds {
             speed: InputSources::new(params.multiple_publishers, params.stale_timeout_s),
             load: InputSources::new(params.multiple_publishers, params.stale_timeout_s),
+            topics: (speed_topic.clone(), load_topic.clone()),
             speed_other_types: Vec::new(),
             load_other_types: Vec::new(),
             speed_publishers: 0,
             load_publishers: 0,
             participant_nodes: BTreeMap::new(),
         },
-        input_topics: (speed_topic.clone(), load_topic.clone()),
+        pending: Vec::new(),
     };
     // Discovery, for the node status: the writers on the input topics (types, GUIDs)
     // and which nodes each participant hosts.
@@ -935,7 +853,7 @@ pub async fn run_node_until(
     let mut sim_now_ns: Option<i64> = params.use_sim_time.then_some(0);
     let now = |sim: Option<i64>| sim.unwrap_or_else(|| node.time_now().to_nanos());
 
-    let mut tick = tokio::time::interval(Duration::from_millis(100));
+    let mut tick = tokio::time::interval(Duration::from_nanos(TICK_PERIOD_NS as u64));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut diag_timer =
         tokio::time::interval(Duration::from_secs_f64(params.diagnostics_period_s));
@@ -948,26 +866,25 @@ pub async fn run_node_until(
             Some(t) = clock.next() => sim_now_ns = Some(t),
             Some(item) = speed_stream.next() => {
                 let now_ns = now(sim_now_ns);
-                let batch = ready_batch((Source::Speed, item), &mut speed_stream, &mut load_stream, now_ns);
+                let batch = ready_batch((InputKind::Speed, item), &mut speed_stream, &mut load_stream, now_ns);
                 for (source, item) in batch {
-                    state.on_input_item(source, item, now_ns, &worker, (&speed_topic, &load_topic));
+                    state.on_input_item(source, item, now_ns, &worker);
                 }
             }
             Some(item) = load_stream.next() => {
                 let now_ns = now(sim_now_ns);
-                let batch = ready_batch((Source::Load, item), &mut speed_stream, &mut load_stream, now_ns);
+                let batch = ready_batch((InputKind::Load, item), &mut speed_stream, &mut load_stream, now_ns);
                 for (source, item) in batch {
-                    state.on_input_item(source, item, now_ns, &worker, (&speed_topic, &load_topic));
+                    state.on_input_item(source, item, now_ns, &worker);
                 }
             }
             Some(event) = events.recv() => {
                 let now_ns = now(sim_now_ns);
                 match event {
                     WorkerEvent::Output(out) => {
-                        state.on_output(*out, &outputs, now_ns).await;
-                        state.publish_diagnostics(&outputs, &worker, now_ns, false).await;
+                        state.on_output(*out, &outputs, &worker, now_ns).await;
                     }
-                    WorkerEvent::Diagnostics(d) => state.port_diagnostics = d,
+                    WorkerEvent::Diagnostics(d) => state.session.set_port_diagnostics(d),
                     WorkerEvent::Failed(why) => {
                         state.log.error("engine", now_ns, &format!("monitor engine failed and was stopped: {why}"));
                         state.engine_failure = Some(why);
@@ -1053,7 +970,7 @@ mod tests {
     }
 
     /// (source, stamp or -1 for a decode failure) of a batch.
-    fn order(batch: &[(Source, InputItem)]) -> Vec<(Source, i64)> {
+    fn order(batch: &[(InputKind, InputItem)]) -> Vec<(InputKind, i64)> {
         batch
             .iter()
             .map(|(s, item)| (*s, item.as_ref().map_or(-1, |(m, _)| m.stamp_ns(0))))
@@ -1062,7 +979,7 @@ mod tests {
 
     #[test]
     fn ready_samples_are_merged_by_stamp_keeping_each_inputs_order() {
-        use Source::{Load, Speed};
+        use InputKind::{Load, Speed};
         let mut speeds = stream(vec![joints(30), joints(50)]);
         let mut loads = stream(vec![wrench(20), wrench(25), Err("bad".into()), wrench(60)]);
         let batch = ready_batch((Speed, joints(10)), &mut speeds, &mut loads, 0);

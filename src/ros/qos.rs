@@ -19,6 +19,8 @@
 use ros2_client::qos::{Durability, History, QosProfile, WhenFull};
 
 use super::params::InputQos;
+use crate::bag::qos as bag_qos;
+use crate::session::OutputTopic;
 
 /// Best effort, volatile, keep last 5.
 pub fn sensor_data() -> QosProfile {
@@ -44,17 +46,39 @@ pub fn input(kind: InputQos) -> QosProfile {
     }
 }
 
+/// The DDS profile of a recorded (or declared) one.
+pub fn from_profile(p: &bag_qos::QosProfile) -> QosProfile {
+    let base = QosProfile::publisher_default();
+    let base = match p.reliability {
+        bag_qos::Reliability::BestEffort => base.reliability_best_effort(),
+        _ => base.reliability_reliable(WhenFull::DEFAULT),
+    };
+    let base = match p.durability {
+        bag_qos::Durability::TransientLocal => base.durability(Durability::TransientLocal),
+        _ => base.durability(Durability::Volatile),
+    };
+    match p.history {
+        bag_qos::History::KeepAll => base.history(History::KeepAll),
+        _ => base.history(History::KeepLast {
+            depth: p.depth.max(1) as usize,
+        }),
+    }
+}
+
+/// The profile of one of the monitor's outputs, as the session declares it (the
+/// replay records the same in its bags).
+pub fn output(topic: OutputTopic) -> QosProfile {
+    from_profile(&topic.qos())
+}
+
 /// `modal_state` and `critical_speed_margins`.
 pub fn outputs() -> QosProfile {
-    reliable()
+    output(OutputTopic::Margins)
 }
 
 /// `critical_speed_alerts`: reliable, transient-local, keep last 1.
 pub fn alerts() -> QosProfile {
-    QosProfile::publisher_default()
-        .reliability_reliable(WhenFull::DEFAULT)
-        .durability(Durability::TransientLocal)
-        .history(History::KeepLast { depth: 1 })
+    output(OutputTopic::Alerts)
 }
 
 /// `/clock` as `play --clock` publishes it: reliable, volatile, keep last 1 (only the
@@ -68,7 +92,7 @@ pub fn clock() -> QosProfile {
 
 /// `/diagnostics`: reliable, volatile, keep last 10.
 pub fn diagnostics() -> QosProfile {
-    reliable()
+    output(OutputTopic::Diagnostics)
 }
 
 #[cfg(test)]
@@ -88,5 +112,8 @@ mod tests {
         assert_eq!(alerts().history, History::KeepLast { depth: 1 });
         assert_eq!(diagnostics().history, History::KeepLast { depth: 10 });
         assert_eq!(input(InputQos::Reliable), reliable());
+        assert_eq!(outputs(), reliable(), "the declared output profile");
+        assert_eq!(diagnostics(), reliable());
+        assert_eq!(output(OutputTopic::ModalState), outputs());
     }
 }

@@ -1,7 +1,10 @@
 //! The monitor session: the shell around the engine that the live node and
 //! the offline replay share.
 //!
-//! Owns: [`MonitorPort`] (the synchronous boundary the shells drive) and
+//! Owns: [`monitor_session`] (what both shells do between their inputs and
+//! outputs: decoding by declared type, input counters, `/diagnostics`,
+//! written to an [`OutputSink`]), [`input`] (messages → samples),
+//! [`diagnostics`] (the `/diagnostics` layout), [`MonitorPort`] (the synchronous boundary the shells drive) and
 //! [`EnginePort`] (the engine behind it, turning its state into our
 //! messages and diagnostics), [`replay`] (a recorded bag through the port,
 //! as fast as the CPU allows, into an MCAP bag and CSV) and [`player`] (a
@@ -11,10 +14,17 @@
 //! I/O and `monitor` stays free of messages, DDS and files — this module is
 //! where they meet.
 
+pub mod diagnostics;
 pub mod engine_port;
+pub mod input;
+pub mod monitor_session;
 pub mod player;
 pub mod port;
 pub mod replay;
 
 pub use engine_port::EnginePort;
+pub use monitor_session::{
+    topics, InputKind, InputMsg, MonitorSession, OutputSink, OutputTopic, Severity, ShellHealth,
+    TICK_PERIOD_NS,
+};
 pub use port::{MonitorPort, PortOutput};

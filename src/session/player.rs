@@ -31,7 +31,6 @@ use thiserror::Error;
 
 use crate::bag::cdr::{self, ByteOrder};
 use crate::bag::play_schedule::{playback_qos, PlayError, PlayOptions, StreamTiming};
-use crate::bag::qos as bag_qos;
 use crate::bag::reader::Bag;
 use crate::bag::schema::TypeName;
 use crate::bag::BagError;
@@ -208,26 +207,6 @@ pub fn parse_remap(text: &str) -> Result<(String, String), PlayerError> {
     }
 }
 
-/// The DDS QoS of a recorded profile.
-pub fn to_dds_qos(p: &bag_qos::QosProfile) -> ros2_client::QosProfile {
-    use ros2_client::qos::{Durability, History, WhenFull};
-    let base = ros2_client::QosProfile::publisher_default();
-    let base = match p.reliability {
-        bag_qos::Reliability::BestEffort => base.reliability_best_effort(),
-        _ => base.reliability_reliable(WhenFull::DEFAULT),
-    };
-    let base = match p.durability {
-        bag_qos::Durability::TransientLocal => base.durability(Durability::TransientLocal),
-        _ => base.durability(Durability::Volatile),
-    };
-    match p.history {
-        bag_qos::History::KeepAll => base.history(History::KeepAll),
-        _ => base.history(History::KeepLast {
-            depth: p.depth.max(1) as usize,
-        }),
-    }
-}
-
 fn reencode<T: msgs::RosMessage>(payload: &[u8]) -> Result<Vec<u8>, String> {
     let value: T = cdr::decode(payload).map_err(|e| e.to_string())?;
     let le = cdr::encode(&value).map_err(|e| e.to_string())?;
@@ -337,7 +316,7 @@ pub async fn play(
             .copied()
             .unwrap_or(&info.name)
             .to_string();
-        let qos = to_dds_qos(&playback_qos(&info.offered_qos));
+        let qos = crate::ros::qos::from_profile(&playback_qos(&info.offered_qos));
         let name = Name::parse(&out_name).map_err(|e| PlayerError::Dds {
             what: format!("topic name {out_name}"),
             reason: format!("{e:?}"),
@@ -550,6 +529,7 @@ pub async fn play(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bag::qos as bag_qos;
 
     #[test]
     fn remap_syntax() {
@@ -588,11 +568,11 @@ mod tests {
     #[test]
     fn recorded_qos_maps_to_dds() {
         use ros2_client::qos::{Durability, History, Reliability};
-        let q = to_dds_qos(&bag_qos::QosProfile::reliable_transient_local(3));
+        let q = crate::ros::qos::from_profile(&bag_qos::QosProfile::reliable_transient_local(3));
         assert!(matches!(q.reliability, Reliability::Reliable { .. }));
         assert_eq!(q.durability, Durability::TransientLocal);
         assert_eq!(q.history, History::KeepLast { depth: 3 });
-        let q = to_dds_qos(&bag_qos::QosProfile::best_effort(5));
+        let q = crate::ros::qos::from_profile(&bag_qos::QosProfile::best_effort(5));
         assert_eq!(q.reliability, Reliability::BestEffort);
     }
 }

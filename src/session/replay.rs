@@ -2,15 +2,17 @@
 //! [`MonitorPort`] (the same engine the node runs), as fast as the CPU
 //! allows, into an output bag and a CSV.
 //!
-//! Owns: decoding the speed and load topics with the node's input rules
-//! ([`crate::ros::input`]: header stamp when present, else the message's log
-//! time standing in for the node's receipt time), synthesising the node's
-//! 10 Hz ticks on bag time, building `/diagnostics` as the node does (every
-//! `diagnostics_period_s` of bag time and when a level changes), writing
-//! the input topics and the outputs (`<ns>/modal_state`,
-//! `<ns>/critical_speed_margins`, `<ns>/critical_speed_alerts`,
-//! `/diagnostics`) to an MCAP bag directory, `margins.csv` beside it, and
-//! the report (alert transitions, minimum margin per critical speed).
+//! Owns: the replay's loop — picking the input topics, reading the bag in
+//! log-time order (skipping implausible log times), synthesising the node's
+//! ticks on bag time (never through a gap longer than the stale timeout),
+//! calling the port in-line — and its sink ([`BagSink`]): the input topics
+//! and the outputs (`<ns>/modal_state`, `<ns>/critical_speed_margins`,
+//! `<ns>/critical_speed_alerts`, `/diagnostics`) written to an MCAP bag
+//! directory, `margins.csv` beside it, and the report (alert transitions,
+//! minimum margin per critical speed). Everything between an input and an
+//! output — decoding by declared type, the stamp rule (header stamp when
+//! present, else the message's log time standing in for the node's receipt
+//! time), counters, `/diagnostics` — is the node's, in [`MonitorSession`].
 //!
 //! Output messages are logged at the log time of the input (or tick) that
 //! produced them. A damaged bag is replayed as far as it could be read and
@@ -25,21 +27,18 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
+use super::monitor_session::{
+    topics, InputKind, InputMsg, MonitorSession, OutputSink, OutputTopic, Severity, ShellHealth,
+    TICK_PERIOD_NS,
+};
 use super::port::{MonitorPort, PortOutput};
-use crate::bag::cdr;
 use crate::bag::reader::Bag;
 use crate::bag::writer::{BagWriter, TopicId};
-use crate::bag::{BagError, QosProfile};
+use crate::bag::BagError;
 use crate::msgs::{
-    CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState, ModalState,
-    RosMessage, WrenchStamped,
+    CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, ModalState, RosMessage,
 };
-use crate::ros::diagnostics::{DiagnosticsState, InputWatch, NodeHealth};
-use crate::ros::input;
-use crate::ros::params::{LoadTopicType, MonitorParams, SpeedTopicType};
-
-/// Tick period of the node (`ros::node`), ns.
-pub const TICK_PERIOD_NS: i64 = 100_000_000;
+use crate::ros::params::MonitorParams;
 
 /// Replay settings.
 #[derive(Clone, Debug)]
@@ -554,118 +553,104 @@ impl Csv {
     }
 }
 
-struct Run<'a> {
-    port: Box<dyn MonitorPort>,
-    params: &'a MonitorParams,
+/// The replay's [`OutputSink`]: the output bag, margins.csv and the report's
+/// bookkeeping of what went out (alert transitions, minimum margins).
+struct BagSink {
     writer: BagWriter,
     outputs: Outputs,
-    report: ReplayReport,
+    outputs_written: u64,
     csv: Csv,
-    /// Latest outputs and the `/diagnostics` publication rule (the node's).
-    diagnostics: DiagnosticsState,
+    transitions: Vec<Transition>,
     minimum: PairMap<MinimumMargin>,
-    last_speed_ns: Option<i64>,
-    last_load_ns: Option<i64>,
-    last_diag_ns: Option<i64>,
-    port_diagnostics: Vec<(String, String)>,
-    /// Valid-speed age and input-problem WARN window (the node's rule).
-    watch: InputWatch,
+    /// First log time of the bag, ns (set once the first message is accepted).
+    bag_start_ns: i64,
 }
 
-impl Run<'_> {
+impl BagSink {
     fn write<M: RosMessage>(&mut self, topic: TopicId, log_ns: i64, m: &M) -> Result<(), BagError> {
         self.writer.write(topic, log_ns, m)?;
-        self.report.outputs_written += 1;
+        self.outputs_written += 1;
         Ok(())
     }
 
-    fn on_output(&mut self, out: PortOutput, log_ns: i64) -> Result<(), BagError> {
-        if out.is_empty() {
-            return Ok(());
-        }
-        if let Some(m) = out.modal_state {
-            self.write(self.outputs.modal, log_ns, &m)?;
-            self.diagnostics.modal = Some(m);
-        }
-        if let Some(m) = out.margins {
-            self.write(self.outputs.margins, log_ns, &m)?;
-            self.csv.add(&m);
-            let t = (m.header.stamp.to_nanos() - self.report.bag_start_ns) as f64 * 1e-9;
-            // Critical-speed pairs and coverage pairs (no mode: the order is not covered).
-            for p in m
-                .margins
-                .iter()
-                .filter(|p| p.has_critical_speed || p.mode_index == super::engine_port::NO_MODE)
-            {
-                let entry =
-                    self.minimum
-                        .get_or_insert_with(&p.order, p.mode_index, || MinimumMargin {
-                            order: p.order.clone(),
-                            mode_index: p.mode_index,
-                            critical_speed_rpm: p.critical_speed_rpm,
-                            speed_margin_percent: f64::INFINITY,
-                            required_margin_percent: p.required_margin_percent,
-                            bag_time_s: t,
-                            speed_rpm: m.speed_rpm,
-                        });
-                if p.speed_margin_percent.abs() < entry.speed_margin_percent.abs() {
-                    *entry = MinimumMargin {
-                        order: p.order.clone(),
-                        mode_index: p.mode_index,
-                        critical_speed_rpm: p.critical_speed_rpm,
-                        speed_margin_percent: p.speed_margin_percent,
-                        required_margin_percent: p.required_margin_percent,
-                        bag_time_s: t,
-                        speed_rpm: m.speed_rpm,
-                    };
-                }
+    /// Keeps the smallest |margin| of every critical-speed and coverage pair of `m`.
+    fn track_minimum(&mut self, m: &CriticalSpeedMargins) {
+        let t = (m.header.stamp.to_nanos() - self.bag_start_ns) as f64 * 1e-9;
+        // Critical-speed pairs and coverage pairs (no mode: the order is not covered).
+        for p in m
+            .margins
+            .iter()
+            .filter(|p| p.has_critical_speed || p.mode_index == super::engine_port::NO_MODE)
+        {
+            let at = |p: &crate::msgs::CriticalSpeedMargin, margin_percent: f64| MinimumMargin {
+                order: p.order.clone(),
+                mode_index: p.mode_index,
+                critical_speed_rpm: p.critical_speed_rpm,
+                speed_margin_percent: margin_percent,
+                required_margin_percent: p.required_margin_percent,
+                bag_time_s: t,
+                speed_rpm: m.speed_rpm,
+            };
+            let entry =
+                (self.minimum).get_or_insert_with(&p.order, p.mode_index, || at(p, f64::INFINITY));
+            if p.speed_margin_percent.abs() < entry.speed_margin_percent.abs() {
+                *entry = at(p, p.speed_margin_percent);
             }
-            self.diagnostics.margins = Some(m);
         }
-        if let Some(a) = out.alerts {
-            self.write(self.outputs.alerts, log_ns, &a)?;
-            self.report
-                .transitions
-                .extend(transitions_of(&a, self.report.bag_start_ns));
-            self.diagnostics.alerts = Some(a);
-        }
-        self.diagnostics(log_ns, false)
+    }
+}
+
+impl OutputSink for BagSink {
+    type Error = BagError;
+
+    fn modal_state(&mut self, log_ns: i64, m: &ModalState) -> Result<(), BagError> {
+        self.write(self.outputs.modal, log_ns, m)
     }
 
-    fn diagnostics(&mut self, now_ns: i64, always: bool) -> Result<(), BagError> {
-        let age = |t: Option<i64>| t.map(|t| (now_ns - t) as f64 * 1e-9);
-        let mut values = vec![
-            (
-                "speed_samples".to_string(),
-                self.report.speed_samples.to_string(),
-            ),
-            (
-                "load_samples".to_string(),
-                self.report.load_samples.to_string(),
-            ),
-            (
-                "decode_failures".to_string(),
-                self.report.decode_failures.to_string(),
-            ),
-        ];
-        values.extend(self.port_diagnostics.iter().cloned());
-        self.watch.update(now_ns, &values);
-        let health = NodeHealth {
-            engine_failure: None,
-            speed_age_s: self.watch.valid_speed_age_s(now_ns),
-            received_speed_age_s: age(self.last_speed_ns),
-            load_age_s: age(self.last_load_ns),
-            stale_timeout_s: self.params.stale_timeout_s,
-            // Offline nothing is dropped: every message is fed to the engine.
-            dropped_samples: 0,
-            input_warning: self.watch.warning(now_ns, self.params.input_warn_window_s),
-            values,
-        };
-        let Some(array) = self.diagnostics.to_publish(&health, now_ns, always) else {
-            return Ok(());
-        };
-        self.last_diag_ns = Some(now_ns);
-        self.write(self.outputs.diagnostics, now_ns, &array)
+    fn margins(&mut self, log_ns: i64, m: &CriticalSpeedMargins) -> Result<(), BagError> {
+        self.write(self.outputs.margins, log_ns, m)?;
+        self.csv.add(m);
+        self.track_minimum(m);
+        Ok(())
+    }
+
+    fn alerts(&mut self, log_ns: i64, a: &CriticalSpeedAlerts) -> Result<(), BagError> {
+        self.write(self.outputs.alerts, log_ns, a)?;
+        (self.transitions).extend(transitions_of(a, self.bag_start_ns));
+        Ok(())
+    }
+
+    fn diagnostics(&mut self, log_ns: i64, d: DiagnosticArray) -> Result<(), BagError> {
+        self.write(self.outputs.diagnostics, log_ns, &d)
+    }
+
+    /// Offline, the report counts what the node would log; the lines go to debug.
+    fn log(&mut self, _: Severity, kind: &'static str, now_ns: i64, text: &str) {
+        tracing::debug!("{kind} at {now_ns} ns: {text}");
+    }
+}
+
+struct Run {
+    port: Box<dyn MonitorPort>,
+    /// The node's rules between inputs and outputs.
+    session: MonitorSession,
+    sink: BagSink,
+    report: ReplayReport,
+}
+
+impl Run {
+    /// One port output, then `/diagnostics` if a level changed.
+    fn on_output(&mut self, out: PortOutput, log_ns: i64) -> Result<(), BagError> {
+        if self.session.on_output(out, log_ns, &mut self.sink)? {
+            self.diagnostics(log_ns, false)?;
+        }
+        Ok(())
+    }
+
+    /// `/diagnostics` (offline nothing is dropped and the engine runs in-line, so the
+    /// shell adds nothing to the node status).
+    fn diagnostics(&mut self, now_ns: i64, due: bool) -> Result<(), BagError> {
+        (self.session).diagnostics(now_ns, due, ShellHealth::default(), &mut self.sink)
     }
 
     /// Counts a message skipped for its log time, with a warning (the first of each
@@ -685,15 +670,26 @@ impl Run<'_> {
         }
     }
 
+    /// The node's tick at `now_ns` of bag time.
     fn tick(&mut self, now_ns: i64) -> Result<(), BagError> {
         let out = self.port.on_tick(now_ns);
-        self.port_diagnostics = self.port.diagnostics();
+        self.session.set_port_diagnostics(self.port.diagnostics());
         self.on_output(out, now_ns)?;
-        let period_ns = (self.params.diagnostics_period_s * 1e9) as i64;
-        let due = self
-            .last_diag_ns
-            .is_none_or(|t| now_ns - t >= period_ns.max(TICK_PERIOD_NS));
+        let due = self.session.diagnostics_due(now_ns);
         self.diagnostics(now_ns, due)
+    }
+
+    /// One input message of `kind` logged at `t`.
+    fn input(&mut self, kind: InputKind, data: &[u8], t: i64) -> Result<(), BagError> {
+        let msg = InputMsg::decode_cdr(kind, self.session.params(), data);
+        let Some(sample) = self.session.accept(kind, msg, t, &mut self.sink) else {
+            return Ok(());
+        };
+        let out = match kind {
+            InputKind::Speed => self.port.on_speed(sample.stamp_ns, sample.value),
+            InputKind::Load => self.port.on_load(sample.stamp_ns, sample.value),
+        };
+        self.on_output(out, t)
     }
 }
 
@@ -717,13 +713,13 @@ pub fn replay(
             .join(", ")
     };
     let speed_spec = InputSpec {
-        relative: crate::ros::node::topics::SHAFT_SPEED,
+        relative: topics::SHAFT_SPEED,
         expected_type: params.speed_topic_type.as_str(),
         parameter: "speed_topic_type",
         flag: "speed-topic",
     };
     let load_spec = InputSpec {
-        relative: crate::ros::node::topics::MESH_LOAD,
+        relative: topics::MESH_LOAD,
         expected_type: params.load_topic_type.as_str(),
         parameter: "load_topic_type",
         flag: "load-topic",
@@ -795,32 +791,32 @@ pub fn replay(
         .clone()
         .unwrap_or_else(|| speed_ns.clone());
     let ns = ns.trim_end_matches('/').to_string();
-    let reliable = [QosProfile::reliable_volatile(10)];
+    let mut add_output = |topic: OutputTopic, type_name: String| {
+        let name = match topic {
+            OutputTopic::Diagnostics => topic.name().to_string(),
+            _ => format!("{ns}/{}", topic.name()),
+        };
+        writer.add_topic(&name, &type_name, &[topic.qos()])
+    };
     let outputs = Outputs {
-        modal: writer.add_topic(
-            &format!("{ns}/modal_state"),
-            &ModalState::ros_type(),
-            &reliable,
-        )?,
-        margins: writer.add_topic(
-            &format!("{ns}/critical_speed_margins"),
-            &CriticalSpeedMargins::ros_type(),
-            &reliable,
-        )?,
-        alerts: writer.add_topic(
-            &format!("{ns}/critical_speed_alerts"),
-            &CriticalSpeedAlerts::ros_type(),
-            &[QosProfile::reliable_transient_local(1)],
-        )?,
-        diagnostics: writer.add_topic("/diagnostics", &DiagnosticArray::ros_type(), &reliable)?,
+        modal: add_output(OutputTopic::ModalState, ModalState::ros_type())?,
+        margins: add_output(OutputTopic::Margins, CriticalSpeedMargins::ros_type())?,
+        alerts: add_output(OutputTopic::Alerts, CriticalSpeedAlerts::ros_type())?,
+        diagnostics: add_output(OutputTopic::Diagnostics, DiagnosticArray::ros_type())?,
     };
     let node_fqn = format!("{ns}/{}", options.node_name);
     let mut run = Run {
         port,
-        params,
-        diagnostics: DiagnosticsState::new(&node_fqn, &params.hardware_id),
-        writer,
-        outputs,
+        session: MonitorSession::new(params, &node_fqn, (speed_topic.clone(), load_topic.clone())),
+        sink: BagSink {
+            writer,
+            outputs,
+            outputs_written: 0,
+            csv: Csv::new(out_dir.join(".margins.csv.spool")),
+            transitions: Vec::new(),
+            minimum: PairMap::default(),
+            bag_start_ns: 0,
+        },
         report: ReplayReport {
             out_dir: out_dir.to_path_buf(),
             csv_path: out_dir.join("margins.csv"),
@@ -829,13 +825,6 @@ pub fn replay(
             notes,
             ..ReplayReport::default()
         },
-        csv: Csv::new(out_dir.join(".margins.csv.spool")),
-        minimum: PairMap::default(),
-        last_speed_ns: None,
-        last_load_ns: None,
-        last_diag_ns: None,
-        port_diagnostics: Vec::new(),
-        watch: InputWatch::default(),
     };
 
     let mut next_tick: Option<i64> = None;
@@ -875,6 +864,7 @@ pub fn replay(
         }
         if last_accepted_ns.is_none() {
             run.report.bag_start_ns = t;
+            run.sink.bag_start_ns = t;
         }
         run.report.bag_end_ns = run.report.bag_end_ns.max(t);
         // The node's ticks, on bag time, due up to this message — through at most
@@ -894,74 +884,42 @@ pub fn replay(
         next_tick = Some(tick);
         last_accepted_ns = Some(t);
 
-        let is_speed = *m.topic == *speed_topic;
-        let is_load = !load_topic.is_empty() && *m.topic == *load_topic;
-        if !(is_speed || is_load) {
+        let kind = if *m.topic == *speed_topic {
+            InputKind::Speed
+        } else if !load_topic.is_empty() && *m.topic == *load_topic {
+            InputKind::Load
+        } else {
             continue;
-        }
+        };
         if let Some(id) = inputs.get(&*m.topic) {
-            run.writer.write_raw(*id, t, &m.data)?;
+            run.sink.writer.write_raw(*id, t, &m.data)?;
         }
-        let decoded: Result<(i64, f64), String> = if is_speed {
-            match params.speed_topic_type {
-                SpeedTopicType::Float64 => cdr::decode::<Float64>(&m.data)
-                    .map(|v| input::speed_from_float64(&v, params.speed_unit, t))
-                    .map_err(|e| e.to_string()),
-                SpeedTopicType::JointState => cdr::decode::<JointState>(&m.data)
-                    .map_err(|e| e.to_string())
-                    .and_then(|v| {
-                        input::speed_from_joint_state(&v, &params.speed_joint, t)
-                            .map_err(|e| e.to_string())
-                    }),
-            }
-        } else {
-            match params.load_topic_type {
-                LoadTopicType::Float64 => cdr::decode::<Float64>(&m.data)
-                    .map(|v| input::load_from_float64(&v, t))
-                    .map_err(|e| e.to_string()),
-                LoadTopicType::WrenchStamped => cdr::decode::<WrenchStamped>(&m.data)
-                    .map(|v| input::load_from_wrench(&v, t))
-                    .map_err(|e| e.to_string()),
-                LoadTopicType::JointState => cdr::decode::<JointState>(&m.data)
-                    .map_err(|e| e.to_string())
-                    .and_then(|v| {
-                        input::load_from_joint_state(&v, &params.load_joint, t)
-                            .map_err(|e| e.to_string())
-                    }),
-            }
-        };
-        let (stamp, value) = match decoded {
-            Ok(s) => s,
-            Err(e) => {
-                run.report.decode_failures += 1;
-                tracing::debug!("{} at {t} ns: {e}", m.topic);
-                continue;
-            }
-        };
-        let out = if is_speed {
-            run.report.speed_samples += 1;
-            run.last_speed_ns = Some(t);
-            run.port.on_speed(stamp, value)
-        } else {
-            run.report.load_samples += 1;
-            run.last_load_ns = Some(t);
-            run.port.on_load(stamp, value)
-        };
-        run.on_output(out, t)?;
+        run.input(kind, &m.data, t)?;
     }
     progress(run.report.messages_read, total);
     let end = run.report.bag_end_ns;
-    run.port_diagnostics = run.port.diagnostics();
+    run.session.set_port_diagnostics(run.port.diagnostics());
     run.diagnostics(end, true)?;
-    run.report.final_diagnostics = run.port_diagnostics.clone();
     let closest = run.port.closest_approaches();
     let Run {
-        writer,
+        session,
+        sink,
         mut report,
+        ..
+    } = run;
+    report.final_diagnostics = session.port_diagnostics().to_vec();
+    let counters = session.counters();
+    report.speed_samples = counters.speed_samples;
+    report.load_samples = counters.load_samples;
+    report.decode_failures = counters.unusable();
+    report.outputs_written = sink.outputs_written;
+    report.transitions = sink.transitions;
+    let BagSink {
+        writer,
         csv,
         minimum,
         ..
-    } = run;
+    } = sink;
     writer.finish()?;
     csv.write(&report.csv_path, report.bag_start_ns)
         .map_err(|source| ReplayError::Csv {

@@ -9,8 +9,8 @@
 
 use thiserror::Error;
 
-use super::params::SpeedUnit;
 use crate::msgs::{Float64, Header, JointState, WrenchStamped};
+use crate::ros::params::SpeedUnit;
 
 /// rad/s → rpm.
 pub fn rad_per_s_to_rpm(speed_rad_per_s: f64) -> f64 {
