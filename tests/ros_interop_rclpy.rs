@@ -137,6 +137,44 @@ fn rclpy_peer_drives_the_node_and_reads_diagnostics_and_parameters() {
         "{v}"
     );
 
+    // describe_parameters gives each parameter's meaning, range and read-only, as the
+    // declared table has them (ros2-client's own answer was a fixed text, read_only false).
+    let described = &v["described"];
+    let stale = &described["stale_timeout_s"];
+    assert_eq!(stale["type"], 3, "PARAMETER_DOUBLE: {v}");
+    assert_eq!(stale["read_only"], true, "{v}");
+    let table = |name: &str| {
+        geared_rotor_monitor::ros::params::PARAMETERS
+            .iter()
+            .find(|p| p.name == name)
+            .map(|p| p.description)
+            .unwrap_or_default()
+    };
+    assert_eq!(stale["description"], table("stale_timeout_s"), "{v}");
+    assert!(
+        stale["additional_constraints"]
+            .as_str()
+            .unwrap_or("")
+            .contains("> 0"),
+        "{v}"
+    );
+    assert_eq!(stale["floating_point_range"][0][0], 0.0, "{v}");
+    let modes = &described["modes"];
+    assert_eq!(modes["type"], 2, "PARAMETER_INTEGER: {v}");
+    assert_eq!(modes["integer_range"][0][0], 1, "{v}");
+    assert_eq!(modes["integer_range"][0][2], 1, "{v}");
+    let unit = &described["speed_unit"];
+    assert_eq!(unit["type"], 4, "PARAMETER_STRING: {v}");
+    assert!(
+        unit["additional_constraints"]
+            .as_str()
+            .unwrap_or("")
+            .contains("rad_per_s"),
+        "{v}"
+    );
+    assert_eq!(described["no_such_parameter"]["type"], 0, "NOT_SET: {v}");
+    assert_eq!(v["types"], serde_json::json!([3, 2, 4, 0]), "{v}");
+
     assert!(node.is_running());
     let (result, took) = node.stop();
     assert!(result.is_ok(), "{result:?}");

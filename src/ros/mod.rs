@@ -2,6 +2,7 @@
 //!
 //! - [`args`]: `--ros-args` parsing (remaps, `-p`, `--params-file`, ...)
 //! - [`params`]: [`params::MonitorParams`], params files, validation
+//! - [`param_services`]: the six parameter services, with descriptions and ranges
 //! - [`context`]: DDS participant from `ROS_DOMAIN_ID` / discovery range
 //! - [`qos`]: the QoS profile of each topic
 //! - the engine boundary ([`crate::session::MonitorPort`]), the input rules,
@@ -18,6 +19,7 @@ pub mod args;
 pub mod context;
 pub mod log;
 pub mod node;
+pub mod param_services;
 pub mod params;
 pub mod qos;
 pub mod sources;

@@ -15,7 +15,7 @@
 //!
 //! Must not: contain engine logic or block on the port.
 
-use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::collections::{BTreeMap, VecDeque};
 use std::future::Future;
 use std::pin::Pin;
 use std::sync::atomic::Ordering;
@@ -28,6 +28,7 @@ use thiserror::Error;
 use super::args::{ArgsError, RosArgs};
 use super::context::{create_context, ContextError, DdsEnv};
 use super::log::NodeLog;
+use super::param_services::ParameterServices;
 use super::params::{LoadTopicType, MonitorParams, ParamsError, SpeedTopicType};
 use super::qos;
 use super::sources::{self, Gid, InputSources, OtherType};
@@ -721,24 +722,19 @@ pub async fn run_node_until(
     let context = create_context(env)?;
     let rosout = args.rosout_logs.unwrap_or(true);
     let declared = params.declared_parameters();
-    let initial: HashMap<String, ros2_client::ParameterValue> = declared
-        .iter()
-        .map(|p| (p.name.clone(), p.value.clone()))
-        .collect();
-    let mut options = NodeOptions::new().enable_rosout(rosout);
-    for p in declared {
-        options = options.declare_parameter(&p.name, p.value);
+    // ros2-client's parameter services describe nothing; ours answer from the table.
+    let mut options = NodeOptions::new()
+        .enable_rosout(rosout)
+        .start_parameter_services(false);
+    for p in &declared {
+        options = options.declare_parameter(&p.name, p.value.clone());
     }
-    options = options.parameter_validator(Box::new(move |name, value| match initial.get(name) {
-        Some(v) if v == value => Ok(()),
-        Some(_) => Err(format!(
-            "parameter '{name}' is read-only at run time; restart the node with -p {name}:=<value>"
-        )),
-        None => Err(format!("'{name}' is not a parameter of this node")),
-    }));
     let mut node = context
         .new_node(node_name, options)
         .map_err(|e| dds_err("the node")(format!("{e:?}")))?;
+    let parameter_services = ParameterServices::create(&mut node, &declared)
+        .map_err(dds_err("the parameter services"))?;
+    let parameter_task = tokio::spawn(parameter_services.serve());
     let spinner = node
         .spinner()
         .map_err(|e| dds_err("the spinner")(e.to_string()))?;
@@ -927,6 +923,7 @@ pub async fn run_node_until(
     drop(outputs);
     drop(state);
     drop(node);
+    parameter_task.abort();
     let _ = tokio::time::timeout(Duration::from_millis(300), spinner_task).await;
     drop(context);
     Ok(())

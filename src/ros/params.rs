@@ -292,6 +292,46 @@ pub struct Param {
     get: fn(&MonitorParams) -> ParamValue,
     set: fn(&mut MonitorParams, &Setter<'_>) -> Result<(), ParamsError>,
     choices: fn() -> Vec<&'static str>,
+    /// The values accepted ([`MonitorParams::validate`] checks them; the node
+    /// describes them).
+    pub range: ParamRange,
+    /// What else a value must satisfy, in words, for `describe_parameters`.
+    pub constraints: Option<&'static str>,
+}
+
+/// The range of a numeric parameter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ParamRange {
+    /// Any value of its type.
+    None,
+    /// A finite number ≥ the bound.
+    AtLeast(f64),
+    /// A finite number > 0.
+    Positive,
+    /// An integer ≥ the bound.
+    IntAtLeast(i64),
+}
+
+impl ParamRange {
+    /// Why `value` is outside the range, if it is.
+    pub fn check(self, value: &ParamValue) -> Option<String> {
+        match (self, value) {
+            (ParamRange::AtLeast(min), ParamValue::Double(v)) if !(v.is_finite() && *v >= min) => {
+                Some(format!("{v} must be a finite number ≥ {min}"))
+            }
+            (ParamRange::Positive, ParamValue::Double(v)) if !(v.is_finite() && *v > 0.0) => {
+                Some(format!("{v} must be a finite number > 0"))
+            }
+            (ParamRange::IntAtLeast(min), ParamValue::Integer(v)) if *v < min => {
+                Some(if min == 1 {
+                    "must be at least 1".to_string()
+                } else {
+                    format!("must be at least {min}")
+                })
+            }
+            _ => None,
+        }
+    }
 }
 
 impl Param {
@@ -333,6 +373,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::None,
+        constraints: None,
     },
     Param {
         name: "speed_topic_type",
@@ -343,6 +385,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: names::<SpeedTopicType>,
+        range: ParamRange::None,
+        constraints: None,
     },
     Param {
         name: "speed_unit",
@@ -353,6 +397,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: names::<SpeedUnit>,
+        range: ParamRange::None,
+        constraints: None,
     },
     Param {
         name: "speed_joint",
@@ -363,6 +409,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::None,
+        constraints: Some("not empty"),
     },
     Param {
         name: "load_topic_type",
@@ -373,6 +421,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: names::<LoadTopicType>,
+        range: ParamRange::None,
+        constraints: None,
     },
     Param {
         name: "load_joint",
@@ -383,6 +433,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::None,
+        constraints: Some("not empty"),
     },
     Param {
         name: "input_qos",
@@ -393,6 +445,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: names::<InputQos>,
+        range: ParamRange::None,
+        constraints: None,
     },
     Param {
         name: "speed_deadband_rpm",
@@ -403,6 +457,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
     },
     Param {
         name: "load_deadband_nm",
@@ -413,6 +469,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
     },
     Param {
         name: "max_recompute_rate_hz",
@@ -423,6 +481,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::Positive,
+        constraints: None,
     },
     Param {
         name: "stale_timeout_s",
@@ -433,6 +493,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::Positive,
+        constraints: None,
     },
     Param {
         name: "diagnostics_period_s",
@@ -443,6 +505,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::Positive,
+        constraints: None,
     },
     Param {
         name: "warn_margin_factor",
@@ -453,6 +517,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::Positive,
+        constraints: Some("≥ error_margin_factor"),
     },
     Param {
         name: "error_margin_factor",
@@ -463,6 +529,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::Positive,
+        constraints: None,
     },
     Param {
         name: "hysteresis_percent",
@@ -473,6 +541,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
     },
     Param {
         name: "min_dwell_s",
@@ -483,6 +553,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
     },
     Param {
         name: "orders",
@@ -495,6 +567,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::None,
+        constraints: Some("no name twice; [\"\"] (one empty name) is the empty list"),
     },
     Param {
         name: "modes",
@@ -505,6 +579,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::IntAtLeast(1),
+        constraints: None,
     },
     Param {
         name: "input_queue_depth",
@@ -515,6 +591,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::IntAtLeast(1),
+        constraints: None,
     },
     Param {
         name: "max_speed_rpm",
@@ -525,6 +603,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::Positive,
+        constraints: None,
     },
     Param {
         name: "max_load_nm",
@@ -535,6 +615,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::Positive,
+        constraints: None,
     },
     Param {
         name: "hardware_id",
@@ -545,6 +627,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::None,
+        constraints: None,
     },
     Param {
         name: "use_sim_time",
@@ -555,6 +639,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::None,
+        constraints: None,
     },
     Param {
         name: "input_warn_window_s",
@@ -565,6 +651,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
     },
     Param {
         name: "margins_rate_hz",
@@ -575,6 +663,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
     },
     Param {
         name: "multiple_publishers",
@@ -585,6 +675,8 @@ pub static PARAMETERS: &[Param] = &[
             Ok(())
         },
         choices: names::<MultiplePublishers>,
+        range: ParamRange::None,
+        constraints: None,
     },
 ];
 
@@ -984,33 +1076,11 @@ impl MonitorParams {
             key: key.to_string(),
             reason,
         };
-        let finite_at_least = |key: &str, v: f64, min: f64| {
-            if v.is_finite() && v >= min {
-                Ok(())
-            } else {
-                Err(bad(key, format!("{v} must be a finite number ≥ {min}")))
+        for p in PARAMETERS {
+            if let Some(reason) = p.range.check(&p.get(self)) {
+                return Err(bad(p.name, reason));
             }
-        };
-        let positive = |key: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(bad(key, format!("{v} must be a finite number > 0")))
-            }
-        };
-        finite_at_least("speed_deadband_rpm", self.speed_deadband_rpm, 0.0)?;
-        finite_at_least("load_deadband_nm", self.load_deadband_nm, 0.0)?;
-        positive("max_recompute_rate_hz", self.max_recompute_rate_hz)?;
-        positive("stale_timeout_s", self.stale_timeout_s)?;
-        positive("diagnostics_period_s", self.diagnostics_period_s)?;
-        positive("warn_margin_factor", self.warn_margin_factor)?;
-        positive("error_margin_factor", self.error_margin_factor)?;
-        finite_at_least("hysteresis_percent", self.hysteresis_percent, 0.0)?;
-        finite_at_least("min_dwell_s", self.min_dwell_s, 0.0)?;
-        positive("max_speed_rpm", self.max_speed_rpm)?;
-        positive("max_load_nm", self.max_load_nm)?;
-        finite_at_least("input_warn_window_s", self.input_warn_window_s, 0.0)?;
-        finite_at_least("margins_rate_hz", self.margins_rate_hz, 0.0)?;
+        }
         if self.warn_margin_factor < self.error_margin_factor {
             return Err(bad(
                 "warn_margin_factor",
@@ -1019,12 +1089,6 @@ impl MonitorParams {
                     self.warn_margin_factor, self.error_margin_factor
                 ),
             ));
-        }
-        if self.modes == 0 {
-            return Err(bad("modes", "must be at least 1".into()));
-        }
-        if self.input_queue_depth == 0 {
-            return Err(bad("input_queue_depth", "must be at least 1".into()));
         }
         for (key, joint) in [
             ("speed_joint", &self.speed_joint),

@@ -8,7 +8,7 @@ completed, 1 on timeout (the JSON then says where it stopped).
 
 Phases: 1500 rpm / 250 N.m until the order status is OK and the modes
 status reports them; 3600 rpm until the order status is WARN; then
-list/get/set parameters (set must be refused: parameters are read-only).
+list/get/set/describe parameters (set must be refused: parameters are read-only).
 
 The caller sets ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.
 """
@@ -23,7 +23,13 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+from rcl_interfaces.srv import (
+    DescribeParameters,
+    GetParameters,
+    GetParameterTypes,
+    ListParameters,
+    SetParameters,
+)
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
@@ -156,6 +162,29 @@ def main():
     result["set"] = (
         {"successful": setr.results[0].successful, "reason": setr.results[0].reason} if setr else None
     )
+    described = ["stale_timeout_s", "modes", "speed_unit", "no_such_parameter"]
+    desc_req = DescribeParameters.Request()
+    desc_req.names = described
+    desc = call(node, node.create_client(DescribeParameters, f"{fqn}/describe_parameters"), desc_req, 3.0)
+    result["described"] = (
+        {
+            name: {
+                "type": d.type,
+                "description": d.description,
+                "additional_constraints": d.additional_constraints,
+                "read_only": d.read_only,
+                "floating_point_range": [[r.from_value, r.to_value] for r in d.floating_point_range],
+                "integer_range": [[r.from_value, r.to_value, r.step] for r in d.integer_range],
+            }
+            for name, d in zip(described, desc.descriptors)
+        }
+        if desc
+        else None
+    )
+    types_req = GetParameterTypes.Request()
+    types_req.names = described
+    types = call(node, node.create_client(GetParameterTypes, f"{fqn}/get_parameter_types"), types_req, 3.0)
+    result["types"] = list(types.types) if types else None
     result["elapsed_s"] = time.monotonic() - start
     print(json.dumps(result))
     node.destroy_node()
