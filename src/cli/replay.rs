@@ -10,18 +10,26 @@ use std::time::Instant;
 use anyhow::Context;
 
 use crate::ros::MonitorParams;
+use crate::session::campaign::{self, BagSummary};
 use crate::session::diagnostics::level_name;
 use crate::session::replay::{self, ReplayOptions, ReplayReport};
 use crate::session::EnginePort;
 
 #[derive(Debug, clap::Args)]
 pub struct ReplayArgs {
-    /// Bag directory, .mcap or .db3 file.
-    bag: PathBuf,
+    /// Bag directory, .mcap or .db3 file. Several bags, or a folder of bags, make a
+    /// campaign: each replayed in parallel into `OUT/<bag name>/`, with
+    /// `OUT/summary.csv`, `OUT/minimum_margins.csv` and `OUT/summary.json`.
+    #[arg(required = true, num_args = 1..)]
+    bag: Vec<PathBuf>,
+    /// Bags replayed at once in a campaign (default: the number of CPUs).
+    #[arg(long)]
+    jobs: Option<usize>,
     /// Node parameters (ROS 2 params file, as for `node --params-file`).
     #[arg(long)]
     params: Vec<PathBuf>,
     /// Output bag directory (must not exist or be empty); margins.csv goes inside.
+    /// For a campaign, the directory of the per-bag outputs and the summary.
     #[arg(long)]
     out: PathBuf,
     /// Bag topic of the speed (default: the one `…/shaft_speed` topic of the
@@ -143,6 +151,19 @@ fn peak_resident_mb() -> Option<f64> {
 
 pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     let params = load_params(&args.params, &args.param)?;
+    let options = ReplayOptions {
+        speed_topic: args.speed_topic.clone(),
+        load_topic: args.load_topic.clone(),
+        output_namespace: args.namespace.clone(),
+        ..ReplayOptions::default()
+    };
+    let single = match args.bag.as_slice() {
+        [one] if campaign::is_bag(one) || !one.is_dir() => Some(one),
+        _ => None,
+    };
+    let Some(bag) = single else {
+        return run_campaign(args, &params, &options);
+    };
     let port = EnginePort::from_params_cold(&params)?;
     let bar = if std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(0);
@@ -154,15 +175,9 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let options = ReplayOptions {
-        speed_topic: args.speed_topic.clone(),
-        load_topic: args.load_topic.clone(),
-        output_namespace: args.namespace.clone(),
-        ..ReplayOptions::default()
-    };
     let start = Instant::now();
     let report = replay::replay(
-        &args.bag,
+        bag,
         &params,
         Box::new(port),
         &args.out,
@@ -172,7 +187,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
             bar.set_position(done);
         },
     )
-    .with_context(|| format!("replaying {}", args.bag.display()))?;
+    .with_context(|| format!("replaying {}", bag.display()))?;
     bar.finish_and_clear();
     print_report(&report, start.elapsed().as_secs_f64());
     if let Some(e) = &report.bag_error {
@@ -180,4 +195,101 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A campaign: every bag of the inputs replayed in parallel, each into its own
+/// directory under `--out`, and the summary beside them. Exit 1 when a bag failed or
+/// was read only in part.
+fn run_campaign(
+    args: &ReplayArgs,
+    params: &MonitorParams,
+    options: &ReplayOptions,
+) -> anyhow::Result<ExitCode> {
+    let planned = campaign::plan(&args.bag, &args.out)?;
+    if args.out.exists() && std::fs::read_dir(&args.out)?.next().is_some() {
+        anyhow::bail!(
+            "{}: the campaign directory must not exist or be empty",
+            args.out.display()
+        );
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let jobs = args.jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+    });
+    if jobs == 0 {
+        anyhow::bail!("--jobs 0: at least one bag must run at a time");
+    }
+    eprintln!(
+        "campaign: {} bags, {} at a time, into {}",
+        planned.len(),
+        jobs.min(planned.len()),
+        args.out.display()
+    );
+    let start = Instant::now();
+    let make_port = |p: &MonitorParams| -> anyhow::Result<Box<dyn crate::session::MonitorPort>> {
+        Ok(Box::new(EnginePort::from_params_cold(p)?))
+    };
+    let done = |s: &BagSummary| {
+        eprintln!(
+            "  {}: {}{}",
+            s.bag.display(),
+            s.status,
+            s.error
+                .as_deref()
+                .map(|e| format!(" ({e})"))
+                .unwrap_or_default()
+        );
+    };
+    let summaries = campaign::run(&planned, params, options, jobs, &make_port, &done);
+    let (csv, margins_csv) = campaign::write_csv(&args.out, &summaries)
+        .with_context(|| format!("writing the summary in {}", args.out.display()))?;
+    let json_path = args.out.join("summary.json");
+    let json =
+        serde_json::json!({ "bags": summaries, "wall_time_s": start.elapsed().as_secs_f64() });
+    std::fs::write(&json_path, serde_json::to_string_pretty(&json)?)
+        .with_context(|| format!("writing {}", json_path.display()))?;
+    println!(
+        "campaign of {} bags in {:.2} s: {} ok, {} partial, {} failed",
+        summaries.len(),
+        start.elapsed().as_secs_f64(),
+        summaries.iter().filter(|s| s.status == "ok").count(),
+        summaries.iter().filter(|s| s.status == "partial").count(),
+        summaries.iter().filter(|s| s.status == "failed").count(),
+    );
+    for s in &summaries {
+        let closest = s
+            .closest()
+            .map_or("no critical speed met".to_string(), |m| {
+                format!(
+                    "closest {} mode {} at {:.2} % (required {:.1} %)",
+                    m.order,
+                    m.mode_index,
+                    m.speed_margin_percent.abs(),
+                    m.required_margin_percent
+                )
+            });
+        println!(
+            "  {:<40} {:<7} {:7.1} s  →WARN {:3} →ERROR {:3}  WARN {:6.1} s ERROR {:6.1} s  {closest}",
+            s.bag.display().to_string(),
+            s.status,
+            s.duration_s,
+            s.to_warn,
+            s.to_error,
+            s.level_times.warn_s,
+            s.level_times.error_s,
+        );
+    }
+    println!(
+        "wrote {}, {} and {}",
+        csv.display(),
+        margins_csv.display(),
+        json_path.display()
+    );
+    let all_ok = summaries.iter().all(|s| s.status == "ok");
+    Ok(if all_ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }

@@ -7,13 +7,15 @@
 //! [`diagnostics`] (the `/diagnostics` layout), [`MonitorPort`] (the synchronous boundary the shells drive) and
 //! [`EnginePort`] (the engine behind it, turning its state into our
 //! messages and diagnostics), [`replay`] (a recorded bag through the port,
-//! as fast as the CPU allows, into an MCAP bag and CSV) and [`player`] (a
+//! as fast as the CPU allows, into an MCAP bag and CSV), [`campaign`] (many
+//! bags replayed in parallel, one summary) and [`player`] (a
 //! bag published over DDS with its recorded timing).
 //!
 //! Must not: decide anything the engine decides; `bag` stays pure rosbag2
 //! I/O and `monitor` stays free of messages, DDS and files — this module is
 //! where they meet.
 
+pub mod campaign;
 pub mod diagnostics;
 pub mod engine_port;
 pub mod input;

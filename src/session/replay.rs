@@ -111,7 +111,7 @@ pub fn transitions_of(alerts: &CriticalSpeedAlerts, bag_start_ns: i64) -> Vec<Tr
 }
 
 /// Smallest |margin| seen for one (order, mode) with a critical speed.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct MinimumMargin {
     /// Order name.
     pub order: String,
