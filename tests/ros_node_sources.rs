@@ -96,8 +96,15 @@ fn two_writers_on_the_speed_warn_naming_both_and_the_first_is_kept() {
     );
     assert_eq!(counter(&s, "speed_writers_feeding"), 2);
     assert_eq!(counter(&s, "speed_publishers"), 2);
-    let list = value(&s, "speed_other_type_publisher_list").unwrap_or("");
-    assert!(list.contains("sensor_msgs/msg/JointState"), "{list}");
+    // Every value is a number; the message names the other-type publishers.
+    for kv in &s.values {
+        assert!(kv.value.parse::<f64>().is_ok(), "{} = {}", kv.key, kv.value);
+    }
+    assert!(
+        s.message.contains("sensor_msgs/msg/JointState"),
+        "{}",
+        s.message
+    );
     assert!(
         s.message.contains("publishers of another type, never read"),
         "{}",

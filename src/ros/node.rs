@@ -538,7 +538,6 @@ impl State {
             ms(s.port_call_max_us.load(Ordering::Relaxed)),
         ));
         let f = &self.feeds;
-        let list = |o: &[OtherType]| o.iter().map(OtherType::text).collect::<Vec<_>>().join(", ");
         values.extend([
             (
                 "speed_publishers".to_string(),
@@ -568,14 +567,6 @@ impl State {
             (
                 "load_other_type_publishers".to_string(),
                 f.load_other_types.len().to_string(),
-            ),
-            (
-                "speed_other_type_publisher_list".to_string(),
-                list(&f.speed_other_types),
-            ),
-            (
-                "load_other_type_publisher_list".to_string(),
-                list(&f.load_other_types),
             ),
         ]);
         ShellHealth {

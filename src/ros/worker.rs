@@ -30,7 +30,7 @@ use std::time::{Duration, Instant};
 
 use tokio::sync::mpsc::UnboundedSender;
 
-use crate::session::{MonitorPort, PortOutput};
+use crate::session::{MonitorPort, PortOutput, PortStatus};
 
 /// One queued input.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -182,7 +182,7 @@ pub enum WorkerEvent {
     /// A non-empty output of one port call (boxed: it is large).
     Output(Box<PortOutput>),
     /// The port's diagnostics, after each tick.
-    Diagnostics(Vec<(String, String)>),
+    Diagnostics(PortStatus),
     /// The port panicked; no more calls will be made.
     Failed(String),
 }
@@ -205,7 +205,7 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
 }
 
 /// What one port call gave: its output and, after a tick, the port's diagnostics.
-type CallResult = (PortOutput, Option<Vec<(String, String)>>);
+type CallResult = (PortOutput, Option<PortStatus>);
 
 /// Calls the port for one input, timing the call; `Err` if the port panicked.
 fn call_port(
@@ -404,8 +404,11 @@ mod tests {
             }
             PortOutput::default()
         }
-        fn diagnostics(&self) -> Vec<(String, String)> {
-            vec![("calls".into(), self.seen.lock().unwrap().len().to_string())]
+        fn diagnostics(&self) -> PortStatus {
+            PortStatus {
+                values: vec![("calls".into(), self.seen.lock().unwrap().len().to_string())],
+                problems: Vec::new(),
+            }
         }
     }
 
@@ -440,7 +443,7 @@ mod tests {
         worker.queue().push_tick(1);
         let ev = rx.blocking_recv().unwrap();
         assert!(
-            matches!(ev, WorkerEvent::Diagnostics(ref d) if d[0].1 == "200"),
+            matches!(ev, WorkerEvent::Diagnostics(ref d) if d.values[0].1 == "200"),
             "{ev:?}"
         );
         // A panic is reported, then the worker stops.

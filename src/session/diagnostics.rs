@@ -55,6 +55,8 @@ pub struct NodeHealth {
     pub dropped_samples: u64,
     /// Which input counters rose within the warn window ([`InputWatch::warning`]).
     pub input_warning: Option<String>,
+    /// The port's problems in words (last failed solve or search), for the message.
+    pub problems: Vec<String>,
     /// Counters and other key/values (node's, then port's), in order.
     pub values: Vec<(String, String)>,
 }
@@ -322,6 +324,11 @@ fn node_status(input: &DiagnosticsInput<'_>) -> DiagnosticStatus {
                 }
             }
         }
+    };
+    let message = if h.problems.is_empty() {
+        message
+    } else {
+        format!("{message} ({})", h.problems.join("; "))
     };
     let age = |a: Option<f64>| a.map(|v| format!("{v:.3}")).unwrap_or_else(|| "NaN".into());
     let mut values = vec![
@@ -740,6 +747,21 @@ mod tests {
         let a = mk(&h);
         assert_eq!(a.status[1].level, DiagnosticStatus::WARN);
         assert!(a.status[1].message.contains("dropped_speed_samples 7"));
+        // The port's problems in words go to the message; every value stays a number.
+        h.problems = vec!["last failed solve: not converged".into()];
+        let a = mk(&h);
+        assert!(
+            a.status[1]
+                .message
+                .contains("(last failed solve: not converged)"),
+            "{}",
+            a.status[1].message
+        );
+        assert_eq!(
+            a.status[1].level,
+            DiagnosticStatus::WARN,
+            "the level is unchanged"
+        );
         h.engine_failure = Some("panic".into());
         let a = mk(&h);
         assert_eq!(a.status[1].level, DiagnosticStatus::ERROR);

@@ -17,7 +17,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 
-use super::port::{ClosestApproach, MonitorPort, PortOutput};
+use super::port::{ClosestApproach, MonitorPort, PortOutput, PortStatus};
 use crate::fem::System;
 use crate::model::Model;
 use crate::monitor::engine::{Engine, Rejection, StepOutput};
@@ -384,9 +384,10 @@ impl MonitorPort for EnginePort {
         Some(all)
     }
 
-    fn diagnostics(&self) -> Vec<(String, String)> {
+    fn diagnostics(&self) -> PortStatus {
         let c = self.engine.counters();
         let mut out: Vec<(String, String)> = Vec::new();
+        let mut problems = Vec::new();
         let mut push = |k: String, v: String| out.push((k, v));
         for r in Rejection::ALL {
             push(
@@ -418,7 +419,7 @@ impl MonitorPort for EnginePort {
             format!("{:.3}", self.engine.modal_stamp_ns() as f64 * 1e-9),
         );
         if let Some(e) = &c.last_solve_error {
-            push("last_solve_error".into(), e.clone());
+            problems.push(format!("last failed solve: {e}"));
         }
         push("critical_searches".into(), c.critical_searches.to_string());
         push(
@@ -435,7 +436,7 @@ impl MonitorPort for EnginePort {
                 .map_or("NaN".into(), |v| format!("{v:.1}")),
         );
         if let Some(e) = &c.last_critical_error {
-            push("last_critical_search_error".into(), e.clone());
+            problems.push(format!("last failed critical-speed search: {e}"));
         }
         push("time_resets".into(), c.time_resets.to_string());
         push("stale".into(), u8::from(self.engine.is_stale()).to_string());
@@ -472,7 +473,10 @@ impl MonitorPort for EnginePort {
                 format!("{:.2}", a.speed_trend_rpm_per_s),
             );
         }
-        out
+        PortStatus {
+            values: out,
+            problems,
+        }
     }
 }
 
@@ -516,7 +520,9 @@ mod tests {
         let out = port.on_speed(T0 + 20 * MS, 2501.0);
         assert!(out.margins.is_some() && out.alerts.is_none() && out.modal_state.is_none());
         port.on_speed(T0 + 40 * MS, f64::NAN);
-        let d = port.diagnostics();
+        let status = port.diagnostics();
+        assert!(status.problems.is_empty(), "{:?}", status.problems);
+        let d = status.values;
         let get = |k: &str| d.iter().find(|(key, _)| key == k).map(|(_, v)| v.clone());
         assert_eq!(get("rejected_speed_nan").as_deref(), Some("1"));
         assert_eq!(get("solves").as_deref(), Some("1"));

@@ -29,4 +29,4 @@ pub use monitor_session::{
     topics, InputKind, InputMsg, MonitorSession, OutputSink, OutputTopic, Severity, ShellHealth,
     TICK_PERIOD_NS,
 };
-pub use port::{MonitorPort, PortOutput};
+pub use port::{MonitorPort, PortOutput, PortStatus};

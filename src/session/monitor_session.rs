@@ -19,7 +19,7 @@
 
 use super::diagnostics::{transition_lines, DiagnosticsState, InputWatch, NodeHealth};
 use super::input;
-use super::port::PortOutput;
+use super::port::{PortOutput, PortStatus};
 use crate::bag::cdr;
 use crate::bag::QosProfile;
 use crate::msgs::{
@@ -261,7 +261,7 @@ pub struct MonitorSession {
     watch: InputWatch,
     /// Latest outputs and the `/diagnostics` publication rule.
     diagnostics: DiagnosticsState,
-    port_diagnostics: Vec<(String, String)>,
+    port_diagnostics: PortStatus,
     last_diagnostics_ns: Option<i64>,
 }
 
@@ -281,7 +281,7 @@ impl MonitorSession {
             last_load_ns: None,
             watch: InputWatch::default(),
             diagnostics: DiagnosticsState::new(node_fqn, &params.hardware_id),
-            port_diagnostics: Vec::new(),
+            port_diagnostics: PortStatus::default(),
             last_diagnostics_ns: None,
         }
     }
@@ -296,14 +296,14 @@ impl MonitorSession {
         &self.counters
     }
 
-    /// The port's key/values as last given.
-    pub fn port_diagnostics(&self) -> &[(String, String)] {
+    /// The port's status as last given.
+    pub fn port_diagnostics(&self) -> &PortStatus {
         &self.port_diagnostics
     }
 
-    /// Takes the port's key/values (after a tick).
-    pub fn set_port_diagnostics(&mut self, values: Vec<(String, String)>) {
-        self.port_diagnostics = values;
+    /// Takes the port's status (after a tick).
+    pub fn set_port_diagnostics(&mut self, status: PortStatus) {
+        self.port_diagnostics = status;
     }
 
     /// One received message of `kind` (or why it did not decode), at `receipt_ns`:
@@ -434,7 +434,7 @@ impl MonitorSession {
             .map(|(k, v)| (k.to_string(), v.to_string()))
             .collect();
         values.extend(shell.values);
-        values.extend(self.port_diagnostics.iter().cloned());
+        values.extend(self.port_diagnostics.values.iter().cloned());
         self.watch.update(now_ns, &values);
         let input_warning = match (
             self.watch.warning(now_ns, self.params.input_warn_window_s),
@@ -452,6 +452,7 @@ impl MonitorSession {
             load_age_s: age(self.last_load_ns),
             stale_timeout_s: self.params.stale_timeout_s,
             input_warning,
+            problems: self.port_diagnostics.problems.clone(),
             values,
         }
     }

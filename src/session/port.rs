@@ -62,6 +62,15 @@ pub struct ClosestApproach {
     pub speed_rpm: f64,
 }
 
+/// The port's part of the node status, after each tick.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PortStatus {
+    /// Key/values, every one a number (counters, times, 0/1 flags), for dashboards.
+    pub values: Vec<(String, String)>,
+    /// Problems in words (why the last solve or search failed), for the status message.
+    pub problems: Vec<String>,
+}
+
 /// The monitor engine as the node sees it. All calls come from one thread,
 /// in time order of arrival (not necessarily of stamp).
 pub trait MonitorPort: Send + 'static {
@@ -71,10 +80,10 @@ pub trait MonitorPort: Send + 'static {
     fn on_load(&mut self, stamp_ns: i64, load_nm: f64) -> PortOutput;
     /// Periodic call (≥ 10 Hz) so STALE and dwell timers advance without input.
     fn on_tick(&mut self, now_ns: i64) -> PortOutput;
-    /// Extra key/values for the node's `/diagnostics` status (counters of
-    /// rejected samples, solve failures, solve time...). Called after each
-    /// tick.
-    fn diagnostics(&self) -> Vec<(String, String)>;
+    /// The port's part of the node's `/diagnostics` status (counters of rejected
+    /// samples, solve failures, solve time...; the last failures in words). Called
+    /// after each tick.
+    fn diagnostics(&self) -> PortStatus;
     /// The closest approach to each critical speed over every assessment so far, by
     /// (order, mode index); `None` when the port does not track them (the replay
     /// then takes them from the margins messages it was given).
@@ -93,7 +102,7 @@ impl<P: MonitorPort + ?Sized> MonitorPort for Box<P> {
     fn on_tick(&mut self, now_ns: i64) -> PortOutput {
         (**self).on_tick(now_ns)
     }
-    fn diagnostics(&self) -> Vec<(String, String)> {
+    fn diagnostics(&self) -> PortStatus {
         (**self).diagnostics()
     }
     fn closest_approaches(&self) -> Option<Vec<ClosestApproach>> {

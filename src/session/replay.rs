@@ -907,7 +907,7 @@ pub fn replay(
         mut report,
         ..
     } = run;
-    report.final_diagnostics = session.port_diagnostics().to_vec();
+    report.final_diagnostics = session.port_diagnostics().values.clone();
     let counters = session.counters();
     report.speed_samples = counters.speed_samples;
     report.load_samples = counters.load_samples;

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use geared_rotor_monitor::msgs::*;
 use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv, MonitorParams, NodeError};
 use geared_rotor_monitor::session::player::{self, PlaySummary, PlayerOptions};
-use geared_rotor_monitor::session::{MonitorPort, PortOutput};
+use geared_rotor_monitor::session::{MonitorPort, PortOutput, PortStatus};
 use ros2_client::{
     MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile, Subscription,
 };
@@ -134,11 +134,14 @@ impl MonitorPort for FakePort {
         PortOutput::default()
     }
 
-    fn diagnostics(&self) -> Vec<(String, String)> {
-        vec![(
-            "fake_calls".into(),
-            self.calls.load(Ordering::Relaxed).to_string(),
-        )]
+    fn diagnostics(&self) -> PortStatus {
+        PortStatus {
+            values: vec![(
+                "fake_calls".into(),
+                self.calls.load(Ordering::Relaxed).to_string(),
+            )],
+            problems: Vec::new(),
+        }
     }
 }
 
