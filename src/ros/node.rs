@@ -687,6 +687,59 @@ impl State {
     }
 }
 
+/// The two input subscriptions, of the declared types and the input QoS.
+fn subscribe_inputs(
+    node: &mut ros2_client::Node,
+    params: &MonitorParams,
+    speed_topic: &str,
+    load_topic: &str,
+) -> Result<(InputStream, InputStream), NodeError> {
+    let input_qos = qos::input(params.input_qos);
+    let speed_stream = match params.speed_topic_type {
+        SpeedTopicType::Float64 => {
+            subscribe::<Float64>(node, speed_topic, &input_qos, InputMsg::SpeedFloat64)?
+        }
+        SpeedTopicType::JointState => {
+            subscribe::<JointState>(node, speed_topic, &input_qos, InputMsg::SpeedJoints)?
+        }
+    };
+    let load_stream = match params.load_topic_type {
+        LoadTopicType::Float64 => {
+            subscribe::<Float64>(node, load_topic, &input_qos, InputMsg::LoadFloat64)?
+        }
+        LoadTopicType::WrenchStamped => {
+            subscribe::<WrenchStamped>(node, load_topic, &input_qos, InputMsg::LoadWrench)?
+        }
+        LoadTopicType::JointState => {
+            subscribe::<JointState>(node, load_topic, &input_qos, InputMsg::LoadJoints)?
+        }
+    };
+    Ok((speed_stream, load_stream))
+}
+
+/// The four publishers, each with its declared QoS, named by `resolve` (remaps and
+/// namespace applied).
+fn create_outputs(
+    node: &mut ros2_client::Node,
+    resolve: &dyn Fn(&str) -> String,
+) -> Result<Outputs, NodeError> {
+    let create = |topic: OutputTopic| (resolve(topic.name()), qos::output(topic));
+    let (name, q) = create(OutputTopic::ModalState);
+    let modal = publisher(node, &name, &q)?;
+    let (name, q) = create(OutputTopic::Margins);
+    let margins = publisher(node, &name, &q)?;
+    let (name, q) = create(OutputTopic::Alerts);
+    let alerts = publisher(node, &name, &q)?;
+    let (name, q) = create(OutputTopic::Diagnostics);
+    let diagnostics = publisher(node, &name, &q)?;
+    Ok(Outputs {
+        modal,
+        margins,
+        alerts,
+        diagnostics,
+    })
+}
+
 /// Runs the node until `shutdown` resolves. `env` gives the domain and the
 /// loopback restriction (tests pass their own, so parallel tests in one
 /// process do not share environment variables).
@@ -734,36 +787,9 @@ pub async fn run_node_until(
     let resolve = |t: &str| args.resolve_topic(t, &name, &namespace);
     let speed_topic = resolve(topics::SHAFT_SPEED);
     let load_topic = resolve(topics::MESH_LOAD);
-    let input_qos = qos::input(params.input_qos);
-    let mut speed_stream = match params.speed_topic_type {
-        SpeedTopicType::Float64 => {
-            subscribe::<Float64>(&mut node, &speed_topic, &input_qos, InputMsg::SpeedFloat64)?
-        }
-        SpeedTopicType::JointState => {
-            subscribe::<JointState>(&mut node, &speed_topic, &input_qos, InputMsg::SpeedJoints)?
-        }
-    };
-    let mut load_stream = match params.load_topic_type {
-        LoadTopicType::Float64 => {
-            subscribe::<Float64>(&mut node, &load_topic, &input_qos, InputMsg::LoadFloat64)?
-        }
-        LoadTopicType::WrenchStamped => {
-            subscribe::<WrenchStamped>(&mut node, &load_topic, &input_qos, InputMsg::LoadWrench)?
-        }
-        LoadTopicType::JointState => {
-            subscribe::<JointState>(&mut node, &load_topic, &input_qos, InputMsg::LoadJoints)?
-        }
-    };
-    let outputs = Outputs {
-        modal: publisher(&mut node, &resolve(topics::MODAL_STATE), &qos::outputs())?,
-        margins: publisher(&mut node, &resolve(topics::MARGINS), &qos::outputs())?,
-        alerts: publisher(&mut node, &resolve(topics::ALERTS), &qos::alerts())?,
-        diagnostics: publisher(
-            &mut node,
-            &resolve(topics::DIAGNOSTICS),
-            &qos::diagnostics(),
-        )?,
-    };
+    let (mut speed_stream, mut load_stream) =
+        subscribe_inputs(&mut node, &params, &speed_topic, &load_topic)?;
+    let outputs = create_outputs(&mut node, &resolve)?;
 
     let (events_tx, mut events) = tokio::sync::mpsc::unbounded_channel();
     let worker = Worker::spawn(port, params.input_queue_depth as usize, events_tx)?;

@@ -246,47 +246,16 @@ struct PlayTopic {
     publisher: Publisher<RawCdr>,
 }
 
-/// Plays `bag_path` on the DDS domain of `env` until the bag ends (or, with
-/// `loop`, forever) or `shutdown` resolves.
-pub async fn play(
-    bag_path: &Path,
-    env: DdsEnv,
+/// One publisher per played topic (as remapped), with the recorded QoS; topics that
+/// cannot be played (a type that is not pkg/msg/Type, a serialization other than CDR)
+/// are noted in `summary` and left out.
+fn create_publishers(
+    node: &mut ros2_client::Node,
+    bag: &Bag,
     options: &PlayerOptions,
-    shutdown: impl Future<Output = ()>,
-) -> Result<PlaySummary, PlayerError> {
-    let bag = Bag::open(bag_path)?;
-    check_input_types(&bag, options)?;
-    let mut summary = PlaySummary::default();
-    let mut timing = StreamTiming::new(&options.play)?;
-    let remap: HashMap<&str, &str> = options
-        .remaps
-        .iter()
-        .map(|(a, b)| (a.as_str(), b.as_str()))
-        .collect();
-
-    let context = create_context(env)?;
-    let node_name = NodeName::new("/", &options.node_name).map_err(|e| PlayerError::Dds {
-        what: format!("node name {}", options.node_name),
-        reason: format!("{e:?}"),
-    })?;
-    let mut node = context
-        .new_node(
-            node_name,
-            NodeOptions::new()
-                .enable_rosout(false)
-                .start_parameter_services(false),
-        )
-        .map_err(|e| PlayerError::Dds {
-            what: "the player node".into(),
-            reason: format!("{e:?}"),
-        })?;
-    let spinner = node.spinner().map_err(|e| PlayerError::Dds {
-        what: "the player spinner".into(),
-        reason: e.to_string(),
-    })?;
-    let spinner_task = tokio::spawn(spinner.spin());
-
-    // One publisher per played topic.
+    remap: &HashMap<&str, &str>,
+    summary: &mut PlaySummary,
+) -> Result<HashMap<String, PlayTopic>, PlayerError> {
     let mut topics: HashMap<String, PlayTopic> = HashMap::new();
     for info in bag.topics() {
         let selected = options
@@ -339,8 +308,16 @@ pub async fn play(
         topics.insert(info.name.clone(), PlayTopic { publisher });
     }
 
+    Ok(topics)
+}
+
+/// The `/clock` publisher and its period when `clock_hz` is given (> 0).
+fn create_clock(
+    node: &mut ros2_client::Node,
+    clock_hz: Option<f64>,
+) -> Result<Option<(Publisher<msgs::Clock>, Duration)>, PlayerError> {
     // `/clock`: reliable keep-last 1 reaches best-effort (sensor-data) readers too.
-    let clock = match options.clock_hz {
+    let clock = match clock_hz {
         Some(hz) if hz.is_finite() && hz > 0.0 => {
             let qos = crate::ros::qos::clock();
             let topic = node
@@ -372,37 +349,101 @@ pub async fn play(
         }
         None => None,
     };
+    Ok(clock)
+}
+
+/// Waits up to `wait` until every publisher has a subscriber (those still unmatched
+/// are listed in `summary`), then half a second more for the readers to match back.
+async fn wait_for_subscribers(
+    node: &ros2_client::Node,
+    topics: &HashMap<String, PlayTopic>,
+    wait: Duration,
+    shutdown: &mut std::pin::Pin<&mut impl Future<Output = ()>>,
+    summary: &mut PlaySummary,
+) {
+    let deadline = tokio::time::Instant::now() + wait;
+    loop {
+        let unmatched: Vec<String> = topics
+            .iter()
+            .filter(|(_, t)| t.publisher.get_subscription_count(node) == 0)
+            .map(|(n, _)| n.clone())
+            .collect();
+        if unmatched.is_empty() || tokio::time::Instant::now() >= deadline {
+            summary.unmatched_topics = unmatched;
+            // Matching is seen from the writer side first; give the
+            // readers a moment to match back, or the first samples of a
+            // volatile topic can be dropped.
+            tokio::select! {
+                _ = &mut *shutdown => summary.interrupted = true,
+                _ = tokio::time::sleep(Duration::from_millis(500)) => {}
+            }
+            break;
+        }
+        tokio::select! {
+            _ = &mut *shutdown => {
+                summary.interrupted = true;
+                break;
+            }
+            _ = tokio::time::sleep(Duration::from_millis(20)) => {}
+        }
+    }
+    summary.unmatched_topics.sort();
+}
+
+/// Plays `bag_path` on the DDS domain of `env` until the bag ends (or, with
+/// `loop`, forever) or `shutdown` resolves.
+pub async fn play(
+    bag_path: &Path,
+    env: DdsEnv,
+    options: &PlayerOptions,
+    shutdown: impl Future<Output = ()>,
+) -> Result<PlaySummary, PlayerError> {
+    let bag = Bag::open(bag_path)?;
+    check_input_types(&bag, options)?;
+    let mut summary = PlaySummary::default();
+    let mut timing = StreamTiming::new(&options.play)?;
+    let remap: HashMap<&str, &str> = options
+        .remaps
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+
+    let context = create_context(env)?;
+    let node_name = NodeName::new("/", &options.node_name).map_err(|e| PlayerError::Dds {
+        what: format!("node name {}", options.node_name),
+        reason: format!("{e:?}"),
+    })?;
+    let mut node = context
+        .new_node(
+            node_name,
+            NodeOptions::new()
+                .enable_rosout(false)
+                .start_parameter_services(false),
+        )
+        .map_err(|e| PlayerError::Dds {
+            what: "the player node".into(),
+            reason: format!("{e:?}"),
+        })?;
+    let spinner = node.spinner().map_err(|e| PlayerError::Dds {
+        what: "the player spinner".into(),
+        reason: e.to_string(),
+    })?;
+    let spinner_task = tokio::spawn(spinner.spin());
+
+    let topics = create_publishers(&mut node, &bag, options, &remap, &mut summary)?;
+    let clock = create_clock(&mut node, options.clock_hz)?;
     let mut next_clock = tokio::time::Instant::now();
 
     let mut shutdown = std::pin::pin!(shutdown);
     if !options.wait_for_subscribers.is_zero() {
-        let deadline = tokio::time::Instant::now() + options.wait_for_subscribers;
-        loop {
-            let unmatched: Vec<String> = topics
-                .iter()
-                .filter(|(_, t)| t.publisher.get_subscription_count(&node) == 0)
-                .map(|(n, _)| n.clone())
-                .collect();
-            if unmatched.is_empty() || tokio::time::Instant::now() >= deadline {
-                summary.unmatched_topics = unmatched;
-                // Matching is seen from the writer side first; give the
-                // readers a moment to match back, or the first samples of a
-                // volatile topic can be dropped.
-                tokio::select! {
-                    _ = &mut shutdown => summary.interrupted = true,
-                    _ = tokio::time::sleep(Duration::from_millis(500)) => {}
-                }
-                break;
-            }
-            tokio::select! {
-                _ = &mut shutdown => {
-                    summary.interrupted = true;
-                    break;
-                }
-                _ = tokio::time::sleep(Duration::from_millis(20)) => {}
-            }
-        }
-        summary.unmatched_topics.sort();
+        wait_for_subscribers(
+            &node,
+            &topics,
+            options.wait_for_subscribers,
+            &mut shutdown,
+            &mut summary,
+        )
+        .await;
     }
 
     if !summary.interrupted && !options.delay.is_zero() {

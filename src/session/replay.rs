@@ -693,18 +693,23 @@ impl Run {
     }
 }
 
-/// Replays `bag_path` through `port` into the bag directory `out_dir`
-/// (which must not exist or be empty) and `out_dir/margins.csv`.
-/// `progress(done, total)` is called every few hundred messages.
-pub fn replay(
+/// The input topics picked in a bag, and what was said about them.
+struct PickedInputs {
+    speed: String,
+    /// Empty when the bag has no load topic.
+    load: String,
+    notes: Vec<String>,
+}
+
+/// The speed and load topics of `bag`: as named in `options`, else the one topic of
+/// each input's relative name and declared type (the load in the speed's namespace
+/// when several); an error when the speed cannot be found, a note when the load.
+fn pick_inputs(
+    bag: &Bag,
     bag_path: &Path,
     params: &MonitorParams,
-    port: Box<dyn MonitorPort>,
-    out_dir: &Path,
     options: &ReplayOptions,
-    progress: &mut dyn FnMut(u64, u64),
-) -> Result<ReplayReport, ReplayError> {
-    let bag = Bag::open(bag_path)?;
+) -> Result<PickedInputs, ReplayError> {
     let known = || {
         bag.topics()
             .iter()
@@ -725,8 +730,8 @@ pub fn replay(
         flag: "load-topic",
     };
     let mut notes = Vec::new();
-    let speed_topic = pick_topic(
-        &bag,
+    let speed = pick_topic(
+        bag,
         bag_path,
         options.speed_topic.as_deref(),
         speed_spec,
@@ -740,21 +745,20 @@ pub fn replay(
             .unwrap_or_else(|| format!("…/{} [{}]", speed_spec.relative, speed_spec.expected_type)),
         known: known(),
     })?;
-    let speed_ns = namespace_of(&speed_topic);
-    let load_topic = pick_topic(
-        &bag,
+    let load = pick_topic(
+        bag,
         bag_path,
         options.load_topic.as_deref(),
         load_spec,
-        Some(&speed_ns),
+        Some(&namespace_of(&speed)),
     )?;
     if options.speed_topic.is_none() {
         notes.push(format!(
-            "speed input: picked {speed_topic} [{}] (the only …/{} of that type)",
+            "speed input: picked {speed} [{}] (the only …/{} of that type)",
             speed_spec.expected_type, speed_spec.relative
         ));
     }
-    match (&load_topic, &options.load_topic) {
+    match (&load, &options.load_topic) {
         (Some(t), None) => notes.push(format!(
             "load input: picked {t} [{}]",
             load_spec.expected_type
@@ -769,28 +773,36 @@ pub fn replay(
             known()
         )),
     }
-    let load_topic = load_topic.unwrap_or_default();
-    let total: u64 = bag.topics().iter().map(|t| t.message_count).sum();
+    Ok(PickedInputs {
+        speed,
+        load: load.unwrap_or_default(),
+        notes,
+    })
+}
+
+/// The output bag in `out_dir`: the input topics copied as recorded (a topic that
+/// cannot be is noted) and the outputs in namespace `ns`, with their declared QoS.
+fn open_outputs(
+    bag: &Bag,
+    out_dir: &Path,
+    inputs: &PickedInputs,
+    ns: &str,
+    notes: &mut Vec<String>,
+) -> Result<(BagWriter, BTreeMap<String, TopicId>, Outputs), ReplayError> {
     let mut writer = BagWriter::create_dir(out_dir)?;
-    let mut inputs: BTreeMap<String, TopicId> = BTreeMap::new();
-    for name in [&speed_topic, &load_topic] {
-        if let Some(t) = bag.topic(name) {
-            if inputs.contains_key(name) {
-                continue;
+    let mut copied: BTreeMap<String, TopicId> = BTreeMap::new();
+    for name in [&inputs.speed, &inputs.load] {
+        let Some(t) = bag.topic(name) else { continue };
+        if copied.contains_key(name) {
+            continue;
+        }
+        match writer.add_topic(&t.name, &t.type_name, &t.offered_qos) {
+            Ok(id) => {
+                copied.insert(t.name.clone(), id);
             }
-            match writer.add_topic(&t.name, &t.type_name, &t.offered_qos) {
-                Ok(id) => {
-                    inputs.insert(t.name.clone(), id);
-                }
-                Err(e) => notes.push(format!("input topic {} not copied: {e}", t.name)),
-            }
+            Err(e) => notes.push(format!("input topic {} not copied: {e}", t.name)),
         }
     }
-    let ns = options
-        .output_namespace
-        .clone()
-        .unwrap_or_else(|| speed_ns.clone());
-    let ns = ns.trim_end_matches('/').to_string();
     let mut add_output = |topic: OutputTopic, type_name: String| {
         let name = match topic {
             OutputTopic::Diagnostics => topic.name().to_string(),
@@ -804,6 +816,124 @@ pub fn replay(
         alerts: add_output(OutputTopic::Alerts, CriticalSpeedAlerts::ros_type())?,
         diagnostics: add_output(OutputTopic::Diagnostics, DiagnosticArray::ros_type())?,
     };
+    Ok((writer, copied, outputs))
+}
+
+/// The node's 10 Hz ticks on bag time, never run through a long silence.
+struct TickSchedule {
+    next_ns: Option<i64>,
+    last_accepted_ns: Option<i64>,
+    /// Ticks run through at most this much silence of bag time (enough for STALE and
+    /// one more `/diagnostics` period); beyond it the replay jumps to the next message.
+    quiet_ns: i64,
+}
+
+impl TickSchedule {
+    fn new(params: &MonitorParams) -> TickSchedule {
+        let period_ns = secs_to_ns(params.diagnostics_period_s).max(TICK_PERIOD_NS);
+        TickSchedule {
+            next_ns: None,
+            last_accepted_ns: None,
+            quiet_ns: secs_to_ns(params.stale_timeout_s)
+                .saturating_add(period_ns)
+                .saturating_add(TICK_PERIOD_NS),
+        }
+    }
+
+    /// Runs the ticks due up to a message accepted at `t` (through at most
+    /// `quiet_ns` of silence after the previous one).
+    fn run_up_to(&mut self, t: i64, run: &mut Run) -> Result<(), BagError> {
+        let mut tick = self.next_ns.unwrap_or(t);
+        let limit = (self.last_accepted_ns).map_or(t, |p| p.saturating_add(self.quiet_ns));
+        while tick <= t && tick <= limit {
+            run.tick(tick)?;
+            tick += TICK_PERIOD_NS;
+        }
+        if tick <= t {
+            // A gap: STALE went out above; resume on the tick grid after this message.
+            run.report.gaps_skipped += 1;
+            let steps = (t - tick) / TICK_PERIOD_NS + 1;
+            tick = tick.saturating_add(steps.saturating_mul(TICK_PERIOD_NS));
+        }
+        self.next_ns = Some(tick);
+        self.last_accepted_ns = Some(t);
+        Ok(())
+    }
+}
+
+impl Run {
+    /// The last `/diagnostics`, the output bag and CSV closed, and the report.
+    fn finish(mut self) -> Result<ReplayReport, ReplayError> {
+        let end = self.report.bag_end_ns;
+        self.session.set_port_diagnostics(self.port.diagnostics());
+        self.diagnostics(end, true)?;
+        let closest = self.port.closest_approaches();
+        let Run {
+            session,
+            sink,
+            mut report,
+            ..
+        } = self;
+        report.final_diagnostics = session.port_diagnostics().values.clone();
+        let counters = session.counters();
+        report.speed_samples = counters.speed_samples;
+        report.load_samples = counters.load_samples;
+        report.decode_failures = counters.unusable();
+        report.outputs_written = sink.outputs_written;
+        report.transitions = sink.transitions;
+        let BagSink {
+            writer,
+            csv,
+            minimum,
+            ..
+        } = sink;
+        writer.finish()?;
+        csv.write(&report.csv_path, report.bag_start_ns)
+            .map_err(|source| ReplayError::Csv {
+                path: report.csv_path.clone(),
+                source,
+            })?;
+        // Over every assessment where the port tracks them (the margins messages may be
+        // thinned), else over the margins messages.
+        report.minimum_margins = match closest {
+            Some(all) => all
+                .into_iter()
+                .map(|c| MinimumMargin {
+                    order: c.order,
+                    mode_index: c.mode_index,
+                    critical_speed_rpm: c.critical_speed_rpm,
+                    speed_margin_percent: c.speed_margin_percent,
+                    required_margin_percent: c.required_margin_percent,
+                    bag_time_s: (c.stamp_ns - report.bag_start_ns) as f64 * 1e-9,
+                    speed_rpm: c.speed_rpm,
+                })
+                .collect(),
+            None => minimum.into_values().collect(),
+        };
+        Ok(report)
+    }
+}
+
+/// Replays `bag_path` through `port` into the bag directory `out_dir`
+/// (which must not exist or be empty) and `out_dir/margins.csv`.
+/// `progress(done, total)` is called every few hundred messages.
+pub fn replay(
+    bag_path: &Path,
+    params: &MonitorParams,
+    port: Box<dyn MonitorPort>,
+    out_dir: &Path,
+    options: &ReplayOptions,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<ReplayReport, ReplayError> {
+    let bag = Bag::open(bag_path)?;
+    let mut inputs = pick_inputs(&bag, bag_path, params, options)?;
+    let ns = (options.output_namespace.clone())
+        .unwrap_or_else(|| namespace_of(&inputs.speed))
+        .trim_end_matches('/')
+        .to_string();
+    let mut notes = std::mem::take(&mut inputs.notes);
+    let (writer, copied, outputs) = open_outputs(&bag, out_dir, &inputs, &ns, &mut notes)?;
+    let (speed_topic, load_topic) = (inputs.speed, inputs.load);
     let node_fqn = format!("{ns}/{}", options.node_name);
     let mut run = Run {
         port,
@@ -827,14 +957,8 @@ pub fn replay(
         },
     };
 
-    let mut next_tick: Option<i64> = None;
-    // Ticks run through at most this much silence of bag time (enough for STALE and
-    // one more `/diagnostics` period); beyond it the replay jumps to the next message.
-    let period_ns = secs_to_ns(params.diagnostics_period_s).max(TICK_PERIOD_NS);
-    let quiet_ns = secs_to_ns(params.stale_timeout_s)
-        .saturating_add(period_ns)
-        .saturating_add(TICK_PERIOD_NS);
-    let mut last_accepted_ns: Option<i64> = None;
+    let total: u64 = bag.topics().iter().map(|t| t.message_count).sum();
+    let mut ticks = TickSchedule::new(params);
     let mut messages = bag.messages().peekable();
     while let Some(item) = messages.next() {
         let m = match item {
@@ -855,34 +979,19 @@ pub fn replay(
             Some(Ok(next)) => Some(next.log_time_ns),
             _ => None,
         };
-        match time_check(t, last_accepted_ns, next_ns) {
+        match time_check(t, ticks.last_accepted_ns, next_ns) {
             TimeCheck::Accept => {}
             skip => {
                 run.skip(skip, &m.topic, t);
                 continue;
             }
         }
-        if last_accepted_ns.is_none() {
+        if ticks.last_accepted_ns.is_none() {
             run.report.bag_start_ns = t;
             run.sink.bag_start_ns = t;
         }
         run.report.bag_end_ns = run.report.bag_end_ns.max(t);
-        // The node's ticks, on bag time, due up to this message — through at most
-        // `quiet_ns` of silence after the previous message.
-        let mut tick = next_tick.unwrap_or(t);
-        let limit = last_accepted_ns.map_or(t, |p| p.saturating_add(quiet_ns));
-        while tick <= t && tick <= limit {
-            run.tick(tick)?;
-            tick += TICK_PERIOD_NS;
-        }
-        if tick <= t {
-            // A gap: STALE went out above; resume on the tick grid after this message.
-            run.report.gaps_skipped += 1;
-            let steps = (t - tick) / TICK_PERIOD_NS + 1;
-            tick = tick.saturating_add(steps.saturating_mul(TICK_PERIOD_NS));
-        }
-        next_tick = Some(tick);
-        last_accepted_ns = Some(t);
+        ticks.run_up_to(t, &mut run)?;
 
         let kind = if *m.topic == *speed_topic {
             InputKind::Speed
@@ -891,59 +1000,13 @@ pub fn replay(
         } else {
             continue;
         };
-        if let Some(id) = inputs.get(&*m.topic) {
+        if let Some(id) = copied.get(&*m.topic) {
             run.sink.writer.write_raw(*id, t, &m.data)?;
         }
         run.input(kind, &m.data, t)?;
     }
     progress(run.report.messages_read, total);
-    let end = run.report.bag_end_ns;
-    run.session.set_port_diagnostics(run.port.diagnostics());
-    run.diagnostics(end, true)?;
-    let closest = run.port.closest_approaches();
-    let Run {
-        session,
-        sink,
-        mut report,
-        ..
-    } = run;
-    report.final_diagnostics = session.port_diagnostics().values.clone();
-    let counters = session.counters();
-    report.speed_samples = counters.speed_samples;
-    report.load_samples = counters.load_samples;
-    report.decode_failures = counters.unusable();
-    report.outputs_written = sink.outputs_written;
-    report.transitions = sink.transitions;
-    let BagSink {
-        writer,
-        csv,
-        minimum,
-        ..
-    } = sink;
-    writer.finish()?;
-    csv.write(&report.csv_path, report.bag_start_ns)
-        .map_err(|source| ReplayError::Csv {
-            path: report.csv_path.clone(),
-            source,
-        })?;
-    // Over every assessment where the port tracks them (the margins messages may be
-    // thinned), else over the margins messages.
-    report.minimum_margins = match closest {
-        Some(all) => all
-            .into_iter()
-            .map(|c| MinimumMargin {
-                order: c.order,
-                mode_index: c.mode_index,
-                critical_speed_rpm: c.critical_speed_rpm,
-                speed_margin_percent: c.speed_margin_percent,
-                required_margin_percent: c.required_margin_percent,
-                bag_time_s: (c.stamp_ns - report.bag_start_ns) as f64 * 1e-9,
-                speed_rpm: c.speed_rpm,
-            })
-            .collect(),
-        None => minimum.into_values().collect(),
-    };
-    Ok(report)
+    run.finish()
 }
 
 #[cfg(test)]
