@@ -216,6 +216,43 @@ fn check_model_counts_rigid_body_modes_and_warns_about_missing_support() {
         err.contains("warning: 6 rigid-body modes where the drive train(s) need 1: no bearing has stiffness in x, y, z (axial)"),
         "{err}"
     );
+    // `modal` lists the same 6, dense and fast alike: with a damper to ground each free
+    // direction is one zero root (and a real root −c/m), not two, so the count comes
+    // from the null space of K, not from the zero roots halved (which gave 4).
+    let free_rotor = dir.path().join("free_rotor.yaml");
+    for solver in ["dense", "fast"] {
+        let out = bin()
+            .args(["modal", "--model"])
+            .arg(&free_rotor)
+            .args([
+                "--speed-rpm",
+                "0",
+                "--modes",
+                "12",
+                "--format",
+                "json",
+                "--solver",
+                solver,
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let modes = v["modes"].as_array().unwrap();
+        let rigid = modes.iter().filter(|m| m["rigid_body"] == true).count();
+        assert_eq!(rigid, 6, "{solver}: {v}");
+        assert!(
+            modes
+                .iter()
+                .filter(|m| m["rigid_body"] == true)
+                .all(|m| m["frequency_hz"].as_f64() == Some(0.0)),
+            "{solver}"
+        );
+    }
     let (text, err) = run(&free("config/double_helical_rig.yaml", "free_rig.yaml"));
     assert!(
         text.contains("rigid-body modes at standstill: 10 (expected 1"),

@@ -540,9 +540,11 @@ pub(crate) trait ModeSpace {
     fn frequency_scale(&self) -> f64;
     /// Kinetic-energy shares of a shape ([`classify::energy_shares`]).
     fn energy_shares(&self, shape: &[Complex64]) -> EnergyShares;
-    /// `count` M-orthonormal shapes spanning the null space of K, each rotated to be
-    /// as pure a DOF family as it can be.
-    fn rigid_body_shapes(&self, count: usize) -> Result<Vec<Vec<Complex64>>, ModalError>;
+    /// M-orthonormal shapes spanning the null space of K, each rotated to be as pure a
+    /// DOF family as it can be, given `zero_roots` zero roots of the state problem: as
+    /// many as K has eigenvalues ω² below the square of the zero-root threshold, but
+    /// at least ⌈zero_roots / 2⌉ and at most `zero_roots` (see [`rigid_body_mode_count`]).
+    fn rigid_body_shapes(&self, zero_roots: usize) -> Result<Vec<Vec<Complex64>>, ModalError>;
 }
 
 /// Dense M, D, K (with their sparse form, for the O(nnz) energy shares) and the
@@ -560,8 +562,15 @@ impl ModeSpace for DenseSpace<'_> {
     fn energy_shares(&self, shape: &[Complex64]) -> EnergyShares {
         super::sparse::energy_shares(self.sparse, shape)
     }
-    fn rigid_body_shapes(&self, count: usize) -> Result<Vec<Vec<Complex64>>, ModalError> {
-        rigid_body_shapes(self.llt, &self.mats.mass, &self.mats.stiffness, count)
+    fn rigid_body_shapes(&self, zero_roots: usize) -> Result<Vec<Vec<Complex64>>, ModalError> {
+        let zero = zero_root_threshold(self);
+        rigid_body_shapes(
+            self.llt,
+            &self.mats.mass,
+            &self.mats.stiffness,
+            zero_roots,
+            zero,
+        )
     }
 }
 
@@ -595,11 +604,13 @@ pub(crate) fn modes_from_roots_in(
             system, spin_signs, lambda, is_real, false, shape, energy,
         ));
     }
-    // A free rigid-body mode is a double zero root (q = a + b t): one mode per pair. The
-    // eigenvectors of a defective zero root are unreliable, so the shapes come from the
-    // null space of K instead.
+    // A free direction is a double zero root (q = a + b t) when nothing damps it, a
+    // single one (and a real root −c/m) when a damper holds it to ground: the number of
+    // rigid-body modes is the null space of K, not the zero roots halved. The
+    // eigenvectors of a defective zero root are unreliable, so the shapes come from
+    // the null space of K too.
     if zero_roots > 0 {
-        for shape in space.rigid_body_shapes(zero_roots.div_ceil(2))? {
+        for shape in space.rigid_body_shapes(zero_roots)? {
             let shape = normalised(shape);
             let energy = space.energy_shares(&shape);
             modes.push(describe(
@@ -659,12 +670,31 @@ pub fn rigid_body_count(system: &System, op: &OperatingPoint) -> Result<usize, M
     Ok(values.iter().filter(|w2| w2.abs() < zero * zero).count())
 }
 
-/// The `count` M-orthonormal shapes spanning the (near) null space of K.
+/// How many rigid-body modes `zero_roots` zero roots of the state problem make, given
+/// how many eigenvalues ω² of K (M-normalised, ascending) lie below `zero²`: each
+/// free direction gives one or two zero roots (two undamped, one with a damper to
+/// ground), so the count lies in [⌈zero_roots/2⌉, zero_roots]; within that, the null
+/// space of K decides.
+pub(crate) fn rigid_body_mode_count(
+    zero_roots: usize,
+    ascending_omega2: &[f64],
+    zero: f64,
+) -> usize {
+    let below = ascending_omega2
+        .iter()
+        .take_while(|w2| w2.abs() < zero * zero)
+        .count();
+    below.clamp(zero_roots.div_ceil(2), zero_roots)
+}
+
+/// The M-orthonormal shapes spanning the (near) null space of K, as many as
+/// [`rigid_body_mode_count`] gives for `zero_roots` and the threshold `zero`.
 fn rigid_body_shapes(
     llt: &faer::linalg::solvers::Llt<f64>,
     mass: &Mat<f64>,
     stiffness: &Mat<f64>,
-    count: usize,
+    zero_roots: usize,
+    zero: f64,
 ) -> Result<Vec<Vec<Complex64>>, ModalError> {
     use faer::linalg::triangular_solve::{
         solve_lower_triangular_in_place, solve_upper_triangular_in_place,
@@ -688,7 +718,8 @@ fn rigid_body_shapes(
         .map_err(|_| ModalError::NoConvergence)?;
     // (faer's global parallelism here: this runs once per solve with rigid-body modes.)
     // φ = L⁻ᵀ v for the smallest eigenvalues (sorted ascending by faer).
-    let count = count.min(n);
+    let omega2: Vec<f64> = (0..n).map(|i| evd.S()[i]).collect();
+    let count = rigid_body_mode_count(zero_roots, &omega2, zero).min(n);
     let mut v = evd.U().subcols(0, count).to_owned();
     solve_upper_triangular_in_place(l.transpose(), v.as_mut(), faer::Par::Seq);
     // A repeated zero root has no preferred basis; rotate it so each shape is as pure a

@@ -295,9 +295,10 @@ impl ModeSpace for SparseSpace {
     /// symmetric part of K (as the dense path's L⁻¹KL⁻ᵀ), then the same family rotation
     /// as the dense path. The null space, not its basis, is what both paths agree on;
     /// the rotation makes the basis the same too.
-    fn rigid_body_shapes(&self, count: usize) -> Result<Vec<Vec<Complex64>>, ModalError> {
+    fn rigid_body_shapes(&self, zero_roots: usize) -> Result<Vec<Vec<Complex64>>, ModalError> {
         let n = self.n();
-        let count = count.min(n);
+        // Converge the most there can be, then keep those in the null space.
+        let count = zero_roots.min(n);
         if count == 0 {
             return Ok(Vec::new());
         }
@@ -342,7 +343,10 @@ impl ModeSpace for SparseSpace {
             });
             v = ritz;
             if converged {
-                return Ok(self.family_rotation(&v.columns(0, count).into_owned()));
+                let omega2: Vec<f64> = order.iter().map(|&o| evd.eigenvalues[o]).collect();
+                let zero = super::dense::zero_root_threshold(self);
+                let kept = super::dense::rigid_body_mode_count(zero_roots, &omega2, zero);
+                return Ok(self.family_rotation(&v.columns(0, kept.min(count)).into_owned()));
             }
         }
         Err(ModalError::NoConvergence)
