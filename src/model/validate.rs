@@ -410,222 +410,23 @@ fn gear_sets(
     file: &MachineFile,
     rigid_bodies: &mut Vec<RigidBody>,
 ) -> Result<(Vec<HelixMesh>, Vec<GearSet>), ModelError> {
-    let ctx = &sc.ctx;
-    // Gear sets.
     let mut meshes = Vec::new();
     let mut gear_sets = Vec::new();
     for (gi, g) in file.gear_sets.iter().enumerate() {
         let p = format!("gear_sets[{gi}]");
-        if gear_sets.iter().any(|o: &GearSet| o.name == g.name) {
-            return Err(ctx.invalid(
-                format!("{p}.name"),
-                format!("gear set '{}' is declared twice", g.name),
-            ));
-        }
-        let shaft_a = sc.shaft_index(&format!("{p}.gear_a.shaft"), &g.gear_a.shaft)?;
-        let shaft_b = sc.shaft_index(&format!("{p}.gear_b.shaft"), &g.gear_b.shaft)?;
-        if shaft_a == shaft_b {
-            return Err(ctx.invalid(
-                &p,
-                format!(
-                    "gear_a and gear_b are both on shaft '{}': a mesh joins two shafts",
-                    g.gear_a.shaft
-                ),
-            ));
-        }
-        let helices = match g.kind {
-            GearSetKind::Spur | GearSetKind::Helical => 1,
-            GearSetKind::DoubleHelical => 2,
-        };
-        for (gear, name) in [(&g.gear_a, "gear_a"), (&g.gear_b, "gear_b")] {
-            if gear.nodes.len() != helices {
-                return Err(ctx.invalid(
-                    format!("{p}.{name}.nodes"),
-                    format!(
-                        "a {:?} set needs {helices} node(s) per gear, got {}",
-                        g.kind,
-                        gear.nodes.len()
-                    ),
-                ));
-            }
-            if gear.teeth < 5 {
-                return Err(ctx.invalid(
-                    format!("{p}.{name}.teeth"),
-                    format!("must be at least 5, got {}", gear.teeth),
-                ));
-            }
-            if !gear.profile_shift.is_finite() || gear.profile_shift.abs() > 1.5 {
-                return Err(ctx.invalid(
-                    format!("{p}.{name}.profile_shift"),
-                    "must be a finite number in [-1.5, 1.5]",
-                ));
-            }
-        }
-        if helices == 2
-            && (g.gear_a.nodes[0] == g.gear_a.nodes[1] || g.gear_b.nodes[0] == g.gear_b.nodes[1])
-        {
-            return Err(ctx.invalid(
-                &p,
-                "the two helices of a double-helical gear must sit at two different nodes",
-            ));
-        }
-        let module = ctx.positive(format!("{p}.normal_module_mm"), g.normal_module_mm)? * 1e-3;
-        let alpha = g.normal_pressure_angle_deg;
-        if !(alpha > 5.0 && alpha < 45.0) {
-            return Err(ctx.invalid(
-                format!("{p}.normal_pressure_angle_deg"),
-                format!("must lie in (5, 45), got {alpha}"),
-            ));
-        }
-        let beta = g.helix_angle_deg;
-        match g.kind {
-            GearSetKind::Spur if beta != 0.0 => {
-                return Err(ctx.invalid(
-                    format!("{p}.helix_angle_deg"),
-                    "a spur set has helix angle 0",
-                ));
-            }
-            GearSetKind::Helical | GearSetKind::DoubleHelical if !(beta > 0.0 && beta < 60.0) => {
-                return Err(ctx.invalid(
-                    format!("{p}.helix_angle_deg"),
-                    format!("must lie in (0, 60) for a helical set, got {beta}"),
-                ));
-            }
-            _ => {}
-        }
-        let hand = match (g.kind, g.hand_a) {
-            (GearSetKind::Spur, _) => 0.0,
-            (_, Some(Hand::Right)) => 1.0,
-            (_, Some(Hand::Left)) => -1.0,
-            (_, None) => {
-                return Err(ctx.invalid(
-                    format!("{p}.hand_a"),
-                    "a helical set needs hand_a: right or left",
-                ))
-            }
-        };
-        let face = ctx.positive(format!("{p}.face_width_mm"), g.face_width_mm)? * 1e-3;
-        let geometry = GearGeometry {
-            teeth_a: g.gear_a.teeth,
-            teeth_b: g.gear_b.teeth,
-            normal_module_m: module,
-            normal_pressure_angle_rad: alpha.to_radians(),
-            helix_angle_rad: beta.to_radians(),
-            face_width_m: face,
-            profile_shift_a: g.gear_a.profile_shift,
-            profile_shift_b: g.gear_b.profile_shift,
-        };
-        let stiffness = mesh_stiffness(ctx, &p, &g.stiffness, &geometry)?;
-        let damping = match &g.damping {
-            None => None,
-            Some(MeshDampingFile::Ratio { ratio }) => {
-                let r = ctx.non_negative(format!("{p}.damping.ratio"), *ratio)?;
-                if r >= 1.0 {
-                    return Err(ctx.invalid(format!("{p}.damping.ratio"), "must be below 1"));
-                }
-                Some(MeshDamping::Ratio(r))
-            }
-            Some(MeshDampingFile::Coefficient {
-                coefficient_n_s_per_m,
-            }) => Some(MeshDamping::Coefficient(ctx.non_negative(
-                format!("{p}.damping.coefficient_n_s_per_m"),
-                *coefficient_n_s_per_m,
-            )?)),
-        };
-        let (variation, stagger) = match &g.variation {
-            None => (0.0, 0.0),
-            Some(v) => {
-                let f = ctx.non_negative(
-                    format!("{p}.variation.peak_to_peak_fraction"),
-                    v.peak_to_peak_fraction,
-                )?;
-                if f >= 2.0 {
-                    return Err(ctx.invalid(
-                        format!("{p}.variation.peak_to_peak_fraction"),
-                        "must be below 2 (k_min must stay positive)",
-                    ));
-                }
-                let s = v.helix_stagger_fraction;
-                if !(0.0..1.0).contains(&s) {
-                    return Err(ctx.invalid(
-                        format!("{p}.variation.helix_stagger_fraction"),
-                        "must lie in [0, 1)",
-                    ));
-                }
-                (f, s)
-            }
-        };
-        let backlash = ctx.non_negative(format!("{p}.backlash_um"), g.backlash_um)? * 1e-6;
-        let drive = match g.drive {
-            DriveFile::APositive => 1.0,
-            DriveFile::ANegative => -1.0,
-        };
+        let set = GearSetValues::check(sc, &p, g, &gear_sets)?;
         let mut helix_ids = Vec::new();
-        for h in 0..helices {
-            let (_, na) = sc.node(
-                &format!("{p}.gear_a.nodes[{h}]"),
-                &NodeRef {
-                    shaft: g.gear_a.shaft.clone(),
-                    node: g.gear_a.nodes[h],
-                },
-            )?;
-            let (_, nb) = sc.node(
-                &format!("{p}.gear_b.nodes[{h}]"),
-                &NodeRef {
-                    shaft: g.gear_b.shaft.clone(),
-                    node: g.gear_b.nodes[h],
-                },
-            )?;
-            let name = if helices == 1 {
-                g.name.clone()
-            } else {
-                format!("{}.{}", g.name, h + 1)
-            };
+        for h in 0..set.helices {
+            let mesh = helix_mesh(sc, &p, g, gi, &set, h)?;
+            let nodes = [mesh.node_a, mesh.node_b];
             helix_ids.push(meshes.len());
-            meshes.push(HelixMesh {
-                name,
-                gear_set: gi,
-                node_a: na,
-                node_b: nb,
-                geometry,
-                // The second helix of a double-helical set has the opposite hand.
-                hand_sign: if h == 0 { hand } else { -hand },
-                drive_sign: drive,
-                center_line_angle_rad: ctx
-                    .finite(
-                        format!("{p}.center_line_angle_deg"),
-                        g.center_line_angle_deg,
-                    )?
-                    .to_radians(),
-                stiffness: stiffness.clone(),
-                damping,
-                variation_peak_to_peak: variation,
-                variation_phase: if h == 0 { 0.0 } else { stagger },
-                backlash_m: backlash,
-            });
-            for (gear, shaft, nd, rp) in [
-                (&g.gear_a, shaft_a, na, geometry.pitch_radius_a_m()),
-                (&g.gear_b, shaft_b, nb, geometry.pitch_radius_b_m()),
-            ] {
-                if let Some(bore) = gear.body_bore_diameter_mm {
-                    let bore = ctx.non_negative(format!("{p}.body_bore_diameter_mm"), bore)? * 1e-3;
-                    if bore >= 2.0 * rp {
-                        return Err(ctx.invalid(
-                            format!("{p}.body_bore_diameter_mm"),
-                            "must be smaller than the pitch diameter",
-                        ));
-                    }
-                    let rho = sc.material("", &file.shafts[shaft].material)?.density_kg_m3;
-                    let label =
-                        format!("{} helix {} on {}", g.name, h + 1, file.shafts[shaft].name);
-                    rigid_bodies.push(ring_body(&label, nd, shaft, face, 2.0 * rp, bore, rho));
-                }
-            }
+            meshes.push(mesh);
+            rigid_bodies.extend(gear_bodies(sc, file, &p, g, &set, h, nodes)?);
         }
         gear_sets.push(GearSet {
             name: g.name.clone(),
-            shaft_a,
-            shaft_b,
+            shaft_a: set.shaft_a,
+            shaft_b: set.shaft_b,
             teeth_a: g.gear_a.teeth,
             teeth_b: g.gear_b.teeth,
             helices: helix_ids,
@@ -633,6 +434,351 @@ fn gear_sets(
     }
 
     Ok((meshes, gear_sets))
+}
+
+/// The checked values of one gear set that each of its helices shares, SI units.
+struct GearSetValues {
+    shaft_a: usize,
+    shaft_b: usize,
+    helices: usize,
+    geometry: GearGeometry,
+    /// Hand of gear a's first helix: +1 right, −1 left, 0 spur.
+    hand_sign: f64,
+    drive_sign: f64,
+    stiffness: MeshStiffness,
+    damping: Option<MeshDamping>,
+    variation_peak_to_peak: f64,
+    helix_stagger_fraction: f64,
+    backlash_m: f64,
+}
+
+impl GearSetValues {
+    /// Checks gear set `g` (at path `p`) against the sets declared before it. The
+    /// checks run in file order so the first error reported is the first a reader
+    /// meets.
+    fn check(
+        sc: &Scope,
+        p: &str,
+        g: &GearSetFile,
+        declared: &[GearSet],
+    ) -> Result<GearSetValues, ModelError> {
+        let ctx = &sc.ctx;
+        let (shaft_a, shaft_b) = gear_set_shafts(sc, p, g, declared)?;
+        let helices = match g.kind {
+            GearSetKind::Spur | GearSetKind::Helical => 1,
+            GearSetKind::DoubleHelical => 2,
+        };
+        check_gears(ctx, p, g, helices)?;
+        let (geometry, hand_sign) = gear_geometry(ctx, p, g)?;
+        let stiffness = mesh_stiffness(ctx, p, &g.stiffness, &geometry)?;
+        let damping = mesh_damping(ctx, p, g.damping.as_ref())?;
+        let (variation_peak_to_peak, helix_stagger_fraction) =
+            mesh_variation(ctx, p, g.variation.as_ref())?;
+        let backlash_m = ctx.non_negative(format!("{p}.backlash_um"), g.backlash_um)? * 1e-6;
+        let drive_sign = match g.drive {
+            DriveFile::APositive => 1.0,
+            DriveFile::ANegative => -1.0,
+        };
+        Ok(GearSetValues {
+            shaft_a,
+            shaft_b,
+            helices,
+            geometry,
+            hand_sign,
+            drive_sign,
+            stiffness,
+            damping,
+            variation_peak_to_peak,
+            helix_stagger_fraction,
+            backlash_m,
+        })
+    }
+}
+
+/// The shafts of gear a and gear b, once the set's name is new and they differ.
+fn gear_set_shafts(
+    sc: &Scope,
+    p: &str,
+    g: &GearSetFile,
+    declared: &[GearSet],
+) -> Result<(usize, usize), ModelError> {
+    let ctx = &sc.ctx;
+    if declared.iter().any(|o| o.name == g.name) {
+        return Err(ctx.invalid(
+            format!("{p}.name"),
+            format!("gear set '{}' is declared twice", g.name),
+        ));
+    }
+    let shaft_a = sc.shaft_index(&format!("{p}.gear_a.shaft"), &g.gear_a.shaft)?;
+    let shaft_b = sc.shaft_index(&format!("{p}.gear_b.shaft"), &g.gear_b.shaft)?;
+    if shaft_a == shaft_b {
+        return Err(ctx.invalid(
+            p,
+            format!(
+                "gear_a and gear_b are both on shaft '{}': a mesh joins two shafts",
+                g.gear_a.shaft
+            ),
+        ));
+    }
+    Ok((shaft_a, shaft_b))
+}
+
+/// Checks each gear's node count, teeth and profile shift, and that a double-helical
+/// gear's helices sit apart.
+fn check_gears(ctx: &Ctx, p: &str, g: &GearSetFile, helices: usize) -> Result<(), ModelError> {
+    for (gear, name) in [(&g.gear_a, "gear_a"), (&g.gear_b, "gear_b")] {
+        if gear.nodes.len() != helices {
+            return Err(ctx.invalid(
+                format!("{p}.{name}.nodes"),
+                format!(
+                    "a {:?} set needs {helices} node(s) per gear, got {}",
+                    g.kind,
+                    gear.nodes.len()
+                ),
+            ));
+        }
+        if gear.teeth < 5 {
+            return Err(ctx.invalid(
+                format!("{p}.{name}.teeth"),
+                format!("must be at least 5, got {}", gear.teeth),
+            ));
+        }
+        if !gear.profile_shift.is_finite() || gear.profile_shift.abs() > 1.5 {
+            return Err(ctx.invalid(
+                format!("{p}.{name}.profile_shift"),
+                "must be a finite number in [-1.5, 1.5]",
+            ));
+        }
+    }
+    if helices == 2
+        && (g.gear_a.nodes[0] == g.gear_a.nodes[1] || g.gear_b.nodes[0] == g.gear_b.nodes[1])
+    {
+        return Err(ctx.invalid(
+            p,
+            "the two helices of a double-helical gear must sit at two different nodes",
+        ));
+    }
+    Ok(())
+}
+
+/// The tooth geometry of one helix and the hand sign of gear a's first helix.
+fn gear_geometry(ctx: &Ctx, p: &str, g: &GearSetFile) -> Result<(GearGeometry, f64), ModelError> {
+    let module_m = ctx.positive(format!("{p}.normal_module_mm"), g.normal_module_mm)? * 1e-3;
+    let alpha = g.normal_pressure_angle_deg;
+    if !(alpha > 5.0 && alpha < 45.0) {
+        return Err(ctx.invalid(
+            format!("{p}.normal_pressure_angle_deg"),
+            format!("must lie in (5, 45), got {alpha}"),
+        ));
+    }
+    let beta = g.helix_angle_deg;
+    check_helix_angle(ctx, p, g.kind, beta)?;
+    let hand_sign = helix_hand_sign(ctx, p, g)?;
+    let face_m = ctx.positive(format!("{p}.face_width_mm"), g.face_width_mm)? * 1e-3;
+    let geometry = GearGeometry {
+        teeth_a: g.gear_a.teeth,
+        teeth_b: g.gear_b.teeth,
+        normal_module_m: module_m,
+        normal_pressure_angle_rad: alpha.to_radians(),
+        helix_angle_rad: beta.to_radians(),
+        face_width_m: face_m,
+        profile_shift_a: g.gear_a.profile_shift,
+        profile_shift_b: g.gear_b.profile_shift,
+    };
+    Ok((geometry, hand_sign))
+}
+
+/// A spur set has no helix angle; a helical one needs one in (0°, 60°).
+fn check_helix_angle(
+    ctx: &Ctx,
+    p: &str,
+    kind: GearSetKind,
+    beta_deg: f64,
+) -> Result<(), ModelError> {
+    match kind {
+        GearSetKind::Spur if beta_deg != 0.0 => Err(ctx.invalid(
+            format!("{p}.helix_angle_deg"),
+            "a spur set has helix angle 0",
+        )),
+        GearSetKind::Helical | GearSetKind::DoubleHelical
+            if !(beta_deg > 0.0 && beta_deg < 60.0) =>
+        {
+            Err(ctx.invalid(
+                format!("{p}.helix_angle_deg"),
+                format!("must lie in (0, 60) for a helical set, got {beta_deg}"),
+            ))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// +1 for a right-hand, −1 for a left-hand first helix of gear a, 0 for spur.
+fn helix_hand_sign(ctx: &Ctx, p: &str, g: &GearSetFile) -> Result<f64, ModelError> {
+    match (g.kind, g.hand_a) {
+        (GearSetKind::Spur, _) => Ok(0.0),
+        (_, Some(Hand::Right)) => Ok(1.0),
+        (_, Some(Hand::Left)) => Ok(-1.0),
+        (_, None) => Err(ctx.invalid(
+            format!("{p}.hand_a"),
+            "a helical set needs hand_a: right or left",
+        )),
+    }
+}
+
+/// The mesh damping given, as a ratio below 1 or a coefficient.
+fn mesh_damping(
+    ctx: &Ctx,
+    p: &str,
+    damping: Option<&MeshDampingFile>,
+) -> Result<Option<MeshDamping>, ModelError> {
+    Ok(match damping {
+        None => None,
+        Some(MeshDampingFile::Ratio { ratio }) => {
+            let r = ctx.non_negative(format!("{p}.damping.ratio"), *ratio)?;
+            if r >= 1.0 {
+                return Err(ctx.invalid(format!("{p}.damping.ratio"), "must be below 1"));
+            }
+            Some(MeshDamping::Ratio(r))
+        }
+        Some(MeshDampingFile::Coefficient {
+            coefficient_n_s_per_m,
+        }) => Some(MeshDamping::Coefficient(ctx.non_negative(
+            format!("{p}.damping.coefficient_n_s_per_m"),
+            *coefficient_n_s_per_m,
+        )?)),
+    })
+}
+
+/// The mesh stiffness variation: (peak-to-peak fraction, helix stagger fraction),
+/// zero when none is given.
+fn mesh_variation(
+    ctx: &Ctx,
+    p: &str,
+    variation: Option<&MeshVariationFile>,
+) -> Result<(f64, f64), ModelError> {
+    let Some(v) = variation else {
+        return Ok((0.0, 0.0));
+    };
+    let f = ctx.non_negative(
+        format!("{p}.variation.peak_to_peak_fraction"),
+        v.peak_to_peak_fraction,
+    )?;
+    if f >= 2.0 {
+        return Err(ctx.invalid(
+            format!("{p}.variation.peak_to_peak_fraction"),
+            "must be below 2 (k_min must stay positive)",
+        ));
+    }
+    let s = v.helix_stagger_fraction;
+    if !(0.0..1.0).contains(&s) {
+        return Err(ctx.invalid(
+            format!("{p}.variation.helix_stagger_fraction"),
+            "must lie in [0, 1)",
+        ));
+    }
+    Ok((f, s))
+}
+
+/// Helix `h` of gear set `gi` (`g`, at path `p`) between its two gear nodes.
+fn helix_mesh(
+    sc: &Scope,
+    p: &str,
+    g: &GearSetFile,
+    gi: usize,
+    set: &GearSetValues,
+    h: usize,
+) -> Result<HelixMesh, ModelError> {
+    let (_, na) = sc.node(
+        &format!("{p}.gear_a.nodes[{h}]"),
+        &NodeRef {
+            shaft: g.gear_a.shaft.clone(),
+            node: g.gear_a.nodes[h],
+        },
+    )?;
+    let (_, nb) = sc.node(
+        &format!("{p}.gear_b.nodes[{h}]"),
+        &NodeRef {
+            shaft: g.gear_b.shaft.clone(),
+            node: g.gear_b.nodes[h],
+        },
+    )?;
+    let name = if set.helices == 1 {
+        g.name.clone()
+    } else {
+        format!("{}.{}", g.name, h + 1)
+    };
+    let hand = set.hand_sign;
+    Ok(HelixMesh {
+        name,
+        gear_set: gi,
+        node_a: na,
+        node_b: nb,
+        geometry: set.geometry,
+        // The second helix of a double-helical set has the opposite hand.
+        hand_sign: if h == 0 { hand } else { -hand },
+        drive_sign: set.drive_sign,
+        center_line_angle_rad: sc
+            .ctx
+            .finite(
+                format!("{p}.center_line_angle_deg"),
+                g.center_line_angle_deg,
+            )?
+            .to_radians(),
+        stiffness: set.stiffness.clone(),
+        damping: set.damping,
+        variation_peak_to_peak: set.variation_peak_to_peak,
+        variation_phase: if h == 0 {
+            0.0
+        } else {
+            set.helix_stagger_fraction
+        },
+        backlash_m: set.backlash_m,
+    })
+}
+
+/// The gear bodies of helix `h` (a ring of the face width at each gear that gives a
+/// bore), gear a's first; `nodes` are the helix's nodes on gear a and gear b.
+fn gear_bodies(
+    sc: &Scope,
+    file: &MachineFile,
+    p: &str,
+    g: &GearSetFile,
+    set: &GearSetValues,
+    h: usize,
+    nodes: [NodeId; 2],
+) -> Result<Vec<RigidBody>, ModelError> {
+    let ctx = &sc.ctx;
+    let geometry = &set.geometry;
+    let face = geometry.face_width_m;
+    let mut bodies = Vec::new();
+    for (gear, shaft, nd, rp) in [
+        (
+            &g.gear_a,
+            set.shaft_a,
+            nodes[0],
+            geometry.pitch_radius_a_m(),
+        ),
+        (
+            &g.gear_b,
+            set.shaft_b,
+            nodes[1],
+            geometry.pitch_radius_b_m(),
+        ),
+    ] {
+        if let Some(bore) = gear.body_bore_diameter_mm {
+            let bore = ctx.non_negative(format!("{p}.body_bore_diameter_mm"), bore)? * 1e-3;
+            if bore >= 2.0 * rp {
+                return Err(ctx.invalid(
+                    format!("{p}.body_bore_diameter_mm"),
+                    "must be smaller than the pitch diameter",
+                ));
+            }
+            let rho = sc.material("", &file.shafts[shaft].material)?.density_kg_m3;
+            let label = format!("{} helix {} on {}", g.name, h + 1, file.shafts[shaft].name);
+            bodies.push(ring_body(&label, nd, shaft, face, 2.0 * rp, bore, rho));
+        }
+    }
+    Ok(bodies)
 }
 
 /// The load law of one gear set's mean mesh stiffness.
