@@ -29,7 +29,7 @@
 
 use super::mesh_force::{Contact, HelixLaw, MeshForce, StiffnessVariation, TransmissionError};
 use crate::fem::{AssemblyError, Dof, OperatingPoint, System};
-use crate::model::{Coefficients, NodeId};
+use crate::model::{Coefficients, HelixMesh, Model, NodeId};
 use faer::linalg::solvers::{PartialPivLu, Solve};
 use faer::Mat;
 use std::f64::consts::PI;
@@ -382,198 +382,422 @@ fn small_solve(a: &mut [f64], b: &mut [f64]) -> bool {
     true
 }
 
+/// A [`SimError::InvalidOption`] for option `what`.
+fn invalid(what: &str, reason: String) -> SimError {
+    SimError::InvalidOption {
+        what: what.to_string(),
+        reason,
+    }
+}
+
+/// Checks the options that need no assembly: durations, speeds, transmission error,
+/// initial state and probes, against a model of `n` DOFs.
+fn check_options(opts: &SimOptions, model: &Model, n: usize) -> Result<(), SimError> {
+    if !(opts.duration_s.is_finite() && opts.duration_s > 0.0) {
+        return Err(invalid(
+            "duration_s",
+            format!("{} is not > 0", opts.duration_s),
+        ));
+    }
+    if !opts.load_nm.is_finite() {
+        return Err(invalid(
+            "load_nm",
+            format!("{} is not finite", opts.load_nm),
+        ));
+    }
+    if !(opts.steps_per_mesh_cycle.is_finite() && opts.steps_per_mesh_cycle >= 4.0) {
+        return Err(invalid(
+            "steps_per_mesh_cycle",
+            format!("{} is below 4", opts.steps_per_mesh_cycle),
+        ));
+    }
+    let speeds_ok = match opts.speed {
+        SpeedProfile::Constant { speed_rpm } => speed_rpm.is_finite(),
+        SpeedProfile::Ramp {
+            from_rpm,
+            to_rpm,
+            duration_s,
+        } => from_rpm.is_finite() && to_rpm.is_finite() && duration_s >= 0.0,
+    };
+    if !speeds_ok {
+        return Err(invalid("speed", format!("{:?} is not finite", opts.speed)));
+    }
+    if let Some(b) = opts.backlash_m {
+        if !(b.is_finite() && b >= 0.0) {
+            return Err(invalid("backlash_m", format!("{b} is not ≥ 0")));
+        }
+    }
+    for h in &opts.ste.harmonics {
+        if !(h.amplitude_m.is_finite() && h.phase_rad.is_finite()) || h.order == 0 {
+            return Err(invalid("ste", format!("harmonic {h:?} is not valid")));
+        }
+    }
+    if model.meshes.is_empty() {
+        return Err(invalid(
+            "model",
+            "the model has no gear mesh to simulate".to_string(),
+        ));
+    }
+    for (what, v) in [
+        ("initial_displacement", &opts.initial_displacement),
+        ("initial_velocity", &opts.initial_velocity),
+    ] {
+        if let Some(v) = v {
+            if v.len() != n || v.iter().any(|x| !x.is_finite()) {
+                return Err(invalid(
+                    what,
+                    format!("needs {n} finite values, got {}", v.len()),
+                ));
+            }
+        }
+    }
+    for (node, _) in &opts.probes {
+        if node.0 >= model.node_count {
+            return Err(invalid("probes", format!("node {} does not exist", node.0)));
+        }
+    }
+    Ok(())
+}
+
+/// The force law of every helix at the run's load: mean stiffness and damping of the
+/// operating point at t = 0, the chosen stiffness variation, backlash and STE.
+fn helix_laws(system: &System, opts: &SimOptions) -> Result<Vec<HelixLaw>, SimError> {
+    let model = system.model();
+    let op_load = system.operating_point(opts.speed.speed_rpm(0.0), opts.load_nm)?;
+    let laws: Vec<HelixLaw> = model
+        .meshes
+        .iter()
+        .enumerate()
+        .map(|(i, m)| HelixLaw {
+            mean_stiffness_n_per_m: op_load.mesh_stiffness_n_per_m[i],
+            damping_n_s_per_m: op_load.mesh_damping_n_s_per_m[i],
+            backlash_m: opts.backlash_m.unwrap_or(m.backlash_m),
+            variation: stiffness_variation(opts.variation, m),
+            phase_offset_cycles: m.variation_phase,
+            ste: opts.ste.clone(),
+        })
+        .collect();
+    for (i, l) in laws.iter().enumerate() {
+        if !(l.mean_stiffness_n_per_m.is_finite() && l.mean_stiffness_n_per_m > 0.0) {
+            return Err(invalid(
+                "model",
+                format!(
+                    "helix {} has mean stiffness {} N/m",
+                    model.meshes[i].name, l.mean_stiffness_n_per_m
+                ),
+            ));
+        }
+    }
+    Ok(laws)
+}
+
+/// The stiffness variation of helix `m` under the run's variation model.
+fn stiffness_variation(model: VariationModel, m: &HelixMesh) -> StiffnessVariation {
+    let ea = m.geometry.transverse_contact_ratio();
+    let eb = m.geometry.overlap_ratio();
+    match model {
+        VariationModel::Constant => StiffnessVariation::Constant,
+        VariationModel::FromModel => StiffnessVariation::rectangular(ea, m.variation_peak_to_peak),
+        VariationModel::Rectangular { peak_to_peak } => match peak_to_peak {
+            Some(p) => StiffnessVariation::rectangular(ea, p),
+            None => StiffnessVariation::rectangular_from_contact_ratio(ea),
+        },
+        VariationModel::ContactLine { peak_to_peak } => {
+            StiffnessVariation::contact_line(ea, eb, peak_to_peak)
+        }
+    }
+}
+
+/// Dense g_h of every helix coupling (length `n`).
+fn mesh_directions(system: &System, n: usize) -> Vec<Vec<f64>> {
+    system
+        .couplings()
+        .iter()
+        .map(|c| {
+            let mut v = vec![0.0; n];
+            for (&i, &gi) in c.dofs.iter().zip(&c.direction) {
+                v[i] += gi;
+            }
+            v
+        })
+        .collect()
+}
+
+/// Per helix: (teeth of gear a, speed ratio of shaft a), which set its mesh phase.
+fn mesh_kinematics(model: &Model) -> Vec<(f64, f64)> {
+    model
+        .meshes
+        .iter()
+        .map(|m| {
+            let set = &model.gear_sets[m.gear_set];
+            (
+                f64::from(set.teeth_a),
+                model.shafts[set.shaft_a].speed_ratio,
+            )
+        })
+        .collect()
+}
+
+/// The output step: the one given, or `steps_per_mesh_cycle` steps per cycle of the
+/// highest mesh frequency (times the highest STE order) over the run.
+fn pick_time_step_s(opts: &SimOptions, model: &Model) -> Result<f64, SimError> {
+    match opts.time_step_s {
+        Some(h) if h.is_finite() && h > 0.0 => Ok(h),
+        Some(h) => Err(invalid("time_step_s", format!("{h} is not > 0"))),
+        None => {
+            let n_max = opts.speed.max_abs_rpm();
+            let f_mesh = model
+                .gear_sets
+                .iter()
+                .map(|s| f64::from(s.teeth_a) * model.shafts[s.shaft_a].speed_ratio.abs())
+                .fold(0.0, f64::max)
+                * n_max
+                / 60.0;
+            let orders = f64::from(opts.ste.max_order().max(1));
+            // Floor: a standing rig still resolves 50 Hz.
+            Ok(1.0 / (opts.steps_per_mesh_cycle * (f_mesh * orders).max(50.0)))
+        }
+    }
+}
+
+/// The nodes the input and the output torque act on (see the module docs).
+fn torque_stations(opts: &SimOptions, model: &Model) -> Result<(NodeId, NodeId), SimError> {
+    let reference = model.reference_shaft;
+    let input_node = opts
+        .input_node
+        .unwrap_or(model.shafts[reference].first_node);
+    let output_node = match opts.output_node {
+        Some(nd) => nd,
+        None => {
+            let Some((_, s)) = model
+                .shafts
+                .iter()
+                .enumerate()
+                .rev()
+                .find(|(i, _)| *i != reference)
+            else {
+                return Err(invalid(
+                    "output_node",
+                    "the model has a single shaft; name the output node".to_string(),
+                ));
+            };
+            s.node(s.node_count() - 1)
+        }
+    };
+    for (what, nd) in [("input_node", input_node), ("output_node", output_node)] {
+        if nd.0 >= model.node_count {
+            return Err(invalid(what, format!("node {} does not exist", nd.0)));
+        }
+    }
+    if input_node == output_node {
+        return Err(invalid(
+            "output_node",
+            "input and output torque act on the same node".to_string(),
+        ));
+    }
+    Ok((input_node, output_node))
+}
+
+/// The mesh-force problem of one step in the H helix deflections,
+/// δ = d0 − S f(δ) (see the module docs), with the step's start state, mesh phases
+/// and STE fixed.
+struct MeshStep<'s> {
+    laws: &'s [HelixLaw],
+    /// S = Gᵀ Z, row-major H×H.
+    s: &'s [f64],
+    /// H.
+    nh: usize,
+    /// 2/h.
+    a1: f64,
+    /// δ of the linear response K̂⁻¹ b.
+    d0: Vec<f64>,
+    /// δ and δ̇ at the start of the step.
+    dn: Vec<f64>,
+    dvn: Vec<f64>,
+    /// Per helix: (mesh phase, cycles; mesh rate, Hz) at the end of the step.
+    kin: Vec<(f64, f64)>,
+    /// Per helix: the STE and its rate at the end of the step.
+    ste: Vec<(f64, f64)>,
+}
+
+/// The deflections a step's contact search ended with.
+struct ContactSolution {
+    /// None: no set of contact states is consistent with its solution.
+    delta: Option<Vec<f64>>,
+    newton_iterations: u64,
+    /// Newton did not settle and the contact states were enumerated.
+    enumerated: bool,
+}
+
+impl MeshStep<'_> {
+    /// The mesh forces at deflections `delta`, in the given contact states or, with
+    /// None, in those the deflections put each helix in.
+    fn eval(&self, delta: &[f64], states: Option<&[Contact]>) -> Vec<MeshForce> {
+        (0..self.nh)
+            .map(|k| {
+                let x = delta[k] - self.ste[k].0;
+                let xr = self.a1 * (delta[k] - self.dn[k]) - self.dvn[k] - self.ste[k].1;
+                let c = match states {
+                    Some(s) => s[k],
+                    None => self.laws[k].contact_of(x),
+                };
+                self.laws[k].force_in_state(c, x, xr, self.kin[k].0)
+            })
+            .collect()
+    }
+
+    /// The contact states deflections `delta` put each helix in.
+    fn contacts(&self, delta: &[f64]) -> Vec<Contact> {
+        self.eval(delta, None).iter().map(|f| f.contact).collect()
+    }
+
+    /// Affine solve for a fixed set of contact states, from δ.
+    fn affine(&self, delta: &[f64], states: &[Contact]) -> Option<Vec<f64>> {
+        let nh = self.nh;
+        let f = self.eval(delta, Some(states));
+        let mut r: Vec<f64> = (0..nh)
+            .map(|a| {
+                delta[a] - self.d0[a]
+                    + (0..nh)
+                        .map(|c| self.s[a * nh + c] * f[c].force_n)
+                        .sum::<f64>()
+            })
+            .collect();
+        let mut j = vec![0.0; nh * nh];
+        for a in 0..nh {
+            for c in 0..nh {
+                j[a * nh + c] = self.s[a * nh + c]
+                    * (f[c].stiffness_n_per_m + self.a1 * f[c].damping_n_s_per_m)
+                    + if a == c { 1.0 } else { 0.0 };
+            }
+        }
+        if !small_solve(&mut j, &mut r) {
+            return None;
+        }
+        Some((0..nh).map(|k| delta[k] - r[k]).collect())
+    }
+
+    /// Newton from `predictor`, then, if it did not settle, every combination of
+    /// contact states from where it stopped.
+    fn solve(&self, predictor: Vec<f64>) -> ContactSolution {
+        let (delta, newton_iterations, converged) = self.newton(predictor);
+        if converged {
+            return ContactSolution {
+                delta: Some(delta),
+                newton_iterations,
+                enumerated: false,
+            };
+        }
+        ContactSolution {
+            delta: self.enumerate_contacts(&delta),
+            newton_iterations,
+            enumerated: true,
+        }
+    }
+
+    /// Newton on δ: (the last iterate, iterations, converged). The law is piecewise
+    /// affine, so an iteration whose contact states do not change lands on the
+    /// solution.
+    fn newton(&self, mut delta: Vec<f64>) -> (Vec<f64>, u64, bool) {
+        let mut iterations = 0;
+        for _ in 0..25 {
+            iterations += 1;
+            let states = self.contacts(&delta);
+            let Some(next) = self.affine(&delta, &states) else {
+                break;
+            };
+            delta = next;
+            if self.contacts(&delta) == states {
+                return (delta, iterations, true);
+            }
+        }
+        (delta, iterations, false)
+    }
+
+    /// Newton cycles between active sets: the first combination of contact states
+    /// (of at most 8 helices) whose affine solution from `delta` keeps them.
+    fn enumerate_contacts(&self, delta: &[f64]) -> Option<Vec<f64>> {
+        let choices = [Contact::Drive, Contact::Gap, Contact::Back];
+        let combos = 3usize.pow(self.nh.min(8) as u32);
+        for code in 0..combos {
+            let mut c = code;
+            let states: Vec<Contact> = (0..self.nh)
+                .map(|_| {
+                    let s = choices[c % 3];
+                    c /= 3;
+                    s
+                })
+                .collect();
+            let Some(cand) = self.affine(delta, &states) else {
+                continue;
+            };
+            if self.contacts(&cand) == states {
+                return Some(cand);
+            }
+        }
+        None
+    }
+}
+
+impl Linear {
+    /// Before the first factorization (NaN speed: the first step refactors).
+    fn unfactored() -> Linear {
+        Linear {
+            omega_ref_rad_s: f64::NAN,
+            damping: Vec::new(),
+            stiffness: Vec::new(),
+            stiffness_mat: Mat::zeros(0, 0),
+            damping_mat: Mat::zeros(0, 0),
+            bearings: Vec::new(),
+            factors: Vec::new(),
+        }
+    }
+}
+
+impl State {
+    /// No state yet (set by the static and initial state).
+    fn empty() -> State {
+        State {
+            time_s: 0.0,
+            q: Vec::new(),
+            v: Vec::new(),
+            a: Vec::new(),
+            contacts: Vec::new(),
+            forces: Vec::new(),
+        }
+    }
+}
+
+impl SimResult {
+    /// Nothing recorded yet, at output step `time_step_s`.
+    fn empty(time_step_s: f64) -> SimResult {
+        SimResult {
+            time_s: Vec::new(),
+            speed_rpm: Vec::new(),
+            helices: Vec::new(),
+            bearings: Vec::new(),
+            probes: Vec::new(),
+            events: Vec::new(),
+            event_count: 0,
+            time_step_s,
+            input_torque_nm: 0.0,
+            output_torque_nm: 0.0,
+            stats: StepStats::default(),
+        }
+    }
+}
+
 impl<'a> Simulation<'a> {
     /// Sets up a run: helix laws, loaded static state, initial state at t = 0.
     pub fn new(system: &'a System, opts: SimOptions) -> Result<Self, SimError> {
         let model = system.model();
         let n = system.dof_count();
-        let invalid = |what: &str, reason: String| SimError::InvalidOption {
-            what: what.to_string(),
-            reason,
-        };
-        if !(opts.duration_s.is_finite() && opts.duration_s > 0.0) {
-            return Err(invalid(
-                "duration_s",
-                format!("{} is not > 0", opts.duration_s),
-            ));
-        }
-        if !opts.load_nm.is_finite() {
-            return Err(invalid(
-                "load_nm",
-                format!("{} is not finite", opts.load_nm),
-            ));
-        }
-        if !(opts.steps_per_mesh_cycle.is_finite() && opts.steps_per_mesh_cycle >= 4.0) {
-            return Err(invalid(
-                "steps_per_mesh_cycle",
-                format!("{} is below 4", opts.steps_per_mesh_cycle),
-            ));
-        }
-        let speeds_ok = match opts.speed {
-            SpeedProfile::Constant { speed_rpm } => speed_rpm.is_finite(),
-            SpeedProfile::Ramp {
-                from_rpm,
-                to_rpm,
-                duration_s,
-            } => from_rpm.is_finite() && to_rpm.is_finite() && duration_s >= 0.0,
-        };
-        if !speeds_ok {
-            return Err(invalid("speed", format!("{:?} is not finite", opts.speed)));
-        }
-        if let Some(b) = opts.backlash_m {
-            if !(b.is_finite() && b >= 0.0) {
-                return Err(invalid("backlash_m", format!("{b} is not ≥ 0")));
-            }
-        }
-        for h in &opts.ste.harmonics {
-            if !(h.amplitude_m.is_finite() && h.phase_rad.is_finite()) || h.order == 0 {
-                return Err(invalid("ste", format!("harmonic {h:?} is not valid")));
-            }
-        }
-        if model.meshes.is_empty() {
-            return Err(invalid(
-                "model",
-                "the model has no gear mesh to simulate".to_string(),
-            ));
-        }
-        for (what, v) in [
-            ("initial_displacement", &opts.initial_displacement),
-            ("initial_velocity", &opts.initial_velocity),
-        ] {
-            if let Some(v) = v {
-                if v.len() != n || v.iter().any(|x| !x.is_finite()) {
-                    return Err(invalid(
-                        what,
-                        format!("needs {n} finite values, got {}", v.len()),
-                    ));
-                }
-            }
-        }
-        for (node, _) in &opts.probes {
-            if node.0 >= model.node_count {
-                return Err(invalid("probes", format!("node {} does not exist", node.0)));
-            }
-        }
-
-        // Helix laws at the run's load.
-        let op_load = system.operating_point(opts.speed.speed_rpm(0.0), opts.load_nm)?;
-        let laws: Vec<HelixLaw> = model
-            .meshes
-            .iter()
-            .enumerate()
-            .map(|(i, m)| {
-                let ea = m.geometry.transverse_contact_ratio();
-                let eb = m.geometry.overlap_ratio();
-                let variation = match opts.variation {
-                    VariationModel::Constant => StiffnessVariation::Constant,
-                    VariationModel::FromModel => {
-                        StiffnessVariation::rectangular(ea, m.variation_peak_to_peak)
-                    }
-                    VariationModel::Rectangular { peak_to_peak } => match peak_to_peak {
-                        Some(p) => StiffnessVariation::rectangular(ea, p),
-                        None => StiffnessVariation::rectangular_from_contact_ratio(ea),
-                    },
-                    VariationModel::ContactLine { peak_to_peak } => {
-                        StiffnessVariation::contact_line(ea, eb, peak_to_peak)
-                    }
-                };
-                HelixLaw {
-                    mean_stiffness_n_per_m: op_load.mesh_stiffness_n_per_m[i],
-                    damping_n_s_per_m: op_load.mesh_damping_n_s_per_m[i],
-                    backlash_m: opts.backlash_m.unwrap_or(m.backlash_m),
-                    variation,
-                    phase_offset_cycles: m.variation_phase,
-                    ste: opts.ste.clone(),
-                }
-            })
-            .collect();
-        for (i, l) in laws.iter().enumerate() {
-            if !(l.mean_stiffness_n_per_m.is_finite() && l.mean_stiffness_n_per_m > 0.0) {
-                return Err(invalid(
-                    "model",
-                    format!(
-                        "helix {} has mean stiffness {} N/m",
-                        model.meshes[i].name, l.mean_stiffness_n_per_m
-                    ),
-                ));
-            }
-        }
-        let g: Vec<Vec<f64>> = system
-            .couplings()
-            .iter()
-            .map(|c| {
-                let mut v = vec![0.0; n];
-                for (&i, &gi) in c.dofs.iter().zip(&c.direction) {
-                    v[i] += gi;
-                }
-                v
-            })
-            .collect();
-        let mesh_kinematics = model
-            .meshes
-            .iter()
-            .map(|m| {
-                let set = &model.gear_sets[m.gear_set];
-                (
-                    f64::from(set.teeth_a),
-                    model.shafts[set.shaft_a].speed_ratio,
-                )
-            })
-            .collect();
-
-        // Time step.
-        let h = match opts.time_step_s {
-            Some(h) if h.is_finite() && h > 0.0 => h,
-            Some(h) => return Err(invalid("time_step_s", format!("{h} is not > 0"))),
-            None => {
-                let n_max = opts.speed.max_abs_rpm();
-                let f_mesh = model
-                    .gear_sets
-                    .iter()
-                    .map(|s| f64::from(s.teeth_a) * model.shafts[s.shaft_a].speed_ratio.abs())
-                    .fold(0.0, f64::max)
-                    * n_max
-                    / 60.0;
-                let orders = f64::from(opts.ste.max_order().max(1));
-                // Floor: a standing rig still resolves 50 Hz.
-                1.0 / (opts.steps_per_mesh_cycle * (f_mesh * orders).max(50.0))
-            }
-        };
-
-        // Input and output stations.
-        let reference = model.reference_shaft;
-        let input_node = opts
-            .input_node
-            .unwrap_or(model.shafts[reference].first_node);
-        let output_node = match opts.output_node {
-            Some(nd) => nd,
-            None => {
-                let Some((_, s)) = model
-                    .shafts
-                    .iter()
-                    .enumerate()
-                    .rev()
-                    .find(|(i, _)| *i != reference)
-                else {
-                    return Err(invalid(
-                        "output_node",
-                        "the model has a single shaft; name the output node".to_string(),
-                    ));
-                };
-                s.node(s.node_count() - 1)
-            }
-        };
-        for (what, nd) in [("input_node", input_node), ("output_node", output_node)] {
-            if nd.0 >= model.node_count {
-                return Err(invalid(what, format!("node {} does not exist", nd.0)));
-            }
-        }
-        if input_node == output_node {
-            return Err(invalid(
-                "output_node",
-                "input and output torque act on the same node".to_string(),
-            ));
-        }
+        check_options(&opts, model, n)?;
+        let laws = helix_laws(system, &opts)?;
+        let g = mesh_directions(system, n);
+        let mesh_kinematics = mesh_kinematics(model);
+        let h = pick_time_step_s(&opts, model)?;
+        let (input_node, output_node) = torque_stations(&opts, model)?;
 
         let mass_mat = system.mass_matrix();
         let mut sim = Self {
@@ -590,37 +814,10 @@ impl<'a> Simulation<'a> {
             input_torque_nm: 0.0,
             output_torque_nm: 0.0,
             h,
-            linear: Linear {
-                omega_ref_rad_s: f64::NAN,
-                damping: Vec::new(),
-                stiffness: Vec::new(),
-                stiffness_mat: Mat::zeros(0, 0),
-                damping_mat: Mat::zeros(0, 0),
-                bearings: Vec::new(),
-                factors: Vec::new(),
-            },
-            state: State {
-                time_s: 0.0,
-                q: Vec::new(),
-                v: Vec::new(),
-                a: Vec::new(),
-                contacts: Vec::new(),
-                forces: Vec::new(),
-            },
+            linear: Linear::unfactored(),
+            state: State::empty(),
             step_index: 0,
-            result: SimResult {
-                time_s: Vec::new(),
-                speed_rpm: Vec::new(),
-                helices: Vec::new(),
-                bearings: Vec::new(),
-                probes: Vec::new(),
-                events: Vec::new(),
-                event_count: 0,
-                time_step_s: h,
-                input_torque_nm: 0.0,
-                output_torque_nm: 0.0,
-                stats: StepStats::default(),
-            },
+            result: SimResult::empty(h),
             opts,
         };
         sim.refresh_linear(sim.omega_ref(0.0))?;
@@ -919,14 +1116,36 @@ impl<'a> Simulation<'a> {
     /// One Newmark step of size `h` from the current state, not applied.
     fn try_step(&mut self, h: f64) -> Result<Option<State>, SimError> {
         let t1 = self.state.time_s + h;
+        let fi = self.factor_for_step(h, t1)?;
+        let y0 = self.linear_response(fi, h);
+        let mesh = self.mesh_step(fi, h, t1, &y0);
+        // Newton from the predictor δ_n + h δ̇_n.
+        let predictor: Vec<f64> = (0..mesh.nh).map(|k| mesh.dn[k] + h * mesh.dvn[k]).collect();
+        let solution = mesh.solve(predictor);
+        let forces = solution.delta.map(|delta| mesh.eval(&delta, None));
+        self.result.stats.newton_iterations += solution.newton_iterations;
+        self.result.stats.enumerated_steps += u64::from(solution.enumerated);
+        let Some(forces) = forces else {
+            return Ok(None);
+        };
+        self.state_after(fi, h, t1, y0, forces).map(Some)
+    }
+
+    /// The factorization of K̂ for a step of `h` ending at `t1`, the linear matrices
+    /// refreshed first when Ω_ref moved past the refactor tolerance.
+    fn factor_for_step(&mut self, h: f64, t1: f64) -> Result<usize, SimError> {
         let omega = self.omega_ref(t1);
         let w0 = self.linear.omega_ref_rad_s;
         if (omega - w0).abs() > self.opts.speed_refactor_tolerance * w0.abs().max(1.0) {
             self.refresh_linear(omega)?;
         }
-        let fi = self.factor_index(h)?;
+        self.factor_index(h)
+    }
+
+    /// K̂⁻¹ b: the step's displacement without mesh forces, with
+    /// b = F + M (4/h² q_n + 4/h v_n + a_n) + D (2/h q_n + v_n).
+    fn linear_response(&self, fi: usize, h: f64) -> Vec<f64> {
         let n = self.n;
-        let nh = self.g.len();
         let (a0, a1, a2) = (4.0 / (h * h), 2.0 / h, 4.0 / h);
         let s0 = &self.state;
         let w1: Vec<f64> = (0..n)
@@ -936,104 +1155,45 @@ impl<'a> Simulation<'a> {
         let mut b = self.force.clone();
         mat_vec_add(&self.mass, &w1, &mut b);
         mat_vec_add(&self.linear.damping, &w2, &mut b);
-        let fac = &self.linear.factors[fi];
-        let y = fac.lu.solve(col(&b));
-        let y0: Vec<f64> = (0..n).map(|i| y[(i, 0)]).collect();
-        let d0: Vec<f64> = self.g.iter().map(|gh| dot(gh, &y0)).collect();
-        let dn: Vec<f64> = self.g.iter().map(|gh| dot(gh, &s0.q)).collect();
-        let dvn: Vec<f64> = self.g.iter().map(|gh| dot(gh, &s0.v)).collect();
+        let y = self.linear.factors[fi].lu.solve(col(&b));
+        (0..n).map(|i| y[(i, 0)]).collect()
+    }
+
+    /// The mesh-force problem of a step of `h` to `t1` whose linear response is `y0`.
+    fn mesh_step(&self, fi: usize, h: f64, t1: f64, y0: &[f64]) -> MeshStep<'_> {
+        let nh = self.g.len();
+        let s0 = &self.state;
         let kin: Vec<(f64, f64)> = (0..nh).map(|k| self.mesh_phase(k, t1)).collect();
         let ste: Vec<(f64, f64)> = (0..nh)
             .map(|k| self.laws[k].ste_at(kin[k].0, kin[k].1))
             .collect();
-        let eval = |delta: &[f64], states: Option<&[Contact]>| -> Vec<MeshForce> {
-            (0..nh)
-                .map(|k| {
-                    let x = delta[k] - ste[k].0;
-                    let xr = a1 * (delta[k] - dn[k]) - dvn[k] - ste[k].1;
-                    let c = match states {
-                        Some(s) => s[k],
-                        None => self.laws[k].contact_of(x),
-                    };
-                    self.laws[k].force_in_state(c, x, xr, kin[k].0)
-                })
-                .collect()
-        };
-        // Affine solve for a fixed set of contact states, from δ.
-        let affine = |delta: &[f64], states: &[Contact]| -> Option<Vec<f64>> {
-            let f = eval(delta, Some(states));
-            let mut r: Vec<f64> = (0..nh)
-                .map(|a| {
-                    delta[a] - d0[a]
-                        + (0..nh)
-                            .map(|c| fac.s[a * nh + c] * f[c].force_n)
-                            .sum::<f64>()
-                })
-                .collect();
-            let mut j = vec![0.0; nh * nh];
-            for a in 0..nh {
-                for c in 0..nh {
-                    j[a * nh + c] = fac.s[a * nh + c]
-                        * (f[c].stiffness_n_per_m + a1 * f[c].damping_n_s_per_m)
-                        + if a == c { 1.0 } else { 0.0 };
-                }
-            }
-            if !small_solve(&mut j, &mut r) {
-                return None;
-            }
-            Some((0..nh).map(|k| delta[k] - r[k]).collect())
-        };
-        // Newton from the predictor; the law is piecewise affine, so an iteration whose
-        // contact states do not change lands on the solution.
-        let mut delta: Vec<f64> = (0..nh).map(|k| dn[k] + h * dvn[k]).collect();
-        let mut converged = false;
-        let mut iterations = 0;
-        for _ in 0..25 {
-            iterations += 1;
-            let states: Vec<Contact> = eval(&delta, None).iter().map(|f| f.contact).collect();
-            let Some(next) = affine(&delta, &states) else {
-                break;
-            };
-            delta = next;
-            let now: Vec<Contact> = eval(&delta, None).iter().map(|f| f.contact).collect();
-            if now == states {
-                converged = true;
-                break;
-            }
+        MeshStep {
+            laws: &self.laws,
+            s: &self.linear.factors[fi].s,
+            nh,
+            a1: 2.0 / h,
+            d0: self.g.iter().map(|gh| dot(gh, y0)).collect(),
+            dn: self.g.iter().map(|gh| dot(gh, &s0.q)).collect(),
+            dvn: self.g.iter().map(|gh| dot(gh, &s0.v)).collect(),
+            kin,
+            ste,
         }
-        let enumerated = !converged;
-        if !converged {
-            // Newton cycles between active sets: try every combination of contact states.
-            let choices = [Contact::Drive, Contact::Gap, Contact::Back];
-            let combos = 3usize.pow(nh.min(8) as u32);
-            for code in 0..combos {
-                let mut c = code;
-                let states: Vec<Contact> = (0..nh)
-                    .map(|_| {
-                        let s = choices[c % 3];
-                        c /= 3;
-                        s
-                    })
-                    .collect();
-                let Some(cand) = affine(&delta, &states) else {
-                    continue;
-                };
-                let now: Vec<Contact> = eval(&cand, None).iter().map(|f| f.contact).collect();
-                if now == states {
-                    delta = cand;
-                    converged = true;
-                    break;
-                }
-            }
-        }
-        self.result.stats.newton_iterations += iterations;
-        self.result.stats.enumerated_steps += u64::from(enumerated);
-        if !converged {
-            return Ok(None);
-        }
-        let forces = eval(&delta, None);
+    }
+
+    /// The state at `t1` from the linear response `y0` and the converged mesh forces:
+    /// q = K̂⁻¹ b − Z f, then v and a by the Newmark relations.
+    fn state_after(
+        &self,
+        fi: usize,
+        h: f64,
+        t1: f64,
+        y0: Vec<f64>,
+        forces: Vec<MeshForce>,
+    ) -> Result<State, SimError> {
+        let n = self.n;
+        let (a0, a1, a2) = (4.0 / (h * h), 2.0 / h, 4.0 / h);
         let mut q1 = y0;
-        for (zh, f) in fac.z.iter().zip(&forces) {
+        for (zh, f) in self.linear.factors[fi].z.iter().zip(&forces) {
             for (qi, zi) in q1.iter_mut().zip(zh) {
                 *qi -= zi * f.force_n;
             }
@@ -1046,14 +1206,14 @@ impl<'a> Simulation<'a> {
         if q1.iter().chain(&v1).any(|x| !x.is_finite()) {
             return Err(SimError::NotFinite { time_s: t1 });
         }
-        Ok(Some(State {
+        Ok(State {
             time_s: t1,
             q: q1,
             v: v1,
             a: acc1,
             contacts: forces.iter().map(|f| f.contact).collect(),
             forces,
-        }))
+        })
     }
 
     /// Advances by `h`, halving it (down to 2^-max_event_bisections of the output
