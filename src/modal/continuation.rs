@@ -337,129 +337,23 @@ impl Continuation {
     ) -> Vec<Mode> {
         self.state = None;
         let count = self.options.mode_count.min(all.len());
-        let near_values = |a: Complex64, b: Complex64, relative: f64| {
-            (a - b).norm() <= relative * a.norm().max(b.norm()).max(1e-300)
-        };
-        let near_modes = |a: &Mode, b: &Mode| {
-            let relative = if a.overdamped && b.overdamped {
-                REAL_CLUSTER_RELATIVE
-            } else {
-                CLUSTER_RELATIVE
-            };
-            near_values(a.eigenvalue, b.eigenvalue, relative)
-        };
-        // Track whole clusters: extend past the guard band while the next root is a
-        // cluster partner of the last tracked one.
-        let mut tracked_count = (count + self.options.guard_modes).min(all.len());
-        while tracked_count > 0
-            && tracked_count < all.len()
-            && !all[tracked_count].rigid_body
-            && near_modes(&all[tracked_count], &all[tracked_count - 1])
-        {
-            tracked_count += 1;
-        }
+        let tracked_count = tracked_count(&all, count, self.options.guard_modes);
         let untracked_floor = all
             .get(tracked_count)
             .map_or(f64::INFINITY, |m| m.eigenvalue.norm());
-        // Clusters among the tracked non-rigid roots: connected components of `near`.
-        let mut group_of: Vec<Option<usize>> = vec![None; tracked_count];
-        let mut groups: Vec<Vec<usize>> = Vec::new();
-        for k in 0..tracked_count {
-            if all[k].rigid_body {
-                continue;
-            }
-            for j in 0..k {
-                if all[j].rigid_body || !near_modes(&all[j], &all[k]) {
-                    continue;
-                }
-                match (group_of[j], group_of[k]) {
-                    (Some(g), None) => {
-                        group_of[k] = Some(g);
-                        groups[g].push(k);
-                    }
-                    (Some(g), Some(h)) if g != h => {
-                        let moved = std::mem::take(&mut groups[h]);
-                        for &m in &moved {
-                            group_of[m] = Some(g);
-                        }
-                        groups[g].extend(moved);
-                    }
-                    (None, None) => {
-                        group_of[j] = Some(groups.len());
-                        group_of[k] = Some(groups.len());
-                        groups.push(vec![j, k]);
-                    }
-                    _ => {}
-                }
-            }
-        }
-        let mut group_index: Vec<Option<usize>> = vec![None; groups.len()];
-        let mut kept_groups = Vec::new();
-        for (g, members) in groups.into_iter().enumerate() {
-            if members.is_empty() {
-                continue;
-            }
-            let values: Vec<Complex64> = members.iter().map(|&m| all[m].eigenvalue).collect();
-            let centre = values.iter().sum::<Complex64>() / values.len() as f64;
-            let spread = values
-                .iter()
-                .map(|v| (v - centre).norm())
-                .fold(0.0, f64::max)
-                / centre.norm().max(1e-300);
-            group_index[g] = Some(kept_groups.len());
-            let real = members.iter().all(|&m| all[m].overdamped);
-            kept_groups.push(Group {
-                shift: if real {
-                    Shift::Real(cluster::RealShifted::new(
-                        mats,
-                        cluster::real_shift_near(centre, spread),
-                    ))
-                } else {
-                    Shift::Complex(DenseShifted::new(
-                        sparse,
-                        cluster::shift_near(centre, spread),
-                    ))
-                },
-                real,
-                spread,
-                floor: members
-                    .iter()
-                    .map(|&m| all[m].relative_residual)
-                    .fold(0.0, f64::max),
-                members,
-            });
-        }
-        let mut tracked = Vec::with_capacity(tracked_count);
-        for (k, m) in all.iter().take(tracked_count).enumerate() {
-            let lambda = m.eigenvalue;
-            let phi = m.shape.clone();
-            let root = if m.rigid_body {
-                Root::RigidBody
-            } else if let Some(g) = group_of[k].and_then(|g| group_index[g]) {
-                Root::Member { group: g }
-            } else {
-                let norm2: f64 = phi.iter().map(|v| v.norm_sqr()).sum();
-                let c: Vec<Complex64> = phi.iter().map(|v| v / norm2).collect();
-                Root::Simple {
-                    lu: DenseComplexLu::factor(bordered(mats, lambda, &phi, &c)),
-                    c,
-                }
-            };
-            tracked.push(Tracked {
-                root,
-                lambda,
-                lambda_ref: lambda,
-                lambda_prev: None,
-                lambda_prev2: None,
-                phi,
-                phi_prev: None,
-            });
-        }
+        let (group_of, clusters) = clusters_among(&all[..tracked_count]);
+        let (group_index, groups) = cluster_groups(sparse, mats, &all, clusters);
+        let tracked = all
+            .iter()
+            .take(tracked_count)
+            .enumerate()
+            .map(|(k, m)| tracked_at_reference(mats, m, group_of[k].and_then(|g| group_index[g])))
+            .collect();
         let _ = system;
         self.state = Some(State {
             count: self.options.mode_count,
             tracked,
-            groups: kept_groups,
+            groups,
             untracked_floor,
             point,
             point_prev: None,
@@ -494,66 +388,16 @@ impl Continuation {
             &mut products,
             &mut self.stats,
         )?;
-        let mut gyroscopic: Option<Vec<f64>> = None;
+        let mut clusters = ClusterStep {
+            system,
+            sparse,
+            mats,
+            gyroscopic: None,
+        };
         for group in &state.groups {
-            let targets: Vec<Complex64> = group.members.iter().map(|&k| lambda[k]).collect();
-            // The predicted shapes and (for a cluster resolved member by member) the
-            // ones a point earlier: the space then holds the shapes' first-order change,
-            // and the Ritz step starts second-order close.
-            let mut start: Vec<Vec<Complex64>> =
-                group.members.iter().map(|&k| phi[k].clone()).collect();
-            if group.spread >= cluster::UNRESOLVABLE_SPREAD {
-                start.extend(
-                    group
-                        .members
-                        .iter()
-                        .filter_map(|&k| state.tracked[k].phi_prev.clone()),
-                );
-            }
-            let pairs = match &group.shift {
-                Shift::Complex(shifted) => cluster::follow(
-                    sparse,
-                    shifted,
-                    &targets,
-                    &start,
-                    Some(gyroscopic.get_or_insert_with(|| system.gyroscopic_direction())),
-                    group.floor,
-                ),
-                Shift::Real(shifted) => cluster::follow_real(
-                    mats,
-                    shifted,
-                    &targets,
-                    &start,
-                    group.floor,
-                    group.spread < cluster::UNRESOLVABLE_SPREAD,
-                ),
-            };
-            let pairs = pairs.ok_or(Fallback::Cluster)?;
+            let pairs = clusters.follow(state, group, &lambda, &phi)?;
             self.stats.cluster_updates += 1;
-            let values: Vec<Complex64> = pairs.iter().map(|p| p.0).collect();
-            for (m, (&k, (l, x))) in group.members.iter().zip(pairs).enumerate() {
-                // Real roots keep their Ritz value as it is: a "real" root is one with
-                // |Im λ| ≤ 1e-2 |λ| (the dense rule), and its frequency is |λ|.
-                lambda[k] = l;
-                phi[k] = x;
-                let separation = values
-                    .iter()
-                    .enumerate()
-                    .filter(|&(j, _)| j != m)
-                    .map(|(_, v)| (v - l).norm())
-                    .fold(f64::INFINITY, f64::min)
-                    / l.norm().max(1e-300);
-                if !group.real && separation > POLISH_SEPARATION {
-                    let (pl, px) =
-                        newton(mats, l, &phi[k], &mut self.stats).ok_or(Fallback::Cluster)?;
-                    // It must stay this member: nearer its Ritz value than any other.
-                    if (pl - l).norm() > 0.25 * separation * l.norm() {
-                        return Err(Fallback::LostTrack);
-                    }
-                    lambda[k] = pl;
-                    phi[k] = px;
-                }
-            }
+            polish_members(mats, group, pairs, &mut lambda, &mut phi, &mut self.stats)?;
         }
         check_classes(state, &lambda)?;
         check_tracks(state, &lambda)?;
@@ -561,39 +405,317 @@ impl Continuation {
         let order = check_guard(state, &lambda, drift)?;
         // Accepted: describe the reported modes and store the new solution.
         let reported = &order[..state.count.min(order.len())];
-        if family_diagonal {
-            products.compute_mass(&phi, reported);
+        let energies = reported_energies(sparse, &phi, reported, family_diagonal, &mut products);
+        let mut modes: Vec<Mode> = reported
+            .iter()
+            .zip(energies)
+            .map(|(&k, energy)| {
+                let rigid = matches!(state.tracked[k].root, Root::RigidBody);
+                let l = if rigid {
+                    Complex64::new(0.0, 0.0)
+                } else {
+                    lambda[k]
+                };
+                describe_root(system, spin, l, rigid, &phi[k], energy)
+            })
+            .collect();
+        state.accept(lambda, phi, point);
+        for (i, m) in modes.iter_mut().enumerate() {
+            m.index = i;
         }
-        let mut modes = Vec::with_capacity(reported.len());
-        for &k in reported {
-            let rigid = matches!(state.tracked[k].root, Root::RigidBody);
-            let energy = if family_diagonal {
-                energy_from_products(&phi[k], products.mass_of(k))
-            } else {
-                super::sparse::energy_shares(sparse, &phi[k])
-            };
-            let l = if rigid {
-                Complex64::new(0.0, 0.0)
-            } else {
-                lambda[k]
-            };
-            modes.push(describe_root(system, spin, l, rigid, &phi[k], energy));
+        Ok(modes)
+    }
+}
+
+/// Two roots near enough at the reference to be followed as one cluster.
+fn near_modes(a: &Mode, b: &Mode) -> bool {
+    let relative = if a.overdamped && b.overdamped {
+        REAL_CLUSTER_RELATIVE
+    } else {
+        CLUSTER_RELATIVE
+    };
+    let (a, b) = (a.eigenvalue, b.eigenvalue);
+    (a - b).norm() <= relative * a.norm().max(b.norm()).max(1e-300)
+}
+
+/// How many of the lowest roots `all` to track for `count` reported ones: the guard
+/// band, extended while the next root is a cluster partner of the last tracked one
+/// (whole clusters are tracked).
+fn tracked_count(all: &[Mode], count: usize, guard_modes: usize) -> usize {
+    let mut tracked_count = (count + guard_modes).min(all.len());
+    while tracked_count > 0
+        && tracked_count < all.len()
+        && !all[tracked_count].rigid_body
+        && near_modes(&all[tracked_count], &all[tracked_count - 1])
+    {
+        tracked_count += 1;
+    }
+    tracked_count
+}
+
+/// Clusters among the non-rigid roots of `tracked`: connected components of
+/// [`near_modes`]. Per root its component (None: simple or rigid), and the
+/// components' members, some emptied by merges.
+fn clusters_among(tracked: &[Mode]) -> (Vec<Option<usize>>, Vec<Vec<usize>>) {
+    let mut group_of: Vec<Option<usize>> = vec![None; tracked.len()];
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for k in 0..tracked.len() {
+        if tracked[k].rigid_body {
+            continue;
         }
-        for (k, t) in state.tracked.iter_mut().enumerate() {
+        for j in 0..k {
+            if tracked[j].rigid_body || !near_modes(&tracked[j], &tracked[k]) {
+                continue;
+            }
+            match (group_of[j], group_of[k]) {
+                (Some(g), None) => {
+                    group_of[k] = Some(g);
+                    groups[g].push(k);
+                }
+                (Some(g), Some(h)) if g != h => {
+                    let moved = std::mem::take(&mut groups[h]);
+                    for &m in &moved {
+                        group_of[m] = Some(g);
+                    }
+                    groups[g].extend(moved);
+                }
+                (None, None) => {
+                    group_of[j] = Some(groups.len());
+                    group_of[k] = Some(groups.len());
+                    groups.push(vec![j, k]);
+                }
+                _ => {}
+            }
+        }
+    }
+    (group_of, groups)
+}
+
+/// The non-empty `clusters` as [`Group`]s with their preconditioners, and for each
+/// cluster its position among them.
+fn cluster_groups(
+    sparse: &SparseMatrices,
+    mats: &Matrices,
+    all: &[Mode],
+    clusters: Vec<Vec<usize>>,
+) -> (Vec<Option<usize>>, Vec<Group>) {
+    let mut group_index: Vec<Option<usize>> = vec![None; clusters.len()];
+    let mut kept_groups = Vec::new();
+    for (g, members) in clusters.into_iter().enumerate() {
+        if members.is_empty() {
+            continue;
+        }
+        group_index[g] = Some(kept_groups.len());
+        kept_groups.push(Group::at_reference(sparse, mats, all, members));
+    }
+    (group_index, kept_groups)
+}
+
+impl Group {
+    /// The cluster of roots `members` of the dense solution `all`, preconditioned by
+    /// P(σ) at a shift next to the members' mean.
+    fn at_reference(
+        sparse: &SparseMatrices,
+        mats: &Matrices,
+        all: &[Mode],
+        members: Vec<usize>,
+    ) -> Group {
+        let values: Vec<Complex64> = members.iter().map(|&m| all[m].eigenvalue).collect();
+        let centre = values.iter().sum::<Complex64>() / values.len() as f64;
+        let spread = values
+            .iter()
+            .map(|v| (v - centre).norm())
+            .fold(0.0, f64::max)
+            / centre.norm().max(1e-300);
+        let real = members.iter().all(|&m| all[m].overdamped);
+        Group {
+            shift: if real {
+                Shift::Real(cluster::RealShifted::new(
+                    mats,
+                    cluster::real_shift_near(centre, spread),
+                ))
+            } else {
+                Shift::Complex(DenseShifted::new(
+                    sparse,
+                    cluster::shift_near(centre, spread),
+                ))
+            },
+            real,
+            spread,
+            floor: members
+                .iter()
+                .map(|&m| all[m].relative_residual)
+                .fold(0.0, f64::max),
+            members,
+        }
+    }
+}
+
+/// Reference root `m` as tracked: rigid, a member of kept cluster `group`, or simple
+/// with the LU of its bordered Jacobian.
+fn tracked_at_reference(mats: &Matrices, m: &Mode, group: Option<usize>) -> Tracked {
+    let lambda = m.eigenvalue;
+    let phi = m.shape.clone();
+    let root = if m.rigid_body {
+        Root::RigidBody
+    } else if let Some(g) = group {
+        Root::Member { group: g }
+    } else {
+        let norm2: f64 = phi.iter().map(|v| v.norm_sqr()).sum();
+        let c: Vec<Complex64> = phi.iter().map(|v| v / norm2).collect();
+        Root::Simple {
+            lu: DenseComplexLu::factor(bordered(mats, lambda, &phi, &c)),
+            c,
+        }
+    };
+    Tracked {
+        root,
+        lambda,
+        lambda_ref: lambda,
+        lambda_prev: None,
+        lambda_prev2: None,
+        phi,
+        phi_prev: None,
+    }
+}
+
+impl State {
+    /// Stores the accepted solution (`lambda`, `phi`) at `point`, the previous ones
+    /// kept for the predictor.
+    fn accept(&mut self, lambda: Vec<Complex64>, mut phi: Vec<Vec<Complex64>>, point: (f64, f64)) {
+        for (k, t) in self.tracked.iter_mut().enumerate() {
             t.lambda_prev2 = t.lambda_prev;
             t.lambda_prev = Some(t.lambda);
             t.phi_prev = Some(std::mem::take(&mut t.phi));
             t.lambda = lambda[k];
             t.phi = std::mem::take(&mut phi[k]);
         }
-        state.point_prev2 = state.point_prev;
-        state.point_prev = Some(state.point);
-        state.point = point;
-        for (i, m) in modes.iter_mut().enumerate() {
-            m.index = i;
-        }
-        Ok(modes)
+        self.point_prev2 = self.point_prev;
+        self.point_prev = Some(self.point);
+        self.point = point;
     }
+}
+
+/// What the cluster subspace steps at one new point share.
+struct ClusterStep<'a> {
+    system: &'a System,
+    sparse: &'a SparseMatrices,
+    mats: &'a Matrices,
+    /// The gyroscopic direction, computed for the first complex cluster.
+    gyroscopic: Option<Vec<f64>>,
+}
+
+impl ClusterStep<'_> {
+    /// The subspace step of cluster `group` from the predicted (`lambda`, `phi`): its
+    /// members' (λ, φ) in member order.
+    fn follow(
+        &mut self,
+        state: &State,
+        group: &Group,
+        lambda: &[Complex64],
+        phi: &[Vec<Complex64>],
+    ) -> Result<Vec<(Complex64, Vec<Complex64>)>, Fallback> {
+        let targets: Vec<Complex64> = group.members.iter().map(|&k| lambda[k]).collect();
+        // The predicted shapes and (for a cluster resolved member by member) the
+        // ones a point earlier: the space then holds the shapes' first-order change,
+        // and the Ritz step starts second-order close.
+        let mut start: Vec<Vec<Complex64>> =
+            group.members.iter().map(|&k| phi[k].clone()).collect();
+        if group.spread >= cluster::UNRESOLVABLE_SPREAD {
+            start.extend(
+                group
+                    .members
+                    .iter()
+                    .filter_map(|&k| state.tracked[k].phi_prev.clone()),
+            );
+        }
+        let pairs = match &group.shift {
+            Shift::Complex(shifted) => {
+                let system = self.system;
+                cluster::follow(
+                    self.sparse,
+                    shifted,
+                    &targets,
+                    &start,
+                    Some(
+                        self.gyroscopic
+                            .get_or_insert_with(|| system.gyroscopic_direction()),
+                    ),
+                    group.floor,
+                )
+            }
+            Shift::Real(shifted) => cluster::follow_real(
+                self.mats,
+                shifted,
+                &targets,
+                &start,
+                group.floor,
+                group.spread < cluster::UNRESOLVABLE_SPREAD,
+            ),
+        };
+        pairs.ok_or(Fallback::Cluster)
+    }
+}
+
+/// Takes the subspace step's `pairs` for the members of `group`; a complex member
+/// well apart from the others is then polished by Newton, and must stay that member.
+fn polish_members(
+    mats: &Matrices,
+    group: &Group,
+    pairs: Vec<(Complex64, Vec<Complex64>)>,
+    lambda: &mut [Complex64],
+    phi: &mut [Vec<Complex64>],
+    stats: &mut ContinuationStats,
+) -> Result<(), Fallback> {
+    let values: Vec<Complex64> = pairs.iter().map(|p| p.0).collect();
+    for (m, (&k, (l, x))) in group.members.iter().zip(pairs).enumerate() {
+        // Real roots keep their Ritz value as it is: a "real" root is one with
+        // |Im λ| ≤ 1e-2 |λ| (the dense rule), and its frequency is |λ|.
+        lambda[k] = l;
+        phi[k] = x;
+        let separation = values
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != m)
+            .map(|(_, v)| (v - l).norm())
+            .fold(f64::INFINITY, f64::min)
+            / l.norm().max(1e-300);
+        if !group.real && separation > POLISH_SEPARATION {
+            let (pl, px) = newton(mats, l, &phi[k], stats).ok_or(Fallback::Cluster)?;
+            // It must stay this member: nearer its Ritz value than any other.
+            if (pl - l).norm() > 0.25 * separation * l.norm() {
+                return Err(Fallback::LostTrack);
+            }
+            lambda[k] = pl;
+            phi[k] = px;
+        }
+    }
+    Ok(())
+}
+
+/// Energy shares of the `reported` roots: from Mφ when the mass matrix couples no
+/// two DOF families (the residual's products already hold it), else from the
+/// sparse matrices.
+fn reported_energies(
+    sparse: &SparseMatrices,
+    phi: &[Vec<Complex64>],
+    reported: &[usize],
+    family_diagonal: bool,
+    products: &mut Products<'_>,
+) -> Vec<EnergyShares> {
+    if family_diagonal {
+        products.compute_mass(phi, reported);
+    }
+    reported
+        .iter()
+        .map(|&k| {
+            if family_diagonal {
+                energy_from_products(&phi[k], products.mass_of(k))
+            } else {
+                super::sparse::energy_shares(sparse, &phi[k])
+            }
+        })
+        .collect()
 }
 
 /// Predictor: along a straight path (a run-up, a sweep), extrapolation of λ through
