@@ -450,20 +450,6 @@ where
         r.time_s.first().copied().unwrap_or(0.0),
         r.time_s.last().copied().unwrap_or(1.0).max(1e-9),
     );
-    let range = |series: &[&Vec<f64>]| {
-        let (lo, hi) = series
-            .iter()
-            .flat_map(|s| s.iter())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(*v), b.max(*v))
-            });
-        if lo.is_finite() && hi > lo {
-            let pad = 0.05 * (hi - lo);
-            (lo - pad, hi + pad)
-        } else {
-            (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
-        }
-    };
     // Time traces: mesh force and DTE per helix.
     let dte_um: Vec<Vec<f64>> = r
         .helices
@@ -476,36 +462,89 @@ where
         ("Mesh force per helix", "N", &forces),
         ("Dynamic transmission error per helix", "µm", &dtes),
     ]) {
-        let (y0, y1) = range(series);
-        let mut chart = ChartBuilder::on(panel)
-            .caption(title, ("sans-serif", 18))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(70)
-            .build_cartesian_2d(t0..t1, y0..y1)
-            .map_err(e)?;
-        chart
-            .configure_mesh()
-            .x_desc("time, s")
-            .y_desc(unit)
-            .draw()
-            .map_err(e)?;
-        for (i, (s, h)) in series.iter().zip(&r.helices).enumerate() {
-            let color = Palette99::pick(i).to_rgba();
-            chart
-                .draw_series(LineSeries::new(decimate(&r.time_s, s, 1500), color))
-                .map_err(e)?
-                .label(h.name.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
-        }
-        chart
-            .configure_series_labels()
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .draw()
-            .map_err(e)?;
+        draw_helix_traces(panel, r, (t0, t1), title, unit, series)?;
     }
-    // Spectrum of the total dynamic mesh force with labelled peaks.
+    draw_force_spectrum(&panels[2], model, r, summary, settle)?;
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// The range of every value of `series`, padded by 5 %, or ±1 around an empty or
+/// flat one.
+fn padded_range(series: &[&Vec<f64>]) -> (f64, f64) {
+    let (lo, hi) = series
+        .iter()
+        .flat_map(|s| s.iter())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+    if lo.is_finite() && hi > lo {
+        let pad = 0.05 * (hi - lo);
+        (lo - pad, hi + pad)
+    } else {
+        (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
+    }
+}
+
+/// One time-trace panel: a decimated curve per helix over `t0..t1`, s.
+fn draw_helix_traces<DB: plotters::prelude::DrawingBackend>(
+    panel: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    r: &SimResult,
+    (t0, t1): (f64, f64),
+    title: &str,
+    unit: &str,
+    series: &[&Vec<f64>],
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    use plotters::prelude::*;
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{err}");
+    let (y0, y1) = padded_range(series);
+    let mut chart = ChartBuilder::on(panel)
+        .caption(title, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(70)
+        .build_cartesian_2d(t0..t1, y0..y1)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("time, s")
+        .y_desc(unit)
+        .draw()
+        .map_err(e)?;
+    for (i, (s, h)) in series.iter().zip(&r.helices).enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        chart
+            .draw_series(LineSeries::new(decimate(&r.time_s, s, 1500), color))
+            .map_err(e)?
+            .label(h.name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+    }
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()
+        .map_err(e)?;
+    Ok(())
+}
+
+/// Spectrum of the total dynamic mesh force after the `settle` fraction of the run,
+/// up to 4.5 × the highest mesh frequency, with the summary's peaks labelled.
+fn draw_force_spectrum<DB: plotters::prelude::DrawingBackend>(
+    panel: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    model: &Model,
+    r: &SimResult,
+    summary: &Summary,
+    settle: f64,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    use plotters::prelude::*;
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{err}");
     let start = ((r.time_s.len() as f64) * settle.clamp(0.0, 0.95)) as usize;
     let spec = report::force_spectrum(r, start);
     let top = r.speed_rpm.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -524,7 +563,7 @@ where
         .map(|(a, _)| *a)
         .fold(0.0, f64::max)
         .max(1e-12);
-    let mut chart = ChartBuilder::on(&panels[2])
+    let mut chart = ChartBuilder::on(panel)
         .caption(
             format!(
                 "Spectrum (Hann) of the total dynamic mesh force, from t = {:.3} s",
@@ -569,6 +608,5 @@ where
                 }),
         )
         .map_err(e)?;
-    root.present().map_err(e)?;
     Ok(())
 }

@@ -3,7 +3,7 @@
 //! veerings, and the operating envelope shaded. Draws a finished
 //! [`Campbell`](crate::analysis::Campbell); does no analysis.
 
-use super::PlotError;
+use super::{drawing_error, shade_envelope, Chart, PlotError};
 use crate::analysis::{Campbell, CriticalSpeed, ExcitationOrder};
 use crate::modal::Whirl;
 use crate::model::OperatingEnvelope;
@@ -69,6 +69,45 @@ pub fn campbell_plot(
     }
 }
 
+/// The plotted window: reference speed `x0..x1`, rpm, by frequency `y0..y1`, Hz.
+#[derive(Clone, Copy)]
+struct Window {
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+}
+
+impl Window {
+    /// The sweep's speeds by its frequency band, or up to 5 % above the highest
+    /// tracked frequency when the band is open.
+    fn of(c: &Campbell) -> Window {
+        let x0 = c.speeds_rpm.first().copied().unwrap_or(0.0);
+        let x1 = c.speeds_rpm.last().copied().unwrap_or(1.0).max(x0 + 1.0);
+        let data_top = c
+            .tracks
+            .iter()
+            .flat_map(|t| t.frequencies_hz.iter())
+            .copied()
+            .filter(|f| f.is_finite())
+            .fold(0.0f64, f64::max);
+        let y1 = if c.max_frequency_hz.is_finite() {
+            c.max_frequency_hz
+        } else {
+            1.05 * data_top.max(1.0)
+        };
+        let y0 = c.min_frequency_hz.max(0.0).min(y1 * 0.99);
+        Window { x0, x1, y0, y1 }
+    }
+
+    fn contains(&self, speed_rpm: f64, frequency_hz: f64) -> bool {
+        speed_rpm >= self.x0
+            && speed_rpm <= self.x1
+            && frequency_hz >= self.y0
+            && frequency_hz <= self.y1
+    }
+}
+
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     c: &Campbell,
@@ -79,31 +118,16 @@ fn draw<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
-    let x0 = c.speeds_rpm.first().copied().unwrap_or(0.0);
-    let x1 = c.speeds_rpm.last().copied().unwrap_or(1.0).max(x0 + 1.0);
-    let data_top = c
-        .tracks
-        .iter()
-        .flat_map(|t| t.frequencies_hz.iter())
-        .copied()
-        .filter(|f| f.is_finite())
-        .fold(0.0f64, f64::max);
-    let y1 = if c.max_frequency_hz.is_finite() {
-        c.max_frequency_hz
-    } else {
-        1.05 * data_top.max(1.0)
-    };
-    let y0 = c.min_frequency_hz.max(0.0).min(y1 * 0.99);
+    root.fill(&WHITE).map_err(drawing_error)?;
+    let w = Window::of(c);
     let mut chart = ChartBuilder::on(root)
         .caption(&options.title, ("sans-serif", 26))
         .margin(16)
         .margin_right(40)
         .x_label_area_size(50)
         .y_label_area_size(70)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(e)?;
+        .build_cartesian_2d(w.x0..w.x1, w.y0..w.y1)
+        .map_err(drawing_error)?;
     chart
         .configure_mesh()
         .x_desc("Reference shaft speed (rpm)")
@@ -114,44 +138,68 @@ where
         .x_label_formatter(&|v| format!("{v:.0}"))
         .y_label_formatter(&|v| format!("{v:.0}"))
         .draw()
-        .map_err(e)?;
-
+        .map_err(drawing_error)?;
     if let Some(env) = &options.envelope {
-        let lo = env.min_speed_rpm.clamp(x0, x1);
-        let hi = env.max_continuous_speed_rpm.clamp(x0, x1);
-        if hi > lo {
-            chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(lo, y0), (hi, y1)],
-                    RGBColor(120, 200, 120).mix(0.12).filled(),
-                )))
-                .map_err(e)?
-                .label("operating envelope (min … max continuous)")
-                .legend(|(x, y)| {
-                    Rectangle::new(
-                        [(x, y - 6), (x + 20, y + 6)],
-                        RGBColor(120, 200, 120).mix(0.3).filled(),
-                    )
-                });
-        }
-        let trip = env.trip_speed_rpm;
-        if trip > x0 && trip < x1 {
-            chart
-                .draw_series(DashedLineSeries::new(
-                    vec![(trip, y0), (trip, y1)],
-                    4,
-                    4,
-                    RGBColor(60, 140, 60).stroke_width(1),
-                ))
-                .map_err(e)?
-                .label("trip speed")
-                .legend(|(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(60, 140, 60))
-                });
-        }
+        draw_envelope(&mut chart, env, w)?;
     }
+    draw_order_lines(root, &mut chart, orders, w)?;
+    draw_tracks(&mut chart, c)?;
+    draw_legend_keys(&mut chart)?;
+    draw_markers(&mut chart, c, critical_speeds, w)?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.9))
+        .border_style(RGBColor(150, 150, 150))
+        .label_font(("sans-serif", 15))
+        .draw()
+        .map_err(drawing_error)?;
+    Ok(())
+}
 
-    // Order lines, dashed, labelled where they leave the plot.
+/// The operating envelope shaded and the trip speed dashed.
+fn draw_envelope<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    env: &OperatingEnvelope,
+    w: Window,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    shade_envelope(
+        chart,
+        env,
+        (w.x0, w.x1),
+        (w.y0, w.y1),
+        "operating envelope (min … max continuous)",
+    )?;
+    let trip = env.trip_speed_rpm;
+    if trip > w.x0 && trip < w.x1 {
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![(trip, w.y0), (trip, w.y1)],
+                4,
+                4,
+                RGBColor(60, 140, 60).stroke_width(1),
+            ))
+            .map_err(drawing_error)?
+            .label("trip speed")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(60, 140, 60)));
+    }
+    Ok(())
+}
+
+/// Order lines, dashed, labelled where they leave the plot.
+fn draw_order_lines<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    chart: &mut Chart<'_, DB>,
+    orders: &[ExcitationOrder],
+    w: Window,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let Window { x0, x1, y0, y1 } = w;
     for o in orders {
         let f_at = |n: f64| o.frequency_hz(n);
         let n_top = if o.per_rev > 0.0 {
@@ -175,7 +223,7 @@ where
                 5,
                 ORDER.stroke_width(1),
             ))
-            .map_err(e)?;
+            .map_err(drawing_error)?;
         let (lx, ly) = (n_end, f_at(n_end));
         let anchor = chart.backend_coord(&(lx, ly));
         let style = ("sans-serif", 15).into_font().color(&ORDER);
@@ -185,10 +233,16 @@ where
             (anchor.0 - 78, anchor.1 - 20) // above the right edge exit
         };
         root.draw(&Text::new(o.name.clone(), label_pos, style))
-            .map_err(e)?;
+            .map_err(drawing_error)?;
     }
+    Ok(())
+}
 
-    // Curves: runs of consecutive points, coloured by the whirl of each segment's end.
+/// Curves: runs of consecutive points, coloured by the whirl of each segment's end.
+fn draw_tracks<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, c: &Campbell) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
     for t in &c.tracks {
         for k in 1..c.speeds_rpm.len() {
             if t.present(k - 1) && t.present(k) {
@@ -201,10 +255,19 @@ where
                         ],
                         colour.stroke_width(2),
                     )))
-                    .map_err(e)?;
+                    .map_err(drawing_error)?;
             }
         }
     }
+    Ok(())
+}
+
+/// Legend entries of the whirl colours and of the order lines (drawn per segment
+/// and per order, so they carry no legend of their own).
+fn draw_legend_keys<DB: DrawingBackend>(chart: &mut Chart<'_, DB>) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
     for (name, colour) in [
         ("forward whirl", FORWARD),
         ("backward whirl", BACKWARD),
@@ -213,7 +276,7 @@ where
     ] {
         chart
             .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
-            .map_err(e)?
+            .map_err(drawing_error)?
             .label(name)
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
@@ -226,18 +289,29 @@ where
             5,
             ORDER.stroke_width(1),
         ))
-        .map_err(e)?
+        .map_err(drawing_error)?
         .label("excitation orders")
         .legend(|(x, y)| {
             PathElement::new(vec![(x, y), (x + 8, y), (x + 12, y), (x + 20, y)], ORDER)
         });
+    Ok(())
+}
 
-    let in_plot = |n: f64, f: f64| n >= x0 && n <= x1 && f >= y0 && f <= y1;
+/// Critical speeds (by pass or fail) and veerings inside the window.
+fn draw_markers<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    c: &Campbell,
+    critical_speeds: &[CriticalSpeed],
+    w: Window,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
     chart
         .draw_series(
             critical_speeds
                 .iter()
-                .filter(|cs| in_plot(cs.speed_rpm, cs.frequency_hz))
+                .filter(|cs| w.contains(cs.speed_rpm, cs.frequency_hz))
                 .map(|cs| {
                     let style = if cs.pass {
                         RGBColor(0, 150, 0).filled()
@@ -247,31 +321,22 @@ where
                     Circle::new((cs.speed_rpm, cs.frequency_hz), 5, style)
                 }),
         )
-        .map_err(e)?
+        .map_err(drawing_error)?
         .label("critical speed (orange: margin fails, green: passes)")
         .legend(|(x, y)| Circle::new((x + 10, y), 5, RGBColor(255, 140, 0).filled()));
     chart
         .draw_series(
             c.veerings
                 .iter()
-                .filter(|v| in_plot(v.speed_rpm, v.frequency_hz))
+                .filter(|v| w.contains(v.speed_rpm, v.frequency_hz))
                 .map(|v| Cross::new((v.speed_rpm, v.frequency_hz), 8, BLACK.stroke_width(2))),
         )
-        .map_err(e)?
+        .map_err(drawing_error)?
         .label(if c.veerings.is_empty() {
             "veering (none found)"
         } else {
             "veering"
         })
         .legend(|(x, y)| Cross::new((x + 10, y), 6, BLACK.stroke_width(2)));
-
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(RGBColor(150, 150, 150))
-        .label_font(("sans-serif", 15))
-        .draw()
-        .map_err(e)?;
     Ok(())
 }

@@ -52,3 +52,53 @@ macro_rules! render {
     }};
 }
 pub(crate) use render;
+
+/// A chart with `f64` axes, as every figure here builds them.
+pub(crate) type Chart<'a, DB> = plotters::prelude::ChartContext<
+    'a,
+    DB,
+    plotters::prelude::Cartesian2d<
+        plotters::coord::types::RangedCoordf64,
+        plotters::coord::types::RangedCoordf64,
+    >,
+>;
+
+/// A drawing error as the figures report it.
+pub(crate) fn drawing_error<E: std::error::Error + Send + Sync>(
+    e: plotters::prelude::DrawingAreaErrorKind<E>,
+) -> String {
+    e.to_string()
+}
+
+/// Shades the operating envelope [min, max continuous] (clamped to the speed axis
+/// `x0..x1`) over `y0..y1`, with a legend entry `label`.
+pub(crate) fn shade_envelope<DB: plotters::prelude::DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    env: &crate::model::OperatingEnvelope,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    label: &str,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    use plotters::prelude::*;
+    let lo = env.min_speed_rpm.clamp(x0, x1);
+    let hi = env.max_continuous_speed_rpm.clamp(x0, x1);
+    if hi > lo {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(lo, y0), (hi, y1)],
+                RGBColor(120, 200, 120).mix(0.12).filled(),
+            )))
+            .map_err(drawing_error)?
+            .label(label)
+            .legend(|(x, y)| {
+                Rectangle::new(
+                    [(x, y - 6), (x + 20, y + 6)],
+                    RGBColor(120, 200, 120).mix(0.3).filled(),
+                )
+            });
+    }
+    Ok(())
+}

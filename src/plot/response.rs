@@ -3,7 +3,7 @@
 //! (the complex response in the plane, speed along each curve). Draws a finished
 //! [`Response`](crate::analysis::response::Response); does no analysis.
 
-use super::PlotError;
+use super::{drawing_error, shade_envelope, Chart, PlotError};
 use crate::analysis::response::Response;
 use crate::model::OperatingEnvelope;
 use plotters::coord::Shift;
@@ -52,6 +52,11 @@ pub(crate) fn tick(v: f64) -> String {
     }
 }
 
+/// Metres to micrometres.
+fn um(v: f64) -> f64 {
+    v * 1e6
+}
+
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     r: &Response,
@@ -60,14 +65,14 @@ fn draw<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
-    let root = root.titled(&options.title, ("sans-serif", 24)).map_err(e)?;
+    root.fill(&WHITE).map_err(drawing_error)?;
+    let root = root
+        .titled(&options.title, ("sans-serif", 24))
+        .map_err(drawing_error)?;
     let (left, right) = root.split_horizontally((62).percent_width());
     let (amp_area, phase_area) = left.split_vertically((58).percent_height());
     let x0 = r.speeds_rpm.first().copied().unwrap_or(0.0);
     let x1 = r.speeds_rpm.last().copied().unwrap_or(1.0).max(x0 + 1.0);
-    let um = |v: f64| v * 1e6;
     let top = r
         .probes
         .iter()
@@ -76,13 +81,29 @@ where
         .filter(|v| v.is_finite())
         .fold(0.0f64, f64::max);
     let y1 = 1.08 * um(top).max(1e-9);
+    draw_amplitudes(&amp_area, r, options, (x0, x1), y1)?;
+    draw_phases(&phase_area, r, (x0, x1))?;
+    // The polar plot's axes reach the amplitude plot's top.
+    draw_polar(&right, r, (x0, x1), y1)
+}
 
-    let mut amp = ChartBuilder::on(&amp_area)
+/// Amplitude against speed, µm, with the envelope shaded and each probe's peaks.
+fn draw_amplitudes<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    r: &Response,
+    options: &ResponsePlotOptions,
+    (x0, x1): (f64, f64),
+    y1: f64,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let mut amp = ChartBuilder::on(area)
         .margin(12)
         .x_label_area_size(36)
         .y_label_area_size(70)
         .build_cartesian_2d(x0..x1, 0.0..y1)
-        .map_err(e)?;
+        .map_err(drawing_error)?;
     amp.configure_mesh()
         .y_desc("Amplitude 0-pk (µm)")
         .label_style(("sans-serif", 15))
@@ -91,24 +112,9 @@ where
         .x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&|v| tick(*v))
         .draw()
-        .map_err(e)?;
+        .map_err(drawing_error)?;
     if let Some(env) = &options.envelope {
-        let lo = env.min_speed_rpm.clamp(x0, x1);
-        let hi = env.max_continuous_speed_rpm.clamp(x0, x1);
-        if hi > lo {
-            amp.draw_series(std::iter::once(Rectangle::new(
-                [(lo, 0.0), (hi, y1)],
-                RGBColor(120, 200, 120).mix(0.12).filled(),
-            )))
-            .map_err(e)?
-            .label("operating envelope")
-            .legend(|(x, y)| {
-                Rectangle::new(
-                    [(x, y - 6), (x + 20, y + 6)],
-                    RGBColor(120, 200, 120).mix(0.3).filled(),
-                )
-            });
-        }
+        shade_envelope(&mut amp, env, (x0, x1), (0.0, y1), "operating envelope")?;
     }
     for (k, p) in r.probes.iter().enumerate() {
         let colour = PALETTE[k % PALETTE.len()];
@@ -119,37 +125,10 @@ where
                 .map(|(&n, &a)| (n, um(a))),
             colour.stroke_width(2),
         ))
-        .map_err(e)?
+        .map_err(drawing_error)?
         .label(format!("{} ({})", p.name, p.direction.as_str()))
         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
-        for peak in r.peaks.iter().filter(|q| q.probe == p.name) {
-            amp.draw_series(std::iter::once(Circle::new(
-                (peak.speed_rpm, um(peak.amplitude_m)),
-                5,
-                colour.filled(),
-            )))
-            .map_err(e)?;
-            if let Some((n1, n2)) = peak.half_power_rpm {
-                let h = um(peak.amplitude_m) / std::f64::consts::SQRT_2;
-                amp.draw_series(std::iter::once(PathElement::new(
-                    vec![(n1, h), (n2, h)],
-                    colour.stroke_width(1),
-                )))
-                .map_err(e)?;
-                let label = match peak.amplification_factor {
-                    Some(af) => format!("{:.0} rpm, AF {:.1}", peak.speed_rpm, af),
-                    None => format!("{:.0} rpm", peak.speed_rpm),
-                };
-                let at = amp.backend_coord(&(peak.speed_rpm, um(peak.amplitude_m)));
-                amp_area
-                    .draw(&Text::new(
-                        label,
-                        (at.0 + 8, at.1 - 4),
-                        ("sans-serif", 14).into_font().color(&colour),
-                    ))
-                    .map_err(e)?;
-            }
-        }
+        draw_peaks(area, &mut amp, r, &p.name, colour)?;
     }
     amp.configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)
@@ -157,8 +136,61 @@ where
         .border_style(RGBColor(150, 150, 150))
         .label_font(("sans-serif", 14))
         .draw()
-        .map_err(e)?;
+        .map_err(drawing_error)?;
+    Ok(())
+}
 
+/// The peaks of probe `probe`: a dot each and, where the half-power band is known,
+/// the band and a label with the speed and AF.
+fn draw_peaks<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    amp: &mut Chart<'_, DB>,
+    r: &Response,
+    probe: &str,
+    colour: RGBColor,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    for peak in r.peaks.iter().filter(|q| q.probe == probe) {
+        amp.draw_series(std::iter::once(Circle::new(
+            (peak.speed_rpm, um(peak.amplitude_m)),
+            5,
+            colour.filled(),
+        )))
+        .map_err(drawing_error)?;
+        if let Some((n1, n2)) = peak.half_power_rpm {
+            let h = um(peak.amplitude_m) / std::f64::consts::SQRT_2;
+            amp.draw_series(std::iter::once(PathElement::new(
+                vec![(n1, h), (n2, h)],
+                colour.stroke_width(1),
+            )))
+            .map_err(drawing_error)?;
+            let label = match peak.amplification_factor {
+                Some(af) => format!("{:.0} rpm, AF {:.1}", peak.speed_rpm, af),
+                None => format!("{:.0} rpm", peak.speed_rpm),
+            };
+            let at = amp.backend_coord(&(peak.speed_rpm, um(peak.amplitude_m)));
+            area.draw(&Text::new(
+                label,
+                (at.0 + 8, at.1 - 4),
+                ("sans-serif", 14).into_font().color(&colour),
+            ))
+            .map_err(drawing_error)?;
+        }
+    }
+    Ok(())
+}
+
+/// Phase against speed, deg, on whole multiples of 45° around the data.
+fn draw_phases<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    r: &Response,
+    (x0, x1): (f64, f64),
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
     let phases: Vec<f64> = r
         .probes
         .iter()
@@ -176,12 +208,12 @@ where
     } else {
         (-180.0, 180.0)
     };
-    let mut ph = ChartBuilder::on(&phase_area)
+    let mut ph = ChartBuilder::on(area)
         .margin(12)
         .x_label_area_size(46)
         .y_label_area_size(70)
         .build_cartesian_2d(x0..x1, p_lo..p_hi)
-        .map_err(e)?;
+        .map_err(drawing_error)?;
     ph.configure_mesh()
         .x_desc("Reference shaft speed (rpm)")
         .y_desc("Phase (deg)")
@@ -191,7 +223,7 @@ where
         .x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&|v| tick(*v))
         .draw()
-        .map_err(e)?;
+        .map_err(drawing_error)?;
     for (k, p) in r.probes.iter().enumerate() {
         let colour = PALETTE[k % PALETTE.len()];
         ph.draw_series(LineSeries::new(
@@ -202,18 +234,29 @@ where
                 .map(|(&n, &v)| (n, v)),
             colour.stroke_width(2),
         ))
-        .map_err(e)?;
+        .map_err(drawing_error)?;
     }
+    Ok(())
+}
 
-    // Polar: the response vector A e^{iφ} in µm, one curve per probe.
-    let lim = y1;
-    let mut polar = ChartBuilder::on(&right)
+/// Polar: the response vector A e^{iφ} in µm, one curve per probe, within ±`lim`;
+/// the first point of each curve filled, the last open.
+fn draw_polar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    r: &Response,
+    (x0, x1): (f64, f64),
+    lim: f64,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let mut polar = ChartBuilder::on(area)
         .margin(20)
         .caption("Polar (µm; 0° along +x)", ("sans-serif", 17))
         .x_label_area_size(36)
         .y_label_area_size(60)
         .build_cartesian_2d(-lim..lim, -lim..lim)
-        .map_err(e)?;
+        .map_err(drawing_error)?;
     polar
         .configure_mesh()
         .label_style(("sans-serif", 14))
@@ -221,7 +264,7 @@ where
         .x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&|v| tick(*v))
         .draw()
-        .map_err(e)?;
+        .map_err(drawing_error)?;
     for (k, p) in r.probes.iter().enumerate() {
         let colour = PALETTE[k % PALETTE.len()];
         let pts: Vec<(f64, f64)> = p
@@ -236,23 +279,22 @@ where
             .collect();
         polar
             .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
-            .map_err(e)?;
+            .map_err(drawing_error)?;
         if let (Some(first), Some(last)) = (pts.first(), pts.last()) {
             polar
                 .draw_series([
                     Circle::new(*first, 4, colour.filled()),
                     Circle::new(*last, 4, colour.stroke_width(2)),
                 ])
-                .map_err(e)?;
+                .map_err(drawing_error)?;
         }
     }
     let note = ("sans-serif", 13).into_font().color(&RGBColor(90, 90, 90));
-    right
-        .draw(&Text::new(
-            format!("filled dot {x0:.0} rpm, open dot {x1:.0} rpm"),
-            (30, right.dim_in_pixel().1 as i32 - 18),
-            note,
-        ))
-        .map_err(e)?;
+    area.draw(&Text::new(
+        format!("filled dot {x0:.0} rpm, open dot {x1:.0} rpm"),
+        (30, area.dim_in_pixel().1 as i32 - 18),
+        note,
+    ))
+    .map_err(drawing_error)?;
     Ok(())
 }
