@@ -1045,14 +1045,38 @@ pub fn evaluate(
     values: &[f64],
     previous: &[Option<(Vec<Complex64>, f64)>],
 ) -> Result<Evaluation, CalibrateError> {
-    let np = values.len();
     let model = problem.model_at(values)?;
-    let build = |model: &Model| {
-        System::new(model).map_err(|e| CalibrateError::Model {
-            values: format!("{values:?}"),
-            message: e.to_string(),
-        })
-    };
+    let mut paired: Vec<Option<Paired>> = vec![None; problem.targets.len()];
+    pair_mode_targets(problem, values, &model, previous, &mut paired)?;
+    pair_critical_targets(problem, values, &model, previous, &mut paired)?;
+    let paired: Vec<Paired> = paired.into_iter().flatten().collect();
+    let (residuals, jacobian) = residuals_and_jacobian(problem, values, &paired);
+    Ok(Evaluation {
+        values: values.to_vec(),
+        paired,
+        residuals,
+        jacobian,
+    })
+}
+
+/// The system of trial `model` (built from parameter vector `values`).
+fn system_of(model: &Model, values: &[f64]) -> Result<System, CalibrateError> {
+    System::new(model).map_err(|e| CalibrateError::Model {
+        values: format!("{values:?}"),
+        message: e.to_string(),
+    })
+}
+
+/// Pairs each mode target (into `paired`, by target) with a mode of `model`, with its
+/// sensitivities (S1, S2): one solve per operating point, up to 1.3 × the highest
+/// target frequency.
+fn pair_mode_targets(
+    problem: &Problem,
+    values: &[f64],
+    model: &Model,
+    previous: &[Option<(Vec<Complex64>, f64)>],
+    paired: &mut [Option<Paired>],
+) -> Result<(), CalibrateError> {
     let top_hz = problem
         .targets
         .iter()
@@ -1061,39 +1085,15 @@ pub fn evaluate(
             Quantity::Critical { .. } => 0.0,
         })
         .fold(0.0, f64::max);
-    let mut paired: Vec<Option<Paired>> = vec![None; problem.targets.len()];
     for ((speed_rpm, load_nm), idx) in groups(&problem.targets) {
         let solved = solve_at(
-            build(&model)?,
+            system_of(model, values)?,
             speed_rpm,
             load_nm,
             1.3 * top_hz,
             problem.options.solver_dense,
         )?;
-        let group: Vec<&Target> = idx.iter().map(|&i| &problem.targets[i]).collect();
-        let prev: Vec<Option<Vec<Complex64>>> = idx
-            .iter()
-            .map(|&i| {
-                previous
-                    .get(i)
-                    .and_then(|p| p.as_ref().map(|p| p.0.clone()))
-            })
-            .collect();
-        let goals: Vec<f64> = group
-            .iter()
-            .map(|t| match t.quantity {
-                Quantity::Mode { frequency_hz, .. } => frequency_hz,
-                Quantity::Critical { .. } => f64::NAN,
-            })
-            .collect();
-        let picks = pair_modes(
-            &group,
-            &goals,
-            &prev,
-            &solved.modes,
-            problem.options.pairing,
-            &|m| m.frequency_hz,
-        );
+        let picks = pick_group_modes(problem, &idx, previous, &solved.modes);
         let mats = mats_of(&solved.system.matrices(&solved.op));
         let derivs = matrix_derivatives(problem, values, speed_rpm, load_nm)?;
         for (pi, &ti) in idx.iter().enumerate() {
@@ -1113,30 +1113,85 @@ pub fn evaluate(
                         reason: "eigenvalue sensitivity undefined (defective root?)".into(),
                     }
                 })?;
-            paired[ti] = Some(Paired {
-                mode_index: m.index,
-                value: m.frequency_hz,
-                damping_ratio: m.damping_ratio,
-                kind: m.kind,
-                whirl: m.whirl,
-                overdamped: m.overdamped,
-                mac: mac_v,
-                shape: m.shape.clone(),
-                d_value: dl
-                    .iter()
-                    .map(|d| freq_derivative(m.eigenvalue, *d))
-                    .collect(),
-                d_damping: if m.overdamped {
-                    vec![0.0; np]
-                } else {
-                    dl.iter()
-                        .map(|d| zeta_derivative(m.eigenvalue, *d))
-                        .collect()
-                },
-            });
+            paired[ti] = Some(Paired::of_mode(m, mac_v, &dl, values.len()));
         }
     }
-    let orders = excitation_orders(&model);
+    Ok(())
+}
+
+/// The modes of one operating point's targets `idx` (mode, MAC), paired by the
+/// problem's rule against their goals and last shapes.
+fn pick_group_modes(
+    problem: &Problem,
+    idx: &[usize],
+    previous: &[Option<(Vec<Complex64>, f64)>],
+    modes: &[Mode],
+) -> Vec<Option<(usize, f64)>> {
+    let group: Vec<&Target> = idx.iter().map(|&i| &problem.targets[i]).collect();
+    let prev: Vec<Option<Vec<Complex64>>> = idx
+        .iter()
+        .map(|&i| {
+            previous
+                .get(i)
+                .and_then(|p| p.as_ref().map(|p| p.0.clone()))
+        })
+        .collect();
+    let goals: Vec<f64> = group
+        .iter()
+        .map(|t| match t.quantity {
+            Quantity::Mode { frequency_hz, .. } => frequency_hz,
+            Quantity::Critical { .. } => f64::NAN,
+        })
+        .collect();
+    pair_modes(
+        &group,
+        &goals,
+        &prev,
+        modes,
+        problem.options.pairing,
+        &|m| m.frequency_hz,
+    )
+}
+
+impl Paired {
+    /// Mode `m` as paired with a target (MAC `mac`), with its eigenvalue derivatives
+    /// `dl` per parameter turned into frequency and damping-ratio ones (S2); an
+    /// overdamped mode's damping ratio does not move.
+    fn of_mode(m: &Mode, mac: f64, dl: &[Complex64], np: usize) -> Paired {
+        Paired {
+            mode_index: m.index,
+            value: m.frequency_hz,
+            damping_ratio: m.damping_ratio,
+            kind: m.kind,
+            whirl: m.whirl,
+            overdamped: m.overdamped,
+            mac,
+            shape: m.shape.clone(),
+            d_value: dl
+                .iter()
+                .map(|d| freq_derivative(m.eigenvalue, *d))
+                .collect(),
+            d_damping: if m.overdamped {
+                vec![0.0; np]
+            } else {
+                dl.iter()
+                    .map(|d| zeta_derivative(m.eigenvalue, *d))
+                    .collect()
+            },
+        }
+    }
+}
+
+/// Pairs each critical-speed target (into `paired`, by target) with the critical
+/// speed of its order, Newton from its last accepted speed (S3).
+fn pair_critical_targets(
+    problem: &Problem,
+    values: &[f64],
+    model: &Model,
+    previous: &[Option<(Vec<Complex64>, f64)>],
+    paired: &mut [Option<Paired>],
+) -> Result<(), CalibrateError> {
+    let orders = excitation_orders(model);
     for (ti, t) in problem.targets.iter().enumerate() {
         let Quantity::Critical { order, speed_rpm } = &t.quantity else {
             continue;
@@ -1149,15 +1204,26 @@ pub fn evaluate(
         paired[ti] = Some(critical(
             problem,
             values,
-            &model,
+            model,
             t,
             o.per_rev,
             prev.map_or((None, *speed_rpm), |(s, n)| (Some(s), n)),
         )?);
     }
-    let paired: Vec<Paired> = paired.into_iter().flatten().collect();
+    Ok(())
+}
+
+/// The weighted relative residuals of `paired` (by target, in
+/// [`residual_labels`] order) and their Jacobian in u.
+fn residuals_and_jacobian(
+    problem: &Problem,
+    values: &[f64],
+    paired: &[Paired],
+) -> (Vec<f64>, DMatrix<f64>) {
+    let np = values.len();
     let mut residuals = Vec::new();
     let mut rows: Vec<Vec<f64>> = Vec::new();
+    // d/du = p d/dp for a log-scaled parameter.
     let scale: Vec<f64> = (0..np)
         .map(|k| {
             if problem.log_scaled(k) {
@@ -1167,7 +1233,7 @@ pub fn evaluate(
             }
         })
         .collect();
-    for (t, p) in problem.targets.iter().zip(&paired) {
+    for (t, p) in problem.targets.iter().zip(paired) {
         let goal = match &t.quantity {
             Quantity::Mode { frequency_hz, .. } => *frequency_hz,
             Quantity::Critical { speed_rpm, .. } => *speed_rpm,
@@ -1189,12 +1255,7 @@ pub fn evaluate(
         }
     }
     let jacobian = DMatrix::from_fn(rows.len(), np, |i, j| rows[i][j]);
-    Ok(Evaluation {
-        values: values.to_vec(),
-        paired,
-        residuals,
-        jacobian,
-    })
+    (residuals, jacobian)
 }
 
 /// Newton on g(N) = f_d(N) − oN/60 from `start.1`, the mode picked by MAC with
@@ -1496,10 +1557,31 @@ fn report(
     iterations: usize,
     converged: bool,
 ) -> Fit {
+    let labels = residual_labels(&problem.targets);
     let np = problem.parameters.len();
     let m = e.residuals.len();
-    let j = &e.jacobian;
-    let labels = residual_labels(&problem.targets);
+    let (notes, sv) = identifiability_notes(&e.jacobian, np, m);
+    let identifiable: Vec<bool> = notes.iter().map(Option::is_none).collect();
+    let (correlation, std) = correlation_and_std(&e.jacobian, &e.residuals, &identifiable);
+    let parameters = fitted_parameters(problem, e, &std, &identifiable, &notes);
+    let (residuals, sensitivity) = residual_rows(problem, e);
+    debug_assert_eq!(labels.len(), sensitivity.len());
+    Fit {
+        parameters,
+        residuals,
+        initial_cost,
+        cost: cost(&e.residuals),
+        iterations,
+        converged,
+        sensitivity,
+        correlation,
+        singular_values: sv,
+    }
+}
+
+/// Per parameter, why it is not identifiable from Jacobian `j` (`m` residuals by
+/// `np` parameters; None: it is), and the singular values of the column-scaled `j`.
+fn identifiability_notes(j: &DMatrix<f64>, np: usize, m: usize) -> (Vec<Option<String>>, Vec<f64>) {
     let col_norm: Vec<f64> = (0..np).map(|k| j.column(k).norm()).collect();
     let max_norm = col_norm.iter().cloned().fold(0.0, f64::max);
     // Column-scaled SVD: identifiability independent of the parameters' units.
@@ -1538,15 +1620,25 @@ fn report(
             *note = Some(format!("more parameters ({np}) than residuals ({m})"));
         }
     }
-    let identifiable: Vec<bool> = notes.iter().map(Option::is_none).collect();
-    // Covariance of the identifiable parameters (unscaled u), residual variance s².
+    (notes, sv)
+}
+
+/// Correlations and standard deviations (in u) of the `identifiable` parameters from
+/// the covariance s² (JᵀJ)⁻¹, s² the residual variance; NaN for the others (a
+/// parameter's correlation with itself is 1).
+fn correlation_and_std(
+    j: &DMatrix<f64>,
+    residuals: &[f64],
+    identifiable: &[bool],
+) -> (Vec<Vec<f64>>, Vec<f64>) {
+    let (m, np) = (residuals.len(), identifiable.len());
     let idx: Vec<usize> = (0..np).filter(|&k| identifiable[k]).collect();
     let mut correlation = vec![vec![f64::NAN; np]; np];
     let mut std = vec![f64::NAN; np];
     if !idx.is_empty() {
         let ji = DMatrix::from_fn(m, idx.len(), |i, a| j[(i, idx[a])]);
         let dof = (m as f64 - idx.len() as f64).max(1.0);
-        let s2 = (2.0 * cost(&e.residuals) / dof).max(1e-30);
+        let s2 = (2.0 * cost(residuals) / dof).max(1e-30);
         if let Some(inv) = (ji.transpose() * &ji).try_inverse() {
             for (a, &ka) in idx.iter().enumerate() {
                 std[ka] = (s2 * inv[(a, a)]).sqrt();
@@ -1559,8 +1651,19 @@ fn report(
     for (k, row) in correlation.iter_mut().enumerate() {
         row[k] = 1.0;
     }
+    (correlation, std)
+}
+
+/// Each parameter's fitted value with its bounds, spread and identifiability.
+fn fitted_parameters(
+    problem: &Problem,
+    e: &Evaluation,
+    std: &[f64],
+    identifiable: &[bool],
+    notes: &[Option<String>],
+) -> Vec<FittedParameter> {
     let initial = problem.initial();
-    let parameters = problem
+    problem
         .parameters
         .iter()
         .enumerate()
@@ -1575,6 +1678,7 @@ fn report(
                 lower: p.lower,
                 upper: p.upper,
                 at_bound: (v - p.lower).abs() <= 1e-9 * span || (p.upper - v).abs() <= 1e-9 * span,
+                // σ of ln p is already relative.
                 relative_std: if problem.log_scaled(k) {
                     std[k]
                 } else {
@@ -1584,7 +1688,14 @@ fn report(
                 note: notes[k].clone(),
             }
         })
-        .collect();
+        .collect()
+}
+
+/// Target against model per residual, and each residual's unweighted sensitivity to
+/// the parameters (a damping ratio's relative to the target ratio).
+fn residual_rows(problem: &Problem, e: &Evaluation) -> (Vec<ResidualRow>, Vec<Vec<f64>>) {
+    let np = problem.parameters.len();
+    let j = &e.jacobian;
     let mut residuals = Vec::new();
     let mut row = 0;
     let mut sensitivity = Vec::new();
@@ -1622,18 +1733,7 @@ fn report(
             row += 1;
         }
     }
-    debug_assert_eq!(labels.len(), sensitivity.len());
-    Fit {
-        parameters,
-        residuals,
-        initial_cost,
-        cost: cost(&e.residuals),
-        iterations,
-        converged,
-        sensitivity,
-        correlation,
-        singular_values: sv,
-    }
+    (residuals, sensitivity)
 }
 
 // ---------------------------------------------------------------------------
