@@ -84,6 +84,38 @@ pub fn convergence_study(
     model: &Model,
     options: &ConvergenceOptions,
 ) -> Result<ConvergenceStudy, AnalysisError> {
+    check_options(options)?;
+    let mut levels = Vec::new();
+    let mut node_counts = Vec::new();
+    for &f in &options.refinements {
+        let refined = model.refined(f);
+        node_counts.push(refined.node_count);
+        levels.push(kept_modes(model, &refined, f, options)?);
+    }
+    let finest = options
+        .refinements
+        .iter()
+        .enumerate()
+        .max_by_key(|(_, f)| **f)
+        .map_or(0, |(i, _)| i);
+    let rows = match_to_finest(&levels, finest);
+    let max_difference_percent = rows
+        .iter()
+        .flat_map(|r| r.differences_percent.iter())
+        .filter(|d| d.is_finite())
+        .fold(0.0f64, |a, d| a.max(d.abs()));
+    Ok(ConvergenceStudy {
+        refinements: options.refinements.clone(),
+        node_counts,
+        speed_rpm: options.speed_rpm,
+        load_nm: options.load_nm,
+        rows,
+        max_difference_percent,
+    })
+}
+
+/// Refinement factors ≥ 1 and a positive band.
+fn check_options(options: &ConvergenceOptions) -> Result<(), AnalysisError> {
     if options.refinements.is_empty() || options.refinements.contains(&0) {
         return Err(AnalysisError::invalid(
             "refinements",
@@ -96,67 +128,76 @@ pub fn convergence_study(
             format!("{} Hz (need > 0)", options.max_frequency_hz),
         ));
     }
-    let mut levels = Vec::new();
-    let mut node_counts = Vec::new();
-    for &f in &options.refinements {
-        let refined = model.refined(f);
-        node_counts.push(refined.node_count);
-        let system = System::new(&refined).map_err(|source| AnalysisError::Assembly {
-            what: format!("{f}× refined"),
+    Ok(())
+}
+
+/// The kept modes of `refined` (`model` refined `f` times) at the study's operating
+/// point, with their shapes on the common nodes.
+fn kept_modes(
+    model: &Model,
+    refined: &Model,
+    f: usize,
+    options: &ConvergenceOptions,
+) -> Result<Vec<Kept>, AnalysisError> {
+    let system = System::new(refined).map_err(|source| AnalysisError::Assembly {
+        what: format!("{f}× refined"),
+        source,
+    })?;
+    let op = system
+        .operating_point(options.speed_rpm, options.load_nm)
+        .map_err(|source| AnalysisError::OperatingPoint {
+            speed_rpm: options.speed_rpm,
+            load_nm: options.load_nm,
             source,
         })?;
-        let op = system
-            .operating_point(options.speed_rpm, options.load_nm)
-            .map_err(|source| AnalysisError::OperatingPoint {
-                speed_rpm: options.speed_rpm,
-                load_nm: options.load_nm,
-                source,
-            })?;
-        let result = ModalSession::new(Solver::Fast)
-            .solve(
-                &system,
-                &op,
-                &convergence_want(&system, options.max_frequency_hz),
-            )
-            .map_err(|source| AnalysisError::Modal {
-                speed_rpm: options.speed_rpm,
-                load_nm: options.load_nm,
-                source,
-            })?;
-        let common_dofs: Vec<usize> = model
-            .shafts
-            .iter()
-            .zip(&refined.shafts)
-            .flat_map(|(base, fine)| {
-                (0..base.node_count())
-                    .flat_map(move |k| (0..6).map(move |d| 6 * (fine.first_node.0 + k * f) + d))
-            })
-            .collect();
-        let kept: Vec<Kept> = result
-            .modes
-            .into_iter()
-            .filter(|m| {
-                !m.rigid_body && !m.overdamped && m.damped_frequency_hz <= options.max_frequency_hz
-            })
-            .map(|m| Kept {
-                hz: m.damped_frequency_hz,
-                zeta: m.damping_ratio,
-                whirl: m.whirl,
-                kind: m.kind,
-                common: common_dofs
-                    .iter()
-                    .map(|&i| m.shape.get(i).copied().unwrap_or_default())
-                    .collect(),
-            })
-            .collect();
-        levels.push(kept);
-    }
-    let finest = options
-        .refinements
+    let result = ModalSession::new(Solver::Fast)
+        .solve(
+            &system,
+            &op,
+            &convergence_want(&system, options.max_frequency_hz),
+        )
+        .map_err(|source| AnalysisError::Modal {
+            speed_rpm: options.speed_rpm,
+            load_nm: options.load_nm,
+            source,
+        })?;
+    let common_dofs = common_dofs(model, refined, f);
+    Ok(result
+        .modes
+        .into_iter()
+        .filter(|m| {
+            !m.rigid_body && !m.overdamped && m.damped_frequency_hz <= options.max_frequency_hz
+        })
+        .map(|m| Kept {
+            hz: m.damped_frequency_hz,
+            zeta: m.damping_ratio,
+            whirl: m.whirl,
+            kind: m.kind,
+            common: common_dofs
+                .iter()
+                .map(|&i| m.shape.get(i).copied().unwrap_or_default())
+                .collect(),
+        })
+        .collect())
+}
+
+/// The DOFs of `refined` (`model` refined `f` times) at the nodes of `model`: node k
+/// of a shaft is local node k·f of the refined shaft.
+fn common_dofs(model: &Model, refined: &Model, f: usize) -> Vec<usize> {
+    model
+        .shafts
         .iter()
-        .enumerate()
-        .max_by_key(|(_, f)| **f)
-        .map_or(0, |(i, _)| i);
+        .zip(&refined.shafts)
+        .flat_map(|(base, fine)| {
+            (0..base.node_count())
+                .flat_map(move |k| (0..6).map(move |d| 6 * (fine.first_node.0 + k * f) + d))
+        })
+        .collect()
+}
+
+/// One row per mode of level `finest`, with each level's mode assigned to it by MAC
+/// on the common nodes (≥ 0.5).
+fn match_to_finest(levels: &[Vec<Kept>], finest: usize) -> Vec<ConvergenceRow> {
     let reference = &levels[finest];
     let nl = levels.len();
     let mut rows: Vec<ConvergenceRow> = reference
@@ -193,17 +234,5 @@ pub fn convergence_study(
             }
         }
     }
-    let max_difference_percent = rows
-        .iter()
-        .flat_map(|r| r.differences_percent.iter())
-        .filter(|d| d.is_finite())
-        .fold(0.0f64, |a, d| a.max(d.abs()));
-    Ok(ConvergenceStudy {
-        refinements: options.refinements.clone(),
-        node_counts,
-        speed_rpm: options.speed_rpm,
-        load_nm: options.load_nm,
-        rows,
-        max_difference_percent,
-    })
+    rows
 }
