@@ -77,13 +77,12 @@ fn print_report(r: &ReplayReport, wall_s: f64) {
     let counters: Vec<String> = r
         .final_diagnostics
         .iter()
-        .filter(|(k, _)| {
+        .filter(|(k, v)| {
             matches!(
                 k.as_str(),
                 "solves" | "solve_failures" | "critical_searches" | "last_critical_search_ms"
-            ) || (k.starts_with("rejected_") && *k != "0")
+            ) || (k.starts_with("rejected_") && v != "0")
         })
-        .filter(|(k, v)| !k.starts_with("rejected_") || v != "0")
         .map(|(k, v)| format!("{k} {v}"))
         .collect();
     println!("engine: {}", counters.join(", "));
