@@ -50,8 +50,10 @@ use thiserror::Error;
 use super::alert::{AlertMachine, Thresholds};
 use super::analyzer::{Analyzer, AnalyzerError, CriticalSpeed, ModalSnapshot, Order, Search};
 use super::config::{ConfigError, EngineConfig};
+use super::system::SystemAnalyzer;
 use super::trend::Trend;
 use super::Level;
+use crate::fem::System;
 use crate::modal::{ModeKind, Whirl};
 
 /// Why an engine cannot be built.
@@ -339,6 +341,13 @@ struct Criticals {
     from_load_nm: Option<f64>,
 }
 
+/// What [`Engine::criticals_for`] found.
+struct Lookup {
+    criticals: Criticals,
+    /// A critical-speed search ran for this lookup.
+    searched: bool,
+}
+
 /// Times in ns of stamp time.
 struct Timing {
     dwell_ns: i64,
@@ -409,11 +418,16 @@ pub struct Engine {
     cache: Cache,
     alerts: Alerts,
     counters: Counters,
+    reuse: PairReuse,
+}
+
+/// The in-place update of the pairs (see [`Layout`]).
+struct PairReuse {
     /// Update the pairs in place when the layout allows (off only in the tests that
     /// prove it gives what rebuilding gives).
-    reuse_pairs: bool,
+    enabled: bool,
     /// Assessments whose pairs were updated in place.
-    reused_assessments: u64,
+    assessments: u64,
 }
 
 fn normalize_order_name(s: &str) -> String {
@@ -443,6 +457,11 @@ fn secs_to_ns(s: f64) -> i64 {
 }
 
 impl Engine {
+    /// The engine over the real physics of `system`.
+    pub fn new(system: System, config: EngineConfig) -> Result<Engine, EngineError> {
+        Engine::with_analyzer(Box::new(SystemAnalyzer::new(system)), config)
+    }
+
     /// The engine over any [`Analyzer`] (tests use synthetic ones).
     pub fn with_analyzer(
         analyzer: Box<dyn Analyzer>,
@@ -500,8 +519,10 @@ impl Engine {
             cache: Cache::default(),
             alerts: Alerts::default(),
             counters: Counters::default(),
-            reuse_pairs: true,
-            reused_assessments: 0,
+            reuse: PairReuse {
+                enabled: true,
+                assessments: 0,
+            },
         })
     }
 
@@ -509,13 +530,13 @@ impl Engine {
     /// plain path the in-place update is tested against).
     #[cfg(test)]
     pub(crate) fn rebuild_pairs_always(&mut self) {
-        self.reuse_pairs = false;
+        self.reuse.enabled = false;
     }
 
     /// Assessments whose pairs were updated in place rather than rebuilt.
     #[cfg(test)]
     pub(crate) fn reused_assessments(&self) -> u64 {
-        self.reused_assessments
+        self.reuse.assessments
     }
 
     /// The configuration.
@@ -868,9 +889,9 @@ impl Engine {
         }
     }
 
-    /// The critical speeds to judge (`speed_rpm`, `load_nm`) by; true when a search
-    /// ran now.
-    fn criticals_for(&mut self, stamp_ns: i64, load_nm: f64, speed_rpm: f64) -> (Criticals, bool) {
+    /// The critical speeds to judge (`speed_rpm`, `load_nm`) by, and whether a search
+    /// ran for them now.
+    fn criticals_for(&mut self, stamp_ns: i64, load_nm: f64, speed_rpm: f64) -> Lookup {
         let need_hi = speed_rpm * (1.0 + self.config.judged_margin_fraction());
         let width = self.config.bucket_width_nm();
         // Stay in the current bucket while the load is within 0.75 of a bucket width
@@ -890,7 +911,10 @@ impl Engine {
             .find(|e| e.bucket == bucket && usable(e))
         {
             e.used = clock;
-            return (Self::criticals_of(e, None), false);
+            return Lookup {
+                criticals: Self::criticals_of(e, None),
+                searched: false,
+            };
         }
         let due = self
             .cache
@@ -912,14 +936,14 @@ impl Engine {
                 .iter()
                 .find(|e| e.bucket == bucket)
                 .map(|e| Self::criticals_of(e, None));
-            return (
-                e.unwrap_or(Criticals {
+            return Lookup {
+                criticals: e.unwrap_or(Criticals {
                     search: Err(Uncovered::Pending { load_nm }),
                     hi_rpm: need_hi,
                     from_load_nm: None,
                 }),
-                true,
-            );
+                searched: true,
+            };
         }
         // The search is deferred: the nearest cached bucket within one bucket width
         // stands in; beyond that this load is not covered yet.
@@ -931,21 +955,22 @@ impl Engine {
             .filter(|e| usable(e) && e.result.is_ok() && e.bucket.abs_diff(bucket) <= 1)
             .min_by_key(|e| e.bucket.abs_diff(bucket))
             .map(|e| (e.bucket, Self::criticals_of(e, None)));
-        match neighbour {
+        let criticals = match neighbour {
             Some((b, mut c)) => {
                 c.from_load_nm = Some(self.bucket_load(b));
-                (c, false)
+                c
             }
-            None => (
-                Criticals {
-                    search: Err(Uncovered::Pending {
-                        load_nm: self.bucket_load(bucket),
-                    }),
-                    hi_rpm: need_hi,
-                    from_load_nm: None,
-                },
-                false,
-            ),
+            None => Criticals {
+                search: Err(Uncovered::Pending {
+                    load_nm: self.bucket_load(bucket),
+                }),
+                hi_rpm: need_hi,
+                from_load_nm: None,
+            },
+        };
+        Lookup {
+            criticals,
+            searched: false,
         }
     }
 
@@ -961,7 +986,10 @@ impl Engine {
     }
 
     fn assess(&mut self, stamp_ns: i64, speed_rpm: f64, load_nm: f64) -> (bool, bool) {
-        let (criticals, searched) = self.criticals_for(stamp_ns, load_nm, speed_rpm);
+        let Lookup {
+            criticals,
+            searched,
+        } = self.criticals_for(stamp_ns, load_nm, speed_rpm);
         let trend = self.trend.rpm_per_s();
         let first = self.alerts.assessment.is_none();
         let recovering = self.alerts.stale;
@@ -981,8 +1009,8 @@ impl Engine {
         };
         let previous = self.alerts.assessment.take();
         let mut pairs = match previous {
-            Some(a) if same_layout && self.reuse_pairs => {
-                self.reused_assessments += 1;
+            Some(a) if same_layout && self.reuse.enabled => {
+                self.reuse.assessments += 1;
                 let mut pairs = a.pairs;
                 for p in &mut pairs {
                     self.refresh_pair(p, speed_rpm, reach_rpm, trend);

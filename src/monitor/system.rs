@@ -15,8 +15,6 @@
 use super::analyzer::{
     Analyzer, AnalyzerError, CriticalSpeed, ModalSnapshot, ModeInfo, Order, Search,
 };
-use super::config::EngineConfig;
-use super::engine::{Engine, EngineError};
 use crate::analysis::{self, CriticalOptions, ExcitationOrder, MarginRule, SpeedRegion};
 use crate::fem::System;
 use crate::modal::session::CONTINUATION_MAX_DOF;
@@ -99,13 +97,6 @@ impl SystemAnalyzer {
         };
         self.highest_mode_hz = Some(f);
         f
-    }
-}
-
-impl Engine {
-    /// The engine over the real physics of `system`.
-    pub fn new(system: System, config: EngineConfig) -> Result<Engine, EngineError> {
-        Engine::with_analyzer(Box::new(SystemAnalyzer::new(system)), config)
     }
 }
 
