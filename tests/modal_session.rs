@@ -52,6 +52,10 @@ fn models() -> Vec<(String, System)> {
         "isotropic rotor".into(),
         System::new(&isotropic_rotor()).expect("iso"),
     ));
+    out.push((
+        "free damped rotor".into(),
+        System::new(&free_damped_rotor()).expect("free"),
+    ));
     for subdivide in [1, 2] {
         let m = model_from_yaml(&gearbox::gearbox_yaml(subdivide));
         out.push((
@@ -84,6 +88,26 @@ fn isotropic_rotor() -> Model {
         "the isotropic edit no longer applies"
     );
     model_from_yaml(&text)
+}
+
+/// The bundled single-shaft rotor with every bearing stiffness zero and its dampers
+/// kept: six free directions, each one zero root and one real root −c/m (or two zero
+/// roots where no damper holds it), so the rigid-body count is the null space of K.
+fn free_damped_rotor() -> Model {
+    let text = std::fs::read_to_string(repo_path("config/single_shaft_rotor.yaml"))
+        .expect("single_shaft_rotor.yaml");
+    let mut out = String::new();
+    for line in text.lines() {
+        match line.find("stiffness: {") {
+            Some(at) if line.trim_start().starts_with("stiffness") => {
+                out.push_str(&line[..at]);
+                out.push_str("stiffness: { x_x: 0 }");
+            }
+            _ => out.push_str(line),
+        }
+        out.push('\n');
+    }
+    model_from_yaml(&out)
 }
 
 /// A speed grid of `steps` speeds: from 0, from a speed up, through 0 (negative to
@@ -187,6 +211,11 @@ fn session_agrees(system: &System, name: &str, speeds: &[f64], load: f64, up_to_
             "{what}: does not cover {up_to_hz} Hz"
         );
         assert_modes_agree(&fast.modes, &dense.modes, &what);
+        // As many rigid-body modes as K has null directions, on both paths.
+        let rigid = |modes: &[Mode]| modes.iter().filter(|m| m.rigid_body).count();
+        let null_space = modal::rigid_body_count(system, &op).expect("rigid-body count");
+        assert_eq!(rigid(&dense.modes), null_space, "{what} (dense)");
+        assert_eq!(rigid(&fast.modes), null_space, "{what}");
         assert_pairs_split(&fast.modes, &what);
         assert_pairs_split(&dense.modes, &format!("{what} (dense)"));
     }
@@ -316,6 +345,14 @@ fn isotropic_rotor_through_standstill() {
     let i = index_of("isotropic rotor");
     check(i, 6, 120, 2_000.0);
     // And exactly at standstill, where every lateral pair is degenerate.
+    let (name, system) = &models()[i];
+    session_agrees(system, name, &[0.0, 0.0, 1.0, 0.0], 0.0, 2_500.0);
+}
+
+#[test]
+fn free_damped_rotor_through_standstill() {
+    let i = index_of("free damped rotor");
+    check(i, 4, 60, 2_000.0);
     let (name, system) = &models()[i];
     session_agrees(system, name, &[0.0, 0.0, 1.0, 0.0], 0.0, 2_500.0);
 }

@@ -297,12 +297,14 @@ impl ModeSpace for SparseSpace {
     /// the rotation makes the basis the same too.
     fn rigid_body_shapes(&self, zero_roots: usize) -> Result<Vec<Vec<Complex64>>, ModalError> {
         let n = self.n();
-        // Converge the most there can be, then keep those in the null space.
-        let count = zero_roots.min(n);
+        // Converge the fewest there can be (⌈zero roots / 2⌉), with room in the block for
+        // the most (every zero root its own direction): further null directions share the
+        // eigenvalue 0 and so the rate of convergence; their Ritz values decide the count.
+        let count = zero_roots.div_ceil(2).min(n);
         if count == 0 {
             return Ok(Vec::new());
         }
-        let block = (count + RIGID_BODY_GUARD).min(n);
+        let block = (zero_roots + RIGID_BODY_GUARD).min(n);
         let shifted = self.combine(1.0, 0.0, RIGID_BODY_SHIFT);
         let lu = self.lu(&shifted)?;
         let k_norm = self.norm_1(&self.mats.stiffness).max(f64::MIN_POSITIVE);
@@ -346,7 +348,7 @@ impl ModeSpace for SparseSpace {
                 let omega2: Vec<f64> = order.iter().map(|&o| evd.eigenvalues[o]).collect();
                 let zero = super::dense::zero_root_threshold(self);
                 let kept = super::dense::rigid_body_mode_count(zero_roots, &omega2, zero);
-                return Ok(self.family_rotation(&v.columns(0, kept.min(count)).into_owned()));
+                return Ok(self.family_rotation(&v.columns(0, kept.min(block)).into_owned()));
             }
         }
         Err(ModalError::NoConvergence)
