@@ -20,3 +20,4 @@ pub mod ros;
 #[cfg(feature = "ros")]
 pub mod session;
 pub mod sim;
+pub mod yaml;

@@ -11,6 +11,7 @@ use geared_rotor_monitor::bag::metadata::read_metadata;
 use geared_rotor_monitor::bag::qos::parse_offered_qos_str;
 use geared_rotor_monitor::bag::schema::{full_schema_text, DEFINITION_SEPARATOR};
 use geared_rotor_monitor::bag::{cdr, Bag, BagWriter, QosProfile};
+use geared_rotor_monitor::yaml::{self, Value};
 use serde::{Deserialize, Serialize};
 
 const T0_NS: i64 = 1_750_000_000_123_456_789;
@@ -320,8 +321,8 @@ fn written_mcap_has_the_rosbag2_layout() {
     // serialized_metadata is metadata.yaml without its top key.
     let serialized = rosbag2_metadata.expect("rosbag2 metadata record");
     let yaml = std::fs::read_to_string(dir.join("metadata.yaml")).expect("yaml");
-    let inner: serde_yaml::Value = serde_yaml::from_str(&serialized).expect("yaml");
-    let outer: serde_yaml::Value = serde_yaml::from_str(&yaml).expect("yaml");
+    let inner: Value = yaml::from_str(&serialized).expect("yaml");
+    let outer: Value = yaml::from_str(&yaml).expect("yaml");
     assert_eq!(outer.get("rosbag2_bagfile_information"), Some(&inner));
 }
 

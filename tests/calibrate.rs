@@ -14,6 +14,7 @@ use geared_rotor_monitor::analysis::{
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, ModalOptions, Mode, Whirl};
 use geared_rotor_monitor::model::Model;
+use geared_rotor_monitor::yaml::{self, Value};
 use std::path::Path;
 
 /// A two-bearing rotor with a disk, anisotropic bearings: the generated model.
@@ -267,7 +268,7 @@ fn the_updated_file_marks_each_calibrated_value_and_loads_as_the_fitted_model() 
     let text = updated_machine_file(&p, &f, &["test header".into()]).expect("file");
     assert!(text.starts_with("# test header\n"));
     assert_eq!(text.matches("# calibrated (was").count(), 5, "{text}");
-    let tree: serde_yaml::Value = serde_yaml::from_str(&text).expect("yaml");
+    let tree: Value = yaml::from_str(&text).expect("yaml");
     let kxx = get_value(&tree, "bearings[1].stiffness.x_x").expect("value");
     assert!(((kxx - TRUTH.0) / TRUTH.0).abs() < 1e-6);
     Model::from_yaml_str(&text, Path::new("updated.yaml")).expect("loads");
@@ -294,10 +295,7 @@ fn tap_test_csv_targets_fit_like_yaml_ones() {
     let parameters = PARAMS
         .lines()
         .filter_map(|l| l.trim().strip_prefix("- "))
-        .map(|l| {
-            let v: serde_yaml::Value = serde_yaml::from_str(l).expect("param");
-            serde_yaml::from_value(v).expect("parameter")
-        })
+        .map(|l| yaml::from_str(l).expect("parameter"))
         .collect();
     let cal = Calibration {
         parameters,

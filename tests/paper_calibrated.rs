@@ -18,6 +18,7 @@ use geared_rotor_monitor::analysis::{
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{ModalResult, ModeKind};
 use geared_rotor_monitor::model::Model;
+use geared_rotor_monitor::yaml::{self, Value};
 
 fn paper() -> Model {
     Model::from_file(&repo_path("config/double_helical_rig_paper.yaml")).expect("paper rig")
@@ -74,21 +75,24 @@ fn paired(r: &ModalResult) -> Vec<(usize, f64, f64)> {
 fn calibrated_values_lie_within_their_plausibility_bounds() {
     let text =
         std::fs::read_to_string(repo_path("config/double_helical_rig_paper.yaml")).expect("file");
-    let tree: serde_yaml::Value = serde_yaml::from_str(&text).expect("yaml");
-    let targets: serde_yaml::Value = serde_yaml::from_str(
+    let tree: Value = yaml::from_str(&text).expect("yaml");
+    let targets: Value = yaml::from_str(
         &std::fs::read_to_string(repo_path(
             "config/calibration/double_helical_rig_paper.targets.yaml",
         ))
         .expect("targets"),
     )
     .expect("yaml");
-    let params = targets["parameters"].as_sequence().expect("parameters");
+    let params = targets
+        .get("parameters")
+        .and_then(Value::as_seq)
+        .expect("parameters");
     assert_eq!(params.len(), 9);
     for p in params {
-        let path = p["path"].as_str().expect("path");
+        let path = p.get("path").and_then(Value::as_str).expect("path");
         let (lo, hi) = (
-            p["lower"].as_f64().expect("lower"),
-            p["upper"].as_f64().expect("upper"),
+            p.get("lower").and_then(Value::as_f64).expect("lower"),
+            p.get("upper").and_then(Value::as_f64).expect("upper"),
         );
         let v = get_value(&tree, path).expect("value");
         assert!(v >= lo && v <= hi, "{path} = {v} outside [{lo}, {hi}]");

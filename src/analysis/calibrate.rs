@@ -40,10 +40,10 @@ use crate::analysis::orders::{excitation_orders, find_order};
 use crate::fem::{Matrices, OperatingPoint, System};
 use crate::modal::{mac, ModalSession, Mode, ModeKind, Solver, Want, Whirl};
 use crate::model::Model;
+use crate::yaml::{self, Value};
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
-use serde_yaml::Value;
 use std::path::Path;
 use thiserror::Error;
 
@@ -120,19 +120,15 @@ fn parse_path(path: &str) -> Result<Vec<Segment>, CalibrateError> {
 
 fn describe(value: &Value) -> String {
     match value {
-        Value::Mapping(m) => {
+        Value::Map(m) => {
             let keys: Vec<String> = m
                 .keys()
                 .filter_map(|k| k.as_str().map(str::to_string))
                 .collect();
             format!("a mapping with keys {}", keys.join(", "))
         }
-        Value::Sequence(s) => format!("a list of {} entries", s.len()),
-        Value::Null => "null".into(),
-        Value::Bool(_) => "a boolean".into(),
-        Value::Number(_) => "a number".into(),
-        Value::String(_) => "a string".into(),
-        Value::Tagged(_) => "a tagged value".into(),
+        Value::Seq(s) => format!("a list of {} entries", s.len()),
+        other => other.kind().into(),
     }
 }
 
@@ -147,10 +143,10 @@ fn walk_mut<'a>(root: &'a mut Value, path: &str) -> Result<&'a mut Value, Calibr
         };
         let found = describe(here);
         here = match (&seg, here) {
-            (Segment::Key(k), Value::Mapping(m)) => m
+            (Segment::Key(k), Value::Map(m)) => m
                 .get_mut(k.as_str())
                 .ok_or_else(|| err(format!("no key {k:?} at {at:?} ({found})")))?,
-            (Segment::Index(i), Value::Sequence(s)) => {
+            (Segment::Index(i), Value::Seq(s)) => {
                 let n = s.len();
                 s.get_mut(*i)
                     .ok_or_else(|| err(format!("index {i} out of range at {at:?} ({n} entries)")))?
@@ -190,7 +186,7 @@ pub fn set_value(root: &mut Value, path: &str, value: f64) -> Result<(), Calibra
             reason: format!("holds {}, not a number", describe(v)),
         });
     }
-    *v = Value::Number(serde_yaml::Number::from(value));
+    *v = Value::Float(value);
     Ok(())
 }
 
@@ -359,7 +355,7 @@ pub fn calibration_from_yaml(
     default_op: Option<(f64, f64)>,
 ) -> Result<Calibration, CalibrateError> {
     let f: CalibrationFile =
-        serde_yaml::from_str(text).map_err(|e| input(file.display().to_string(), e.to_string()))?;
+        yaml::from_str(text).map_err(|e| input(file.display().to_string(), e.to_string()))?;
     let op = f.operating.map(|o| (o.speed_rpm, o.load_nm)).or(default_op);
     let mut targets = Vec::new();
     for (i, t) in f.targets.into_iter().enumerate() {
@@ -646,7 +642,7 @@ pub struct Problem {
 impl Problem {
     /// Checks every path and target against the machine file `text`.
     pub fn new(text: &str, file: &Path, cal: Calibration) -> Result<Self, CalibrateError> {
-        let base: Value = serde_yaml::from_str(text).map_err(|e| CalibrateError::Model {
+        let base: Value = yaml::from_str(text).map_err(|e| CalibrateError::Model {
             values: "as read".into(),
             message: format!("{}: {e}", file.display()),
         })?;
@@ -719,7 +715,7 @@ impl Problem {
     /// The validated model with `values` written in.
     pub fn model_at(&self, values: &[f64]) -> Result<Model, CalibrateError> {
         let tree = self.tree_at(values)?;
-        let text = serde_yaml::to_string(&tree).map_err(|e| CalibrateError::Model {
+        let text = yaml::to_string(&tree).map_err(|e| CalibrateError::Model {
             values: format!("{values:?}"),
             message: e.to_string(),
         })?;
@@ -1642,15 +1638,11 @@ fn report(
 
 fn scalar(v: &Value) -> String {
     match v {
-        Value::Null => "null".into(),
-        Value::Bool(b) => b.to_string(),
-        Value::Number(n) => n.to_string(),
         Value::String(s) if plain(s) => s.clone(),
         Value::String(s) => double_quoted(s),
-        Value::Tagged(t) => scalar(&t.value),
-        Value::Mapping(m) if m.is_empty() => "{}".into(),
-        Value::Sequence(s) if s.is_empty() => "[]".into(),
-        _ => String::new(),
+        Value::Map(m) if m.is_empty() => "{}".into(),
+        Value::Seq(s) if s.is_empty() => "[]".into(),
+        other => other.scalar_text().unwrap_or_default(),
     }
 }
 
@@ -1688,9 +1680,8 @@ fn plain(s: &str) -> bool {
 
 fn is_leaf(v: &Value) -> bool {
     match v {
-        Value::Mapping(m) => m.is_empty(),
-        Value::Sequence(s) => s.is_empty(),
-        Value::Tagged(t) => is_leaf(&t.value),
+        Value::Map(m) => m.is_empty(),
+        Value::Seq(s) => s.is_empty(),
         _ => true,
     }
 }
@@ -1705,7 +1696,7 @@ fn emit(v: &Value, path: &str, indent: usize, marks: &[(String, String)], out: &
             .unwrap_or_default()
     };
     match v {
-        Value::Mapping(m) => {
+        Value::Map(m) => {
             for (k, val) in m {
                 let key = scalar(k);
                 let name = k.as_str().map_or_else(|| key.clone(), str::to_string);
@@ -1722,7 +1713,7 @@ fn emit(v: &Value, path: &str, indent: usize, marks: &[(String, String)], out: &
                 }
             }
         }
-        Value::Sequence(s) => {
+        Value::Seq(s) => {
             for (i, val) in s.iter().enumerate() {
                 let sub = format!("{path}[{i}]");
                 if is_leaf(val) {
@@ -1736,7 +1727,6 @@ fn emit(v: &Value, path: &str, indent: usize, marks: &[(String, String)], out: &
                 }
             }
         }
-        Value::Tagged(t) => emit(&t.value, path, indent, marks, out),
         other => out.push_str(&format!("{pad}{}{}\n", scalar(other), mark(path))),
     }
 }
@@ -1797,7 +1787,7 @@ mod tests {
             "# not a comment",
             "",
         ] {
-            let back: String = serde_yaml::from_str(&double_quoted(s)).unwrap();
+            let back: String = yaml::from_str(&double_quoted(s)).unwrap();
             assert_eq!(back, s);
         }
     }
@@ -1821,8 +1811,7 @@ mod tests {
 
     #[test]
     fn get_and_set_walk_the_tree_and_name_what_is_missing() {
-        let mut v: Value =
-            serde_yaml::from_str("a:\n  - { k: 2.0, s: text }\n  - { k: 3 }\n").unwrap();
+        let mut v: Value = yaml::from_str("a:\n  - { k: 2.0, s: text }\n  - { k: 3 }\n").unwrap();
         assert_eq!(get_value(&v, "a[1].k").unwrap(), 3.0);
         set_value(&mut v, "a[0].k", 5.5).unwrap();
         assert_eq!(get_value(&v, "a[0].k").unwrap(), 5.5);

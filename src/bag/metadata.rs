@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use serde_yaml::{Mapping, Value};
+use crate::yaml::{self, Map, Value};
 
 use super::qos::{self, QosProfile};
 use super::BagError;
@@ -74,19 +74,19 @@ pub struct BagMetadata {
     pub ros_distro: String,
 }
 
-fn get<'a>(map: &'a Mapping, key: &str) -> Option<&'a Value> {
+fn get<'a>(map: &'a Map, key: &str) -> Option<&'a Value> {
     map.get(key).filter(|v| !v.is_null())
 }
 
-fn get_str(map: &Mapping, key: &str) -> String {
+fn get_str(map: &Map, key: &str) -> String {
     match get(map, key) {
         Some(Value::String(s)) => s.clone(),
-        Some(Value::Number(n)) => n.to_string(),
+        Some(n @ (Value::Int(_) | Value::Float(_))) => n.scalar_text().unwrap_or_default(),
         _ => String::new(),
     }
 }
 
-fn get_u64(map: &Mapping, key: &str) -> Result<u64, String> {
+fn get_u64(map: &Map, key: &str) -> Result<u64, String> {
     match get(map, key) {
         None => Ok(0),
         Some(v) => v
@@ -95,10 +95,10 @@ fn get_u64(map: &Mapping, key: &str) -> Result<u64, String> {
     }
 }
 
-fn get_nested_i64(map: &Mapping, key: &str, inner: &str) -> Result<i64, String> {
+fn get_nested_i64(map: &Map, key: &str, inner: &str) -> Result<i64, String> {
     match get(map, key) {
         None => Ok(0),
-        Some(Value::Mapping(m)) => match get(m, inner) {
+        Some(Value::Map(m)) => match get(m, inner) {
             None => Ok(0),
             Some(v) => v
                 .as_i64()
@@ -111,12 +111,11 @@ fn get_nested_i64(map: &Mapping, key: &str, inner: &str) -> Result<i64, String> 
 /// Parses the text of a metadata.yaml; `path` names it in errors.
 pub fn parse_metadata(path: &Path, text: &str) -> Result<BagMetadata, BagError> {
     let invalid = |what: String| BagError::invalid(path, what);
-    let root: Value =
-        serde_yaml::from_str(text).map_err(|e| invalid(format!("not valid YAML: {e}")))?;
+    let root: Value = yaml::from_str(text).map_err(|e| invalid(format!("not valid YAML: {e}")))?;
     let info = root
-        .as_mapping()
+        .as_map()
         .and_then(|m| get(m, TOP_KEY))
-        .and_then(Value::as_mapping)
+        .and_then(Value::as_map)
         .ok_or_else(|| invalid(format!("no `{TOP_KEY}` mapping at the top")))?;
 
     let version_u64 = get_u64(info, "version").map_err(&invalid)?;
@@ -131,7 +130,7 @@ pub fn parse_metadata(path: &Path, text: &str) -> Result<BagMetadata, BagError> 
 
     let relative_file_paths = match get(info, "relative_file_paths") {
         None => Vec::new(),
-        Some(Value::Sequence(items)) => items
+        Some(Value::Seq(items)) => items
             .iter()
             .map(|v| {
                 v.as_str()
@@ -145,14 +144,14 @@ pub fn parse_metadata(path: &Path, text: &str) -> Result<BagMetadata, BagError> 
     let mut topics = Vec::new();
     if let Some(list) = get(info, "topics_with_message_count") {
         let items = list
-            .as_sequence()
+            .as_seq()
             .ok_or_else(|| invalid("topics_with_message_count is not a list".into()))?;
         for (i, item) in items.iter().enumerate() {
-            let entry = item.as_mapping().ok_or_else(|| {
+            let entry = item.as_map().ok_or_else(|| {
                 invalid(format!("topics_with_message_count[{i}] is not a mapping"))
             })?;
             let tm = get(entry, "topic_metadata")
-                .and_then(Value::as_mapping)
+                .and_then(Value::as_map)
                 .ok_or_else(|| {
                     invalid(format!(
                         "topics_with_message_count[{i}] has no topic_metadata"
@@ -178,10 +177,10 @@ pub fn parse_metadata(path: &Path, text: &str) -> Result<BagMetadata, BagError> 
     }
 
     let mut files = Vec::new();
-    if let Some(Value::Sequence(items)) = get(info, "files") {
+    if let Some(Value::Seq(items)) = get(info, "files") {
         for (i, item) in items.iter().enumerate() {
             let entry = item
-                .as_mapping()
+                .as_map()
                 .ok_or_else(|| invalid(format!("files[{i}] is not a mapping")))?;
             let at = |e: String| invalid(format!("files[{i}]: {e}"));
             files.push(MetadataFile {
@@ -219,66 +218,48 @@ pub fn read_metadata(dir: &Path) -> Result<BagMetadata, BagError> {
 }
 
 fn nested(key: &str, value: i64) -> Value {
-    let mut m = Mapping::new();
-    m.insert(key.into(), value.into());
-    Value::Mapping(m)
+    let mut m = Map::new();
+    m.insert(key, value);
+    Value::Map(m)
 }
 
 /// The inner mapping (without the top key) in version-9 layout, key order
 /// as rosbag2 writes it. Always writes version 9, whatever `meta.version` says.
 pub fn to_v9_value(meta: &BagMetadata) -> Value {
-    let mut info = Mapping::new();
-    info.insert("version".into(), u64::from(WRITTEN_VERSION).into());
+    let mut info = Map::new();
+    info.insert("version", u64::from(WRITTEN_VERSION));
+    info.insert("storage_identifier", meta.storage_identifier.clone());
+    info.insert("duration", nested("nanoseconds", meta.duration_ns));
     info.insert(
-        "storage_identifier".into(),
-        meta.storage_identifier.clone().into(),
-    );
-    info.insert("duration".into(), nested("nanoseconds", meta.duration_ns));
-    info.insert(
-        "starting_time".into(),
+        "starting_time",
         nested("nanoseconds_since_epoch", meta.starting_time_ns),
     );
-    info.insert("message_count".into(), meta.message_count.into());
+    info.insert("message_count", meta.message_count);
     let topics = meta
         .topics
         .iter()
         .map(|t| {
-            let mut tm = Mapping::new();
-            tm.insert("name".into(), t.name.clone().into());
-            tm.insert("type".into(), t.type_name.clone().into());
-            tm.insert(
-                "serialization_format".into(),
-                t.serialization_format.clone().into(),
-            );
-            tm.insert(
-                "offered_qos_profiles".into(),
-                qos::to_v9_value(&t.offered_qos),
-            );
-            tm.insert(
-                "type_description_hash".into(),
-                t.type_description_hash.clone().into(),
-            );
-            let mut entry = Mapping::new();
-            entry.insert("topic_metadata".into(), Value::Mapping(tm));
-            entry.insert("message_count".into(), t.message_count.into());
-            Value::Mapping(entry)
+            let mut tm = Map::new();
+            tm.insert("name", t.name.clone());
+            tm.insert("type", t.type_name.clone());
+            tm.insert("serialization_format", t.serialization_format.clone());
+            tm.insert("offered_qos_profiles", qos::to_v9_value(&t.offered_qos));
+            tm.insert("type_description_hash", t.type_description_hash.clone());
+            let mut entry = Map::new();
+            entry.insert("topic_metadata", Value::Map(tm));
+            entry.insert("message_count", t.message_count);
+            Value::Map(entry)
         })
         .collect();
-    info.insert("topics_with_message_count".into(), Value::Sequence(topics));
+    info.insert("topics_with_message_count", Value::Seq(topics));
+    info.insert("compression_format", meta.compression_format.clone());
+    info.insert("compression_mode", meta.compression_mode.clone());
     info.insert(
-        "compression_format".into(),
-        meta.compression_format.clone().into(),
-    );
-    info.insert(
-        "compression_mode".into(),
-        meta.compression_mode.clone().into(),
-    );
-    info.insert(
-        "relative_file_paths".into(),
-        Value::Sequence(
+        "relative_file_paths",
+        Value::Seq(
             meta.relative_file_paths
                 .iter()
-                .map(|p| p.clone().into())
+                .map(|p| Value::from(p.as_str()))
                 .collect(),
         ),
     );
@@ -286,34 +267,34 @@ pub fn to_v9_value(meta: &BagMetadata) -> Value {
         .files
         .iter()
         .map(|f| {
-            let mut m = Mapping::new();
-            m.insert("path".into(), f.path.clone().into());
+            let mut m = Map::new();
+            m.insert("path", f.path.clone());
             m.insert(
-                "starting_time".into(),
+                "starting_time",
                 nested("nanoseconds_since_epoch", f.starting_time_ns),
             );
-            m.insert("duration".into(), nested("nanoseconds", f.duration_ns));
-            m.insert("message_count".into(), f.message_count.into());
-            Value::Mapping(m)
+            m.insert("duration", nested("nanoseconds", f.duration_ns));
+            m.insert("message_count", f.message_count);
+            Value::Map(m)
         })
         .collect();
-    info.insert("files".into(), Value::Sequence(files));
-    info.insert("custom_data".into(), Value::Null);
-    info.insert("ros_distro".into(), meta.ros_distro.clone().into());
-    Value::Mapping(info)
+    info.insert("files", Value::Seq(files));
+    info.insert("custom_data", Value::Null);
+    info.insert("ros_distro", meta.ros_distro.clone());
+    Value::Map(info)
 }
 
 /// The `serialized_metadata` text of the MCAP `rosbag2` metadata record:
 /// metadata.yaml's content without its top key.
 pub fn to_serialized_metadata(meta: &BagMetadata) -> String {
-    serde_yaml::to_string(&to_v9_value(meta)).unwrap_or_default()
+    yaml::to_string(&to_v9_value(meta)).unwrap_or_default()
 }
 
 /// The full metadata.yaml text, version 9.
 pub fn to_metadata_yaml(meta: &BagMetadata) -> String {
-    let mut root = Mapping::new();
-    root.insert(TOP_KEY.into(), to_v9_value(meta));
-    serde_yaml::to_string(&Value::Mapping(root)).unwrap_or_default()
+    let mut root = Map::new();
+    root.insert(TOP_KEY, to_v9_value(meta));
+    yaml::to_string(&Value::Map(root)).unwrap_or_default()
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@
 //! lifespan and liveliness are written as the ROS 2 defaults (infinite,
 //! automatic); they are not read back.
 
-use serde_yaml::{Mapping, Value};
+use crate::yaml::{self, Map, Value};
 
 /// Reliability of a publisher.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -106,10 +106,10 @@ pub fn parse_offered_qos(value: &Value) -> Result<Vec<QosProfile>, QosError> {
     match value {
         Value::Null => Ok(Vec::new()),
         Value::String(text) => parse_offered_qos_str(text),
-        Value::Sequence(items) => items.iter().map(parse_profile).collect(),
+        Value::Seq(items) => items.iter().map(parse_profile).collect(),
         other => Err(QosError(format!(
             "expected a YAML string or list, got {}",
-            kind_of(other)
+            other.kind()
         ))),
     }
 }
@@ -120,42 +120,27 @@ pub fn parse_offered_qos_str(text: &str) -> Result<Vec<QosProfile>, QosError> {
     if text.trim().is_empty() {
         return Ok(Vec::new());
     }
-    let value: Value = serde_yaml::from_str(text).map_err(|e| QosError(e.to_string()))?;
+    let value: Value = yaml::from_str(text).map_err(|e| QosError(e.to_string()))?;
     match value {
         Value::String(_) => Err(QosError("a YAML string inside a YAML string".into())),
         other => parse_offered_qos(&other),
     }
 }
 
-fn kind_of(value: &Value) -> &'static str {
-    match value {
-        Value::Null => "null",
-        Value::Bool(_) => "a boolean",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Sequence(_) => "a list",
-        Value::Mapping(_) => "a mapping",
-        Value::Tagged(_) => "a tagged value",
-    }
-}
-
 fn parse_profile(item: &Value) -> Result<QosProfile, QosError> {
     let map = item
-        .as_mapping()
-        .ok_or_else(|| QosError(format!("a profile is {}, not a mapping", kind_of(item))))?;
+        .as_map()
+        .ok_or_else(|| QosError(format!("a profile is {}, not a mapping", item.kind())))?;
     let field = |key: &str| map.get(key);
     let enum_of = |key: &str| -> Result<EnumValue, QosError> {
         match field(key) {
             None | Some(Value::Null) => Ok(EnumValue::Int(0)),
-            Some(Value::Number(n)) => n
+            Some(n @ (Value::Int(_) | Value::Float(_))) => n
                 .as_i64()
                 .map(EnumValue::Int)
                 .ok_or_else(|| QosError(format!("{key}: not an integer"))),
             Some(Value::String(s)) => Ok(EnumValue::Name(s.to_ascii_lowercase())),
-            Some(other) => Err(QosError(format!(
-                "{key}: {} is not an enum",
-                kind_of(other)
-            ))),
+            Some(other) => Err(QosError(format!("{key}: {} is not an enum", other.kind()))),
         }
     };
     let reliability = match enum_of("reliability")? {
@@ -200,11 +185,16 @@ fn parse_profile(item: &Value) -> Result<QosProfile, QosError> {
     };
     let depth = match field("depth") {
         None | Some(Value::Null) => 0,
-        Some(Value::Number(n)) => n
+        Some(n @ (Value::Int(_) | Value::Float(_))) => n
             .as_u64()
             .and_then(|d| u32::try_from(d).ok())
-            .ok_or_else(|| QosError(format!("depth {n} is not a u32")))?,
-        Some(other) => return Err(QosError(format!("depth is {}", kind_of(other)))),
+            .ok_or_else(|| {
+                QosError(format!(
+                    "depth {} is not a u32",
+                    n.scalar_text().unwrap_or_default()
+                ))
+            })?,
+        Some(other) => return Err(QosError(format!("depth is {}", other.kind()))),
     };
     Ok(QosProfile {
         reliability,
@@ -253,39 +243,33 @@ const INFINITE_SEC: u64 = 9_223_372_036;
 const INFINITE_NSEC: u64 = 854_775_807;
 
 fn duration_value(sec: u64, nsec: u64) -> Value {
-    let mut m = Mapping::new();
-    m.insert("sec".into(), sec.into());
-    m.insert("nsec".into(), nsec.into());
-    Value::Mapping(m)
+    let mut m = Map::new();
+    m.insert("sec", sec);
+    m.insert("nsec", nsec);
+    Value::Map(m)
 }
 
 /// The v9 list form (string enums) of the profiles, as a YAML value for
 /// `metadata.yaml`. Key order is the one rosbag2 writes.
 pub fn to_v9_value(profiles: &[QosProfile]) -> Value {
-    Value::Sequence(
+    Value::Seq(
         profiles
             .iter()
             .map(|p| {
-                let mut m = Mapping::new();
-                m.insert("history".into(), history_name(p.history).into());
-                m.insert("depth".into(), u64::from(p.depth).into());
-                m.insert("reliability".into(), reliability_name(p.reliability).into());
-                m.insert("durability".into(), durability_name(p.durability).into());
+                let mut m = Map::new();
+                m.insert("history", history_name(p.history));
+                m.insert("depth", u64::from(p.depth));
+                m.insert("reliability", reliability_name(p.reliability));
+                m.insert("durability", durability_name(p.durability));
+                m.insert("deadline", duration_value(INFINITE_SEC, INFINITE_NSEC));
+                m.insert("lifespan", duration_value(INFINITE_SEC, INFINITE_NSEC));
+                m.insert("liveliness", "automatic");
                 m.insert(
-                    "deadline".into(),
+                    "liveliness_lease_duration",
                     duration_value(INFINITE_SEC, INFINITE_NSEC),
                 );
-                m.insert(
-                    "lifespan".into(),
-                    duration_value(INFINITE_SEC, INFINITE_NSEC),
-                );
-                m.insert("liveliness".into(), "automatic".into());
-                m.insert(
-                    "liveliness_lease_duration".into(),
-                    duration_value(INFINITE_SEC, INFINITE_NSEC),
-                );
-                m.insert("avoid_ros_namespace_conventions".into(), false.into());
-                Value::Mapping(m)
+                m.insert("avoid_ros_namespace_conventions", false);
+                Value::Map(m)
             })
             .collect(),
     )
@@ -298,7 +282,7 @@ pub fn to_v9_string(profiles: &[QosProfile]) -> String {
         return String::new();
     }
     // Serialising a plain Value cannot fail; fall back to empty (no profiles) if it did.
-    serde_yaml::to_string(&to_v9_value(profiles))
+    yaml::to_string(&to_v9_value(profiles))
         .map(|s| s.trim_end().to_string())
         .unwrap_or_default()
 }

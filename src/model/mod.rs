@@ -281,7 +281,7 @@ impl Model {
     /// Parses and validates YAML text; `file` names the source in errors.
     pub fn from_yaml_str(text: &str, file: &Path) -> Result<Self, ModelError> {
         let parsed: schema::MachineFile =
-            serde_yaml::from_str(text).map_err(|e| ModelError::Syntax {
+            crate::yaml::from_str(text).map_err(|e| ModelError::Syntax {
                 file: file.to_path_buf(),
                 message: e.to_string(),
             })?;

@@ -15,10 +15,12 @@ use std::path::PathBuf;
 
 use thiserror::Error;
 
+use crate::yaml::{self, Value};
+
 /// Value of a `-p name:=value` override, typed as `rcl` types YAML values.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ParamValue {
-    /// `true`/`false`. YAML 1.2 rules (serde_yaml): `yes`/`no`/`on`/`off`
+    /// `true`/`false`. YAML 1.2 rules (`crate::yaml`): `yes`/`no`/`on`/`off`
     /// stay strings, unlike `rcl`'s YAML 1.1 reading; a quoted `"yes"`
     /// could not be told apart here, so no YAML 1.1 words are taken as bools.
     Bool(bool),
@@ -69,10 +71,9 @@ pub enum ValueError {
 }
 
 /// Reads one YAML value as a parameter value (YAML 1.2 typing; see [`ParamValue::Bool`]).
-pub fn param_value_from_yaml(value: &serde_yaml::Value) -> Result<ParamValue, ValueError> {
-    use serde_yaml::Value;
+pub fn param_value_from_yaml(value: &Value) -> Result<ParamValue, ValueError> {
     match value {
-        Value::Sequence(items) => list_from_yaml(items),
+        Value::Seq(items) => list_from_yaml(items),
         other => scalar_from_yaml(other),
     }
 }
@@ -83,33 +84,28 @@ pub fn param_value_from_text(text: &str) -> Result<ParamValue, ValueError> {
     if text.trim().is_empty() {
         return Ok(ParamValue::String(String::new()));
     }
-    let value: serde_yaml::Value =
-        serde_yaml::from_str(text).map_err(|e| ValueError::Yaml(e.to_string()))?;
+    let value: Value = yaml::from_str(text).map_err(|e| ValueError::Yaml(e.to_string()))?;
     param_value_from_yaml(&value)
 }
 
-fn scalar_from_yaml(value: &serde_yaml::Value) -> Result<ParamValue, ValueError> {
-    use serde_yaml::Value;
+fn scalar_from_yaml(value: &Value) -> Result<ParamValue, ValueError> {
     match value {
         Value::Bool(b) => Ok(ParamValue::Bool(*b)),
-        Value::Number(n) => {
-            if let Some(i) = n.as_i64() {
-                Ok(ParamValue::Integer(i))
-            } else if let Some(f) = n.as_f64() {
-                Ok(ParamValue::Double(f))
-            } else {
-                Err(ValueError::Unsupported("an integer beyond i64"))
-            }
-        }
+        Value::Int(i) => match (i64::try_from(*i), u64::try_from(*i)) {
+            (Ok(i), _) => Ok(ParamValue::Integer(i)),
+            // Between i64 and u64 (2^63 and up): a double, as before.
+            (_, Ok(u)) => Ok(ParamValue::Double(u as f64)),
+            _ => Err(ValueError::Unsupported("an integer beyond 64 bits")),
+        },
+        Value::Float(f) => Ok(ParamValue::Double(*f)),
         Value::String(s) => Ok(ParamValue::String(s.clone())),
         Value::Null => Err(ValueError::Unsupported("null")),
-        Value::Mapping(_) => Err(ValueError::Unsupported("a mapping")),
-        Value::Sequence(_) => Err(ValueError::Unsupported("a nested list")),
-        Value::Tagged(t) => scalar_from_yaml(&t.value),
+        Value::Map(_) => Err(ValueError::Unsupported("a mapping")),
+        Value::Seq(_) => Err(ValueError::Unsupported("a nested list")),
     }
 }
 
-fn list_from_yaml(items: &[serde_yaml::Value]) -> Result<ParamValue, ValueError> {
+fn list_from_yaml(items: &[Value]) -> Result<ParamValue, ValueError> {
     let scalars = items
         .iter()
         .map(scalar_from_yaml)

@@ -25,6 +25,7 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 use super::args::{param_value_from_yaml, ParamValue};
+use crate::yaml::{self, Map, Value};
 
 /// A parameter whose value is one of a few names: [`Choice::ALL`] with the type's
 /// `as_str` is its only spelling (parsing, errors, declaration, tests).
@@ -693,14 +694,14 @@ pub fn parse_params_text(
     text: &str,
     node_fqn: &str,
 ) -> Result<Vec<(String, ParamValue)>, ParamsError> {
-    let doc: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| ParamsError::Yaml {
+    let doc: Value = yaml::from_str(text).map_err(|e| ParamsError::Yaml {
         file: file.to_path_buf(),
         reason: e.to_string(),
     })?;
     let mut out = Vec::new();
     match &doc {
-        serde_yaml::Value::Null => {}
-        serde_yaml::Value::Mapping(map) => walk_nodes(file, map, "", node_fqn, &mut out)?,
+        Value::Null => {}
+        Value::Map(map) => walk_nodes(file, map, "", node_fqn, &mut out)?,
         _ => {
             return Err(ParamsError::Layout {
                 file: file.to_path_buf(),
@@ -712,11 +713,12 @@ pub fn parse_params_text(
     Ok(out)
 }
 
-fn key_text(file: &Path, key: &serde_yaml::Value, at: &str) -> Result<String, ParamsError> {
+fn key_text(file: &Path, key: &Value, at: &str) -> Result<String, ParamsError> {
     match key {
-        serde_yaml::Value::String(s) => Ok(s.clone()),
-        serde_yaml::Value::Number(n) => Ok(n.to_string()),
-        serde_yaml::Value::Bool(b) => Ok(b.to_string()),
+        Value::String(s) => Ok(s.clone()),
+        Value::Int(_) | Value::Float(_) | Value::Bool(_) => {
+            Ok(key.scalar_text().unwrap_or_default())
+        }
         _ => Err(ParamsError::Layout {
             file: file.to_path_buf(),
             key: at.to_string(),
@@ -728,7 +730,7 @@ fn key_text(file: &Path, key: &serde_yaml::Value, at: &str) -> Result<String, Pa
 /// Walks node-name levels until `ros__parameters`.
 fn walk_nodes(
     file: &Path,
-    map: &serde_yaml::Mapping,
+    map: &Map,
     pattern: &str,
     node_fqn: &str,
     out: &mut Vec<(String, ParamValue)>,
@@ -745,10 +747,10 @@ fn walk_nodes(
             }
             if node_pattern_matches(pattern, node_fqn) {
                 match value {
-                    serde_yaml::Value::Mapping(params) => {
+                    Value::Map(params) => {
                         flatten_params(file, params, "", out)?;
                     }
-                    serde_yaml::Value::Null => {}
+                    Value::Null => {}
                     _ => {
                         return Err(ParamsError::Layout {
                             file: file.to_path_buf(),
@@ -770,7 +772,7 @@ fn walk_nodes(
             )
         };
         match value {
-            serde_yaml::Value::Mapping(m) => walk_nodes(file, m, &sub, node_fqn, out)?,
+            Value::Map(m) => walk_nodes(file, m, &sub, node_fqn, out)?,
             _ => {
                 return Err(ParamsError::Layout {
                     file: file.to_path_buf(),
@@ -785,7 +787,7 @@ fn walk_nodes(
 
 fn flatten_params(
     file: &Path,
-    map: &serde_yaml::Mapping,
+    map: &Map,
     prefix: &str,
     out: &mut Vec<(String, ParamValue)>,
 ) -> Result<(), ParamsError> {
@@ -797,7 +799,7 @@ fn flatten_params(
             format!("{prefix}.{key}")
         };
         match value {
-            serde_yaml::Value::Mapping(m) => flatten_params(file, m, &name, out)?,
+            Value::Map(m) => flatten_params(file, m, &name, out)?,
             v => {
                 let pv = param_value_from_yaml(v).map_err(|e| ParamsError::Value {
                     origin: Origin::File(file.to_path_buf()),
