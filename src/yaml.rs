@@ -55,7 +55,8 @@ pub struct Error {
 
 impl Error {
     fn from_parser(e: &serde_saphyr::Error, path: Option<String>) -> Self {
-        let text = e.to_string();
+        // The user-facing wording (the default one gives advice on parser options).
+        let text = e.render_with_formatter(&serde_saphyr::UserMessageFormatter);
         let location = e.location().map(|l| (l.line(), l.column()));
         let message = match location {
             Some((line, column)) => text
@@ -63,6 +64,17 @@ impl Error {
                 .map_or_else(|| text.clone(), str::to_string),
             None => text,
         };
+        // The path of an unknown field ends in that field, which the message names
+        // already, and a key not yet read shows as `?`: keep the mapping's path,
+        // as serde_yaml wrote it.
+        let path = path.map(|p| {
+            let last = p.rsplit('.').next().unwrap_or_default();
+            if last == "?" || message.starts_with(&format!("unknown field `{last}`")) {
+                p[..p.len() - last.len()].trim_end_matches('.').to_string()
+            } else {
+                p
+            }
+        });
         Self {
             path: path.filter(|p| !p.is_empty() && p != "."),
             message,
@@ -542,7 +554,8 @@ mod tests {
         );
         let e = from_str::<Value>("a: 1\nb:\n  c: 2\n  c: 3\n").unwrap_err();
         assert_eq!((e.line(), e.column()), (Some(4), Some(3)), "{e}");
-        assert!(e.to_string().contains("duplicate"), "{e}");
+        assert_eq!(e.path(), Some("b"), "{e}");
+        assert!(e.message().contains("duplicate mapping key `c`"), "{e}");
         assert!(e.to_string().contains("at line 4 column 3"), "{e}");
     }
 
@@ -556,6 +569,7 @@ mod tests {
             size: f64,
         }
         #[derive(Debug, Deserialize)]
+        #[serde(deny_unknown_fields)]
         #[allow(dead_code)]
         struct Doc {
             items: Vec<Item>,
@@ -569,6 +583,12 @@ mod tests {
         let e = from_str::<Doc>("items:\n  - { name: a, size: big }\n").unwrap_err();
         assert_eq!(e.path(), Some("items[0].size"));
         assert_eq!((e.line(), e.column()), (Some(2), Some(22)), "{e}");
+        let e = from_str::<Doc>("items:\n  - { name: a, size: 1, colour: red }\n").unwrap_err();
+        assert_eq!(e.path(), Some("items[0]"), "{e}");
+        assert!(e.message().starts_with("unknown field `colour`"), "{e}");
+        assert_eq!((e.line(), e.column()), (Some(2), Some(25)), "{e}");
+        let e = from_str::<Doc>("items: []\ncolour: red\n").unwrap_err();
+        assert_eq!(e.path(), None, "{e}");
         let e = from_str::<Doc>("items: [\n").unwrap_err();
         assert_eq!(e.line(), Some(1), "{e}");
         // A plain null for a string field is its text, as serde_yaml read it.

@@ -549,6 +549,47 @@ mod tests {
     }
 
     #[test]
+    fn param_values_are_yaml_1_2_scalars() {
+        let v = |t: &str| param_value_from_text(t).unwrap_or_else(|e| panic!("{t}: {e}"));
+        assert_eq!(v("1"), ParamValue::Integer(1));
+        assert_eq!(v("-0x10"), ParamValue::Integer(-16));
+        assert_eq!(v("1.0"), ParamValue::Double(1.0));
+        assert_eq!(v("1e3"), ParamValue::Double(1000.0));
+        assert_eq!(v(".inf"), ParamValue::Double(f64::INFINITY));
+        assert!(matches!(v(".nan"), ParamValue::Double(f) if f.is_nan()));
+        assert_eq!(v("9223372036854775808"), ParamValue::Double(2f64.powi(63)));
+        assert_eq!(v("True"), ParamValue::Bool(true));
+        for s in ["yes", "off", "010", "1_000", "nan", "a b"] {
+            assert_eq!(v(s), ParamValue::String(s.into()), "{s}");
+        }
+        assert_eq!(v("\"0.5\""), ParamValue::String("0.5".into()));
+        assert_eq!(v("'1'"), ParamValue::String("1".into()));
+        assert_eq!(v("[\"\"]"), ParamValue::StringArray(vec![String::new()]));
+        assert_eq!(v("[true, false]"), ParamValue::BoolArray(vec![true, false]));
+        assert_eq!(
+            param_value_from_text("{a: 1}"),
+            Err(ValueError::Unsupported("a mapping"))
+        );
+        assert_eq!(
+            param_value_from_text("~"),
+            Err(ValueError::Unsupported("null"))
+        );
+        assert_eq!(
+            param_value_from_text("[1, [2]]"),
+            Err(ValueError::Unsupported("a nested list"))
+        );
+        assert_eq!(
+            param_value_from_text("[1, a]"),
+            Err(ValueError::MixedList("integer", "string"))
+        );
+        let e = param_value_from_text("[1, 2").unwrap_err().to_string();
+        assert!(
+            e.starts_with("not a YAML value: ") && e.contains("line 1"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn files_log_level_and_switches() {
         let a = parse(&[
             "--ros-args",

@@ -1241,6 +1241,44 @@ mod tests {
     }
 
     #[test]
+    fn values_keep_their_yaml_types_and_bad_yaml_names_file_and_line() {
+        let out = parse_params_text(
+            Path::new("f.yaml"),
+            "/**:\n  ros__parameters:\n    i: 1\n    d: 1.0\n    s: \"0.5\"\n    y: yes\n    \
+             orders: [\"\"]\n    ns:\n      inner:\n        deep: -2\n",
+            "/n",
+        )
+        .unwrap();
+        assert_eq!(
+            out,
+            vec![
+                ("i".to_string(), ParamValue::Integer(1)),
+                ("d".to_string(), ParamValue::Double(1.0)),
+                ("s".to_string(), ParamValue::String("0.5".into())),
+                ("y".to_string(), ParamValue::String("yes".into())),
+                (
+                    "orders".to_string(),
+                    ParamValue::StringArray(vec![String::new()])
+                ),
+                ("ns.inner.deep".to_string(), ParamValue::Integer(-2)),
+            ]
+        );
+        let e = parse_params_text(
+            Path::new("dir/p.yaml"),
+            "/**:\n  ros__parameters:\n    a: 1\n    a: 2\n",
+            "/n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.starts_with("params file dir/p.yaml is not valid YAML: ")
+                && e.contains("duplicate")
+                && e.contains("at line 4 column 5"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn patterns() {
         assert!(node_pattern_matches("/**", "/a/b/n"));
         assert!(node_pattern_matches("/**/n", "/n"));
