@@ -15,10 +15,12 @@ use std::path::PathBuf;
 
 use thiserror::Error;
 
+use crate::yaml::{self, Value};
+
 /// Value of a `-p name:=value` override, typed as `rcl` types YAML values.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ParamValue {
-    /// `true`/`false`. YAML 1.2 rules (serde_yaml): `yes`/`no`/`on`/`off`
+    /// `true`/`false`. YAML 1.2 rules (`crate::yaml`): `yes`/`no`/`on`/`off`
     /// stay strings, unlike `rcl`'s YAML 1.1 reading; a quoted `"yes"`
     /// could not be told apart here, so no YAML 1.1 words are taken as bools.
     Bool(bool),
@@ -69,10 +71,9 @@ pub enum ValueError {
 }
 
 /// Reads one YAML value as a parameter value (YAML 1.2 typing; see [`ParamValue::Bool`]).
-pub fn param_value_from_yaml(value: &serde_yaml::Value) -> Result<ParamValue, ValueError> {
-    use serde_yaml::Value;
+pub fn param_value_from_yaml(value: &Value) -> Result<ParamValue, ValueError> {
     match value {
-        Value::Sequence(items) => list_from_yaml(items),
+        Value::Seq(items) => list_from_yaml(items),
         other => scalar_from_yaml(other),
     }
 }
@@ -83,33 +84,28 @@ pub fn param_value_from_text(text: &str) -> Result<ParamValue, ValueError> {
     if text.trim().is_empty() {
         return Ok(ParamValue::String(String::new()));
     }
-    let value: serde_yaml::Value =
-        serde_yaml::from_str(text).map_err(|e| ValueError::Yaml(e.to_string()))?;
+    let value: Value = yaml::from_str(text).map_err(|e| ValueError::Yaml(e.to_string()))?;
     param_value_from_yaml(&value)
 }
 
-fn scalar_from_yaml(value: &serde_yaml::Value) -> Result<ParamValue, ValueError> {
-    use serde_yaml::Value;
+fn scalar_from_yaml(value: &Value) -> Result<ParamValue, ValueError> {
     match value {
         Value::Bool(b) => Ok(ParamValue::Bool(*b)),
-        Value::Number(n) => {
-            if let Some(i) = n.as_i64() {
-                Ok(ParamValue::Integer(i))
-            } else if let Some(f) = n.as_f64() {
-                Ok(ParamValue::Double(f))
-            } else {
-                Err(ValueError::Unsupported("an integer beyond i64"))
-            }
-        }
+        Value::Int(i) => match (i64::try_from(*i), u64::try_from(*i)) {
+            (Ok(i), _) => Ok(ParamValue::Integer(i)),
+            // Between i64 and u64 (2^63 and up): a double, as before.
+            (_, Ok(u)) => Ok(ParamValue::Double(u as f64)),
+            _ => Err(ValueError::Unsupported("an integer beyond 64 bits")),
+        },
+        Value::Float(f) => Ok(ParamValue::Double(*f)),
         Value::String(s) => Ok(ParamValue::String(s.clone())),
         Value::Null => Err(ValueError::Unsupported("null")),
-        Value::Mapping(_) => Err(ValueError::Unsupported("a mapping")),
-        Value::Sequence(_) => Err(ValueError::Unsupported("a nested list")),
-        Value::Tagged(t) => scalar_from_yaml(&t.value),
+        Value::Map(_) => Err(ValueError::Unsupported("a mapping")),
+        Value::Seq(_) => Err(ValueError::Unsupported("a nested list")),
     }
 }
 
-fn list_from_yaml(items: &[serde_yaml::Value]) -> Result<ParamValue, ValueError> {
+fn list_from_yaml(items: &[Value]) -> Result<ParamValue, ValueError> {
     let scalars = items
         .iter()
         .map(scalar_from_yaml)
@@ -549,6 +545,47 @@ mod tests {
                 ("ints".into(), ParamValue::IntegerArray(vec![1, 2])),
                 ("none".into(), ParamValue::StringArray(vec![])),
             ]
+        );
+    }
+
+    #[test]
+    fn param_values_are_yaml_1_2_scalars() {
+        let v = |t: &str| param_value_from_text(t).unwrap_or_else(|e| panic!("{t}: {e}"));
+        assert_eq!(v("1"), ParamValue::Integer(1));
+        assert_eq!(v("-0x10"), ParamValue::Integer(-16));
+        assert_eq!(v("1.0"), ParamValue::Double(1.0));
+        assert_eq!(v("1e3"), ParamValue::Double(1000.0));
+        assert_eq!(v(".inf"), ParamValue::Double(f64::INFINITY));
+        assert!(matches!(v(".nan"), ParamValue::Double(f) if f.is_nan()));
+        assert_eq!(v("9223372036854775808"), ParamValue::Double(2f64.powi(63)));
+        assert_eq!(v("True"), ParamValue::Bool(true));
+        for s in ["yes", "off", "010", "1_000", "nan", "a b"] {
+            assert_eq!(v(s), ParamValue::String(s.into()), "{s}");
+        }
+        assert_eq!(v("\"0.5\""), ParamValue::String("0.5".into()));
+        assert_eq!(v("'1'"), ParamValue::String("1".into()));
+        assert_eq!(v("[\"\"]"), ParamValue::StringArray(vec![String::new()]));
+        assert_eq!(v("[true, false]"), ParamValue::BoolArray(vec![true, false]));
+        assert_eq!(
+            param_value_from_text("{a: 1}"),
+            Err(ValueError::Unsupported("a mapping"))
+        );
+        assert_eq!(
+            param_value_from_text("~"),
+            Err(ValueError::Unsupported("null"))
+        );
+        assert_eq!(
+            param_value_from_text("[1, [2]]"),
+            Err(ValueError::Unsupported("a nested list"))
+        );
+        assert_eq!(
+            param_value_from_text("[1, a]"),
+            Err(ValueError::MixedList("integer", "string"))
+        );
+        let e = param_value_from_text("[1, 2").unwrap_err().to_string();
+        assert!(
+            e.starts_with("not a YAML value: ") && e.contains("line 1"),
+            "{e}"
         );
     }
 

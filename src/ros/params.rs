@@ -25,6 +25,7 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 use super::args::{param_value_from_yaml, ParamValue};
+use crate::yaml::{self, Map, Value};
 
 /// A parameter whose value is one of a few names: [`Choice::ALL`] with the type's
 /// `as_str` is its only spelling (parsing, errors, declaration, tests).
@@ -785,14 +786,14 @@ pub fn parse_params_text(
     text: &str,
     node_fqn: &str,
 ) -> Result<Vec<(String, ParamValue)>, ParamsError> {
-    let doc: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| ParamsError::Yaml {
+    let doc: Value = yaml::from_str(text).map_err(|e| ParamsError::Yaml {
         file: file.to_path_buf(),
         reason: e.to_string(),
     })?;
     let mut out = Vec::new();
     match &doc {
-        serde_yaml::Value::Null => {}
-        serde_yaml::Value::Mapping(map) => walk_nodes(file, map, "", node_fqn, &mut out)?,
+        Value::Null => {}
+        Value::Map(map) => walk_nodes(file, map, "", node_fqn, &mut out)?,
         _ => {
             return Err(ParamsError::Layout {
                 file: file.to_path_buf(),
@@ -804,11 +805,12 @@ pub fn parse_params_text(
     Ok(out)
 }
 
-fn key_text(file: &Path, key: &serde_yaml::Value, at: &str) -> Result<String, ParamsError> {
+fn key_text(file: &Path, key: &Value, at: &str) -> Result<String, ParamsError> {
     match key {
-        serde_yaml::Value::String(s) => Ok(s.clone()),
-        serde_yaml::Value::Number(n) => Ok(n.to_string()),
-        serde_yaml::Value::Bool(b) => Ok(b.to_string()),
+        Value::String(s) => Ok(s.clone()),
+        Value::Int(_) | Value::Float(_) | Value::Bool(_) => {
+            Ok(key.scalar_text().unwrap_or_default())
+        }
         _ => Err(ParamsError::Layout {
             file: file.to_path_buf(),
             key: at.to_string(),
@@ -820,7 +822,7 @@ fn key_text(file: &Path, key: &serde_yaml::Value, at: &str) -> Result<String, Pa
 /// Walks node-name levels until `ros__parameters`.
 fn walk_nodes(
     file: &Path,
-    map: &serde_yaml::Mapping,
+    map: &Map,
     pattern: &str,
     node_fqn: &str,
     out: &mut Vec<(String, ParamValue)>,
@@ -837,10 +839,10 @@ fn walk_nodes(
             }
             if node_pattern_matches(pattern, node_fqn) {
                 match value {
-                    serde_yaml::Value::Mapping(params) => {
+                    Value::Map(params) => {
                         flatten_params(file, params, "", out)?;
                     }
-                    serde_yaml::Value::Null => {}
+                    Value::Null => {}
                     _ => {
                         return Err(ParamsError::Layout {
                             file: file.to_path_buf(),
@@ -862,7 +864,7 @@ fn walk_nodes(
             )
         };
         match value {
-            serde_yaml::Value::Mapping(m) => walk_nodes(file, m, &sub, node_fqn, out)?,
+            Value::Map(m) => walk_nodes(file, m, &sub, node_fqn, out)?,
             _ => {
                 return Err(ParamsError::Layout {
                     file: file.to_path_buf(),
@@ -877,7 +879,7 @@ fn walk_nodes(
 
 fn flatten_params(
     file: &Path,
-    map: &serde_yaml::Mapping,
+    map: &Map,
     prefix: &str,
     out: &mut Vec<(String, ParamValue)>,
 ) -> Result<(), ParamsError> {
@@ -889,7 +891,7 @@ fn flatten_params(
             format!("{prefix}.{key}")
         };
         match value {
-            serde_yaml::Value::Mapping(m) => flatten_params(file, m, &name, out)?,
+            Value::Map(m) => flatten_params(file, m, &name, out)?,
             v => {
                 let pv = param_value_from_yaml(v).map_err(|e| ParamsError::Value {
                     origin: Origin::File(file.to_path_buf()),
@@ -1299,6 +1301,44 @@ mod tests {
                     ParamValue::StringArray(vec!["x".into(), "y".into()])
                 ),
             ]
+        );
+    }
+
+    #[test]
+    fn values_keep_their_yaml_types_and_bad_yaml_names_file_and_line() {
+        let out = parse_params_text(
+            Path::new("f.yaml"),
+            "/**:\n  ros__parameters:\n    i: 1\n    d: 1.0\n    s: \"0.5\"\n    y: yes\n    \
+             orders: [\"\"]\n    ns:\n      inner:\n        deep: -2\n",
+            "/n",
+        )
+        .unwrap();
+        assert_eq!(
+            out,
+            vec![
+                ("i".to_string(), ParamValue::Integer(1)),
+                ("d".to_string(), ParamValue::Double(1.0)),
+                ("s".to_string(), ParamValue::String("0.5".into())),
+                ("y".to_string(), ParamValue::String("yes".into())),
+                (
+                    "orders".to_string(),
+                    ParamValue::StringArray(vec![String::new()])
+                ),
+                ("ns.inner.deep".to_string(), ParamValue::Integer(-2)),
+            ]
+        );
+        let e = parse_params_text(
+            Path::new("dir/p.yaml"),
+            "/**:\n  ros__parameters:\n    a: 1\n    a: 2\n",
+            "/n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.starts_with("params file dir/p.yaml is not valid YAML: ")
+                && e.contains("duplicate")
+                && e.contains("at line 4 column 5"),
+            "{e}"
         );
     }
 
