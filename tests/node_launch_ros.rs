@@ -1,0 +1,148 @@
+//! The node as an installed ament package, started as launch_ros would start it
+//! from `launch_scripts/monitor_node.launch.py`: `install_node.sh` lays out the
+//! prefix (index marker, share/, lib/<package>/<executable>), the real
+//! ament_index_python finds the package, and the launch file's launch_ros `Node`
+//! (read with stand-ins for launch and launch_ros, which the package index does not
+//! carry; tests/py/launch_ros_command.py) gives the command line — executable,
+//! node name, namespace, params file, remaps — that is then run. A loopback
+//! RustDDS peer (domain 75) sees the node under its launched name, with the speed
+//! input remapped, then SIGTERM stops it.
+
+#[path = "ros_common/mod.rs"]
+mod ros_common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use geared_rotor_monitor::msgs::DiagnosticArray;
+use geared_rotor_monitor::ros::qos;
+use ros_common::{drain, wait_for, Peer};
+
+fn python() -> PathBuf {
+    match std::env::var("GRM_PYTHON") {
+        Ok(p) => PathBuf::from(p),
+        Err(_) => Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"),
+    }
+}
+
+#[test]
+fn installed_package_runs_as_launch_ros_starts_it() {
+    let domain = 75;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let prefix = tempfile::tempdir().expect("tmp");
+    let install = Command::new("bash")
+        .arg(root.join("launch_scripts/install_node.sh"))
+        .arg(prefix.path())
+        .arg(env!("CARGO_BIN_EXE_geared_rotor_monitor"))
+        .output()
+        .expect("install_node.sh");
+    assert!(
+        install.status.success(),
+        "{}",
+        String::from_utf8_lossy(&install.stderr)
+    );
+    let share = prefix.path().join("share/geared_rotor_monitor");
+    assert!(share.join("config/monitor.params.yaml").is_file());
+
+    let command = Command::new(python())
+        .arg(root.join("tests/py/launch_ros_command.py"))
+        .arg(share.join("launch/monitor_node.launch.py"))
+        .args([
+            "namespace:=/rig8",
+            "node_name:=gearbox_monitor",
+            "shaft_speed:=/encoder/speed",
+        ])
+        .env("AMENT_PREFIX_PATH", prefix.path())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .output()
+        .expect("launch_ros_command.py");
+    assert!(
+        command.status.success(),
+        "{}",
+        String::from_utf8_lossy(&command.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&command.stdout).expect("the command as JSON");
+    let cmd: Vec<String> = (v["cmd"].as_array().expect("cmd").iter())
+        .filter_map(|a| a.as_str().map(String::from))
+        .collect();
+    assert_eq!(
+        Path::new(&cmd[0]),
+        prefix
+            .path()
+            .join("lib/geared_rotor_monitor/geared_rotor_monitor_node"),
+        "launch_ros runs lib/<package>/<executable> of the ament prefix"
+    );
+    let params = share.join("config/monitor.params.yaml");
+    assert_eq!(
+        cmd[1..],
+        [
+            "--ros-args",
+            "-r",
+            "__node:=gearbox_monitor",
+            "-r",
+            "__ns:=/rig8",
+            "--params-file",
+            params.to_str().expect("utf-8 path"),
+            "-r",
+            "shaft_speed:=/encoder/speed",
+            "-r",
+            "mesh_load:=mesh_load",
+        ]
+    );
+    assert_eq!(v["env"]["ROS_AUTOMATIC_DISCOVERY_RANGE"], "LOCALHOST");
+
+    let log_dir = tempfile::tempdir().expect("tmp");
+    let log = std::fs::File::create(log_dir.path().join("node.log")).expect("log");
+    let mut peer = Peer::new(domain, "checker");
+    let diags = peer.subscription::<DiagnosticArray>("/diagnostics", qos::diagnostics());
+    let mut child = Command::new(&cmd[0])
+        .args(&cmd[1..])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env_remove("RUST_LOG")
+        .stdout(Stdio::null())
+        .stderr(Stdio::from(log))
+        .spawn()
+        .expect("the installed executable");
+    let status_name = "/rig8/gearbox_monitor: node";
+    wait_for(
+        "the launched node's diagnostics",
+        Duration::from_secs(90),
+        Duration::from_millis(100),
+        || {
+            if let Ok(Some(status)) = child.try_wait() {
+                let text = std::fs::read_to_string(log_dir.path().join("node.log"));
+                panic!("node exited early: {status}\n{text:?}");
+            }
+            drain(&diags)
+                .into_iter()
+                .find(|a| a.status.iter().any(|s| s.name == status_name))
+        },
+    );
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(killed.success());
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            break s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "no exit within 10 s of SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert_eq!(status.code(), Some(0), "exit after SIGTERM");
+    let text = std::fs::read_to_string(log_dir.path().join("node.log")).expect("node log");
+    assert!(
+        text.contains("/rig8/gearbox_monitor on domain 75")
+            && text.contains("/encoder/speed [std_msgs/msg/Float64]")
+            && text.contains("/rig8/mesh_load"),
+        "the remapped speed input and the namespaced load:\n{text}"
+    );
+}
