@@ -49,8 +49,8 @@ pub const DEFAULT_NODE_NAME: &str = "geared_rotor_monitor";
 /// Why the node could not start or stopped with an error.
 #[derive(Debug, Error)]
 pub enum NodeError {
-    /// Bad command line.
-    #[error("command line: {0}")]
+    /// Bad command line (the reason is the source: `{:#}` prints it once).
+    #[error("command line")]
     Args(#[from] ArgsError),
     /// Arguments outside `--ros-args`.
     #[error(
@@ -85,7 +85,7 @@ pub enum NodeError {
         reason: String,
     },
     /// The engine thread could not be started.
-    #[error("cannot start the engine thread: {0}")]
+    #[error("cannot start the engine thread")]
     Thread(#[from] std::io::Error),
 }
 
