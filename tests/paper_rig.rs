@@ -224,3 +224,34 @@ fn mesh_stiffness_follows_the_load_and_moves_a_mesh_mode() {
         "softer mesh, lower torsional mode: {f_light} vs {f_rated}"
     );
 }
+
+/// The comparison above is mostly overdamped bearing roots, which do not depend on
+/// the shaft mesh; this one takes the oscillating modes only (neither rigid nor
+/// overdamped), in frequency order. Measured: the first seventeen agree within 0.3 %
+/// (the first ten within 0.12 %); the eighteenth, a bending mode near 2.6 kHz that
+/// the 12-node mesh resolves coarsely, differs by 2.56 %; the twentieth by 0.05 %.
+#[test]
+fn twelve_and_forty_two_node_models_agree_on_the_oscillating_modes() {
+    let coarse = modes_at(&rig(), 5000.0, 600.0);
+    let fine_model = Model::from_file(&repo_path("config/double_helical_rig_fine.yaml")).unwrap();
+    let fine = modes_at(&fine_model, 5000.0, 600.0);
+    let oscillating = |r: &geared_rotor_monitor::modal::ModalResult| -> Vec<f64> {
+        r.modes
+            .iter()
+            .filter(|m| !m.rigid_body && !m.overdamped)
+            .take(20)
+            .map(|m| m.frequency_hz)
+            .collect()
+    };
+    let (c, f) = (oscillating(&coarse), oscillating(&fine));
+    assert_eq!((c.len(), f.len()), (20, 20));
+    let diff: Vec<f64> = c.iter().zip(&f).map(|(a, b)| (a - b).abs() / b).collect();
+    let worst = |d: &[f64]| d.iter().copied().fold(0.0f64, f64::max);
+    let table: Vec<String> = (c.iter().zip(&f).zip(&diff))
+        .map(|((a, b), d)| format!("{a:.1} / {b:.1} Hz ({:.2} %)", 100.0 * d))
+        .collect();
+    eprintln!("12 / 42 nodes, oscillating modes:\n{}", table.join("\n"));
+    assert!(worst(&diff[..10]) < 0.002, "first ten: {table:#?}");
+    assert!(worst(&diff[..17]) < 0.005, "first seventeen: {table:#?}");
+    assert!(worst(&diff) < 0.03, "first twenty: {table:#?}");
+}
