@@ -65,6 +65,36 @@ fn campbell_json_shape_and_plot() {
     }
     let svg = std::fs::read_to_string(&plot).expect("plot written");
     assert!(svg.contains("Reference shaft speed (rpm)") && svg.contains("Frequency (Hz)"));
+    // The legend sits in its own panel right of the plot (over the plot it hid order
+    // lines and critical speeds): every key's text starts beyond the plot's right edge.
+    let width: f64 = svg
+        .split("<svg width=\"")
+        .nth(1)
+        .and_then(|r| r.split('"').next())
+        .and_then(|w| w.parse().ok())
+        .expect("svg width");
+    let x_of = |text: &str| -> f64 {
+        let at = svg
+            .find(text)
+            .unwrap_or_else(|| panic!("no '{text}' in the figure"));
+        let tag = &svg[svg[..at].rfind("<text").expect("a text element")..at];
+        tag.split(" x=\"")
+            .nth(1)
+            .and_then(|r| r.split('"').next())
+            .and_then(|x| x.parse().ok())
+            .expect("x")
+    };
+    for key in [
+        "forward whirl",
+        "critical speed, margin fails",
+        "excitation orders",
+    ] {
+        assert!(
+            x_of(key) > 0.7 * width,
+            "{key} at x {} of {width}",
+            x_of(key)
+        );
+    }
 }
 
 #[test]

@@ -120,7 +120,12 @@ where
 {
     root.fill(&WHITE).map_err(drawing_error)?;
     let w = Window::of(c);
-    let mut chart = ChartBuilder::on(root)
+    // The legend has a panel of its own beside the plot: over the plot it hid
+    // order lines and critical speeds wherever it was put.
+    let width = root.dim_in_pixel().0;
+    let legend_width = LEGEND_PANEL_PX.min(width / 3);
+    let (plot, side) = root.split_horizontally(width - legend_width);
+    let mut chart = ChartBuilder::on(&plot)
         .caption(&options.title, ("sans-serif", 26))
         .margin(16)
         .margin_right(40)
@@ -142,14 +147,75 @@ where
     if let Some(env) = &options.envelope {
         draw_envelope(&mut chart, env, w)?;
     }
-    draw_order_lines(root, &mut chart, orders, w)?;
+    draw_order_lines(&plot, &mut chart, orders, w)?;
     draw_tracks(&mut chart, c)?;
-    draw_legend_keys(&mut chart)?;
     draw_markers(&mut chart, c, critical_speeds, w)?;
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.9))
+    let trip_shown = (options.envelope.as_ref())
+        .is_some_and(|e| e.trip_speed_rpm > w.x0 && e.trip_speed_rpm < w.x1);
+    draw_legend_panel(
+        &side,
+        options.envelope.is_some(),
+        trip_shown,
+        c.veerings.is_empty(),
+    )
+}
+
+/// Width of the legend panel beside the plot, px (at most a third of the figure).
+const LEGEND_PANEL_PX: u32 = 330;
+
+/// The legend, in its own panel: every key the plot can show (whirl colours, order
+/// lines, envelope and trip speed when drawn, critical speeds, veerings), as empty
+/// series of a chart with no axes.
+fn draw_legend_panel<DB: DrawingBackend>(
+    side: &DrawingArea<DB, Shift>,
+    envelope: bool,
+    trip: bool,
+    no_veerings: bool,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let mut keys = ChartBuilder::on(side)
+        .margin_top(60)
+        .build_cartesian_2d(0.0..1.0, 0.0..1.0)
+        .map_err(drawing_error)?;
+    draw_legend_keys(&mut keys)?;
+    if envelope {
+        keys.draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())
+            .map_err(drawing_error)?
+            .label("operating envelope (min … max continuous)")
+            .legend(|(x, y)| {
+                Rectangle::new(
+                    [(x, y - 6), (x + 20, y + 6)],
+                    RGBColor(120, 200, 120).mix(0.3).filled(),
+                )
+            });
+    }
+    if trip {
+        keys.draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+            .map_err(drawing_error)?
+            .label("trip speed")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(60, 140, 60)));
+    }
+    keys.draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+        .map_err(drawing_error)?
+        .label("critical speed, margin fails")
+        .legend(|(x, y)| Circle::new((x + 10, y), 5, RGBColor(255, 140, 0).filled()));
+    keys.draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+        .map_err(drawing_error)?
+        .label("critical speed, margin passes")
+        .legend(|(x, y)| Circle::new((x + 10, y), 5, RGBColor(0, 150, 0).filled()));
+    keys.draw_series(std::iter::empty::<Cross<(f64, f64), i32>>())
+        .map_err(drawing_error)?
+        .label(if no_veerings {
+            "veering (none found)"
+        } else {
+            "veering"
+        })
+        .legend(|(x, y)| Cross::new((x + 10, y), 6, BLACK.stroke_width(2)));
+    keys.configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE)
         .border_style(RGBColor(150, 150, 150))
         .label_font(("sans-serif", 15))
         .draw()
@@ -182,9 +248,7 @@ where
                 4,
                 RGBColor(60, 140, 60).stroke_width(1),
             ))
-            .map_err(drawing_error)?
-            .label("trip speed")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(60, 140, 60)));
+            .map_err(drawing_error)?;
     }
     Ok(())
 }
@@ -200,6 +264,9 @@ where
     DB::ErrorType: 'static,
 {
     let Window { x0, x1, y0, y1 } = w;
+    // Pixel positions of the labels drawn so far: orders that leave the plot close
+    // together (shaft 1× and 2× near the floor) get their labels stacked, not overprinted.
+    let mut placed: Vec<(i32, i32)> = Vec::new();
     for o in orders {
         let f_at = |n: f64| o.frequency_hz(n);
         let n_top = if o.per_rev > 0.0 {
@@ -227,11 +294,17 @@ where
         let (lx, ly) = (n_end, f_at(n_end));
         let anchor = chart.backend_coord(&(lx, ly));
         let style = ("sans-serif", 15).into_font().color(&ORDER);
-        let label_pos = if n_end < x1 {
+        let mut label_pos = if n_end < x1 {
             (anchor.0 - 40, anchor.1 + 4) // left of the top edge exit
         } else {
             (anchor.0 - 78, anchor.1 - 20) // above the right edge exit
         };
+        while (placed.iter())
+            .any(|&(x, y)| (x - label_pos.0).abs() < 110 && (y - label_pos.1).abs() < 16)
+        {
+            label_pos.1 -= 16;
+        }
+        placed.push(label_pos);
         root.draw(&Text::new(o.name.clone(), label_pos, style))
             .map_err(drawing_error)?;
     }
@@ -321,9 +394,7 @@ where
                     Circle::new((cs.speed_rpm, cs.frequency_hz), 5, style)
                 }),
         )
-        .map_err(drawing_error)?
-        .label("critical speed (orange: margin fails, green: passes)")
-        .legend(|(x, y)| Circle::new((x + 10, y), 5, RGBColor(255, 140, 0).filled()));
+        .map_err(drawing_error)?;
     chart
         .draw_series(
             c.veerings
@@ -331,12 +402,6 @@ where
                 .filter(|v| w.contains(v.speed_rpm, v.frequency_hz))
                 .map(|v| Cross::new((v.speed_rpm, v.frequency_hz), 8, BLACK.stroke_width(2))),
         )
-        .map_err(drawing_error)?
-        .label(if c.veerings.is_empty() {
-            "veering (none found)"
-        } else {
-            "veering"
-        })
-        .legend(|(x, y)| Cross::new((x + 10, y), 6, BLACK.stroke_width(2)));
+        .map_err(drawing_error)?;
     Ok(())
 }
