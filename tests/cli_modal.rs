@@ -191,18 +191,7 @@ fn check_model_counts_rigid_body_modes_and_warns_about_missing_support() {
     let dir = tempfile::tempdir().unwrap();
     let free = |file: &str, name: &str| {
         let text = std::fs::read_to_string(repo_path(file)).unwrap();
-        let mut out = String::new();
-        for line in text.lines() {
-            // Every bearing's stiffness zero; its damping stays.
-            match line.find("stiffness: {") {
-                Some(at) if line.trim_start().starts_with("stiffness") => {
-                    out.push_str(&line[..at]);
-                    out.push_str("stiffness: { x_x: 0 }");
-                }
-                _ => out.push_str(line),
-            }
-            out.push('\n');
-        }
+        let out = common::without_bearing_stiffness(&text);
         let path = dir.path().join(name);
         std::fs::write(&path, out).unwrap();
         path

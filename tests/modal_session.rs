@@ -96,18 +96,7 @@ fn isotropic_rotor() -> Model {
 fn free_damped_rotor() -> Model {
     let text = std::fs::read_to_string(repo_path("config/single_shaft_rotor.yaml"))
         .expect("single_shaft_rotor.yaml");
-    let mut out = String::new();
-    for line in text.lines() {
-        match line.find("stiffness: {") {
-            Some(at) if line.trim_start().starts_with("stiffness") => {
-                out.push_str(&line[..at]);
-                out.push_str("stiffness: { x_x: 0 }");
-            }
-            _ => out.push_str(line),
-        }
-        out.push('\n');
-    }
-    model_from_yaml(&out)
+    model_from_yaml(&without_bearing_stiffness(&text))
 }
 
 /// A speed grid of `steps` speeds: from 0, from a speed up, through 0 (negative to

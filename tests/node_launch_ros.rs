@@ -13,7 +13,7 @@ mod ros_common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use geared_rotor_monitor::msgs::DiagnosticArray;
 use geared_rotor_monitor::ros::qos;
@@ -121,22 +121,7 @@ fn installed_package_runs_as_launch_ros_starts_it() {
                 .find(|a| a.status.iter().any(|s| s.name == status_name))
         },
     );
-    let killed = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .expect("kill");
-    assert!(killed.success());
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().expect("wait") {
-            break s;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(10),
-            "no exit within 10 s of SIGTERM"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let status = ros_common::stop_with_sigterm(&mut child);
     assert_eq!(status.code(), Some(0), "exit after SIGTERM");
     let text = std::fs::read_to_string(log_dir.path().join("node.log")).expect("node log");
     assert!(

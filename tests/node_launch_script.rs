@@ -7,7 +7,7 @@ mod ros_common;
 
 use std::path::Path;
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use geared_rotor_monitor::msgs::DiagnosticArray;
 use geared_rotor_monitor::ros::qos;
@@ -51,23 +51,7 @@ fn start_script_node_answers_and_stops_on_sigterm() {
         names.contains(&"/rig9/geared_rotor_monitor: node".to_string()),
         "{names:?}"
     );
-    let pid = child.id().to_string();
-    let killed = Command::new("kill")
-        .args(["-TERM", &pid])
-        .status()
-        .expect("kill");
-    assert!(killed.success());
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().expect("wait") {
-            break s;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(10),
-            "no exit within 10 s of SIGTERM"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let status = ros_common::stop_with_sigterm(&mut child);
     assert_eq!(status.code(), Some(0), "exit after SIGTERM");
     // Quiet by default: stderr is a file here, so no colour; RustDDS only at error
     // level (no WARN flood), no ROS_DISTRO warning, no shutdown multicast ERROR.

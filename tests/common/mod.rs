@@ -117,3 +117,20 @@ excitation: {{ mesh_harmonics: [], shaft_orders: [1] }}
     );
     (model_from_yaml(&yaml), m, k, c)
 }
+
+/// A machine file's text with every bearing's stiffness zero and its damping kept:
+/// each free direction is then held by a damper alone (one zero root, not two).
+pub fn without_bearing_stiffness(text: &str) -> String {
+    let mut out = String::new();
+    for line in text.lines() {
+        match line.find("stiffness: {") {
+            Some(at) if line.trim_start().starts_with("stiffness") => {
+                out.push_str(&line[..at]);
+                out.push_str("stiffness: { x_x: 0 }");
+            }
+            _ => out.push_str(line),
+        }
+        out.push('\n');
+    }
+    out
+}

@@ -366,3 +366,23 @@ pub fn value<'a>(status: &'a DiagnosticStatus, key: &str) -> Option<&'a str> {
         .find(|kv| kv.key == key)
         .map(|kv| kv.value.as_str())
 }
+
+/// Sends SIGTERM to `child` and waits up to 10 s for it to exit; its exit status.
+pub fn stop_with_sigterm(child: &mut std::process::Child) -> std::process::ExitStatus {
+    let killed = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(killed.success());
+    let start = Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            return s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "no exit within 10 s of SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
