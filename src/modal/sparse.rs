@@ -297,14 +297,14 @@ impl ModeSpace for SparseSpace {
     /// the rotation makes the basis the same too.
     fn rigid_body_shapes(&self, zero_roots: usize) -> Result<Vec<Vec<Complex64>>, ModalError> {
         let n = self.n();
-        // Converge the fewest there can be (⌈zero roots / 2⌉), with room in the block for
-        // the most (every zero root its own direction): further null directions share the
-        // eigenvalue 0 and so the rate of convergence; their Ritz values decide the count.
+        // Converge the fewest there can be (⌈zero roots / 2⌉); further null directions
+        // share the eigenvalue 0 and so the rate of convergence, and their Ritz values
+        // decide the count (the guard columns leave room for up to six more).
         let count = zero_roots.div_ceil(2).min(n);
         if count == 0 {
             return Ok(Vec::new());
         }
-        let block = (zero_roots + RIGID_BODY_GUARD).min(n);
+        let block = (count + RIGID_BODY_GUARD).min(n);
         let shifted = self.combine(1.0, 0.0, RIGID_BODY_SHIFT);
         let lu = self.lu(&shifted)?;
         let k_norm = self.norm_1(&self.mats.stiffness).max(f64::MIN_POSITIVE);
