@@ -114,6 +114,16 @@ fn simulate_writes_csv_json_plot_and_bag() {
     );
     let svg_text = std::fs::read_to_string(&svg).expect("svg");
     assert!(svg_text.starts_with("<svg") && svg_text.contains("Mesh force per helix"));
+    // A zoomed panel of the last mesh periods (over the whole run the signal is a
+    // solid band), and tick labels without a trailing ".0".
+    assert!(svg_text.contains("mesh periods)"), "no zoomed force panel");
+    for line in svg_text.lines() {
+        let t = line.trim();
+        assert!(
+            !(t.ends_with(".0") && t.parse::<f64>().is_ok()),
+            "tick label {t}"
+        );
+    }
 
     // Bag: 50 Hz speed, 10 Hz load, 1 kHz mesh force per helix over 0.05 s.
     let b = Bag::open(&bag).expect("bag opens");

@@ -424,10 +424,10 @@ fn plot(
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("png"));
     if png {
-        let root = plotters::prelude::BitMapBackend::new(path, (1100, 1000)).into_drawing_area();
+        let root = plotters::prelude::BitMapBackend::new(path, (1100, 1300)).into_drawing_area();
         draw(root, model, r, summary, settle)
     } else {
-        let root = plotters::prelude::SVGBackend::new(path, (1100, 1000)).into_drawing_area();
+        let root = plotters::prelude::SVGBackend::new(path, (1100, 1300)).into_drawing_area();
         draw(root, model, r, summary, settle)
     }
 }
@@ -445,7 +445,7 @@ where
     use plotters::prelude::*;
     let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{err}");
     root.fill(&WHITE).map_err(e)?;
-    let panels = root.split_evenly((3, 1));
+    let panels = root.split_evenly((4, 1));
     let (t0, t1) = (
         r.time_s.first().copied().unwrap_or(0.0),
         r.time_s.last().copied().unwrap_or(1.0).max(1e-9),
@@ -458,15 +458,68 @@ where
         .collect();
     let forces: Vec<&Vec<f64>> = r.helices.iter().map(|h| &h.force_n).collect();
     let dtes: Vec<&Vec<f64>> = dte_um.iter().collect();
-    for (panel, (title, unit, series)) in panels.iter().zip([
-        ("Mesh force per helix", "N", &forces),
-        ("Dynamic transmission error per helix", "µm", &dtes),
+    // Over the whole run a mesh-frequency signal is a solid band; the second panel
+    // shows its last few mesh periods.
+    let zoom = zoom_window(model, r, (t0, t1));
+    let zoom_title = format!(
+        "Mesh force per helix, last {:.2} ms ({ZOOM_MESH_PERIODS} mesh periods)",
+        1e3 * (zoom.1 - zoom.0)
+    );
+    for (panel, (title, unit, series, window)) in panels.iter().zip([
+        ("Mesh force per helix", "N", &forces, (t0, t1)),
+        (zoom_title.as_str(), "N", &forces, zoom),
+        (
+            "Dynamic transmission error per helix",
+            "µm",
+            &dtes,
+            (t0, t1),
+        ),
     ]) {
-        draw_helix_traces(panel, r, (t0, t1), title, unit, series)?;
+        draw_helix_traces(panel, r, window, title, unit, series)?;
     }
-    draw_force_spectrum(&panels[2], model, r, summary, settle)?;
+    draw_force_spectrum(&panels[3], model, r, summary, settle)?;
     root.present().map_err(e)?;
     Ok(())
+}
+
+/// Mesh periods shown in the zoomed force panel.
+const ZOOM_MESH_PERIODS: usize = 8;
+
+/// The last [`ZOOM_MESH_PERIODS`] periods of the slowest mesh at the final speed (the
+/// whole run when it is shorter, or when nothing turns).
+fn zoom_window(model: &Model, r: &SimResult, (t0, t1): (f64, f64)) -> (f64, f64) {
+    let speed = r.speed_rpm.last().copied().unwrap_or(0.0).abs();
+    let mesh_hz = report::order_lines(model, speed, speed)
+        .iter()
+        .filter(|l| l.name.starts_with("mesh") && l.fundamental_hz > 0.0)
+        .map(|l| l.fundamental_hz)
+        .fold(f64::INFINITY, f64::min);
+    if !mesh_hz.is_finite() {
+        return (t0, t1);
+    }
+    let span = ZOOM_MESH_PERIODS as f64 / mesh_hz;
+    ((t1 - span).max(t0), t1)
+}
+
+/// Tick text with only the digits the axis step needs and no trailing zeros
+/// ("10000", not "10000.0"; "0.25", "1").
+fn tick_text(v: f64, step: f64) -> String {
+    let decimals = if step >= 1.0 || step <= 0.0 || !step.is_finite() {
+        0
+    } else {
+        (-step.log10()).ceil().clamp(0.0, 6.0) as usize
+    };
+    let text = format!("{v:.decimals$}");
+    let text = if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        text
+    };
+    if text == "-0" {
+        "0".to_string()
+    } else {
+        text
+    }
 }
 
 /// The range of every value of `series`, padded by 5 %, or ±1 around an empty or
@@ -500,7 +553,15 @@ where
 {
     use plotters::prelude::*;
     let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{err}");
-    let (y0, y1) = padded_range(series);
+    // The samples inside the window only (the zoomed panel scales to what it shows).
+    let first = r.time_s.partition_point(|&t| t < t0);
+    let last = r.time_s.partition_point(|&t| t <= t1);
+    let time = &r.time_s[first..last.max(first)];
+    let inside: Vec<Vec<f64>> = (series.iter())
+        .map(|s| s[first.min(s.len())..last.min(s.len()).max(first.min(s.len()))].to_vec())
+        .collect();
+    let inside_refs: Vec<&Vec<f64>> = inside.iter().collect();
+    let (y0, y1) = padded_range(&inside_refs);
     let mut chart = ChartBuilder::on(panel)
         .caption(title, ("sans-serif", 18))
         .margin(10)
@@ -508,16 +569,19 @@ where
         .y_label_area_size(70)
         .build_cartesian_2d(t0..t1, y0..y1)
         .map_err(e)?;
+    let (x_step, y_step) = ((t1 - t0) / 10.0, (y1 - y0) / 10.0);
     chart
         .configure_mesh()
         .x_desc("time, s")
         .y_desc(unit)
+        .x_label_formatter(&|v| tick_text(*v, x_step))
+        .y_label_formatter(&|v| tick_text(*v, y_step))
         .draw()
         .map_err(e)?;
-    for (i, (s, h)) in series.iter().zip(&r.helices).enumerate() {
+    for (i, (s, h)) in inside.iter().zip(&r.helices).enumerate() {
         let color = Palette99::pick(i).to_rgba();
         chart
-            .draw_series(LineSeries::new(decimate(&r.time_s, s, 1500), color))
+            .draw_series(LineSeries::new(decimate(time, s, 1500), color))
             .map_err(e)?
             .label(h.name.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
@@ -580,6 +644,8 @@ where
         .configure_mesh()
         .x_desc("frequency, Hz")
         .y_desc("N")
+        .x_label_formatter(&|v| tick_text(*v, fmax / 10.0))
+        .y_label_formatter(&|v| tick_text(*v, 1.15 * amax / 10.0))
         .draw()
         .map_err(e)?;
     chart
