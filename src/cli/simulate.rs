@@ -489,16 +489,22 @@ const ZOOM_MESH_PERIODS: usize = 8;
 /// whole run when it is shorter, or when nothing turns).
 fn zoom_window(model: &Model, r: &SimResult, (t0, t1): (f64, f64)) -> (f64, f64) {
     let speed = r.speed_rpm.last().copied().unwrap_or(0.0).abs();
-    let mesh_hz = report::order_lines(model, speed, speed)
-        .iter()
-        .filter(|l| l.name.starts_with("mesh") && l.fundamental_hz > 0.0)
-        .map(|l| l.fundamental_hz)
+    let mesh_hz = (mesh_frequencies_hz(model, speed).into_iter())
+        .filter(|f| *f > 0.0)
         .fold(f64::INFINITY, f64::min);
     if !mesh_hz.is_finite() {
         return (t0, t1);
     }
     let span = ZOOM_MESH_PERIODS as f64 / mesh_hz;
     ((t1 - span).max(t0), t1)
+}
+
+/// The fundamental frequency of every gear mesh at `speed_rpm` of the reference shaft.
+fn mesh_frequencies_hz(model: &Model, speed_rpm: f64) -> Vec<f64> {
+    (report::order_lines(model, speed_rpm, speed_rpm).iter())
+        .filter(|l| l.name.starts_with("mesh"))
+        .map(|l| l.fundamental_hz)
+        .collect()
 }
 
 /// Tick text with only the digits the axis step needs and no trailing zeros
@@ -612,10 +618,8 @@ where
     let start = ((r.time_s.len() as f64) * settle.clamp(0.0, 0.95)) as usize;
     let spec = report::force_spectrum(r, start);
     let top = r.speed_rpm.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let fmax = report::order_lines(model, top, top)
-        .iter()
-        .filter(|l| l.name.starts_with("mesh"))
-        .map(|l| 4.5 * l.fundamental_hz)
+    let fmax = (mesh_frequencies_hz(model, top).into_iter())
+        .map(|f| 4.5 * f)
         .fold(0.0, f64::max)
         .max(spec.frequency_hz.last().copied().unwrap_or(1.0).min(1000.0))
         .max(1.0);

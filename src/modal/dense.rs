@@ -650,24 +650,36 @@ pub(crate) fn rigid_body_family_weight(i: usize) -> f64 {
 /// ground is still free (one zero root instead of two). Dense: for models whose
 /// dense matrices fit ([`check_dense_fits`]).
 pub fn rigid_body_count(system: &System, op: &OperatingPoint) -> Result<usize, ModalError> {
-    use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
     check_dense_fits(system.dof_count())?;
     let mats = system.matrices(op);
     let llt = checked_mass_factor(&mats)?;
-    let n = mats.stiffness.nrows();
-    let l = llt.L();
-    let mut x = Mat::from_fn(n, n, |i, j| {
-        0.5 * (mats.stiffness[(i, j)] + mats.stiffness[(j, i)])
-    });
-    solve_lower_triangular_in_place(l, x.as_mut(), faer::Par::Seq);
-    let mut sym = x.transpose().to_owned();
-    solve_lower_triangular_in_place(l, sym.as_mut(), faer::Par::Seq);
-    let sym = Mat::from_fn(n, n, |i, j| 0.5 * (sym[(i, j)] + sym[(j, i)]));
-    let values = sym
+    let values = reduced_stiffness(&llt, &mats.stiffness)
         .self_adjoint_eigenvalues(Side::Lower)
         .map_err(|_| ModalError::NoConvergence)?;
     let zero = RIGID_BODY_RELATIVE * frequency_scale(&mats);
     Ok(values.iter().filter(|w2| w2.abs() < zero * zero).count())
+}
+
+/// The symmetric part of L⁻¹ K L⁻ᵀ (M = L Lᵀ): its eigenvalues are the ω² of the
+/// undamped problem, its null space the rigid-body directions. X = L⁻¹ K, then
+/// S = L⁻¹ Xᵀ, then the mean of S and Sᵀ (the cross-coupled part of K drops out, as
+/// it would from sym(K) first).
+fn reduced_stiffness(llt: &faer::linalg::solvers::Llt<f64>, stiffness: &Mat<f64>) -> Mat<f64> {
+    use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
+    let n = stiffness.nrows();
+    let l = llt.L();
+    let mut x = stiffness.clone();
+    solve_lower_triangular_in_place(l, x.as_mut(), faer::Par::Seq);
+    let mut sym = x.transpose().to_owned();
+    solve_lower_triangular_in_place(l, sym.as_mut(), faer::Par::Seq);
+    for i in 0..n {
+        for j in 0..i {
+            let avg = 0.5 * (sym[(i, j)] + sym[(j, i)]);
+            sym[(i, j)] = avg;
+            sym[(j, i)] = avg;
+        }
+    }
+    sym
 }
 
 /// How many rigid-body modes `zero_roots` zero roots of the state problem make, given
@@ -696,24 +708,10 @@ fn rigid_body_shapes(
     zero_roots: usize,
     zero: f64,
 ) -> Result<Vec<Vec<Complex64>>, ModalError> {
-    use faer::linalg::triangular_solve::{
-        solve_lower_triangular_in_place, solve_upper_triangular_in_place,
-    };
+    use faer::linalg::triangular_solve::solve_upper_triangular_in_place;
     let n = stiffness.nrows();
     let l = llt.L();
-    // X = L⁻¹ K, then S = L⁻¹ Xᵀ = L⁻¹ K L⁻ᵀ (K symmetric).
-    let mut x = stiffness.clone();
-    solve_lower_triangular_in_place(l, x.as_mut(), faer::Par::Seq);
-    let mut sym = x.transpose().to_owned();
-    solve_lower_triangular_in_place(l, sym.as_mut(), faer::Par::Seq);
-    for i in 0..n {
-        for j in 0..i {
-            let avg = 0.5 * (sym[(i, j)] + sym[(j, i)]);
-            sym[(i, j)] = avg;
-            sym[(j, i)] = avg;
-        }
-    }
-    let evd = sym
+    let evd = reduced_stiffness(llt, stiffness)
         .self_adjoint_eigen(Side::Lower)
         .map_err(|_| ModalError::NoConvergence)?;
     // (faer's global parallelism here: this runs once per solve with rigid-body modes.)

@@ -239,16 +239,13 @@ pub struct ParameterServices {
     set_atomically: Server<SetParametersRequest, SetParametersAtomicallyResponse>,
 }
 
-/// Why a service could not be created.
-pub type CreateError = String;
-
 impl ParameterServices {
     /// Creates the services of `node` (named `<node fq name>/<service>`, the mapping
     /// and QoS rmw uses) answering from `parameters`.
     pub fn create(
         node: &mut ros2_client::Node,
         parameters: &[Parameter],
-    ) -> Result<ParameterServices, CreateError> {
+    ) -> Result<ParameterServices, String> {
         let fqn = node.fully_qualified_name();
         // rmw's service profile: reliable, volatile, keep last (ros2-client's own).
         let qos = ros2_client::QosProfile::publisher_default()
@@ -288,65 +285,34 @@ impl ParameterServices {
         let mut describe = self.describe.receive_request_stream();
         let mut set = self.set.receive_request_stream();
         let mut set_atomically = self.set_atomically.receive_request_stream();
-        let failed = |service: &str, e: String| {
-            tracing::warn!("parameter service {service}: {e}");
-        };
+        // One request (or why it could not be read), answered through `$server`.
+        macro_rules! answer {
+            ($request:expr, $server:expr, $service:literal, |$req:ident| $answer:expr) => {
+                match $request {
+                    Ok((id, $req)) => {
+                        if let Err(e) = $server.async_send_response(id, $answer).await {
+                            tracing::warn!("parameter service {}: {e:?}", $service);
+                        }
+                    }
+                    Err(e) => tracing::warn!("parameter service {}: {e:?}", $service),
+                }
+            };
+        }
         loop {
             futures::select! {
-                r = get.select_next_some() => match r {
-                    Ok((id, req)) => {
-                        let values = t.get(&req.names);
-                        if let Err(e) = self.get.async_send_response(id, GetParametersResponse { values }).await {
-                            failed("get_parameters", format!("{e:?}"));
-                        }
-                    }
-                    Err(e) => failed("get_parameters", format!("{e:?}")),
-                },
-                r = types.select_next_some() => match r {
-                    Ok((id, req)) => {
-                        let values = t.types(&req.names);
-                        if let Err(e) = self.types.async_send_response(id, GetParameterTypesResponse { values }).await {
-                            failed("get_parameter_types", format!("{e:?}"));
-                        }
-                    }
-                    Err(e) => failed("get_parameter_types", format!("{e:?}")),
-                },
-                r = list.select_next_some() => match r {
-                    Ok((id, req)) => {
-                        let result = t.list(&req.prefixes, req.depth);
-                        if let Err(e) = self.list.async_send_response(id, ListParametersResponse { result }).await {
-                            failed("list_parameters", format!("{e:?}"));
-                        }
-                    }
-                    Err(e) => failed("list_parameters", format!("{e:?}")),
-                },
-                r = describe.select_next_some() => match r {
-                    Ok((id, req)) => {
-                        let values = t.describe(&req.names);
-                        if let Err(e) = self.describe.async_send_response(id, DescribeParametersResponse { values }).await {
-                            failed("describe_parameters", format!("{e:?}"));
-                        }
-                    }
-                    Err(e) => failed("describe_parameters", format!("{e:?}")),
-                },
-                r = set.select_next_some() => match r {
-                    Ok((id, req)) => {
-                        let results = t.set(&req.parameter);
-                        if let Err(e) = self.set.async_send_response(id, SetParametersResponse { results }).await {
-                            failed("set_parameters", format!("{e:?}"));
-                        }
-                    }
-                    Err(e) => failed("set_parameters", format!("{e:?}")),
-                },
-                r = set_atomically.select_next_some() => match r {
-                    Ok((id, req)) => {
-                        let result = t.set_atomically(&req.parameter);
-                        if let Err(e) = self.set_atomically.async_send_response(id, SetParametersAtomicallyResponse { result }).await {
-                            failed("set_parameters_atomically", format!("{e:?}"));
-                        }
-                    }
-                    Err(e) => failed("set_parameters_atomically", format!("{e:?}")),
-                },
+                r = get.select_next_some() => answer!(r, self.get, "get_parameters",
+                    |req| GetParametersResponse { values: t.get(&req.names) }),
+                r = types.select_next_some() => answer!(r, self.types, "get_parameter_types",
+                    |req| GetParameterTypesResponse { values: t.types(&req.names) }),
+                r = list.select_next_some() => answer!(r, self.list, "list_parameters",
+                    |req| ListParametersResponse { result: t.list(&req.prefixes, req.depth) }),
+                r = describe.select_next_some() => answer!(r, self.describe, "describe_parameters",
+                    |req| DescribeParametersResponse { values: t.describe(&req.names) }),
+                r = set.select_next_some() => answer!(r, self.set, "set_parameters",
+                    |req| SetParametersResponse { results: t.set(&req.parameter) }),
+                r = set_atomically.select_next_some() => answer!(r, self.set_atomically,
+                    "set_parameters_atomically",
+                    |req| SetParametersAtomicallyResponse { result: t.set_atomically(&req.parameter) }),
             }
         }
     }

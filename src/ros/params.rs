@@ -324,11 +324,7 @@ impl ParamRange {
                 Some(format!("{v} must be a finite number > 0"))
             }
             (ParamRange::IntAtLeast(min), ParamValue::Integer(v)) if *v < min => {
-                Some(if min == 1 {
-                    "must be at least 1".to_string()
-                } else {
-                    format!("must be at least {min}")
-                })
+                Some(format!("must be at least {min}"))
             }
             _ => None,
         }

@@ -254,7 +254,6 @@ pub fn run(
 ) -> Vec<BagSummary> {
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<BagSummary>>> = Mutex::new(vec![None; bags.len()]);
-    let report_lock = Mutex::new(());
     std::thread::scope(|scope| {
         for _ in 0..jobs.clamp(1, bags.len().max(1)) {
             scope.spawn(|| loop {
@@ -274,11 +273,9 @@ pub fn run(
                         Err(e) => BagSummary::failed(planned, e.to_string()),
                     },
                 };
-                {
-                    let _one_at_a_time = report_lock.lock().unwrap_or_else(|p| p.into_inner());
-                    done(&summary);
-                }
+                // One lock: `done` is called one bag at a time, then the summary is kept.
                 let mut r = results.lock().unwrap_or_else(|p| p.into_inner());
+                done(&summary);
                 r[i] = Some(summary);
             });
         }
