@@ -80,3 +80,7 @@
     # a second rig in the namespace): keep_first uses the first one's samples,
     # refuse uses none (the speed goes STALE). WARN naming them either way.
     multiple_publishers: keep_first
+    # Live Foxglove WebSocket dashboard (open ws://HOST:PORT in the Foxglove app;
+    # layout: config/foxglove_layout.json): -1 = none, 0 = any free port.
+    dashboard_port: -1
+    dashboard_host: "127.0.0.1"

@@ -8,6 +8,8 @@ pub mod analysis;
 pub mod bag;
 #[cfg(feature = "cli")]
 pub mod cli;
+#[cfg(feature = "dashboard")]
+pub mod dashboard;
 pub mod fem;
 pub mod modal;
 pub mod model;

@@ -46,6 +46,79 @@ pub struct ReplayArgs {
     /// Override a parameter: NAME:=VALUE (repeatable), as `-p` of the node.
     #[arg(short = 'p', long = "param", value_name = "NAME:=VALUE")]
     param: Vec<String>,
+    /// Show the replay live on a Foxglove WebSocket dashboard on this port (default
+    /// 8765; 0 = any free port), paced at `--live-rate` × bag time.
+    #[arg(long, value_name = "PORT", num_args = 0..=1, default_missing_value = "8765")]
+    live: Option<u16>,
+    /// Interface of the live dashboard.
+    #[arg(long, default_value = "127.0.0.1", requires = "live")]
+    live_host: String,
+    /// Bag seconds per wall second of the live replay (0 = unpaced).
+    #[arg(
+        long,
+        default_value_t = 1.0,
+        requires = "live",
+        allow_negative_numbers = true
+    )]
+    live_rate: f64,
+    /// Seconds to wait for a client to subscribe before the live replay starts.
+    #[arg(
+        long,
+        default_value_t = 60.0,
+        requires = "live",
+        allow_negative_numbers = true
+    )]
+    live_wait_s: f64,
+}
+
+/// `--live`: a dashboard started once the replay knows its output namespace.
+#[cfg(feature = "dashboard")]
+fn live_replay(
+    args: &ReplayArgs,
+    params: &MonitorParams,
+) -> anyhow::Result<Option<replay::LiveReplay>> {
+    use crate::dashboard::{self, Dashboard, DashboardConfig, DashboardTopics, ReplayDashboard};
+    let Some(port) = args.live else {
+        return Ok(None);
+    };
+    if !(args.live_rate.is_finite() && args.live_rate >= 0.0) {
+        anyhow::bail!(
+            "--live-rate {}: must be a finite number ≥ 0",
+            args.live_rate
+        );
+    }
+    if !(args.live_wait_s.is_finite() && args.live_wait_s >= 0.0) {
+        anyhow::bail!(
+            "--live-wait-s {}: must be a finite number ≥ 0",
+            args.live_wait_s
+        );
+    }
+    let host = args.live_host.clone();
+    let wait = std::time::Duration::from_secs_f64(args.live_wait_s);
+    let params = params.clone();
+    let start = move |ns: &str| -> Result<Box<dyn replay::LiveView>, String> {
+        let board = Dashboard::start(DashboardConfig {
+            host: host.clone(),
+            port,
+            topics: DashboardTopics::in_namespace(ns),
+            campbell: dashboard::campbell_source(&params).map_err(|e| format!("{e:#}"))?,
+        })
+        .map_err(|e| e.to_string())?;
+        eprintln!("replay: Foxglove dashboard on {}", board.url());
+        Ok(Box::new(ReplayDashboard { board, wait }))
+    };
+    Ok(Some(replay::LiveReplay {
+        start: std::sync::Arc::new(start),
+        rate: args.live_rate,
+    }))
+}
+
+#[cfg(not(feature = "dashboard"))]
+fn live_replay(args: &ReplayArgs, _: &MonitorParams) -> anyhow::Result<Option<replay::LiveReplay>> {
+    match args.live {
+        None => Ok(None),
+        Some(_) => anyhow::bail!("--live: this build has no dashboard (cargo feature `dashboard`)"),
+    }
 }
 
 /// The monitor parameters of `files` and `-p NAME:=VALUE` overrides (as the node
@@ -154,6 +227,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         speed_topic: args.speed_topic.clone(),
         load_topic: args.load_topic.clone(),
         output_namespace: args.namespace.clone(),
+        live: live_replay(args, &params)?,
         ..ReplayOptions::default()
     };
     let single = match args.bag.as_slice() {
@@ -161,6 +235,9 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         _ => None,
     };
     let Some(bag) = single else {
+        if options.live.is_some() {
+            anyhow::bail!("--live shows one bag at a time; a campaign replays several");
+        }
         return run_campaign(args, &params, &options);
     };
     let port = EnginePort::from_params_cold(&params)?;

@@ -39,8 +39,8 @@ use crate::msgs::{
 };
 use crate::session::monitor_session::{InputKind, InputMsg, Sample, Severity};
 use crate::session::{
-    topics, MonitorPort, MonitorSession, OutputSink, OutputTopic, PortOutput, ShellHealth,
-    TICK_PERIOD_NS,
+    topics, Mirrored, MonitorPort, MonitorSession, OutputMirror, OutputSink, OutputTopic,
+    PortOutput, ShellHealth, TICK_PERIOD_NS,
 };
 
 /// Node name unless remapped with `-r __node:=...`.
@@ -87,6 +87,14 @@ pub enum NodeError {
     /// The engine thread could not be started.
     #[error("cannot start the engine thread")]
     Thread(#[from] std::io::Error),
+    /// The live dashboard the parameters ask for could not be started.
+    #[error("cannot start the dashboard (dashboard_port {port}): {reason}")]
+    Dashboard {
+        /// The `dashboard_port` parameter.
+        port: i64,
+        /// Why.
+        reason: String,
+    },
 }
 
 fn dds_err(what: impl Into<String>) -> impl FnOnce(String) -> NodeError {
@@ -489,14 +497,19 @@ struct State {
     feeds: Feeds,
     /// Messages the session produced, published by [`State::flush`].
     pending: Vec<Outgoing>,
+    /// The live dashboard, when `dashboard_port` asks for one.
+    mirror: Option<Box<dyn OutputMirror>>,
 }
 
 impl State {
     /// The session and the node's sink, borrowed together.
-    fn parts(&mut self) -> (&mut MonitorSession, Outbox<'_>) {
-        let sink = Outbox {
-            pending: &mut self.pending,
-            log: &mut self.log,
+    fn parts(&mut self) -> (&mut MonitorSession, Mirrored<'_, Outbox<'_>>) {
+        let sink = Mirrored {
+            sink: Outbox {
+                pending: &mut self.pending,
+                log: &mut self.log,
+            },
+            mirror: self.mirror.as_deref(),
         };
         (&mut self.session, sink)
     }
@@ -740,6 +753,54 @@ fn create_outputs(
     })
 }
 
+/// The live dashboard `dashboard_port` asks for (≥ 0), showing the node's
+/// resolved output topics; its address goes to the log.
+#[cfg(feature = "dashboard")]
+fn start_dashboard(
+    params: &MonitorParams,
+    resolve: &dyn Fn(&str) -> String,
+) -> Result<Option<Box<dyn OutputMirror>>, NodeError> {
+    use crate::dashboard::{self, Dashboard, DashboardConfig, DashboardTopics};
+    let Ok(port) = u16::try_from(params.dashboard_port) else {
+        return Ok(None);
+    };
+    let failed = |reason: String| NodeError::Dashboard {
+        port: params.dashboard_port,
+        reason,
+    };
+    let topics = DashboardTopics {
+        modal_state: resolve(topics::MODAL_STATE),
+        margins: resolve(topics::MARGINS),
+        alerts: resolve(topics::ALERTS),
+        diagnostics: topics::DIAGNOSTICS.to_string(),
+        campbell: resolve(dashboard::CAMPBELL_TOPIC),
+    };
+    let board = Dashboard::start(DashboardConfig {
+        host: params.dashboard_host.clone(),
+        port,
+        topics,
+        campbell: dashboard::campbell_source(params).map_err(|e| failed(e.to_string()))?,
+    })
+    .map_err(|e| failed(e.to_string()))?;
+    tracing::info!("Foxglove dashboard on {}", board.url());
+    Ok(Some(Box::new(board)))
+}
+
+/// Without the `dashboard` feature a requested dashboard is an error, not a silence.
+#[cfg(not(feature = "dashboard"))]
+fn start_dashboard(
+    params: &MonitorParams,
+    _: &dyn Fn(&str) -> String,
+) -> Result<Option<Box<dyn OutputMirror>>, NodeError> {
+    match params.dashboard_port {
+        -1 => Ok(None),
+        port => Err(NodeError::Dashboard {
+            port,
+            reason: "this build has no dashboard (cargo feature `dashboard`)".into(),
+        }),
+    }
+}
+
 /// Runs the node until `shutdown` resolves. `env` gives the domain and the
 /// loopback restriction (tests pass their own, so parallel tests in one
 /// process do not share environment variables).
@@ -814,6 +875,7 @@ pub async fn run_node_until(
             participant_nodes: BTreeMap::new(),
         },
         pending: Vec::new(),
+        mirror: start_dashboard(&params, &resolve)?,
     };
     // Discovery, for the node status: the writers on the input topics (types, GUIDs)
     // and which nodes each participant hosts.

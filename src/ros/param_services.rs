@@ -78,6 +78,14 @@ pub fn descriptor(name: &str, value: &ParameterValue) -> raw::ParameterDescripto
                     step: 1,
                 });
             }
+            ParamRange::IntBetween(min, max) => {
+                constraints.push(format!("{min}..={max}"));
+                integer_range.push(raw::IntegerRange {
+                    from_value: min,
+                    to_value: max,
+                    step: 1,
+                });
+            }
         }
         if let Some(more) = p.constraints {
             constraints.push(more.to_string());

@@ -247,6 +247,11 @@ pub struct MonitorParams {
     /// More than one writer on an input: `keep_first` (default) or `refuse`. Either
     /// way the node status is WARN naming them.
     pub multiple_publishers: MultiplePublishers,
+    /// TCP port of the live Foxglove dashboard: −1 (default) = none, 0 = any free
+    /// port (logged at start).
+    pub dashboard_port: i64,
+    /// Interface the dashboard binds. Default `127.0.0.1` (this machine only).
+    pub dashboard_host: String,
 }
 
 impl Default for MonitorParams {
@@ -278,6 +283,8 @@ impl Default for MonitorParams {
             input_warn_window_s: 10.0,
             margins_rate_hz: 20.0,
             multiple_publishers: MultiplePublishers::KeepFirst,
+            dashboard_port: -1,
+            dashboard_host: "127.0.0.1".to_string(),
         }
     }
 }
@@ -311,6 +318,8 @@ pub enum ParamRange {
     Positive,
     /// An integer ≥ the bound.
     IntAtLeast(i64),
+    /// An integer in the closed range.
+    IntBetween(i64, i64),
 }
 
 impl ParamRange {
@@ -325,6 +334,11 @@ impl ParamRange {
             }
             (ParamRange::IntAtLeast(min), ParamValue::Integer(v)) if *v < min => {
                 Some(format!("must be at least {min}"))
+            }
+            (ParamRange::IntBetween(min, max), ParamValue::Integer(v))
+                if !(min..=max).contains(v) =>
+            {
+                Some(format!("must be in {min}..={max}"))
             }
             _ => None,
         }
@@ -675,6 +689,30 @@ pub static PARAMETERS: &[Param] = &[
         range: ParamRange::None,
         constraints: None,
     },
+    Param {
+        name: "dashboard_port",
+        description: "TCP port of the live Foxglove WebSocket dashboard; -1 = none, 0 = any free port",
+        get: |p| ParamValue::Integer(p.dashboard_port),
+        set: |p, s| {
+            p.dashboard_port = s.i64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::IntBetween(-1, 65535),
+        constraints: None,
+    },
+    Param {
+        name: "dashboard_host",
+        description: "interface the dashboard binds (127.0.0.1 = this machine only)",
+        get: |p| text(&p.dashboard_host),
+        set: |p, s| {
+            p.dashboard_host = s.string()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::None,
+        constraints: Some("not empty"),
+    },
 ];
 
 /// A parameter value as `ros2_client` declares it.
@@ -983,6 +1021,13 @@ impl Setter<'_> {
         }
     }
 
+    fn i64(&self) -> Result<i64, ParamsError> {
+        match self.value {
+            ParamValue::Integer(v) => Ok(*v),
+            _ => Err(self.wrong_type("an integer")),
+        }
+    }
+
     fn strings(&self) -> Result<Vec<String>, ParamsError> {
         match self.value {
             ParamValue::StringArray(v) => Ok(v.clone()),
@@ -1091,6 +1136,7 @@ impl MonitorParams {
         for (key, joint) in [
             ("speed_joint", &self.speed_joint),
             ("load_joint", &self.load_joint),
+            ("dashboard_host", &self.dashboard_host),
         ] {
             if joint.is_empty() {
                 return Err(bad(key, "must not be empty".into()));

@@ -26,7 +26,7 @@ pub mod replay;
 
 pub use engine_port::EnginePort;
 pub use monitor_session::{
-    topics, InputKind, InputMsg, MonitorSession, OutputSink, OutputTopic, Severity, ShellHealth,
-    TICK_PERIOD_NS,
+    topics, InputKind, InputMsg, Mirrored, MonitorSession, OutputMirror, OutputSink, OutputTopic,
+    Severity, ShellHealth, TICK_PERIOD_NS,
 };
 pub use port::{MonitorPort, PortOutput, PortStatus};

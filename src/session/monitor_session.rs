@@ -196,6 +196,91 @@ pub trait OutputSink {
     fn log(&mut self, severity: Severity, kind: &'static str, now_ns: i64, text: &str);
 }
 
+/// A second receiver of every output beside the shell's own sink (a live
+/// dashboard). It sees what the sink sees, in the same order, and cannot fail
+/// the shell: a mirror that cannot deliver drops the message itself.
+pub trait OutputMirror: Send + Sync {
+    /// A `modal_state` message.
+    fn modal_state(&self, log_ns: i64, m: &ModalState);
+    /// A `critical_speed_margins` message.
+    fn margins(&self, log_ns: i64, m: &CriticalSpeedMargins);
+    /// A `critical_speed_alerts` message.
+    fn alerts(&self, log_ns: i64, a: &CriticalSpeedAlerts);
+    /// A `/diagnostics` array.
+    fn diagnostics(&self, log_ns: i64, d: &DiagnosticArray);
+}
+
+/// A shell's sink with an optional [`OutputMirror`] beside it.
+pub struct Mirrored<'a, S> {
+    /// The shell's own sink: its errors are the shell's.
+    pub sink: S,
+    /// Receives every message the sink takes.
+    pub mirror: Option<&'a dyn OutputMirror>,
+}
+
+impl<S: OutputSink + ?Sized> OutputSink for &mut S {
+    type Error = S::Error;
+
+    fn modal_state(&mut self, log_ns: i64, m: &ModalState) -> Result<(), Self::Error> {
+        (**self).modal_state(log_ns, m)
+    }
+
+    fn margins(&mut self, log_ns: i64, m: &CriticalSpeedMargins) -> Result<(), Self::Error> {
+        (**self).margins(log_ns, m)
+    }
+
+    fn alerts(&mut self, log_ns: i64, a: &CriticalSpeedAlerts) -> Result<(), Self::Error> {
+        (**self).alerts(log_ns, a)
+    }
+
+    fn diagnostics(&mut self, log_ns: i64, d: DiagnosticArray) -> Result<(), Self::Error> {
+        (**self).diagnostics(log_ns, d)
+    }
+
+    fn log(&mut self, severity: Severity, kind: &'static str, now_ns: i64, text: &str) {
+        (**self).log(severity, kind, now_ns, text)
+    }
+}
+
+impl<S: OutputSink> OutputSink for Mirrored<'_, S> {
+    type Error = S::Error;
+
+    fn modal_state(&mut self, log_ns: i64, m: &ModalState) -> Result<(), Self::Error> {
+        self.sink.modal_state(log_ns, m)?;
+        if let Some(mirror) = self.mirror {
+            mirror.modal_state(log_ns, m);
+        }
+        Ok(())
+    }
+
+    fn margins(&mut self, log_ns: i64, m: &CriticalSpeedMargins) -> Result<(), Self::Error> {
+        self.sink.margins(log_ns, m)?;
+        if let Some(mirror) = self.mirror {
+            mirror.margins(log_ns, m);
+        }
+        Ok(())
+    }
+
+    fn alerts(&mut self, log_ns: i64, a: &CriticalSpeedAlerts) -> Result<(), Self::Error> {
+        self.sink.alerts(log_ns, a)?;
+        if let Some(mirror) = self.mirror {
+            mirror.alerts(log_ns, a);
+        }
+        Ok(())
+    }
+
+    fn diagnostics(&mut self, log_ns: i64, d: DiagnosticArray) -> Result<(), Self::Error> {
+        if let Some(mirror) = self.mirror {
+            mirror.diagnostics(log_ns, &d);
+        }
+        self.sink.diagnostics(log_ns, d)
+    }
+
+    fn log(&mut self, severity: Severity, kind: &'static str, now_ns: i64, text: &str) {
+        self.sink.log(severity, kind, now_ns, text);
+    }
+}
+
 /// What only the shell knows of its own health, for the node status.
 #[derive(Clone, Debug, Default)]
 pub struct ShellHealth {

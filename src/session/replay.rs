@@ -28,8 +28,8 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 use super::monitor_session::{
-    topics, InputKind, InputMsg, MonitorSession, OutputSink, OutputTopic, Severity, ShellHealth,
-    TICK_PERIOD_NS,
+    topics, InputKind, InputMsg, Mirrored, MonitorSession, OutputMirror, OutputSink, OutputTopic,
+    Severity, ShellHealth, TICK_PERIOD_NS,
 };
 use super::port::{MonitorPort, PortOutput};
 use crate::bag::reader::Bag;
@@ -53,6 +53,8 @@ pub struct ReplayOptions {
     pub output_namespace: Option<String>,
     /// Node name used in `/diagnostics` status names.
     pub node_name: String,
+    /// A live view of the outputs while the bag is replayed (`replay --live`).
+    pub live: Option<LiveReplay>,
 }
 
 impl Default for ReplayOptions {
@@ -62,6 +64,63 @@ impl Default for ReplayOptions {
             load_topic: None,
             output_namespace: None,
             node_name: crate::ros::DEFAULT_NODE_NAME.into(),
+            live: None,
+        }
+    }
+}
+
+/// A viewer of a replay as it runs (a dashboard): it mirrors every output and
+/// may hold the replay until someone watches.
+pub trait LiveView: OutputMirror {
+    /// Returns when the viewer is ready for the first message (or gave up
+    /// waiting; the replay then runs anyway).
+    fn wait_ready(&self);
+    /// The replay ended: deliver what is still pending.
+    fn finish(&self);
+}
+
+/// Starts the live view once the replay knows its output namespace.
+pub type StartLiveView = dyn Fn(&str) -> Result<Box<dyn LiveView>, String> + Send + Sync;
+
+/// A replay paced for a viewer: [`LiveReplay::start`] gets the output
+/// namespace; messages are processed at `rate` × bag time (0 = unpaced).
+#[derive(Clone)]
+pub struct LiveReplay {
+    pub start: std::sync::Arc<StartLiveView>,
+    /// Bag seconds per wall second; 0 = as fast as the CPU allows.
+    pub rate: f64,
+}
+
+impl std::fmt::Debug for LiveReplay {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LiveReplay")
+            .field("rate", &self.rate)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Holds each message until its bag time, scaled by the rate, has passed on the
+/// wall clock since the first one.
+struct Pacer {
+    rate: f64,
+    origin: Option<(i64, std::time::Instant)>,
+}
+
+impl Pacer {
+    fn wait_until(&mut self, bag_ns: i64) {
+        if self.rate <= 0.0 {
+            return;
+        }
+        let (t0, wall0) = *self
+            .origin
+            .get_or_insert((bag_ns, std::time::Instant::now()));
+        let due = wall0
+            + std::time::Duration::from_secs_f64(
+                ((bag_ns - t0) as f64 * 1e-9 / self.rate).max(0.0),
+            );
+        let now = std::time::Instant::now();
+        if due > now {
+            std::thread::sleep(due - now);
         }
     }
 }
@@ -224,6 +283,9 @@ pub enum ReplayError {
     /// Opening the input or writing the output bag.
     #[error(transparent)]
     Bag(#[from] BagError),
+    /// The live view (`--live`) could not be started.
+    #[error("live view: {0}")]
+    Live(String),
     /// Writing margins.csv.
     #[error("cannot write {}: {source}", path.display())]
     Csv {
@@ -635,13 +697,27 @@ struct Run {
     /// The node's rules between inputs and outputs.
     session: MonitorSession,
     sink: BagSink,
+    /// `replay --live`: sees every output the bag gets.
+    live: Option<Box<dyn LiveView>>,
     report: ReplayReport,
+}
+
+/// The bag sink with the live view (if any) beside it.
+fn mirrored<'a>(
+    sink: &'a mut BagSink,
+    live: &'a Option<Box<dyn LiveView>>,
+) -> Mirrored<'a, &'a mut BagSink> {
+    Mirrored {
+        sink,
+        mirror: live.as_deref().map(|l| l as &dyn OutputMirror),
+    }
 }
 
 impl Run {
     /// One port output, then `/diagnostics` if a level changed.
     fn on_output(&mut self, out: PortOutput, log_ns: i64) -> Result<(), BagError> {
-        if self.session.on_output(out, log_ns, &mut self.sink)? {
+        let mut sink = mirrored(&mut self.sink, &self.live);
+        if self.session.on_output(out, log_ns, &mut sink)? {
             self.diagnostics(log_ns, false)?;
         }
         Ok(())
@@ -650,7 +726,8 @@ impl Run {
     /// `/diagnostics` (offline nothing is dropped and the engine runs in-line, so the
     /// shell adds nothing to the node status).
     fn diagnostics(&mut self, now_ns: i64, due: bool) -> Result<(), BagError> {
-        (self.session).diagnostics(now_ns, due, ShellHealth::default(), &mut self.sink)
+        let mut sink = mirrored(&mut self.sink, &self.live);
+        (self.session).diagnostics(now_ns, due, ShellHealth::default(), &mut sink)
     }
 
     /// Counts a message skipped for its log time, with a warning (the first of each
@@ -682,7 +759,8 @@ impl Run {
     /// One input message of `kind` logged at `t`.
     fn input(&mut self, kind: InputKind, data: &[u8], t: i64) -> Result<(), BagError> {
         let msg = InputMsg::decode_cdr(kind, self.session.params(), data);
-        let Some(sample) = self.session.accept(kind, msg, t, &mut self.sink) else {
+        let mut sink = mirrored(&mut self.sink, &self.live);
+        let Some(sample) = self.session.accept(kind, msg, t, &mut sink) else {
             return Ok(());
         };
         let out = match kind {
@@ -867,6 +945,9 @@ impl Run {
         let end = self.report.bag_end_ns;
         self.session.set_port_diagnostics(self.port.diagnostics());
         self.diagnostics(end, true)?;
+        if let Some(live) = &self.live {
+            live.finish();
+        }
         let closest = self.port.closest_approaches();
         let Run {
             session,
@@ -947,6 +1028,10 @@ pub fn replay(
             minimum: PairMap::default(),
             bag_start_ns: 0,
         },
+        live: match &options.live {
+            Some(live) => Some((live.start)(&ns).map_err(ReplayError::Live)?),
+            None => None,
+        },
         report: ReplayReport {
             out_dir: out_dir.to_path_buf(),
             csv_path: out_dir.join("margins.csv"),
@@ -959,6 +1044,13 @@ pub fn replay(
 
     let total: u64 = bag.topics().iter().map(|t| t.message_count).sum();
     let mut ticks = TickSchedule::new(params);
+    let mut pacer = Pacer {
+        rate: options.live.as_ref().map_or(0.0, |l| l.rate),
+        origin: None,
+    };
+    if let Some(live) = &run.live {
+        live.wait_ready();
+    }
     let mut messages = bag.messages().peekable();
     while let Some(item) = messages.next() {
         let m = match item {
@@ -991,6 +1083,7 @@ pub fn replay(
             run.sink.bag_start_ns = t;
         }
         run.report.bag_end_ns = run.report.bag_end_ns.max(t);
+        pacer.wait_until(t);
         ticks.run_up_to(t, &mut run)?;
 
         let kind = if *m.topic == *speed_topic {
