@@ -115,6 +115,14 @@ fn fast_path_matches_dense_on_the_single_shaft_rotor() {
     compare(file, &rig(file), 20, &RIG_POINTS);
 }
 
+/// Pedestals (DOFs after the nodes'), bearing added mass on a speed table and a seal's
+/// negative stiffness.
+#[test]
+fn fast_path_matches_dense_on_the_rotor_on_pedestals() {
+    let file = "tests/data/supported_rotor.yaml";
+    compare(file, &rig(file), 20, &RIG_POINTS);
+}
+
 #[test]
 fn fast_path_matches_dense_on_a_coarse_generated_gearbox() {
     let system = gearbox::gearbox(2);

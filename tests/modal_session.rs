@@ -48,6 +48,15 @@ fn models() -> Vec<(String, System)> {
             System::new(&model).expect("assembly"),
         ));
     }
+    // Pedestals (extra DOFs), bearing added mass on a speed table, a seal's negative
+    // stiffness.
+    out.push((
+        "rotor on pedestals".into(),
+        System::new(
+            &Model::from_file(&repo_path("tests/data/supported_rotor.yaml")).expect("data"),
+        )
+        .expect("assembly"),
+    ));
     out.push((
         "isotropic rotor".into(),
         System::new(&isotropic_rotor()).expect("iso"),
@@ -327,6 +336,11 @@ fn rig_12_nodes() {
 #[test]
 fn single_shaft_rotor() {
     check(index_of("single_shaft_rotor.yaml"), 6, 200, 2_000.0);
+}
+
+#[test]
+fn rotor_on_pedestals() {
+    check(index_of("rotor on pedestals"), 4, 120, 2_000.0);
 }
 
 #[test]

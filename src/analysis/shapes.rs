@@ -1,10 +1,12 @@
 //! Mode shapes per node, in the normalisation the `modal --shapes` JSON and the
 //! mode-shape figure state: the complex displacement vector scaled so that its
-//! largest translational component (x, y or z over every node) is exactly 1 + 0i.
+//! largest translational component (x, y or z over every node, or a pedestal's x,
+//! y) is exactly 1 + 0i.
 //! Rotations keep the same scale (rad per unit of that translation). A mode that
 //! hardly translates (every translation below [`TRANSLATION_SIGNIFICANCE`] of the
 //! largest rotation: torsional and rigid-body spin modes) is scaled by its largest
-//! rotation instead, so that it does not read 10¹² rad. Pure
+//! rotation instead, so that it does not read 10¹² rad. Pedestals' motions come in
+//! the same scale ([`pedestal_shapes`]). Pure
 //! bookkeeping on a solved shape; no solve here.
 
 use crate::model::Model;
@@ -27,23 +29,18 @@ pub struct NodeShape {
     pub dofs: [Complex64; 6],
 }
 
+/// One pedestal's two complex displacements (x, y).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PedestalShape {
+    /// Index of the bearing the pedestal carries, in [`Model::bearings`].
+    pub bearing: usize,
+    pub dofs: [Complex64; 2],
+}
+
 /// The shape `phi` (one entry per global DOF) per node and shaft, normalised as the
 /// module docs state. A shape without translation is scaled by its largest entry.
 pub fn mode_shape(model: &Model, phi: &[Complex64]) -> Vec<NodeShape> {
-    let largest = |filter: &dyn Fn(usize) -> bool| {
-        phi.iter()
-            .enumerate()
-            .filter(|(i, _)| filter(*i))
-            .max_by(|a, b| a.1.norm().total_cmp(&b.1.norm()))
-            .map(|(_, z)| *z)
-    };
-    let rotation = largest(&|i| i % 6 >= 3).map_or(0.0, |z| z.norm());
-    let pivot = largest(&|i| i % 6 < 3)
-        .filter(|z| z.norm() > 0.0 && z.norm() >= TRANSLATION_SIGNIFICANCE * rotation)
-        .or_else(|| largest(&|_| true))
-        .filter(|z| z.norm() > 0.0)
-        .unwrap_or(Complex64::new(1.0, 0.0));
-    let scale = Complex64::new(1.0, 0.0) / pivot;
+    let scale = normalisation(model, phi);
     let mut out = Vec::with_capacity(model.node_count);
     for (si, shaft) in model.shafts.iter().enumerate() {
         for k in 0..shaft.node_count() {
@@ -64,4 +61,39 @@ pub fn mode_shape(model: &Model, phi: &[Complex64]) -> Vec<NodeShape> {
         }
     }
     out
+}
+
+/// The pedestals' motions in shape `phi`, in the scale of [`mode_shape`], in bearing
+/// order (empty when no bearing sits on a pedestal).
+pub fn pedestal_shapes(model: &Model, phi: &[Complex64]) -> Vec<PedestalShape> {
+    let scale = normalisation(model, phi);
+    model
+        .bearings
+        .iter()
+        .enumerate()
+        .filter_map(|(bearing, b)| {
+            let dofs = model
+                .pedestal_dofs(b.pedestal.as_ref()?)
+                .map(|i| phi.get(i).map_or(Complex64::new(0.0, 0.0), |z| z * scale));
+            Some(PedestalShape { bearing, dofs })
+        })
+        .collect()
+}
+
+/// The factor that makes `phi`'s largest translation 1 + 0i (see the module docs).
+fn normalisation(model: &Model, phi: &[Complex64]) -> Complex64 {
+    let largest = |filter: &dyn Fn(usize) -> bool| {
+        phi.iter()
+            .enumerate()
+            .filter(|(i, _)| filter(*i))
+            .max_by(|a, b| a.1.norm().total_cmp(&b.1.norm()))
+            .map(|(_, z)| *z)
+    };
+    let rotation = largest(&|i| !model.is_translation(i)).map_or(0.0, |z| z.norm());
+    let pivot = largest(&|i| model.is_translation(i))
+        .filter(|z| z.norm() > 0.0 && z.norm() >= TRANSLATION_SIGNIFICANCE * rotation)
+        .or_else(|| largest(&|_| true))
+        .filter(|z| z.norm() > 0.0)
+        .unwrap_or(Complex64::new(1.0, 0.0));
+    Complex64::new(1.0, 0.0) / pivot
 }

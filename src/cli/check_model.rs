@@ -13,7 +13,7 @@ pub struct CheckModelArgs {
 }
 
 pub fn run(args: &CheckModelArgs) -> anyhow::Result<ExitCode> {
-    let model = match Model::from_file(&args.file) {
+    let model = match super::format::load_model(&args.file) {
         Ok(m) => m,
         Err(e) => {
             eprintln!("invalid: {e}");
@@ -59,21 +59,35 @@ pub fn run(args: &CheckModelArgs) -> anyhow::Result<ExitCode> {
     }
     for b in &model.bearings {
         let (k, _) = b.at(0.0);
+        let m = b.mass_at(0.0);
         println!(
-            "  bearing '{}' at node {}: k_xx {:.3e} N/m, k_zz {:.3e} N/m{}",
+            "  bearing '{}' at node {}: k_xx {:.3e} N/m, k_zz {:.3e} N/m{}{}",
             b.name,
             b.node.0,
             k[0][0],
             k[2][2],
+            if m[0][0] != 0.0 || m[1][1] != 0.0 {
+                format!(", added mass m_xx {:.3} kg", m[0][0])
+            } else {
+                String::new()
+            },
             if b.is_speed_dependent() {
                 ", speed-dependent"
             } else {
                 ""
             }
         );
+        if let Some(p) = &b.pedestal {
+            let [dx, dy] = model.pedestal_dofs(p);
+            println!(
+                "    on a pedestal: {:.3} kg, k_xx {:.3e} N/m, k_yy {:.3e} N/m to ground (DOFs {dx}, {dy}: x, y)",
+                p.mass_kg, p.stiffness[0][0], p.stiffness[1][1]
+            );
+        }
     }
     for gs in &model.gear_sets {
-        let ratio = gs.teeth_b as f64 / gs.teeth_a as f64;
+        // Reduction ratio |Ω_a/Ω_b|: the base radii's (the teeth's with one module).
+        let ratio = 1.0 / gs.speed_ratio_b_over_a.abs();
         println!(
             "  gear set '{}': {}/{} teeth ({} → {}), ratio {:.4}, {} helix/helices",
             gs.name,

@@ -1,7 +1,7 @@
 //! `modal`: the modes at one operating point.
 
 use super::format::{json_number, Format, Solver};
-use crate::analysis::shapes::{mode_shape, NodeShape};
+use crate::analysis::shapes::{mode_shape, pedestal_shapes, NodeShape};
 use crate::fem::System;
 use crate::modal::{ModalResult, ModalSession, Want};
 use crate::model::Model;
@@ -56,7 +56,7 @@ pub struct ModalArgs {
 
 pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {
     let start = Instant::now();
-    let model = Model::from_file(&args.model)?;
+    let model = super::format::load_model(&args.model)?;
     let system = System::new(&model).context("assembling the model")?;
     let model_ms = ms_since(start);
     let start = Instant::now();
@@ -128,6 +128,9 @@ pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {
                 if let Some(modes) = out["modes"].as_array_mut() {
                     for (j, m) in modes.iter_mut().zip(&result.modes) {
                         j["shape"] = shape_json(&model, &mode_shape(&model, &m.shape));
+                        if model.pedestal_count() > 0 {
+                            j["pedestal_shape"] = pedestal_json(&model, &m.shape);
+                        }
                     }
                 }
             }
@@ -196,6 +199,23 @@ fn shape_json(model: &Model, shape: &[NodeShape]) -> serde_json::Value {
                     "position_m": n.position_m,
                     "x": c(n.dofs[0]), "y": c(n.dofs[1]), "z": c(n.dofs[2]),
                     "rx": c(n.dofs[3]), "ry": c(n.dofs[4]), "rz": c(n.dofs[5]),
+                })
+            })
+            .collect(),
+    )
+}
+
+/// `[{"bearing", "x": [re, im], "y": [re, im]}]`: each pedestal's motion in the scale
+/// of [`shape_json`].
+fn pedestal_json(model: &Model, phi: &[num_complex::Complex64]) -> serde_json::Value {
+    let c = |z: num_complex::Complex64| json!([json_number(z.re), json_number(z.im)]);
+    serde_json::Value::Array(
+        pedestal_shapes(model, phi)
+            .iter()
+            .map(|p| {
+                json!({
+                    "bearing": model.bearings[p.bearing].name,
+                    "x": c(p.dofs[0]), "y": c(p.dofs[1]),
                 })
             })
             .collect(),

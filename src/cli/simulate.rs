@@ -191,7 +191,7 @@ fn dof_name(d: Dof) -> &'static str {
 }
 
 pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
-    let model = Model::from_file(&args.model)?;
+    let model = super::format::load_model(&args.model)?;
     let system = System::new(&model).context("assembling the model")?;
     let opts = options(args, &model)?;
     if !(args.bag_vibration_rate_hz.is_finite() && args.bag_vibration_rate_hz > 0.0) {

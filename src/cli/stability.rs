@@ -7,7 +7,6 @@ use super::sweep::num;
 use crate::analysis::linspace;
 use crate::analysis::stability::{stability, Stability, StabilityOptions};
 use crate::fem::System;
-use crate::model::Model;
 use crate::plot::{stability_plot, StabilityPlotOptions};
 use anyhow::Context;
 use serde_json::json;
@@ -43,7 +42,7 @@ pub struct StabilityArgs {
 }
 
 pub fn run(args: &StabilityArgs) -> anyhow::Result<ExitCode> {
-    let model = Model::from_file(&args.model)?;
+    let model = super::format::load_model(&args.model)?;
     let system =
         System::new(&model).with_context(|| format!("assembling {}", args.model.display()))?;
     let load_nm = args.load_nm.unwrap_or(model.operating.rated_load_nm);

@@ -71,7 +71,7 @@ pub struct Loaded {
 
 impl CommonArgs {
     pub fn load(&self) -> anyhow::Result<Loaded> {
-        let model = Model::from_file(&self.model)?;
+        let model = super::format::load_model(&self.model)?;
         let system =
             System::new(&model).with_context(|| format!("assembling {}", self.model.display()))?;
         let load_nm = self.load_nm.unwrap_or(model.operating.rated_load_nm);

@@ -6,13 +6,21 @@
 //! M, C + Σ_s Ω_s G_s and K for an [`OperatingPoint`] (speed, load, mesh
 //! stiffness) — the only work repeated when the rig's speed or load moves.
 //!
+//! Bearings act on their node's six DOFs; a bearing on a pedestal acts on the
+//! motion of its node relative to the pedestal's two DOFs (x, y), numbered after
+//! every node's six ([`Model::pedestal_dofs`]), and the pedestal's own spring,
+//! damper and mass act on those two. Bearing added mass enters M at each operating
+//! point (it may follow a speed table). A model with negative direct bearing
+//! stiffness (seals) is assembled only when K at standstill and rated load keeps no
+//! negative eigenvalue ([`AssemblyError::StaticallyUnstable`]).
+//!
 //! Storage is sparse throughout: every matrix lives on one [`SparsePattern`] (the
 //! 6×6 blocks of the node pairs an element couples), so a 12,000-DOF shaft costs
 //! megabytes, not gigabytes. [`System::matrices`] gives the dense n×n form for the
 //! solvers that need it (the dense modal solve, the time integrator) and costs O(n²).
 
 use super::{mesh, rigid_body, shaft::TimoshenkoShaft, Dof};
-use crate::model::{MeshDamping, Model, NodeId};
+use crate::model::{Bearing, Coefficients, MeshDamping, Model, NodeId, PEDESTAL_DOFS};
 use faer::Mat;
 use std::sync::Arc;
 use thiserror::Error;
@@ -22,6 +30,14 @@ use thiserror::Error;
 pub enum AssemblyError {
     #[error("operating point: {0}")]
     OperatingPoint(String),
+    /// Negative direct bearing stiffness makes K indefinite: some static deflection
+    /// lowers the strain energy, so the machine buckles at standstill.
+    #[error("{bearings}: negative direct stiffness makes the assembled stiffness at standstill and rated load ({load_nm} N·m) indefinite (it has a negative eigenvalue): the machine is statically unstable; raise that stiffness or the supports' positive stiffness")]
+    StaticallyUnstable {
+        /// The bearings with negative direct stiffness, as `bearing 'name' (bearings[i])`.
+        bearings: String,
+        load_nm: f64,
+    },
 }
 
 /// One helix's rank-1 coupling: δ = Σ g_i q[dofs_i].
@@ -44,11 +60,17 @@ pub struct System {
     /// Per shaft, per unit spin speed of that shaft (rad/s), on the pattern.
     gyroscopic: Vec<Vec<f64>>,
     couplings: Vec<MeshCoupling>,
-    /// Positions of each bearing's 6×6 block and each mesh's 12×12 block in the
-    /// pattern (row-major within the block), found once.
-    bearing_blocks: Vec<[usize; 36]>,
+    /// Positions of each bearing's block (its node's 6 DOFs, then its pedestal's 2 if
+    /// it has one) and each mesh's 12×12 block in the pattern (row-major within the
+    /// block), found once.
+    bearing_blocks: Vec<Vec<usize>>,
     mesh_blocks: Vec<[usize; 144]>,
 }
+
+/// The static-stability check's shift, relative to the largest natural frequency
+/// scale: eigenvalues ω² of K above −(this · ω_max)² count as the rigid-body null
+/// space's round-off (≈ 1e-16 ω_max²), below it as a negative stiffness direction.
+pub const STABILITY_RELATIVE: f64 = 1e-5;
 
 /// Everything that sets the matrices at one instant of running.
 #[derive(Debug, Clone, PartialEq)]
@@ -98,6 +120,64 @@ fn block_positions(pattern: &SparsePattern, nodes: &[usize]) -> Vec<usize> {
     out
 }
 
+/// The DOFs a bearing's coefficients act on: its node's six, then its pedestal's x, y.
+fn bearing_dofs(model: &Model, b: &Bearing) -> Vec<usize> {
+    let mut dofs: Vec<usize> = (0..6).map(|d| 6 * b.node.0 + d).collect();
+    if let Some(p) = &b.pedestal {
+        dofs.extend(model.pedestal_dofs(p));
+    }
+    dofs
+}
+
+/// Positions in the pattern's value arrays of the dense block over `dofs`, row-major.
+fn dof_block_positions(pattern: &SparsePattern, dofs: &[usize]) -> Vec<usize> {
+    let mut out = Vec::with_capacity(dofs.len() * dofs.len());
+    for &r in dofs {
+        for &c in dofs {
+            out.push(pattern.position(r, c).unwrap_or_else(|| {
+                unreachable!("bearing DOF pair ({r}, {c}) is in the pattern by construction")
+            }));
+        }
+    }
+    out
+}
+
+/// Adds `scale` times bearing coefficients `coeffs` (on the node's 6 DOFs) to
+/// `values` at the bearing's `block`. On a pedestal the bearing acts on the relative
+/// motion r = q_node − P q_pedestal (P puts the pedestal's x, y on the node's x, y),
+/// so the block is Tᵀ C T with T = [I₆, −P]: C, −C P, −Pᵀ C and Pᵀ C P.
+fn add_bearing_block(values: &mut [f64], block: &[usize], coeffs: &Coefficients, scale: f64) {
+    let w = if block.len() == 36 { 6 } else { 8 };
+    // Entry (row, k) of T: a node DOF k is itself, a pedestal DOF minus the node DOF
+    // it carries.
+    let t = |row: usize, k: usize| -> f64 {
+        if k < 6 {
+            f64::from(u8::from(row == k))
+        } else if row == PEDESTAL_DOFS[k - 6] {
+            -1.0
+        } else {
+            0.0
+        }
+    };
+    for a in 0..w {
+        for b in 0..w {
+            let mut v = 0.0;
+            for (r, row) in coeffs.iter().enumerate() {
+                let ta = t(r, a);
+                if ta == 0.0 {
+                    continue;
+                }
+                for (c, &x) in row.iter().enumerate() {
+                    v += ta * x * t(c, b);
+                }
+            }
+            if v != 0.0 {
+                values[block[a * w + b]] += scale * v;
+            }
+        }
+    }
+}
+
 impl System {
     /// Assembles the speed- and load-independent matrices.
     pub fn new(model: &Model) -> Result<Self, AssemblyError> {
@@ -137,6 +217,25 @@ impl System {
                 }
             }
         }
+        let bearing_blocks: Vec<Vec<usize>> = model
+            .bearings
+            .iter()
+            .map(|b| dof_block_positions(&pattern, &bearing_dofs(model, b)))
+            .collect();
+        // Added bearing mass at standstill and pedestal mass are part of M from here
+        // on (the mesh's equivalent mass sees them); a speed table's change of the
+        // bearing mass is added per operating point.
+        for (b, block) in model.bearings.iter().zip(&bearing_blocks) {
+            add_bearing_block(&mut mass, block, &b.mass_at(0.0), 1.0);
+            if let Some(p) = &b.pedestal {
+                for d in model.pedestal_dofs(p) {
+                    let at = pattern.position(d, d).unwrap_or_else(|| {
+                        unreachable!("pedestal DOF {d} is in the pattern by construction")
+                    });
+                    mass[at] += p.mass_kg;
+                }
+            }
+        }
         let diagonal: Vec<f64> = (0..pattern.n)
             .map(|i| pattern.position(i, i).map_or(0.0, |p| mass[p]))
             .collect();
@@ -162,16 +261,6 @@ impl System {
                 }
             })
             .collect();
-        let bearing_blocks = model
-            .bearings
-            .iter()
-            .map(|b| {
-                let at = block_positions(&pattern, &[b.node.0]);
-                let mut block = [0usize; 36];
-                block.copy_from_slice(&at);
-                block
-            })
-            .collect();
         let mesh_blocks = model
             .meshes
             .iter()
@@ -182,7 +271,7 @@ impl System {
                 block
             })
             .collect();
-        Ok(Self {
+        let system = Self {
             model: model.clone(),
             pattern,
             mass,
@@ -191,7 +280,66 @@ impl System {
             couplings,
             bearing_blocks,
             mesh_blocks,
-        })
+        };
+        system.check_static_stability()?;
+        Ok(system)
+    }
+
+    /// With negative direct bearing stiffness somewhere, checks that K (its symmetric
+    /// part) at standstill and rated load has no negative eigenvalue: that K + σM is
+    /// positive definite (a sparse Cholesky), σ = ([`STABILITY_RELATIVE`] · ω_max)²
+    /// with ω_max² = max K_ii/M_ii. The rigid-body null space (ω² = 0 up to round-off)
+    /// passes; a direction with ω² < −σ fails.
+    fn check_static_stability(&self) -> Result<(), AssemblyError> {
+        let negative: Vec<String> = self
+            .model
+            .bearings
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| {
+                let (k, _) = b.at(0.0);
+                (0..6).any(|d| k[d][d] < 0.0)
+            })
+            .map(|(i, b)| format!("bearing '{}' (bearings[{i}])", b.name))
+            .collect();
+        if negative.is_empty() {
+            return Ok(());
+        }
+        let load_nm = self.model.operating.rated_load_nm;
+        let op = self.operating_point(0.0, load_nm)?;
+        let mats = self.sparse_matrices(&op);
+        let p = &*self.pattern;
+        let scale = (0..p.n)
+            .map(|i| (p.diagonal(&mats.stiffness, i) / p.diagonal(&mats.mass, i)).abs())
+            .fold(0.0f64, f64::max);
+        let sigma = STABILITY_RELATIVE * STABILITY_RELATIVE * scale;
+        let mut shifted = vec![0.0; p.nnz()];
+        for j in 0..p.n {
+            for q in p.col_ptr[j]..p.col_ptr[j + 1] {
+                let i = p.row_idx[q];
+                // The pattern is structurally symmetric, so (j, i) is stored too.
+                let kt = p.position(j, i).map_or(0.0, |t| mats.stiffness[t]);
+                shifted[q] = 0.5 * (mats.stiffness[q] + kt) + sigma * mats.mass[q];
+            }
+        }
+        let symbolic = faer::sparse::SymbolicSparseColMat::new_checked(
+            p.n,
+            p.n,
+            p.col_ptr.clone(),
+            None,
+            p.row_idx.clone(),
+        );
+        let definite = faer::sparse::SparseColMatRef::new(symbolic.as_ref(), &shifted)
+            .sp_cholesky(faer::Side::Lower)
+            .is_ok();
+        if definite {
+            Ok(())
+        } else {
+            Err(AssemblyError::StaticallyUnstable {
+                bearings: negative.join(", "),
+                load_nm,
+            })
+        }
     }
 
     /// The model this system was assembled from.
@@ -209,12 +357,14 @@ impl System {
         &self.pattern
     }
 
-    /// The global mass matrix, dense (O(n²); for small models and tests).
+    /// The global mass matrix, dense (O(n²); for small models and tests), with the
+    /// bearings' added mass at standstill (speed tables move it: see
+    /// [`Self::sparse_matrices`]).
     pub fn mass_matrix(&self) -> Mat<f64> {
         self.pattern.to_dense(&self.mass)
     }
 
-    /// The global mass matrix's values on [`Self::pattern`].
+    /// The global mass matrix's values on [`Self::pattern`], as [`Self::mass_matrix`].
     pub fn mass_values(&self) -> &[f64] {
         &self.mass
     }
@@ -339,13 +489,25 @@ impl System {
                 damping.iter_mut().zip(g).for_each(|(d, gv)| *d += w * gv);
             }
         }
+        let mut mass = self.mass.clone();
         for (b, block) in self.model.bearings.iter().zip(&self.bearing_blocks) {
             let shaft_rpm = op.shaft_speeds_rad_s[b.shaft] * 30.0 / std::f64::consts::PI;
             let (kb, cb) = b.at(shaft_rpm);
-            for r in 0..6 {
-                for c in 0..6 {
-                    stiffness[block[r * 6 + c]] += kb[r][c];
-                    damping[block[r * 6 + c]] += cb[r][c];
+            add_bearing_block(&mut stiffness, block, &kb, 1.0);
+            add_bearing_block(&mut damping, block, &cb, 1.0);
+            if b.is_mass_speed_dependent() {
+                // M holds the standstill mass; add the change at this speed.
+                add_bearing_block(&mut mass, block, &b.mass_at(shaft_rpm), 1.0);
+                add_bearing_block(&mut mass, block, &b.mass_at(0.0), -1.0);
+            }
+            if let Some(p) = &b.pedestal {
+                // The pedestal block is the last 2×2 of the 8×8 bearing block.
+                for (r, row) in p.stiffness.iter().enumerate() {
+                    for (c, &k) in row.iter().enumerate() {
+                        let at = block[(6 + r) * 8 + 6 + c];
+                        stiffness[at] += k;
+                        damping[at] += p.damping[r][c];
+                    }
                 }
             }
         }
@@ -366,7 +528,7 @@ impl System {
         }
         SparseMatrices {
             pattern: Arc::clone(&self.pattern),
-            mass: self.mass.clone(),
+            mass,
             damping,
             stiffness,
         }
@@ -374,8 +536,9 @@ impl System {
 }
 
 /// The pattern every operating point's matrices fit: the full 6×6 blocks of each
-/// node pair a shaft element or mesh couples, and each node's own block (rigid
-/// bodies, bearings). Built from the topology in O(nodes).
+/// node pair a shaft element or mesh couples, each node's own block (rigid
+/// bodies, bearings), and for a bearing on a pedestal the full block over its
+/// node's six DOFs and the pedestal's two. Built from the topology in O(nodes).
 fn pattern_of(model: &Model) -> SparsePattern {
     let nodes = model.node_count;
     let mut adjacent: Vec<Vec<usize>> = (0..nodes).map(|a| vec![a]).collect();
@@ -391,7 +554,19 @@ fn pattern_of(model: &Model) -> SparsePattern {
     for m in &model.meshes {
         couple(m.node_a.0, m.node_b.0);
     }
-    let n = 6 * nodes;
+    let node_dofs = model.node_dof_count();
+    let n = model.dof_count();
+    // Pedestal DOFs at each node, and for each pedestal DOF its bearing's node.
+    let mut node_pedestal_dofs: Vec<Vec<usize>> = vec![Vec::new(); nodes];
+    let mut pedestal_node = vec![0usize; n - node_dofs];
+    for b in &model.bearings {
+        if let Some(p) = &b.pedestal {
+            for d in model.pedestal_dofs(p) {
+                node_pedestal_dofs[b.node.0].push(d);
+                pedestal_node[d - node_dofs] = b.node.0;
+            }
+        }
+    }
     let mut col_ptr = Vec::with_capacity(n + 1);
     let mut row_idx = Vec::new();
     col_ptr.push(0);
@@ -399,14 +574,22 @@ fn pattern_of(model: &Model) -> SparsePattern {
         list.sort_unstable();
         list.dedup();
     }
-    for j in 0..n {
+    for j in 0..node_dofs {
         for &a in &adjacent[j / 6] {
             row_idx.extend(6 * a..6 * a + 6);
         }
+        // Pedestal DOFs are numbered after every node DOF, so they sort last.
+        row_idx.extend(&node_pedestal_dofs[j / 6]);
+        col_ptr.push(row_idx.len());
+    }
+    for &node in &pedestal_node {
+        row_idx.extend(6 * node..6 * node + 6);
+        row_idx.extend(&node_pedestal_dofs[node]);
         col_ptr.push(row_idx.len());
     }
     SparsePattern {
         n,
+        node_dof_count: node_dofs,
         col_ptr,
         row_idx,
     }
@@ -418,12 +601,20 @@ fn pattern_of(model: &Model) -> SparsePattern {
 pub struct SparsePattern {
     /// Matrix dimension (square).
     pub n: usize,
+    /// DOFs `0..node_dof_count` are the nodes' six each; the rest are pedestals' x, y
+    /// (see [`super::dof_family`]).
+    pub node_dof_count: usize,
     /// Column j's entries are `col_ptr[j]..col_ptr[j + 1]`.
     pub col_ptr: Vec<usize>,
     pub row_idx: Vec<usize>,
 }
 
 impl SparsePattern {
+    /// The motion family of DOF `index` (see [`super::dof_family`]).
+    pub fn family(&self, index: usize) -> super::DofFamily {
+        super::dof_family(index, self.node_dof_count)
+    }
+
     /// Position of entry (row, col) in the value arrays, if it is in the pattern.
     pub fn position(&self, row: usize, col: usize) -> Option<usize> {
         let (start, end) = (*self.col_ptr.get(col)?, *self.col_ptr.get(col + 1)?);
@@ -507,8 +698,9 @@ impl SparseMatrices {
 
 impl Matrices {
     /// These matrices on the pattern of their nonzero entries (the union over M, D
-    /// and K). O(n²): for matrices that only exist densely.
-    pub fn to_sparse(&self) -> SparseMatrices {
+    /// and K), the first `node_dof_count` DOFs the nodes' (the rest pedestals', see
+    /// [`SparsePattern::node_dof_count`]). O(n²): for matrices that only exist densely.
+    pub fn to_sparse(&self, node_dof_count: usize) -> SparseMatrices {
         let n = self.mass.nrows();
         let mut col_ptr = Vec::with_capacity(n + 1);
         let mut row_idx = Vec::new();
@@ -533,6 +725,7 @@ impl Matrices {
         SparseMatrices {
             pattern: Arc::new(SparsePattern {
                 n,
+                node_dof_count,
                 col_ptr,
                 row_idx,
             }),

@@ -4,7 +4,9 @@
 //! ([`rigid_body`]), helical mesh ([`mesh`]) — and the global [`System`]
 //! ([`assembly`]) with its per-operating-point matrices. Every element uses
 //! the same DOF order per node, [`Dof`], and one signature: element matrices
-//! in, nothing else. No eigen-analysis here: that is `modal`.
+//! in, nothing else. Bearings (with their added mass and pedestals) are 6×6
+//! coefficient blocks the assembly places itself. No eigen-analysis here: that is
+//! `modal`.
 
 pub mod assembly;
 pub mod mesh;
@@ -49,6 +51,16 @@ impl Dof {
     /// The DOF of a global index (6 per node).
     pub fn of_index(index: usize) -> Dof {
         Self::ALL[index % 6]
+    }
+}
+
+/// The motion family of global DOF `index` when the first `node_dof_count` DOFs
+/// are the nodes' six each and the rest are pedestals' x and y (lateral).
+pub fn dof_family(index: usize, node_dof_count: usize) -> DofFamily {
+    if index < node_dof_count {
+        Dof::of_index(index).family()
+    } else {
+        DofFamily::Lateral
     }
 }
 

@@ -67,7 +67,12 @@ pub fn solve_matrices_lowest(
     spin_signs: &[f64],
     wanted: usize,
 ) -> Result<Vec<Mode>, ModalError> {
-    solve_sparse_lowest(system, mats.to_sparse(), spin_signs, wanted)
+    solve_sparse_lowest(
+        system,
+        mats.to_sparse(system.model().node_dof_count()),
+        spin_signs,
+        wanted,
+    )
 }
 
 /// The lowest `wanted` modes of given sparse matrices.

@@ -1,7 +1,7 @@
 //! What kind of motion a mode is: whirl direction from the lateral orbits,
 //! and the split of its kinetic energy among lateral, axial and torsional DOFs.
 
-use crate::fem::{Dof, DofFamily};
+use crate::fem::DofFamily;
 use crate::model::Model;
 use faer::Mat;
 use num_complex::Complex64;
@@ -68,16 +68,19 @@ pub const WHIRL_AGREEMENT: f64 = 0.95;
 /// zero the orbit's direction is numerical noise.
 const ORBIT_SIGNIFICANCE: f64 = 0.05;
 
-/// Energy shares of a shape. The mass matrix couples no two families (shaft and
-/// rigid-body mass keep x, y, θx, θy apart from z and from θz), so the split is exact.
-pub fn energy_shares(mass: &Mat<f64>, shape: &[Complex64]) -> EnergyShares {
+/// Energy shares of a shape, the first `node_dof_count` DOFs the nodes' six each and
+/// the rest pedestals' x, y (lateral). Shaft, rigid-body and pedestal mass keep x, y,
+/// θx, θy apart from z and from θz, so the split is exact unless bearing added mass
+/// couples families (then each family's own block of M counts).
+pub fn energy_shares(mass: &Mat<f64>, node_dof_count: usize, shape: &[Complex64]) -> EnergyShares {
     let n = shape.len();
+    let family = |i| family_index(crate::fem::dof_family(i, node_dof_count));
     let mut e = [0.0f64; 3];
     for i in 0..n {
-        let fi = family_index(Dof::of_index(i).family());
+        let fi = family(i);
         let mut acc = Complex64::new(0.0, 0.0);
         for j in 0..n {
-            if family_index(Dof::of_index(j).family()) == fi {
+            if family(j) == fi {
                 let m = mass[(i, j)];
                 if m != 0.0 {
                     acc += shape[j] * m;

@@ -55,7 +55,7 @@ use super::dense::{
     describe, normalised, solve_sparse, spin_signs, ModalError, REAL_ROOT_RELATIVE,
 };
 use super::{verify, ModalOptions, ModalResult, Mode};
-use crate::fem::{Dof, Matrices, OperatingPoint, SparseMatrices, System};
+use crate::fem::{Matrices, OperatingPoint, SparseMatrices, System};
 use faer::Mat;
 use num_complex::Complex64;
 
@@ -274,7 +274,7 @@ impl Continuation {
         let sparse = system.sparse_matrices(op);
         let mats = sparse.to_dense();
         let spin = spin_signs(system, op);
-        self.check_families(&mats);
+        self.check_families(&mats, system.model().node_dof_count());
         let point = (op.speed_rpm, op.load_nm);
         let fallback = match self.state.as_ref() {
             Some(s) if s.count == self.options.mode_count => {
@@ -311,7 +311,7 @@ impl Continuation {
         let sparse = system.sparse_matrices(op);
         let mats = sparse.to_dense();
         let spin = spin_signs(system, op);
-        self.check_families(&mats);
+        self.check_families(&mats, system.model().node_dof_count());
         let all = solve_sparse(system, &sparse, &spin, &ModalOptions::default())?;
         self.options.mode_count = choose(&all);
         let modes = self.adopt_reference(system, &sparse, &mats, all, (op.speed_rpm, op.load_nm));
@@ -319,9 +319,9 @@ impl Continuation {
         Ok(result(system, op, modes))
     }
 
-    fn check_families(&mut self, mats: &Matrices) {
+    fn check_families(&mut self, mats: &Matrices, node_dof_count: usize) {
         if self.mass_family_diagonal.is_none() {
-            self.mass_family_diagonal = Some(mass_couples_no_families(mats));
+            self.mass_family_diagonal = Some(mass_couples_no_families(mats, node_dof_count));
         }
     }
 
@@ -710,7 +710,7 @@ fn reported_energies(
         .iter()
         .map(|&k| {
             if family_diagonal {
-                energy_from_products(&phi[k], products.mass_of(k))
+                energy_from_products(sparse, &phi[k], products.mass_of(k))
             } else {
                 super::sparse::energy_shares(sparse, &phi[k])
             }
@@ -1179,20 +1179,21 @@ impl<'a> Products<'a> {
 }
 
 /// True when M has no entry between DOFs of different families.
-fn mass_couples_no_families(mats: &Matrices) -> bool {
+fn mass_couples_no_families(mats: &Matrices, node_dof_count: usize) -> bool {
     let n = mats.mass.nrows();
-    (0..n).all(|i| {
-        (0..n).all(|j| {
-            Dof::of_index(i).family() == Dof::of_index(j).family() || mats.mass[(i, j)] == 0.0
-        })
-    })
+    let family = |i| crate::fem::dof_family(i, node_dof_count);
+    (0..n).all(|i| (0..n).all(|j| family(i) == family(j) || mats.mass[(i, j)] == 0.0))
 }
 
 /// [`classify::energy_shares`] from a precomputed Mφ (valid when M couples no families).
-fn energy_from_products(phi: &[Complex64], mphi: Vec<Complex64>) -> EnergyShares {
+fn energy_from_products(
+    sparse: &SparseMatrices,
+    phi: &[Complex64],
+    mphi: Vec<Complex64>,
+) -> EnergyShares {
     let mut e = [0.0f64; 3];
     for (i, (p, m)) in phi.iter().zip(&mphi).enumerate() {
-        e[classify::family_index(Dof::of_index(i).family())] += (p.conj() * m).re;
+        e[classify::family_index(sparse.pattern.family(i))] += (p.conj() * m).re;
     }
     classify::shares_of(e)
 }

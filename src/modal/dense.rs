@@ -320,7 +320,12 @@ pub fn solve_matrices(
     spin_signs: &[f64],
     options: &ModalOptions,
 ) -> Result<Vec<Mode>, ModalError> {
-    solve_sparse(system, &mats.to_sparse(), spin_signs, options)
+    solve_sparse(
+        system,
+        &mats.to_sparse(system.model().node_dof_count()),
+        spin_signs,
+        options,
+    )
 }
 
 /// Every root (λ, displacement part of its eigenvector) of the state-space problem.
@@ -566,6 +571,7 @@ impl ModeSpace for DenseSpace<'_> {
         let zero = zero_root_threshold(self);
         rigid_body_shapes(
             self.llt,
+            self.sparse.pattern.node_dof_count,
             &self.mats.mass,
             &self.mats.stiffness,
             zero_roots,
@@ -636,8 +642,8 @@ pub(crate) fn modes_from_roots_in(
 
 /// The family weights of the rigid-body rotation: distinct, so a repeated zero root's
 /// shapes separate by family.
-pub(crate) fn rigid_body_family_weight(i: usize) -> f64 {
-    match crate::fem::Dof::of_index(i).family() {
+pub(crate) fn rigid_body_family_weight(family: crate::fem::DofFamily) -> f64 {
+    match family {
         crate::fem::DofFamily::Lateral => 1.0,
         crate::fem::DofFamily::Axial => 2.0,
         crate::fem::DofFamily::Torsional => 3.0,
@@ -703,6 +709,7 @@ pub(crate) fn rigid_body_mode_count(
 /// [`rigid_body_mode_count`] gives for `zero_roots` and the threshold `zero`.
 fn rigid_body_shapes(
     llt: &faer::linalg::solvers::Llt<f64>,
+    node_dof_count: usize,
     mass: &Mat<f64>,
     stiffness: &Mat<f64>,
     zero_roots: usize,
@@ -730,10 +737,9 @@ fn rigid_body_shapes(
             let mut acc = 0.0;
             for i in 0..n {
                 for j in 0..n {
-                    if crate::fem::Dof::of_index(i).family()
-                        == crate::fem::Dof::of_index(j).family()
-                    {
-                        acc += v[(i, a)] * weight(i) * mass[(i, j)] * v[(j, b)];
+                    let family = crate::fem::dof_family(i, node_dof_count);
+                    if family == crate::fem::dof_family(j, node_dof_count) {
+                        acc += v[(i, a)] * weight(family) * mass[(i, j)] * v[(j, b)];
                     }
                 }
             }

@@ -9,7 +9,7 @@
 use super::classify::{family_index, shares_of};
 use super::dense::{rigid_body_family_weight, ModalError, ModeSpace};
 use super::EnergyShares;
-use crate::fem::{Dof, SparseMatrices, SparsePattern};
+use crate::fem::{SparseMatrices, SparsePattern};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
@@ -52,6 +52,7 @@ impl SparseSpace {
             n,
             col_ptr,
             row_idx,
+            ..
         } = &*mats.pattern;
         let symbolic =
             SymbolicSparseColMat::new_checked(*n, *n, col_ptr.clone(), None, row_idx.clone());
@@ -264,11 +265,11 @@ pub(crate) fn energy_shares(mats: &SparseMatrices, shape: &[Complex64]) -> Energ
     let p = &mats.pattern;
     let mut e = [0.0f64; 3];
     for (j, &sj) in shape.iter().enumerate().take(p.n) {
-        let fj = family_index(Dof::of_index(j).family());
+        let fj = family_index(p.family(j));
         for q in p.col_ptr[j]..p.col_ptr[j + 1] {
             let i = p.row_idx[q];
             let m = mats.mass[q];
-            if m != 0.0 && family_index(Dof::of_index(i).family()) == fj {
+            if m != 0.0 && family_index(p.family(i)) == fj {
                 e[fj] += (shape[i].conj() * sj * m).re;
             }
         }
@@ -364,14 +365,14 @@ impl SparseSpace {
         let count = v.ncols();
         let mut w = DMatrix::<f64>::zeros(count, count);
         for j in 0..p.n {
-            let fj = Dof::of_index(j).family();
+            let fj = p.family(j);
             for q in p.col_ptr[j]..p.col_ptr[j + 1] {
                 let i = p.row_idx[q];
                 let m = self.mats.mass[q];
-                if m == 0.0 || Dof::of_index(i).family() != fj {
+                if m == 0.0 || p.family(i) != fj {
                     continue;
                 }
-                let wm = rigid_body_family_weight(i) * m;
+                let wm = rigid_body_family_weight(fj) * m;
                 for a in 0..count {
                     for b in 0..count {
                         w[(a, b)] += v[(i, a)] * wm * v[(j, b)];

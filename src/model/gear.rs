@@ -16,6 +16,11 @@ pub struct GearGeometry {
     pub face_width_m: f64,
     pub profile_shift_a: f64,
     pub profile_shift_b: f64,
+    /// Base radius of gear a given outright (an equivalent model's gear), instead of
+    /// z m_n cos α_t / (2 cos β); the pitch radius then follows as r_b / cos α_t.
+    pub base_radius_override_a_m: Option<f64>,
+    /// As [`Self::base_radius_override_a_m`], for gear b.
+    pub base_radius_override_b_m: Option<f64>,
 }
 
 impl GearGeometry {
@@ -29,24 +34,40 @@ impl GearGeometry {
         (self.helix_angle_rad.tan() * self.transverse_pressure_angle_rad().cos()).atan()
     }
 
-    /// r = z m_n / (2 cos β).
+    /// r = z m_n / (2 cos β), or r_b / cos α_t when the base radius is given.
     pub fn pitch_radius_a_m(&self) -> f64 {
-        self.teeth_a as f64 * self.normal_module_m / (2.0 * self.helix_angle_rad.cos())
+        self.pitch_radius(self.teeth_a, self.base_radius_override_a_m)
     }
 
-    /// r = z m_n / (2 cos β).
+    /// r = z m_n / (2 cos β), or r_b / cos α_t when the base radius is given.
     pub fn pitch_radius_b_m(&self) -> f64 {
-        self.teeth_b as f64 * self.normal_module_m / (2.0 * self.helix_angle_rad.cos())
+        self.pitch_radius(self.teeth_b, self.base_radius_override_b_m)
     }
 
-    /// r_b = r cos α_t.
+    fn pitch_radius(&self, teeth: u32, base_override_m: Option<f64>) -> f64 {
+        match base_override_m {
+            Some(rb) => rb / self.transverse_pressure_angle_rad().cos(),
+            None => teeth as f64 * self.normal_module_m / (2.0 * self.helix_angle_rad.cos()),
+        }
+    }
+
+    /// r_b = r cos α_t, or the given base radius.
     pub fn base_radius_a_m(&self) -> f64 {
-        self.pitch_radius_a_m() * self.transverse_pressure_angle_rad().cos()
+        self.base_radius_override_a_m
+            .unwrap_or_else(|| self.pitch_radius_a_m() * self.transverse_pressure_angle_rad().cos())
     }
 
-    /// r_b = r cos α_t.
+    /// r_b = r cos α_t, or the given base radius.
     pub fn base_radius_b_m(&self) -> f64 {
-        self.pitch_radius_b_m() * self.transverse_pressure_angle_rad().cos()
+        self.base_radius_override_b_m
+            .unwrap_or_else(|| self.pitch_radius_b_m() * self.transverse_pressure_angle_rad().cos())
+    }
+
+    /// Ω_b / Ω_a of the pair: rolling without slip on the base circles,
+    /// r_b,a Ω_a = −r_b,b Ω_b (external mesh: opposite directions). With one module
+    /// it is −z_a/z_b.
+    pub fn speed_ratio_b_over_a(&self) -> f64 {
+        -self.base_radius_a_m() / self.base_radius_b_m()
     }
 
     /// Working transverse pressure angle from inv α_wt = inv α_t + 2 tan α_n (x_a + x_b)/(z_a + z_b),
@@ -220,6 +241,8 @@ mod tests {
             face_width_m: 0.1,
             profile_shift_a: 0.145,
             profile_shift_b: 0.0,
+            base_radius_override_a_m: None,
+            base_radius_override_b_m: None,
         }
     }
 
@@ -269,6 +292,8 @@ mod tests {
             face_width_m: 0.02,
             profile_shift_a: 0.0,
             profile_shift_b: 0.0,
+            base_radius_override_a_m: None,
+            base_radius_override_b_m: None,
         };
         assert!((g.pitch_radius_a_m() - 0.02).abs() < 1e-15);
         assert!((g.base_radius_b_m() - 0.04 * 20f64.to_radians().cos()).abs() < 1e-15);

@@ -113,9 +113,32 @@ pub struct BearingPoint {
     pub speed_rpm: f64,
     pub stiffness: Coefficients,
     pub damping: Coefficients,
+    /// Added mass (fluid-film or seal inertia), kg and kg·m² per DOF pair.
+    pub mass: Coefficients,
 }
 
-/// A bearing to ground at a node (paper eq. 26).
+/// A 2×2 coefficient block on the lateral DOFs x, y of a pedestal.
+pub type LateralCoefficients = [[f64; 2]; 2];
+
+/// The pedestal a bearing sits on: a point mass moving in x and y, held to ground by
+/// its own spring and damper. It adds two DOFs to the system (after every node's
+/// six, see [`Model::pedestal_dofs`]); in z and the tilts it is rigid, so the
+/// bearing's axial and tilt coefficients act to ground as without a pedestal.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pedestal {
+    pub mass_kg: f64,
+    /// Pedestal to ground, N/m, rows and columns x, y.
+    pub stiffness: LateralCoefficients,
+    /// Pedestal to ground, N·s/m.
+    pub damping: LateralCoefficients,
+    /// Position of this pedestal among the model's pedestals (its DOFs' order).
+    pub index: usize,
+}
+
+/// The DOFs of a bearing's own node that a pedestal carries: x and y.
+pub const PEDESTAL_DOFS: [usize; 2] = [0, 1];
+
+/// A bearing at a node, to ground or to a pedestal (paper eq. 26).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bearing {
     pub name: String,
@@ -123,19 +146,38 @@ pub struct Bearing {
     pub shaft: usize,
     /// One row for constant coefficients, or a table sorted by speed.
     pub table: Vec<BearingPoint>,
+    /// When set, the bearing's x and y coefficients act on the motion of the shaft
+    /// node relative to this pedestal.
+    pub pedestal: Option<Pedestal>,
 }
 
 impl Bearing {
-    /// Coefficients at `speed_rpm` of the bearing's shaft: linear interpolation
-    /// in the table, clamped at its ends.
+    /// Stiffness and damping at `speed_rpm` of the bearing's shaft: linear
+    /// interpolation in the table, clamped at its ends.
     pub fn at(&self, speed_rpm: f64) -> (Coefficients, Coefficients) {
+        let (a, b, t) = self.bracket(speed_rpm);
+        (
+            mix(&a.stiffness, &b.stiffness, t),
+            mix(&a.damping, &b.damping, t),
+        )
+    }
+
+    /// Added mass at `speed_rpm` of the bearing's shaft, interpolated as [`Self::at`].
+    pub fn mass_at(&self, speed_rpm: f64) -> Coefficients {
+        let (a, b, t) = self.bracket(speed_rpm);
+        mix(&a.mass, &b.mass, t)
+    }
+
+    /// The two table rows around `speed_rpm` and the fraction of the way from the
+    /// first to the second (the same row twice at and beyond the table's ends).
+    fn bracket(&self, speed_rpm: f64) -> (&BearingPoint, &BearingPoint, f64) {
         let n = self.table.len();
         let s = speed_rpm.abs();
         if n == 1 || s <= self.table[0].speed_rpm {
-            return (self.table[0].stiffness, self.table[0].damping);
+            return (&self.table[0], &self.table[0], 0.0);
         }
         if s >= self.table[n - 1].speed_rpm {
-            return (self.table[n - 1].stiffness, self.table[n - 1].damping);
+            return (&self.table[n - 1], &self.table[n - 1], 0.0);
         }
         let i = self
             .table
@@ -143,23 +185,29 @@ impl Bearing {
             .position(|w| s <= w[1].speed_rpm)
             .unwrap_or(n - 2);
         let (a, b) = (&self.table[i], &self.table[i + 1]);
-        let t = (s - a.speed_rpm) / (b.speed_rpm - a.speed_rpm);
-        let mix = |p: &Coefficients, q: &Coefficients| {
-            let mut out = [[0.0; 6]; 6];
-            for r in 0..6 {
-                for c in 0..6 {
-                    out[r][c] = p[r][c] + t * (q[r][c] - p[r][c]);
-                }
-            }
-            out
-        };
-        (mix(&a.stiffness, &b.stiffness), mix(&a.damping, &b.damping))
+        (a, b, (s - a.speed_rpm) / (b.speed_rpm - a.speed_rpm))
     }
 
     /// True when the coefficients change with speed.
     pub fn is_speed_dependent(&self) -> bool {
         self.table.len() > 1
     }
+
+    /// True when the added mass changes with speed.
+    pub fn is_mass_speed_dependent(&self) -> bool {
+        self.table.windows(2).any(|w| w[0].mass != w[1].mass)
+    }
+}
+
+/// p + t (q − p), entry by entry.
+fn mix(p: &Coefficients, q: &Coefficients, t: f64) -> Coefficients {
+    let mut out = [[0.0; 6]; 6];
+    for r in 0..6 {
+        for c in 0..6 {
+            out[r][c] = p[r][c] + t * (q[r][c] - p[r][c]);
+        }
+    }
+    out
 }
 
 /// How a helix's mean mesh stiffness follows the load.
@@ -214,6 +262,8 @@ pub struct GearSet {
     pub shaft_b: usize,
     pub teeth_a: u32,
     pub teeth_b: u32,
+    /// Ω_b / Ω_a, from the base radii (−z_a/z_b unless a base diameter is overridden).
+    pub speed_ratio_b_over_a: f64,
     /// Indices into [`Model::meshes`].
     pub helices: Vec<usize>,
 }
@@ -266,6 +316,10 @@ pub struct Model {
     pub reference_shaft: usize,
     pub operating: OperatingEnvelope,
     pub excitation: Excitation,
+    /// Accepted but unusual values (negative direct bearing stiffness, a speed ratio
+    /// that follows overridden base radii rather than the teeth), each as
+    /// `<field path>: <what>`; the commands print them.
+    pub warnings: Vec<String>,
 }
 
 impl Model {
@@ -288,9 +342,39 @@ impl Model {
         validate::validate(parsed, file)
     }
 
-    /// Total number of DOF (6 per node).
+    /// Total number of DOF: 6 per node, then 2 (x, y) per pedestal.
     pub fn dof_count(&self) -> usize {
+        self.node_dof_count() + 2 * self.pedestal_count()
+    }
+
+    /// Number of DOF of the shaft nodes (6 per node); pedestal DOFs follow them.
+    pub fn node_dof_count(&self) -> usize {
         6 * self.node_count
+    }
+
+    /// Number of bearings on pedestals.
+    pub fn pedestal_count(&self) -> usize {
+        self.bearings
+            .iter()
+            .filter(|b| b.pedestal.is_some())
+            .count()
+    }
+
+    /// Global DOFs (x, y) of a pedestal.
+    pub fn pedestal_dofs(&self, pedestal: &Pedestal) -> [usize; 2] {
+        let first = self.node_dof_count() + 2 * pedestal.index;
+        [first, first + 1]
+    }
+
+    /// The motion family of global DOF `index`: by its local DOF at a node, lateral
+    /// for a pedestal's x and y.
+    pub fn dof_family(&self, index: usize) -> crate::fem::DofFamily {
+        crate::fem::dof_family(index, self.node_dof_count())
+    }
+
+    /// True when global DOF `index` is a translation (node x, y, z, or a pedestal's).
+    pub fn is_translation(&self, index: usize) -> bool {
+        index >= self.node_dof_count() || index % 6 < 3
     }
 
     /// Shaft that owns a global node.

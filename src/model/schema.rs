@@ -133,9 +133,25 @@ pub struct BearingTableRow {
     pub stiffness: CoefficientsFile,
     #[serde(default)]
     pub damping: Option<CoefficientsFile>,
+    /// Added mass at this speed (kg, kg·m²); zero when absent.
+    #[serde(default)]
+    pub mass: Option<CoefficientsFile>,
 }
 
-/// A bearing between a shaft node and ground.
+/// The pedestal under a bearing: a mass moving in x and y on its own spring and
+/// damper to ground; rigid in z and the tilts.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PedestalFile {
+    pub mass_kg: f64,
+    /// Pedestal to ground, N/m: entries x_x, x_y, y_x, y_y only.
+    pub stiffness: CoefficientsFile,
+    /// Pedestal to ground, N·s/m: entries x_x, x_y, y_x, y_y, or a factor of the stiffness.
+    #[serde(default)]
+    pub damping: Option<CoefficientsFile>,
+}
+
+/// A bearing between a shaft node and ground, or a pedestal.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BearingFile {
@@ -146,9 +162,15 @@ pub struct BearingFile {
     pub stiffness: Option<CoefficientsFile>,
     #[serde(default)]
     pub damping: Option<CoefficientsFile>,
+    /// Added mass (kg, kg·m², same forms as stiffness); with `speed_table`, give it per row.
+    #[serde(default)]
+    pub mass: Option<CoefficientsFile>,
     /// Speed-dependent coefficients, linearly interpolated, clamped at the ends.
     #[serde(default)]
     pub speed_table: Option<Vec<BearingTableRow>>,
+    /// The bearing sits on this pedestal instead of on ground.
+    #[serde(default)]
+    pub pedestal: Option<PedestalFile>,
 }
 
 /// Kind of gear set.
@@ -192,6 +214,11 @@ pub struct GearFile {
     /// pitch diameter, one helix face width wide.
     #[serde(default)]
     pub body_bore_diameter_mm: Option<f64>,
+    /// Base circle diameter, overriding z m_n cos α_t / cos β (equivalent models: a
+    /// reduced gear, a stage lumped into one mesh). The set's speed ratio then follows
+    /// the base radii, and the pitch radius is this over cos α_t.
+    #[serde(default)]
+    pub base_diameter_mm: Option<f64>,
 }
 
 /// Mean mesh stiffness per helix, chosen by `model:`.

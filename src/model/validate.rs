@@ -8,6 +8,11 @@ use super::schema::*;
 use super::*;
 use std::collections::BTreeMap;
 
+/// Relative tolerance of two speed ratios' agreement (declared against derived, two
+/// paths through the gears, base radii against teeth): round-off of the ratio
+/// products, not a physical slack.
+const SPEED_RATIO_AGREEMENT: f64 = 1e-9;
+
 /// DOF names accepted in named bearing coefficients, in DOF order.
 const DOF_NAMES: [&str; 5] = ["x", "y", "z", "rx", "ry"];
 
@@ -27,8 +32,9 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
         file_nodes,
     };
     let mut rigid_bodies = disks(&scope, &file)?;
-    let bearings = bearings(&scope, &file)?;
-    let (meshes, gear_sets) = gear_sets(&scope, &file, &mut rigid_bodies)?;
+    let mut warnings = Vec::new();
+    let bearings = bearings(&scope, &file, &mut warnings)?;
+    let (meshes, gear_sets) = gear_sets(&scope, &file, &mut rigid_bodies, &mut warnings)?;
     let (reference, ratios) = speed_ratios(&scope, &file, &gear_sets)?;
     let operating = operating(&scope.ctx, &file)?;
     let mut shafts = scope.shafts;
@@ -49,6 +55,7 @@ pub(super) fn validate(file: MachineFile, path: &Path) -> Result<Model, ModelErr
             mesh_harmonics: file.excitation.mesh_harmonics,
             shaft_orders: file.excitation.shaft_orders,
         },
+        warnings,
     })
 }
 
@@ -326,27 +333,32 @@ fn disks(sc: &Scope, file: &MachineFile) -> Result<Vec<RigidBody>, ModelError> {
     Ok(rigid_bodies)
 }
 
-/// Bearings: constant coefficients or a speed table.
-fn bearings(sc: &Scope, file: &MachineFile) -> Result<Vec<Bearing>, ModelError> {
+/// Bearings: constant coefficients or a speed table, each optionally with added mass
+/// and on a pedestal. Negative direct stiffness is accepted with a warning in
+/// `warnings` (the assembly checks that K stays positive semi-definite).
+fn bearings(
+    sc: &Scope,
+    file: &MachineFile,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Bearing>, ModelError> {
     let ctx = &sc.ctx;
-    // Bearings.
     let mut bearings = Vec::new();
+    let mut pedestals = 0usize;
     for (i, b) in file.bearings.iter().enumerate() {
         let p = format!("bearings[{i}]");
         let (shaft, at) = sc.node(&format!("{p}.at"), &b.at)?;
         let mut table = Vec::new();
         match (&b.stiffness, &b.speed_table) {
             (Some(k), None) => {
-                let stiffness = coefficients(ctx, &format!("{p}.stiffness"), k, None)?;
-                let damping = match &b.damping {
-                    Some(c) => coefficients(ctx, &format!("{p}.damping"), c, Some(&stiffness))?,
-                    None => [[0.0; 6]; 6],
-                };
-                table.push(BearingPoint {
-                    speed_rpm: 0.0,
-                    stiffness,
-                    damping,
-                });
+                table.push(bearing_point(
+                    ctx,
+                    &p,
+                    0.0,
+                    k,
+                    b.damping.as_ref(),
+                    b.mass.as_ref(),
+                    warnings,
+                )?);
             }
             (None, Some(rows)) => {
                 if rows.is_empty() {
@@ -354,11 +366,14 @@ fn bearings(sc: &Scope, file: &MachineFile) -> Result<Vec<Bearing>, ModelError> 
                         ctx.invalid(format!("{p}.speed_table"), "must have at least one row")
                     );
                 }
-                if b.damping.is_some() {
-                    return Err(ctx.invalid(
-                        format!("{p}.damping"),
-                        "with speed_table, give damping in each row",
-                    ));
+                for (field, given) in [("damping", b.damping.is_some()), ("mass", b.mass.is_some())]
+                {
+                    if given {
+                        return Err(ctx.invalid(
+                            format!("{p}.{field}"),
+                            format!("with speed_table, give {field} in each row"),
+                        ));
+                    }
                 }
                 for (ri, row) in rows.iter().enumerate() {
                     let rp = format!("{p}.speed_table[{ri}]");
@@ -372,19 +387,15 @@ fn bearings(sc: &Scope, file: &MachineFile) -> Result<Vec<Bearing>, ModelError> 
                             ));
                         }
                     }
-                    let stiffness =
-                        coefficients(ctx, &format!("{rp}.stiffness"), &row.stiffness, None)?;
-                    let damping = match &row.damping {
-                        Some(c) => {
-                            coefficients(ctx, &format!("{rp}.damping"), c, Some(&stiffness))?
-                        }
-                        None => [[0.0; 6]; 6],
-                    };
-                    table.push(BearingPoint {
-                        speed_rpm: speed,
-                        stiffness,
-                        damping,
-                    });
+                    table.push(bearing_point(
+                        ctx,
+                        &rp,
+                        speed,
+                        &row.stiffness,
+                        row.damping.as_ref(),
+                        row.mass.as_ref(),
+                        warnings,
+                    )?);
                 }
             }
             (Some(_), Some(_)) => {
@@ -392,15 +403,119 @@ fn bearings(sc: &Scope, file: &MachineFile) -> Result<Vec<Bearing>, ModelError> 
             }
             (None, None) => return Err(ctx.invalid(&p, "give stiffness (constant) or speed_table")),
         }
+        let pedestal = match &b.pedestal {
+            Some(f) => {
+                let ped = pedestal(ctx, &format!("{p}.pedestal"), f, pedestals)?;
+                pedestals += 1;
+                Some(ped)
+            }
+            None => None,
+        };
         bearings.push(Bearing {
             name: b.name.clone(),
             node: at,
             shaft,
             table,
+            pedestal,
         });
     }
 
     Ok(bearings)
+}
+
+/// One row of bearing coefficients at path `p` (the bearing, or its speed-table row).
+fn bearing_point(
+    ctx: &Ctx,
+    p: &str,
+    speed_rpm: f64,
+    stiffness: &CoefficientsFile,
+    damping: Option<&CoefficientsFile>,
+    mass: Option<&CoefficientsFile>,
+    warnings: &mut Vec<String>,
+) -> Result<BearingPoint, ModelError> {
+    let kp = format!("{p}.stiffness");
+    let stiffness = coefficients(ctx, &kp, stiffness, None)?;
+    for d in (0..5).filter(|&d| stiffness[d][d] < 0.0) {
+        warnings.push(format!(
+            "{kp}.{name}_{name}: negative direct stiffness {:.4e} (a seal?); accepted while the assembled stiffness at standstill and rated load stays positive semi-definite",
+            stiffness[d][d],
+            name = DOF_NAMES[d]
+        ));
+    }
+    let damping = match damping {
+        Some(c) => {
+            let cp = format!("{p}.damping");
+            non_negative_diagonal(ctx, &cp, coefficients(ctx, &cp, c, Some(&stiffness))?)?
+        }
+        None => [[0.0; 6]; 6],
+    };
+    let mass = match mass {
+        Some(m) => {
+            let mp = format!("{p}.mass");
+            non_negative_diagonal(ctx, &mp, coefficients(ctx, &mp, m, None)?)?
+        }
+        None => [[0.0; 6]; 6],
+    };
+    Ok(BearingPoint {
+        speed_rpm,
+        stiffness,
+        damping,
+        mass,
+    })
+}
+
+/// A bearing's pedestal at path `p`: positive mass, stiffness and damping on x and y
+/// only; `index` is its place among the model's pedestals.
+fn pedestal(ctx: &Ctx, p: &str, f: &PedestalFile, index: usize) -> Result<Pedestal, ModelError> {
+    let mass_kg = ctx.positive(format!("{p}.mass_kg"), f.mass_kg)?;
+    let lateral = |path: &str, c: &Coefficients| -> Result<LateralCoefficients, ModelError> {
+        let c = non_negative_diagonal(ctx, path, *c)?;
+        let outside = (0..6).any(|r| (0..6).any(|col| (r >= 2 || col >= 2) && c[r][col] != 0.0));
+        if outside {
+            return Err(ctx.invalid(
+                path,
+                "a pedestal moves in x and y only: give x_x, x_y, y_x, y_y",
+            ));
+        }
+        Ok([[c[0][0], c[0][1]], [c[1][0], c[1][1]]])
+    };
+    let kp = format!("{p}.stiffness");
+    let k6 = coefficients(ctx, &kp, &f.stiffness, None)?;
+    let stiffness = lateral(&kp, &k6)?;
+    if stiffness[0][0] <= 0.0 || stiffness[1][1] <= 0.0 {
+        return Err(ctx.invalid(
+            &kp,
+            "x_x and y_y must be positive: a pedestal free to move would take the rotor with it",
+        ));
+    }
+    let damping = match &f.damping {
+        Some(c) => {
+            let cp = format!("{p}.damping");
+            lateral(&cp, &coefficients(ctx, &cp, c, Some(&k6))?)?
+        }
+        None => [[0.0; 2]; 2],
+    };
+    Ok(Pedestal {
+        mass_kg,
+        stiffness,
+        damping,
+        index,
+    })
+}
+
+/// `c` when its diagonal has no negative entry, else an error at `path`.
+fn non_negative_diagonal(
+    ctx: &Ctx,
+    path: &str,
+    c: Coefficients,
+) -> Result<Coefficients, ModelError> {
+    match (0..5).find(|&i| c[i][i] < 0.0) {
+        Some(i) => Err(ctx.invalid(
+            path,
+            format!("diagonal entry {0}_{0} is negative", DOF_NAMES[i]),
+        )),
+        None => Ok(c),
+    }
 }
 
 /// Gear sets expanded into helices (two of opposite hand for double helical), and the
@@ -409,6 +524,7 @@ fn gear_sets(
     sc: &Scope,
     file: &MachineFile,
     rigid_bodies: &mut Vec<RigidBody>,
+    warnings: &mut Vec<String>,
 ) -> Result<(Vec<HelixMesh>, Vec<GearSet>), ModelError> {
     let mut meshes = Vec::new();
     let mut gear_sets = Vec::new();
@@ -423,12 +539,21 @@ fn gear_sets(
             meshes.push(mesh);
             rigid_bodies.extend(gear_bodies(sc, file, &p, g, &set, h, nodes)?);
         }
+        let ratio = set.geometry.speed_ratio_b_over_a();
+        let by_teeth = -f64::from(g.gear_a.teeth) / f64::from(g.gear_b.teeth);
+        if ((ratio - by_teeth) / by_teeth).abs() > SPEED_RATIO_AGREEMENT {
+            warnings.push(format!(
+                "{p}: the base radii give shaft '{}' {ratio:.6} × the speed of shaft '{}', the teeth {by_teeth:.6}; the speed ratio follows the base radii, the mesh frequency gear_a's teeth",
+                g.gear_b.shaft, g.gear_a.shaft
+            ));
+        }
         gear_sets.push(GearSet {
             name: g.name.clone(),
             shaft_a: set.shaft_a,
             shaft_b: set.shaft_b,
             teeth_a: g.gear_a.teeth,
             teeth_b: g.gear_b.teeth,
+            speed_ratio_b_over_a: ratio,
             helices: helix_ids,
         });
     }
@@ -584,8 +709,17 @@ fn gear_geometry(ctx: &Ctx, p: &str, g: &GearSetFile) -> Result<(GearGeometry, f
         face_width_m: face_m,
         profile_shift_a: g.gear_a.profile_shift,
         profile_shift_b: g.gear_b.profile_shift,
+        base_radius_override_a_m: base_radius(ctx, &format!("{p}.gear_a"), &g.gear_a)?,
+        base_radius_override_b_m: base_radius(ctx, &format!("{p}.gear_b"), &g.gear_b)?,
     };
     Ok((geometry, hand_sign))
+}
+
+/// A gear's given base radius (from `base_diameter_mm`), m.
+fn base_radius(ctx: &Ctx, p: &str, gear: &GearFile) -> Result<Option<f64>, ModelError> {
+    gear.base_diameter_mm
+        .map(|d| Ok(ctx.positive(format!("{p}.base_diameter_mm"), d)? * 0.5e-3))
+        .transpose()
 }
 
 /// A spur set has no helix angle; a helical one needs one in (0°, 60°).
@@ -900,18 +1034,11 @@ fn speed_ratios(
     while changed {
         changed = false;
         for (gi, gs) in gear_sets.iter().enumerate() {
-            // External mesh: the driven shaft turns the other way, z_a Ω_a = −z_b Ω_b.
+            // External mesh: the driven shaft turns the other way, r_b,a Ω_a = −r_b,b Ω_b
+            // (z_a Ω_a = −z_b Ω_b with one module).
             let pairs = [
-                (
-                    gs.shaft_a,
-                    gs.shaft_b,
-                    -(gs.teeth_a as f64) / gs.teeth_b as f64,
-                ),
-                (
-                    gs.shaft_b,
-                    gs.shaft_a,
-                    -(gs.teeth_b as f64) / gs.teeth_a as f64,
-                ),
+                (gs.shaft_a, gs.shaft_b, gs.speed_ratio_b_over_a),
+                (gs.shaft_b, gs.shaft_a, 1.0 / gs.speed_ratio_b_over_a),
             ];
             for (from, to, factor) in pairs {
                 if !derived[from] {
@@ -921,11 +1048,11 @@ fn speed_ratios(
                 let implied = rf * factor;
                 if derived[to] {
                     if let Some(rt) = ratio[to] {
-                        if ((rt - implied) / implied).abs() > 1e-9 {
+                        if ((rt - implied) / implied).abs() > SPEED_RATIO_AGREEMENT {
                             return Err(ctx.invalid(
                                 format!("gear_sets[{gi}]"),
                                 format!(
-                                    "the gear train gives shaft '{}' a speed ratio of {implied:.6}, but it already has {rt:.6}",
+                                    "the gear train (base radii of this set) gives shaft '{}' a speed ratio of {implied:.6}, but another path through the gears already gives {rt:.6}",
                                     shafts[to].name
                                 ),
                             ));
@@ -933,10 +1060,10 @@ fn speed_ratios(
                     }
                 } else {
                     if let Some(given) = ratio[to] {
-                        if ((given - implied) / implied).abs() > 1e-9 {
+                        if ((given - implied) / implied).abs() > SPEED_RATIO_AGREEMENT {
                             return Err(ctx.invalid(
                                 format!("shafts[{to}].speed_ratio"),
-                                format!("the gear train gives {implied:.6}, the file says {given}"),
+                                format!("the gear train gives {implied:.6} (gear_sets[{gi}]: the base radii's ratio, the teeth's unless base_diameter_mm is given), the file says {given}"),
                             ));
                         }
                     }
@@ -1041,7 +1168,8 @@ fn ring_body(
     }
 }
 
-/// Reads 6×6 bearing coefficients; θz must stay free (paper eq. 26).
+/// Reads 6×6 bearing coefficients; θz must stay free (paper eq. 26). Signs are the
+/// caller's to check (stiffness may be negative, damping and mass may not).
 fn coefficients(
     ctx: &Ctx,
     path: &str,
@@ -1113,9 +1241,6 @@ fn coefficients(
             path,
             "the θz row and column must be zero: a bearing leaves the shaft free to turn",
         ));
-    }
-    if let Some(i) = (0..5).find(|&i| out[i][i] < 0.0) {
-        return Err(ctx.invalid(path, format!("diagonal entry {} is negative", DOF_NAMES[i])));
     }
     Ok(out)
 }

@@ -174,6 +174,9 @@ impl EnginePort {
         )?;
         let model = Model::from_file(file)
             .with_context(|| format!("loading the machine model {}", file.display()))?;
+        for w in &model.warnings {
+            tracing::warn!("{}: {w}", file.display());
+        }
         let system = System::new(&model)
             .with_context(|| format!("assembling the machine model {}", file.display()))?;
         let analyzer = if dense_only {

@@ -284,7 +284,8 @@ struct Factor {
 }
 
 /// A bearing's first DOF and its (K, C) at the current speed.
-type BearingAt = (usize, Coefficients, Coefficients);
+/// A bearing's first node DOF, its pedestal's x, y DOFs (if on one), stiffness, damping.
+type BearingAt = (usize, Option<[usize; 2]>, Coefficients, Coefficients);
 
 /// Linear matrices at the speed of the last factorization.
 struct Linear {
@@ -846,7 +847,8 @@ impl<'a> Simulation<'a> {
             .map(|b| {
                 let rpm = op.shaft_speeds_rad_s[b.shaft] * 30.0 / PI;
                 let (k, c) = b.at(rpm);
-                (6 * b.node.0, k, c)
+                let pedestal = b.pedestal.as_ref().map(|p| model.pedestal_dofs(p));
+                (6 * b.node.0, pedestal, k, c)
             })
             .collect();
         self.linear.damping = row_major(&mats.damping);
@@ -1028,11 +1030,19 @@ impl<'a> Simulation<'a> {
             tr.dte_m.push(dot(&self.g[h], &s.q) - self.static_delta[h]);
             tr.contact.push(s.contacts[h]);
         }
-        for (tr, (base, k, c)) in r.bearings.iter_mut().zip(&self.linear.bearings) {
+        for (tr, (base, pedestal, k, c)) in r.bearings.iter_mut().zip(&self.linear.bearings) {
+            // On a pedestal the bearing acts on the node's motion relative to it.
+            let relative = |x: &[f64], col: usize| -> f64 {
+                let under = match pedestal {
+                    Some(p) if col < 2 => x[p[col]],
+                    _ => 0.0,
+                };
+                x[base + col] - under
+            };
             let mut f = [0.0; 3];
             for (row, fr) in f.iter_mut().enumerate() {
                 for col in 0..6 {
-                    *fr += k[row][col] * s.q[base + col] + c[row][col] * s.v[base + col];
+                    *fr += k[row][col] * relative(&s.q, col) + c[row][col] * relative(&s.v, col);
                 }
             }
             tr.fx_n.push(f[0]);
