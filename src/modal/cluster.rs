@@ -871,6 +871,7 @@ mod tests {
         let n = k.len();
         let pattern = SparsePattern {
             n,
+            node_dof_count: n,
             col_ptr: (0..=n).map(|j| j * n).collect(),
             row_idx: (0..n).flat_map(|_| 0..n).collect(),
         };
