@@ -168,10 +168,11 @@ fn negative_seal_stiffness_is_accepted_with_a_warning_while_k_stays_semi_definit
 fn negative_seal_stiffness_that_makes_k_indefinite_is_rejected_naming_the_bearing() {
     let k_seal = -5.0e5; // beyond the bearings' 4e5 in y
     let (_, _, w2) = hand_assembled(k_seal);
-    let top = w2.last().copied().unwrap();
+    // Independent sign check: the cylindrical y motion has ω² = (2 k_b + k_seal)/m < 0.
+    let expected = (2.0 * K_BEARING + k_seal) / rotor_kg();
     assert!(
-        w2[0] < -1e-6 * top,
-        "hand-assembled K should be indefinite: {}",
+        w2[0] < 0.0 && ((w2[0] - expected) / expected).abs() < RIGID_ROTOR,
+        "hand-assembled K: lowest ω² {}, closed form {expected}",
         w2[0]
     );
     let (a, b) = plain_bearings();
@@ -204,7 +205,7 @@ fn check_model_prints_the_warning_and_rejects_the_unstable_seal() {
             );
         } else {
             assert!(
-                stderr.starts_with("invalid:") && stderr.contains("bearing 'seal'"),
+                stderr.contains("invalid:") && stderr.contains("bearing 'seal' (bearings[2])"),
                 "{stderr}"
             );
         }
