@@ -315,8 +315,8 @@ impl System {
         let sigma = STABILITY_RELATIVE * STABILITY_RELATIVE * scale;
         let mut shifted = vec![0.0; p.nnz()];
         for j in 0..p.n {
-            for q in p.col_ptr[j]..p.col_ptr[j + 1] {
-                let i = p.row_idx[q];
+            let (start, end) = (p.col_ptr[j], p.col_ptr[j + 1]);
+            for (q, &i) in (start..end).zip(&p.row_idx[start..end]) {
                 // The pattern is structurally symmetric, so (j, i) is stored too.
                 let kt = p.position(j, i).map_or(0.0, |t| mats.stiffness[t]);
                 shifted[q] = 0.5 * (mats.stiffness[q] + kt) + sigma * mats.mass[q];
