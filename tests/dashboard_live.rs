@@ -5,9 +5,13 @@
 //! `campbell` command's sweep at the same load, with the operating point of the
 //! margins it was sent with.
 //!
-//! The server binds 127.0.0.1 on a port the OS picks; no DDS is involved.
+//! The node's dashboard (`dashboard_port`) carries what the node publishes
+//! over DDS (domain 77, loopback only).
+//!
+//! The server binds 127.0.0.1 only.
 
 mod common;
+mod ros_common;
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
@@ -427,4 +431,87 @@ fn the_bundled_layout_reads_only_fields_the_dashboard_publishes() {
             "{id} is not placed in the layout"
         );
     }
+}
+
+/// A port free on 127.0.0.1 now (the OS picks it; released at once).
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("a free port")
+        .port()
+}
+
+#[test]
+fn the_node_mirrors_its_dds_outputs_on_the_dashboard() {
+    use geared_rotor_monitor::msgs::Float64;
+    use geared_rotor_monitor::ros::qos;
+    const DOMAIN: u16 = 77;
+    let port = free_port();
+    let node = ros_common::start_node(
+        DOMAIN,
+        &[
+            "--ros-args",
+            "-r",
+            "__ns:=/rig",
+            "-p",
+            &format!("dashboard_port:={port}"),
+        ],
+    );
+    let url = format!("ws://127.0.0.1:{port}");
+    let until = Instant::now() + Duration::from_secs(30);
+    let mut socket = loop {
+        let mut request = url.as_str().into_client_request().expect("request");
+        request.headers_mut().insert(
+            "Sec-WebSocket-Protocol",
+            "foxglove.sdk.v1".parse().expect("header"),
+        );
+        match tungstenite::connect(request) {
+            Ok((socket, _)) => break socket,
+            Err(e) => {
+                assert!(Instant::now() < until, "no dashboard on {url}: {e}");
+                std::thread::sleep(Duration::from_millis(100));
+            }
+        }
+    };
+    // No model file (a stand-in engine): no Campbell channel, the four outputs.
+    let channels = subscribe_all(&mut socket, 4);
+    let topics: Vec<&str> = channels
+        .values()
+        .map(|c| c["topic"].as_str().unwrap())
+        .collect();
+    for t in [
+        "/rig/modal_state",
+        "/rig/critical_speed_margins",
+        "/rig/critical_speed_alerts",
+        "/diagnostics",
+    ] {
+        assert!(topics.contains(&t), "{t} not in {topics:?}");
+    }
+    if let tungstenite::stream::MaybeTlsStream::Plain(tcp) = socket.get_mut() {
+        tcp.set_read_timeout(Some(Duration::from_millis(100)))
+            .expect("timeout");
+    }
+    let mut peer = ros_common::Peer::new(DOMAIN, "dashboard_peer");
+    let speed = peer.publisher::<Float64>("/rig/shaft_speed", ros_common::reliable());
+    let modal_dds = peer.subscription::<ModalState>("/rig/modal_state", qos::outputs());
+    let mut over_dds: Vec<ModalState> = Vec::new();
+    let mut over_ws: Vec<ModalState> = Vec::new();
+    let until = Instant::now() + Duration::from_secs(30);
+    // Until one modal_state at 1500 rpm arrived both ways.
+    while !over_ws.iter().any(|w| over_dds.contains(w)) {
+        assert!(
+            Instant::now() < until,
+            "dashboard {over_ws:?} vs DDS {over_dds:?}"
+        );
+        speed.publish(Float64 { data: 1500.0 }).ok();
+        over_dds.extend(ros_common::drain(&modal_dds));
+        if let Ok(Message::Binary(data)) = socket.read() {
+            let sub = u32::from_le_bytes(data[1..5].try_into().unwrap());
+            if channels[&u64::from(sub)]["topic"] == "/rig/modal_state" {
+                over_ws.push(cdr::decode(&data[13..]).expect("modal_state decodes"));
+            }
+        }
+    }
+    let (result, _) = node.stop();
+    result.expect("node ran cleanly");
 }
