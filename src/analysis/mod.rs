@@ -15,6 +15,7 @@ pub mod convergence;
 pub mod critical;
 pub mod margins;
 pub mod mesh_map;
+pub mod mesh_response;
 pub mod orders;
 pub mod response;
 pub mod shapes;

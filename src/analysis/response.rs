@@ -354,7 +354,7 @@ fn check_inputs(
 }
 
 /// Interior local maxima at least `min_fraction` of the largest value.
-fn peak_indices(a: &[f64], min_fraction: f64) -> Vec<usize> {
+pub(crate) fn peak_indices(a: &[f64], min_fraction: f64) -> Vec<usize> {
     let top = a.iter().copied().fold(0.0, f64::max);
     (1..a.len().saturating_sub(1))
         .filter(|&i| a[i] > a[i - 1] && a[i] >= a[i + 1] && a[i] > 0.0)
@@ -371,7 +371,45 @@ fn refine_peak(
     i: usize,
     one: &dyn Fn(f64) -> Result<f64, AnalysisError>,
 ) -> Result<ResponsePeak, AnalysisError> {
-    // Golden-section search for the maximum in (s[i-1], s[i+1]).
+    let refined = refine_maximum(speeds, amplitude, i, one)?;
+    let (nc, af) = (refined.speed_rpm, refined.amplification_factor);
+    let envelope = &system.model().operating;
+    // assess_margin takes ζ; ζ = 1/(2 AF) gives back exactly this AF.
+    let zeta = af.map_or(0.0, |a| 0.5 / a);
+    let margin = assess_margin(nc, zeta, ModeKind::Lateral, envelope);
+    let nearest_mode = nearest_mode(system, load_nm, nc, probe)?;
+    Ok(ResponsePeak {
+        probe: probe.name.clone(),
+        speed_rpm: nc,
+        amplitude_m: refined.amplitude,
+        half_power_rpm: refined.half_power_rpm,
+        amplification_factor: af,
+        margin,
+        nearest_mode,
+    })
+}
+
+/// A local maximum of a swept amplitude, refined on the response itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct RefinedMaximum {
+    pub speed_rpm: f64,
+    /// The amplitude at `speed_rpm`, in the unit of the curve.
+    pub amplitude: f64,
+    /// Half-power speeds N₁ < N₂ (None unless the curve falls to peak/√2 on both
+    /// sides inside the sweep before rising again).
+    pub half_power_rpm: Option<(f64, f64)>,
+    /// N_c/(N₂ − N₁).
+    pub amplification_factor: Option<f64>,
+}
+
+/// The maximum of the curve `one` near grid index `i` of (`speeds`, `amplitude`):
+/// golden-section search in (s[i−1], s[i+1]), then the half-power speeds by bisection.
+pub(crate) fn refine_maximum(
+    speeds: &[f64],
+    amplitude: &[f64],
+    i: usize,
+    one: &dyn Fn(f64) -> Result<f64, AnalysisError>,
+) -> Result<RefinedMaximum, AnalysisError> {
     let g = 0.5 * (5.0_f64.sqrt() - 1.0);
     let (mut lo, mut hi) = (speeds[i - 1], speeds[i + 1]);
     let mut c = hi - g * (hi - lo);
@@ -399,23 +437,15 @@ fn refine_peak(
     let half = peak / std::f64::consts::SQRT_2;
     let left = half_power_side(speeds, amplitude, i, nc, half, true, one)?;
     let right = half_power_side(speeds, amplitude, i, nc, half, false, one)?;
-    let (half_power_rpm, af) = match (left, right) {
+    let (half_power_rpm, amplification_factor) = match (left, right) {
         (Some(n1), Some(n2)) if n2 > n1 => (Some((n1, n2)), Some(nc / (n2 - n1))),
         _ => (None, None),
     };
-    let envelope = &system.model().operating;
-    // assess_margin takes ζ; ζ = 1/(2 AF) gives back exactly this AF.
-    let zeta = af.map_or(0.0, |a| 0.5 / a);
-    let margin = assess_margin(nc, zeta, ModeKind::Lateral, envelope);
-    let nearest_mode = nearest_mode(system, load_nm, nc, probe)?;
-    Ok(ResponsePeak {
-        probe: probe.name.clone(),
+    Ok(RefinedMaximum {
         speed_rpm: nc,
-        amplitude_m: peak,
+        amplitude: peak,
         half_power_rpm,
-        amplification_factor: af,
-        margin,
-        nearest_mode,
+        amplification_factor,
     })
 }
 
@@ -508,7 +538,7 @@ fn nearest_mode(
 
 /// Phases in degrees, unwrapped along the sweep with `period_deg` (NaN entries kept,
 /// skipped).
-fn unwrap_deg(phase_rad: &[f64], period_deg: f64) -> Vec<f64> {
+pub(crate) fn unwrap_deg(phase_rad: &[f64], period_deg: f64) -> Vec<f64> {
     let half = 0.5 * period_deg;
     let mut out = Vec::with_capacity(phase_rad.len());
     let mut offset = 0.0;

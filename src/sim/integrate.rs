@@ -132,6 +132,9 @@ pub enum VariationModel {
     Rectangular { peak_to_peak: Option<f64> },
     /// Contact-line-length model in ε_α, ε_β; rescaled to a peak-to-peak when given.
     ContactLine { peak_to_peak: Option<f64> },
+    /// ½ peak-to-peak · cos 2πφ (one harmonic); the model's `variation_peak_to_peak`
+    /// when `None`.
+    Cosine { peak_to_peak: Option<f64> },
 }
 
 /// Everything a run needs beyond the model.
@@ -504,6 +507,9 @@ fn stiffness_variation(model: VariationModel, m: &HelixMesh) -> StiffnessVariati
         },
         VariationModel::ContactLine { peak_to_peak } => {
             StiffnessVariation::contact_line(ea, eb, peak_to_peak)
+        }
+        VariationModel::Cosine { peak_to_peak } => {
+            StiffnessVariation::cosine(peak_to_peak.unwrap_or(m.variation_peak_to_peak))
         }
     }
 }

@@ -88,6 +88,18 @@ impl StiffnessVariation {
         }
     }
 
+    /// k(φ)/k_mean − 1 = ½ peak_to_peak · cos 2πφ: a single mesh harmonic, the
+    /// ripple the frequency-domain mesh response linearises (`analysis::mesh_response`).
+    pub fn cosine(peak_to_peak: f64) -> Self {
+        if peak_to_peak == 0.0 {
+            return Self::Constant;
+        }
+        // relative() sums 2 Re(c₁ e^{i2πφ}): c₁ = p/4 gives ½p cos 2πφ.
+        Self::ContactLine {
+            coefficients: vec![(0.25 * peak_to_peak, 0.0)],
+        }
+    }
+
     /// Contact-line-length model; `peak_to_peak` rescales the series to a given
     /// (k_max − k_min)/k_mean, `None` keeps the model's own ripple.
     pub fn contact_line(
