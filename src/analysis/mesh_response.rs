@@ -243,7 +243,9 @@ fn static_deflections(
             "a single-shaft model has no output shaft to react the torque",
         ));
     };
-    let held = output_shaft.node(output_shaft.node_count() - 1).dof(Dof::ThetaZ);
+    let held = output_shaft
+        .node(output_shaft.node_count() - 1)
+        .dof(Dof::ThetaZ);
     // K with the held torsion's row and column replaced by the identity row: the
     // torsional rigid-body mode is then fixed and the torque has a reaction.
     let pattern = system.pattern();
@@ -284,17 +286,20 @@ fn static_deflections(
     let unit: Vec<f64> = system
         .couplings()
         .iter()
-        .map(|c| c.dofs.iter().zip(&c.direction).map(|(&i, g)| g * q[i]).sum())
+        .map(|c| {
+            c.dofs
+                .iter()
+                .zip(&c.direction)
+                .map(|(&i, g)| g * q[i])
+                .sum()
+        })
         .collect();
     let sense = if unit.iter().sum::<f64>() < 0.0 {
         -1.0
     } else {
         1.0
     };
-    Ok(unit
-        .iter()
-        .map(|u| u * sense * op.load_nm.abs())
-        .collect())
+    Ok(unit.iter().map(|u| u * sense * op.load_nm.abs()).collect())
 }
 
 /// Mesh frequency z_a |Ω_a| of gear set `set` at an operating point, rad/s.
@@ -458,9 +463,7 @@ pub fn mesh_response_at(
             .map(|(node, (kb, cb))| {
                 let row = |r: usize| -> Complex64 {
                     (0..6)
-                        .map(|col| {
-                            q[6 * node.0 + col] * Complex64::new(kb[r][col], w * cb[r][col])
-                        })
+                        .map(|col| q[6 * node.0 + col] * Complex64::new(kb[r][col], w * cb[r][col]))
                         .sum()
                 };
                 (row(0), row(1))
