@@ -7,7 +7,7 @@ pub mod shapes;
 pub mod stability;
 
 pub use campbell::{campbell_plot, CampbellPlotOptions};
-pub use response::{response_plot, ResponsePlotOptions};
+pub use response::{mesh_response_plot, response_plot, ResponsePlotOptions};
 pub use shapes::{mode_shape_plot, ModeShapePlotOptions};
 pub use stability::{stability_plot, StabilityPlotOptions};
 

@@ -1,7 +1,8 @@
-//! Unbalance response figure: Bode plot (amplitude and phase against speed, one
+//! Response figures. Unbalance: Bode plot (amplitude and phase against speed, one
 //! colour per probe, peaks marked with their half-power band) beside the polar plot
 //! (the complex response in the plane, speed along each curve). Draws a finished
-//! [`Response`](crate::analysis::response::Response); does no analysis.
+//! [`Response`](crate::analysis::response::Response). Mesh excitation: the dynamic
+//! mesh force against speed ([`mesh_response_plot`]). Does no analysis.
 
 use super::{drawing_error, shade_envelope, Chart, PlotError};
 use crate::analysis::response::Response;
@@ -296,5 +297,121 @@ where
         note,
     ))
     .map_err(drawing_error)?;
+    Ok(())
+}
+
+/// Writes the mesh-excitation figure of `response` to `path` (.svg or .png): the
+/// dynamic mesh force of each gear set and harmonic against speed (set force solid,
+/// helices thin), the envelope shaded and each set-force peak marked.
+pub fn mesh_response_plot(
+    path: &Path,
+    response: &crate::analysis::mesh_response::MeshResponse,
+    options: &ResponsePlotOptions,
+) -> Result<(), PlotError> {
+    super::render!(path, (options.width_px, options.height_px), |root| {
+        draw_mesh(root, response, options)
+    })
+}
+
+fn draw_mesh<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    r: &crate::analysis::mesh_response::MeshResponse,
+    options: &ResponsePlotOptions,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(drawing_error)?;
+    let root = root
+        .titled(&options.title, ("sans-serif", 24))
+        .map_err(drawing_error)?;
+    let x0 = r.speeds_rpm.first().copied().unwrap_or(0.0);
+    let x1 = r.speeds_rpm.last().copied().unwrap_or(1.0).max(x0 + 1.0);
+    let top = r
+        .lines
+        .iter()
+        .flat_map(|l| {
+            l.set_force_n
+                .iter()
+                .chain(l.helices.iter().flat_map(|h| h.force_n.iter()))
+        })
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::max);
+    let y1 = 1.08 * top.max(1e-9);
+    let mut chart = ChartBuilder::on(&root)
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x0..x1, 0.0..y1)
+        .map_err(drawing_error)?;
+    chart
+        .configure_mesh()
+        .x_desc("Reference speed (rpm)")
+        .y_desc("Dynamic mesh force 0-pk (N)")
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .draw()
+        .map_err(drawing_error)?;
+    if let Some(env) = &options.envelope {
+        shade_envelope(&mut chart, env, (x0, x1), (0.0, y1), "operating envelope")?;
+    }
+    for (k, l) in r.lines.iter().enumerate() {
+        let colour = PALETTE[k % PALETTE.len()];
+        chart
+            .draw_series(LineSeries::new(
+                r.speeds_rpm
+                    .iter()
+                    .copied()
+                    .zip(l.set_force_n.iter().copied()),
+                colour.stroke_width(3),
+            ))
+            .map_err(drawing_error)?
+            .label(format!("{} h{} (set)", l.gear_set, l.harmonic))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
+            });
+        if l.helices.len() > 1 {
+            for h in &l.helices {
+                chart
+                    .draw_series(LineSeries::new(
+                        r.speeds_rpm.iter().copied().zip(h.force_n.iter().copied()),
+                        colour.mix(0.5).stroke_width(1),
+                    ))
+                    .map_err(drawing_error)?;
+            }
+        }
+        for peak in r
+            .peaks
+            .iter()
+            .filter(|p| p.gear_set == l.gear_set && p.harmonic == l.harmonic)
+        {
+            chart
+                .draw_series(std::iter::once(Circle::new(
+                    (peak.speed_rpm, peak.force_n),
+                    5,
+                    colour.filled(),
+                )))
+                .map_err(drawing_error)?;
+            let at = chart.backend_coord(&(peak.speed_rpm, peak.force_n));
+            root.draw(&Text::new(
+                format!("{:.0} rpm, {:.0} Hz", peak.speed_rpm, peak.frequency_hz),
+                (at.0 + 8, at.1 - 16),
+                ("sans-serif", 14).into_font().color(&colour),
+            ))
+            .map_err(drawing_error)?;
+        }
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.9))
+        .border_style(RGBColor(150, 150, 150))
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(drawing_error)?;
     Ok(())
 }
