@@ -145,21 +145,25 @@ fn ste_response_of_a_rigid_spur_pair_is_the_one_dof_mesh_model() {
             worst_near = worst_near.max(worst);
         }
         // Rigid supports: each bearing of the symmetric shaft carries half the force
-        // (less the gear's inertia, m ω²/k_lateral ≈ 1e-3 at r = 1).
+        // less the inertia of the gear on the shafts' shear stiffness, m ω²/k_lateral:
+        // measured 2.5e-3 at r = 1, growing as r² (1e-2 at r = 2).
         for b in &line.bearings {
             let rel = b.force_n[k] / (0.5 * line.set_force_n[k]) - 1.0;
-            worst_bearing = worst_bearing.max(rel.abs());
+            worst_bearing = worst_bearing.max(rel.abs() / ratio.max(1.0).powi(2));
         }
     }
     println!(
         "STE: worst relative error {worst_far:.2e} away from resonance, {worst_near:.2e} \
-         near, bearings {worst_bearing:.2e}"
+         near, bearings {worst_bearing:.2e} × max(1, r²)"
     );
     // The residue is the supports' finite rigidity: shear compliance of the shafts in
     // series with the mesh and the gear mass on it (~1e-3 at r = 1, growing as r²).
     assert!(worst_far < 0.01, "{worst_far}");
     assert!(worst_near < 0.01, "{worst_near}");
-    assert!(worst_bearing < 0.01, "{worst_bearing}");
+    assert!(
+        worst_bearing < 4e-3,
+        "bearing error / max(1, r²): {worst_bearing}"
+    );
 }
 
 #[test]
@@ -341,4 +345,134 @@ fn rig_mesh_response_matches_the_linear_time_domain_simulation() {
     // Measured 2.8e-3 at 256 steps per mesh cycle (1.2e-2 at 128, 6e-2 at 64: the
     // Newmark period error, O(h²), amplified near the rig's modes).
     assert!(worst < 0.01, "{worst}");
+}
+
+#[test]
+fn response_command_mesh_json_has_the_documented_shape() {
+    let out = bin()
+        .args(["response", "--model"])
+        .arg(repo_path("config/double_helical_rig.yaml"))
+        .args(["--excitation", "mesh", "--ste-um", "1", "--ste-um", "0.5:2"])
+        .args(["--from-rpm", "2000", "--to-rpm", "5000", "--steps", "31"])
+        .args(["--probe", "input:2", "--format", "json", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["speeds_rpm"].as_array().unwrap().len(), 31);
+    assert!(v.get("probes").is_none(), "no unbalance part: {v}");
+    let lines = v["mesh_forces"].as_array().unwrap();
+    // Harmonic 1 (STE + cosine ripple) and 2 (STE only) of the one gear set.
+    assert_eq!(lines.len(), 2);
+    assert_eq!(lines[0]["gear_set"], "A");
+    assert_eq!(lines[1]["harmonic"], 2);
+    for l in lines {
+        assert_eq!(l["set_force_n"].as_array().unwrap().len(), 31);
+        let helices = l["helices"].as_array().unwrap();
+        assert_eq!(helices.len(), 2, "double helical");
+        for h in helices {
+            for key in ["static_force_n", "force_n", "dte_um"] {
+                assert_eq!(h[key].as_array().unwrap().len(), 31, "{key}");
+            }
+        }
+        // The second harmonic runs at twice the first's frequency.
+        let f = l["frequency_hz"][0].as_f64().unwrap();
+        let h = l["harmonic"].as_f64().unwrap();
+        assert!((f - h * 31.0 * 2000.0 / 60.0).abs() < 1e-6, "{f}");
+    }
+    assert_eq!(v["bearing_forces"].as_array().unwrap().len(), 2 * 4);
+    assert_eq!(v["mesh_probes"].as_array().unwrap().len(), 2);
+    let peaks = v["mesh_peaks"].as_array().unwrap();
+    assert!(!peaks.is_empty());
+    for k in peaks {
+        for key in ["speed_rpm", "frequency_hz", "force_n", "modal_frequency_hz"] {
+            assert!(k[key].is_number(), "peak lacks {key}: {k}");
+        }
+    }
+}
+
+#[test]
+fn response_command_csv_carries_unbalance_and_mesh_columns() {
+    let out = bin()
+        .args(["response", "--model"])
+        .arg(repo_path("config/double_helical_rig.yaml"))
+        .args(["--excitation", "both", "--unbalance", "input:2:100"])
+        .args(["--probe", "input:2", "--no-ripple", "--ste-um", "1"])
+        .args(["--from-rpm", "2000", "--to-rpm", "5000", "--steps", "11"])
+        .args(["--format", "csv", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let rows: Vec<&str> = text.lines().collect();
+    assert_eq!(rows.len(), 12);
+    let header: Vec<&str> = rows[0].split(',').collect();
+    // speed, probe amplitude + phase, set force, 2 × (helix force, DTE), 4 bearings.
+    assert_eq!(header.len(), 1 + 2 + 1 + 4 + 4, "{header:?}");
+    assert!(header.contains(&"A h1 set_force_n"), "{header:?}");
+    assert!(header.contains(&"A h1 A.2 dte_um"), "{header:?}");
+    for r in &rows[1..] {
+        assert_eq!(r.split(',').count(), header.len());
+        let set: f64 = r.split(',').nth(3).unwrap().parse().unwrap();
+        assert!(set > 0.0, "{r}");
+    }
+}
+
+#[test]
+fn response_command_rejects_bad_mesh_input() {
+    let model = repo_path("config/double_helical_rig.yaml");
+    for (args, needle) in [
+        (
+            vec!["--excitation", "mesh", "--gear-set", "Z"],
+            "no gear set \"Z\" (known: A)",
+        ),
+        (
+            vec!["--excitation", "mesh", "--ste-um", "1:0"],
+            "harmonic 0 is the static load",
+        ),
+        (
+            vec!["--excitation", "mesh", "--ste-um=-1"],
+            "must be finite and ≥ 0",
+        ),
+        (
+            vec!["--excitation", "mesh", "--ste-um", "one"],
+            "is not a number",
+        ),
+        (vec!["--excitation", "mesh", "--no-ripple"], "no source"),
+        (
+            vec!["--excitation", "both", "--ste-um", "1"],
+            "needs at least one --unbalance",
+        ),
+        (
+            vec![
+                "--ste-um",
+                "1",
+                "--unbalance",
+                "input:2:10",
+                "--probe",
+                "input:2",
+            ],
+            "need --excitation mesh or both",
+        ),
+    ] {
+        let out = bin()
+            .args(["response", "--model"])
+            .arg(&model)
+            .args(["--steps", "5"])
+            .args(&args)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
 }
