@@ -255,10 +255,10 @@ fn static_deflections(
         .fold(0.0, f64::max)
         .max(1.0);
     for j in 0..pattern.n {
-        for p in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
-            let i = pattern.row_idx[p];
+        let span = pattern.col_ptr[j]..pattern.col_ptr[j + 1];
+        for (value, &i) in held_k[span.clone()].iter_mut().zip(&pattern.row_idx[span]) {
             if i == held || j == held {
-                held_k[p] = if i == j { scale } else { 0.0 };
+                *value = if i == j { scale } else { 0.0 };
             }
         }
     }
