@@ -40,7 +40,7 @@
 //! share of two helices on a shaft that twists between them.
 //!
 //! Outputs per gear set and harmonic (a "line"): (M1) per helix and its sum over the
-//! set (0-peak N), the DTE δ_d per helix, the bearing force K_b q + iωC_b q of each
+//! set (0-peak N), the DTE δ_d per helix, the bearing force K_b q + iωC_b q (q relative to the pedestal for x, y when on one) of each
 //! bearing as the major semi-axis of its lateral (x, y) force orbit, and probe
 //! displacements as the unbalance response reads them. Lines are solved one by one:
 //! the relative phasing of different gear sets' teeth is not in the model, so two
@@ -373,7 +373,8 @@ pub fn mesh_response_at(
         .iter()
         .map(|b| {
             let shaft_rpm = op.shaft_speeds_rad_s[b.shaft] * 30.0 / PI;
-            (b.node, b.at(shaft_rpm))
+            let pedestal = b.pedestal.as_ref().map(|p| model.pedestal_dofs(p));
+            (b.node, pedestal, b.at(shaft_rpm))
         })
         .collect();
     let mut out = Vec::with_capacity(lines.len());
@@ -460,10 +461,18 @@ pub fn mesh_response_at(
         }
         let bearing_force = bearings
             .iter()
-            .map(|(node, (kb, cb))| {
+            .map(|(node, pedestal, (kb, cb))| {
+                // On a pedestal the bearing acts on the node's x, y relative to it.
+                let relative = |col: usize| -> Complex64 {
+                    let under = match (pedestal, col) {
+                        (Some(p), 0 | 1) => q[p[col]],
+                        _ => Complex64::new(0.0, 0.0),
+                    };
+                    q[6 * node.0 + col] - under
+                };
                 let row = |r: usize| -> Complex64 {
                     (0..6)
-                        .map(|col| q[6 * node.0 + col] * Complex64::new(kb[r][col], w * cb[r][col]))
+                        .map(|col| relative(col) * Complex64::new(kb[r][col], w * cb[r][col]))
                         .sum()
                 };
                 (row(0), row(1))
