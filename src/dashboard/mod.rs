@@ -281,7 +281,7 @@ impl Dashboard {
             .inner
             .state
             .lock()
-            .map_or(false, |s| s.computing_for.is_some())
+            .is_ok_and(|s| s.computing_for.is_some())
             && Instant::now() < until
         {
             std::thread::sleep(Duration::from_millis(20));
