@@ -149,6 +149,7 @@ where
     }
     draw_order_lines(&plot, &mut chart, orders, w)?;
     draw_tracks(&mut chart, c)?;
+    draw_track_labels(&plot, &chart, c, w)?;
     draw_markers(&mut chart, c, critical_speeds, w)?;
     let trip_shown = (options.envelope.as_ref())
         .is_some_and(|e| e.trip_speed_rpm > w.x0 && e.trip_speed_rpm < w.x1);
@@ -331,6 +332,40 @@ where
                     .map_err(drawing_error)?;
             }
         }
+    }
+    Ok(())
+}
+
+/// Each track's number (as in the JSON and CSV) at its last point inside the plot;
+/// a label that would overprint one already placed is left out rather than moved
+/// off its curve.
+fn draw_track_labels<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    chart: &Chart<'_, DB>,
+    c: &Campbell,
+    w: Window,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let style = ("sans-serif", 12).into_font().color(&RGBColor(60, 60, 60));
+    let mut placed: Vec<(i32, i32)> = Vec::new();
+    for t in &c.tracks {
+        let last = (0..c.speeds_rpm.len())
+            .rev()
+            .find(|&k| t.present(k) && w.contains(c.speeds_rpm[k], t.frequencies_hz[k]));
+        let Some(k) = last else { continue };
+        let (px, py) = chart.backend_coord(&(c.speeds_rpm[k], t.frequencies_hz[k]));
+        let pos = (px + 3, py - 6);
+        if placed
+            .iter()
+            .any(|&(x, y)| (x - pos.0).abs() < 24 && (y - pos.1).abs() < 12)
+        {
+            continue;
+        }
+        placed.push(pos);
+        root.draw(&Text::new(t.track.to_string(), pos, style.clone()))
+            .map_err(drawing_error)?;
     }
     Ok(())
 }
