@@ -285,7 +285,7 @@ mod tests {
             .x_rpm
             .iter()
             .zip(&p.operating_point_hz)
-            .filter_map(|(x, y)| Some((x.unwrap(), (*y)?)))
+            .filter_map(|(x, y)| Some(((*x)?, (*y)?)))
             .collect();
         assert_eq!(op, vec![(600.0, 300.0), (600.0, 10.0)]);
         // Order lines from 0 to the top speed.
