@@ -287,3 +287,151 @@ operating: {{ min_speed_rpm: 0, max_continuous_speed_rpm: 30000, trip_speed_rpm:
         last = Some((fe_fwd[1], fe_bwd[1]));
     }
 }
+
+/// A solid steel shaft tapering linearly from 60 to 30 mm over 1 m, pinned at both ends
+/// (stiff x/y springs; axial held at the left end, torsion free), described by `elements`
+/// (YAML lines) whose last file node is `last_node`.
+fn tapered_yaml(elements: &str, last_node: usize) -> String {
+    format!(
+        r#"
+name: tapered shaft
+reference_shaft: s
+materials:
+  steel: {{ youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3, density_kg_m3: 7800 }}
+shafts:
+  - name: s
+    material: steel
+    elements:
+{elements}
+{supports}
+operating: {{ min_speed_rpm: 0, max_continuous_speed_rpm: 1000, trip_speed_rpm: 1100 }}
+"#,
+        supports = pinned_supports(last_node)
+    )
+}
+
+/// The taper as `n` conical elements (one file element, `subdivide: n`).
+fn tapered_cones(n: usize) -> String {
+    tapered_yaml(
+        &format!("      - {{ length_mm: 1000, outer_diameter_mm: 60, outer_diameter_end_mm: 30, subdivide: {n} }}"),
+        1,
+    )
+}
+
+/// The taper as `n` cylindrical steps, each with the diameter at its middle.
+fn tapered_steps(n: usize) -> String {
+    let lines: Vec<String> = (0..n)
+        .map(|k| {
+            let d = 60.0 - 30.0 * (k as f64 + 0.5) / n as f64;
+            format!(
+                "      - {{ length_mm: {}, outer_diameter_mm: {d} }}",
+                1000.0 / n as f64
+            )
+        })
+        .collect();
+    tapered_yaml(&lines.join("\n"), n)
+}
+
+/// Undamped natural frequencies (Hz, ascending, rigid-body roots below 1 Hz left out) at
+/// standstill on the DOFs `local` of every node: K φ = ω² M φ restricted to them. Exact for
+/// this shaft: at rest on isotropic supports an axisymmetric shaft's bending in one plane,
+/// its axial and its torsional motion decouple. (A generalized symmetric problem through
+/// the Cholesky factor of M: the state-space session on 2,400 undamped DOF with stiff
+/// penalty supports is slow, and this needs none of its generality.)
+fn planar_frequencies(model: &geared_rotor_monitor::model::Model, local: &[usize]) -> Vec<f64> {
+    use geared_rotor_monitor::fem::System;
+    use nalgebra::DMatrix;
+    let system = System::new(model).expect("assembly");
+    let op = system.operating_point(0.0, 0.0).expect("operating point");
+    let full = system.matrices(&op);
+    let idx: Vec<usize> = (0..model.node_count)
+        .flat_map(|n| local.iter().map(move |d| 6 * n + d))
+        .collect();
+    let pick =
+        |m: &faer::Mat<f64>| DMatrix::from_fn(idx.len(), idx.len(), |i, j| m[(idx[i], idx[j])]);
+    let (k, m) = (pick(&full.stiffness), pick(&full.mass));
+    let l = m.cholesky().expect("M is positive definite").l();
+    let b = l.solve_lower_triangular(&k).expect("L is nonsingular");
+    let a = l
+        .solve_lower_triangular(&b.transpose())
+        .expect("L is nonsingular");
+    let a = (&a + a.transpose()) * 0.5;
+    let mut f: Vec<f64> = a
+        .symmetric_eigenvalues()
+        .iter()
+        .map(|&w2| w2.max(0.0).sqrt() / (2.0 * std::f64::consts::PI))
+        .filter(|&f| f > 1.0)
+        .collect();
+    f.sort_by(f64::total_cmp);
+    f
+}
+
+/// (first three lateral, first axial, first elastic torsional) natural frequencies, Hz.
+fn taper_frequencies(yaml: &str) -> Vec<f64> {
+    let model = model_from_yaml(yaml);
+    let mut out = planar_frequencies(&model, &[0, 4])[..3].to_vec();
+    out.push(planar_frequencies(&model, &[2])[0]);
+    out.push(planar_frequencies(&model, &[5])[0]);
+    out
+}
+
+#[test]
+fn conical_elements_converge_to_the_finely_stepped_taper() {
+    // The reference: 400 cylindrical steps (2.5 mm, diameter at mid-step). Its own error
+    // against the continuous taper is O(h²) from the steps, ~1e-6 here (see the step
+    // refinement below). The cones must approach the same limit as they are refined.
+    let reference = taper_frequencies(&tapered_steps(400));
+    let finer = taper_frequencies(&tapered_steps(200));
+    let names = [
+        "lateral 1",
+        "lateral 2",
+        "lateral 3",
+        "axial 1",
+        "torsion 1",
+    ];
+    for (k, name) in names.iter().enumerate() {
+        // Stepped models themselves converge: 200 → 400 steps moves each by < 1e-5.
+        assert!(
+            rel(finer[k], reference[k]) < 1e-5,
+            "{name}: steps 200 {} vs 400 {}",
+            finer[k],
+            reference[k]
+        );
+    }
+    let mut errors: Vec<(usize, Vec<f64>)> = Vec::new();
+    for n in [4, 8, 16, 32, 64] {
+        let f = taper_frequencies(&tapered_cones(n));
+        errors.push((
+            n,
+            f.iter().zip(&reference).map(|(a, b)| rel(*a, *b)).collect(),
+        ));
+    }
+    println!("cones vs 400 steps (relative): {errors:?}");
+    for w in errors.windows(2) {
+        for k in 0..names.len() {
+            let (a, b) = (w[0].1[k], w[1].1[k]);
+            assert!(
+                b < a || b < 2e-6,
+                "{}: no convergence {a:e} -> {b:e} ({errors:?})",
+                names[k]
+            );
+        }
+    }
+    // Cubic bending elements: 16 cones within 2e-5 of the stepped limit; the linear axial
+    // and torsional fields converge as h²: 64 cones within 1e-4.
+    let at = |n: usize| &errors.iter().find(|e| e.0 == n).expect("n").1;
+    for k in 0..3 {
+        assert!(at(16)[k] < 2e-5, "{}: 16 cones {:e}", names[k], at(16)[k]);
+    }
+    for k in 3..5 {
+        assert!(at(64)[k] < 1e-4, "{}: 64 cones {:e}", names[k], at(64)[k]);
+    }
+    // And a taper needs cones: 16 cylindrical steps are much further off than 16 cones.
+    let steps16 = taper_frequencies(&tapered_steps(16));
+    assert!(
+        rel(steps16[0], reference[0]) > 10.0 * at(16)[0],
+        "16 steps {:e} vs 16 cones {:e}",
+        rel(steps16[0], reference[0]),
+        at(16)[0]
+    );
+}

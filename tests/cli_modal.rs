@@ -249,3 +249,120 @@ fn check_model_counts_rigid_body_modes_and_warns_about_missing_support() {
     );
     assert!(err.contains("warning: 10 rigid-body modes"), "{err}");
 }
+
+/// `check-model --model F --plot OUT` draws the rotor geometry: an SVG that names every
+/// shaft, body, bearing and helix, with one trapezoid outline per annulus per side; a PNG
+/// with the PNG signature; a clear error (exit 1, the path and the reason) when the file
+/// cannot be written or the type is unknown — after the summary, which still prints.
+#[test]
+fn check_model_plot_draws_the_geometry_and_reports_an_unwritable_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |model: &str, out: &std::path::Path| {
+        bin()
+            .args(["check-model", "--model"])
+            .arg(repo_path(model))
+            .arg("--plot")
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let svg = dir.path().join("rig.svg");
+    let out = run("config/double_helical_rig.yaml", &svg);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("geometry plot: "));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        text.starts_with("<svg") || text.starts_with("<?xml"),
+        "not an SVG"
+    );
+    for name in [
+        "shaft input",
+        "shaft output",
+        "input coupling",
+        "output coupling",
+        "output C",
+        "A.1 (31 t)",
+        "A.2 (67 t)",
+    ] {
+        assert!(text.contains(name), "the figure should name '{name}'");
+    }
+    // The tapered rotor: its 19 elements carry 19 + 5 annuli (5 layered), each drawn as a
+    // filled polygon above and below the axis.
+    let svg = dir.path().join("tapered.svg");
+    let out = run("config/tapered_sleeved_rotor.yaml", &svg);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&svg).unwrap();
+    for name in [
+        "shaft rotor",
+        "impeller wheel",
+        "journal A",
+        "journal B",
+        "layer adding mass only",
+    ] {
+        assert!(text.contains(name), "the figure should name '{name}'");
+    }
+    assert!(
+        text.matches("<polygon").count() >= 2 * (19 + 5),
+        "annuli drawn"
+    );
+    let png = dir.path().join("tapered.png");
+    let out = run("config/tapered_sleeved_rotor.yaml", &png);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(
+        bytes.len() > 10_000 && bytes.starts_with(b"\x89PNG"),
+        "a PNG"
+    );
+    // The positional FILE still works, and without --plot nothing is drawn.
+    let plain = bin()
+        .arg("check-model")
+        .arg(repo_path("config/tapered_sleeved_rotor.yaml"))
+        .output()
+        .unwrap();
+    assert_eq!(plain.status.code(), Some(0));
+    let summary = String::from_utf8(plain.stdout).unwrap();
+    assert!(!summary.contains("geometry plot"));
+    assert!(
+        summary.contains("19 elements (6 conical, 5 with layers)"),
+        "{summary}"
+    );
+
+    // Unwritable: a directory that does not exist; and an unknown figure type.
+    let nowhere = dir.path().join("no/such/dir/rig.svg");
+    let out = run("config/double_helical_rig.yaml", &nowhere);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        err.contains("writing the geometry plot") && err.contains("no/such/dir/rig.svg"),
+        "{err}"
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("valid"),
+        "summary first"
+    );
+    let out = run(
+        "config/double_helical_rig.yaml",
+        &dir.path().join("rig.pdf"),
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        err.contains("unsupported figure type (use .svg or .png)"),
+        "{err}"
+    );
+}

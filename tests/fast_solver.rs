@@ -116,6 +116,13 @@ fn fast_path_matches_dense_on_the_single_shaft_rotor() {
 }
 
 #[test]
+fn fast_path_matches_dense_on_the_tapered_sleeved_rotor() {
+    // Conical elements, a stiffening sleeve and a mass-only hub layer.
+    let file = "config/tapered_sleeved_rotor.yaml";
+    compare(file, &rig(file), 20, &RIG_POINTS);
+}
+
+#[test]
 fn fast_path_matches_dense_on_a_coarse_generated_gearbox() {
     let system = gearbox::gearbox(2);
     assert_eq!(system.dof_count(), gearbox::dof_count(2));

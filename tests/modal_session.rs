@@ -330,6 +330,13 @@ fn single_shaft_rotor() {
 }
 
 #[test]
+fn tapered_sleeved_rotor() {
+    // Conical elements and stacked sections (a stiffening sleeve, a mass-only hub on a
+    // taper): 120 DOF, continuation.
+    check(index_of("tapered_sleeved_rotor.yaml"), 6, 200, 2_000.0);
+}
+
+#[test]
 fn isotropic_rotor_through_standstill() {
     let i = index_of("isotropic rotor");
     check(i, 6, 120, 2_000.0);

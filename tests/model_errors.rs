@@ -226,3 +226,105 @@ fn file_that_does_not_exist() {
         other => panic!("expected an I/O error, got {other:?}"),
     }
 }
+
+/// GOOD with shaft a's first element's closing `outer_diameter_mm: 40 }` replaced by `with`.
+fn first_element(with: &str) -> String {
+    GOOD.replacen("outer_diameter_mm: 40 }", with, 1)
+}
+
+#[test]
+fn conical_end_diameters_are_checked() {
+    assert_error(
+        &first_element("outer_diameter_mm: 40, outer_diameter_end_mm: -30 }"),
+        "shafts[0].elements[0].outer_diameter_end_mm",
+        "positive finite number",
+    );
+    assert_error(
+        &first_element("outer_diameter_mm: 40, inner_diameter_end_mm: .nan }"),
+        "shafts[0].elements[0].inner_diameter_end_mm",
+        "finite number ≥ 0",
+    );
+    // The bore at the right end reaches the outside there.
+    assert_error(
+        &first_element(
+            "outer_diameter_mm: 40, outer_diameter_end_mm: 30, inner_diameter_end_mm: 30 }",
+        ),
+        "shafts[0].elements[0].inner_diameter_end_mm",
+        "smaller than the outer diameter at the right end (30 ≥ 30)",
+    );
+    // A constant bore that the narrowing outside cuts through: blamed on the end given.
+    assert_error(
+        &first_element("outer_diameter_mm: 40, inner_diameter_mm: 20, outer_diameter_end_mm: 18 }"),
+        "shafts[0].elements[0].outer_diameter_end_mm",
+        "larger than the inner diameter at the right end (18 ≤ 20)",
+    );
+    let e = error_of(&first_element(
+        "outer_diameter_mm: 40, outer_diamter_end_mm: 30 }",
+    ));
+    assert!(e.contains("unknown field `outer_diamter_end_mm`"), "{e}");
+}
+
+#[test]
+fn layers_are_checked() {
+    let with =
+        |layers: &str| first_element(&format!("outer_diameter_mm: 40, layers: [ {layers} ] }}"));
+    let hub = "{ outer_diameter_mm: 80, inner_diameter_mm: 40, adds_stiffness: false }";
+    let m = Model::from_yaml_str(&with(hub), Path::new("good.yaml"))
+        .expect("a hub on the shaft is valid");
+    assert_eq!(m.shafts[0].elements[0].layers.len(), 2);
+    // Overlapping the element's own section: the layer's inner diameter is blamed, and the
+    // message names the shaft and the element.
+    assert_error(
+        &with("{ outer_diameter_mm: 80, inner_diameter_mm: 38, adds_stiffness: false }"),
+        "shafts[0].elements[0].layers[0].inner_diameter_mm",
+        "the element's own section and layer 0 of shaft 'a' element 0 overlap radially at the left end (outer diameter 40 mm > inner diameter 38 mm)",
+    );
+    // Two layers overlapping each other.
+    assert_error(
+        &with(&format!(
+            "{hub}, {{ outer_diameter_mm: 100, inner_diameter_mm: 70, adds_stiffness: true }}"
+        )),
+        "shafts[0].elements[0].layers[1].inner_diameter_mm",
+        "layer 0 and layer 1 of shaft 'a' element 0 overlap radially",
+    );
+    // A conical layer that clears the shaft at the left end but not at the right.
+    assert_error(
+        &with("{ outer_diameter_mm: 80, inner_diameter_mm: 40, inner_diameter_end_mm: 36, adds_stiffness: true }"),
+        "shafts[0].elements[0].layers[0].inner_diameter_end_mm",
+        "overlap radially at the right end (outer diameter 40 mm > inner diameter 36 mm)",
+    );
+    // A liner in a bore wider than the liner's bore slot: blamed on the liner's outside.
+    let hollow = GOOD.replacen(
+        "outer_diameter_mm: 40 }",
+        "outer_diameter_mm: 40, inner_diameter_mm: 20, layers: [ { outer_diameter_mm: 22, inner_diameter_mm: 10, adds_stiffness: false } ] }",
+        1,
+    );
+    assert_error(
+        &hollow,
+        "shafts[0].elements[0].layers[0].outer_diameter_mm",
+        "layer 0 and the element's own section",
+    );
+    // Diameters and material.
+    assert_error(
+        &with("{ outer_diameter_mm: 0, inner_diameter_mm: 40, adds_stiffness: true }"),
+        "shafts[0].elements[0].layers[0].outer_diameter_mm",
+        "positive finite number",
+    );
+    assert_error(
+        &with("{ outer_diameter_mm: 50, inner_diameter_mm: 60, adds_stiffness: true }"),
+        "shafts[0].elements[0].layers[0].inner_diameter_mm",
+        "smaller than outer_diameter_mm",
+    );
+    assert_error(
+        &with("{ outer_diameter_mm: 80, inner_diameter_mm: 40, material: bronze, adds_stiffness: true }"),
+        "shafts[0].elements[0].layers[0].material",
+        "unknown material 'bronze' (known: steel)",
+    );
+    // The stiffness flag has no default; a misspelt field is refused.
+    let e = error_of(&with("{ outer_diameter_mm: 80, inner_diameter_mm: 40 }"));
+    assert!(e.contains("missing field `adds_stiffness`"), "{e}");
+    let e = error_of(&with(
+        "{ outer_diameter_mm: 80, inner_diameter_mm: 40, adds_stifness: true }",
+    ));
+    assert!(e.contains("unknown field `adds_stifness`"), "{e}");
+}

@@ -154,3 +154,158 @@ fn derived_gear_bodies_and_refinement_keep_stations() {
     };
     assert!((f(&coarse) - f(&refined)).abs() / f(&refined) < 0.01);
 }
+
+/// A shaft with a hollow cone (`subdivide`d), a steel sleeve that stiffens, and a bronze
+/// hub that adds mass only or (`hub_adds_stiffness`) stiffness too, on two bearings.
+fn stacked_model(hub_adds_stiffness: bool, subdivide: usize) -> String {
+    format!(
+        r#"
+name: cone and layers
+reference_shaft: s
+materials:
+  steel: {{ youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3, density_kg_m3: 7800 }}
+  bronze: {{ youngs_modulus_pa: 1.1e11, poisson_ratio: 0.34, density_kg_m3: 8800 }}
+shafts:
+  - name: s
+    material: steel
+    elements:
+      - {{ length_mm: 90, outer_diameter_mm: 80, inner_diameter_mm: 20, outer_diameter_end_mm: 50, inner_diameter_end_mm: 14, subdivide: {subdivide} }}
+      - {{ length_mm: 60, outer_diameter_mm: 50, layers: [ {{ outer_diameter_mm: 60, inner_diameter_mm: 50, adds_stiffness: true }} ] }}
+      - {{ length_mm: 40, outer_diameter_mm: 50, layers: [ {{ outer_diameter_mm: 140, inner_diameter_mm: 50, material: bronze, adds_stiffness: {hub_adds_stiffness} }} ] }}
+bearings:
+  - {{ name: a, at: {{ shaft: s, node: 0 }}, stiffness: {{ x_x: 1.0e8, y_y: 1.0e8, z_z: 1.0e8 }} }}
+  - {{ name: b, at: {{ shaft: s, node: 3 }}, stiffness: {{ x_x: 1.0e8, y_y: 1.0e8 }} }}
+operating: {{ min_speed_rpm: 0, max_continuous_speed_rpm: 3000, trip_speed_rpm: 3300 }}
+"#
+    )
+}
+
+#[test]
+fn subdivide_cuts_a_cone_into_cones_with_interpolated_diameters() {
+    let m = model_from_yaml(&stacked_model(false, 3));
+    let s = &m.shafts[0];
+    assert_eq!(s.elements.len(), 3 + 2);
+    assert_eq!(
+        s.file_nodes.iter().map(|n| n.0).collect::<Vec<_>>(),
+        vec![0, 3, 4, 5]
+    );
+    // Outer 80 → 50 mm and inner 20 → 14 mm over 90 mm: cuts at 30 and 60 mm.
+    let expect_outer = [80.0, 70.0, 60.0, 50.0];
+    let expect_inner = [20.0, 18.0, 16.0, 14.0];
+    for (k, e) in s.elements[..3].iter().enumerate() {
+        assert_eq!(e.layers.len(), 1);
+        let a = &e.layers[0];
+        assert!(a.is_conical());
+        for end in 0..2 {
+            assert!((a.outer_diameter_m[end] * 1e3 - expect_outer[k + end]).abs() < 1e-9);
+            assert!((a.inner_diameter_m[end] * 1e3 - expect_inner[k + end]).abs() < 1e-9);
+        }
+        assert!((e.length_m - 0.03).abs() < 1e-15);
+    }
+    // Neighbouring cones meet exactly.
+    for w in s.elements[..3].windows(2) {
+        assert_eq!(
+            w[0].layers[0].outer_diameter_m[1],
+            w[1].layers[0].outer_diameter_m[0]
+        );
+        assert_eq!(
+            w[0].layers[0].inner_diameter_m[1],
+            w[1].layers[0].inner_diameter_m[0]
+        );
+    }
+    // The file's three explicit cones are the same model, matrix for matrix.
+    let explicit = stacked_model(false, 1).replace(
+        "      - { length_mm: 90, outer_diameter_mm: 80, inner_diameter_mm: 20, outer_diameter_end_mm: 50, inner_diameter_end_mm: 14, subdivide: 1 }\n",
+        "      - { length_mm: 30, outer_diameter_mm: 80, inner_diameter_mm: 20, outer_diameter_end_mm: 70, inner_diameter_end_mm: 18 }\n      \
+         - { length_mm: 30, outer_diameter_mm: 70, inner_diameter_mm: 18, outer_diameter_end_mm: 60, inner_diameter_end_mm: 16 }\n      \
+         - { length_mm: 30, outer_diameter_mm: 60, inner_diameter_mm: 16, outer_diameter_end_mm: 50, inner_diameter_end_mm: 14 }\n",
+    );
+    let e = model_from_yaml(&explicit);
+    // Both number their nodes alike, but "file node 3" names another station in each: put
+    // the explicit model's bearings on the same global nodes.
+    let mut e_bearings = e.clone();
+    e_bearings.bearings = m.bearings.clone();
+    let op = |sys: &System| sys.operating_point(1000.0, 0.0).unwrap();
+    let (a, b) = (System::new(&m).unwrap(), System::new(&e_bearings).unwrap());
+    let (ma, mb) = (a.matrices(&op(&a)), b.matrices(&op(&b)));
+    let close = |x: &faer::Mat<f64>, y: &faer::Mat<f64>| {
+        let scale = (0..y.nrows())
+            .flat_map(|i| (0..y.ncols()).map(move |j| (i, j)))
+            .map(|(i, j)| y[(i, j)].abs())
+            .fold(0.0, f64::max);
+        (0..y.nrows())
+            .flat_map(|i| (0..y.ncols()).map(move |j| (i, j)))
+            .all(|(i, j)| (x[(i, j)] - y[(i, j)]).abs() <= 1e-12 * scale)
+    };
+    assert!(
+        close(&ma.mass, &mb.mass)
+            && close(&ma.stiffness, &mb.stiffness)
+            && close(&ma.damping, &mb.damping)
+    );
+}
+
+#[test]
+fn refinement_keeps_cones_and_layers() {
+    let m = model_from_yaml(&stacked_model(false, 1));
+    let fine = m.refined(2);
+    let s = &fine.shafts[0];
+    assert_eq!(s.elements.len(), 6);
+    // The cone's halves meet at 65/17 mm; the sleeve and the hub stay on their halves.
+    assert!((s.elements[0].layers[0].outer_diameter_m[1] - 0.065).abs() < 1e-15);
+    assert!((s.elements[1].layers[0].inner_diameter_m[0] - 0.017).abs() < 1e-15);
+    for e in &s.elements[2..] {
+        assert_eq!(e.layers.len(), 2);
+        assert!(!e.layers[1].is_conical());
+    }
+    assert!(!s.elements[5].layers[1].adds_stiffness);
+    // Refined twice as finely as the file's own subdivide: the same model.
+    let sub = model_from_yaml(&stacked_model(false, 2));
+    assert_eq!(sub.shafts[0].elements[..2], s.elements[..2]);
+}
+
+#[test]
+fn a_mass_only_hub_changes_the_mass_matrix_and_not_the_stiffness() {
+    let (soft, stiff) = (
+        model_from_yaml(&stacked_model(false, 2)),
+        model_from_yaml(&stacked_model(true, 2)),
+    );
+    let bare = model_from_yaml(&stacked_model(false, 2).replace(
+        ", layers: [ { outer_diameter_mm: 140, inner_diameter_mm: 50, material: bronze, adds_stiffness: false } ]",
+        "",
+    ));
+    let dense = |m: &geared_rotor_monitor::model::Model| {
+        let sys = System::new(m).unwrap();
+        let op = sys.operating_point(0.0, 0.0).unwrap();
+        sys.matrices(&op)
+    };
+    let (s, t, b) = (dense(&soft), dense(&stiff), dense(&bare));
+    let n = s.mass.nrows();
+    let same = |x: &faer::Mat<f64>, y: &faer::Mat<f64>| {
+        (0..n).all(|i| (0..n).all(|j| x[(i, j)] == y[(i, j)]))
+    };
+    assert!(
+        same(&s.stiffness, &b.stiffness),
+        "a mass-only hub must leave K as it was"
+    );
+    assert!(
+        !same(&t.stiffness, &b.stiffness),
+        "a stiffening one must not"
+    );
+    assert!(same(&s.mass, &t.mass), "the flag changes stiffness only");
+    // The hub's mass: bronze ring 50/140 mm × 40 mm, seen by a rigid x translation.
+    let ring = 8800.0 * std::f64::consts::PI * (0.14f64.powi(2) - 0.05f64.powi(2)) / 4.0 * 0.04;
+    let rigid_x = |m: &faer::Mat<f64>| {
+        let mut total = 0.0;
+        for i in (0..n).step_by(6) {
+            for j in (0..n).step_by(6) {
+                total += m[(i, j)];
+            }
+        }
+        total
+    };
+    let added = rigid_x(&s.mass) - rigid_x(&b.mass);
+    assert!(
+        (added - ring).abs() < 1e-9 * ring,
+        "hub mass {added} vs {ring}"
+    );
+}

@@ -1,19 +1,40 @@
 //! `check-model`: validate a machine description and summarise it.
 
+use crate::fem::shaft::TimoshenkoShaft;
 use crate::fem::System;
 use crate::modal::rigid_body_count;
 use crate::model::Model;
-use std::path::PathBuf;
+use crate::plot::{geometry_figure_size, geometry_plot, GeometryPlotOptions};
+use anyhow::Context;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
 pub struct CheckModelArgs {
     /// Machine description file (YAML).
-    file: PathBuf,
+    #[arg(required_unless_present = "model", conflicts_with = "model")]
+    file: Option<PathBuf>,
+    /// The machine description file, as the analysis commands take it.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Draw the rotor geometry to FILE (.svg or .png): each shaft's profile with its
+    /// elements, layers, nodes, rigid bodies, gears and bearings.
+    #[arg(long, value_name = "FILE")]
+    plot: Option<PathBuf>,
+}
+
+impl CheckModelArgs {
+    fn file(&self) -> &Path {
+        self.model
+            .as_deref()
+            .or(self.file.as_deref())
+            .unwrap_or_else(|| Path::new(""))
+    }
 }
 
 pub fn run(args: &CheckModelArgs) -> anyhow::Result<ExitCode> {
-    let model = match Model::from_file(&args.file) {
+    let file = args.file();
+    let model = match Model::from_file(file) {
         Ok(m) => m,
         Err(e) => {
             eprintln!("invalid: {e}");
@@ -23,11 +44,11 @@ pub fn run(args: &CheckModelArgs) -> anyhow::Result<ExitCode> {
     let system = match System::new(&model) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("invalid: {}: {e}", args.file.display());
+            eprintln!("invalid: {}: {e}", file.display());
             return Ok(ExitCode::from(1));
         }
     };
-    println!("model '{}' ({}): valid", model.name, args.file.display());
+    println!("model '{}' ({}): valid", model.name, file.display());
     println!(
         "  {} shaft(s), {} nodes, {} DOF",
         model.shafts.len(),
@@ -36,13 +57,33 @@ pub fn run(args: &CheckModelArgs) -> anyhow::Result<ExitCode> {
     );
     for (i, s) in model.shafts.iter().enumerate() {
         let length: f64 = s.elements.iter().map(|e| e.length_m).sum();
+        let conical = s
+            .elements
+            .iter()
+            .filter(|e| e.layers.iter().any(|a| a.is_conical()))
+            .count();
+        let layered = s.elements.iter().filter(|e| e.layers.len() > 1).count();
+        let mass: f64 = s
+            .elements
+            .iter()
+            .map(|e| {
+                let em = TimoshenkoShaft::of(e).matrices();
+                // A rigid axial translation: uᵀMu = ∫ρA ds, every layer included.
+                em.mass[(2, 2)] + em.mass[(8, 8)] + 2.0 * em.mass[(2, 8)]
+            })
+            .sum();
+        let features = match (conical, layered) {
+            (0, 0) => String::new(),
+            (c, l) => format!(" ({c} conical, {l} with layers)"),
+        };
         println!(
-            "  shaft '{}': {} elements, nodes {}..={}, length {:.1} mm, speed ratio {:+.6}{}",
+            "  shaft '{}': {} elements{features}, nodes {}..={}, length {:.1} mm, mass {:.3} kg, speed ratio {:+.6}{}",
             s.name,
             s.elements.len(),
             s.first_node.0,
             s.first_node.0 + s.elements.len(),
             length * 1e3,
+            mass,
             s.speed_ratio,
             if i == model.reference_shaft {
                 " (reference)"
@@ -107,6 +148,20 @@ pub fn run(args: &CheckModelArgs) -> anyhow::Result<ExitCode> {
         o.min_speed_rpm, o.max_continuous_speed_rpm, o.trip_speed_rpm, o.rated_load_nm
     );
     support(&model, &system)?;
+    if let Some(out) = &args.plot {
+        let (width_px, height_px) = geometry_figure_size(&model, 1400);
+        geometry_plot(
+            out,
+            &model,
+            &GeometryPlotOptions {
+                title: format!("{}: rotor geometry", model.name),
+                width_px,
+                height_px,
+            },
+        )
+        .with_context(|| format!("writing the geometry plot {}", out.display()))?;
+        println!("  geometry plot: {}", out.display());
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -108,13 +108,7 @@ impl System {
         let mut gyroscopic = vec![vec![0.0; nnz]; model.shafts.len()];
         for (si, shaft) in model.shafts.iter().enumerate() {
             for e in &shaft.elements {
-                let em = TimoshenkoShaft {
-                    length_m: e.length_m,
-                    outer_diameter_m: e.outer_diameter_m,
-                    inner_diameter_m: e.inner_diameter_m,
-                    material: e.material,
-                }
-                .matrices();
+                let em = TimoshenkoShaft::of(e).matrices();
                 let at = block_positions(&pattern, &[e.left.0, e.left.0 + 1]);
                 for r in 0..12 {
                     for c in 0..12 {

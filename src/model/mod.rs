@@ -51,14 +51,126 @@ impl Material {
     }
 }
 
-/// One Timoshenko shaft element between `left` and `left + 1`.
+/// One concentric annulus of a shaft element: its outer and inner diameters at the
+/// element's left (`[0]`) and right (`[1]`) ends, varying linearly in between (a
+/// cone when the two ends differ), and its material.
 #[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Annulus {
+    pub outer_diameter_m: [f64; 2],
+    pub inner_diameter_m: [f64; 2],
+    pub material: Material,
+    /// `false`: the layer adds mass and inertia only, no stiffness (a shrink-fitted
+    /// hub, an impeller bore); `true`: it also adds EA, EI, GJ and shear stiffness
+    /// (a sleeve bonded or shrunk hard enough to act with the shaft).
+    pub adds_stiffness: bool,
+}
+
+impl Annulus {
+    /// A cylindrical annulus that adds stiffness.
+    pub fn cylinder(outer_diameter_m: f64, inner_diameter_m: f64, material: Material) -> Self {
+        Self {
+            outer_diameter_m: [outer_diameter_m; 2],
+            inner_diameter_m: [inner_diameter_m; 2],
+            material,
+            adds_stiffness: true,
+        }
+    }
+
+    /// (outer, inner) diameter at ξ = s/l ∈ [0, 1] along the element.
+    pub fn diameters_at(&self, xi: f64) -> (f64, f64) {
+        (
+            lerp(self.outer_diameter_m, xi),
+            lerp(self.inner_diameter_m, xi),
+        )
+    }
+
+    /// The part of this annulus between ξ0 and ξ1 (0 ≤ ξ0 < ξ1 ≤ 1), as an annulus
+    /// of its own: what `subdivide` and refinement cut a cone into.
+    pub fn between(&self, xi0: f64, xi1: f64) -> Self {
+        let (o0, i0) = self.diameters_at(xi0);
+        let (o1, i1) = self.diameters_at(xi1);
+        Self {
+            outer_diameter_m: [o0, o1],
+            inner_diameter_m: [i0, i1],
+            ..*self
+        }
+    }
+
+    /// True when either diameter differs between the two ends.
+    pub fn is_conical(&self) -> bool {
+        self.outer_diameter_m[0] != self.outer_diameter_m[1]
+            || self.inner_diameter_m[0] != self.inner_diameter_m[1]
+    }
+}
+
+/// d0 + (d1 − d0)ξ, exact at both ends and for d0 = d1.
+fn lerp(d: [f64; 2], xi: f64) -> f64 {
+    if xi >= 1.0 {
+        d[1]
+    } else {
+        d[0] + (d[1] - d[0]) * xi
+    }
+}
+
+/// One Timoshenko shaft element between `left` and `left + 1`: a stack of
+/// concentric, possibly conical annuli.
+#[derive(Debug, Clone, PartialEq)]
 pub struct ShaftElement {
     pub left: NodeId,
     pub length_m: f64,
-    pub outer_diameter_m: f64,
-    pub inner_diameter_m: f64,
-    pub material: Material,
+    /// The shaft's own section first (it always adds stiffness), then the file's
+    /// `layers` in their order. Validation guarantees they do not overlap radially.
+    pub layers: Vec<Annulus>,
+}
+
+impl ShaftElement {
+    /// A cylindrical element of one material.
+    pub fn cylinder(
+        left: NodeId,
+        length_m: f64,
+        outer_diameter_m: f64,
+        inner_diameter_m: f64,
+        material: Material,
+    ) -> Self {
+        Self {
+            left,
+            length_m,
+            layers: vec![Annulus::cylinder(
+                outer_diameter_m,
+                inner_diameter_m,
+                material,
+            )],
+        }
+    }
+
+    /// This element cut into `n` equal elements, the first with left node `first`,
+    /// every layer's diameters interpolated linearly at the cuts (a cone becomes `n`
+    /// cones).
+    pub fn split(&self, n: usize, first: NodeId) -> Vec<ShaftElement> {
+        let n = n.max(1);
+        (0..n)
+            .map(|k| {
+                let (xi0, xi1) = (k as f64 / n as f64, (k + 1) as f64 / n as f64);
+                ShaftElement {
+                    left: NodeId(first.0 + k),
+                    length_m: self.length_m / n as f64,
+                    layers: if n == 1 {
+                        self.layers.clone()
+                    } else {
+                        self.layers.iter().map(|a| a.between(xi0, xi1)).collect()
+                    },
+                }
+            })
+            .collect()
+    }
+
+    /// Largest outer diameter of any layer at ξ (what the element looks like from outside).
+    pub fn envelope_diameter_m(&self, xi: f64) -> f64 {
+        self.layers
+            .iter()
+            .map(|a| a.diameters_at(xi).0)
+            .fold(0.0, f64::max)
+    }
 }
 
 /// One shaft: consecutive global nodes `first_node ..= first_node + elements.len()`.
@@ -301,8 +413,8 @@ impl Model {
             .unwrap_or(0)
     }
 
-    /// A copy with every shaft element split into `factor` equal elements.
-    /// Nodes are renumbered; bodies, bearings and meshes keep their stations.
+    /// A copy with every shaft element split into `factor` equal elements (cones
+    /// into cones, layers kept). Nodes are renumbered; bodies, bearings and meshes keep their stations.
     pub fn refined(&self, factor: usize) -> Model {
         let factor = factor.max(1);
         let mut out = self.clone();
@@ -316,10 +428,7 @@ impl Model {
             let mut node = next;
             map[0] = node;
             for (k, e) in shaft.elements.iter().enumerate() {
-                for _ in 0..factor {
-                    let mut piece = *e;
-                    piece.left = NodeId(node);
-                    piece.length_m = e.length_m / factor as f64;
+                for piece in e.split(factor, NodeId(node)) {
                     positions.push(positions.last().copied().unwrap_or(0.0) + piece.length_m);
                     elements.push(piece);
                     node += 1;

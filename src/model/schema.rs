@@ -61,19 +61,53 @@ pub struct ShaftFile {
     pub elements: Vec<ElementFile>,
 }
 
-/// One shaft section; `subdivide: n` splits it into n equal elements (n − 1 extra nodes).
+/// One shaft section; `subdivide: n` splits it into n equal elements (n − 1 extra nodes),
+/// a cone into n cones with the diameters interpolated at the cuts.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ElementFile {
     pub length_mm: f64,
+    /// Diameters at the left end (all of the element when no `_end_` value is given).
     pub outer_diameter_mm: f64,
     #[serde(default)]
     pub inner_diameter_mm: f64,
+    /// Diameters at the right end of a conical element (default: the left-end value);
+    /// they vary linearly along the element.
+    #[serde(default)]
+    pub outer_diameter_end_mm: Option<f64>,
+    #[serde(default)]
+    pub inner_diameter_end_mm: Option<f64>,
     /// Overrides the shaft's material.
     #[serde(default)]
     pub material: Option<String>,
     #[serde(default = "one")]
     pub subdivide: usize,
+    /// Concentric annuli carried over the element's whole length (sleeves, shrink-fitted
+    /// hubs, liners in the bore), each with its own material.
+    #[serde(default)]
+    pub layers: Vec<LayerFile>,
+}
+
+/// One concentric layer of a shaft element; it must not overlap the element's own
+/// section or another layer radially.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LayerFile {
+    /// Diameters at the element's left end.
+    pub outer_diameter_mm: f64,
+    pub inner_diameter_mm: f64,
+    /// At the right end, for a conical layer (default: the left-end value).
+    #[serde(default)]
+    pub outer_diameter_end_mm: Option<f64>,
+    #[serde(default)]
+    pub inner_diameter_end_mm: Option<f64>,
+    /// Default: the element's material.
+    #[serde(default)]
+    pub material: Option<String>,
+    /// `true`: a sleeve acting with the shaft (adds EA, EI, GJ, shear stiffness, mass and
+    /// inertia); `false`: mass and inertia only (a shrink-fitted hub, which adds little
+    /// bending stiffness). Required: neither is a safe default.
+    pub adds_stiffness: bool,
 }
 
 fn one() -> usize {

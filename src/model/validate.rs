@@ -203,18 +203,6 @@ fn shafts(
         for (ei, e) in s.elements.iter().enumerate() {
             let ep = format!("{p}.elements[{ei}]");
             let length = ctx.positive(format!("{ep}.length_mm"), e.length_mm)? * 1e-3;
-            let od = ctx.positive(format!("{ep}.outer_diameter_mm"), e.outer_diameter_mm)? * 1e-3;
-            let id =
-                ctx.non_negative(format!("{ep}.inner_diameter_mm"), e.inner_diameter_mm)? * 1e-3;
-            if id >= od {
-                return Err(ctx.invalid(
-                    format!("{ep}.inner_diameter_mm"),
-                    format!(
-                        "must be smaller than outer_diameter_mm ({} ≥ {})",
-                        e.inner_diameter_mm, e.outer_diameter_mm
-                    ),
-                ));
-            }
             if e.subdivide == 0 || e.subdivide > 1000 {
                 return Err(ctx.invalid(format!("{ep}.subdivide"), "must be between 1 and 1000"));
             }
@@ -222,14 +210,12 @@ fn shafts(
                 Some(m) => lookup_material(ctx, materials, &format!("{ep}.material"), m)?,
                 None => shaft_material,
             };
-            for _ in 0..e.subdivide {
-                let piece = ShaftElement {
-                    left: NodeId(next_node),
-                    length_m: length / e.subdivide as f64,
-                    outer_diameter_m: od,
-                    inner_diameter_m: id,
-                    material: mat,
-                };
+            let element = ShaftElement {
+                left: NodeId(next_node),
+                length_m: length,
+                layers: element_layers(ctx, materials, &ep, &s.name, ei, e, mat)?,
+            };
+            for piece in element.split(e.subdivide, NodeId(next_node)) {
                 positions.push(positions.last().copied().unwrap_or(0.0) + piece.length_m);
                 elements.push(piece);
                 next_node += 1;
@@ -264,6 +250,149 @@ fn shafts(
         shaft.file_nodes = map.iter().map(|&n| NodeId(n)).collect();
     }
     Ok((shafts, file_nodes, next_node))
+}
+
+/// Diameters of one annulus as the file gives them (mm), for [`annulus`].
+struct AnnulusFile {
+    outer: f64,
+    inner: f64,
+    outer_end: Option<f64>,
+    inner_end: Option<f64>,
+}
+
+/// One annulus checked and converted to SI: positive outer and non-negative inner
+/// diameters at both ends, inner below outer at each end.
+fn annulus(
+    ctx: &Ctx,
+    path: &str,
+    d: &AnnulusFile,
+    material: Material,
+    adds_stiffness: bool,
+) -> Result<Annulus, ModelError> {
+    let od = ctx.positive(format!("{path}.outer_diameter_mm"), d.outer)?;
+    let id = ctx.non_negative(format!("{path}.inner_diameter_mm"), d.inner)?;
+    let od_end = match d.outer_end {
+        Some(v) => ctx.positive(format!("{path}.outer_diameter_end_mm"), v)?,
+        None => od,
+    };
+    let id_end = match d.inner_end {
+        Some(v) => ctx.non_negative(format!("{path}.inner_diameter_end_mm"), v)?,
+        None => id,
+    };
+    if id >= od {
+        return Err(ctx.invalid(
+            format!("{path}.inner_diameter_mm"),
+            format!("must be smaller than outer_diameter_mm ({id} ≥ {od})"),
+        ));
+    }
+    if id_end >= od_end {
+        // Blame the end value the file gave (the other one defaults to the left end).
+        let (field, why) = if d.inner_end.is_some() {
+            (
+                "inner_diameter_end_mm",
+                format!("must be smaller than the outer diameter at the right end ({id_end} ≥ {od_end})"),
+            )
+        } else {
+            (
+                "outer_diameter_end_mm",
+                format!(
+                    "must be larger than the inner diameter at the right end ({od_end} ≤ {id_end})"
+                ),
+            )
+        };
+        return Err(ctx.invalid(format!("{path}.{field}"), why));
+    }
+    Ok(Annulus {
+        outer_diameter_m: [od * 1e-3, od_end * 1e-3],
+        inner_diameter_m: [id * 1e-3, id_end * 1e-3],
+        material,
+        adds_stiffness,
+    })
+}
+
+/// The annuli of one file element: its own section (material `mat`, always adding
+/// stiffness), then its `layers`; checked not to overlap radially at either end
+/// (diameters are linear along the element, so no overlap at the ends means none
+/// in between).
+fn element_layers(
+    ctx: &Ctx,
+    materials: &BTreeMap<String, Material>,
+    ep: &str,
+    shaft: &str,
+    ei: usize,
+    e: &ElementFile,
+    mat: Material,
+) -> Result<Vec<Annulus>, ModelError> {
+    let own = AnnulusFile {
+        outer: e.outer_diameter_mm,
+        inner: e.inner_diameter_mm,
+        outer_end: e.outer_diameter_end_mm,
+        inner_end: e.inner_diameter_end_mm,
+    };
+    let mut out = vec![annulus(ctx, ep, &own, mat, true)?];
+    for (li, l) in e.layers.iter().enumerate() {
+        let lp = format!("{ep}.layers[{li}]");
+        let lmat = match &l.material {
+            Some(m) => lookup_material(ctx, materials, &format!("{lp}.material"), m)?,
+            None => mat,
+        };
+        let d = AnnulusFile {
+            outer: l.outer_diameter_mm,
+            inner: l.inner_diameter_mm,
+            outer_end: l.outer_diameter_end_mm,
+            inner_end: l.inner_diameter_end_mm,
+        };
+        out.push(annulus(ctx, &lp, &d, lmat, l.adds_stiffness)?);
+    }
+    // Radially ordered at the left end; each must end (outer) where or before the next
+    // begins (inner), at both ends.
+    let mut order: Vec<usize> = (0..out.len()).collect();
+    order.sort_by(|&a, &b| out[a].inner_diameter_m[0].total_cmp(&out[b].inner_diameter_m[0]));
+    let name = |k: usize| {
+        if k == 0 {
+            "the element's own section".to_string()
+        } else {
+            format!("layer {}", k - 1)
+        }
+    };
+    for w in order.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        for (end, suffix, at) in [(0, "", "left"), (1, "_end", "right")] {
+            let (outer_a, inner_b) = (out[a].outer_diameter_m[end], out[b].inner_diameter_m[end]);
+            if outer_a > inner_b {
+                // Blame a layer, never the element's own section: the later one in the file.
+                let (path, field) = if b > a {
+                    (
+                        format!("{ep}.layers[{}]", b - 1),
+                        format!("inner_diameter{suffix}_mm"),
+                    )
+                } else {
+                    (
+                        format!("{ep}.layers[{}]", a - 1),
+                        format!("outer_diameter{suffix}_mm"),
+                    )
+                };
+                return Err(ctx.invalid(
+                    format!("{path}.{field}"),
+                    format!(
+                        "{} and {} of shaft '{shaft}' element {ei} overlap radially at the {at} end \
+                         (outer diameter {} mm > inner diameter {} mm)",
+                        name(a),
+                        name(b),
+                        mm(outer_a),
+                        mm(inner_b)
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Metres as millimetres for a message, without float noise (0.04 → "40").
+fn mm(v: f64) -> String {
+    let s = format!("{:.6}", v * 1e3);
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// Rigid bodies declared as disks.

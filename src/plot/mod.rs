@@ -2,11 +2,13 @@
 //! Owns drawing only; takes finished results and computes nothing physical.
 
 pub mod campbell;
+pub mod geometry;
 pub mod response;
 pub mod shapes;
 pub mod stability;
 
 pub use campbell::{campbell_plot, CampbellPlotOptions};
+pub use geometry::{geometry_figure_size, geometry_plot, GeometryPlotOptions};
 pub use response::{response_plot, ResponsePlotOptions};
 pub use shapes::{mode_shape_plot, ModeShapePlotOptions};
 pub use stability::{stability_plot, StabilityPlotOptions};
