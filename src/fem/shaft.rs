@@ -42,7 +42,13 @@
 //! selects the Ritz basis (rigid-body motions and constant shear strain are still
 //! reproduced exactly): the energies themselves are integrated with the local EI(s),
 //! κGA(s), EA(s), GJ(s), ρA(s), ρI(s), so cones converge under refinement to the
-//! Timoshenko beam with the continuously varying section.
+//! Timoshenko beam with the continuously varying section. The limitation of this choice:
+//! the shape functions couple shear strain to curvature as a uniform element does, so on
+//! a taper a constant-curvature field carries spurious shear once elements are short
+//! against their diameter (φ ≳ 1); bending then converges about as h² rather than the h⁴
+//! of slender elements (tests: a 2:1 taper, L/D ≈ 22, first bending frequency 6.7e-4 off
+//! with 16 cones, 8e-5 with 64; a stubby cantilever 1.6e-3 with 16 cones). A
+//! taper-consistent coupling, γ = −(EI θ′)′/κGA, is the known remedy, not done here.
 //!
 //! **Quadrature.** 5-point Gauss–Legendre, exact to polynomial degree 9. With linear
 //! diameters A(s) and κGA(s) are quadratic and I(s) quartic in s; the shape functions
