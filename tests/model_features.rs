@@ -291,7 +291,6 @@ fn a_mass_only_hub_changes_the_mass_matrix_and_not_the_stiffness() {
         !same(&t.stiffness, &b.stiffness),
         "a stiffening one must not"
     );
-    assert!(same(&s.mass, &t.mass), "the flag changes stiffness only");
     // The hub's mass: bronze ring 50/140 mm × 40 mm, seen by a rigid x translation.
     let ring = 8800.0 * std::f64::consts::PI * (0.14f64.powi(2) - 0.05f64.powi(2)) / 4.0 * 0.04;
     let rigid_x = |m: &faer::Mat<f64>| {
@@ -303,6 +302,9 @@ fn a_mass_only_hub_changes_the_mass_matrix_and_not_the_stiffness() {
         }
         total
     };
+    // The flag changes K, and M only through the shape functions' φ: the mass a rigid
+    // translation sees is the same.
+    assert!((rigid_x(&s.mass) - rigid_x(&t.mass)).abs() < 1e-12 * rigid_x(&t.mass));
     let added = rigid_x(&s.mass) - rigid_x(&b.mass);
     assert!(
         (added - ring).abs() < 1e-9 * ring,
