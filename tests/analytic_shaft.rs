@@ -413,12 +413,10 @@ fn conical_elements_converge_to_the_finely_stepped_taper() {
     // mean section; see src/fem/shaft.rs), and as they shorten (φ ≫ 1) a taper's
     // constant-curvature field costs spurious shear. Axial and torsion are linear: h².
     for w in errors.windows(2).skip(2) {
-        for k in 0..names.len() {
-            let (a, b) = (w[0].1[k], w[1].1[k]);
+        for (name, (a, b)) in names.iter().zip(w[0].1.iter().zip(&w[1].1)) {
             assert!(
-                b < a / 2.0,
-                "{}: no convergence {a:e} -> {b:e} ({errors:?})",
-                names[k]
+                b < &(a / 2.0),
+                "{name}: no convergence {a:e} -> {b:e} ({errors:?})"
             );
         }
     }
