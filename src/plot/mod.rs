@@ -65,6 +65,29 @@ pub(crate) type Chart<'a, DB> = plotters::prelude::ChartContext<
     >,
 >;
 
+/// The grid, tick labels and axis titles of the response and stability figures
+/// (an empty title draws none).
+pub(crate) fn draw_axes<DB: plotters::prelude::DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(plotters::style::RGBColor(235, 235, 235))
+        .x_label_formatter(&|v| response::tick(*v))
+        .y_label_formatter(&|v| response::tick(*v))
+        .draw()
+        .map_err(drawing_error)
+}
+
 /// A drawing error as the figures report it.
 pub(crate) fn drawing_error<E: std::error::Error + Send + Sync>(
     e: plotters::prelude::DrawingAreaErrorKind<E>,

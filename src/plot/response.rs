@@ -4,7 +4,7 @@
 //! [`Response`](crate::analysis::response::Response). Mesh excitation: the dynamic
 //! mesh force against speed ([`mesh_response_plot`]). Does no analysis.
 
-use super::{drawing_error, shade_envelope, Chart, PlotError};
+use super::{draw_axes, drawing_error, shade_envelope, Chart, PlotError};
 use crate::analysis::response::Response;
 use crate::model::OperatingEnvelope;
 use plotters::coord::Shift;
@@ -105,15 +105,7 @@ where
         .y_label_area_size(70)
         .build_cartesian_2d(x0..x1, 0.0..y1)
         .map_err(drawing_error)?;
-    amp.configure_mesh()
-        .y_desc("Amplitude 0-pk (µm)")
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 16))
-        .light_line_style(RGBColor(235, 235, 235))
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .draw()
-        .map_err(drawing_error)?;
+    draw_axes(&mut amp, "", "Amplitude 0-pk (µm)")?;
     if let Some(env) = &options.envelope {
         shade_envelope(&mut amp, env, (x0, x1), (0.0, y1), "operating envelope")?;
     }
@@ -215,16 +207,7 @@ where
         .y_label_area_size(70)
         .build_cartesian_2d(x0..x1, p_lo..p_hi)
         .map_err(drawing_error)?;
-    ph.configure_mesh()
-        .x_desc("Reference shaft speed (rpm)")
-        .y_desc("Phase (deg)")
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 16))
-        .light_line_style(RGBColor(235, 235, 235))
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .draw()
-        .map_err(drawing_error)?;
+    draw_axes(&mut ph, "Reference shaft speed (rpm)", "Phase (deg)")?;
     for (k, p) in r.probes.iter().enumerate() {
         let colour = PALETTE[k % PALETTE.len()];
         ph.draw_series(LineSeries::new(
@@ -345,17 +328,11 @@ where
         .y_label_area_size(80)
         .build_cartesian_2d(x0..x1, 0.0..y1)
         .map_err(drawing_error)?;
-    chart
-        .configure_mesh()
-        .x_desc("Reference speed (rpm)")
-        .y_desc("Dynamic mesh force 0-pk (N)")
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 16))
-        .light_line_style(RGBColor(235, 235, 235))
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .draw()
-        .map_err(drawing_error)?;
+    draw_axes(
+        &mut chart,
+        "Reference speed (rpm)",
+        "Dynamic mesh force 0-pk (N)",
+    )?;
     if let Some(env) = &options.envelope {
         shade_envelope(&mut chart, env, (x0, x1), (0.0, y1), "operating envelope")?;
     }

@@ -4,7 +4,7 @@
 //! [`Stability`](crate::analysis::stability::Stability); does no analysis.
 
 use super::response::{tick, PALETTE};
-use super::PlotError;
+use super::{draw_axes, PlotError};
 use crate::analysis::stability::Stability;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -60,17 +60,11 @@ where
         .y_label_area_size(70)
         .build_cartesian_2d(x0..x1, (lo - pad)..(hi + pad))
         .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc("Added cross-coupled stiffness Q (kN/m)")
-        .y_desc("Logarithmic decrement")
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 16))
-        .light_line_style(RGBColor(235, 235, 235))
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .draw()
-        .map_err(e)?;
+    draw_axes(
+        &mut chart,
+        "Added cross-coupled stiffness Q (kN/m)",
+        "Logarithmic decrement",
+    )?;
     for (level, name) in [(0.1, "log dec 0.1 (API 684 level I)"), (0.0, "log dec 0")] {
         let grey = RGBColor(90, 90, 90);
         chart
