@@ -346,8 +346,9 @@ fn rotor_on_pedestals() {
 #[test]
 fn tapered_sleeved_rotor() {
     // Conical elements and stacked sections (a stiffening sleeve, a mass-only hub on a
-    // taper): 120 DOF, continuation.
-    check(index_of("tapered_sleeved_rotor.yaml"), 6, 200, 2_000.0);
+    // taper): 120 DOF, continuation. Four grids of up to 120 steps: the dense reference
+    // costs ≈ 0.1 s a point here in the test profile (the fast path is 12× faster).
+    check(index_of("tapered_sleeved_rotor.yaml"), 4, 120, 2_000.0);
 }
 
 #[test]
