@@ -4,7 +4,7 @@
 //! Owns: parameter paths on the parsed YAML value tree (`bearings[0].stiffness.x_x`,
 //! `shafts[1].elements[2].outer_diameter_mm`), the targets (mode frequency with an
 //! optional kind / whirl / overdamped selector, damping ratio, critical speed on an
-//! excitation order), mode pairing across iterations (MAC with the last shape, or
+//! excitation order, a band the model must keep clear of modes), mode pairing across iterations (MAC with the last shape, or
 //! nearest frequency), eigenvalue sensitivities, the fit, its identifiability
 //! report and the updated file with every calibrated value marked.
 //!
@@ -25,6 +25,9 @@
 //!
 //! **Fit**: parameters move in u = ln p (every bound > 0) or u = p, each residual
 //! is relative (r = w (y − y*)/|y*|; a damping ratio r = w (ζ − ζ*)/max(ζ*, 0.01)),
+//! a clear band [a, b] holds `slots` residuals: the deepest modes inside, each
+//! r = w (f − e)/e with e the nearer edge in ratio (b when a = 0), zero once outside —
+//! "nothing was measured here" as a constraint the fit can act on;
 //! and the step (JᵀJ + μ diag JᵀJ) δ = −Jᵀr is projected onto the bounds; μ grows
 //! on a rejected step and shrinks on an accepted one (Levenberg–Marquardt).
 //!
@@ -235,6 +238,26 @@ pub enum Quantity {
     },
     /// The reference-shaft speed where the damped frequency of a mode meets `order`.
     Critical { order: String, speed_rpm: f64 },
+    /// No mode (of the selector) inside [from_hz, to_hz]: this target is slot `slot`
+    /// of the band and takes its slot-th deepest mode inside (none: satisfied).
+    Clear {
+        from_hz: f64,
+        to_hz: f64,
+        slot: usize,
+    },
+}
+
+impl Quantity {
+    /// The edge of a clear band a mode at `f` is pulled to: the nearer one in ratio
+    /// (ln f/a against ln b/f: for [1, 615] Hz a mode at 282 Hz goes up, not to 1 Hz),
+    /// the upper when the band starts at 0.
+    fn clear_edge(from_hz: f64, to_hz: f64, f: f64) -> f64 {
+        if from_hz <= 0.0 || to_hz / f <= f / from_hz {
+            to_hz
+        } else {
+            from_hz
+        }
+    }
 }
 
 /// One target, with the operating point it is measured at.
@@ -301,6 +324,10 @@ struct TargetFile {
     critical_order: Option<String>,
     /// Critical speed, rpm (or give `frequency_hz`: speed = 60 f / order).
     critical_speed_rpm: Option<f64>,
+    /// A band [from, to] Hz that must hold no mode of the selector.
+    clear_band_hz: Option<[f64; 2]>,
+    /// How many modes inside the band the fit acts on at once (default 8).
+    slots: Option<usize>,
     #[serde(default, flatten)]
     selector: ModeSelector,
     speed_rpm: Option<f64>,
@@ -359,7 +386,7 @@ pub fn calibration_from_yaml(
     let op = f.operating.map(|o| (o.speed_rpm, o.load_nm)).or(default_op);
     let mut targets = Vec::new();
     for (i, t) in f.targets.into_iter().enumerate() {
-        targets.push(target_of(t, i, op, file)?);
+        targets.extend(target_of(t, i, op, file)?);
     }
     let cal = Calibration {
         parameters: f.parameters,
@@ -370,12 +397,13 @@ pub fn calibration_from_yaml(
     Ok(cal)
 }
 
+/// The target(s) of one entry of a targets file: one, or a clear band's slots.
 fn target_of(
     t: TargetFile,
     i: usize,
     op: Option<(f64, f64)>,
     file: &Path,
-) -> Result<Target, CalibrateError> {
+) -> Result<Vec<Target>, CalibrateError> {
     let name = t
         .name
         .clone()
@@ -407,6 +435,46 @@ fn target_of(
     }
     if let Some(w) = &t.selector.whirl {
         parse_whirl(w).map_err(|r| input(&what, r))?;
+    }
+    if let Some([from_hz, to_hz]) = t.clear_band_hz {
+        if t.frequency_hz.is_some()
+            || t.damping_ratio.is_some()
+            || t.critical_order.is_some()
+            || t.critical_speed_rpm.is_some()
+        {
+            return Err(input(
+                &what,
+                "a clear band takes no frequency_hz, damping_ratio or critical speed",
+            ));
+        }
+        if !(from_hz.is_finite() && to_hz.is_finite() && from_hz >= 0.0 && to_hz > from_hz) {
+            return Err(input(
+                &what,
+                format!("clear_band_hz [{from_hz}, {to_hz}] must be 0 ≤ from < to"),
+            ));
+        }
+        let slots = t.slots.unwrap_or(8);
+        if !(1..=64).contains(&slots) {
+            return Err(input(&what, format!("slots {slots} must be in 1..=64")));
+        }
+        return Ok((0..slots)
+            .map(|slot| Target {
+                name: name.clone(),
+                quantity: Quantity::Clear {
+                    from_hz,
+                    to_hz,
+                    slot,
+                },
+                selector: t.selector.clone(),
+                speed_rpm,
+                load_nm,
+                weight,
+                damping_weight,
+            })
+            .collect());
+    }
+    if t.slots.is_some() {
+        return Err(input(&what, "slots belongs to a clear_band_hz target"));
     }
     let quantity = match (&t.critical_order, t.critical_speed_rpm) {
         (Some(order), speed) => {
@@ -449,7 +517,7 @@ fn target_of(
             }
         }
     };
-    Ok(Target {
+    Ok(vec![Target {
         name,
         quantity,
         selector: t.selector,
@@ -457,7 +525,7 @@ fn target_of(
         load_nm,
         weight,
         damping_weight,
-    })
+    }])
 }
 
 /// Reads a CSV of tap-test frequencies: a header naming `frequency_hz` and
@@ -515,6 +583,8 @@ pub fn targets_from_csv(
             damping_ratio: None,
             critical_order: None,
             critical_speed_rpm: None,
+            clear_band_hz: None,
+            slots: None,
             selector: ModeSelector::default(),
             speed_rpm: None,
             load_nm: None,
@@ -542,7 +612,7 @@ pub fn targets_from_csv(
             }
         }
         let i = out.len();
-        out.push(target_of(t, i, Some(default_op), Path::new(&what))?);
+        out.extend(target_of(t, i, Some(default_op), Path::new(&what))?);
     }
     if out.is_empty() {
         return Err(input(file.display().to_string(), "no target lines"));
@@ -733,7 +803,8 @@ impl Problem {
 /// The mode a target was paired with at one evaluation.
 #[derive(Debug, Clone, Serialize)]
 pub struct Paired {
-    pub mode_index: usize,
+    /// `None`: a clear-band slot with no mode inside the band.
+    pub mode_index: Option<usize>,
     /// Model values: frequency |λ|/2π (or critical speed, rpm) and damping ratio.
     pub value: f64,
     pub damping_ratio: f64,
@@ -1029,6 +1100,7 @@ pub fn residual_labels(targets: &[Target]) -> Vec<String> {
                 }
             }
             Quantity::Critical { .. } => out.push(format!("{} critical speed", t.name)),
+            Quantity::Clear { slot, .. } => out.push(format!("{} slot {}", t.name, slot + 1)),
         }
     }
     out
@@ -1078,6 +1150,7 @@ fn pair_mode_targets(
         .iter()
         .map(|t| match &t.quantity {
             Quantity::Mode { frequency_hz, .. } => *frequency_hz,
+            Quantity::Clear { to_hz, .. } => *to_hz,
             Quantity::Critical { .. } => 0.0,
         })
         .fold(0.0, f64::max);
@@ -1089,11 +1162,26 @@ fn pair_mode_targets(
             1.3 * top_hz,
             problem.options.solver_dense,
         )?;
-        let picks = pick_group_modes(problem, &idx, previous, &solved.modes);
+        let (clear_idx, mode_idx): (Vec<usize>, Vec<usize>) = idx
+            .iter()
+            .partition(|&&i| matches!(problem.targets[i].quantity, Quantity::Clear { .. }));
+        let mut picks = pick_group_modes(problem, &mode_idx, previous, &solved.modes);
+        let used: Vec<usize> = picks.iter().flatten().map(|p| p.0).collect();
+        let clear_picks = pick_clear_modes(problem, &clear_idx, &used, &solved.modes);
         let mats = mats_of(&solved.system.matrices(&solved.op));
         let derivs = matrix_derivatives(problem, values, speed_rpm, load_nm)?;
-        for (pi, &ti) in idx.iter().enumerate() {
+        for (&ti, pick) in clear_idx.iter().zip(&clear_picks) {
+            if pick.is_none() {
+                paired[ti] = Some(Paired::empty_slot(values.len()));
+            }
+        }
+        picks.extend(clear_picks.iter().map(|p| p.map(|mi| (mi, 1.0))));
+        let order: Vec<usize> = mode_idx.iter().chain(&clear_idx).copied().collect();
+        for (pi, &ti) in order.iter().enumerate() {
             let t = &problem.targets[ti];
+            if paired[ti].is_some() {
+                continue;
+            }
             let (mi, mac_v) = picks[pi].ok_or_else(|| CalibrateError::Target {
                 target: t.name.clone(),
                 reason: format!(
@@ -1113,6 +1201,54 @@ fn pair_mode_targets(
         }
     }
     Ok(())
+}
+
+/// The modes inside each clear band of `idx` (the band's slots, in target order),
+/// deepest first — the distance to the edge they are pulled to, relative to it —
+/// among the selected modes not in `used` (paired with a mode target: measured).
+fn pick_clear_modes(
+    problem: &Problem,
+    idx: &[usize],
+    used: &[usize],
+    modes: &[Mode],
+) -> Vec<Option<usize>> {
+    let mut out = vec![None; idx.len()];
+    let mut start = 0;
+    while start < idx.len() {
+        let first = &problem.targets[idx[start]];
+        let Quantity::Clear { from_hz, to_hz, .. } = first.quantity else {
+            unreachable!("only clear-band targets are passed")
+        };
+        // The slots of one band are consecutive targets of one entry.
+        let end = (start..idx.len())
+            .find(|&k| {
+                let t = &problem.targets[idx[k]];
+                t.name != first.name
+                    || !matches!(t.quantity, Quantity::Clear { from_hz: a, to_hz: b, .. }
+                        if a == from_hz && b == to_hz)
+            })
+            .unwrap_or(idx.len());
+        let mut inside: Vec<(f64, usize)> = modes
+            .iter()
+            .enumerate()
+            .filter(|(mi, m)| {
+                !used.contains(mi)
+                    && selects(&first.selector, m)
+                    && m.frequency_hz > from_hz
+                    && m.frequency_hz < to_hz
+            })
+            .map(|(mi, m)| {
+                let edge = Quantity::clear_edge(from_hz, to_hz, m.frequency_hz);
+                (((m.frequency_hz - edge) / edge).abs(), mi)
+            })
+            .collect();
+        inside.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        for (slot, &(_, mi)) in inside.iter().take(end - start).enumerate() {
+            out[start + slot] = Some(mi);
+        }
+        start = end;
+    }
+    out
 }
 
 /// The modes of one operating point's targets `idx` (mode, MAC), paired by the
@@ -1136,7 +1272,7 @@ fn pick_group_modes(
         .iter()
         .map(|t| match t.quantity {
             Quantity::Mode { frequency_hz, .. } => frequency_hz,
-            Quantity::Critical { .. } => f64::NAN,
+            Quantity::Critical { .. } | Quantity::Clear { .. } => f64::NAN,
         })
         .collect();
     pair_modes(
@@ -1150,12 +1286,28 @@ fn pick_group_modes(
 }
 
 impl Paired {
+    /// A clear-band slot without a mode inside: no residual, no sensitivity.
+    fn empty_slot(np: usize) -> Paired {
+        Paired {
+            mode_index: None,
+            value: f64::NAN,
+            damping_ratio: f64::NAN,
+            kind: ModeKind::Coupled,
+            whirl: Whirl::None,
+            overdamped: false,
+            mac: 1.0,
+            shape: Vec::new(),
+            d_value: vec![0.0; np],
+            d_damping: vec![0.0; np],
+        }
+    }
+
     /// Mode `m` as paired with a target (MAC `mac`), with its eigenvalue derivatives
     /// `dl` per parameter turned into frequency and damping-ratio ones (S2); an
     /// overdamped mode's damping ratio does not move.
     fn of_mode(m: &Mode, mac: f64, dl: &[Complex64], np: usize) -> Paired {
         Paired {
-            mode_index: m.index,
+            mode_index: Some(m.index),
             value: m.frequency_hz,
             damping_ratio: m.damping_ratio,
             kind: m.kind,
@@ -1233,6 +1385,23 @@ fn residuals_and_jacobian(
         let goal = match &t.quantity {
             Quantity::Mode { frequency_hz, .. } => *frequency_hz,
             Quantity::Critical { speed_rpm, .. } => *speed_rpm,
+            Quantity::Clear { from_hz, to_hz, .. } => {
+                // Inside the band (strictly) it is pulled to the nearer edge; an empty
+                // slot has no mode (NaN) and contributes nothing.
+                if p.value > *from_hz && p.value < *to_hz {
+                    let edge = Quantity::clear_edge(*from_hz, *to_hz, p.value);
+                    residuals.push(t.weight * (p.value - edge) / edge);
+                    rows.push(
+                        (0..np)
+                            .map(|k| t.weight * p.d_value[k] * scale[k] / edge)
+                            .collect(),
+                    );
+                } else {
+                    residuals.push(0.0);
+                    rows.push(vec![0.0; np]);
+                }
+                continue;
+            }
         };
         residuals.push(t.weight * (p.value - goal) / goal.abs());
         rows.push(
@@ -1320,7 +1489,7 @@ fn critical(
             let dl = eigen_derivatives(&mats, m.eigenvalue, &m.shape, &derivs)
                 .ok_or_else(|| fail("eigenvalue sensitivity undefined".into()))?;
             return Ok(Paired {
-                mode_index: m.index,
+                mode_index: Some(m.index),
                 value: n_rpm,
                 damping_ratio: m.damping_ratio,
                 kind: m.kind,
@@ -1372,7 +1541,7 @@ pub struct ResidualRow {
     pub target_value: f64,
     pub model_value: f64,
     pub error_percent: f64,
-    pub mode_index: usize,
+    pub mode_index: Option<usize>,
     pub kind: ModeKind,
     pub whirl: Whirl,
     pub mac: f64,
@@ -1696,9 +1865,44 @@ fn residual_rows(problem: &Problem, e: &Evaluation) -> (Vec<ResidualRow>, Vec<Ve
     let mut row = 0;
     let mut sensitivity = Vec::new();
     for (t, p) in problem.targets.iter().zip(&e.paired) {
+        if let Quantity::Clear {
+            from_hz,
+            to_hz,
+            slot,
+        } = &t.quantity
+        {
+            // A row per mode inside the band; a band left clear shows once, empty.
+            if p.mode_index.is_some() || *slot == 0 {
+                let edge = if p.mode_index.is_some() {
+                    Quantity::clear_edge(*from_hz, *to_hz, p.value)
+                } else {
+                    *to_hz
+                };
+                residuals.push(ResidualRow {
+                    target: t.name.clone(),
+                    quantity: format!("clear {from_hz}–{to_hz} Hz"),
+                    target_value: edge,
+                    model_value: p.value,
+                    error_percent: if p.mode_index.is_some() {
+                        100.0 * (p.value - edge) / edge
+                    } else {
+                        0.0
+                    },
+                    mode_index: p.mode_index,
+                    kind: p.kind,
+                    whirl: p.whirl,
+                    mac: p.mac,
+                });
+                let w = t.weight.max(1e-300);
+                sensitivity.push((0..np).map(|k| j[(row, k)] / w).collect());
+            }
+            row += 1;
+            continue;
+        }
         let (goal, what) = match &t.quantity {
             Quantity::Mode { frequency_hz, .. } => (*frequency_hz, "frequency_hz"),
             Quantity::Critical { speed_rpm, .. } => (*speed_rpm, "critical_speed_rpm"),
+            Quantity::Clear { .. } => unreachable!("handled above"),
         };
         let mut push = |q: &str, target_value: f64, model_value: f64| {
             residuals.push(ResidualRow {

@@ -178,9 +178,17 @@ fn print_table(f: &Fit) {
             r.target_value,
             r.model_value,
             r.error_percent,
-            r.mode_index,
-            r.kind.as_str(),
-            r.whirl.as_str(),
+            r.mode_index.map_or("-".to_string(), |i| i.to_string()),
+            if r.mode_index.is_some() {
+                r.kind.as_str()
+            } else {
+                "-"
+            },
+            if r.mode_index.is_some() {
+                r.whirl.as_str()
+            } else {
+                "-"
+            },
             r.mac
         );
     }
