@@ -452,3 +452,165 @@ fn the_command_fits_writes_the_marked_file_and_signals_unidentifiable_by_exit_co
         "{err}"
     );
 }
+
+/// Every oscillating or overdamped (non-rigid) mode of `model_text` at 3000 rpm.
+fn all_modes(model_text: &str) -> Vec<Mode> {
+    let model = Model::from_yaml_str(model_text, Path::new("m.yaml")).expect("model");
+    let system = System::new(&model).expect("assembly");
+    let op = system.operating_point(3000.0, 0.0).expect("op");
+    modal::solve(&system, &op, &ModalOptions::default())
+        .expect("solve")
+        .modes
+        .into_iter()
+        .filter(|m| !m.rigid_body)
+        .collect()
+}
+
+#[test]
+fn a_clear_band_moves_every_mode_out_of_it_and_no_further() {
+    // "Nothing was seen below F": F = 1.2 × the truth's lowest mode. One stiffness
+    // (all four bearing terms tied) must rise until the lowest mode sits at F.
+    let truth = rotor_yaml(TRUTH.0, TRUTH.1, TRUTH.2);
+    let lowest = all_modes(&truth)[0].frequency_hz;
+    let band = 1.2 * lowest;
+    let targets = format!(
+        "operating: {{ speed_rpm: 3000, load_nm: 0 }}\n\
+         parameters:\n  - {{ path: \"bearings[0].stiffness.x_x\", also: [\"bearings[1].stiffness.x_x\", \"bearings[0].stiffness.y_y\", \"bearings[1].stiffness.y_y\"], lower: 1.0e6, upper: 1.0e10 }}\n\
+         targets:\n  - {{ name: quiet band, clear_band_hz: [0, {band}], slots: 4 }}\n"
+    );
+    let p = problem(&rotor_yaml(TRUTH.0, TRUTH.0, TRUTH.2), &targets);
+    let before = all_modes(&rotor_yaml(TRUTH.0, TRUTH.0, TRUTH.2));
+    let inside = before.iter().filter(|m| m.frequency_hz < band).count();
+    assert!(inside >= 2, "the start has {inside} modes inside the band");
+    let f = fit(&p).expect("fit");
+    // Checked on the written file, solved again by the plain modal solver.
+    let text = updated_machine_file(&p, &f, &["clear band".into()]).expect("file");
+    let after = all_modes(&text);
+    assert!(
+        after[0].frequency_hz >= band * (1.0 - 1e-6),
+        "lowest mode {} Hz still inside [0, {band}] Hz",
+        after[0].frequency_hz
+    );
+    // The fit stops at the edge: a Gauss–Newton step aims at it, so it overshoots by
+    // no more than the curvature of f(k) over one step.
+    assert!(
+        after[0].frequency_hz <= 1.02 * band,
+        "lowest mode {} Hz pushed past the edge {band} Hz",
+        after[0].frequency_hz
+    );
+    assert!(f.cost < 1e-12, "cost {}", f.cost);
+    // The table shows the band once: empty, or with the mode left on its edge.
+    let rows: Vec<_> = f
+        .residuals
+        .iter()
+        .filter(|r| r.target == "quiet band")
+        .collect();
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    assert!(
+        (rows[0].mode_index.is_none() && rows[0].model_value.is_nan())
+            || rows[0].error_percent.abs() < 1e-4,
+        "{rows:?}"
+    );
+}
+
+#[test]
+fn a_clear_band_with_mode_targets_keeps_the_measured_modes_out_of_it() {
+    // The eight measured modes plus "nothing between mode 0 and mode 1": the truth
+    // satisfies both, so the fit still recovers it (a measured mode is not counted
+    // as inside a band; the band here is the gap the truth leaves).
+    let modes = truth_modes(3000.0);
+    let (a, b) = (modes[0].frequency_hz * 1.001, modes[1].frequency_hz * 0.999);
+    let targets = targets_yaml(8, &[], "")
+        + &format!("  - {{ name: gap, clear_band_hz: [{a}, {b}], slots: 2 }}\n");
+    let f = fit(&problem(&start_model(), &targets)).expect("fit");
+    let want = [TRUTH.0, TRUTH.1, TRUTH.2];
+    for (fp, w) in f.parameters.iter().zip(want) {
+        assert!(
+            ((fp.value - w) / w).abs() < 1e-6,
+            "{}: {}",
+            fp.path,
+            fp.value
+        );
+    }
+}
+
+#[test]
+fn multi_start_points_are_seeded_inside_the_bounds_one_per_stratum() {
+    let mut targets = targets_yaml(8, &[], "");
+    targets = targets.replacen(
+        "operating:",
+        "options: { starts: 9, seed: 7 }\noperating:",
+        1,
+    );
+    let p = problem(&start_model(), &targets);
+    let starts = geared_rotor_monitor::analysis::calibrate::start_vectors(&p);
+    assert_eq!(starts.len(), 9);
+    assert_eq!(starts[0], p.initial(), "start 0 is the file's values");
+    assert_eq!(
+        starts,
+        geared_rotor_monitor::analysis::calibrate::start_vectors(&p),
+        "the same seed gives the same starts"
+    );
+    for (k, param) in p.parameters.iter().enumerate() {
+        // Log-scaled (bounds > 0): strata of ln p; eight samples, eight strata each.
+        let (lo, hi) = (param.lower.ln(), param.upper.ln());
+        let mut strata: Vec<usize> = starts[1..]
+            .iter()
+            .map(|s| {
+                assert!(s[k] >= param.lower && s[k] <= param.upper, "{s:?}");
+                (((s[k].ln() - lo) / (hi - lo)) * 8.0).floor().min(7.0) as usize
+            })
+            .collect();
+        strata.sort_unstable();
+        assert_eq!(strata, (0..8).collect::<Vec<_>>(), "parameter {k}");
+    }
+    let other = targets.replace("seed: 7", "seed: 8");
+    assert_ne!(
+        starts,
+        geared_rotor_monitor::analysis::calibrate::start_vectors(&problem(&start_model(), &other))
+    );
+}
+
+#[test]
+fn multi_start_keeps_the_lowest_cost_of_its_starts_and_beats_a_far_single_start() {
+    // A 60 % stiffness error and a 25 % diameter error, frequencies only (no kind
+    // or whirl: a tap test without orbit data): nearest-frequency pairing from the
+    // file's values stalls in a local minimum with a cost of ≈ 0.11.
+    let far = rotor_yaml(1.6e7, 3.6e8, 64.0);
+    let plain = |t: String| {
+        t.lines()
+            .map(|l| match l.find(", kind:") {
+                Some(i) => format!("{}, overdamped: false }}", &l[..i]),
+                None => l.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+            + "\n"
+    };
+    let single = fit(&problem(&far, &plain(targets_yaml(8, &[], "")))).expect("fit");
+    let targets = plain(targets_yaml(8, &[], "")).replacen(
+        "operating:",
+        "options: { starts: 12, seed: 3 }\noperating:",
+        1,
+    );
+    let multi = fit(&problem(&far, &targets)).expect("fit");
+    assert_eq!(multi.starts.len(), 12);
+    // Start 0 is the single fit, run again: the same cost to the last bit.
+    assert_eq!(multi.starts[0].cost, Some(single.cost));
+    let lowest = multi
+        .starts
+        .iter()
+        .filter_map(|s| s.cost)
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(multi.cost, lowest);
+    assert_eq!(multi.starts[multi.best_start].cost, Some(multi.cost));
+    assert!(
+        multi.cost < 0.1 * single.cost,
+        "best of 12 starts {:.3e} vs the file's start {:.3e}",
+        multi.cost,
+        single.cost
+    );
+    // It is not the truth: frequencies alone leave local minima all over this box
+    // (the reason a rig engineer adds kinds, whirls and more targets).
+    assert!(multi.initial_cost == multi.starts[0].initial_cost.expect("start 0 ran"));
+}

@@ -13,7 +13,8 @@ mod common;
 use common::*;
 use geared_rotor_monitor::analysis::calibrate::get_value;
 use geared_rotor_monitor::analysis::{
-    critical_speeds_in_window, excitation_orders, find_order, CriticalOptions,
+    critical_speeds_in_window, excitation_orders, find_order, mesh_map, CriticalOptions,
+    MeshMapOptions,
 };
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{ModalResult, ModeKind};
@@ -239,4 +240,71 @@ fn the_42_node_refinement_converges_like_the_papers_and_keeps_the_12_node_errors
             "42-node mode {n}: paper {f42} Hz, model {g:.1} Hz ({err:+.2} %), reached ≤ {bound} %"
         );
     }
+}
+
+#[test]
+fn fig_9_trends_of_the_mesh_line_critical_speeds_with_mesh_stiffness() {
+    // Fig. 9 of the paper: of the critical speeds on the mesh line, Ncs5 rises
+    // linearly with the mesh stiffness, Ncs1 is not monotonic (no values printed,
+    // so only the trends compare). Here 3500–7000 rpm, mesh stiffness × 0.5 … 2.
+    let model = paper();
+    let system = System::new(&model).expect("assembly");
+    let orders = excitation_orders(&model);
+    let mesh = find_order(&orders, "mesh A 1x")
+        .expect("mesh order")
+        .clone();
+    let factors = vec![0.5, 0.75, 1.0, 1.5, 2.0];
+    let map = mesh_map(
+        &system,
+        600.0,
+        &[mesh],
+        &MeshMapOptions {
+            factors: factors.clone(),
+            gear_set: None,
+            lo_rpm: 3500.0,
+            hi_rpm: 7000.0,
+            critical: CriticalOptions::default(),
+            ripple: false,
+        },
+    )
+    .expect("mesh map");
+    // The paper's Ncs5 trend: a curve followed by its shape over every factor whose
+    // speed grows by the same step per unit of stiffness factor within 15 % from
+    // × 0.75 on (here 4565 → 6249 rpm, slopes 1265–1430 rpm per unit; between × 0.5
+    // and × 0.75 it bends, near the 4495 rpm critical speed), the mesh-dominated mode.
+    let linear = map.curves.iter().find(|c| {
+        if c.speeds_rpm.iter().any(|s| s.is_nan()) {
+            return false;
+        }
+        let slopes: Vec<f64> = c
+            .speeds_rpm
+            .windows(2)
+            .zip(factors.windows(2))
+            .skip(1)
+            .map(|(s, f)| (s[1] - s[0]) / (f[1] - f[0]))
+            .collect();
+        let mean = slopes.iter().sum::<f64>() / slopes.len() as f64;
+        mean > 500.0 && slopes.iter().all(|s| (s - mean).abs() <= 0.15 * mean)
+    });
+    let linear = linear.unwrap_or_else(|| panic!("no linear curve: {:#?}", map.curves));
+    assert!(
+        (4300.0..5000.0).contains(&linear.speeds_rpm[2]),
+        "at the nominal stiffness {} rpm: inside the paper's five (3804–4789 rpm)?",
+        linear.speeds_rpm[2]
+    );
+    // The paper's Ncs1 trend: the lowest critical speed of the band at each factor
+    // falls, then rises (a mesh-dominated mode crosses the 1949 Hz pair).
+    let lowest: Vec<f64> = map
+        .critical_speeds
+        .iter()
+        .map(|cs| {
+            cs.iter()
+                .map(|c| c.speed_rpm)
+                .filter(|s| (3500.0..5200.0).contains(s))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    let rises = lowest.windows(2).filter(|w| w[1] > w[0]).count();
+    let falls = lowest.windows(2).filter(|w| w[1] < w[0]).count();
+    assert!(rises > 0 && falls > 0, "lowest in the band: {lowest:?}");
 }

@@ -298,6 +298,12 @@ pub struct FitOptions {
     /// Relative step of the central differences of the matrices.
     pub matrix_step: f64,
     pub solver_dense: bool,
+    /// Fits from this many starts: the file's values, then Latin-hypercube samples of
+    /// the bounds (in u); the lowest final cost wins. Many close targets give a cost
+    /// with many local minima, which one start cannot get out of.
+    pub starts: usize,
+    /// Seed of the Latin hypercube (the same seed gives the same starts).
+    pub seed: u64,
 }
 
 impl Default for FitOptions {
@@ -309,6 +315,8 @@ impl Default for FitOptions {
             pairing: Pairing::Mac,
             matrix_step: 1e-5,
             solver_dense: false,
+            starts: 1,
+            seed: 1,
         }
     }
 }
@@ -1135,9 +1143,14 @@ fn system_of(model: &Model, values: &[f64]) -> Result<System, CalibrateError> {
     })
 }
 
+/// How far above the highest target frequency the modes are solved for pairing: a
+/// start far from the truth (a multi-start sample) has the target's mode well above
+/// its goal.
+const COVER: f64 = 3.0;
+
 /// Pairs each mode target (into `paired`, by target) with a mode of `model`, with its
-/// sensitivities (S1, S2): one solve per operating point, up to 1.3 × the highest
-/// target frequency.
+/// sensitivities (S1, S2): one solve per operating point, up to [`COVER`] × the
+/// highest target frequency.
 fn pair_mode_targets(
     problem: &Problem,
     values: &[f64],
@@ -1159,7 +1172,7 @@ fn pair_mode_targets(
             system_of(model, values)?,
             speed_rpm,
             load_nm,
-            1.3 * top_hz,
+            COVER * top_hz,
             problem.options.solver_dense,
         )?;
         let (clear_idx, mode_idx): (Vec<usize>, Vec<usize>) = idx
@@ -1186,7 +1199,7 @@ fn pair_mode_targets(
                 target: t.name.clone(),
                 reason: format!(
                     "no mode of the model matches its selector below {:.0} Hz at {speed_rpm} rpm",
-                    1.3 * top_hz
+                    COVER * top_hz
                 ),
             })?;
             let m = &solved.modes[mi];
@@ -1561,6 +1574,22 @@ pub struct Fit {
     pub sensitivity: Vec<Vec<f64>>,
     pub correlation: Vec<Vec<f64>>,
     pub singular_values: Vec<f64>,
+    /// Every start of a multi-start fit (one entry for a single start), and which won.
+    pub starts: Vec<StartOutcome>,
+    pub best_start: usize,
+}
+
+/// How one start of the fit ended.
+#[derive(Debug, Clone, Serialize)]
+pub struct StartOutcome {
+    pub initial: Vec<f64>,
+    /// Cost at the start (`None` when the start's model failed).
+    pub initial_cost: Option<f64>,
+    /// Final cost; `None` when the start failed (its model invalid, no mode paired).
+    pub cost: Option<f64>,
+    pub iterations: usize,
+    pub converged: bool,
+    pub error: Option<String>,
 }
 
 fn cost(r: &[f64]) -> f64 {
@@ -1592,11 +1621,127 @@ fn memory(e: &Evaluation) -> Vec<Option<(Vec<Complex64>, f64)>> {
         .collect()
 }
 
-/// Fits the parameters (bounded Levenberg–Marquardt, see the module docs).
+/// The start vectors of a fit: the file's values, then `starts − 1` Latin-hypercube
+/// samples of the bounds in u (ln p for log-scaled parameters), seeded.
+pub fn start_vectors(problem: &Problem) -> Vec<Vec<f64>> {
+    let n = problem.options.starts.max(1);
+    let np = problem.parameters.len();
+    let mut out = vec![problem.initial()];
+    if n == 1 {
+        return out;
+    }
+    // SplitMix64: a fixed, portable sequence for a given seed.
+    let mut state = problem.options.seed;
+    let mut next = move || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    };
+    let unit = |x: u64| (x >> 11) as f64 / (1u64 << 53) as f64;
+    let samples = n - 1;
+    // One stratum per sample and parameter, strata shuffled per parameter.
+    let mut strata: Vec<Vec<usize>> = Vec::with_capacity(np);
+    for _ in 0..np {
+        let mut perm: Vec<usize> = (0..samples).collect();
+        for i in (1..samples).rev() {
+            let j = (next() % (i as u64 + 1)) as usize;
+            perm.swap(i, j);
+        }
+        strata.push(perm);
+    }
+    let lo = to_u(
+        problem,
+        &problem
+            .parameters
+            .iter()
+            .map(|p| p.lower)
+            .collect::<Vec<_>>(),
+    );
+    let hi = to_u(
+        problem,
+        &problem
+            .parameters
+            .iter()
+            .map(|p| p.upper)
+            .collect::<Vec<_>>(),
+    );
+    for s in 0..samples {
+        let u: Vec<f64> = (0..np)
+            .map(|k| {
+                let t = (strata[k][s] as f64 + unit(next())) / samples as f64;
+                lo[k] + t * (hi[k] - lo[k])
+            })
+            .collect();
+        out.push(from_u(problem, &u));
+    }
+    out
+}
+
+/// Fits the parameters (bounded Levenberg–Marquardt, see the module docs), from
+/// every start of [`start_vectors`] (in parallel); the lowest final cost wins.
 pub fn fit(problem: &Problem) -> Result<Fit, CalibrateError> {
+    use rayon::prelude::*;
+    let starts = start_vectors(problem);
+    let runs: Vec<(Vec<f64>, Result<Fit, CalibrateError>)> = starts
+        .into_par_iter()
+        .map(|s| {
+            let r = fit_from(problem, &s);
+            (s, r)
+        })
+        .collect();
+    let outcomes: Vec<StartOutcome> = runs
+        .iter()
+        .map(|(s, r)| match r {
+            Ok(f) => StartOutcome {
+                initial: s.clone(),
+                initial_cost: Some(f.initial_cost),
+                cost: Some(f.cost),
+                iterations: f.iterations,
+                converged: f.converged,
+                error: None,
+            },
+            Err(e) => StartOutcome {
+                initial: s.clone(),
+                initial_cost: None,
+                cost: None,
+                iterations: 0,
+                converged: false,
+                error: Some(e.to_string()),
+            },
+        })
+        .collect();
+    let best = runs
+        .iter()
+        .enumerate()
+        .filter_map(|(i, (_, r))| r.as_ref().ok().map(|f| (i, f.cost)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i);
+    let Some(best) = best else {
+        // Every start failed: the file's start's error says why.
+        let (_, first) = runs.into_iter().next().expect("at least one start");
+        return first;
+    };
+    let mut fit = runs
+        .into_iter()
+        .nth(best)
+        .and_then(|(_, r)| r.ok())
+        .expect("the best start fitted");
+    // "From" is the cost at the file's values, whichever start won.
+    if let Some(c) = outcomes[0].initial_cost {
+        fit.initial_cost = c;
+    }
+    fit.starts = outcomes;
+    fit.best_start = best;
+    Ok(fit)
+}
+
+/// One bounded Levenberg–Marquardt run from `start`.
+fn fit_from(problem: &Problem, start: &[f64]) -> Result<Fit, CalibrateError> {
     let opts = &problem.options;
     let np = problem.parameters.len();
-    let mut values = problem.initial();
+    let mut values = start.to_vec();
     let mut best = evaluate(problem, &values, &[])?;
     let initial_cost = cost(&best.residuals);
     let mut mu = 1e-3;
@@ -1741,6 +1886,8 @@ fn report(
         sensitivity,
         correlation,
         singular_values: sv,
+        starts: Vec::new(),
+        best_start: 0,
     }
 }
 
@@ -2094,6 +2241,15 @@ mod tests {
             let back: String = yaml::from_str(&double_quoted(s)).unwrap();
             assert_eq!(back, s);
         }
+    }
+
+    #[test]
+    fn a_clear_band_pulls_to_the_nearer_edge_in_ratio() {
+        // [1, 615] Hz: 282 Hz is nearer 615 in ratio (2.2×) than 1 Hz (282×).
+        assert_eq!(Quantity::clear_edge(1.0, 615.0, 282.0), 615.0);
+        assert_eq!(Quantity::clear_edge(500.0, 1000.0, 600.0), 500.0);
+        assert_eq!(Quantity::clear_edge(500.0, 1000.0, 800.0), 1000.0);
+        assert_eq!(Quantity::clear_edge(0.0, 615.0, 1.0), 615.0);
     }
 
     #[test]

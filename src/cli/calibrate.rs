@@ -51,6 +51,13 @@ pub struct CalibrateArgs {
     /// Override the file's iteration limit.
     #[arg(long)]
     max_iterations: Option<usize>,
+    /// Fit from N starts (the file's values and N − 1 Latin-hypercube samples of the
+    /// bounds, in parallel); the lowest cost wins.
+    #[arg(long)]
+    starts: Option<usize>,
+    /// Seed of the multi-start samples.
+    #[arg(long)]
+    seed: Option<u64>,
     /// Override the file's pairing of targets with modes.
     #[arg(long, value_enum)]
     pairing: Option<PairingArg>,
@@ -85,6 +92,15 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
     }
     if let Some(n) = args.max_iterations {
         cal.options.max_iterations = n;
+    }
+    if let Some(n) = args.starts {
+        if n == 0 {
+            anyhow::bail!("--starts must be at least 1");
+        }
+        cal.options.starts = n;
+    }
+    if let Some(s) = args.seed {
+        cal.options.seed = s;
     }
     match args.pairing {
         Some(PairingArg::Mac) => cal.options.pairing = Pairing::Mac,
@@ -144,6 +160,19 @@ fn print_table(f: &Fit) {
             "not converged"
         }
     );
+    if f.starts.len() > 1 {
+        let mut costs: Vec<f64> = f.starts.iter().filter_map(|s| s.cost).collect();
+        costs.sort_by(f64::total_cmp);
+        let near = costs.iter().filter(|&&c| c <= 1.01 * f.cost).count();
+        let failed = f.starts.iter().filter(|s| s.cost.is_none()).count();
+        let shown: Vec<String> = costs.iter().take(8).map(|c| format!("{c:.4e}")).collect();
+        println!(
+            "best of {} starts: start {} (0 = the file's values); {near} within 1 % of the best cost, {failed} failed; lowest costs {}",
+            f.starts.len(),
+            f.best_start,
+            shown.join(", ")
+        );
+    }
     println!("\nparameters");
     println!(
         "{:<44} {:>13} {:>13} {:>13} {:>13} {:>9}  note",
