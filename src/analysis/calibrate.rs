@@ -1667,15 +1667,19 @@ pub fn start_vectors(problem: &Problem) -> Vec<Vec<f64>> {
             .map(|p| p.upper)
             .collect::<Vec<_>>(),
     );
-    for s in 0..samples {
-        let u: Vec<f64> = (0..np)
-            .map(|k| {
-                let t = (strata[k][s] as f64 + unit(next())) / samples as f64;
-                lo[k] + t * (hi[k] - lo[k])
-            })
-            .collect();
-        out.push(from_u(problem, &u));
-    }
+    let samples_u: Vec<Vec<f64>> = (0..samples)
+        .map(|s| {
+            strata
+                .iter()
+                .enumerate()
+                .map(|(k, perm)| {
+                    let t = (perm[s] as f64 + unit(next())) / samples as f64;
+                    lo[k] + t * (hi[k] - lo[k])
+                })
+                .collect()
+        })
+        .collect();
+    out.extend(samples_u.iter().map(|u| from_u(problem, u)));
     out
 }
 
