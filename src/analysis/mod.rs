@@ -3,10 +3,12 @@
 //! speeds by root finding ([`critical`]), API 684 / API 617 separation margins
 //! ([`margins`]), mesh-stiffness maps ([`mesh_map`]), the mesh convergence study
 //! ([`convergence`]), the unbalance response ([`response`]), mode shapes per node
-//! ([`shapes`]) and API 684 level I stability ([`stability`]).
+//! ([`shapes`]), API 684 level I stability ([`stability`]) and, on the measured side,
+//! the resonance peaks of a recorded run-up ([`resonance_peaks`]).
 //!
-//! Every analysis is a function of `&System` (or `&Model`) returning an immutable
-//! result; nothing here reads files, prints, plots or keeps state between calls.
+//! Every analysis is a function of `&System` (or `&Model`, or of measured samples)
+//! returning an immutable result; nothing here reads files, prints, plots or keeps
+//! state between calls.
 //! Frequencies and speeds at this edge carry their unit in the name (Hz, rpm).
 
 pub mod calibrate;
@@ -17,6 +19,7 @@ pub mod margins;
 pub mod mesh_map;
 pub mod mesh_response;
 pub mod orders;
+pub mod resonance_peaks;
 pub mod response;
 pub mod shapes;
 pub mod stability;
