@@ -528,10 +528,16 @@ fn target_of(
     }])
 }
 
-/// Reads a CSV of tap-test frequencies: a header naming `frequency_hz` and
+/// Reads a CSV of targets: a header naming `frequency_hz` or `critical_order` and
 /// optionally `name`, `kind`, `whirl`, `damping_ratio`, `weight`, `speed_rpm`,
-/// `load_nm`; one mode per line. `default_op` gives speed and load (a tap test is
-/// usually at rest: 0 rpm).
+/// `load_nm`, `critical_speed_rpm`, `amplitude`; one target per line. A line with
+/// `frequency_hz` is a mode (tap-test frequencies); a line with `critical_order` is
+/// a critical speed on that order (`critical_speed_rpm`, or `frequency_hz` on the
+/// order line), as the YAML form — the resonances.csv of `replay
+/// --vibration-topic` is such a file. On a critical-speed line `damping_ratio` (the
+/// half-power ζ of a resonance peak) is checked to be a number and not fitted: a
+/// critical-speed target fits the speed only; `amplitude` is accepted and ignored.
+/// `default_op` gives speed and load (a tap test is usually at rest: 0 rpm).
 pub fn targets_from_csv(
     text: &str,
     file: &Path,
@@ -554,6 +560,9 @@ pub fn targets_from_csv(
         "weight",
         "speed_rpm",
         "load_nm",
+        "critical_order",
+        "critical_speed_rpm",
+        "amplitude",
     ];
     if let Some(c) = cols.iter().find(|c| !known.contains(&c.as_str())) {
         return Err(input(
@@ -561,10 +570,13 @@ pub fn targets_from_csv(
             format!("unknown column {c:?} (known: {})", known.join(", ")),
         ));
     }
-    if !cols.iter().any(|c| c == "frequency_hz") {
+    if !cols
+        .iter()
+        .any(|c| c == "frequency_hz" || c == "critical_order")
+    {
         return Err(input(
             file.display().to_string(),
-            "the header has no frequency_hz column",
+            "the header has no frequency_hz or critical_order column",
         ));
     }
     let mut out = Vec::new();
@@ -608,8 +620,17 @@ pub fn targets_from_csv(
                 "load_nm" => t.load_nm = Some(num()?),
                 "kind" => t.selector.kind = Some(cell.to_string()),
                 "whirl" => t.selector.whirl = Some(cell.to_string()),
+                "critical_order" => t.critical_order = Some(cell.to_string()),
+                "critical_speed_rpm" => t.critical_speed_rpm = Some(num()?),
+                // Measured with the peak, not a target quantity.
+                "amplitude" => {
+                    num()?;
+                }
                 _ => {}
             }
+        }
+        if t.critical_order.is_some() {
+            t.damping_ratio = None;
         }
         let i = out.len();
         out.extend(target_of(t, i, Some(default_op), Path::new(&what))?);

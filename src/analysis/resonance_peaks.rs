@@ -20,9 +20,9 @@
 //!    at either end of the run is not a resonance found *in* the run;
 //! 2. its prominence — its amplitude minus the higher of the lowest amplitudes
 //!    between it and the nearest higher bin on either side (or the run's end) — is
-//!    > 0 and ≥ [`PeakRule::prominence_factor`] (default 2) × the median bin
-//!    amplitude: it stands out of the run's background, and the small wiggles of
-//!    noise on the flank of a larger peak do not;
+//!    positive and at least [`PeakRule::prominence_factor`] (default 2) × the median
+//!    bin amplitude: it stands out of the run's background, and the small wiggles
+//!    of noise on the flank of a larger peak do not;
 //! 3. its top — the contiguous bins around it at or above the half-power level
 //!    (peak / √2) — has at least [`PeakRule::min_top_bins`] bins (default 2) and
 //!    [`PeakRule::min_top_samples`] samples (default 5): one outlier sample lifts one
@@ -94,6 +94,8 @@ pub struct RunUpBins {
     bins: BTreeMap<i64, Bin>,
     samples: u64,
     rejected: u64,
+    /// Lowest and highest |speed| binned, rpm.
+    speed_range_rpm: Option<(f64, f64)>,
 }
 
 /// One resonance peak of a run-up.
@@ -146,6 +148,7 @@ impl RunUpBins {
             bins: BTreeMap::new(),
             samples: 0,
             rejected: 0,
+            speed_range_rpm: None,
         })
     }
 
@@ -183,6 +186,10 @@ impl RunUpBins {
             bin.load_samples += 1;
         }
         self.samples += 1;
+        self.speed_range_rpm = Some(
+            self.speed_range_rpm
+                .map_or((speed, speed), |(lo, hi)| (lo.min(speed), hi.max(speed))),
+        );
         true
     }
 
@@ -199,10 +206,7 @@ impl RunUpBins {
     /// The run-up and its resonance peaks under `rule`.
     pub fn peaks(&self, rule: &PeakRule) -> RunUp {
         let bins: Vec<Bin> = self.bins.values().copied().collect();
-        let speed_range_rpm = bins.iter().fold(None, |r: Option<(f64, f64)>, b| {
-            let s = b.speed_at_max_rpm;
-            Some(r.map_or((s, s), |(lo, hi)| (lo.min(s), hi.max(s))))
-        });
+        let speed_range_rpm = self.speed_range_rpm;
         let span_bins = match (self.bins.keys().next(), self.bins.keys().next_back()) {
             (Some(lo), Some(hi)) => hi.saturating_sub(*lo).saturating_add(1),
             _ => 0,
@@ -406,6 +410,7 @@ mod tests {
         assert!(!run.swept);
         assert!(run.peaks.is_empty());
         assert_eq!(run.samples, 500);
+        assert_eq!(run.speed_range_rpm, Some((2970.0, 3030.0)));
         let empty = RunUpBins::new(10.0).unwrap().peaks(&PeakRule::default());
         assert!(!empty.swept && empty.peaks.is_empty() && empty.speed_range_rpm.is_none());
     }

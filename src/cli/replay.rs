@@ -1,6 +1,8 @@
 //! `replay`: the monitor engine over a bag, offline and as fast as the CPU
 //! allows; writes an MCAP bag with inputs and outputs plus margins.csv, and
 //! prints the alert transitions and the minimum margin per critical speed.
+//! With `--vibration-topic` also the resonance peaks of the run-up
+//! (resonances.csv), named on the order `--resonance-order`.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -9,10 +11,11 @@ use std::time::Instant;
 
 use anyhow::Context;
 
+use crate::analysis::resonance_peaks::PeakRule;
 use crate::ros::MonitorParams;
 use crate::session::campaign::{self, BagSummary};
 use crate::session::diagnostics::level_name;
-use crate::session::replay::{self, ReplayOptions, ReplayReport};
+use crate::session::replay::{self, ReplayOptions, ReplayReport, VibrationInput};
 use crate::session::EnginePort;
 
 #[derive(Debug, clap::Args)]
@@ -40,6 +43,18 @@ pub struct ReplayArgs {
     /// configured `load_topic_type`, in the speed topic's namespace when several).
     #[arg(long)]
     load_topic: Option<String>,
+    /// Vibration amplitude topic (std_msgs/msg/Float64 or Float32): each sample is
+    /// paired with the latest speed before it, and the resonance peaks of amplitude
+    /// against speed go to `OUT/resonances.csv` (targets for `calibrate`).
+    #[arg(long, value_name = "TOPIC")]
+    vibration_topic: Option<String>,
+    /// Excitation order written as the peaks' `critical_order` (default: the
+    /// model's first shaft 1×, e.g. "rotor shaft 1×").
+    #[arg(long, value_name = "NAME", requires = "vibration_topic")]
+    resonance_order: Option<String>,
+    /// Width of the speed bins of the resonance search, rpm [default: 10].
+    #[arg(long, value_name = "W", requires = "vibration_topic")]
+    speed_bin_rpm: Option<f64>,
     /// Namespace of the output topics (default: the speed topic's).
     #[arg(long)]
     namespace: Option<String>,
@@ -121,6 +136,128 @@ fn live_replay(args: &ReplayArgs, _: &MonitorParams) -> anyhow::Result<Option<re
     }
 }
 
+/// `--vibration-topic`: the topic, the order named in resonances.csv (checked
+/// against the monitor's model) and the bin width.
+fn vibration_input(
+    args: &ReplayArgs,
+    params: &MonitorParams,
+) -> anyhow::Result<Option<VibrationInput>> {
+    use crate::analysis::orders::{excitation_orders, find_order};
+    let Some(topic) = &args.vibration_topic else {
+        return Ok(None);
+    };
+    let bin_width_rpm = args.speed_bin_rpm.unwrap_or(10.0);
+    if !(bin_width_rpm.is_finite() && bin_width_rpm > 0.0) {
+        anyhow::bail!("--speed-bin-rpm {bin_width_rpm}: must be a finite number > 0");
+    }
+    let file = params.model_file.as_ref().context(
+        "--vibration-topic: parameter 'model_file' is not set (the peaks are named on an order of the model)",
+    )?;
+    let model = crate::model::Model::from_file(file)
+        .with_context(|| format!("loading the machine model {}", file.display()))?;
+    let orders = excitation_orders(&model);
+    let known = || {
+        (orders.iter())
+            .map(|o| o.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let order = match &args.resonance_order {
+        Some(name) => find_order(&orders, name).with_context(|| {
+            format!(
+                "--resonance-order {name:?}: no such order in {} (known: {})",
+                file.display(),
+                known()
+            )
+        })?,
+        None => {
+            let first = model.shafts.first().map(|s| s.name.as_str()).unwrap_or("");
+            let name = format!("{first} shaft 1×");
+            find_order(&orders, &name).with_context(|| {
+                format!(
+                    "--vibration-topic: the default order {name:?} (the first shaft's 1×) is not among the orders of {} \
+                     (its excitation section has no shaft order 1); name one with --resonance-order (known: {})",
+                    file.display(),
+                    known()
+                )
+            })?
+        }
+    };
+    if order.name.contains(',') {
+        anyhow::bail!(
+            "--resonance-order {:?}: a name with a comma cannot be a cell of resonances.csv; rename the gear set",
+            order.name
+        );
+    }
+    Ok(Some(VibrationInput {
+        topic: topic.clone(),
+        order: order.name.clone(),
+        bin_width_rpm,
+    }))
+}
+
+/// The resonance peaks of `--vibration-topic`, and the summary line.
+fn print_resonances(r: &replay::ResonanceReport) {
+    let run = &r.run_up;
+    let rule = PeakRule::default();
+    println!(
+        "resonances on {} ({} messages: {} paired with a speed in {} bins of {} rpm, {} before the first speed, {} unusable):",
+        r.topic,
+        r.messages,
+        run.samples,
+        run.bins,
+        r.bin_width_rpm,
+        r.before_speed,
+        r.unusable
+    );
+    let range = run
+        .speed_range_rpm
+        .map_or("no speed".to_string(), |(lo, hi)| {
+            format!("{lo:.0}–{hi:.0} rpm")
+        });
+    if !run.swept {
+        println!(
+            "  no run-up found: the speed never moved over {} bins ({range}); {} holds only the header",
+            rule.min_sweep_bins,
+            r.csv_path.display()
+        );
+        return;
+    }
+    for (k, p) in run.peaks.iter().enumerate() {
+        let zeta = match (p.damping_ratio, p.half_power_rpm) {
+            (Some(z), Some((n1, n2))) => {
+                format!("ζ {z:.4} (half-power {n1:.0}–{n2:.0} rpm)")
+            }
+            _ => "ζ not given (a half-power point outside the run)".to_string(),
+        };
+        let load = p
+            .load_nm
+            .map_or("load unknown".into(), |l| format!("load {l:.1} N·m"));
+        println!(
+            "  {:<14} {:9.1} rpm  amplitude {:.4} (prominence {:.4})  {zeta}  {load}",
+            replay::resonance_peak_name(k + 1),
+            p.speed_rpm,
+            p.amplitude,
+            p.prominence
+        );
+    }
+    if run.peaks.is_empty() {
+        println!(
+            "  no resonance peak stands out over {range} (prominence ≥ {} × the median amplitude {:.4}); {} holds only the header",
+            rule.prominence_factor,
+            run.median_amplitude,
+            r.csv_path.display()
+        );
+    } else {
+        println!(
+            "{} resonance peaks over {range} on order {:?}, written to {}",
+            run.peaks.len(),
+            r.order,
+            r.csv_path.display()
+        );
+    }
+}
+
 /// The monitor parameters of `files` and `-p NAME:=VALUE` overrides (as the node
 /// would load them in the root namespace).
 pub fn load_params(files: &[PathBuf], param: &[String]) -> anyhow::Result<MonitorParams> {
@@ -179,6 +316,7 @@ fn print_report(r: &ReplayReport, wall_s: f64) {
     for n in &r.notes {
         println!("note: {n}");
     }
+
     let raised: Vec<_> = r
         .transitions
         .iter()
@@ -210,6 +348,9 @@ fn print_report(r: &ReplayReport, wall_s: f64) {
             m.speed_rpm
         );
     }
+    if let Some(res) = &r.resonances {
+        print_resonances(res);
+    }
 }
 
 /// The process's peak resident set (VmHWM), MB; `None` where /proc is absent.
@@ -228,6 +369,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         load_topic: args.load_topic.clone(),
         output_namespace: args.namespace.clone(),
         live: live_replay(args, &params)?,
+        vibration: vibration_input(args, &params)?,
         ..ReplayOptions::default()
     };
     let single = match args.bag.as_slice() {

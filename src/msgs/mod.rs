@@ -25,7 +25,7 @@ pub use monitor::{
 };
 pub use rosgraph_msgs::Clock;
 pub use sensor_msgs::JointState;
-pub use std_msgs::{Float64, Header};
+pub use std_msgs::{Float32, Float64, Header};
 
 /// A Rust struct that is the wire image of one ROS 2 message type.
 pub trait RosMessage:

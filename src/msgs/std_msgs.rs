@@ -1,4 +1,4 @@
-//! `std_msgs` messages: `Header`, `Float64`.
+//! `std_msgs` messages: `Header`, `Float64`, `Float32`.
 
 use serde::{Deserialize, Serialize};
 
@@ -21,3 +21,11 @@ pub struct Float64 {
     pub data: f64,
 }
 super::ros_message!(Float64, "std_msgs", "Float64");
+
+/// `std_msgs/msg/Float32` (read from bags only, e.g. a vibration amplitude).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Float32 {
+    /// The value.
+    pub data: f32,
+}
+super::ros_message!(Float32, "std_msgs", "Float32");

@@ -9,7 +9,11 @@
 //! and the outputs (`<ns>/modal_state`, `<ns>/critical_speed_margins`,
 //! `<ns>/critical_speed_alerts`, `/diagnostics`) written to an MCAP bag
 //! directory, `margins.csv` beside it, and the report (alert transitions,
-//! minimum margin per critical speed). Everything between an input and an
+//! minimum margin per critical speed). With a vibration topic
+//! ([`ReplayOptions::vibration`]) it also pairs each amplitude sample with the
+//! latest speed (and load) accepted before it, bins them
+//! ([`crate::analysis::resonance_peaks`] finds the peaks) and writes
+//! `resonances.csv`. Everything between an input and an
 //! output — decoding by declared type, the stamp rule (header stamp when
 //! present, else the message's log time standing in for the node's receipt
 //! time), counters, `/diagnostics` — is the node's, in [`MonitorSession`].
@@ -32,11 +36,13 @@ use super::monitor_session::{
     Severity, ShellHealth, TICK_PERIOD_NS,
 };
 use super::port::{MonitorPort, PortOutput};
+use crate::analysis::resonance_peaks::{PeakRule, ResonancePeak, RunUp, RunUpBins};
 use crate::bag::reader::Bag;
 use crate::bag::writer::{BagWriter, TopicId};
 use crate::bag::BagError;
 use crate::msgs::{
-    CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, ModalState, RosMessage,
+    CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float32, Float64, ModalState,
+    RosMessage,
 };
 use crate::ros::params::MonitorParams;
 
@@ -55,6 +61,45 @@ pub struct ReplayOptions {
     pub node_name: String,
     /// A live view of the outputs while the bag is replayed (`replay --live`).
     pub live: Option<LiveReplay>,
+    /// A vibration amplitude topic whose resonance peaks against speed go to
+    /// `resonances.csv` (`replay --vibration-topic`).
+    pub vibration: Option<VibrationInput>,
+}
+
+/// The vibration amplitude input of a run-up and how its peaks are reported.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VibrationInput {
+    /// Bag topic of the amplitude: one of [`VIBRATION_TYPES`].
+    pub topic: String,
+    /// Excitation order written as each peak's `critical_order` (a name of the
+    /// model's orders, checked by the caller).
+    pub order: String,
+    /// Width of the speed bins, rpm.
+    pub bin_width_rpm: f64,
+}
+
+/// Message types a vibration amplitude topic may have.
+pub const VIBRATION_TYPES: [&str; 2] = ["std_msgs/msg/Float64", "std_msgs/msg/Float32"];
+
+/// The resonance peaks of a replay's vibration topic.
+#[derive(Clone, Debug)]
+pub struct ResonanceReport {
+    /// The vibration topic.
+    pub topic: String,
+    /// The order written as `critical_order`.
+    pub order: String,
+    /// Bin width, rpm.
+    pub bin_width_rpm: f64,
+    /// `resonances.csv`.
+    pub csv_path: PathBuf,
+    /// Vibration messages read.
+    pub messages: u64,
+    /// Of those, before the first speed sample (no speed to pair with).
+    pub before_speed: u64,
+    /// Of those, undecodable, or not a finite amplitude ≥ 0.
+    pub unusable: u64,
+    /// The run-up: sweep, background and peaks.
+    pub run_up: RunUp,
 }
 
 impl Default for ReplayOptions {
@@ -65,6 +110,7 @@ impl Default for ReplayOptions {
             output_namespace: None,
             node_name: crate::ros::DEFAULT_NODE_NAME.into(),
             live: None,
+            vibration: None,
         }
     }
 }
@@ -230,6 +276,8 @@ pub struct ReplayReport {
     pub skipped_implausible: u64,
     /// Silences longer than the stale timeout that the ticks jumped over.
     pub gaps_skipped: u64,
+    /// The resonance peaks, when a vibration topic was given.
+    pub resonances: Option<ResonanceReport>,
 }
 
 /// A message farther than this (1 day) from both its neighbours in log time is
@@ -321,6 +369,34 @@ pub enum ReplayError {
         /// The parameter that configures it.
         parameter: &'static str,
     },
+    /// The vibration topic's declared type is not an amplitude type.
+    #[error(
+        "the bag {} declares the vibration topic {topic} as {found}, but --vibration-topic takes {expected}",
+        bag.display()
+    )]
+    VibrationType {
+        /// Bag.
+        bag: PathBuf,
+        /// The topic.
+        topic: String,
+        /// Its declared type.
+        found: String,
+        /// The accepted types.
+        expected: String,
+    },
+    /// The vibration topic is one of the monitor's inputs.
+    #[error("the vibration topic {topic} of {} is the monitor's {input} input; name the amplitude topic", bag.display())]
+    VibrationIsInput {
+        /// Bag.
+        bag: PathBuf,
+        /// The topic.
+        topic: String,
+        /// `speed` or `load`.
+        input: &'static str,
+    },
+    /// A setting of the vibration input is not usable.
+    #[error("--vibration-topic: {0}")]
+    Vibration(String),
     /// Several topics fit an input and none was named.
     #[error(
         "the bag {} has several {expected} topics named …/{relative}: {candidates}; name one with --{flag}",
@@ -699,7 +775,132 @@ struct Run {
     sink: BagSink,
     /// `replay --live`: sees every output the bag gets.
     live: Option<Box<dyn LiveView>>,
+    /// `replay --vibration-topic`: the run-up's amplitude against speed.
+    run_up: Option<RunUpRecorder>,
     report: ReplayReport,
+}
+
+/// The vibration samples of a replay, each paired with the latest speed and load
+/// accepted before it (in the bag's log-time order), into speed bins.
+struct RunUpRecorder {
+    input: VibrationInput,
+    /// The topic carries `Float32` (else `Float64`).
+    float32: bool,
+    bins: RunUpBins,
+    speed_rpm: Option<f64>,
+    load_nm: Option<f64>,
+    messages: u64,
+    before_speed: u64,
+    unusable: u64,
+    /// The first unusable sample, said once in the notes.
+    first_unusable: Option<String>,
+}
+
+impl RunUpRecorder {
+    fn new(input: VibrationInput, float32: bool) -> Result<RunUpRecorder, ReplayError> {
+        let bins = RunUpBins::new(input.bin_width_rpm)
+            .map_err(|e| ReplayError::Vibration(e.to_string()))?;
+        Ok(RunUpRecorder {
+            input,
+            float32,
+            bins,
+            speed_rpm: None,
+            load_nm: None,
+            messages: 0,
+            before_speed: 0,
+            unusable: 0,
+            first_unusable: None,
+        })
+    }
+
+    /// A speed or load sample the session accepted (the engine judges its value;
+    /// here only a finite one is paired).
+    fn on_input(&mut self, kind: InputKind, value: f64) {
+        if !value.is_finite() {
+            return;
+        }
+        match kind {
+            InputKind::Speed => self.speed_rpm = Some(value),
+            InputKind::Load => self.load_nm = Some(value),
+        }
+    }
+
+    /// One vibration message logged at `t`.
+    fn on_vibration(&mut self, data: &[u8], t: i64) {
+        self.messages += 1;
+        let amplitude = if self.float32 {
+            crate::bag::cdr::decode::<Float32>(data).map(|m| f64::from(m.data))
+        } else {
+            crate::bag::cdr::decode::<Float64>(data).map(|m| m.data)
+        };
+        let Some(speed_rpm) = self.speed_rpm else {
+            self.before_speed += 1;
+            return;
+        };
+        let why = match amplitude {
+            Ok(a) if self.bins.add(speed_rpm, a, self.load_nm) => return,
+            Ok(a) => format!("amplitude {a} is not a finite number ≥ 0"),
+            Err(e) => e.to_string(),
+        };
+        self.unusable += 1;
+        if self.first_unusable.is_none() {
+            self.first_unusable = Some(format!(
+                "vibration topic {}: a sample at {t} ns is unusable ({why}); further ones are counted",
+                self.input.topic
+            ));
+        }
+    }
+
+    /// The peaks, written to `path` (the header alone when there are none).
+    fn finish(self, path: &Path, notes: &mut Vec<String>) -> Result<ResonanceReport, ReplayError> {
+        let run_up = self.bins.peaks(&PeakRule::default());
+        notes.extend(self.first_unusable);
+        write_resonances_csv(path, &self.input.order, &run_up.peaks).map_err(|source| {
+            ReplayError::Csv {
+                path: path.to_path_buf(),
+                source,
+            }
+        })?;
+        Ok(ResonanceReport {
+            topic: self.input.topic,
+            order: self.input.order,
+            bin_width_rpm: self.input.bin_width_rpm,
+            csv_path: path.to_path_buf(),
+            messages: self.messages,
+            before_speed: self.before_speed,
+            unusable: self.unusable,
+            run_up,
+        })
+    }
+}
+
+/// Name of the `k`-th peak (from 1) in `resonances.csv`.
+pub fn resonance_peak_name(k: usize) -> String {
+    format!("run-up peak {k}")
+}
+
+/// `resonances.csv`: `name,critical_order,critical_speed_rpm,damping_ratio,load_nm,amplitude`,
+/// one peak a line (the columns `calibrate --targets` reads; an unknown ζ or load
+/// is an empty cell).
+fn write_resonances_csv(path: &Path, order: &str, peaks: &[ResonancePeak]) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(
+        f,
+        "name,critical_order,critical_speed_rpm,damping_ratio,load_nm,amplitude"
+    )?;
+    let cell = |v: Option<f64>, digits: usize| v.map_or(String::new(), |v| format!("{v:.digits$}"));
+    for (k, p) in peaks.iter().enumerate() {
+        writeln!(
+            f,
+            "{},{order},{:.3},{},{},{}",
+            resonance_peak_name(k + 1),
+            p.speed_rpm,
+            cell(p.damping_ratio, 6),
+            cell(p.load_nm, 3),
+            p.amplitude
+        )?;
+    }
+    f.flush()
 }
 
 /// The bag sink with the live view (if any) beside it.
@@ -763,6 +964,9 @@ impl Run {
         let Some(sample) = self.session.accept(kind, msg, t, &mut sink) else {
             return Ok(());
         };
+        if let Some(r) = &mut self.run_up {
+            r.on_input(kind, sample.value);
+        }
         let out = match kind {
             InputKind::Speed => self.port.on_speed(sample.stamp_ns, sample.value),
             InputKind::Load => self.port.on_load(sample.stamp_ns, sample.value),
@@ -776,6 +980,8 @@ struct PickedInputs {
     speed: String,
     /// Empty when the bag has no load topic.
     load: String,
+    /// The vibration topic, when one was asked for.
+    vibration: Option<String>,
     notes: Vec<String>,
 }
 
@@ -854,8 +1060,64 @@ fn pick_inputs(
     Ok(PickedInputs {
         speed,
         load: load.unwrap_or_default(),
+        vibration: None,
         notes,
     })
+}
+
+/// Checks the vibration topic of `input` in `bag`: it exists, every entry of that
+/// name declares one of [`VIBRATION_TYPES`], and it is not an input of the monitor.
+/// Returns whether it carries `Float32`.
+fn check_vibration(
+    bag: &Bag,
+    bag_path: &Path,
+    input: &VibrationInput,
+    inputs: &PickedInputs,
+) -> Result<bool, ReplayError> {
+    let name = input.topic.as_str();
+    let entries: Vec<_> = bag.topics().iter().filter(|t| t.name == name).collect();
+    if entries.is_empty() {
+        return Err(ReplayError::MissingTopic {
+            bag: bag_path.to_path_buf(),
+            topic: format!("{name} [{}]", VIBRATION_TYPES.join(" | ")),
+            known: bag
+                .topics()
+                .iter()
+                .map(|t| format!("{} [{}]", t.name, t.type_name))
+                .collect::<Vec<_>>()
+                .join(", "),
+        });
+    }
+    if let Some(t) = entries
+        .iter()
+        .find(|t| !VIBRATION_TYPES.contains(&t.type_name.as_str()))
+    {
+        return Err(ReplayError::VibrationType {
+            bag: bag_path.to_path_buf(),
+            topic: name.to_string(),
+            found: t.type_name.clone(),
+            expected: VIBRATION_TYPES.join(" or "),
+        });
+    }
+    if entries.iter().any(|t| t.type_name != entries[0].type_name) {
+        let found: Vec<&str> = entries.iter().map(|t| t.type_name.as_str()).collect();
+        return Err(ReplayError::VibrationType {
+            bag: bag_path.to_path_buf(),
+            topic: name.to_string(),
+            found: format!("both {}", found.join(" and ")),
+            expected: "one of ".to_string() + &VIBRATION_TYPES.join(" or "),
+        });
+    }
+    for (topic, what) in [(&inputs.speed, "speed"), (&inputs.load, "load")] {
+        if topic == name {
+            return Err(ReplayError::VibrationIsInput {
+                bag: bag_path.to_path_buf(),
+                topic: name.to_string(),
+                input: what,
+            });
+        }
+    }
+    Ok(entries[0].type_name == VIBRATION_TYPES[1])
 }
 
 /// The output bag in `out_dir`: the input topics copied as recorded (a topic that
@@ -869,7 +1131,10 @@ fn open_outputs(
 ) -> Result<(BagWriter, BTreeMap<String, TopicId>, Outputs), ReplayError> {
     let mut writer = BagWriter::create_dir(out_dir)?;
     let mut copied: BTreeMap<String, TopicId> = BTreeMap::new();
-    for name in [&inputs.speed, &inputs.load] {
+    for name in [&inputs.speed, &inputs.load]
+        .into_iter()
+        .chain(inputs.vibration.as_ref())
+    {
         let Some(t) = bag.topic(name) else { continue };
         if copied.contains_key(name) {
             continue;
@@ -952,9 +1217,14 @@ impl Run {
         let Run {
             session,
             sink,
+            run_up,
             mut report,
             ..
         } = self;
+        if let Some(r) = run_up {
+            let path = report.out_dir.join("resonances.csv");
+            report.resonances = Some(r.finish(&path, &mut report.notes)?);
+        }
         report.final_diagnostics = session.port_diagnostics().values.clone();
         let counters = session.counters();
         report.speed_samples = counters.speed_samples;
@@ -1008,6 +1278,14 @@ pub fn replay(
 ) -> Result<ReplayReport, ReplayError> {
     let bag = Bag::open(bag_path)?;
     let mut inputs = pick_inputs(&bag, bag_path, params, options)?;
+    let run_up = match &options.vibration {
+        Some(v) => {
+            let float32 = check_vibration(&bag, bag_path, v, &inputs)?;
+            inputs.vibration = Some(v.topic.clone());
+            Some(RunUpRecorder::new(v.clone(), float32)?)
+        }
+        None => None,
+    };
     let ns = (options.output_namespace.clone())
         .unwrap_or_else(|| namespace_of(&inputs.speed))
         .trim_end_matches('/')
@@ -1032,6 +1310,7 @@ pub fn replay(
             Some(live) => Some((live.start)(&ns).map_err(ReplayError::Live)?),
             None => None,
         },
+        run_up,
         report: ReplayReport {
             out_dir: out_dir.to_path_buf(),
             csv_path: out_dir.join("margins.csv"),
@@ -1091,6 +1370,12 @@ pub fn replay(
         } else if !load_topic.is_empty() && *m.topic == *load_topic {
             InputKind::Load
         } else {
+            if let Some(r) = (run.run_up.as_mut()).filter(|r| *m.topic == *r.input.topic) {
+                if let Some(id) = copied.get(&*m.topic) {
+                    run.sink.writer.write_raw(*id, t, &m.data)?;
+                }
+                r.on_vibration(&m.data, t);
+            }
             continue;
         };
         if let Some(id) = copied.get(&*m.topic) {
