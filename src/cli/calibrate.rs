@@ -30,7 +30,9 @@ pub struct CalibrateArgs {
     model: PathBuf,
     /// Targets: a YAML file (`operating`, `parameters`, `targets`, `options`) or a
     /// CSV of tap-test frequencies (header with `frequency_hz` and optionally
-    /// `name`, `kind`, `whirl`, `damping_ratio`, `weight`, `speed_rpm`, `load_nm`).
+    /// `name`, `kind`, `whirl`, `damping_ratio`, `weight`, `speed_rpm`, `load_nm`)
+    /// or of critical speeds (`critical_order`, `critical_speed_rpm`: the
+    /// resonances.csv of `replay --vibration-topic`).
     #[arg(long)]
     targets: PathBuf,
     /// A parameter to fit, `PATH=LOWER..UPPER` (e.g.
