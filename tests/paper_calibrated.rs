@@ -380,3 +380,60 @@ fn fig_9_trends_of_the_mesh_line_critical_speeds_with_mesh_stiffness() {
     let falls = lowest.windows(2).filter(|w| w[1] < w[0]).count();
     assert!(rises > 0 && falls > 0, "lowest in the band: {lowest:?}");
 }
+
+#[test]
+fn close_critical_speed_targets_are_paired_with_distinct_critical_speeds() {
+    // Figs 7–8 as critical-speed targets: 2068.5, 2137.8 and 2152.4 Hz lie within
+    // 4 % of each other; paired one by one, all three converged on one mode. Jointly
+    // assigned at the first evaluation, each lands on its own critical speed — the
+    // one the independent critical-speed search finds nearest to it.
+    use geared_rotor_monitor::analysis::calibrate::{calibration_from_yaml, evaluate, Problem};
+    let text =
+        std::fs::read_to_string(repo_path("config/double_helical_rig_paper.yaml")).expect("file");
+    let mut targets = String::from(
+        "parameters:\n  - { path: \"gear_sets[0].stiffness.stiffness_n_per_m\", lower: 1.0e8, upper: 7.0e8 }\ntargets:\n",
+    );
+    for f in [1965.4, 2068.5, 2137.8, 2152.4, 2474.3] {
+        targets.push_str(&format!(
+            "  - {{ name: Ncs {f}, critical_order: \"mesh A 1x\", frequency_hz: {f}, load_nm: 600 }}\n"
+        ));
+    }
+    let cal =
+        calibration_from_yaml(&targets, std::path::Path::new("figs.yaml"), None).expect("targets");
+    let problem = Problem::new(
+        &text,
+        &repo_path("config/double_helical_rig_paper.yaml"),
+        cal,
+    )
+    .expect("problem");
+    let e = evaluate(&problem, &problem.initial(), &[]).expect("evaluation");
+    let speeds: Vec<f64> = e.paired.iter().map(|p| p.value).collect();
+    for (i, a) in speeds.iter().enumerate() {
+        for b in &speeds[i + 1..] {
+            assert!(
+                (a - b).abs() > 1.0,
+                "two targets on one critical speed: {speeds:?}"
+            );
+        }
+    }
+    let model = paper();
+    let system = System::new(&model).expect("assembly");
+    let orders = excitation_orders(&model);
+    let mesh = find_order(&orders, "mesh A 1x").expect("mesh").clone();
+    let found = critical_speeds_in_window(
+        &system,
+        600.0,
+        2500.0,
+        6500.0,
+        &[mesh],
+        &CriticalOptions::default(),
+    )
+    .expect("critical speeds");
+    for s in &speeds {
+        assert!(
+            found.iter().any(|c| (c.speed_rpm - s).abs() < 0.05),
+            "{s} rpm is not a critical speed of the search: {:?}",
+            found.iter().map(|c| c.speed_rpm).collect::<Vec<_>>()
+        );
+    }
+}

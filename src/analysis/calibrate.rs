@@ -39,6 +39,7 @@
 //!
 //! Must not: read or write files, print. The command (`cli::calibrate`) does that.
 
+use crate::analysis::critical::{critical_speeds_in_window, CriticalOptions};
 use crate::analysis::orders::{excitation_orders, find_order};
 use crate::fem::{Matrices, OperatingPoint, System};
 use crate::modal::{mac, ModalSession, Mode, ModeKind, Solver, Want, Whirl};
@@ -1365,7 +1366,8 @@ impl Paired {
 }
 
 /// Pairs each critical-speed target (into `paired`, by target) with the critical
-/// speed of its order, Newton from its last accepted speed (S3).
+/// speed of its order, Newton from its last accepted speed (S3); at the first
+/// evaluation from the start [`first_critical_starts`] assigns.
 fn pair_critical_targets(
     problem: &Problem,
     values: &[f64],
@@ -1374,25 +1376,128 @@ fn pair_critical_targets(
     paired: &mut [Option<Paired>],
 ) -> Result<(), CalibrateError> {
     let orders = excitation_orders(model);
+    let firsts = first_critical_starts(problem, values, model, previous)?;
     for (ti, t) in problem.targets.iter().enumerate() {
-        let Quantity::Critical { order, speed_rpm } = &t.quantity else {
+        let Quantity::Critical { order, .. } = &t.quantity else {
             continue;
         };
         let o = find_order(&orders, order).ok_or_else(|| CalibrateError::Target {
             target: t.name.clone(),
             reason: format!("unknown order {order:?}"),
         })?;
-        let prev = previous.get(ti).and_then(|p| p.clone());
-        paired[ti] = Some(critical(
-            problem,
-            values,
-            model,
-            t,
-            o.per_rev,
-            prev.map_or((None, *speed_rpm), |(s, n)| (Some(s), n)),
-        )?);
+        let start = match previous.get(ti).and_then(|p| p.clone()) {
+            Some((shape, n)) => (Some(shape), n),
+            None => firsts[ti]
+                .clone()
+                .expect("a start for every first critical target"),
+        };
+        paired[ti] = Some(critical(problem, values, model, t, o.per_rev, start)?);
     }
     Ok(())
+}
+
+/// Where the Newton search of each critical target without a previous pairing
+/// starts (by target; `None` for the others): the critical speeds of its order and
+/// load found in 0.7–1.3 × its targets' speeds are assigned jointly — nearest speed
+/// first, each to one target — so that close targets (the paper rig's 2068.5,
+/// 2137.8 and 2152.4 Hz) start on distinct modes instead of all converging on the
+/// one nearest each. A target left without one starts from its own speed.
+fn first_critical_starts(
+    problem: &Problem,
+    values: &[f64],
+    model: &Model,
+    previous: &[Option<(Vec<Complex64>, f64)>],
+) -> Result<Vec<Option<(Option<Vec<Complex64>>, f64)>>, CalibrateError> {
+    let mut out = vec![None; problem.targets.len()];
+    let first: Vec<usize> = (0..problem.targets.len())
+        .filter(|&i| {
+            matches!(problem.targets[i].quantity, Quantity::Critical { .. })
+                && previous.get(i).and_then(|p| p.as_ref()).is_none()
+        })
+        .collect();
+    if first.is_empty() {
+        return Ok(out);
+    }
+    let orders = excitation_orders(model);
+    let system = system_of(model, values)?;
+    let mut done = vec![false; problem.targets.len()];
+    for &ti in &first {
+        if done[ti] {
+            continue;
+        }
+        let t = &problem.targets[ti];
+        let Quantity::Critical { order, .. } = &t.quantity else {
+            unreachable!("only critical targets are collected")
+        };
+        // The targets sharing this one's order and load.
+        let group: Vec<usize> = first
+            .iter()
+            .copied()
+            .filter(|&i| {
+                let u = &problem.targets[i];
+                u.load_nm == t.load_nm
+                    && matches!(&u.quantity, Quantity::Critical { order: o, .. } if o == order)
+            })
+            .collect();
+        let speed_of = |i: usize| match problem.targets[i].quantity {
+            Quantity::Critical { speed_rpm, .. } => speed_rpm,
+            _ => unreachable!("only critical targets are grouped"),
+        };
+        for &i in &group {
+            done[i] = true;
+            out[i] = Some((None, speed_of(i)));
+        }
+        let Some(o) = find_order(&orders, order) else {
+            continue; // `critical` names the unknown order.
+        };
+        let lo = group
+            .iter()
+            .map(|&i| speed_of(i))
+            .fold(f64::INFINITY, f64::min);
+        let hi = group.iter().map(|&i| speed_of(i)).fold(0.0, f64::max);
+        // A failed search leaves the targets to start from their own speeds.
+        let Ok(found) = critical_speeds_in_window(
+            &system,
+            t.load_nm,
+            0.7 * lo,
+            1.3 * hi,
+            std::slice::from_ref(o),
+            &CriticalOptions::default(),
+        ) else {
+            continue;
+        };
+        let mut cands = Vec::new();
+        for &i in &group {
+            let sel = &problem.targets[i].selector;
+            for (ci, c) in found.iter().enumerate() {
+                let kind_ok = sel
+                    .kind
+                    .as_deref()
+                    .and_then(|k| parse_kind(k).ok())
+                    .is_none_or(|k| k == c.kind);
+                let whirl_ok = sel
+                    .whirl
+                    .as_deref()
+                    .and_then(|w| parse_whirl(w).ok())
+                    .is_none_or(|w| w == c.whirl);
+                if kind_ok && whirl_ok {
+                    let goal = speed_of(i);
+                    cands.push((((c.speed_rpm - goal) / goal).abs(), i, ci));
+                }
+            }
+        }
+        cands.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut taken_target = vec![false; problem.targets.len()];
+        let mut taken_critical = vec![false; found.len()];
+        for (_, i, ci) in cands {
+            if !taken_target[i] && !taken_critical[ci] {
+                taken_target[i] = true;
+                taken_critical[ci] = true;
+                out[i] = Some((Some(found[ci].shape.clone()), found[ci].speed_rpm));
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// The weighted relative residuals of `paired` (by target, in
