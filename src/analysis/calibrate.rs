@@ -1396,6 +1396,10 @@ fn pair_critical_targets(
     Ok(())
 }
 
+/// Where a critical target's Newton search starts: the shape of the mode to follow
+/// (none: the one nearest the order line) and the speed, rpm.
+type CriticalStart = (Option<Vec<Complex64>>, f64);
+
 /// Where the Newton search of each critical target without a previous pairing
 /// starts (by target; `None` for the others): the critical speeds of its order and
 /// load found in 0.7–1.3 × its targets' speeds are assigned jointly — nearest speed
@@ -1407,7 +1411,7 @@ fn first_critical_starts(
     values: &[f64],
     model: &Model,
     previous: &[Option<(Vec<Complex64>, f64)>],
-) -> Result<Vec<Option<(Option<Vec<Complex64>>, f64)>>, CalibrateError> {
+) -> Result<Vec<Option<CriticalStart>>, CalibrateError> {
     let mut out = vec![None; problem.targets.len()];
     let first: Vec<usize> = (0..problem.targets.len())
         .filter(|&i| {
