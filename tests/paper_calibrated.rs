@@ -15,7 +15,7 @@ use common::*;
 use geared_rotor_monitor::analysis::calibrate::get_value;
 use geared_rotor_monitor::analysis::{
     critical_speeds_in_window, excitation_orders, find_order, mesh_map, CriticalOptions,
-    MeshMapOptions,
+    ExcitationOrder, MeshMapOptions,
 };
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{ModalResult, ModeKind};
@@ -42,6 +42,27 @@ const OSCILLATING: [(usize, f64, f64); 11] = [
     (19, 2474.5, 1.0),
 ];
 
+/// Each goal paired with a distinct candidate, nearest relative distance first:
+/// index of the candidate per goal (None when candidates run out).
+fn nearest_distinct(goals: &[f64], candidates: &[f64]) -> Vec<Option<usize>> {
+    let mut cands = Vec::new();
+    for (ti, &f) in goals.iter().enumerate() {
+        for (mi, &g) in candidates.iter().enumerate() {
+            cands.push((((g - f) / f).abs(), ti, mi));
+        }
+    }
+    cands.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut out = vec![None; goals.len()];
+    let mut used = vec![false; candidates.len()];
+    for (_, ti, mi) in cands {
+        if out[ti].is_none() && !used[mi] {
+            out[ti] = Some(mi);
+            used[mi] = true;
+        }
+    }
+    out
+}
+
 /// Each paper mode paired with a distinct oscillating model mode, nearest
 /// frequency first (the pairing `calibrate --pairing frequency` used).
 fn paired(r: &ModalResult) -> Vec<(usize, f64, f64)> {
@@ -51,26 +72,23 @@ fn paired(r: &ModalResult) -> Vec<(usize, f64, f64)> {
         .filter(|m| !m.rigid_body && !m.overdamped)
         .map(|m| m.frequency_hz)
         .collect();
-    let mut cands = Vec::new();
-    for (ti, &(_, f, _)) in OSCILLATING.iter().enumerate() {
-        for (mi, &g) in osc.iter().enumerate() {
-            cands.push((((g - f) / f).abs(), ti, mi));
-        }
-    }
-    cands.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut out = vec![None; OSCILLATING.len()];
-    let mut used = vec![false; osc.len()];
-    for (_, ti, mi) in cands {
-        if out[ti].is_none() && !used[mi] {
-            out[ti] = Some(osc[mi]);
-            used[mi] = true;
-        }
-    }
+    let goals: Vec<f64> = OSCILLATING.iter().map(|o| o.1).collect();
     OSCILLATING
         .iter()
-        .zip(out)
-        .map(|(&(n, f, _), g)| (n, f, g.expect("a mode for every target")))
+        .zip(nearest_distinct(&goals, &osc))
+        .map(|(&(n, f, _), g)| (n, f, osc[g.expect("a mode for every target")]))
         .collect()
+}
+
+/// The paper rig's system and its mesh order.
+fn paper_system_and_mesh_order() -> (System, ExcitationOrder) {
+    let model = paper();
+    let system = System::new(&model).expect("assembly");
+    let orders = excitation_orders(&model);
+    let mesh = find_order(&orders, "mesh A 1x")
+        .expect("mesh order")
+        .clone();
+    (system, mesh)
 }
 
 #[test]
@@ -155,12 +173,7 @@ fn eight_critically_damped_lateral_roots_in_four_pairs_in_the_papers_band() {
 
 #[test]
 fn the_mesh_line_meets_the_first_high_mode_at_3804_rpm_within_40() {
-    let model = paper();
-    let system = System::new(&model).expect("assembly");
-    let orders = excitation_orders(&model);
-    let mesh = find_order(&orders, "mesh A 1x")
-        .expect("mesh order")
-        .clone();
+    let (system, mesh) = paper_system_and_mesh_order();
     let cs = critical_speeds_in_window(
         &system,
         600.0,
@@ -203,12 +216,7 @@ fn the_five_critical_speeds_on_the_mesh_line_within_the_reached_errors() {
         (2152.4, 0.5),
         (2474.3, 0.5),
     ];
-    let model = paper();
-    let system = System::new(&model).expect("assembly");
-    let orders = excitation_orders(&model);
-    let mesh = find_order(&orders, "mesh A 1x")
-        .expect("mesh order")
-        .clone();
+    let (system, mesh) = paper_system_and_mesh_order();
     let cs = critical_speeds_in_window(
         &system,
         600.0,
@@ -223,23 +231,9 @@ fn the_five_critical_speeds_on_the_mesh_line_within_the_reached_errors() {
         .filter(|c| c.amplification_factor >= 2.5)
         .map(|c| c.frequency_hz)
         .collect();
-    let mut cands = Vec::new();
-    for (ti, &(f, _)) in FIGS_7_8.iter().enumerate() {
-        for (ci, &g) in counted.iter().enumerate() {
-            cands.push((((g - f) / f).abs(), ti, ci));
-        }
-    }
-    cands.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut got = [None; 5];
-    let mut used = vec![false; counted.len()];
-    for (_, ti, ci) in cands {
-        if got[ti].is_none() && !used[ci] {
-            got[ti] = Some(counted[ci]);
-            used[ci] = true;
-        }
-    }
-    for (&(f, bound), g) in FIGS_7_8.iter().zip(got) {
-        let g = g.expect("a critical speed for every figure value");
+    let goals: Vec<f64> = FIGS_7_8.iter().map(|t| t.0).collect();
+    for (&(f, bound), g) in FIGS_7_8.iter().zip(nearest_distinct(&goals, &counted)) {
+        let g = counted[g.expect("a critical speed for every figure value")];
         let err = 100.0 * (g - f) / f;
         assert!(
             err.abs() <= bound,
@@ -318,12 +312,7 @@ fn fig_9_trends_of_the_mesh_line_critical_speeds_with_mesh_stiffness() {
     // Fig. 9 of the paper: of the critical speeds on the mesh line, Ncs5 rises
     // linearly with the mesh stiffness, Ncs1 is not monotonic (no values printed,
     // so only the trends compare). Here 3000–7000 rpm, mesh stiffness × 0.5 … 2.
-    let model = paper();
-    let system = System::new(&model).expect("assembly");
-    let orders = excitation_orders(&model);
-    let mesh = find_order(&orders, "mesh A 1x")
-        .expect("mesh order")
-        .clone();
+    let (system, mesh) = paper_system_and_mesh_order();
     let factors = vec![0.5, 0.75, 1.0, 1.5, 2.0];
     let map = mesh_map(
         &system,
@@ -416,10 +405,7 @@ fn close_critical_speed_targets_are_paired_with_distinct_critical_speeds() {
             );
         }
     }
-    let model = paper();
-    let system = System::new(&model).expect("assembly");
-    let orders = excitation_orders(&model);
-    let mesh = find_order(&orders, "mesh A 1x").expect("mesh").clone();
+    let (system, mesh) = paper_system_and_mesh_order();
     let found = critical_speeds_in_window(
         &system,
         600.0,

@@ -1744,6 +1744,16 @@ fn from_u(problem: &Problem, u: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// The parameters' lower and upper bounds in u.
+fn bounds_u(problem: &Problem) -> (Vec<f64>, Vec<f64>) {
+    let (lo, hi): (Vec<f64>, Vec<f64>) = problem
+        .parameters
+        .iter()
+        .map(|p| (p.lower, p.upper))
+        .unzip();
+    (to_u(problem, &lo), to_u(problem, &hi))
+}
+
 fn memory(e: &Evaluation) -> Vec<Option<(Vec<Complex64>, f64)>> {
     e.paired
         .iter()
@@ -1781,22 +1791,7 @@ pub fn start_vectors(problem: &Problem) -> Vec<Vec<f64>> {
         }
         strata.push(perm);
     }
-    let lo = to_u(
-        problem,
-        &problem
-            .parameters
-            .iter()
-            .map(|p| p.lower)
-            .collect::<Vec<_>>(),
-    );
-    let hi = to_u(
-        problem,
-        &problem
-            .parameters
-            .iter()
-            .map(|p| p.upper)
-            .collect::<Vec<_>>(),
-    );
+    let (lo, hi) = bounds_u(problem);
     let samples_u: Vec<Vec<f64>> = (0..samples)
         .map(|s| {
             strata
@@ -1881,22 +1876,7 @@ fn fit_from(problem: &Problem, start: &[f64]) -> Result<Fit, CalibrateError> {
     let mut mu = 1e-3;
     let mut iterations = 0;
     let mut converged = false;
-    let lo_u = to_u(
-        problem,
-        &problem
-            .parameters
-            .iter()
-            .map(|p| p.lower)
-            .collect::<Vec<_>>(),
-    );
-    let hi_u = to_u(
-        problem,
-        &problem
-            .parameters
-            .iter()
-            .map(|p| p.upper)
-            .collect::<Vec<_>>(),
-    );
+    let (lo_u, hi_u) = bounds_u(problem);
     while iterations < opts.max_iterations {
         iterations += 1;
         let j = &best.jacobian;
