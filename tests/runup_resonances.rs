@@ -81,8 +81,8 @@ impl Noise {
 enum VibrationTopic {
     /// Float64 amplitudes of `resonances` at the speed.
     Float64(Vec<(f64, f64)>),
-    /// Float32 amplitude 1.0 (declared with its definition: the writer's registry
-    /// has no Float32).
+    /// Float32 amplitude 1.0, declared with a bare definition (no comments), as a
+    /// recorder may write it.
     Float32Flat,
     /// A WrenchStamped, not an amplitude type.
     Wrench,
@@ -373,6 +373,12 @@ fn a_steady_bag_has_no_run_up_and_float32_amplitudes_are_read() {
     assert!(stdout.contains("2998–3002 rpm"), "{stdout}");
     let rows = read_resonances(&out.join("resonances.csv"));
     assert!(rows.is_empty(), "{rows:?}");
+    // The amplitude topic is copied into the output bag with the inputs.
+    let written = geared_rotor_monitor::bag::reader::Bag::open(&out).expect("output bag");
+    let t = written.topic(VIBRATION).expect("vibration topic copied");
+    assert_eq!(t.type_name, "std_msgs/msg/Float32");
+    assert_eq!(t.message_count, 2001);
+    assert!(!stdout.contains("not copied"), "{stdout}");
 }
 
 #[test]

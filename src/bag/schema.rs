@@ -282,6 +282,15 @@ const FLOAT64: &str = "\
 float64 data
 ";
 
+const FLOAT32: &str = "\
+# This was originally provided as an example message.
+# It is deprecated as of Foxy
+# It is recommended to create your own semantically meaningful message.
+# However if you would like to continue using this please use the equivalent in example_msgs.
+
+float32 data
+";
+
 const JOINT_STATE: &str = "\
 # This is a message that holds data to describe the state of a set of torque controlled joints.
 #
@@ -432,6 +441,7 @@ const REGISTRY: &[(&str, &str)] = &[
     ("builtin_interfaces/msg/Time", TIME),
     ("std_msgs/msg/Header", HEADER),
     ("std_msgs/msg/Float64", FLOAT64),
+    ("std_msgs/msg/Float32", FLOAT32),
     ("sensor_msgs/msg/JointState", JOINT_STATE),
     ("geometry_msgs/msg/Vector3", VECTOR3),
     ("geometry_msgs/msg/Wrench", WRENCH),
@@ -683,7 +693,7 @@ mod tests {
             let text = full_schema_text(name).unwrap();
             assert!(text.starts_with(definition(name).unwrap()), "{name}");
         }
-        assert_eq!(known_types().count(), 17);
+        assert_eq!(known_types().count(), 18);
     }
 
     #[test]
@@ -712,6 +722,11 @@ mod tests {
         assert_eq!(
             type_hash_rihs01("std_msgs/msg/Float64").unwrap(),
             "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a"
+        );
+        // rosbags 0.11 (`Stores.ROS2_JAZZY`), which gives the Float64 value above.
+        assert_eq!(
+            type_hash_rihs01("std_msgs/msg/Float32").unwrap(),
+            "RIHS01_7170d3d8f841f7be3172ce5f4f59f3a4d7f63b0447e8b33327601ad64d83d6e2"
         );
         assert_eq!(
             type_hash_rihs01("builtin_interfaces/msg/Time").unwrap(),
