@@ -1989,7 +1989,10 @@ fn report(
     let (correlation, std) = correlation_and_std(&e.jacobian, &e.residuals, &identifiable);
     let parameters = fitted_parameters(problem, e, &std, &identifiable, &notes);
     let (residuals, sensitivity) = residual_rows(problem, e);
-    debug_assert_eq!(labels.len(), sensitivity.len());
+    // One label per residual; the table leaves out a clear band's empty slots, so it
+    // has a sensitivity row per table row, not per residual.
+    debug_assert_eq!(labels.len(), e.residuals.len());
+    debug_assert_eq!(residuals.len(), sensitivity.len());
     Fit {
         parameters,
         residuals,
