@@ -1378,7 +1378,7 @@ fn pair_critical_targets(
     let orders = excitation_orders(model);
     let firsts = first_critical_starts(problem, values, model, previous)?;
     for (ti, t) in problem.targets.iter().enumerate() {
-        let Quantity::Critical { order, .. } = &t.quantity else {
+        let Quantity::Critical { order, speed_rpm } = &t.quantity else {
             continue;
         };
         let o = find_order(&orders, order).ok_or_else(|| CalibrateError::Target {
@@ -1387,9 +1387,8 @@ fn pair_critical_targets(
         })?;
         let start = match previous.get(ti).and_then(|p| p.clone()) {
             Some((shape, n)) => (Some(shape), n),
-            None => firsts[ti]
-                .clone()
-                .expect("a start for every first critical target"),
+            // `first_critical_starts` gives every such target one; its own speed else.
+            None => firsts[ti].clone().unwrap_or((None, *speed_rpm)),
         };
         paired[ti] = Some(critical(problem, values, model, t, o.per_rev, start)?);
     }
