@@ -1810,12 +1810,22 @@ pub fn start_vectors(problem: &Problem) -> Vec<Vec<f64>> {
 /// Fits the parameters (bounded Levenberg–Marquardt, see the module docs), from
 /// every start of [`start_vectors`] (in parallel); the lowest final cost wins.
 pub fn fit(problem: &Problem) -> Result<Fit, CalibrateError> {
+    fit_with_progress(problem, &|| {})
+}
+
+/// [`fit`], calling `start_done` once as each start's fit ends (from the worker
+/// threads, in no particular order), for a progress display.
+pub fn fit_with_progress(
+    problem: &Problem,
+    start_done: &(dyn Fn() + Sync),
+) -> Result<Fit, CalibrateError> {
     use rayon::prelude::*;
     let starts = start_vectors(problem);
     let runs: Vec<(Vec<f64>, Result<Fit, CalibrateError>)> = starts
         .into_par_iter()
         .map(|s| {
             let r = fit_from(problem, &s);
+            start_done();
             (s, r)
         })
         .collect();

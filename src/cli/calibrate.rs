@@ -2,18 +2,15 @@
 //! the updated file. Reads the files, calls [`crate::analysis::calibrate`], prints.
 
 use crate::analysis::calibrate::{
-    calibration_from_yaml, fit, parameter_from_arg, targets_from_csv, updated_machine_file,
+    calibration_from_yaml, fit_with_progress, parameter_from_arg, targets_from_csv, updated_machine_file,
     Calibration, Fit, FitOptions, Pairing, Problem,
 };
+use super::format::TableOrJson;
+use super::sweep::Progress;
 use anyhow::Context;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum OutFormat {
-    Table,
-    Json,
-}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum PairingArg {
@@ -48,8 +45,11 @@ pub struct CalibrateArgs {
     /// Write the updated machine file here (each calibrated value marked by a comment).
     #[arg(long)]
     output: Option<PathBuf>,
-    #[arg(long, value_enum, default_value_t = OutFormat::Table)]
-    format: OutFormat,
+    #[arg(long, value_enum, default_value_t = TableOrJson::Table)]
+    format: TableOrJson,
+    /// No progress bar over the starts (it is also off when stderr is not a terminal).
+    #[arg(long)]
+    quiet: bool,
     /// Override the file's iteration limit.
     #[arg(long)]
     max_iterations: Option<usize>,
@@ -111,7 +111,10 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
     }
     cal.options.solver_dense |= args.dense;
     let problem = Problem::new(&model_text, &args.model, cal)?;
-    let result = fit(&problem)?;
+    let progress = Progress::new(problem.options.starts.max(1) as u64, args.quiet, "calibrate: starts");
+    let result = fit_with_progress(&problem, &|| progress.tick());
+    progress.finish();
+    let result = result?;
     if let Some(out) = &args.output {
         let header = vec![
             format!(
@@ -129,11 +132,12 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
             "Comments of the source file are not carried over; calibrated values are marked.".into(),
         ];
         let text = updated_machine_file(&problem, &result, &header)?;
+        super::format::create_parent(out)?;
         std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?;
     }
     match args.format {
-        OutFormat::Json => println!("{}", serde_json::to_string_pretty(&result)?),
-        OutFormat::Table => print_table(&result),
+        TableOrJson::Json => println!("{}", serde_json::to_string_pretty(&result)?),
+        TableOrJson::Table => print_table(&result),
     }
     let unidentifiable = result.parameters.iter().any(|p| !p.identifiable);
     Ok(if unidentifiable {

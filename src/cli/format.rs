@@ -12,6 +12,16 @@ pub enum Format {
     Csv,
 }
 
+/// How the commands whose results are not a single table print them
+/// (check-model, simulate, calibrate).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
+pub enum TableOrJson {
+    /// Lines for people.
+    #[default]
+    Table,
+    Json,
+}
+
 /// Reads a machine file and prints its model warnings (accepted but unusual values)
 /// to stderr, one `warning: FILE: PATH: what` line each.
 pub fn load_model(path: &std::path::Path) -> Result<crate::model::Model, crate::model::ModelError> {
@@ -44,4 +54,15 @@ impl From<Solver> for crate::modal::Solver {
 /// A number for JSON: non-finite values become null (JSON has no Inf/NaN).
 pub fn json_number(v: f64) -> serde_json::Value {
     serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, serde_json::Value::Number)
+}
+
+/// Creates the folders of an output file's path, so `--out out/run.csv` works in a
+/// fresh checkout as `replay --out` does.
+pub fn create_parent(path: &std::path::Path) -> anyhow::Result<()> {
+    use anyhow::Context;
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => std::fs::create_dir_all(dir)
+            .with_context(|| format!("creating the folder {}", dir.display())),
+        _ => Ok(()),
+    }
 }

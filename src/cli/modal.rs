@@ -33,6 +33,10 @@ pub struct ModalArgs {
     up_to_hz: Option<f64>,
     #[arg(long, value_enum, default_value_t = Format::Table)]
     format: Format,
+    /// No progress output on stderr (one modal solve shows none; accepted as by every
+    /// analysis command). Warnings and errors still print.
+    #[arg(long)]
+    quiet: bool,
     /// `fast` (default): the modal session picks the method: the dense solve when all
     /// modes are asked for, shift-invert Arnoldi for the lowest modes of a model past
     /// a few hundred DOF; every answer is verified by its residual. `dense`: the full
@@ -254,7 +258,7 @@ fn print_table(r: &ModalResult) {
         r.speed_rpm, r.load_nm, r.dof
     );
     println!(
-        "{:>4} {:>12} {:>12} {:>8} {:>8} {:>5} {:>9} {:>6} {:>10} {:>5} {:>5} {:>5}",
+        "{:>4} {:>12} {:>12} {:>8} {:>8} {:>10} {:>9} {:>6} {:>10} {:>5} {:>5} {:>5}",
         "mode",
         "freq Hz",
         "damped Hz",
@@ -270,7 +274,7 @@ fn print_table(r: &ModalResult) {
     );
     for m in &r.modes {
         println!(
-            "{:>4} {:>12.3} {:>12.3} {:>8.4} {:>8.3} {:>5} {:>9} {:>6.2} {:>10} {:>5.2} {:>5.2} {:>5.2}",
+            "{:>4} {:>12.3} {:>12.3} {:>8.4} {:>8.3} {:>10} {:>9} {:>6.2} {:>10} {:>5.2} {:>5.2} {:>5.2}",
             m.index,
             m.frequency_hz,
             m.damped_frequency_hz,
@@ -279,7 +283,7 @@ fn print_table(r: &ModalResult) {
             if m.rigid_body {
                 "rigid"
             } else if m.overdamped {
-                "yes"
+                "overdamped"
             } else {
                 ""
             },

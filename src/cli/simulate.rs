@@ -11,6 +11,7 @@ use crate::msgs::Float64;
 use crate::sim::{
     self, report, SimOptions, SimResult, SpeedProfile, Summary, TransmissionError, VariationModel,
 };
+use super::format::TableOrJson;
 use anyhow::{anyhow, Context};
 use serde_json::json;
 use std::io::{BufWriter, IsTerminal, Write};
@@ -65,9 +66,16 @@ pub struct SimulateArgs {
     /// Plot of mesh force, DTE and spectrum (.svg or .png).
     #[arg(long)]
     plot: Option<PathBuf>,
-    /// Summary JSON.
+    /// Write the summary as JSON to this file as well.
     #[arg(long)]
     summary_json: Option<PathBuf>,
+    /// `table`: one summary line; `json`: the summary object (as `--summary-json`
+    /// writes it) on stdout.
+    #[arg(long, value_enum, default_value_t = TableOrJson::Table)]
+    format: TableOrJson,
+    /// No progress bar (it is also off when stderr is not a terminal).
+    #[arg(long)]
+    quiet: bool,
     /// Write a synthetic recorded rosbag2 (MCAP) directory of the rig.
     #[arg(long)]
     bag: Option<PathBuf>,
@@ -206,7 +214,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
     let sim = sim::Simulation::new(&system, opts.clone())
         .with_context(|| format!("setting up the simulation of {}", args.model.display()))?;
     let total = sim.step_count();
-    let bar = if std::io::stderr().is_terminal() && total > 20_000 {
+    let bar = if !args.quiet && std::io::stderr().is_terminal() && total > 20_000 {
         let b = indicatif::ProgressBar::new(total);
         b.set_style(
             indicatif::ProgressStyle::with_template(
@@ -230,7 +238,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         plot(p, &model, &result, &summary, settle)
             .with_context(|| format!("writing the plot {}", p.display()))?;
     }
-    if let Some(p) = &args.summary_json {
+    let summary_value = || -> anyhow::Result<serde_json::Value> {
         let mut v = serde_json::to_value(&summary).context("encoding the summary")?;
         if let Some(obj) = v.as_object_mut() {
             obj.insert(
@@ -250,7 +258,11 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
                 }),
             );
         }
-        let text = serde_json::to_string_pretty(&v).context("encoding the summary")?;
+        Ok(v)
+    };
+    if let Some(p) = &args.summary_json {
+        let text = serde_json::to_string_pretty(&summary_value()?).context("encoding the summary")?;
+        super::format::create_parent(p)?;
         std::fs::write(p, text + "\n")
             .with_context(|| format!("writing the summary {}", p.display()))?;
     }
@@ -264,6 +276,10 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
             args.bag_vibration_rate_hz,
         )
         .with_context(|| format!("writing the bag {}", dir.display()))?;
+    }
+    if args.format == TableOrJson::Json {
+        println!("{}", serde_json::to_string_pretty(&summary_value()?)?);
+        return Ok(ExitCode::SUCCESS);
     }
     println!(
         "simulated {} s in {} steps: contact loss {:.4}, max mesh force {:.1} N, RMS DTE {:.3} µm{}",
@@ -295,6 +311,7 @@ pub fn csv_header(result: &SimResult) -> String {
 }
 
 fn write_csv(path: &Path, r: &SimResult) -> anyhow::Result<()> {
+    super::format::create_parent(path)?;
     let file = std::fs::File::create(path)
         .with_context(|| format!("creating the CSV {}", path.display()))?;
     let mut w = BufWriter::new(file);
@@ -420,6 +437,7 @@ fn plot(
     settle: f64,
 ) -> anyhow::Result<()> {
     use plotters::prelude::IntoDrawingArea;
+    crate::plot::create_parent(path)?;
     let png = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("png"));
@@ -568,6 +586,8 @@ where
         .collect();
     let inside_refs: Vec<&Vec<f64>> = inside.iter().collect();
     let (y0, y1) = padded_range(&inside_refs);
+    // Headroom above the data for the legend, so it covers none of the traces.
+    let y1 = y1 + LEGEND_HEADROOM * (y1 - y0);
     let mut chart = ChartBuilder::on(panel)
         .caption(title, ("sans-serif", 18))
         .margin(10)
@@ -594,6 +614,7 @@ where
     }
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
         .border_style(BLACK)
         .background_style(WHITE.mix(0.8))
         .draw()
@@ -601,8 +622,12 @@ where
     Ok(())
 }
 
+/// Fraction of a trace panel's data range added above it, where the legend sits.
+const LEGEND_HEADROOM: f64 = 0.35;
+
 /// Spectrum of the total dynamic mesh force after the `settle` fraction of the run,
-/// up to 4.5 × the highest mesh frequency, with the summary's peaks labelled.
+/// up to 4.5 × the highest mesh frequency and past every peak the summary lists,
+/// with those peaks labelled.
 fn draw_force_spectrum<DB: plotters::prelude::DrawingBackend>(
     panel: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
     model: &Model,
@@ -623,6 +648,11 @@ where
         .fold(0.0, f64::max)
         .max(spec.frequency_hz.last().copied().unwrap_or(1.0).min(1000.0))
         .max(1.0);
+    // Every peak the summary prints is on the figure.
+    let fmax = (summary.spectrum_peaks.iter())
+        .map(|p| 1.05 * p.frequency_hz)
+        .fold(fmax, f64::max)
+        .min(spec.frequency_hz.last().copied().unwrap_or(fmax).max(1.0));
     let amax = spec
         .amplitude
         .iter()
@@ -668,7 +698,6 @@ where
                 .spectrum_peaks
                 .iter()
                 .filter(|p| p.frequency_hz <= fmax)
-                .take(5)
                 .map(|p| {
                     Text::new(
                         p.label.clone(),

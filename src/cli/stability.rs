@@ -36,6 +36,10 @@ pub struct StabilityArgs {
     steps: usize,
     #[arg(long, value_enum, default_value_t = Format::Table)]
     format: Format,
+    /// No progress output on stderr (stability shows none; accepted as by every
+    /// analysis command). Warnings and errors still print.
+    #[arg(long)]
+    quiet: bool,
     /// Write log dec vs Q to this file (.svg or .png).
     #[arg(long)]
     plot: Option<PathBuf>,
@@ -141,11 +145,15 @@ fn print_table(s: &Stability) {
             num(s.lowest.frequency_hz[k], 2)
         );
     }
-    let show = |q: Option<f64>| {
-        q.map_or("not reached in the range".into(), |q| {
-            format!("{q:.4e} N/m")
-        })
+    let first = s.first_forward.log_dec.first().copied().unwrap_or(f64::NAN);
+    let show = |q: Option<f64>, level: f64| match q {
+        None => "not reached in the range".to_string(),
+        // The mode starts at or below the level: no Q is needed to reach it.
+        Some(q) if q <= 0.0 && first <= level => {
+            format!("already at Q = 0 (log dec {first:.4} there)")
+        }
+        Some(q) => format!("{q:.4e} N/m"),
     };
-    println!("Q at log dec 0.1: {}", show(s.q_at_log_dec_0_1));
-    println!("Q at log dec 0:   {}", show(s.q_at_log_dec_0));
+    println!("Q at log dec 0.1: {}", show(s.q_at_log_dec_0_1, 0.1));
+    println!("Q at log dec 0:   {}", show(s.q_at_log_dec_0, 0.0));
 }

@@ -10,6 +10,7 @@ use crate::model::OperatingEnvelope;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 /// What to draw besides the curves.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,6 +45,7 @@ pub fn campbell_plot(
     critical_speeds: &[CriticalSpeed],
     options: &CampbellPlotOptions,
 ) -> Result<(), PlotError> {
+    super::create_parent(path)?;
     let file = path.display().to_string();
     let ext = path
         .extension()
@@ -196,7 +198,7 @@ where
         keys.draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
             .map_err(drawing_error)?
             .label("trip speed")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(60, 140, 60)));
+            .legend(|at| super::dashed_key(at, RGBColor(60, 140, 60).stroke_width(1)));
     }
     keys.draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
         .map_err(drawing_error)?
@@ -265,9 +267,11 @@ where
     DB::ErrorType: 'static,
 {
     let Window { x0, x1, y0, y1 } = w;
-    // Pixel positions of the labels drawn so far: orders that leave the plot close
-    // together (shaft 1× and 2× near the floor) get their labels stacked, not overprinted.
-    let mut placed: Vec<(i32, i32)> = Vec::new();
+    let style = ("sans-serif", 15).into_font().color(&ORDER);
+    // Labels at the top edge drawn so far (stacked downwards when close), and the
+    // lines that leave through the right edge, labelled together below.
+    let mut top_placed: Vec<(i32, i32)> = Vec::new();
+    let mut right_exits: Vec<(String, (i32, i32))> = Vec::new();
     for o in orders {
         let f_at = |n: f64| o.frequency_hz(n);
         let n_top = if o.per_rev > 0.0 {
@@ -292,22 +296,48 @@ where
                 ORDER.stroke_width(1),
             ))
             .map_err(drawing_error)?;
-        let (lx, ly) = (n_end, f_at(n_end));
-        let anchor = chart.backend_coord(&(lx, ly));
-        let style = ("sans-serif", 15).into_font().color(&ORDER);
-        let mut label_pos = if n_end < x1 {
-            (anchor.0 - 40, anchor.1 + 4) // left of the top edge exit
+        let anchor = super::pixel_in(root, chart, (n_end, f_at(n_end)));
+        if n_end < x1 {
+            // Left of where the line leaves through the top edge.
+            let mut pos = (anchor.0 - 40, anchor.1 + 4);
+            while top_placed
+                .iter()
+                .any(|&(x, y)| (x - pos.0).abs() < 110 && (y - pos.1).abs() < 16)
+            {
+                pos.1 += 16;
+            }
+            top_placed.push(pos);
+            root.draw(&Text::new(o.name.clone(), pos, style.clone()))
+                .map_err(drawing_error)?;
         } else {
-            (anchor.0 - 78, anchor.1 - 20) // above the right edge exit
-        };
-        while (placed.iter())
-            .any(|&(x, y)| (x - label_pos.0).abs() < 110 && (y - label_pos.1).abs() < 16)
-        {
-            label_pos.1 -= 16;
+            right_exits.push((o.name.clone(), anchor));
         }
-        placed.push(label_pos);
-        root.draw(&Text::new(o.name.clone(), label_pos, style))
-            .map_err(drawing_error)?;
+    }
+    // Lines leaving through the right edge (the shaft orders near the floor): labels
+    // right-aligned just inside the edge, spread apart and tied to their line's end
+    // by a leader, so each sits next to its own line.
+    let targets: Vec<i32> = right_exits.iter().map(|(_, a)| a.1 - 9).collect();
+    let (top, bottom) = (super::pixel_in(root, chart, (x0, y1)).1, super::pixel_in(root, chart, (x0, y0)).1);
+    let ys = super::spread_labels(&targets, 17, top + 8, bottom - 8);
+    for ((name, anchor), y) in right_exits.iter().zip(ys) {
+        let text_end = anchor.0 - 30;
+        let w = super::label_width_px(name, 15);
+        root.draw(&Rectangle::new(
+            [(text_end - w - 2, y - 9), (text_end + 2, y + 9)],
+            WHITE.mix(0.85).filled(),
+        ))
+        .map_err(drawing_error)?;
+        root.draw(&PathElement::new(
+            vec![(text_end + 3, y), (anchor.0 - 2, anchor.1)],
+            ORDER.mix(0.6).stroke_width(1),
+        ))
+        .map_err(drawing_error)?;
+        root.draw(&Text::new(
+            name.clone(),
+            (text_end, y),
+            style.clone().pos(Pos::new(HPos::Right, VPos::Center)),
+        ))
+        .map_err(drawing_error)?;
     }
     Ok(())
 }
@@ -349,13 +379,25 @@ where
     DB::ErrorType: 'static,
 {
     let style = ("sans-serif", 12).into_font().color(&RGBColor(60, 60, 60));
+    let last_speed = c.speeds_rpm.len().saturating_sub(1);
     let mut placed: Vec<(i32, i32)> = Vec::new();
+    // Tracks that reach the right edge: (label, pixel of the last point).
+    let mut at_edge: Vec<(String, (i32, i32))> = Vec::new();
     for t in &c.tracks {
         let last = (0..c.speeds_rpm.len())
             .rev()
             .find(|&k| t.present(k) && w.contains(c.speeds_rpm[k], t.frequencies_hz[k]));
         let Some(k) = last else { continue };
-        let (px, py) = chart.backend_coord(&(c.speeds_rpm[k], t.frequencies_hz[k]));
+        let (px, py) = super::pixel_in(root, chart, (c.speeds_rpm[k], t.frequencies_hz[k]));
+        // The mode's number where the label sits: the number `modal` and
+        // `critical-speeds` give it at that speed.
+        let label = t.mode_index[k].map_or_else(|| t.track.to_string(), |m| m.to_string());
+        if k == last_speed {
+            at_edge.push((label, (px, py)));
+            continue;
+        }
+        // A track that leaves through the top edge: beside its last point, left out
+        // when it would overprint another.
         let pos = (px + 3, py - 6);
         if placed
             .iter()
@@ -364,18 +406,38 @@ where
             continue;
         }
         placed.push(pos);
-        // The mode's number where the label sits: the number `modal` and
-        // `critical-speeds` give it at that speed.
-        let label = t.mode_index[k].map_or_else(|| t.track.to_string(), |m| m.to_string());
         root.draw(&Text::new(label, pos, style.clone()))
             .map_err(drawing_error)?;
+    }
+    // In the margin right of the plot, every track's number, spread apart where
+    // tracks end close together, each with a leader to its curve's end.
+    let (top, bottom) = (
+        super::pixel_in(root, chart, (w.x0, w.y1)).1,
+        super::pixel_in(root, chart, (w.x0, w.y0)).1,
+    );
+    let targets: Vec<i32> = at_edge.iter().map(|(_, p)| p.1).collect();
+    let ys = super::spread_labels(&targets, 12, top, bottom);
+    for ((label, (px, py)), y) in at_edge.iter().zip(ys) {
+        if (y - py).abs() > 2 {
+            root.draw(&PathElement::new(
+                vec![(px + 1, *py), (px + 9, y)],
+                RGBColor(120, 120, 120).stroke_width(1),
+            ))
+            .map_err(drawing_error)?;
+        }
+        root.draw(&Text::new(
+            label.clone(),
+            (px + 11, y),
+            style.clone().pos(Pos::new(HPos::Left, VPos::Center)),
+        ))
+        .map_err(drawing_error)?;
     }
     Ok(())
 }
 
 /// Legend entries of the whirl colours and of the order lines (drawn per segment
 /// and per order, so they carry no legend of their own).
-fn draw_legend_keys<DB: DrawingBackend>(chart: &mut Chart<'_, DB>) -> Result<(), String>
+fn draw_legend_keys<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
@@ -402,9 +464,7 @@ where
         ))
         .map_err(drawing_error)?
         .label("excitation orders")
-        .legend(|(x, y)| {
-            PathElement::new(vec![(x, y), (x + 8, y), (x + 12, y), (x + 20, y)], ORDER)
-        });
+        .legend(|at| super::dashed_key(at, ORDER.stroke_width(1)));
     Ok(())
 }
 

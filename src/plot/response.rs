@@ -4,7 +4,7 @@
 //! [`Response`](crate::analysis::response::Response). Mesh excitation: the dynamic
 //! mesh force against speed ([`mesh_response_plot`]). Does no analysis.
 
-use super::{draw_axes, drawing_error, shade_envelope, Chart, PlotError};
+use super::{draw_axes, drawing_error, pixel_in, shade_envelope, Chart, PlotError};
 use crate::analysis::response::Response;
 use crate::model::OperatingEnvelope;
 use plotters::coord::Shift;
@@ -124,6 +124,8 @@ where
     if let Some(env) = &options.envelope {
         shade_envelope(&mut amp, env, (x0, x1), (0.0, y1), "operating envelope")?;
     }
+    // Peak labels already drawn (pixel boxes), so later ones move up, not over them.
+    let mut placed: Vec<LabelBox> = Vec::new();
     for (k, p) in r.probes.iter().enumerate() {
         let colour = PALETTE[k % PALETTE.len()];
         amp.draw_series(LineSeries::new(
@@ -134,9 +136,12 @@ where
             colour.stroke_width(2),
         ))
         .map_err(drawing_error)?
-        .label(format!("{} ({})", p.name, p.direction.as_str()))
+        .label(probe_label(&p.name, p.direction.as_str()))
         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
-        draw_peaks(area, &mut amp, r, &p.name, colour)?;
+    }
+    // Labels after every curve, so no later curve crosses a label's box.
+    for (k, p) in r.probes.iter().enumerate() {
+        draw_peaks(area, &mut amp, r, &p.name, PALETTE[k % PALETTE.len()], &mut placed)?;
     }
     amp.configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)
@@ -148,14 +153,29 @@ where
     Ok(())
 }
 
+/// A probe's legend entry: its name, and the direction when the name does not
+/// already end in it (`input:2:major` is not followed by "(major)").
+fn probe_label(name: &str, direction: &str) -> String {
+    if name.ends_with(&format!(":{direction}")) {
+        name.to_string()
+    } else {
+        format!("{name} ({direction})")
+    }
+}
+
+/// A drawn label's box in pixels: left, top, right, bottom.
+type LabelBox = (i32, i32, i32, i32);
+
 /// The peaks of probe `probe`: a dot each and, where the half-power band is known,
-/// the band and a label with the speed and AF.
+/// the band and a label with the speed and AF, above and right of the dot on a
+/// white box, moved up past the labels already `placed`.
 fn draw_peaks<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     amp: &mut Chart<'_, DB>,
     r: &Response,
     probe: &str,
     colour: RGBColor,
+    placed: &mut Vec<LabelBox>,
 ) -> Result<(), String>
 where
     DB::ErrorType: 'static,
@@ -178,10 +198,23 @@ where
                 Some(af) => format!("{:.0} rpm, AF {:.1}", peak.speed_rpm, af),
                 None => format!("{:.0} rpm", peak.speed_rpm),
             };
-            let at = amp.backend_coord(&(peak.speed_rpm, um(peak.amplitude_m)));
+            let at = pixel_in(area, amp, (peak.speed_rpm, um(peak.amplitude_m)));
+            let (w, h) = (super::label_width_px(&label, 14) + 6, 18);
+            let mut b: LabelBox = (at.0 + 6, at.1 - 8 - h, at.0 + 6 + w, at.1 - 8);
+            let overlaps = |b: &LabelBox, o: &LabelBox| b.0 < o.2 && o.0 < b.2 && b.1 < o.3 && o.1 < b.3;
+            while let Some(o) = placed.iter().find(|o| overlaps(&b, o)) {
+                let up = b.3 - o.1 + 2;
+                b = (b.0, b.1 - up, b.2, b.3 - up);
+            }
+            placed.push(b);
+            area.draw(&Rectangle::new(
+                [(b.0, b.1), (b.2, b.3)],
+                WHITE.mix(0.85).filled(),
+            ))
+            .map_err(drawing_error)?;
             area.draw(&Text::new(
                 label,
-                (at.0 + 8, at.1 - 4),
+                (b.0 + 3, b.1 + 2),
                 ("sans-serif", 14).into_font().color(&colour),
             ))
             .map_err(drawing_error)?;
@@ -391,7 +424,7 @@ where
                     colour.filled(),
                 )))
                 .map_err(drawing_error)?;
-            let at = chart.backend_coord(&(peak.speed_rpm, peak.force_n));
+            let at = pixel_in(&root, &chart, (peak.speed_rpm, peak.force_n));
             root.draw(&Text::new(
                 format!("{:.0} rpm, {:.0} Hz", peak.speed_rpm, peak.frequency_hz),
                 (at.0 + 8, at.1 - 16),

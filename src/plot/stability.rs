@@ -76,7 +76,7 @@ where
             ))
             .map_err(e)?
             .label(name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey));
+            .legend(move |at| super::dashed_key(at, grey.stroke_width(1)));
     }
     for (k, (curve, name)) in [
         (&s.first_forward, "first forward mode"),
@@ -101,8 +101,10 @@ where
                 PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
             });
     }
+    let first = s.first_forward.log_dec.first().copied().unwrap_or(f64::NAN);
     for (q, level) in [(s.q_at_log_dec_0_1, 0.1), (s.q_at_log_dec_0, 0.0)] {
-        if let Some(q) = q {
+        // A mode already at or below the level at Q = 0 crosses nothing: no marker.
+        if let Some(q) = q.filter(|&q| !(q <= 0.0 && first <= level)) {
             chart
                 .draw_series(std::iter::once(Circle::new(
                     (kn(q), level),
@@ -110,7 +112,7 @@ where
                     RGBColor(230, 130, 0).filled(),
                 )))
                 .map_err(e)?;
-            let at = chart.backend_coord(&(kn(q), level));
+            let at = super::pixel_in(root, &chart, (kn(q), level));
             root.draw(&Text::new(
                 format!("Q = {} kN/m", tick((kn(q) * 10.0).round() / 10.0)),
                 (at.0 + 8, at.1 - 18),

@@ -156,8 +156,10 @@ pub fn peaks(
         .collect()
 }
 
-/// Names frequency `f` by the nearest order (1…8) of a line, or a mesh order ± one shaft
-/// order (a sideband), within `tolerance_hz` (at least 1 % of f).
+/// Names frequency `f` by the nearest order of a line (shafts 1…8, meshes 1…20: the
+/// mesh-stiffness wave of a contact ratio near 1.5 has strong odd harmonics far up),
+/// or a mesh order ± one shaft order (a sideband), within `tolerance_hz` (at least
+/// 1 % of f).
 pub fn label(f: f64, tolerance_hz: f64, lines: &[OrderLine]) -> (String, Option<f64>) {
     let tol = tolerance_hz.max(0.01 * f);
     let mut best: Option<(f64, String, f64)> = None;
@@ -171,7 +173,8 @@ pub fn label(f: f64, tolerance_hz: f64, lines: &[OrderLine]) -> (String, Option<
             l.fundamental_hz.min(l.fundamental_end_hz),
             l.fundamental_hz.max(l.fundamental_end_hz),
         );
-        for j in 1..=8u32 {
+        let highest = if l.name.starts_with("mesh") { 20 } else { 8 };
+        for j in 1..=highest {
             let jf = f64::from(j);
             if hi > lo * (1.0 + 1e-9) {
                 // A swept line covers a band: any peak inside it is that order passing by.
@@ -263,6 +266,9 @@ mod tests {
         assert_eq!(label(1963.0, 1.0, &lines).0, "mesh A 2× − shaft input 1×");
         assert_eq!(label(74.2, 1.0, &lines).0, "shaft input 2×");
         assert_eq!(label(555.0, 1.0, &lines).0, "unmatched");
+        // High mesh harmonics are named too (the rig's 9× and 11× at 5000 rpm were not).
+        assert_eq!(label(11_004.0, 1.0, &lines).0, "mesh A 11×");
+        assert_eq!(label(20_000.0, 1.0, &lines).0, "mesh A 20×");
         let swept = [OrderLine {
             name: "mesh A".into(),
             fundamental_hz: 1000.0,
