@@ -283,3 +283,148 @@ fn convergence_and_mesh_map_print_json() {
     assert!(s[0] < s[1] && s[1] < s[2], "{s:?}");
     assert_eq!(j["ripple_bands"].as_array().map(Vec::len), Some(1));
 }
+
+/// Every analysis command takes `--format json` and `--quiet`, and then prints one
+/// JSON object on stdout (nothing else), so a script can call any of them alike.
+#[test]
+fn every_analysis_command_takes_format_json_and_quiet() {
+    let rig = repo_path("config/double_helical_rig.yaml");
+    let rig = rig.to_str().unwrap_or_default();
+    let single = repo_path("config/single_shaft_rotor.yaml");
+    let targets = repo_path("config/calibration/single_shaft_rotor.taptest.yaml");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let csv = dir.path().join("sim.csv");
+    let commands: Vec<Vec<&str>> = vec![
+        vec!["check-model", "--model", rig],
+        vec![
+            "modal",
+            "--model",
+            rig,
+            "--speed-rpm",
+            "3000",
+            "--modes",
+            "6",
+        ],
+        vec![
+            "campbell",
+            "--model",
+            rig,
+            "--from-rpm",
+            "0",
+            "--to-rpm",
+            "3000",
+            "--steps",
+            "4",
+            "--max-frequency-hz",
+            "800",
+        ],
+        vec![
+            "critical-speeds",
+            "--model",
+            rig,
+            "--from-rpm",
+            "2000",
+            "--to-rpm",
+            "2500",
+            "--order",
+            "mesh A 1x",
+        ],
+        vec![
+            "mesh-map",
+            "--model",
+            rig,
+            "--factor-steps",
+            "2",
+            "--from-rpm",
+            "2000",
+            "--to-rpm",
+            "2500",
+            "--order",
+            "mesh A 1x",
+        ],
+        vec!["convergence", "--model", rig, "--refinements", "1,2"],
+        vec![
+            "response",
+            "--model",
+            rig,
+            "--unbalance",
+            "input:2:100",
+            "--probe",
+            "input:2",
+            "--from-rpm",
+            "1000",
+            "--to-rpm",
+            "2000",
+            "--steps",
+            "5",
+        ],
+        vec![
+            "stability",
+            "--model",
+            rig,
+            "--speed-rpm",
+            "3000",
+            "--node",
+            "input:3",
+            "--steps",
+            "3",
+        ],
+        vec![
+            "simulate",
+            "--model",
+            rig,
+            "--speed-rpm",
+            "3000",
+            "--duration-s",
+            "0.005",
+            "--out",
+            csv.to_str().unwrap_or_default(),
+        ],
+        vec![
+            "calibrate",
+            "--model",
+            single.to_str().unwrap_or_default(),
+            "--targets",
+            targets.to_str().unwrap_or_default(),
+        ],
+    ];
+    for args in commands {
+        let mut with_flags = args.clone();
+        with_flags.extend(["--format", "json", "--quiet"]);
+        let (code, json, err) = run(&with_flags);
+        // critical-speeds exits 2 when an excited crossing fails its margin; still JSON.
+        assert!(
+            code == 0 || (args[0] == "critical-speeds" && code == 2),
+            "{args:?}: exit {code}\n{err}"
+        );
+        assert!(
+            json.is_object(),
+            "{args:?}: stdout is not one JSON object\n{err}"
+        );
+    }
+    // check-model's JSON has the facts of its table.
+    let (_, j, _) = run(&["check-model", "--model", rig, "--format", "json"]);
+    assert_eq!(j["dof"].as_u64(), Some(72));
+    assert_eq!(j["rigid_body_modes"].as_u64(), Some(1));
+    assert_eq!(j["bearings"][0]["node"].as_str(), Some("input:1"));
+    assert_eq!(
+        j["gear_sets"][0]["helices"].as_array().map(Vec::len),
+        Some(2)
+    );
+    // An invalid file: exit 1, and still one object saying so.
+    let bad = dir.path().join("bad.yaml");
+    std::fs::write(&bad, "name: [").expect("write");
+    let (code, j, err) = run(&[
+        "check-model",
+        bad.to_str().unwrap_or_default(),
+        "--format",
+        "json",
+    ]);
+    assert_eq!(code, 1);
+    assert_eq!(j["valid"].as_bool(), Some(false));
+    assert!(
+        j["error"].as_str().is_some_and(|e| e.contains("bad.yaml")),
+        "{j}"
+    );
+    assert!(err.contains("invalid:"), "{err}");
+}

@@ -342,13 +342,25 @@ fn check_model_plot_draws_the_geometry_and_reports_an_unwritable_path() {
         "{summary}"
     );
 
-    // Unwritable: a directory that does not exist; and an unknown figure type.
-    let nowhere = dir.path().join("no/such/dir/rig.svg");
+    // A folder that does not exist yet is created, as `replay --out` does.
+    let fresh = dir.path().join("new/folder/rig.svg");
+    let out = run("config/double_helical_rig.yaml", &fresh);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(fresh.is_file());
+    // Unwritable: a folder path through a regular file; and an unknown figure type.
+    let blocker = dir.path().join("a_file");
+    std::fs::write(&blocker, "not a folder").unwrap();
+    let nowhere = blocker.join("rig.svg");
     let out = run("config/double_helical_rig.yaml", &nowhere);
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8(out.stderr).unwrap();
     assert!(
-        err.contains("writing the geometry plot") && err.contains("no/such/dir/rig.svg"),
+        err.contains("writing the geometry plot") && err.contains("a_file/rig.svg"),
         "{err}"
     );
     assert!(

@@ -52,7 +52,7 @@ fn parse_readme(text: &str) -> Vec<Block> {
     let mut blocks = Vec::new();
     let mut i = 0;
     while i < lines.len() {
-        if lines[i].trim_end() != "```sh" {
+        if lines[i].trim() != "```sh" {
             i += 1;
             continue;
         }
@@ -60,7 +60,7 @@ fn parse_readme(text: &str) -> Vec<Block> {
         i += 1;
         let mut pending = String::new();
         let mut start = 0;
-        while i < lines.len() && lines[i].trim_end() != "```" {
+        while i < lines.len() && lines[i].trim() != "```" {
             let line = lines[i];
             if pending.is_empty() {
                 start = i + 1;
@@ -76,16 +76,21 @@ fn parse_readme(text: &str) -> Vec<Block> {
             i += 1;
         }
         i += 1;
-        // The output excerpt: the next ```text block, if nothing but blank lines and
-        // one prose line ("prints:") come before it.
+        // The output excerpt: a ```text block that starts within a few lines (a
+        // sentence saying what it is may come between), up to the next ```sh block.
         let mut j = i;
-        while j < lines.len() && j < i + 3 && lines[j].trim_end() != "```text" {
+        while j < lines.len() && j < i + 6 && !matches!(lines[j].trim(), "```text" | "```sh") {
             j += 1;
         }
-        if j < lines.len() && lines[j].trim_end() == "```text" {
+        if j < lines.len() && lines[j].trim() == "```text" {
+            let indent = lines[j].len() - lines[j].trim_start().len();
             j += 1;
-            while j < lines.len() && lines[j].trim_end() != "```" {
-                block.excerpt.push(lines[j].trim_end().to_string());
+            while j < lines.len() && lines[j].trim() != "```" {
+                let line = lines[j];
+                let strip = line.len() - line.trim_start().len();
+                block
+                    .excerpt
+                    .push(line[strip.min(indent)..].trim_end().to_string());
                 j += 1;
             }
             i = j + 1;
@@ -176,7 +181,11 @@ fn every_readme_example_runs_as_written() {
             ran += 1;
         }
         let lines: Vec<&str> = printed.lines().map(str::trim_end).collect();
-        for want in block.excerpt.iter().filter(|l| !l.trim().is_empty() && l.trim() != "…") {
+        for want in block
+            .excerpt
+            .iter()
+            .filter(|l| !l.trim().is_empty() && l.trim() != "…")
+        {
             assert!(
                 lines.contains(&want.as_str()),
                 "README.md: the output excerpt after the example at line {} has a line the commands did not print:\n{want}\n--- printed:\n{printed}",
@@ -195,14 +204,20 @@ fn every_readme_example_runs_as_written() {
 
 #[test]
 fn the_parser_reads_continuations_exit_comments_and_excerpts() {
-    let text = "intro\n```sh\n# a comment\ngeared_rotor_monitor modal --model \"a b.yaml\" \\\n  --modes 3   # exit 2\nbash .ci/run\n```\nprints:\n```text\nline one\n…\n```\n";
+    let text = "intro\n```sh\n# a comment\ngeared_rotor_monitor modal --model \"a b.yaml\" \\\n  --modes 3   # exit 2\nbash .ci/run\n```\nprints:\n```text\nline one\n…\n```\n- item\n  ```sh\n  geared_rotor_monitor campbell\n  ```\n  ```text\n    indented\n  ```\n";
     let blocks = parse_readme(text);
-    assert_eq!(blocks.len(), 1);
     let b = &blocks[0];
     assert_eq!(b.examples.len(), 1);
-    assert_eq!(b.examples[0].args, ["modal", "--model", "a b.yaml", "--modes", "3"]);
+    assert_eq!(
+        b.examples[0].args,
+        ["modal", "--model", "a b.yaml", "--modes", "3"]
+    );
     assert_eq!(b.examples[0].expected_status, 2);
     assert_eq!(b.examples[0].line, 4);
     assert_eq!(b.skipped.len(), 1);
     assert_eq!(b.excerpt, ["line one", "…"]);
+    // A block inside a list item: the item's indentation is not part of the text.
+    assert_eq!(blocks.len(), 2);
+    assert_eq!(blocks[1].examples[0].args, ["campbell"]);
+    assert_eq!(blocks[1].excerpt, ["  indented"]);
 }

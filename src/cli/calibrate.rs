@@ -1,16 +1,15 @@
 //! `calibrate`: fit named parameters of a machine file to modal targets and write
 //! the updated file. Reads the files, calls [`crate::analysis::calibrate`], prints.
 
-use crate::analysis::calibrate::{
-    calibration_from_yaml, fit_with_progress, parameter_from_arg, targets_from_csv, updated_machine_file,
-    Calibration, Fit, FitOptions, Pairing, Problem,
-};
 use super::format::TableOrJson;
 use super::sweep::Progress;
+use crate::analysis::calibrate::{
+    calibration_from_yaml, fit_with_progress, parameter_from_arg, targets_from_csv,
+    updated_machine_file, Calibration, Fit, FitOptions, Pairing, Problem,
+};
 use anyhow::Context;
 use std::path::PathBuf;
 use std::process::ExitCode;
-
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum PairingArg {
@@ -111,7 +110,11 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
     }
     cal.options.solver_dense |= args.dense;
     let problem = Problem::new(&model_text, &args.model, cal)?;
-    let progress = Progress::new(problem.options.starts.max(1) as u64, args.quiet, "calibrate: starts");
+    let progress = Progress::new(
+        problem.options.starts.max(1) as u64,
+        args.quiet,
+        "calibrate: starts",
+    );
     let result = fit_with_progress(&problem, &|| progress.tick());
     progress.finish();
     let result = result?;
@@ -137,7 +140,7 @@ pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
     }
     match args.format {
         TableOrJson::Json => println!("{}", serde_json::to_string_pretty(&result)?),
-        TableOrJson::Table => print_table(&result),
+        TableOrJson::Table => print_table(&result, problem.options.max_iterations),
     }
     let unidentifiable = result.parameters.iter().any(|p| !p.identifiable);
     Ok(if unidentifiable {
@@ -154,17 +157,17 @@ fn file_name(p: &std::path::Path) -> String {
     )
 }
 
-fn print_table(f: &Fit) {
+fn print_table(f: &Fit, max_iterations: usize) {
+    let outcome = if f.converged {
+        "converged".to_string()
+    } else if f.iterations >= max_iterations {
+        format!("not converged: stopped at the iteration limit ({max_iterations}; raise it with --max-iterations)")
+    } else {
+        "not converged: stalled (no damped step lowered the cost, yet the gradient within the bounds has not vanished; see the README)".to_string()
+    };
     println!(
-        "cost {:.4e} -> {:.4e}, {} iterations, {}",
-        f.initial_cost,
-        f.cost,
-        f.iterations,
-        if f.converged {
-            "converged"
-        } else {
-            "not converged"
-        }
+        "cost {:.4e} -> {:.4e}, {} iterations, {outcome}",
+        f.initial_cost, f.cost, f.iterations,
     );
     if f.starts.len() > 1 {
         let mut costs: Vec<f64> = f.starts.iter().filter_map(|s| s.cost).collect();
@@ -173,7 +176,7 @@ fn print_table(f: &Fit) {
         let failed = f.starts.iter().filter(|s| s.cost.is_none()).count();
         let shown: Vec<String> = costs.iter().take(8).map(|c| format!("{c:.4e}")).collect();
         println!(
-            "best of {} starts: start {} (0 = the file's values); {near} within 1 % of the best cost, {failed} failed; lowest costs {}",
+            "best of {} starts: start {} (0 = the file's values); {near} within 1 % of the best cost, {failed} failed (a trial model without a mode some target's selector accepts, or one that does not validate); lowest costs {}",
             f.starts.len(),
             f.best_start,
             shown.join(", ")
@@ -206,12 +209,22 @@ fn print_table(f: &Fit) {
         "target", "quantity", "target", "model", "error %", "mode", "kind", "whirl", "MAC"
     );
     for r in &f.residuals {
+        // A clear band with no mode inside has no model value and no paired shape.
+        let model = if r.model_value.is_finite() {
+            format!("{:.5}", r.model_value)
+        } else {
+            "none inside".to_string()
+        };
+        let mac = match r.mode_index {
+            Some(_) => format!("{:.3}", r.mac),
+            None => "-".to_string(),
+        };
         println!(
-            "{:<28} {:<18} {:>12.5} {:>12.5} {:>9.3} {:>5} {:>10} {:>9} {:>6.3}",
+            "{:<28} {:<18} {:>12.5} {:>12} {:>9.3} {:>5} {:>10} {:>9} {:>6}",
             r.target,
             r.quantity,
             r.target_value,
-            r.model_value,
+            model,
             r.error_percent,
             r.mode_index.map_or("-".to_string(), |i| i.to_string()),
             if r.mode_index.is_some() {
@@ -224,7 +237,7 @@ fn print_table(f: &Fit) {
             } else {
                 "-"
             },
-            r.mac
+            mac
         );
     }
     println!("\nsensitivity (% change of the model value per % change of the parameter)");

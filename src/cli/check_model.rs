@@ -290,7 +290,9 @@ fn summarise(model: &Model, system: &System, file: &Path) -> anyhow::Result<Summ
                         node_b: model.node_name(m.node_b),
                         base_radius_a_mm: g.base_radius_a_m() * 1e3,
                         base_radius_b_mm: g.base_radius_b_m() * 1e3,
-                        transverse_pressure_angle_deg: g.transverse_pressure_angle_rad().to_degrees(),
+                        transverse_pressure_angle_deg: g
+                            .transverse_pressure_angle_rad()
+                            .to_degrees(),
                         base_helix_angle_deg: g.base_helix_angle_rad().to_degrees(),
                         transverse_contact_ratio: g.transverse_contact_ratio(),
                         overlap_ratio: g.overlap_ratio(),
@@ -355,7 +357,10 @@ fn support_warning(s: &Summary) -> Option<String> {
         "a shaft is held at too few points or directions (one bearing leaves it free to tilt)"
             .to_string()
     } else {
-        format!("no bearing has stiffness in {}", s.unheld_directions.join(", "))
+        format!(
+            "no bearing has stiffness in {}",
+            s.unheld_directions.join(", ")
+        )
     };
     Some(format!(
         "{n} rigid-body modes where the drive train(s) need {expected}: {why}; every analysis will show the extra zero-frequency modes"

@@ -273,14 +273,18 @@ pub fn print_table(found: &[CriticalSpeed], load_nm: f64, from: f64, to: f64) {
         );
     }
     let failing = found.iter().filter(|c| !c.pass).count();
-    let counted = found.iter().filter(|c| fails(c)).count();
-    println!(
-        "{} critical speeds, {failing} failing their separation margin, {counted} of them on a crossing its order excites or of unknown severity (those decide the exit status)",
-        found.len()
-    );
     if found.iter().all(|c| c.severity.is_none()) {
+        println!(
+            "{} critical speeds, {failing} failing their separation margin",
+            found.len()
+        );
         println!("severity: not computed by this command (`critical-speeds` judges each crossing)");
     } else {
+        let counted = found.iter().filter(|c| fails(c)).count();
+        println!(
+            "{} critical speeds, {failing} failing their separation margin, {counted} of them on a crossing its order excites or of unknown severity (those decide the exit status)",
+            found.len()
+        );
         println!(
             "severity: mesh orders — resonant dynamic mesh force for the machine file's transmission error, and its share of the rated static mesh force; shaft 1× — unbalance response over U/W; excited = at or above the threshold"
         );

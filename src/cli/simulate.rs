@@ -4,6 +4,7 @@
 //! the traces, an SVG/PNG plot, a summary JSON and a synthetic rosbag2 MCAP
 //! recording of the rig. No physics here.
 
+use super::format::TableOrJson;
 use crate::bag::{BagWriter, QosProfile};
 use crate::fem::{Dof, System};
 use crate::model::{Model, NodeId};
@@ -11,7 +12,6 @@ use crate::msgs::Float64;
 use crate::sim::{
     self, report, SimOptions, SimResult, SpeedProfile, Summary, TransmissionError, VariationModel,
 };
-use super::format::TableOrJson;
 use anyhow::{anyhow, Context};
 use serde_json::json;
 use std::io::{BufWriter, IsTerminal, Write};
@@ -261,7 +261,8 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         Ok(v)
     };
     if let Some(p) = &args.summary_json {
-        let text = serde_json::to_string_pretty(&summary_value()?).context("encoding the summary")?;
+        let text =
+            serde_json::to_string_pretty(&summary_value()?).context("encoding the summary")?;
         super::format::create_parent(p)?;
         std::fs::write(p, text + "\n")
             .with_context(|| format!("writing the summary {}", p.display()))?;

@@ -9,8 +9,8 @@ use crate::modal::Whirl;
 use crate::model::OperatingEnvelope;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use std::path::Path;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
+use std::path::Path;
 
 /// What to draw besides the curves.
 #[derive(Debug, Clone, PartialEq)]
@@ -317,7 +317,10 @@ where
     // right-aligned just inside the edge, spread apart and tied to their line's end
     // by a leader, so each sits next to its own line.
     let targets: Vec<i32> = right_exits.iter().map(|(_, a)| a.1 - 9).collect();
-    let (top, bottom) = (super::pixel_in(root, chart, (x0, y1)).1, super::pixel_in(root, chart, (x0, y0)).1);
+    let (top, bottom) = (
+        super::pixel_in(root, chart, (x0, y1)).1,
+        super::pixel_in(root, chart, (x0, y0)).1,
+    );
     let ys = super::spread_labels(&targets, 17, top + 8, bottom - 8);
     for ((name, anchor), y) in right_exits.iter().zip(ys) {
         let text_end = anchor.0 - 30;

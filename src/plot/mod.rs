@@ -91,17 +91,20 @@ pub(crate) fn label_width_px(text: &str, size_px: u32) -> i32 {
     (text.chars().count() as f64 * 0.54 * f64::from(size_px)).ceil() as i32
 }
 
+/// Two dashes of a legend key, in pixels relative to the key's anchor.
+pub(crate) type DashedKey<DB> = plotters::element::ComposedElement<
+    (i32, i32),
+    DB,
+    plotters::element::PathElement<(i32, i32)>,
+    plotters::element::PathElement<(i32, i32)>,
+>;
+
 /// A legend key for a dashed line: two dashes, as the plot draws it (a solid
 /// key would tell of a solid line).
 pub(crate) fn dashed_key<DB: plotters::prelude::DrawingBackend>(
     (x, y): (i32, i32),
     style: plotters::style::ShapeStyle,
-) -> plotters::element::ComposedElement<
-    (i32, i32),
-    DB,
-    plotters::element::PathElement<(i32, i32)>,
-    plotters::element::PathElement<(i32, i32)>,
-> {
+) -> DashedKey<DB> {
     use plotters::element::{EmptyElement, PathElement};
     EmptyElement::at((x, y))
         + PathElement::new(vec![(0, 0), (8, 0)], style)
@@ -128,24 +131,35 @@ pub(crate) fn spread_labels(targets: &[i32], gap: i32, lo: i32, hi: i32) -> Vec<
                 break;
             }
             let len = l1 + l2;
-            let top = (f1..f1 + len).map(|j| t[j] - (j - f1) as f64 * g).sum::<f64>() / len as f64;
+            let top = (f1..f1 + len)
+                .map(|j| t[j] - (j - f1) as f64 * g)
+                .sum::<f64>()
+                / len as f64;
             blocks.truncate(blocks.len() - 2);
             blocks.push((f1, len, top));
         }
     }
     let mut pos: Vec<f64> = vec![0.0; n];
     for (first, len, top) in blocks {
-        for j in first..first + len {
-            pos[j] = top + (j - first) as f64 * g;
+        for (k, p) in pos[first..first + len].iter_mut().enumerate() {
+            *p = top + k as f64 * g;
         }
     }
     // Inside the bounds, still `gap` apart (forward from the top, back from the bottom).
     for k in 0..n {
-        let floor = if k == 0 { f64::from(lo) } else { pos[k - 1] + g };
+        let floor = if k == 0 {
+            f64::from(lo)
+        } else {
+            pos[k - 1] + g
+        };
         pos[k] = pos[k].max(floor);
     }
     for k in (0..n).rev() {
-        let ceil = if k + 1 == n { f64::from(hi) } else { pos[k + 1] - g };
+        let ceil = if k + 1 == n {
+            f64::from(hi)
+        } else {
+            pos[k + 1] - g
+        };
         pos[k] = pos[k].min(ceil);
     }
     let mut out = vec![0; n];
@@ -238,7 +252,10 @@ mod tests {
     #[test]
     fn lone_labels_stay_and_close_ones_spread_about_their_targets() {
         // Far apart: unchanged, in the caller's order.
-        assert_eq!(spread_labels(&[300, 100, 200], 12, 0, 1000), [300, 100, 200]);
+        assert_eq!(
+            spread_labels(&[300, 100, 200], 12, 0, 1000),
+            [300, 100, 200]
+        );
         // Three within 4 px of each other: 12 px apart, centred on their mean (102).
         let p = spread_labels(&[104, 100, 102], 12, 0, 1000);
         let mut s = p.clone();

@@ -141,7 +141,14 @@ where
     }
     // Labels after every curve, so no later curve crosses a label's box.
     for (k, p) in r.probes.iter().enumerate() {
-        draw_peaks(area, &mut amp, r, &p.name, PALETTE[k % PALETTE.len()], &mut placed)?;
+        draw_peaks(
+            area,
+            &mut amp,
+            r,
+            &p.name,
+            PALETTE[k % PALETTE.len()],
+            &mut placed,
+        )?;
     }
     amp.configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)
@@ -201,7 +208,8 @@ where
             let at = pixel_in(area, amp, (peak.speed_rpm, um(peak.amplitude_m)));
             let (w, h) = (super::label_width_px(&label, 14) + 6, 18);
             let mut b: LabelBox = (at.0 + 6, at.1 - 8 - h, at.0 + 6 + w, at.1 - 8);
-            let overlaps = |b: &LabelBox, o: &LabelBox| b.0 < o.2 && o.0 < b.2 && b.1 < o.3 && o.1 < b.3;
+            let overlaps =
+                |b: &LabelBox, o: &LabelBox| b.0 < o.2 && o.0 < b.2 && b.1 < o.3 && o.1 < b.3;
             while let Some(o) = placed.iter().find(|o| overlaps(&b, o)) {
                 let up = b.3 - o.1 + 2;
                 b = (b.0, b.1 - up, b.2, b.3 - up);
@@ -372,7 +380,8 @@ where
         .copied()
         .filter(|v| v.is_finite())
         .fold(0.0f64, f64::max);
-    let y1 = 1.08 * top.max(1e-9);
+    // Headroom for the legend (upper left) and the peak labels above their dots.
+    let y1 = 1.25 * top.max(1e-9);
     let mut chart = ChartBuilder::on(&root)
         .margin(12)
         .x_label_area_size(40)
@@ -403,13 +412,23 @@ where
                 PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
             });
         if l.helices.len() > 1 {
-            for h in &l.helices {
-                chart
+            for (i, h) in l.helices.iter().enumerate() {
+                let series = chart
                     .draw_series(LineSeries::new(
                         r.speeds_rpm.iter().copied().zip(h.force_n.iter().copied()),
                         colour.mix(0.5).stroke_width(1),
                     ))
                     .map_err(drawing_error)?;
+                if i == 0 {
+                    series
+                        .label(format!("{} h{}, each helix", l.gear_set, l.harmonic))
+                        .legend(move |(x, y)| {
+                            PathElement::new(
+                                vec![(x, y), (x + 20, y)],
+                                colour.mix(0.5).stroke_width(1),
+                            )
+                        });
+                }
             }
         }
         for peak in r
