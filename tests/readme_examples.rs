@@ -6,7 +6,8 @@
 //! command) and that every line of the ```text block right after the commands
 //! appears, as written, in what they printed (`…` lines stand for left-out output).
 //!
-//! Not run here, and said so by name when found: the DDS commands (`node`, `play`,
+//! Not run here, and said so by name when found: the one command marked `# long`
+//! (the 96-start paper calibration, ≈ 1 min in the test build), the DDS commands (`node`, `play`,
 //! `replay --live`, which need a peer or a client; tests/ros_*.rs and
 //! tests/dashboard_live.rs run them on loopback) and the setup lines (`bash .ci/run`,
 //! `source …`, `ros2 …`, `launch_scripts/…`), which `.ci/run` itself runs.
@@ -127,7 +128,9 @@ fn command(line: &str, at: usize, block: &mut Block) {
     };
     let needs_dds = matches!(args.first().map(String::as_str), Some("node" | "play"))
         || args.iter().any(|a| a == "--live");
-    if needs_dds {
+    // `# long`: a command the README itself says takes too long for a test (the
+    // 96-start paper calibration); there may be only one (checked below).
+    if needs_dds || comment.starts_with("long") {
         block.skipped.push((at, code.to_string()));
         return;
     }
@@ -193,6 +196,15 @@ fn every_readme_example_runs_as_written() {
             );
         }
     }
+    let long: Vec<&(usize, String)> = blocks
+        .iter()
+        .flat_map(|b| &b.skipped)
+        .filter(|(_, line)| line.contains("calibrate"))
+        .collect();
+    assert!(
+        long.len() <= 1,
+        "more than one README command left out as long: {long:?}"
+    );
     for cmd in COMMANDS_WITH_EXAMPLES {
         assert!(
             shown.iter().any(|s| s == cmd),

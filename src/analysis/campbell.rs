@@ -187,6 +187,25 @@ pub struct Campbell {
     pub solver_stats: SessionStats,
 }
 
+impl Campbell {
+    /// The mode numbers (as `modal` numbers them) of a veering's lower and upper
+    /// track at the grid speed nearest the veering.
+    pub fn veering_modes(&self, v: &Veering) -> [Option<usize>; 2] {
+        let k = (0..self.speeds_rpm.len())
+            .min_by(|&a, &b| {
+                (self.speeds_rpm[a] - v.speed_rpm)
+                    .abs()
+                    .total_cmp(&(self.speeds_rpm[b] - v.speed_rpm).abs())
+            })
+            .unwrap_or(0);
+        [v.track_lower, v.track_upper].map(|t| {
+            self.tracks
+                .get(t)
+                .and_then(|tr| tr.mode_index.get(k).copied().flatten())
+        })
+    }
+}
+
 /// One mode at one speed step, as the tracker sees it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModeSample {

@@ -127,7 +127,11 @@ pub fn run(args: &CampbellArgs) -> anyhow::Result<ExitCode> {
                     "whirl": t.whirl,
                     "kind": t.kind,
                 })).collect::<Vec<_>>(),
-                "veerings": c.veerings,
+                "veerings": c.veerings.iter().map(|v| {
+                    let mut j = serde_json::to_value(v).unwrap_or_default();
+                    j["modes"] = json!(c.veering_modes(v));
+                    j
+                }).collect::<Vec<_>>(),
                 "critical_speeds": super::critical_speeds::to_json(&found),
             });
             if let Some(t) = &timing {
@@ -199,9 +203,20 @@ fn print_table(c: &Campbell) {
         println!("no veerings");
     }
     for v in &c.veerings {
+        let [lower, upper] = c
+            .veering_modes(v)
+            .map(|m| m.map_or_else(|| "-".to_string(), |m| m.to_string()));
         println!(
-            "veering: tracks {} / {} at {:.1} rpm, {:.1} Hz, gap {:.2} Hz (exchange MAC {:.2}, continuity {:.2})",
-            v.track_lower, v.track_upper, v.speed_rpm, v.frequency_hz, v.gap_hz, v.exchange_mac, v.continuity_mac
+            "veering: modes {} / {} (tracks {} / {}) at {:.1} rpm, {:.1} Hz, gap {:.2} Hz (exchange MAC {:.2}, continuity {:.2})",
+            lower,
+            upper,
+            v.track_lower,
+            v.track_upper,
+            v.speed_rpm,
+            v.frequency_hz,
+            v.gap_hz,
+            v.exchange_mac,
+            v.continuity_mac
         );
     }
 }
