@@ -25,8 +25,8 @@ use criterion::{criterion_group, criterion_main, Criterion};
 #[path = "support/ratio.rs"]
 #[allow(dead_code)] // each bench uses a part of it
 mod ratio;
-use geared_rotor_monitor::ros::args::ParamValue;
-use geared_rotor_monitor::ros::MonitorParams;
+use geared_rotor_monitor::params::args::ParamValue;
+use geared_rotor_monitor::params::MonitorParams;
 use geared_rotor_monitor::session::replay::{replay, ReplayOptions};
 use geared_rotor_monitor::session::EnginePort;
 use geared_rotor_monitor::session::MonitorPort;

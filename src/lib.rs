@@ -15,11 +15,16 @@ pub mod modal;
 pub mod model;
 pub mod monitor;
 pub mod msgs;
+#[cfg(feature = "bag")]
+pub mod params;
 #[cfg(feature = "plot")]
 pub mod plot;
 #[cfg(feature = "ros")]
 pub mod ros;
-#[cfg(feature = "ros")]
+#[cfg(feature = "bag")]
 pub mod session;
 pub mod sim;
 pub mod yaml;
+
+#[cfg(test)]
+mod layers_test;

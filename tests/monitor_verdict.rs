@@ -39,7 +39,7 @@ use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, ModalOptions, ModeKind};
 use geared_rotor_monitor::model::Model;
 use geared_rotor_monitor::monitor::{Engine, EngineConfig, Level, Target};
-use geared_rotor_monitor::ros::MonitorParams;
+use geared_rotor_monitor::params::MonitorParams;
 
 const S: i64 = 1_000_000_000;
 const MS: i64 = 1_000_000;

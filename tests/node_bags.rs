@@ -16,9 +16,10 @@ use geared_rotor_monitor::modal::{self, ModalOptions};
 use geared_rotor_monitor::model::Model;
 use geared_rotor_monitor::monitor::EngineConfig;
 use geared_rotor_monitor::msgs::*;
-use geared_rotor_monitor::ros::args::ParamValue;
-use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv, MonitorParams, NodeError};
-use geared_rotor_monitor::session::player::{PlaySummary, PlayerOptions};
+use geared_rotor_monitor::params::args::ParamValue;
+use geared_rotor_monitor::params::MonitorParams;
+use geared_rotor_monitor::ros::player::{PlaySummary, PlayerOptions};
+use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv, NodeError};
 use geared_rotor_monitor::session::replay::{replay, transitions_of, ReplayOptions};
 use geared_rotor_monitor::session::{EnginePort, MonitorPort};
 use ros_common::{drain, status, value, wait_for, Peer};
@@ -441,7 +442,7 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
         .map(|(k, v)| {
             (
                 k.to_string(),
-                geared_rotor_monitor::ros::args::param_value_from_text(v).expect("value"),
+                geared_rotor_monitor::params::args::param_value_from_text(v).expect("value"),
             )
         })
         .collect();

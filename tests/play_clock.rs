@@ -11,8 +11,8 @@ use std::time::Duration;
 use geared_rotor_monitor::bag::writer::BagWriter;
 use geared_rotor_monitor::bag::{PlayOptions, QosProfile};
 use geared_rotor_monitor::msgs::*;
+use geared_rotor_monitor::ros::player::PlayerOptions;
 use geared_rotor_monitor::ros::qos;
-use geared_rotor_monitor::session::player::PlayerOptions;
 use ros_common::*;
 
 const DOMAIN: u16 = 73;

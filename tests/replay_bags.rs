@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use geared_rotor_monitor::bag::Bag;
 use geared_rotor_monitor::msgs::{LEVEL_ERROR, LEVEL_OK, LEVEL_STALE, LEVEL_WARN};
-use geared_rotor_monitor::ros::args::ParamValue;
-use geared_rotor_monitor::ros::MonitorParams;
+use geared_rotor_monitor::params::args::ParamValue;
+use geared_rotor_monitor::params::MonitorParams;
 use geared_rotor_monitor::session::replay::{replay, ReplayOptions, ReplayReport};
 use geared_rotor_monitor::session::EnginePort;
 

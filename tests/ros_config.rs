@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use geared_rotor_monitor::ros::params::{parse_params_text, MonitorParams, PARAMETERS};
+use geared_rotor_monitor::params::{parse_params_text, MonitorParams, PARAMETERS};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -144,7 +144,7 @@ fn rclpy_peer_drives_the_node_and_reads_diagnostics_and_parameters() {
     assert_eq!(stale["type"], 3, "PARAMETER_DOUBLE: {v}");
     assert_eq!(stale["read_only"], true, "{v}");
     let table = |name: &str| {
-        geared_rotor_monitor::ros::params::PARAMETERS
+        geared_rotor_monitor::params::PARAMETERS
             .iter()
             .find(|p| p.name == name)
             .map(|p| p.description)
@@ -219,7 +219,7 @@ rclpy.shutdown()
     assert!(out.status.success(), "rclpy failed:\n{stderr}");
     let v: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap_or(""))
         .unwrap_or_else(|e| panic!("no JSON ({e}): {stdout}\n{stderr}"));
-    let ours = geared_rotor_monitor::ros::MonitorParams::load(
+    let ours = geared_rotor_monitor::params::MonitorParams::load(
         "/rig/geared_rotor_monitor",
         std::slice::from_ref(&file),
         &[],
@@ -232,7 +232,7 @@ rclpy.shutdown()
     assert_eq!(v["margins_rate_hz"], ours.margins_rate_hz);
     assert_eq!(v["hardware_id"], ours.hardware_id.as_str());
     // Every parameter of the file is one of ours, and rclpy saw all of ours.
-    for name in geared_rotor_monitor::ros::params::PARAMETERS
+    for name in geared_rotor_monitor::params::PARAMETERS
         .iter()
         .map(|p| p.name)
     {

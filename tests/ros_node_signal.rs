@@ -16,7 +16,9 @@ use ros_common::*;
 
 const DOMAIN: u16 = 63;
 
-fn make_port(_: &geared_rotor_monitor::ros::MonitorParams) -> anyhow::Result<Box<dyn MonitorPort>> {
+fn make_port(
+    _: &geared_rotor_monitor::params::MonitorParams,
+) -> anyhow::Result<Box<dyn MonitorPort>> {
     Ok(Box::new(FakePort::new()))
 }
 

@@ -374,7 +374,7 @@ fn critical_speeds_and_the_engine_agree_pair_by_pair_severity_included() {
 fn the_bundled_run_up_alerts_the_dominant_resonances_and_never_the_negligible_ones() {
     use geared_rotor_monitor::bag::{cdr, read_all};
     use geared_rotor_monitor::msgs::{CriticalSpeedMargins, EXCITATION_NOT_EXCITED};
-    use geared_rotor_monitor::ros::MonitorParams;
+    use geared_rotor_monitor::params::MonitorParams;
     use geared_rotor_monitor::session::replay::{replay, ReplayOptions};
     use geared_rotor_monitor::session::EnginePort;
     let system = rig();

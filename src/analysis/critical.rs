@@ -2,7 +2,7 @@
 //! frequency, and their separation-margin verdicts. The one critical-speed pipeline:
 //! `critical-speeds`, the Campbell command and the online monitor all call it.
 //!
-//! 1. **Brackets** come from a Campbell sweep ([`super::campbell`]): the speeds
+//! 1. **Brackets** come from a Campbell sweep ([`mod@super::campbell`]): the speeds
 //!    between two grid points where a MAC-tracked mode's damped frequency crosses an
 //!    order line, g(N) = f_mode(N) − f_order(N) changing sign.
 //! 2. **Refinement** of each bracket to `tolerance_rpm`, by one of two trial solves:

@@ -39,7 +39,7 @@ pub struct MeshMapOptions {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MeshMapCurve {
     pub order: String,
-    /// "Ncs<k>" within its order, numbered by speed at the first factor where present.
+    /// "Ncs`k`" within its order, numbered by speed at the first factor where present.
     pub label: String,
     pub speeds_rpm: Vec<f64>,
     pub frequencies_hz: Vec<f64>,

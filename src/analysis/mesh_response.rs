@@ -520,7 +520,7 @@ pub fn mesh_response_at(
                         (Some(p), 0 | 1) => q[p[col]],
                         _ => Complex64::new(0.0, 0.0),
                     };
-                    q[6 * node.0 + col] - under
+                    q[node.first_dof() + col] - under
                 };
                 let row = |r: usize| -> Complex64 {
                     (0..6)

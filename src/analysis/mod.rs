@@ -1,8 +1,8 @@
 //! Analyses over an assembled [`System`]: excitation orders ([`orders`]), Campbell
-//! diagrams with MAC mode tracking and veering detection ([`campbell`]), critical
+//! diagrams with MAC mode tracking and veering detection ([`mod@campbell`]), critical
 //! speeds by root finding ([`critical`]), API 684 / API 617 separation margins
 //! ([`margins`]), how hard each order drives its crossing's mode ([`severity`]),
-//! mesh-stiffness maps ([`mesh_map`]), the mesh convergence study
+//! mesh-stiffness maps ([`mod@mesh_map`]), the mesh convergence study
 //! ([`convergence`]), the unbalance response ([`response`]), mode shapes per node
 //! ([`shapes`]), API 684 level I stability ([`stability`]) and, on the measured side,
 //! the resonance peaks of a recorded run-up ([`resonance_peaks`]).

@@ -9,7 +9,7 @@ use serde::Serialize;
 /// reference-shaft revolution, so f = per_rev · speed_rpm / 60 Hz.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ExcitationOrder {
-    /// "mesh <set> <h>×" or "<shaft> shaft <k>×".
+    /// `"mesh SET H×"` or `"SHAFT shaft K×"`.
     pub name: String,
     pub per_rev: f64,
     /// What excites at this order (the severity of its crossings depends on it).

@@ -713,7 +713,9 @@ pub fn shaft_mass_kg(system: &System, shaft: usize) -> f64 {
     let mass = system.mass_values();
     let nodes = s.first_node.0..s.first_node.0 + s.node_count();
     let on_shaft = |i: usize| {
-        i < model.node_dof_count() && i % 6 == Dof::X as usize && nodes.contains(&(i / 6))
+        i < model.node_dof_count()
+            && Dof::of_index(i) == Dof::X
+            && nodes.contains(&(i / crate::fem::DOF_PER_NODE))
     };
     let mut total = 0.0;
     for j in (0..pattern.n).filter(|&j| on_shaft(j)) {

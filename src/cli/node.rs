@@ -3,7 +3,8 @@
 
 use std::process::ExitCode;
 
-use crate::ros::{run_node, MonitorParams};
+use crate::params::MonitorParams;
+use crate::ros::run_node;
 use crate::session::EnginePort;
 use crate::session::MonitorPort;
 

@@ -10,8 +10,8 @@ use std::time::Duration;
 use anyhow::Context;
 
 use crate::bag::PlayOptions;
+use crate::ros::player::{self, PlayerOptions};
 use crate::ros::DdsEnv;
-use crate::session::player::{self, PlayerOptions};
 
 #[derive(Debug, clap::Args)]
 pub struct PlayArgs {

@@ -13,7 +13,7 @@ use anyhow::Context;
 
 use crate::analysis::resonance_peaks::PeakRule;
 use crate::msgs::{EXCITATION_EXCITED, EXCITATION_NOT_EXCITED, EXCITATION_UNKNOWN};
-use crate::ros::MonitorParams;
+use crate::params::MonitorParams;
 use crate::session::campaign::{self, BagSummary};
 use crate::session::diagnostics::level_name;
 use crate::session::replay::{self, MinimumMargin, ReplayOptions, ReplayReport, VibrationInput};
@@ -272,11 +272,11 @@ pub fn load_params(files: &[PathBuf], param: &[String]) -> anyhow::Result<Monito
             };
             format!("-p/--param '{p}': expected NAME:=VALUE{file_hint}")
         })?;
-        let value = crate::ros::args::param_value_from_text(v)
+        let value = crate::params::args::param_value_from_text(v)
             .map_err(|e| anyhow::anyhow!("-p '{p}': {e}"))?;
         overrides.push((k.to_string(), value));
     }
-    let fqn = format!("/{}", crate::ros::DEFAULT_NODE_NAME);
+    let fqn = format!("/{}", crate::params::DEFAULT_NODE_NAME);
     Ok(MonitorParams::load(&fqn, files, &overrides)?)
 }
 

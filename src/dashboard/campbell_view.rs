@@ -3,7 +3,7 @@
 //! a JSON message a Foxglove Plot panel draws with one shared x array.
 //!
 //! Owns the sweep grid of the dashboard and the message layout; the modes come
-//! from [`crate::analysis::campbell`] unchanged (same solver session, same
+//! from [`mod@crate::analysis::campbell`] unchanged (same solver session, same
 //! checks as the `campbell` command).
 //!
 //! Plot layout (`plot`): Foxglove's Plot panel in "current custom" x mode pairs

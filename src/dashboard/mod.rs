@@ -22,7 +22,7 @@ use crate::model::Model;
 use crate::msgs::{
     CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, ModalState, RosMessage,
 };
-use crate::ros::params::MonitorParams;
+use crate::params::MonitorParams;
 use crate::session::replay::LiveView;
 use crate::session::OutputMirror;
 use campbell_view::{CampbellView, CAMPBELL_JSON_SCHEMA};

@@ -40,7 +40,7 @@ pub enum AssemblyError {
     },
 }
 
-/// One helix's rank-1 coupling: δ = Σ g_i q[dofs_i].
+/// One helix's rank-1 coupling: δ = Σ g_i q\[dofs_i\].
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeshCoupling {
     pub dofs: [usize; 12],
@@ -50,7 +50,7 @@ pub struct MeshCoupling {
 }
 
 impl MeshCoupling {
-    /// The helix's deflection along its line of action, δ = Σ g_i q[dofs_i], for a real
+    /// The helix's deflection along its line of action, δ = Σ g_i q\[dofs_i\], for a real
     /// or complex displacement vector q.
     pub fn deflection<T>(&self, q: &[T]) -> T
     where
@@ -113,19 +113,21 @@ pub struct Matrices {
 /// Positions, in the pattern's value arrays, of the dense block that couples the
 /// DOFs of `nodes` with each other, row-major over (6·nodes.len())².
 fn block_positions(pattern: &SparsePattern, nodes: &[usize]) -> Vec<usize> {
-    let w = 6 * nodes.len();
+    let w = super::DOF_PER_NODE * nodes.len();
     let mut out = vec![0usize; w * w];
     for (cb, &col_node) in nodes.iter().enumerate() {
         for c in 0..6 {
-            let col = 6 * col_node + c;
+            let col = super::first_dof(col_node) + c;
             for (rb, &row_node) in nodes.iter().enumerate() {
                 // The pattern holds each coupled node pair as a full block whose six rows
                 // are contiguous and sorted, so one search per block suffices.
-                let start = pattern.position(6 * row_node, col).unwrap_or_else(|| {
-                    unreachable!(
-                        "node pair ({row_node}, {col_node}) is in the pattern by construction"
-                    )
-                });
+                let start = pattern
+                    .position(super::first_dof(row_node), col)
+                    .unwrap_or_else(|| {
+                        unreachable!(
+                            "node pair ({row_node}, {col_node}) is in the pattern by construction"
+                        )
+                    });
                 for r in 0..6 {
                     out[(6 * rb + r) * w + 6 * cb + c] = start + r;
                 }
@@ -137,7 +139,7 @@ fn block_positions(pattern: &SparsePattern, nodes: &[usize]) -> Vec<usize> {
 
 /// The DOFs a bearing's coefficients act on: its node's six, then its pedestal's x, y.
 fn bearing_dofs(model: &Model, b: &Bearing) -> Vec<usize> {
-    let mut dofs: Vec<usize> = (0..6).map(|d| 6 * b.node.0 + d).collect();
+    let mut dofs: Vec<usize> = (0..6).map(|d| b.node.first_dof() + d).collect();
     if let Some(p) = &b.pedestal {
         dofs.extend(model.pedestal_dofs(p));
     }
@@ -483,7 +485,7 @@ impl System {
         node.dof(local)
     }
 
-    /// The pattern every operating point's matrices fit (see [`pattern_of`]).
+    /// The pattern every operating point's matrices fit (see `pattern_of`).
     pub fn sparse_pattern(&self) -> SparsePattern {
         (*self.pattern).clone()
     }
@@ -584,15 +586,15 @@ fn pattern_of(model: &Model) -> SparsePattern {
         list.dedup();
     }
     for j in 0..node_dofs {
-        for &a in &adjacent[j / 6] {
+        for &a in &adjacent[j / super::DOF_PER_NODE] {
             row_idx.extend(6 * a..6 * a + 6);
         }
         // Pedestal DOFs are numbered after every node DOF, so they sort last.
-        row_idx.extend(&node_pedestal_dofs[j / 6]);
+        row_idx.extend(&node_pedestal_dofs[j / super::DOF_PER_NODE]);
         col_ptr.push(row_idx.len());
     }
     for &node in &pedestal_node {
-        row_idx.extend(6 * node..6 * node + 6);
+        row_idx.extend(super::first_dof(node)..super::first_dof(node + 1));
         row_idx.extend(&node_pedestal_dofs[node]);
         col_ptr.push(row_idx.len());
     }

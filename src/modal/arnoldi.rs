@@ -14,7 +14,7 @@
 //! Nothing here is n×n dense: the matrices are assembled sparse
 //! ([`System::sparse_matrices`]), P(σ) is factored by faer's sparse LU, products
 //! with M and D are sparse, the Krylov basis is one 2n × m block orthogonalised
-//! with matrix–vector products, and the per-mode work is O(nnz) ([`super::sparse`]).
+//! with matrix–vector products, and the per-mode work is O(nnz) (`modal::sparse`).
 
 use super::cluster;
 use super::dense::{

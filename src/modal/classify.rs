@@ -139,7 +139,7 @@ pub fn kind(shares: &EnergyShares) -> ModeKind {
 /// At each node x + iy = ½(X + iY)e^{iωt} + ½(X̄ + iȲ)e^{−iωt}: the counter-clockwise
 /// radius is |X + iY|/2, the clockwise one |X − iY|/2. A node whirls forward when the
 /// larger one turns the way its shaft spins. Votes are weighted by orbit size squared;
-/// orbits below [`ORBIT_SIGNIFICANCE`] of the largest, and flat (planar) ones, abstain.
+/// orbits below `ORBIT_SIGNIFICANCE` of the largest, and flat (planar) ones, abstain.
 /// Translations decide; tilts (θy, −θx) are used only when no node translates.
 pub fn whirl(
     model: &Model,
@@ -151,10 +151,11 @@ pub fn whirl(
         return (Whirl::None, 0.0);
     }
     let orbit = |node: usize, translational: bool| -> (f64, f64) {
+        let at = crate::fem::first_dof(node);
         let (x, y) = if translational {
-            (shape[6 * node], shape[6 * node + 1])
+            (shape[at], shape[at + 1])
         } else {
-            (shape[6 * node + 4], -shape[6 * node + 3])
+            (shape[at + 4], -shape[at + 3])
         };
         let i = Complex64::new(0.0, 1.0);
         // |z| as √(re² + im²): hypot's overflow care is not needed on unit-scaled shapes

@@ -18,7 +18,7 @@
 //!   the near-degenerate whirl pairs of a rotor at low speed, the equal relaxation
 //!   roots of c = k·1 s bearings) has no individually well-defined eigenvectors, so
 //!   Newton is not used on it: the cluster is followed as one invariant subspace by
-//!   block inverse iteration and Rayleigh–Ritz ([`super::cluster::resolve`], with the
+//!   block inverse iteration and Rayleigh–Ritz (`modal::cluster::resolve`, with the
 //!   LU of P(σ) at the reference), until its Ritz values stop moving (1e-11 relative).
 //!   A cluster that splits as the speed rises splits inside that subspace, so each
 //!   member follows its own root; an exactly degenerate one keeps the split basis;
@@ -184,7 +184,7 @@ enum Root {
 }
 
 /// Models above this many DOF factor the bordered Jacobian of a simple root through a
-/// sparse LU of P(σ) (block elimination, [`BorderedLu::Sparse`]); smaller ones factor
+/// sparse LU of P(σ) (block elimination, `BorderedLu::Sparse`); smaller ones factor
 /// the (n+1)² matrix densely, which there costs less than the sparse analysis.
 pub const SPARSE_JACOBIAN_MIN_DOF: usize = 120;
 

@@ -6,7 +6,7 @@
 //! conjugate pairs folded to one mode, real roots reported as overdamped modes
 //! (ζ = 1, as the paper's Table 2 does), zero roots as 0 Hz rigid-body modes.
 //! Degenerate clusters (an isotropic rotor at standstill) get an orthonormal basis of
-//! their eigenspace split the way speed splits it ([`super::cluster`]); every mode
+//! their eigenspace split the way speed splits it (`modal::cluster`); every mode
 //! leaves with its backward error ([`super::verify`]).
 //!
 //! Owns also the memory estimate of a dense solve, so a caller can refuse one that

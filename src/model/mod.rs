@@ -1,9 +1,10 @@
 //! The machine model: typed, validated, SI units (m, kg, s, N, rad).
 //!
-//! Owns the description file schema ([`schema`]), its validation ([`validate`])
+//! Owns the description file schema ([`schema`]), its validation (`validate`)
 //! and the typed [`Model`] the finite-element assembly reads. It does no
 //! matrix work: that belongs to `fem`.
 
+pub mod dof;
 pub mod error;
 pub mod gear;
 pub mod schema;
@@ -19,9 +20,14 @@ use std::path::Path;
 pub struct NodeId(pub usize);
 
 impl NodeId {
-    /// Index of this node's first DOF in the global vector (6 per node).
-    pub fn dof(self, local: crate::fem::Dof) -> usize {
-        6 * self.0 + local as usize
+    /// Global index of this node's DOF `local`.
+    pub fn dof(self, local: dof::Dof) -> usize {
+        self.first_dof() + local as usize
+    }
+
+    /// Global index of this node's first DOF (x).
+    pub fn first_dof(self) -> usize {
+        dof::first_dof(self.0)
     }
 }
 
@@ -485,7 +491,7 @@ impl Model {
 
     /// Number of DOF of the shaft nodes (6 per node); pedestal DOFs follow them.
     pub fn node_dof_count(&self) -> usize {
-        6 * self.node_count
+        dof::DOF_PER_NODE * self.node_count
     }
 
     /// Number of bearings on pedestals.
@@ -504,13 +510,13 @@ impl Model {
 
     /// The motion family of global DOF `index`: by its local DOF at a node, lateral
     /// for a pedestal's x and y.
-    pub fn dof_family(&self, index: usize) -> crate::fem::DofFamily {
-        crate::fem::dof_family(index, self.node_dof_count())
+    pub fn dof_family(&self, index: usize) -> dof::DofFamily {
+        dof::dof_family(index, self.node_dof_count())
     }
 
     /// True when global DOF `index` is a translation (node x, y, z, or a pedestal's).
     pub fn is_translation(&self, index: usize) -> bool {
-        index >= self.node_dof_count() || index % 6 < 3
+        index >= self.node_dof_count() || index % dof::DOF_PER_NODE < 3
     }
 
     /// A global node as the machine file and the command line name it, `shaft:node`

@@ -1,6 +1,6 @@
 //! The machine description file as written by a person: YAML field names with
 //! the unit in the name (`length_mm`, `stiffness_n_per_m`). Only serde shapes
-//! live here; [`super::validate`] turns them into the typed SI [`super::Model`].
+//! live here; `model::validate` turns them into the typed SI [`super::Model`].
 
 use serde::Deserialize;
 use std::collections::BTreeMap;

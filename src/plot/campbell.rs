@@ -1,7 +1,7 @@
 //! Campbell diagram figure: tracked natural frequencies over speed coloured by
 //! whirl, dashed excitation-order lines with labels, critical-speed markers,
 //! veerings, and the operating envelope shaded. Draws a finished
-//! [`Campbell`](crate::analysis::Campbell); does no analysis.
+//! [`crate::analysis::Campbell`]; does no analysis.
 
 use super::{drawing_error, shade_envelope, Chart, PlotError};
 use crate::analysis::{Campbell, CriticalSpeed, ExcitationOrder};

@@ -1,7 +1,7 @@
 //! Response figures. Unbalance: Bode plot (amplitude and phase against speed, one
 //! colour per probe, peaks marked with their half-power band) beside the polar plot
 //! (the complex response in the plane, speed along each curve). Draws a finished
-//! [`Response`](crate::analysis::response::Response). Mesh excitation: the dynamic
+//! [`crate::analysis::response::Response`]. Mesh excitation: the dynamic
 //! mesh force against speed ([`mesh_response_plot`]). Does no analysis.
 
 use super::{draw_axes, drawing_error, pixel_in, shade_envelope, Chart, PlotError};

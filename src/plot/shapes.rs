@@ -3,7 +3,7 @@
 //! largest translation peaks) and the orbit's major semi-axis as an envelope — and
 //! the orbit of every node drawn around its station (x to the right, y up, scaled to
 //! fit between stations; a dot marks t = 0, so the direction of whirl shows). Draws
-//! a finished [`NodeShape`](crate::analysis::shapes::NodeShape) list; no analysis.
+//! a finished [`crate::analysis::shapes::NodeShape`] list; no analysis.
 
 use super::response::{tick, PALETTE};
 use super::PlotError;

@@ -1,7 +1,7 @@
 //! API 684 level I stability figure: log decrement of the first forward and the
 //! lowest lateral mode against the added cross-coupled stiffness Q, with the 0.1 and
 //! 0 levels and the Q where the first forward mode crosses them. Draws a finished
-//! [`Stability`](crate::analysis::stability::Stability); does no analysis.
+//! [`crate::analysis::stability::Stability`]; does no analysis.
 
 use super::response::{tick, PALETTE};
 use super::{draw_axes, PlotError};

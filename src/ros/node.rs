@@ -25,11 +25,9 @@ use futures::{Stream, StreamExt};
 use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, Publisher, Subscription};
 use thiserror::Error;
 
-use super::args::{ArgsError, RosArgs};
 use super::context::{create_context, ContextError, DdsEnv};
 use super::log::NodeLog;
 use super::param_services::ParameterServices;
-use super::params::{LoadTopicType, MonitorParams, ParamsError, SpeedTopicType};
 use super::qos;
 use super::sources::{self, Gid, InputSources, OtherType};
 use super::worker::{Worker, WorkerEvent};
@@ -37,6 +35,8 @@ use crate::msgs::{
     Clock, CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState,
     ModalState, RosMessage, WrenchStamped,
 };
+use crate::params::args::{ArgsError, RosArgs};
+use crate::params::{LoadTopicType, MonitorParams, ParamsError, SpeedTopicType};
 use crate::session::monitor_session::{InputKind, InputMsg, Sample, Severity};
 use crate::session::{
     topics, Mirrored, MonitorPort, MonitorSession, OutputMirror, OutputSink, OutputTopic,
@@ -44,7 +44,7 @@ use crate::session::{
 };
 
 /// Node name unless remapped with `-r __node:=...`.
-pub const DEFAULT_NODE_NAME: &str = "geared_rotor_monitor";
+pub use crate::params::DEFAULT_NODE_NAME;
 
 /// Why the node could not start or stopped with an error.
 #[derive(Debug, Error)]
@@ -826,7 +826,7 @@ pub async fn run_node_until(
 
     let context = create_context(env)?;
     let rosout = args.rosout_logs.unwrap_or(true);
-    let declared = params.declared_parameters();
+    let declared = super::params::declared_parameters(&params);
     // ros2-client's parameter services describe nothing; ours answer from the table.
     let mut options = NodeOptions::new()
         .enable_rosout(rosout)

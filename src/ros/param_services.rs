@@ -28,7 +28,7 @@ use ros2_client::rcl_interfaces::{
 };
 use ros2_client::{Name, Server, ServiceMapping, ServiceTypeName};
 
-use super::params::{ParamRange, PARAMETERS};
+use crate::params::{ParamRange, PARAMETERS};
 
 /// One declared parameter: its value and its descriptor.
 #[derive(Clone, Debug)]
@@ -329,15 +329,17 @@ impl ParameterServices {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ros::MonitorParams;
+    use crate::params::MonitorParams;
 
     fn table() -> ParameterTable {
-        ParameterTable::new(&MonitorParams::default().declared_parameters())
+        ParameterTable::new(&crate::ros::params::declared_parameters(
+            &MonitorParams::default(),
+        ))
     }
 
     #[test]
     fn every_declared_parameter_is_described_read_only_with_its_meaning() {
-        let params = MonitorParams::default().declared_parameters();
+        let params = crate::ros::params::declared_parameters(&MonitorParams::default());
         let t = ParameterTable::new(&params);
         let names: Vec<String> = params.iter().map(|p| p.name.clone()).collect();
         let described = t.describe(&names);
@@ -369,7 +371,7 @@ mod tests {
 
     #[test]
     fn list_follows_rclcpp_prefix_and_depth() {
-        let mut params = MonitorParams::default().declared_parameters();
+        let mut params = crate::ros::params::declared_parameters(&MonitorParams::default());
         params.push(Parameter {
             name: "a.b.c".into(),
             value: ParameterValue::Boolean(true),

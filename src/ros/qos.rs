@@ -18,8 +18,8 @@
 
 use ros2_client::qos::{Durability, History, QosProfile, WhenFull};
 
-use super::params::InputQos;
 use crate::bag::qos as bag_qos;
+use crate::params::InputQos;
 use crate::session::OutputTopic;
 
 /// Best effort, volatile, keep last 5.

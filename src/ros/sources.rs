@@ -19,7 +19,7 @@
 
 use std::collections::BTreeMap;
 
-use super::params::MultiplePublishers;
+use crate::params::MultiplePublishers;
 
 /// A DDS writer GID (16 bytes: 12 of participant prefix, 4 of entity id).
 pub type Gid = [u8; 16];

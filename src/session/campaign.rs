@@ -24,7 +24,7 @@ use serde::Serialize;
 
 use super::port::MonitorPort;
 use super::replay::{self, MinimumMargin, ReplayOptions, ReplayReport, Transition};
-use crate::ros::params::MonitorParams;
+use crate::params::MonitorParams;
 
 /// One bag of a campaign and where its outputs go.
 #[derive(Clone, Debug, PartialEq, Eq)]

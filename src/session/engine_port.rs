@@ -28,7 +28,7 @@ use crate::msgs::{
     CriticalSpeedAlert, CriticalSpeedAlerts, CriticalSpeedMargin, CriticalSpeedMargins, Header,
     ModalState, Mode, Time, EXCITATION_EXCITED, EXCITATION_NOT_EXCITED, EXCITATION_UNKNOWN,
 };
-use crate::ros::MonitorParams;
+use crate::params::MonitorParams;
 
 /// The engine as a [`MonitorPort`].
 pub struct EnginePort {

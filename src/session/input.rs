@@ -10,7 +10,7 @@
 use thiserror::Error;
 
 use crate::msgs::{Float64, Header, JointState, WrenchStamped};
-use crate::ros::params::SpeedUnit;
+use crate::params::SpeedUnit;
 
 /// rad/s → rpm.
 pub fn rad_per_s_to_rpm(speed_rad_per_s: f64) -> f64 {

@@ -7,20 +7,21 @@
 //! [`diagnostics`] (the `/diagnostics` layout), [`MonitorPort`] (the synchronous boundary the shells drive) and
 //! [`EnginePort`] (the engine behind it, turning its state into our
 //! messages and diagnostics), [`replay`] (a recorded bag through the port,
-//! as fast as the CPU allows, into an MCAP bag and CSV), [`campaign`] (many
-//! bags replayed in parallel, one summary) and [`player`] (a
-//! bag published over DDS with its recorded timing).
+//! as fast as the CPU allows, into an MCAP bag and CSV) and [`campaign`] (many
+//! bags replayed in parallel, one summary).
 //!
-//! Must not: decide anything the engine decides; `bag` stays pure rosbag2
-//! I/O and `monitor` stays free of messages, DDS and files — this module is
-//! where they meet.
+//! Builds with the `bag` feature alone: no DDS crate below this line. The node
+//! (`ros`) drives the same session over DDS; the DDS bag player is `ros::player`.
+//!
+//! Must not: decide anything the engine decides, or touch DDS; `bag` stays pure
+//! rosbag2 I/O and `monitor` stays free of messages, DDS and files — this
+//! module is where they meet.
 
 pub mod campaign;
 pub mod diagnostics;
 pub mod engine_port;
 pub mod input;
 pub mod monitor_session;
-pub mod player;
 pub mod port;
 pub mod replay;
 

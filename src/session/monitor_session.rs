@@ -26,7 +26,7 @@ use crate::msgs::{
     CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float64, JointState, ModalState,
     WrenchStamped, LEVEL_ERROR, LEVEL_STALE,
 };
-use crate::ros::params::{LoadTopicType, MonitorParams, SpeedTopicType};
+use crate::params::{LoadTopicType, MonitorParams, SpeedTopicType};
 
 /// Period of the engine ticks (STALE, idle re-checks), ns: the node's 10 Hz timer,
 /// and the grid the replay synthesises on bag time.

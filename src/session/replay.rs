@@ -5,7 +5,7 @@
 //! Owns: the replay's loop — picking the input topics, reading the bag in
 //! log-time order (skipping implausible log times), synthesising the node's
 //! ticks on bag time (never through a gap longer than the stale timeout),
-//! calling the port in-line — and its sink ([`BagSink`]): the input topics
+//! calling the port in-line — and its sink (`BagSink`): the input topics
 //! and the outputs (`<ns>/modal_state`, `<ns>/critical_speed_margins`,
 //! `<ns>/critical_speed_alerts`, `/diagnostics`) written to an MCAP bag
 //! directory, `margins.csv` beside it, and the report (alert transitions,
@@ -44,7 +44,7 @@ use crate::msgs::{
     CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, Float32, Float64, ModalState,
     RosMessage,
 };
-use crate::ros::params::MonitorParams;
+use crate::params::MonitorParams;
 
 /// Replay settings.
 #[derive(Clone, Debug)]
@@ -108,7 +108,7 @@ impl Default for ReplayOptions {
             speed_topic: None,
             load_topic: None,
             output_namespace: None,
-            node_name: crate::ros::DEFAULT_NODE_NAME.into(),
+            node_name: crate::params::DEFAULT_NODE_NAME.into(),
             live: None,
             vibration: None,
         }

@@ -854,7 +854,7 @@ impl<'a> Simulation<'a> {
                 let rpm = op.shaft_speeds_rad_s[b.shaft] * 30.0 / PI;
                 let (k, c) = b.at(rpm);
                 let pedestal = b.pedestal.as_ref().map(|p| model.pedestal_dofs(p));
-                (6 * b.node.0, pedestal, k, c)
+                (b.node.first_dof(), pedestal, k, c)
             })
             .collect();
         self.linear.damping = row_major(&mats.damping);

@@ -10,8 +10,9 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use geared_rotor_monitor::msgs::*;
-use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv, MonitorParams, NodeError};
-use geared_rotor_monitor::session::player::{self, PlaySummary, PlayerOptions};
+use geared_rotor_monitor::params::MonitorParams;
+use geared_rotor_monitor::ros::player::{self, PlaySummary, PlayerOptions};
+use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv, NodeError};
 use geared_rotor_monitor::session::{MonitorPort, PortOutput, PortStatus};
 use ros2_client::{
     MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile, Subscription,

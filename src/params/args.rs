@@ -9,7 +9,7 @@
 //! `--ros-args` sections are allowed; each ends at `--` or at the next
 //! `--ros-args`. Unknown flags inside a ROS section are errors.
 //!
-//! Must not: read files or the environment. Pure; see `params.rs` for files.
+//! Must not: read files or the environment. Pure; the files are read by the parent module, [`crate::params`].
 
 use std::path::PathBuf;
 
@@ -248,7 +248,7 @@ pub struct RosArgs {
     pub stdout_logs: Option<bool>,
     /// Arguments outside the ROS sections, in order.
     pub app_args: Vec<String>,
-    /// Node-prefixed `__ns`/`__node` rules, applied by [`RosArgs::for_node`].
+    /// Node-prefixed `__ns`/`__node` rules, applied by `RosArgs::for_node`.
     pub node_scoped: Vec<Remap>,
 }
 
