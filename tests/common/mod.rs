@@ -18,6 +18,35 @@ pub fn repo_path(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
 }
 
+/// The assembled system of a machine file of the repository (`config/…`).
+pub fn system_of(file: &str) -> System {
+    let model =
+        Model::from_file(&repo_path(file)).unwrap_or_else(|e| panic!("{file} does not load: {e}"));
+    System::new(&model).unwrap_or_else(|e| panic!("{file} does not assemble: {e}"))
+}
+
+/// The bundled example rig (`config/double_helical_rig.yaml`), assembled.
+pub fn rig() -> System {
+    system_of("config/double_helical_rig.yaml")
+}
+
+/// The Python of the tests' venv: `GRM_PYTHON`, else `.venv/bin/python` at the
+/// crate root (what `.ci/run` creates), with the command to create it when missing.
+pub fn python() -> PathBuf {
+    let p = match std::env::var("GRM_PYTHON") {
+        Ok(p) => PathBuf::from(p),
+        Err(_) => repo_path(".venv/bin/python"),
+    };
+    assert!(
+        p.exists(),
+        "no Python for the tests at {}: set GRM_PYTHON, or create the venv at the crate root:\n  \
+         python3.11 -m venv .venv && .venv/bin/pip install -r tests/py/requirements.txt \
+         -r tests/py/requirements-ros.txt -r tests/py/requirements-ros-build.txt",
+        p.display()
+    );
+    p
+}
+
 pub fn model_from_yaml(text: &str) -> Model {
     match Model::from_yaml_str(text, Path::new("test.yaml")) {
         Ok(m) => m,

@@ -1,0 +1,451 @@
+//! The continuation solver (`modal::continuation`) and the Campbell sweep built on it,
+//! against the dense state-space solve at the same operating points: frequencies to
+//! 1e-6 relative, damping ratios to 1e-6 absolute (ζ is −Re λ/|λ|, so a relative
+//! error ε in λ moves ζ by at most ε: an absolute bound is the natural one, and it
+//! also covers the near-zero ζ of the lightly damped axial and torsional modes, where
+//! a relative one would be meaningless). Every mode is held to that, the members of
+//! the near-defective clusters (the equal relaxation roots of the c = k·1 s bearings)
+//! and near-critically damped pairs included; the rigid-body mode is 0 Hz in both.
+
+use crate::common::*;
+use geared_rotor_monitor::analysis::campbell::RESONANT_DAMPING_LIMIT;
+use geared_rotor_monitor::analysis::{campbell, linspace, CampbellOptions};
+use geared_rotor_monitor::fem::System;
+use geared_rotor_monitor::modal::{
+    self, Continuation, ContinuationOptions, ModalOptions, ModalResult, UpdateKind,
+};
+
+use crate::common::system_of as rig;
+
+fn dense(system: &System, speed: f64, load: f64, count: Option<usize>) -> ModalResult {
+    let op = system.operating_point(speed, load).unwrap();
+    modal::solve(system, &op, &ModalOptions { mode_count: count }).unwrap()
+}
+
+/// Mode-by-mode agreement of the lowest modes; returns the worst relative frequency
+/// error over the simple (non-cluster) modes.
+fn agree(fast: &ModalResult, dense: &ModalResult, what: &str) -> f64 {
+    assert_eq!(fast.modes.len(), dense.modes.len(), "{what}: mode count");
+    // Members of a cluster no solver resolves (the equal relaxation roots: within 1e-4
+    // of another root) have no individual shapes, so no individual kind or whirl.
+    let clustered = |d: &geared_rotor_monitor::modal::Mode| {
+        dense
+            .modes
+            .iter()
+            .filter(|o| (o.eigenvalue - d.eigenvalue).norm() <= 1e-4 * d.eigenvalue.norm())
+            .count()
+            > 1
+    };
+    let mut worst = 0.0f64;
+    for (k, (m, d)) in fast.modes.iter().zip(&dense.modes).enumerate() {
+        assert_eq!(m.rigid_body, d.rigid_body, "{what} mode {k}");
+        assert_eq!(m.overdamped, d.overdamped, "{what} mode {k}");
+        if d.rigid_body {
+            assert_eq!(m.frequency_hz, 0.0, "{what} mode {k}");
+            continue;
+        }
+        let rel = (m.frequency_hz - d.frequency_hz).abs() / d.frequency_hz;
+        worst = worst.max(rel);
+        assert!(
+            rel < 1e-6,
+            "{what} mode {k}: online {} vs dense {} Hz",
+            m.frequency_hz,
+            d.frequency_hz
+        );
+        assert!(
+            (m.damping_ratio - d.damping_ratio).abs() < 1e-6,
+            "{what} mode {k}: ζ {} vs {}",
+            m.damping_ratio,
+            d.damping_ratio
+        );
+        assert!(
+            (m.damped_frequency_hz - d.damped_frequency_hz).abs()
+                <= 1e-6 * d.frequency_hz.max(1e-9),
+            "{what} mode {k}: damped frequency"
+        );
+        if !clustered(d) {
+            assert_eq!(m.kind, d.kind, "{what} mode {k} at {} Hz", d.frequency_hz);
+            assert_eq!(m.whirl, d.whirl, "{what} mode {k} at {} Hz", d.frequency_hz);
+        }
+    }
+    worst
+}
+
+/// A run-up in 5 rpm steps (the monitor's deadband) with load changes of a few N·m,
+/// then a jump in speed and load that the continuation must refuse.
+fn run_up_then_jump(file: &str, count: usize) {
+    let system = rig(file);
+    let mut solver = Continuation::new(ContinuationOptions {
+        mode_count: count,
+        ..ContinuationOptions::default()
+    });
+    let mut continued = 0;
+    let steps = 60;
+    for k in 0..steps {
+        let speed = 2500.0 + 5.0 * k as f64;
+        let load = 600.0 + 3.0 * (k % 4) as f64;
+        let op = system.operating_point(speed, load).unwrap();
+        let (fast, kind) = solver.solve(&system, &op).unwrap();
+        if kind == UpdateKind::Continued {
+            continued += 1;
+        }
+        agree(
+            &fast,
+            &dense(&system, speed, load, Some(count)),
+            &format!("{file} {speed} rpm {load} N·m"),
+        );
+    }
+    // The fast path must actually be the one taken on small steps.
+    assert!(
+        continued >= steps - 3,
+        "only {continued} of {steps} continued"
+    );
+    // Large jumps from one solution: whatever path is taken (the continuation may
+    // well converge across 2500 rpm), the result must be the dense one.
+    for (s2, l2) in [(5300.0, 200.0), (1000.0, 1500.0), (200.0, 50.0)] {
+        let mut probe = Continuation::new(ContinuationOptions {
+            mode_count: count,
+            ..ContinuationOptions::default()
+        });
+        probe
+            .solve(&system, &system.operating_point(2795.0, 600.0).unwrap())
+            .unwrap();
+        let (fast, _) = probe
+            .solve(&system, &system.operating_point(s2, l2).unwrap())
+            .unwrap();
+        agree(
+            &fast,
+            &dense(&system, s2, l2, Some(count)),
+            &format!("jump to {s2} rpm {l2} N·m"),
+        );
+    }
+    // Near zero load the ISO 6336 mesh stiffness drops steeply: the mesh-dominated
+    // modes move by more than the trust region, so this jump must fall back.
+    let op = system.operating_point(5300.0, 20.0).unwrap();
+    let (fast, kind) = solver.solve(&system, &op).unwrap();
+    agree(
+        &fast,
+        &dense(&system, 5300.0, 20.0, Some(count)),
+        "after the jump",
+    );
+    assert!(matches!(kind, UpdateKind::Dense(_)), "{kind:?}");
+    // And it continues from there again.
+    let op = system.operating_point(5305.0, 20.0).unwrap();
+    let (fast, kind) = solver.solve(&system, &op).unwrap();
+    assert_eq!(kind, UpdateKind::Continued);
+    agree(
+        &fast,
+        &dense(&system, 5305.0, 20.0, Some(count)),
+        "after the jump + 5 rpm",
+    );
+}
+
+#[test]
+fn online_matches_dense_on_a_run_up_and_falls_back_on_a_jump_30_modes() {
+    run_up_then_jump("config/double_helical_rig.yaml", 30);
+}
+
+#[test]
+fn online_matches_dense_with_40_modes() {
+    run_up_then_jump("config/double_helical_rig.yaml", 40);
+}
+
+#[test]
+fn online_matches_dense_through_standstill_and_a_load_ramp() {
+    let system = rig("config/double_helical_rig.yaml");
+    let mut solver = Continuation::new(ContinuationOptions::default());
+    // Speed through zero (gyroscopics vanish) and a load ramp at constant speed.
+    let points: Vec<(f64, f64)> = (0..8)
+        .map(|k| (-35.0 + 10.0 * k as f64, 400.0))
+        .chain((0..10).map(|k| (1500.0, 400.0 + 10.0 * k as f64)))
+        .collect();
+    for (speed, load) in points {
+        let op = system.operating_point(speed, load).unwrap();
+        let (fast, _) = solver.solve(&system, &op).unwrap();
+        agree(
+            &fast,
+            &dense(&system, speed, load, Some(30)),
+            &format!("{speed} rpm {load} N·m"),
+        );
+    }
+    assert!(solver.stats().continued >= 10, "{:?}", solver.stats());
+}
+
+#[test]
+fn online_campbell_has_the_dense_modes_at_every_step() {
+    let system = rig("config/double_helical_rig.yaml");
+    let speeds = linspace(1000.0, 6000.0, 41);
+    let options = CampbellOptions {
+        max_frequency_hz: 3000.0,
+        parallel: false,
+        ..CampbellOptions::default()
+    };
+    let c = campbell(&system, 600.0, &speeds, &options).unwrap();
+    let want: Vec<Vec<(f64, f64)>> = speeds
+        .iter()
+        .map(|&speed| {
+            let mut v: Vec<(f64, f64)> = dense(&system, speed, 600.0, None)
+                .modes
+                .iter()
+                .filter(|m| {
+                    !m.rigid_body
+                        && !m.overdamped
+                        && m.damping_ratio < RESONANT_DAMPING_LIMIT
+                        && m.damped_frequency_hz <= 3000.0
+                })
+                .map(|m| (m.damped_frequency_hz, m.damping_ratio))
+                .collect();
+            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+            v
+        })
+        .collect();
+    assert_same_steps(&campbell_steps(&c), &want, "rig, band 3000 Hz");
+    // The same sweep in parallel (one solver per core) gives the same tracks.
+    let par = campbell(
+        &system,
+        600.0,
+        &speeds,
+        &CampbellOptions {
+            parallel: true,
+            ..options.clone()
+        },
+    )
+    .unwrap();
+    assert_eq!(par.tracks.len(), c.tracks.len());
+    for (a, b) in par.tracks.iter().zip(&c.tracks) {
+        for (x, y) in a.frequencies_hz.iter().zip(&b.frequencies_hz) {
+            assert!(
+                (x.is_nan() && y.is_nan()) || (x - y).abs() <= 1e-6 * y,
+                "{x} vs {y}"
+            );
+        }
+    }
+}
+
+#[test]
+fn newton_critical_speeds_are_the_plain_dense_ones() {
+    use geared_rotor_monitor::analysis::{
+        critical_speeds_in_window, excitation_orders, CriticalOptions,
+    };
+    use geared_rotor_monitor::modal::Solver;
+    let system = rig("config/double_helical_rig.yaml");
+    let orders = excitation_orders(system.model());
+    for (load, lo, hi) in [(600.0, 1500.0, 2500.0), (200.0, 3000.0, 4400.0)] {
+        let options = CriticalOptions {
+            max_frequency_hz: Some(5000.0),
+            ..CriticalOptions::default()
+        };
+        let got = critical_speeds_in_window(&system, load, lo, hi, &orders, &options).unwrap();
+        let want = critical_speeds_in_window(
+            &system,
+            load,
+            lo,
+            hi,
+            &orders,
+            &CriticalOptions {
+                solver: Solver::Dense,
+                ..options.clone()
+            },
+        )
+        .unwrap();
+        assert!(!want.is_empty(), "the window must hold critical speeds");
+        assert_eq!(got.len(), want.len(), "{load} N·m {lo}..{hi} rpm");
+        for (g, w) in got.iter().zip(&want) {
+            assert_eq!((g.order.as_str(), g.mode), (w.order.as_str(), w.mode));
+            // Both are within the tolerance of the same root.
+            assert!(
+                (g.speed_rpm - w.speed_rpm).abs() <= 2.0 * options.tolerance_rpm,
+                "{}: {} vs {} rpm",
+                w.order,
+                g.speed_rpm,
+                w.speed_rpm
+            );
+            assert!((g.damping_ratio - w.damping_ratio).abs() < 1e-6);
+            assert_eq!(g.kind, w.kind);
+            assert_eq!(g.whirl, w.whirl);
+        }
+    }
+}
+
+/// In-band (damped frequency, ζ) of every speed step of a Campbell sweep, sorted.
+fn campbell_steps(c: &geared_rotor_monitor::analysis::Campbell) -> Vec<Vec<(f64, f64)>> {
+    (0..c.speeds_rpm.len())
+        .map(|k| {
+            let mut got: Vec<(f64, f64)> = c
+                .tracks
+                .iter()
+                .filter(|t| t.present(k))
+                .map(|t| (t.frequencies_hz[k], t.damping_ratios[k]))
+                .collect();
+            got.sort_by(|a, b| a.0.total_cmp(&b.0));
+            got
+        })
+        .collect()
+}
+
+/// The same sweep with the default (fast) solver and with the dense one.
+fn fast_and_dense(
+    system: &System,
+    load: f64,
+    speeds: &[f64],
+    options: &CampbellOptions,
+) -> (
+    geared_rotor_monitor::analysis::Campbell,
+    geared_rotor_monitor::analysis::Campbell,
+) {
+    use geared_rotor_monitor::modal::Solver;
+    let fast = campbell(system, load, speeds, options).unwrap();
+    let dense = campbell(
+        system,
+        load,
+        speeds,
+        &CampbellOptions {
+            solver: Solver::Dense,
+            ..options.clone()
+        },
+    )
+    .unwrap();
+    (fast, dense)
+}
+
+fn assert_same_steps(got: &[Vec<(f64, f64)>], want: &[Vec<(f64, f64)>], what: &str) {
+    assert_eq!(got.len(), want.len());
+    for (k, (g, w)) in got.iter().zip(want).enumerate() {
+        assert_eq!(g.len(), w.len(), "{what}, step {k}: in-band mode count");
+        for ((gf, gz), (wf, wz)) in g.iter().zip(w) {
+            assert!(
+                (gf - wf).abs() <= 1e-6 * wf,
+                "{what}, step {k}: {gf} vs {wf} Hz"
+            );
+            assert!((gz - wz).abs() <= 1e-6, "{what}, step {k}: ζ {gz} vs {wz}");
+        }
+    }
+}
+
+/// The band sweep of `system` on the fast path against the dense one, every step.
+fn band_sweep_matches_dense(system: &System, speeds: &[f64], band_hz: f64, what: &str) {
+    let options = CampbellOptions {
+        max_frequency_hz: band_hz,
+        ..CampbellOptions::default()
+    };
+    let (fast, dense) = fast_and_dense(system, 600.0, speeds, &options);
+    let want = campbell_steps(&dense);
+    let counts: Vec<usize> = want.iter().map(Vec::len).collect();
+    assert!(
+        counts.iter().all(|&c| c >= 5),
+        "{what}: in-band modes per step: {counts:?}"
+    );
+    assert_same_steps(&campbell_steps(&fast), &want, what);
+}
+
+#[test]
+fn campbell_of_the_42_node_rig_on_sparse_jacobians_has_the_dense_modes_at_every_step() {
+    use geared_rotor_monitor::modal::continuation::SPARSE_JACOBIAN_MIN_DOF;
+    use geared_rotor_monitor::modal::session::CONTINUATION_MAX_DOF;
+    // 252 DOF: continued from point to point, each simple root's chord-Newton on a
+    // sparse LU of P(σ) (block elimination of the bordered Jacobian).
+    let system = rig("config/double_helical_rig_fine.yaml");
+    assert!(system.dof_count() >= SPARSE_JACOBIAN_MIN_DOF);
+    assert!(system.dof_count() <= CONTINUATION_MAX_DOF);
+    band_sweep_matches_dense(
+        &system,
+        &linspace(0.0, 6000.0, 25),
+        2600.0,
+        "fine rig, band 2600 Hz",
+    );
+}
+
+#[test]
+fn arnoldi_campbell_of_a_large_model_has_the_dense_modes_at_every_step() {
+    use geared_rotor_monitor::modal::session::CONTINUATION_MAX_DOF;
+    // Above the continuation's size limit (the generated gearbox at subdivide 3, 456
+    // DOF), so every step is a shift-invert Arnoldi solve.
+    let system = System::new(&model_from_yaml(&crate::gearbox::gearbox_yaml(3))).unwrap();
+    assert!(system.dof_count() > CONTINUATION_MAX_DOF);
+    band_sweep_matches_dense(
+        &system,
+        &linspace(1500.0, 3500.0, 4),
+        900.0,
+        "gearbox 456 DOF, band 900 Hz",
+    );
+}
+
+#[test]
+fn campbell_mode_count_keeps_the_lowest_modes_on_both_fast_paths() {
+    // The rig takes the continuation path on dense Jacobians, the fine rig on sparse
+    // ones; a 21-step sweep is one continuation run (fewer than 16 steps per core).
+    for (file, steps) in [
+        ("config/double_helical_rig.yaml", 21),
+        ("config/double_helical_rig_fine.yaml", 4),
+    ] {
+        let system = rig(file);
+        let speeds = linspace(1000.0, 6000.0, steps);
+        let options = CampbellOptions {
+            mode_count: Some(14),
+            ..CampbellOptions::default()
+        };
+        let (fast, dense) = fast_and_dense(&system, 400.0, &speeds, &options);
+        // The reference: the lowest 14 modes of a plain dense solve, oscillating ones kept.
+        let want: Vec<Vec<(f64, f64)>> = speeds
+            .iter()
+            .map(|&n| {
+                let mut v: Vec<(f64, f64)> = dense_lowest(&system, n, 400.0, 14);
+                v.sort_by(|a, b| a.0.total_cmp(&b.0));
+                v
+            })
+            .collect();
+        assert_same_steps(&campbell_steps(&dense), &want, &format!("{file}: dense"));
+        assert_same_steps(&campbell_steps(&fast), &want, &format!("{file}: fast"));
+    }
+}
+
+fn dense_lowest(system: &System, speed: f64, load: f64, count: usize) -> Vec<(f64, f64)> {
+    dense(system, speed, load, None)
+        .modes
+        .iter()
+        .take(count)
+        .filter(|m| !m.rigid_body && !m.overdamped && m.damping_ratio < RESONANT_DAMPING_LIMIT)
+        .map(|m| (m.damped_frequency_hz, m.damping_ratio))
+        .collect()
+}
+
+#[test]
+fn fast_critical_speeds_of_a_large_model_are_the_dense_ones() {
+    use geared_rotor_monitor::analysis::{
+        critical_speeds_in_window, excitation_orders, CriticalOptions,
+    };
+    use geared_rotor_monitor::modal::Solver;
+    let system = rig("config/double_helical_rig_fine.yaml");
+    let orders = excitation_orders(system.model());
+    let options = CriticalOptions {
+        max_frequency_hz: Some(900.0),
+        ..CriticalOptions::default()
+    };
+    let (lo, hi) = (1000.0, 1700.0);
+    let got = critical_speeds_in_window(&system, 600.0, lo, hi, &orders, &options).unwrap();
+    let want = critical_speeds_in_window(
+        &system,
+        600.0,
+        lo,
+        hi,
+        &orders,
+        &CriticalOptions {
+            solver: Solver::Dense,
+            ..options.clone()
+        },
+    )
+    .unwrap();
+    assert!(!want.is_empty(), "the window must hold critical speeds");
+    assert_eq!(got.len(), want.len());
+    for (g, w) in got.iter().zip(&want) {
+        assert_eq!((g.order.as_str(), g.mode), (w.order.as_str(), w.mode));
+        assert!(
+            (g.speed_rpm - w.speed_rpm).abs() <= 2.0 * options.tolerance_rpm,
+            "{}: {} vs {} rpm",
+            w.order,
+            g.speed_rpm,
+            w.speed_rpm
+        );
+        assert!((g.damping_ratio - w.damping_ratio).abs() <= 1e-6);
+    }
+}

@@ -1,0 +1,391 @@
+//! Every fast answer equals the plain dense one: the modal session and the Campbell
+//! sweep built on it against full dense solves at the same operating points, over
+//! random speed grids — from, through and down to 0 rpm, ascending and descending,
+//! 2–400 steps, 1, 2 or 4 worker threads — on every model in `config/` and on
+//! generated gearboxes (168 and 312 DOF, both on the continuation path; the Arnoldi
+//! path past 400 DOF is held to dense in tests/continuation_vs_dense.rs, off standstill).
+//!
+//! Agreement: frequencies to 1e-6 relative and damping ratios to 1e-6 absolute (ζ is
+//! −Re λ/|λ|, so a relative error ε in λ moves ζ by at most ε), for every mode the
+//! fast path returns — overdamped roots, the near-defective relaxation roots of
+//! c = k·1 s bearings and the near-critically damped pairs included — and every answer
+//! verified by the session. Members of a degenerate or near-degenerate pair
+//! (standstill of an isotropic rotor) must come with shapes that are not the same
+//! (MAC ≤ 0.5) in both paths; at exact degeneracy (1e-10) they are an orthogonal pair
+//! (MAC ≤ 1e-6).
+//!
+//! Sized by case count (see each `cases`), so the whole file runs in a few minutes
+//! in the test profile; longer sweeps are in benches/campbell.rs.
+
+use crate::common::*;
+
+use geared_rotor_monitor::analysis::campbell::RESONANT_DAMPING_LIMIT;
+use geared_rotor_monitor::analysis::{campbell, Campbell, CampbellOptions};
+use geared_rotor_monitor::fem::System;
+use geared_rotor_monitor::modal::{self, mac, ModalOptions, ModalSession, Mode, Solver, Want};
+use geared_rotor_monitor::model::Model;
+use proptest::prelude::*;
+use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+
+/// The models: every machine file in config/, an isotropic single-shaft rotor (exactly
+/// degenerate pairs at standstill) and the generated gearbox on both fast paths.
+fn models() -> Vec<(String, System)> {
+    let mut out = Vec::new();
+    let dir = repo_path("config");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .expect("config/")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
+        .filter(|p| !p.to_string_lossy().ends_with(".params.yaml"))
+        .collect();
+    files.sort();
+    for f in files {
+        let model = Model::from_file(&f).expect("bundled model");
+        out.push((
+            f.file_name().expect("name").to_string_lossy().into_owned(),
+            System::new(&model).expect("assembly"),
+        ));
+    }
+    // Pedestals (extra DOFs), bearing added mass on a speed table, a seal's negative
+    // stiffness.
+    out.push((
+        "rotor on pedestals".into(),
+        System::new(
+            &Model::from_file(&repo_path("tests/data/supported_rotor.yaml")).expect("data"),
+        )
+        .expect("assembly"),
+    ));
+    out.push((
+        "isotropic rotor".into(),
+        System::new(&isotropic_rotor()).expect("iso"),
+    ));
+    out.push((
+        "free damped rotor".into(),
+        System::new(&free_damped_rotor()).expect("free"),
+    ));
+    for subdivide in [1, 2] {
+        let m = model_from_yaml(&crate::gearbox::gearbox_yaml(subdivide));
+        out.push((
+            format!("gearbox {} DOF", crate::gearbox::dof_count(subdivide)),
+            System::new(&m).expect("gearbox"),
+        ));
+    }
+    out
+}
+
+/// The bundled single-shaft rotor with isotropic bearings and no cross-coupling: its
+/// lateral modes are exactly degenerate pairs at standstill.
+fn isotropic_rotor() -> Model {
+    let text = std::fs::read_to_string(repo_path("config/single_shaft_rotor.yaml"))
+        .expect("single_shaft_rotor.yaml")
+        .replace(
+            "stiffness: { x_x: 5.0e7, y_y: 7.0e7, x_y: 1.0e7, y_x: -1.0e7, z_z: 2.0e8 }",
+            "stiffness: { x_x: 5.0e7, y_y: 5.0e7, z_z: 2.0e8 }",
+        )
+        .replace(
+            "stiffness: { x_x: 5.0e7, y_y: 7.0e7, x_y: 1.0e7, y_x: -1.0e7 }",
+            "stiffness: { x_x: 5.0e7, y_y: 5.0e7 }",
+        )
+        .replace(
+            "damping: { x_x: 5.0e4, y_y: 6.0e4 }",
+            "damping: { x_x: 5.0e4, y_y: 5.0e4 }",
+        );
+    assert!(
+        !text.contains("7.0e7"),
+        "the isotropic edit no longer applies"
+    );
+    model_from_yaml(&text)
+}
+
+/// The bundled single-shaft rotor with every bearing stiffness zero and its dampers
+/// kept: six free directions, each one zero root and one real root −c/m (or two zero
+/// roots where no damper holds it), so the rigid-body count is the null space of K.
+fn free_damped_rotor() -> Model {
+    let text = std::fs::read_to_string(repo_path("config/single_shaft_rotor.yaml"))
+        .expect("single_shaft_rotor.yaml");
+    model_from_yaml(&without_bearing_stiffness(&text))
+}
+
+/// A speed grid of `steps` speeds: from 0, from a speed up, through 0 (negative to
+/// positive speeds: reverse rotation), down to 0, or descending.
+fn grid(kind: u8, a: f64, b: f64, steps: usize) -> Vec<f64> {
+    let (from, to) = match kind % 5 {
+        0 => (0.0, b),
+        1 => (a.min(b), a.max(b) + 1.0),
+        2 => (-a, b),
+        3 => (b, 0.0),
+        _ => (a.max(b) + 1.0, a.min(b)),
+    };
+    geared_rotor_monitor::analysis::linspace(from, to, steps)
+}
+
+/// Each fast mode matches a distinct dense mode (greedy, nearest in frequency) to 1e-6.
+fn assert_modes_agree(fast: &[Mode], dense: &[Mode], what: &str) {
+    let mut used = vec![false; dense.len()];
+    for (k, m) in fast.iter().enumerate() {
+        let j = (0..dense.len())
+            .filter(|&j| !used[j])
+            .min_by(|&a, &b| {
+                (dense[a].frequency_hz - m.frequency_hz)
+                    .abs()
+                    .total_cmp(&(dense[b].frequency_hz - m.frequency_hz).abs())
+            })
+            .unwrap_or_else(|| panic!("{what}: no dense mode left for fast mode {k}"));
+        used[j] = true;
+        let d = &dense[j];
+        let rel = (m.frequency_hz - d.frequency_hz).abs() / d.frequency_hz.max(1e-300);
+        assert!(
+            m.rigid_body && d.rigid_body || rel <= 1e-6,
+            "{what}: mode {k} at {} Hz, dense {} Hz ({rel:.1e})",
+            m.frequency_hz,
+            d.frequency_hz
+        );
+        assert!(
+            (m.damping_ratio - d.damping_ratio).abs() <= 1e-6,
+            "{what}: mode {k} at {} Hz: ζ {} vs {}",
+            m.frequency_hz,
+            m.damping_ratio,
+            d.damping_ratio
+        );
+        assert_eq!(
+            m.overdamped, d.overdamped,
+            "{what}: mode {k} at {} Hz",
+            d.frequency_hz
+        );
+    }
+}
+
+/// Oscillating modes within 1e-8 of each other have distinct shapes; exactly
+/// degenerate ones (1e-10) orthogonal ones.
+fn assert_pairs_split(modes: &[Mode], what: &str) {
+    for (i, a) in modes.iter().enumerate() {
+        for b in &modes[i + 1..] {
+            if a.rigid_body || b.rigid_body || a.overdamped || b.overdamped {
+                continue;
+            }
+            let rel = (a.eigenvalue - b.eigenvalue).norm() / a.eigenvalue.norm();
+            if rel <= 1e-8 {
+                let m = mac(&a.shape, &b.shape);
+                assert!(
+                    m <= 0.5,
+                    "{what}: pair at {} Hz shares a shape (MAC {m})",
+                    a.frequency_hz
+                );
+                if rel <= 1e-10 {
+                    assert!(
+                        m <= 1e-6,
+                        "{what}: degenerate pair at {} Hz not orthogonal (MAC {m})",
+                        a.frequency_hz
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The session over `speeds`, asked for every mode up to `up_to_hz`, against dense.
+fn session_agrees(system: &System, name: &str, speeds: &[f64], load: f64, up_to_hz: f64) {
+    let mut session = ModalSession::new(Solver::Fast);
+    for &n in speeds {
+        let op = system.operating_point(n, load).expect("op");
+        let fast = session
+            .solve(system, &op, &Want::Cover { up_to_hz })
+            .unwrap_or_else(|e| panic!("{name} at {n} rpm: {e}"));
+        let dense = modal::solve(system, &op, &ModalOptions::default()).expect("dense");
+        let what = format!(
+            "{name} at {n:.3} rpm, {load} N·m ({:?})",
+            session.last_choice()
+        );
+        assert!(
+            fast.verified,
+            "{what}: unverified ({:.1e})",
+            fast.worst_residual
+        );
+        assert!(
+            fast.modes.last().is_none_or(|m| m.frequency_hz > up_to_hz)
+                || fast.modes.len() == dense.modes.len(),
+            "{what}: does not cover {up_to_hz} Hz"
+        );
+        assert_modes_agree(&fast.modes, &dense.modes, &what);
+        // As many rigid-body modes as K has null directions, on both paths.
+        let rigid = |modes: &[Mode]| modes.iter().filter(|m| m.rigid_body).count();
+        let null_space = modal::rigid_body_count(system, &op).expect("rigid-body count");
+        assert_eq!(rigid(&dense.modes), null_space, "{what} (dense)");
+        assert_eq!(rigid(&fast.modes), null_space, "{what}");
+        assert_pairs_split(&fast.modes, &what);
+        assert_pairs_split(&dense.modes, &format!("{what} (dense)"));
+    }
+}
+
+/// In-band (damped frequency, ζ) of each speed of a sweep, sorted.
+fn steps_of(c: &Campbell) -> Vec<Vec<(f64, f64)>> {
+    (0..c.speeds_rpm.len())
+        .map(|k| {
+            let mut v: Vec<(f64, f64)> = c
+                .tracks
+                .iter()
+                .filter(|t| t.present(k))
+                .map(|t| (t.frequencies_hz[k], t.damping_ratios[k]))
+                .collect();
+            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+            v
+        })
+        .collect()
+}
+
+/// The fast Campbell sweep on `threads` workers against the dense one.
+fn campbell_agrees(
+    system: &System,
+    name: &str,
+    speeds: &[f64],
+    load: f64,
+    band_hz: f64,
+    threads: usize,
+) {
+    let options = CampbellOptions {
+        max_frequency_hz: band_hz,
+        ..CampbellOptions::default()
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("pool");
+    let fast = pool
+        .install(|| campbell(system, load, speeds, &options))
+        .expect("fast sweep");
+    let dense = campbell(
+        system,
+        load,
+        speeds,
+        &CampbellOptions {
+            solver: Solver::Dense,
+            ..options.clone()
+        },
+    )
+    .expect("dense sweep");
+    assert_eq!(
+        fast.solver_stats.unverified, 0,
+        "{name}: {:?}",
+        fast.solver_stats
+    );
+    let (f, d) = (steps_of(&fast), steps_of(&dense));
+    for (k, (a, b)) in f.iter().zip(&d).enumerate() {
+        let what = format!("{name}, {threads} threads, step {k} ({:.2} rpm)", speeds[k]);
+        assert_eq!(a.len(), b.len(), "{what}: in-band modes {a:?} vs {b:?}");
+        for ((fa, za), (fb, zb)) in a.iter().zip(b) {
+            assert!((fa - fb).abs() <= 1e-6 * fb, "{what}: {fa} vs {fb} Hz");
+            assert!((za - zb).abs() <= 1e-6, "{what}: ζ {za} vs {zb}");
+            assert!(*za < RESONANT_DAMPING_LIMIT);
+        }
+    }
+}
+
+/// Runs `cases` random sweeps of `model` through the session and the Campbell sweep.
+fn check(model: usize, cases: u32, max_steps: usize, band_hz: f64) {
+    let models = models();
+    let (name, system) = &models[model];
+    // Deterministic by default, so CI is reproducible; GRM_PROPTEST_SEED (a number)
+    // explores other grids.
+    let seed: u64 = std::env::var("GRM_PROPTEST_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0x6772_6d5f_7365_7373);
+    let mut seed_bytes = [0u8; 32];
+    seed_bytes[..8].copy_from_slice(&seed.to_le_bytes());
+    let mut runner = TestRunner::new_with_rng(
+        Config {
+            cases,
+            failure_persistence: None,
+            ..Config::default()
+        },
+        TestRng::from_seed(RngAlgorithm::ChaCha, &seed_bytes),
+    );
+    let strategy = (
+        0u8..5,
+        0.0f64..6000.0,
+        100.0f64..10_000.0,
+        2usize..=max_steps,
+        prop_oneof![Just(1usize), Just(2), Just(4)],
+        prop_oneof![Just(0.0f64), Just(200.0), Just(600.0)],
+    );
+    runner
+        .run(&strategy, |(kind, a, b, steps, threads, load)| {
+            let speeds = grid(kind, a, b, steps);
+            session_agrees(system, name, &speeds, load, 1.25 * band_hz);
+            campbell_agrees(system, name, &speeds, load, band_hz, threads);
+            Ok(())
+        })
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+}
+
+fn index_of(name: &str) -> usize {
+    models()
+        .iter()
+        .position(|(n, _)| n == name)
+        .unwrap_or_else(|| panic!("no model {name}"))
+}
+
+#[test]
+fn rig_12_nodes() {
+    // 72 DOF, continuation; the band of mesh 2× at 10 000 rpm.
+    check(index_of("double_helical_rig.yaml"), 10, 400, 10_850.0);
+}
+
+#[test]
+fn single_shaft_rotor() {
+    check(index_of("single_shaft_rotor.yaml"), 6, 200, 2_000.0);
+}
+
+#[test]
+fn rotor_on_pedestals() {
+    check(index_of("rotor on pedestals"), 4, 120, 2_000.0);
+}
+
+#[test]
+fn tapered_sleeved_rotor() {
+    // Conical elements and stacked sections (a stiffening sleeve, a mass-only hub on a
+    // taper): 120 DOF, continuation. Four grids of up to 120 steps: the dense reference
+    // costs ≈ 0.1 s a point here in the test profile (the fast path is 12× faster).
+    check(index_of("tapered_sleeved_rotor.yaml"), 4, 120, 2_000.0);
+}
+
+#[test]
+fn isotropic_rotor_through_standstill() {
+    let i = index_of("isotropic rotor");
+    check(i, 6, 120, 2_000.0);
+    // And exactly at standstill, where every lateral pair is degenerate.
+    let (name, system) = &models()[i];
+    session_agrees(system, name, &[0.0, 0.0, 1.0, 0.0], 0.0, 2_500.0);
+}
+
+#[test]
+fn free_damped_rotor_through_standstill() {
+    let i = index_of("free damped rotor");
+    check(i, 4, 60, 2_000.0);
+    let (name, system) = &models()[i];
+    session_agrees(system, name, &[0.0, 0.0, 1.0, 0.0], 0.0, 2_500.0);
+}
+
+#[test]
+fn gearbox_on_the_continuation_path() {
+    check(
+        index_of(&format!("gearbox {} DOF", crate::gearbox::dof_count(1))),
+        4,
+        60,
+        3_000.0,
+    );
+}
+
+#[test]
+fn rig_42_nodes_and_gearbox_on_the_sparse_continuation_path() {
+    // 252 and 312 DOF: continued on sparse Jacobians after an Arnoldi first answer;
+    // dense is ~0.1–0.3 s a point here, so short grids (the 42-node rig, the paper's
+    // own model, gets the most).
+    check(index_of("double_helical_rig_fine.yaml"), 5, 8, 3_000.0);
+    check(
+        index_of(&format!("gearbox {} DOF", crate::gearbox::dof_count(2))),
+        2,
+        5,
+        3_000.0,
+    );
+}
