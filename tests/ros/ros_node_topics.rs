@@ -4,13 +4,11 @@
 //! levels, transient-local alerts a late subscriber still gets, and stops
 //! within a second.
 
-mod ros_common;
-
 use std::time::{Duration, Instant};
 
+use crate::ros_common::*;
 use geared_rotor_monitor::msgs::*;
 use geared_rotor_monitor::ros::qos;
-use ros_common::*;
 
 const DOMAIN: u16 = 61;
 const NODE: &str = "/rig1/geared_rotor_monitor";

@@ -8,32 +8,16 @@
 //! Needs Python with rclpy: `$GRM_PYTHON`, else `./.venv/bin/python`. With
 //! neither, the test FAILS and says how to make the venv.
 
-mod ros_common;
-
 use std::io::Read;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use ros_common::*;
+use crate::ros_common::*;
 
 const DOMAIN: u16 = 64;
 
-fn python() -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    if let Ok(p) = std::env::var("GRM_PYTHON") {
-        let p = PathBuf::from(p);
-        assert!(p.exists(), "GRM_PYTHON={} does not exist", p.display());
-        return p;
-    }
-    let venv = root.join(".venv/bin/python");
-    assert!(
-        venv.exists(),
-        "no Python with rclpy: set GRM_PYTHON, or create the venv at the crate root:\n  \
-         python3.11 -m venv .venv && .venv/bin/pip install -r tests/py/requirements-ros.txt"
-    );
-    venv
-}
+use crate::common::python;
 
 #[test]
 fn rclpy_peer_drives_the_node_and_reads_diagnostics_and_parameters() {

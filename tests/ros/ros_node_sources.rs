@@ -4,14 +4,12 @@
 //! the first one's samples and counts the other's as dropped, `refuse` uses none. A
 //! publisher of another type on the speed topic is listed (its samples never match).
 
-mod ros_common;
-
 use std::time::Duration;
 
+use crate::ros_common::*;
 use geared_rotor_monitor::msgs::*;
 use geared_rotor_monitor::ros::qos;
 use ros2_client::{Publisher, Subscription};
-use ros_common::*;
 
 const NODE: &str = "/geared_rotor_monitor";
 

@@ -2,16 +2,13 @@
 //! domain (74): a loopback RustDDS peer sees the node's /diagnostics, then
 //! SIGTERM stops it with exit code 0.
 
-#[path = "ros_common/mod.rs"]
-mod ros_common;
-
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
+use crate::ros_common::{drain, wait_for, Peer};
 use geared_rotor_monitor::msgs::DiagnosticArray;
 use geared_rotor_monitor::ros::qos;
-use ros_common::{drain, wait_for, Peer};
 
 #[test]
 fn start_script_node_answers_and_stops_on_sigterm() {
@@ -51,7 +48,7 @@ fn start_script_node_answers_and_stops_on_sigterm() {
         names.contains(&"/rig9/geared_rotor_monitor: node".to_string()),
         "{names:?}"
     );
-    let status = ros_common::stop_with_sigterm(&mut child);
+    let status = crate::ros_common::stop_with_sigterm(&mut child);
     assert_eq!(status.code(), Some(0), "exit after SIGTERM");
     // Quiet by default: stderr is a file here, so no colour; RustDDS only at error
     // level (no WARN flood), no ROS_DISTRO warning, no shutdown multicast ERROR.

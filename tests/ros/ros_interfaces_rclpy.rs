@@ -17,19 +17,17 @@
 //! interface package built into `$GRM_ROS_WS` (default `target/ros_ws`; built
 //! here when missing). Without them the test FAILS and says what is missing.
 
-mod ros_common;
-
 use std::collections::BTreeMap;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
+use crate::ros_common::{drain, start_node_with, Peer};
 use geared_rotor_monitor::bag::{cdr, read_all};
 use geared_rotor_monitor::msgs::*;
 use geared_rotor_monitor::ros::qos;
 use geared_rotor_monitor::session::{EnginePort, MonitorPort};
-use ros_common::{drain, start_node_with, Peer};
 use serde_json::Value;
 
 const DOMAIN: u16 = 65;
@@ -39,21 +37,7 @@ fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn python() -> PathBuf {
-    if let Ok(p) = std::env::var("GRM_PYTHON") {
-        let p = PathBuf::from(p);
-        assert!(p.exists(), "GRM_PYTHON={} does not exist", p.display());
-        return p;
-    }
-    let venv = root().join(".venv/bin/python");
-    assert!(
-        venv.exists(),
-        "no Python with rclpy: set GRM_PYTHON, or create the venv at the crate root:\n  \
-         python3.11 -m venv .venv && .venv/bin/pip install -r tests/py/requirements-ros.txt \
-         -r tests/py/requirements-ros-build.txt"
-    );
-    venv
-}
+use crate::common::python;
 
 /// The colcon install prefix of `geared_rotor_monitor_msgs`, built when missing.
 fn interface_install(python: &Path) -> PathBuf {

@@ -3,13 +3,11 @@
 //! counted in /diagnostics and do not stop the node, which then still
 //! handles a good sample; a NaN load passes through to the port unjudged.
 
-mod ros_common;
-
 use std::time::Duration;
 
+use crate::ros_common::*;
 use geared_rotor_monitor::msgs::*;
 use geared_rotor_monitor::ros::qos;
-use ros_common::*;
 
 const DOMAIN: u16 = 62;
 const NODE: &str = "/geared_rotor_monitor";

@@ -8,23 +8,15 @@
 //! RustDDS peer (domain 75) sees the node under its launched name, with the speed
 //! input remapped, then SIGTERM stops it.
 
-#[path = "ros_common/mod.rs"]
-mod ros_common;
-
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
+use crate::ros_common::{drain, wait_for, Peer};
 use geared_rotor_monitor::msgs::DiagnosticArray;
 use geared_rotor_monitor::ros::qos;
-use ros_common::{drain, wait_for, Peer};
 
-fn python() -> PathBuf {
-    match std::env::var("GRM_PYTHON") {
-        Ok(p) => PathBuf::from(p),
-        Err(_) => Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"),
-    }
-}
+use crate::common::python;
 
 #[test]
 fn installed_package_runs_as_launch_ros_starts_it() {
@@ -121,7 +113,7 @@ fn installed_package_runs_as_launch_ros_starts_it() {
                 .find(|a| a.status.iter().any(|s| s.name == status_name))
         },
     );
-    let status = ros_common::stop_with_sigterm(&mut child);
+    let status = crate::ros_common::stop_with_sigterm(&mut child);
     assert_eq!(status.code(), Some(0), "exit after SIGTERM");
     let text = std::fs::read_to_string(log_dir.path().join("node.log")).expect("node log");
     assert!(

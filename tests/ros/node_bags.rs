@@ -2,14 +2,12 @@
 //! with the committed bags, on loopback only, each test on its own domain
 //! (70–74). Asserts what the node publishes.
 
-#[path = "ros_common/mod.rs"]
-mod ros_common;
-
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use crate::ros_common::{drain, status, value, wait_for, Peer};
 use geared_rotor_monitor::bag::{Bag, BagWriter, PlayOptions, QosProfile};
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, ModalOptions};
@@ -22,7 +20,6 @@ use geared_rotor_monitor::ros::player::{PlaySummary, PlayerOptions};
 use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv, NodeError};
 use geared_rotor_monitor::session::replay::{replay, transitions_of, ReplayOptions};
 use geared_rotor_monitor::session::{EnginePort, MonitorPort};
-use ros_common::{drain, status, value, wait_for, Peer};
 
 /// The node's engine sees every sample in order, however far behind it falls, so the
 /// assertions hold under load; these tests still run one node at a time so that three
@@ -135,7 +132,7 @@ fn play(domain: u16, bag: &Path, rate: f64) -> JoinHandle<PlaySummary> {
         linger: Duration::from_millis(1500),
         ..PlayerOptions::default()
     };
-    ros_common::play_bag(domain, bag, options)
+    crate::ros_common::play_bag(domain, bag, options)
 }
 
 fn join_play(h: JoinHandle<PlaySummary>, timeout: Duration) -> PlaySummary {

@@ -2,18 +2,16 @@
 //! `/clock` (`rosgraph_msgs/msg/Clock`) while it plays, and a node with
 //! `use_sim_time` stamps its `/diagnostics` with it — bag time, not wall time.
 
-mod ros_common;
-
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+use crate::ros_common::*;
 use geared_rotor_monitor::bag::writer::BagWriter;
 use geared_rotor_monitor::bag::{PlayOptions, QosProfile};
 use geared_rotor_monitor::msgs::*;
 use geared_rotor_monitor::ros::player::PlayerOptions;
 use geared_rotor_monitor::ros::qos;
-use ros_common::*;
 
 const DOMAIN: u16 = 73;
 const S: i64 = 1_000_000_000;

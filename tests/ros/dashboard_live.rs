@@ -10,9 +10,6 @@
 //!
 //! The server binds 127.0.0.1 only.
 
-mod common;
-mod ros_common;
-
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::net::TcpStream;
@@ -32,7 +29,7 @@ type Received = BTreeMap<String, Vec<(u64, Vec<u8>)>>;
 
 /// Starts `replay --live 0` and returns the child and the URL it prints.
 fn start_live_replay(out: &std::path::Path, rate: &str) -> (Child, String) {
-    let mut child = common::bin()
+    let mut child = crate::common::bin()
         .args([
             "replay",
             "tests/data/runup",
@@ -243,7 +240,7 @@ fn live_replay_serves_what_the_bag_gets_and_a_campbell_equal_to_the_dense_sweep(
             .map(|o| o["frequency_hz"].as_f64().unwrap() * top / speed)
             .fold(0.0, f64::max)
     };
-    let dense = common::bin()
+    let dense = crate::common::bin()
         .args([
             "campbell",
             "--model",
@@ -345,7 +342,7 @@ fn live_replay_serves_what_the_bag_gets_and_a_campbell_equal_to_the_dense_sweep(
 fn live_replay_refuses_a_campaign_and_bad_rates() {
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("out");
-    let campaign = common::bin()
+    let campaign = crate::common::bin()
         .args([
             "replay",
             "tests/data/steady.mcap",
@@ -358,7 +355,7 @@ fn live_replay_refuses_a_campaign_and_bad_rates() {
         .expect("runs");
     assert!(!campaign.status.success());
     assert!(String::from_utf8_lossy(&campaign.stderr).contains("--live shows one bag at a time"));
-    let rate = common::bin()
+    let rate = crate::common::bin()
         .args([
             "replay",
             "tests/data/steady.mcap",
@@ -430,7 +427,7 @@ fn the_bundled_layout_reads_only_fields_the_dashboard_publishes() {
         }
     };
     let layout: Value = serde_json::from_str(
-        &std::fs::read_to_string(common::repo_path("config/foxglove_layout.json")).unwrap(),
+        &std::fs::read_to_string(crate::common::repo_path("config/foxglove_layout.json")).unwrap(),
     )
     .expect("the layout is JSON");
     let mut paths = Vec::new();
@@ -486,7 +483,7 @@ fn the_node_mirrors_its_dds_outputs_on_the_dashboard() {
     use geared_rotor_monitor::ros::qos;
     const DOMAIN: u16 = 77;
     let port = free_port();
-    let node = ros_common::start_node(
+    let node = crate::ros_common::start_node(
         DOMAIN,
         &[
             "--ros-args",
@@ -530,8 +527,8 @@ fn the_node_mirrors_its_dds_outputs_on_the_dashboard() {
         tcp.set_read_timeout(Some(Duration::from_millis(100)))
             .expect("timeout");
     }
-    let mut peer = ros_common::Peer::new(DOMAIN, "dashboard_peer");
-    let speed = peer.publisher::<Float64>("/rig/shaft_speed", ros_common::reliable());
+    let mut peer = crate::ros_common::Peer::new(DOMAIN, "dashboard_peer");
+    let speed = peer.publisher::<Float64>("/rig/shaft_speed", crate::ros_common::reliable());
     let modal_dds = peer.subscription::<ModalState>("/rig/modal_state", qos::outputs());
     let mut over_dds: Vec<ModalState> = Vec::new();
     let mut over_ws: Vec<ModalState> = Vec::new();
@@ -543,7 +540,7 @@ fn the_node_mirrors_its_dds_outputs_on_the_dashboard() {
             "dashboard {over_ws:?} vs DDS {over_dds:?}"
         );
         speed.publish(Float64 { data: 1500.0 }).ok();
-        over_dds.extend(ros_common::drain(&modal_dds));
+        over_dds.extend(crate::ros_common::drain(&modal_dds));
         if let Ok(Message::Binary(data)) = socket.read() {
             let sub = u32::from_le_bytes(data[1..5].try_into().unwrap());
             if channels[&u64::from(sub)]["topic"] == "/rig/modal_state" {
