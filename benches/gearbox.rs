@@ -22,7 +22,7 @@ use std::time::Instant;
 const MODES: usize = 20;
 
 /// Largest relative frequency and damping-ratio deviation of the fast modes from the
-/// dense ones (ζ relative to max(ζ, 0.1): see tests/arnoldi_vs_dense.rs).
+/// dense ones (ζ relative to max(ζ, 0.1): see tests/physics/arnoldi_vs_dense.rs).
 fn deviation(quick: &ModalResult, dense: &ModalResult) -> (f64, f64) {
     let (mut f, mut z) = (0.0f64, 0.0f64);
     for (q, d) in quick.modes.iter().zip(&dense.modes) {

@@ -1,4 +1,4 @@
-//! A 12,006-DOF shaft (the one `tests/large_model.rs` checks against Timoshenko), as
+//! A 12,006-DOF shaft (the one `tests/physics/large_model.rs` checks against Timoshenko), as
 //! the whole commands a user runs on it: `check-model` (target < 1 s; its peak
 //! memory is printed from the child's rusage, target < 200 MB) and `modal --modes 20`
 //! (target < 1 s; the session chooses shift-invert Arnoldi). There is no dense

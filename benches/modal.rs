@@ -2,7 +2,7 @@
 //! of each model (all modes). `online_update`: the lowest 30 modes at a new speed
 //! and load, dense baseline beside the sparse shift-invert fast path, in the same
 //! run; before timing, the fast modes are checked against the dense ones (1e-6
-//! relative frequency; the full check is tests/arnoldi_vs_dense.rs). The large-model
+//! relative frequency; the full check is tests/physics/arnoldi_vs_dense.rs). The large-model
 //! counterpart is benches/gearbox.rs.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -67,7 +67,7 @@ fn bench_online_update(c: &mut Criterion) {
         assert_eq!(quick.modes.len(), dense.modes.len());
         for (q, d) in quick.modes.iter().zip(&dense.modes) {
             // Clustered overdamped roots of the c = k·1 s bearings are as uncertain in
-            // the dense solve; tests/arnoldi_vs_dense.rs compares those as clusters.
+            // the dense solve; tests/physics/arnoldi_vs_dense.rs compares those as clusters.
             let tolerance = if d.overdamped { 2e-3 } else { 1e-6 };
             assert!(
                 (q.frequency_hz - d.frequency_hz).abs() <= tolerance * d.frequency_hz,

@@ -5,7 +5,7 @@
 # after 361 iterations). Start: the previous calibration (9 parameters, five modes below
 # Table 2's first) with an output thrust stiffness z_z added; "was" in each mark is that
 # start. Bearing damping c = tau * k (tau fitted, docs/decisions/analysis-0002-paper-conventions.md).
-# It does NOT reproduce Table 2 to 1 %: tests/paper_calibrated.rs holds the values reached.
+# It does NOT reproduce Table 2 to 1 %: tests/physics/paper_calibrated.rs holds the values reached.
 # Re-running the same command on this file returns it (start 0 is already the minimum).
 name: "double-helical rig (seed paper, 12 nodes)"
 description: "Seed paper rig. Dimensions, bearing coefficients and gear geometry other than the pinion's 31 teeth are assumptions; see the comments.\n"

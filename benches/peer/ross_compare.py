@@ -49,7 +49,7 @@ What is matched between the codes:
   speeds, so ours refines none either.
 
 ``--check`` runs each task once and only checks agreement (exit code 1 when a
-frequency differs by more than ``--tol``); that is what ``tests/peer_ross.rs`` runs.
+frequency differs by more than ``--tol``); that is what ``tests/cli/peer_ross.rs`` runs.
 
 Usage: python benches/peer/ross_compare.py --bin target/release/geared_rotor_monitor
 Needs: pip install -r benches/peer/requirements.txt

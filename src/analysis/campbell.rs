@@ -26,7 +26,7 @@
 //! lowest [`CampbellOptions::mode_count`]); with [`Solver::Dense`], or with neither a
 //! finite band nor a count, every speed is a full dense solve. Every answer is
 //! verified by the session, and the sweep's result does not depend on how the speeds
-//! were split between threads (tests/modal_session.rs). A sweep may run in either
+//! were split between threads (tests/physics/modal_session.rs). A sweep may run in either
 //! direction and through 0 rpm.
 
 use super::{check_speed_range, operating_point_at, tracking, AnalysisError, MeshScale};

@@ -47,7 +47,7 @@
 //! So a crossing whose direct response is small is never excited (no over-reporting),
 //! and one that makes a resonance peak is (the single-mode estimate is within 10 % of
 //! the direct peak at every isolated resonance of the rig, and every prominent direct
-//! peak has an excited crossing: tests/severity.rs). Computing ψ costs a factorisation
+//! peak has an excited crossing: tests/physics/severity.rs). Computing ψ costs a factorisation
 //! of P(λ), the same as the direct solve. The decision record
 //! docs/decisions/analysis-0003-crossing-severity.md gives the thresholds' reasoning.
 //!

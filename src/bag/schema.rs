@@ -718,7 +718,7 @@ mod tests {
     fn rihs01_hashes_match_ros_2() {
         // Reference values: the hashes ROS 2 Jazzy's rosidl generates for these
         // types (identical to rosbags 0.11's `hash_rihs01`); every other type
-        // is checked against rosbags by tests/bag_write.rs.
+        // is checked against rosbags by tests/bags/bag_write.rs.
         assert_eq!(
             type_hash_rihs01("std_msgs/msg/Float64").unwrap(),
             "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a"

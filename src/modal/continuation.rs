@@ -45,7 +45,7 @@
 //! springs), not a proof; the trust region bounds how far it is stretched, any failed
 //! check falls back to the dense solve (which becomes the new reference), and the
 //! session verifies every returned mode independently ([`super::verify`]).
-//! `tests/modal_session.rs` holds the whole thing to the dense solve over random
+//! `tests/physics/modal_session.rs` holds the whole thing to the dense solve over random
 //! sweeps.
 
 use super::classify::{self, EnergyShares};

@@ -3,7 +3,7 @@
 //! Owns: the serde structs for every message the node reads or writes, in
 //! `.msg` field order (CDR is positional, so order *is* the wire format), and
 //! each struct's ROS type name via [`RosMessage`]. Our own messages mirror
-//! `msg/*.msg` in this repository; `tests/ros_msgs.rs` parses those files and
+//! `msg/*.msg` in this repository; `tests/ros/ros_msgs.rs` parses those files and
 //! fails when a struct drifts from them.
 //!
 //! Must not: contain DDS handles or node logic. These are plain data.

@@ -1,7 +1,7 @@
 //! Our messages (ROS package `geared_rotor_monitor`): mirrors of `msg/*.msg`.
 //!
 //! The `.msg` files are the contract; field docs here are copied from their
-//! comments. `tests/ros_msgs.rs` checks names, order and types against them.
+//! comments. `tests/ros/ros_msgs.rs` checks names, order and types against them.
 
 use serde::{Deserialize, Serialize};
 

@@ -9,7 +9,7 @@
 //! Not run here, and said so by name when found: the one command marked `# long`
 //! (the 96-start paper calibration, ≈ 1 min in the test build), the DDS commands (`node`, `play`,
 //! `replay --live`, which need a peer or a client; tests/ros_*.rs and
-//! tests/dashboard_live.rs run them on loopback) and the setup lines (`bash .ci/run`,
+//! tests/ros/dashboard_live.rs run them on loopback) and the setup lines (`bash .ci/run`,
 //! `source …`, `ros2 …`, `launch_scripts/…`), which `.ci/run` itself runs.
 
 use crate::common::{bin, repo_path};

@@ -48,7 +48,7 @@ operating: { min_speed_rpm: 0, max_continuous_speed_rpm: 1000, trip_speed_rpm: 1
     path
 }
 
-/// Pinned–pinned Timoshenko beam, mode n (as in tests/analytic_shaft.rs).
+/// Pinned–pinned Timoshenko beam, mode n (as in tests/physics/analytic_shaft.rs).
 fn timoshenko_pinned_hz(n: usize) -> f64 {
     let g = E / (2.0 * (1.0 + NU));
     let a = PI * DIAMETER * DIAMETER / 4.0;

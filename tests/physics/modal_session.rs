@@ -3,7 +3,7 @@
 //! random speed grids — from, through and down to 0 rpm, ascending and descending,
 //! 2–400 steps, 1, 2 or 4 worker threads — on every model in `config/` and on
 //! generated gearboxes (168 and 312 DOF, both on the continuation path; the Arnoldi
-//! path past 400 DOF is held to dense in tests/continuation_vs_dense.rs, off standstill).
+//! path past 400 DOF is held to dense in tests/physics/continuation_vs_dense.rs, off standstill).
 //!
 //! Agreement: frequencies to 1e-6 relative and damping ratios to 1e-6 absolute (ζ is
 //! −Re λ/|λ|, so a relative error ε in λ moves ζ by at most ε), for every mode the

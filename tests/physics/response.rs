@@ -9,7 +9,7 @@
 //! * ROSS's `run_unbalance_response` on a two-disk shaft and a spur gear pair
 //!   (`benches/peer/ross_unbalance.py --check`: amplitudes within 2e-3 of the
 //!   probe's largest amplitude and phases within 0.5° at every speed), when a
-//!   Python with ROSS is given in `GRM_PEER_PYTHON` (as `tests/peer_ross.rs`);
+//!   Python with ROSS is given in `GRM_PEER_PYTHON` (as `tests/cli/peer_ross.rs`);
 //! * the command's JSON shape and its errors on bad input.
 
 use crate::common::*;
@@ -297,7 +297,7 @@ fn ross_agrees_on_the_unbalance_response_of_a_two_disk_shaft_and_a_spur_pair() {
             use std::io::Write;
             let _ = writeln!(
                 std::io::stderr(),
-                "SKIPPED ross unbalance comparison: GRM_PEER_PYTHON is not set (see tests/peer_ross.rs)"
+                "SKIPPED ross unbalance comparison: GRM_PEER_PYTHON is not set (see tests/cli/peer_ross.rs)"
             );
             return;
         }

@@ -1,4 +1,4 @@
-"""Real-ROS 2 peer for tests/ros_interfaces_rclpy.rs: our own message types in rclpy.
+"""Real-ROS 2 peer for tests/ros/ros_interfaces_rclpy.rs: our own message types in rclpy.
 
 Imports the generated interface package geared_rotor_monitor_msgs (built by
 launch_scripts/build_interfaces.sh; the caller puts it on PYTHONPATH and

@@ -1,4 +1,4 @@
-"""Real-ROS 2 peer for tests/ros_interop_rclpy.rs (rclpy on Fast DDS).
+"""Real-ROS 2 peer for tests/ros/ros_interop_rclpy.rs (rclpy on Fast DDS).
 
 Publishes the input-shaft speed as sensor_msgs/JointState (velocity, rad/s)
 and the load as geometry_msgs/WrenchStamped (torque.z, N.m) to the node in

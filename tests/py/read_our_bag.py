@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Read an MCAP bag written by geared_rotor_monitor with the independent
-`rosbags` library and print what it sees as JSON (tests/bag_write.rs checks it).
+`rosbags` library and print what it sees as JSON (tests/bags/bag_write.rs checks it).
 
 Usage: read_our_bag.py <bag path (directory or .mcap file)>
 
