@@ -92,7 +92,7 @@ pub struct ReplayArgs {
 fn live_replay(
     args: &ReplayArgs,
     params: &MonitorParams,
-) -> anyhow::Result<Option<replay::LiveReplay>> {
+) -> anyhow::Result<Option<crate::session::live::LiveReplay>> {
     use crate::dashboard::{self, Dashboard, DashboardConfig, DashboardTopics, ReplayDashboard};
     let Some(port) = args.live else {
         return Ok(None);
@@ -112,7 +112,7 @@ fn live_replay(
     let host = args.live_host.clone();
     let wait = std::time::Duration::from_secs_f64(args.live_wait_s);
     let params = params.clone();
-    let start = move |ns: &str| -> Result<Box<dyn replay::LiveView>, String> {
+    let start = move |ns: &str| -> Result<Box<dyn crate::session::live::LiveView>, String> {
         let board = Dashboard::start(DashboardConfig {
             host: host.clone(),
             port,
@@ -123,14 +123,17 @@ fn live_replay(
         eprintln!("replay: Foxglove dashboard on {}", board.url());
         Ok(Box::new(ReplayDashboard { board, wait }))
     };
-    Ok(Some(replay::LiveReplay {
+    Ok(Some(crate::session::live::LiveReplay {
         start: std::sync::Arc::new(start),
         rate: args.live_rate,
     }))
 }
 
 #[cfg(not(feature = "dashboard"))]
-fn live_replay(args: &ReplayArgs, _: &MonitorParams) -> anyhow::Result<Option<replay::LiveReplay>> {
+fn live_replay(
+    args: &ReplayArgs,
+    _: &MonitorParams,
+) -> anyhow::Result<Option<crate::session::live::LiveReplay>> {
     match args.live {
         None => Ok(None),
         Some(_) => anyhow::bail!("--live: this build has no dashboard (cargo feature `dashboard`)"),

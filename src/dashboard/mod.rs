@@ -23,7 +23,7 @@ use crate::msgs::{
     CriticalSpeedAlerts, CriticalSpeedMargins, DiagnosticArray, ModalState, RosMessage,
 };
 use crate::params::MonitorParams;
-use crate::session::replay::LiveView;
+use crate::session::live::LiveView;
 use crate::session::OutputMirror;
 use campbell_view::{CampbellView, CAMPBELL_JSON_SCHEMA};
 use foxglove::{PartialMetadata, RawChannel, Schema};

@@ -93,6 +93,19 @@ pub struct ConfigError {
     pub reason: String,
 }
 
+/// The one cross-field rule of the alert levels: ERROR is at most as wide as WARN
+/// (`error_margin_factor` ≤ `warn_margin_factor`). The params layer checks its
+/// values with this same function.
+pub fn check_margin_factors(warn: f64, error: f64) -> Result<(), ConfigError> {
+    if error > warn {
+        return Err(ConfigError {
+            key: "error_margin_factor",
+            reason: format!("must not exceed warn_margin_factor ({warn}), got {error}"),
+        });
+    }
+    Ok(())
+}
+
 /// Largest API 684 required margin (the upper-region cap), %.
 const LARGEST_REQUIRED_MARGIN_PERCENT: f64 = 26.0;
 
@@ -139,15 +152,7 @@ impl EngineConfig {
         if let Some(w) = self.critical_bucket_nm {
             non_negative("critical_bucket_nm", w)?;
         }
-        if self.error_margin_factor > self.warn_margin_factor {
-            return Err(ConfigError {
-                key: "error_margin_factor",
-                reason: format!(
-                    "must not exceed warn_margin_factor ({}), got {}",
-                    self.warn_margin_factor, self.error_margin_factor
-                ),
-            });
-        }
+        check_margin_factors(self.warn_margin_factor, self.error_margin_factor)?;
         if self.modes == 0 {
             return Err(ConfigError {
                 key: "modes",

@@ -186,133 +186,452 @@ impl MultiplePublishers {
     }
 }
 
-/// Parameters of the monitor node. Field names are the ROS parameter names.
-#[derive(Clone, Debug, PartialEq)]
-pub struct MonitorParams {
+/// Declares every parameter once: its doc, field, type and default, and its
+/// [`Param`] entry (description, how it is read and written, choices, range,
+/// constraints). Generates [`MonitorParams`] (one field per entry, in order),
+/// its `Default` and [`PARAMETERS`] (the entries in the same order, each named
+/// by its field), so no parameter can have a second default or a field without
+/// an entry. `$engine` names the engine configuration the defaults may read.
+macro_rules! monitor_params {
+    (
+        $engine:ident = $engine_config:expr;
+        $(
+            $(#[$doc:meta])*
+            $field:ident : $ty:ty = $default:expr => { $($entry:tt)* },
+        )*
+    ) => {
+        /// Parameters of the monitor node. Field names are the ROS parameter names.
+        #[derive(Clone, Debug, PartialEq)]
+        pub struct MonitorParams {
+            $( $(#[$doc])* pub $field: $ty, )*
+        }
+
+        impl Default for MonitorParams {
+            fn default() -> Self {
+                let $engine = $engine_config;
+                MonitorParams { $( $field: $default, )* }
+            }
+        }
+
+        /// Every parameter, in declaration order.
+        pub static PARAMETERS: &[Param] = &[
+            $( Param { name: stringify!($field), $($entry)* }, )*
+        ];
+    };
+}
+
+monitor_params! {
+    // The engine's settings take their defaults from the engine's own configuration
+    // (one place); the shell's own parameters have theirs here.
+    engine = crate::monitor::EngineConfig::default();
     /// Machine model YAML. Relative paths in a params file are resolved
     /// against that file's directory; from `-p`, against the working
     /// directory. `None` (the empty string) = not given; the engine decides
     /// whether it needs one.
-    pub model_file: Option<PathBuf>,
+    model_file: Option<PathBuf> = None => {
+        description: "machine model YAML (relative to the params file)",
+        get: |p| {
+            text(&(p.model_file.as_ref()).map(|f| f.display().to_string()).unwrap_or_default())
+        },
+        set: |p, s| {
+            let text = s.string()?;
+            p.model_file = if text.is_empty() {
+                None
+            } else {
+                let path = PathBuf::from(&text);
+                match s.origin {
+                    Origin::File(file) if path.is_relative() => {
+                        Some(file.parent().map(|dir| dir.join(&path)).unwrap_or(path))
+                    }
+                    _ => Some(path),
+                }
+            };
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::None,
+        constraints: None,
+    },
     /// Message type on `shaft_speed`. Default `std_msgs/msg/Float64`.
-    pub speed_topic_type: SpeedTopicType,
+    speed_topic_type: SpeedTopicType = SpeedTopicType::Float64 => {
+        description: "std_msgs/msg/Float64 | sensor_msgs/msg/JointState",
+        get: |p| text(p.speed_topic_type.as_str()),
+        set: |p, s| {
+            p.speed_topic_type = s.choice()?;
+            Ok(())
+        },
+        choices: names::<SpeedTopicType>,
+        range: ParamRange::None,
+        constraints: None,
+    },
     /// Unit of a Float64 speed: `rpm` (default), `rad_per_s`, `hz`.
     /// JointState velocity is always rad/s.
-    pub speed_unit: SpeedUnit,
+    speed_unit: SpeedUnit = SpeedUnit::Rpm => {
+        description: "rpm | rad_per_s | hz (Float64 speed only)",
+        get: |p| text(p.speed_unit.as_str()),
+        set: |p, s| {
+            p.speed_unit = s.choice()?;
+            Ok(())
+        },
+        choices: names::<SpeedUnit>,
+        range: ParamRange::None,
+        constraints: None,
+    },
     /// Joint whose velocity is the reference-shaft speed in a JointState.
     /// Default `input_shaft`.
-    pub speed_joint: String,
+    speed_joint: String = "input_shaft".to_string() => {
+        description: "JointState joint whose velocity (rad/s) is the input-shaft speed",
+        get: |p| text(&p.speed_joint),
+        set: |p, s| {
+            p.speed_joint = s.string()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::None,
+        constraints: Some("not empty"),
+    },
     /// Message type on `mesh_load`. Default `std_msgs/msg/Float64`.
-    pub load_topic_type: LoadTopicType,
+    load_topic_type: LoadTopicType = LoadTopicType::Float64 => {
+        description: "std_msgs/msg/Float64 | geometry_msgs/msg/WrenchStamped | sensor_msgs/msg/JointState",
+        get: |p| text(p.load_topic_type.as_str()),
+        set: |p, s| {
+            p.load_topic_type = s.choice()?;
+            Ok(())
+        },
+        choices: names::<LoadTopicType>,
+        range: ParamRange::None,
+        constraints: None,
+    },
     /// Joint whose effort is the load in a JointState. Default `input_shaft`.
-    pub load_joint: String,
+    load_joint: String = "input_shaft".to_string() => {
+        description: "JointState joint whose effort (N·m) is the load",
+        get: |p| text(&p.load_joint),
+        set: |p, s| {
+            p.load_joint = s.string()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::None,
+        constraints: Some("not empty"),
+    },
     /// QoS of the inputs: `sensor_data` (default) or `reliable`.
-    pub input_qos: InputQos,
+    input_qos: InputQos = InputQos::SensorData => {
+        description: "sensor_data | reliable",
+        get: |p| text(p.input_qos.as_str()),
+        set: |p, s| {
+            p.input_qos = s.choice()?;
+            Ok(())
+        },
+        choices: names::<InputQos>,
+        range: ParamRange::None,
+        constraints: None,
+    },
     /// Speed change that triggers a new modal solve, rpm. Default 5.
-    pub speed_deadband_rpm: f64,
+    speed_deadband_rpm: f64 = engine.speed_deadband_rpm => {
+        description: "speed change that triggers a new solve, rpm",
+        get: |p| ParamValue::Double(p.speed_deadband_rpm),
+        set: |p, s| {
+            p.speed_deadband_rpm = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
+    },
     /// Load change that triggers a new modal solve, N·m. Default 20.
-    pub load_deadband_nm: f64,
+    load_deadband_nm: f64 = engine.load_deadband_nm => {
+        description: "load change that triggers a new solve, N·m",
+        get: |p| ParamValue::Double(p.load_deadband_nm),
+        set: |p, s| {
+            p.load_deadband_nm = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
+    },
     /// Upper limit on solves per second, Hz. Default 20.
-    pub max_recompute_rate_hz: f64,
+    max_recompute_rate_hz: f64 = engine.max_recompute_rate_hz => {
+        description: "upper limit on solves per second",
+        get: |p| ParamValue::Double(p.max_recompute_rate_hz),
+        set: |p, s| {
+            p.max_recompute_rate_hz = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::Positive,
+        constraints: None,
+    },
     /// Without input for this long the outputs go STALE, s. Default 2.
-    pub stale_timeout_s: f64,
+    stale_timeout_s: f64 = engine.stale_timeout_s => {
+        description: "no input for this long → STALE, s",
+        get: |p| ParamValue::Double(p.stale_timeout_s),
+        set: |p, s| {
+            p.stale_timeout_s = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::Positive,
+        constraints: None,
+    },
     /// Period of `/diagnostics` when nothing changes, s. Default 1.
-    pub diagnostics_period_s: f64,
+    diagnostics_period_s: f64 = 1.0 => {
+        description: "period of /diagnostics, s",
+        get: |p| ParamValue::Double(p.diagnostics_period_s),
+        set: |p, s| {
+            p.diagnostics_period_s = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::Positive,
+        constraints: None,
+    },
     /// WARN when the speed margin is below this × the API 684 required
     /// margin. Default 1.5.
-    pub warn_margin_factor: f64,
+    warn_margin_factor: f64 = engine.warn_margin_factor => {
+        description: "WARN below this × the API 684 required margin",
+        get: |p| ParamValue::Double(p.warn_margin_factor),
+        set: |p, s| {
+            p.warn_margin_factor = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::Positive,
+        constraints: Some("≥ error_margin_factor"),
+    },
     /// ERROR when the speed margin is below this × the required margin.
     /// Default 1.0.
-    pub error_margin_factor: f64,
+    error_margin_factor: f64 = engine.error_margin_factor => {
+        description: "ERROR below this × the required margin",
+        get: |p| ParamValue::Double(p.error_margin_factor),
+        set: |p, s| {
+            p.error_margin_factor = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::Positive,
+        constraints: None,
+    },
     /// Hysteresis of level changes, margin percentage points. Default 1.
-    pub hysteresis_percent: f64,
+    hysteresis_percent: f64 = engine.hysteresis_percent => {
+        description: "hysteresis of level changes, margin percentage points",
+        get: |p| ParamValue::Double(p.hysteresis_percent),
+        set: |p, s| {
+            p.hysteresis_percent = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
+    },
     /// A new level must hold this long before it is reported, s. Default 0.5.
-    pub min_dwell_s: f64,
+    min_dwell_s: f64 = engine.min_dwell_s => {
+        description: "a new level must hold this long, s",
+        get: |p| ParamValue::Double(p.min_dwell_s),
+        set: |p, s| {
+            p.min_dwell_s = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
+    },
+    /// A mesh-order crossing is excited (judged by its margin) when its resonant
+    /// dynamic mesh force reaches this × the gear set's static mesh force at the rated
+    /// load; below, it is reported and never alerted. Default 0.05.
+    mesh_force_threshold: f64 = engine.severity.mesh_force_threshold => {
+        description: "a mesh-order crossing is excited (alerted by its margin) when its resonant dynamic mesh force reaches this × the set's static mesh force at the rated load; below: reported, never alerted",
+        get: |p| ParamValue::Double(p.mesh_force_threshold),
+        set: |p, s| {
+            p.mesh_force_threshold = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
+    },
+    /// A shaft 1× crossing is excited when its unbalance response reaches this × the
+    /// unbalance eccentricity U/W. Default 2.5 (API 684's AF without a margin).
+    unbalance_amplification_threshold: f64 = engine.severity.unbalance_amplification_threshold => {
+        description: "a shaft 1× crossing is excited when its unbalance response reaches this × the unbalance eccentricity U/W (API 684 analysis unbalance)",
+        get: |p| ParamValue::Double(p.unbalance_amplification_threshold),
+        set: |p, s| {
+            p.unbalance_amplification_threshold = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
+    },
+    /// Factor on the machine file's static transmission error (every gear set and
+    /// harmonic) for the mesh severity. Default 1.
+    transmission_error_scale: f64 = engine.severity.transmission_error_scale => {
+        description: "factor on the machine file's static transmission error of every gear set and harmonic, for the mesh severity",
+        get: |p| ParamValue::Double(p.transmission_error_scale),
+        set: |p, s| {
+            p.transmission_error_scale = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
+    },
     /// Excitation orders to watch, by name; empty (default) = all of the model's.
-    pub orders: Vec<String>,
+    orders: Vec<String> = engine.orders.clone() => {
+        description: "orders to watch by name; empty (or [\"\"] in a params file) = all",
+        get: |p| ParamValue::StringArray(p.orders.clone()),
+        // `[""]` is the params file's spelling of "none listed": rcl's YAML parser
+        // refuses an empty list (`[]`), so empty names are dropped.
+        set: |p, s| {
+            p.orders = s.strings()?.into_iter().filter(|o| !o.is_empty()).collect();
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::None,
+        constraints: Some("no name twice; [\"\"] (one empty name) is the empty list"),
+    },
     /// Number of modes to report. Default 30.
-    pub modes: u32,
+    modes: u32 = u32::try_from(engine.modes).unwrap_or(u32::MAX) => {
+        description: "number of modes to report",
+        get: |p| ParamValue::Integer(p.modes.into()),
+        set: |p, s| {
+            p.modes = s.u32()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::IntAtLeast(1),
+        constraints: None,
+    },
     /// Input samples the engine thread may have waiting before the oldest
     /// is dropped (and counted). Samples are processed in order, every one,
     /// so the live node gives the same alerts as an offline replay; the bound
     /// only matters when the engine falls behind for longer than
     /// depth / input rate. Default 10000 (10 s at 1 kHz).
-    pub input_queue_depth: u32,
+    input_queue_depth: u32 = 10_000 => {
+        description: "input samples waiting for the engine before the oldest is dropped",
+        get: |p| ParamValue::Integer(p.input_queue_depth.into()),
+        set: |p, s| {
+            p.input_queue_depth = s.u32()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::IntAtLeast(1),
+        constraints: None,
+    },
     /// Speeds above this are absurd input and rejected by the engine, rpm.
     /// Default 100000.
-    pub max_speed_rpm: f64,
+    max_speed_rpm: f64 = engine.max_speed_rpm => {
+        description: "absurd-speed limit, rpm",
+        get: |p| ParamValue::Double(p.max_speed_rpm),
+        set: |p, s| {
+            p.max_speed_rpm = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::Positive,
+        constraints: None,
+    },
     /// Loads above this (in magnitude) are rejected, N·m. Default 1e6.
-    pub max_load_nm: f64,
+    max_load_nm: f64 = engine.max_load_nm => {
+        description: "absurd-load limit, N·m",
+        get: |p| ParamValue::Double(p.max_load_nm),
+        set: |p, s| {
+            p.max_load_nm = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::Positive,
+        constraints: None,
+    },
     /// `hardware_id` of the `/diagnostics` statuses. Default `geared_rotor`.
-    pub hardware_id: String,
+    hardware_id: String = "geared_rotor".to_string() => {
+        description: "hardware_id of the /diagnostics statuses",
+        get: |p| text(&p.hardware_id),
+        set: |p, s| {
+            p.hardware_id = s.string()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::None,
+        constraints: None,
+    },
     /// Standard ROS parameter: take time from `/clock`. Default false.
-    pub use_sim_time: bool,
+    use_sim_time: bool = false => {
+        description: "take time from /clock",
+        get: |p| ParamValue::Bool(p.use_sim_time),
+        set: |p, s| {
+            p.use_sim_time = s.bool()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::None,
+        constraints: None,
+    },
     /// The node status is WARN while an input-problem counter (rejected, dropped,
     /// undecodable samples) rose within this window, s; the counters stay
     /// cumulative. Default 10.
-    pub input_warn_window_s: f64,
+    input_warn_window_s: f64 = 10.0 => {
+        description: "node status WARN while a rejected/dropped/undecodable counter rose within this window, s",
+        get: |p| ParamValue::Double(p.input_warn_window_s),
+        set: |p, s| {
+            p.input_warn_window_s = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
+    },
     /// Upper limit on `critical_speed_margins` messages per second of stamp time,
     /// Hz; 0 = one per assessed speed sample. Default 20. Alerts are not limited.
-    pub margins_rate_hz: f64,
+    margins_rate_hz: f64 = 20.0 => {
+        description: "most critical_speed_margins per second of stamp time, Hz; 0 = every speed sample",
+        get: |p| ParamValue::Double(p.margins_rate_hz),
+        set: |p, s| {
+            p.margins_rate_hz = s.f64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::AtLeast(0.0),
+        constraints: None,
+    },
     /// More than one writer on an input: `keep_first` (default) or `refuse`. Either
     /// way the node status is WARN naming them.
-    pub multiple_publishers: MultiplePublishers,
+    multiple_publishers: MultiplePublishers = MultiplePublishers::KeepFirst => {
+        description: "keep_first | refuse: what is used while more than one writer feeds an input (WARN either way)",
+        get: |p| text(p.multiple_publishers.as_str()),
+        set: |p, s| {
+            p.multiple_publishers = s.choice()?;
+            Ok(())
+        },
+        choices: names::<MultiplePublishers>,
+        range: ParamRange::None,
+        constraints: None,
+    },
     /// TCP port of the live Foxglove dashboard: −1 (default) = none, 0 = any free
     /// port (logged at start).
-    pub dashboard_port: i64,
+    dashboard_port: i64 = -1 => {
+        description: "TCP port of the live Foxglove WebSocket dashboard; -1 = none, 0 = any free port",
+        get: |p| ParamValue::Integer(p.dashboard_port),
+        set: |p, s| {
+            p.dashboard_port = s.i64()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::IntBetween(-1, 65535),
+        constraints: None,
+    },
     /// Interface the dashboard binds. Default `127.0.0.1` (this machine only).
-    pub dashboard_host: String,
-    /// A mesh-order crossing is excited (judged by its margin) when its resonant
-    /// dynamic mesh force reaches this × the gear set's static mesh force at the rated
-    /// load; below, it is reported and never alerted. Default 0.05.
-    pub mesh_force_threshold: f64,
-    /// A shaft 1× crossing is excited when its unbalance response reaches this × the
-    /// unbalance eccentricity U/W. Default 2.5 (API 684's AF without a margin).
-    pub unbalance_amplification_threshold: f64,
-    /// Factor on the machine file's static transmission error (every gear set and
-    /// harmonic) for the mesh severity. Default 1.
-    pub transmission_error_scale: f64,
-}
-
-impl Default for MonitorParams {
-    fn default() -> Self {
-        // The engine's settings have their defaults in one place, the engine's own
-        // configuration; the node adds only its shell's.
-        let engine = crate::monitor::EngineConfig::default();
-        MonitorParams {
-            model_file: None,
-            speed_topic_type: SpeedTopicType::Float64,
-            speed_unit: SpeedUnit::Rpm,
-            speed_joint: "input_shaft".to_string(),
-            load_topic_type: LoadTopicType::Float64,
-            load_joint: "input_shaft".to_string(),
-            input_qos: InputQos::SensorData,
-            speed_deadband_rpm: engine.speed_deadband_rpm,
-            load_deadband_nm: engine.load_deadband_nm,
-            max_recompute_rate_hz: engine.max_recompute_rate_hz,
-            stale_timeout_s: engine.stale_timeout_s,
-            diagnostics_period_s: 1.0,
-            warn_margin_factor: engine.warn_margin_factor,
-            error_margin_factor: engine.error_margin_factor,
-            hysteresis_percent: engine.hysteresis_percent,
-            min_dwell_s: engine.min_dwell_s,
-            orders: engine.orders.clone(),
-            modes: u32::try_from(engine.modes).unwrap_or(u32::MAX),
-            input_queue_depth: 10_000,
-            max_speed_rpm: engine.max_speed_rpm,
-            max_load_nm: engine.max_load_nm,
-            hardware_id: "geared_rotor".to_string(),
-            use_sim_time: false,
-            input_warn_window_s: 10.0,
-            margins_rate_hz: 20.0,
-            multiple_publishers: MultiplePublishers::KeepFirst,
-            dashboard_port: -1,
-            dashboard_host: "127.0.0.1".to_string(),
-            mesh_force_threshold: engine.severity.mesh_force_threshold,
-            unbalance_amplification_threshold: engine.severity.unbalance_amplification_threshold,
-            transmission_error_scale: engine.severity.transmission_error_scale,
-        }
-    }
+    dashboard_host: String = "127.0.0.1".to_string() => {
+        description: "interface the dashboard binds (127.0.0.1 = this machine only)",
+        get: |p| text(&p.dashboard_host),
+        set: |p, s| {
+            p.dashboard_host = s.string()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::None,
+        constraints: Some("not empty"),
+    },
 }
 
 /// One ROS parameter of the node: its name, what it means, and how it is read from
@@ -385,397 +704,6 @@ impl Param {
 fn text(s: &str) -> ParamValue {
     ParamValue::String(s.to_string())
 }
-
-/// Every parameter, in declaration order.
-pub static PARAMETERS: &[Param] = &[
-    Param {
-        name: "model_file",
-        description: "machine model YAML (relative to the params file)",
-        get: |p| {
-            text(&(p.model_file.as_ref()).map(|f| f.display().to_string()).unwrap_or_default())
-        },
-        set: |p, s| {
-            let text = s.string()?;
-            p.model_file = if text.is_empty() {
-                None
-            } else {
-                let path = PathBuf::from(&text);
-                match s.origin {
-                    Origin::File(file) if path.is_relative() => {
-                        Some(file.parent().map(|dir| dir.join(&path)).unwrap_or(path))
-                    }
-                    _ => Some(path),
-                }
-            };
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::None,
-        constraints: None,
-    },
-    Param {
-        name: "speed_topic_type",
-        description: "std_msgs/msg/Float64 | sensor_msgs/msg/JointState",
-        get: |p| text(p.speed_topic_type.as_str()),
-        set: |p, s| {
-            p.speed_topic_type = s.choice()?;
-            Ok(())
-        },
-        choices: names::<SpeedTopicType>,
-        range: ParamRange::None,
-        constraints: None,
-    },
-    Param {
-        name: "speed_unit",
-        description: "rpm | rad_per_s | hz (Float64 speed only)",
-        get: |p| text(p.speed_unit.as_str()),
-        set: |p, s| {
-            p.speed_unit = s.choice()?;
-            Ok(())
-        },
-        choices: names::<SpeedUnit>,
-        range: ParamRange::None,
-        constraints: None,
-    },
-    Param {
-        name: "speed_joint",
-        description: "JointState joint whose velocity (rad/s) is the input-shaft speed",
-        get: |p| text(&p.speed_joint),
-        set: |p, s| {
-            p.speed_joint = s.string()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::None,
-        constraints: Some("not empty"),
-    },
-    Param {
-        name: "load_topic_type",
-        description: "std_msgs/msg/Float64 | geometry_msgs/msg/WrenchStamped | sensor_msgs/msg/JointState",
-        get: |p| text(p.load_topic_type.as_str()),
-        set: |p, s| {
-            p.load_topic_type = s.choice()?;
-            Ok(())
-        },
-        choices: names::<LoadTopicType>,
-        range: ParamRange::None,
-        constraints: None,
-    },
-    Param {
-        name: "load_joint",
-        description: "JointState joint whose effort (N·m) is the load",
-        get: |p| text(&p.load_joint),
-        set: |p, s| {
-            p.load_joint = s.string()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::None,
-        constraints: Some("not empty"),
-    },
-    Param {
-        name: "input_qos",
-        description: "sensor_data | reliable",
-        get: |p| text(p.input_qos.as_str()),
-        set: |p, s| {
-            p.input_qos = s.choice()?;
-            Ok(())
-        },
-        choices: names::<InputQos>,
-        range: ParamRange::None,
-        constraints: None,
-    },
-    Param {
-        name: "speed_deadband_rpm",
-        description: "speed change that triggers a new solve, rpm",
-        get: |p| ParamValue::Double(p.speed_deadband_rpm),
-        set: |p, s| {
-            p.speed_deadband_rpm = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::AtLeast(0.0),
-        constraints: None,
-    },
-    Param {
-        name: "load_deadband_nm",
-        description: "load change that triggers a new solve, N·m",
-        get: |p| ParamValue::Double(p.load_deadband_nm),
-        set: |p, s| {
-            p.load_deadband_nm = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::AtLeast(0.0),
-        constraints: None,
-    },
-    Param {
-        name: "max_recompute_rate_hz",
-        description: "upper limit on solves per second",
-        get: |p| ParamValue::Double(p.max_recompute_rate_hz),
-        set: |p, s| {
-            p.max_recompute_rate_hz = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::Positive,
-        constraints: None,
-    },
-    Param {
-        name: "stale_timeout_s",
-        description: "no input for this long → STALE, s",
-        get: |p| ParamValue::Double(p.stale_timeout_s),
-        set: |p, s| {
-            p.stale_timeout_s = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::Positive,
-        constraints: None,
-    },
-    Param {
-        name: "diagnostics_period_s",
-        description: "period of /diagnostics, s",
-        get: |p| ParamValue::Double(p.diagnostics_period_s),
-        set: |p, s| {
-            p.diagnostics_period_s = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::Positive,
-        constraints: None,
-    },
-    Param {
-        name: "warn_margin_factor",
-        description: "WARN below this × the API 684 required margin",
-        get: |p| ParamValue::Double(p.warn_margin_factor),
-        set: |p, s| {
-            p.warn_margin_factor = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::Positive,
-        constraints: Some("≥ error_margin_factor"),
-    },
-    Param {
-        name: "error_margin_factor",
-        description: "ERROR below this × the required margin",
-        get: |p| ParamValue::Double(p.error_margin_factor),
-        set: |p, s| {
-            p.error_margin_factor = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::Positive,
-        constraints: None,
-    },
-    Param {
-        name: "hysteresis_percent",
-        description: "hysteresis of level changes, margin percentage points",
-        get: |p| ParamValue::Double(p.hysteresis_percent),
-        set: |p, s| {
-            p.hysteresis_percent = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::AtLeast(0.0),
-        constraints: None,
-    },
-    Param {
-        name: "min_dwell_s",
-        description: "a new level must hold this long, s",
-        get: |p| ParamValue::Double(p.min_dwell_s),
-        set: |p, s| {
-            p.min_dwell_s = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::AtLeast(0.0),
-        constraints: None,
-    },
-    Param {
-        name: "mesh_force_threshold",
-        description: "a mesh-order crossing is excited (alerted by its margin) when its resonant dynamic mesh force reaches this × the set's static mesh force at the rated load; below: reported, never alerted",
-        get: |p| ParamValue::Double(p.mesh_force_threshold),
-        set: |p, s| {
-            p.mesh_force_threshold = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::AtLeast(0.0),
-        constraints: None,
-    },
-    Param {
-        name: "unbalance_amplification_threshold",
-        description: "a shaft 1× crossing is excited when its unbalance response reaches this × the unbalance eccentricity U/W (API 684 analysis unbalance)",
-        get: |p| ParamValue::Double(p.unbalance_amplification_threshold),
-        set: |p, s| {
-            p.unbalance_amplification_threshold = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::AtLeast(0.0),
-        constraints: None,
-    },
-    Param {
-        name: "transmission_error_scale",
-        description: "factor on the machine file's static transmission error of every gear set and harmonic, for the mesh severity",
-        get: |p| ParamValue::Double(p.transmission_error_scale),
-        set: |p, s| {
-            p.transmission_error_scale = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::AtLeast(0.0),
-        constraints: None,
-    },
-    Param {
-        name: "orders",
-        description: "orders to watch by name; empty (or [\"\"] in a params file) = all",
-        get: |p| ParamValue::StringArray(p.orders.clone()),
-        // `[""]` is the params file's spelling of "none listed": rcl's YAML parser
-        // refuses an empty list (`[]`), so empty names are dropped.
-        set: |p, s| {
-            p.orders = s.strings()?.into_iter().filter(|o| !o.is_empty()).collect();
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::None,
-        constraints: Some("no name twice; [\"\"] (one empty name) is the empty list"),
-    },
-    Param {
-        name: "modes",
-        description: "number of modes to report",
-        get: |p| ParamValue::Integer(p.modes.into()),
-        set: |p, s| {
-            p.modes = s.u32()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::IntAtLeast(1),
-        constraints: None,
-    },
-    Param {
-        name: "input_queue_depth",
-        description: "input samples waiting for the engine before the oldest is dropped",
-        get: |p| ParamValue::Integer(p.input_queue_depth.into()),
-        set: |p, s| {
-            p.input_queue_depth = s.u32()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::IntAtLeast(1),
-        constraints: None,
-    },
-    Param {
-        name: "max_speed_rpm",
-        description: "absurd-speed limit, rpm",
-        get: |p| ParamValue::Double(p.max_speed_rpm),
-        set: |p, s| {
-            p.max_speed_rpm = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::Positive,
-        constraints: None,
-    },
-    Param {
-        name: "max_load_nm",
-        description: "absurd-load limit, N·m",
-        get: |p| ParamValue::Double(p.max_load_nm),
-        set: |p, s| {
-            p.max_load_nm = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::Positive,
-        constraints: None,
-    },
-    Param {
-        name: "hardware_id",
-        description: "hardware_id of the /diagnostics statuses",
-        get: |p| text(&p.hardware_id),
-        set: |p, s| {
-            p.hardware_id = s.string()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::None,
-        constraints: None,
-    },
-    Param {
-        name: "use_sim_time",
-        description: "take time from /clock",
-        get: |p| ParamValue::Bool(p.use_sim_time),
-        set: |p, s| {
-            p.use_sim_time = s.bool()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::None,
-        constraints: None,
-    },
-    Param {
-        name: "input_warn_window_s",
-        description: "node status WARN while a rejected/dropped/undecodable counter rose within this window, s",
-        get: |p| ParamValue::Double(p.input_warn_window_s),
-        set: |p, s| {
-            p.input_warn_window_s = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::AtLeast(0.0),
-        constraints: None,
-    },
-    Param {
-        name: "margins_rate_hz",
-        description: "most critical_speed_margins per second of stamp time, Hz; 0 = every speed sample",
-        get: |p| ParamValue::Double(p.margins_rate_hz),
-        set: |p, s| {
-            p.margins_rate_hz = s.f64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::AtLeast(0.0),
-        constraints: None,
-    },
-    Param {
-        name: "multiple_publishers",
-        description: "keep_first | refuse: what is used while more than one writer feeds an input (WARN either way)",
-        get: |p| text(p.multiple_publishers.as_str()),
-        set: |p, s| {
-            p.multiple_publishers = s.choice()?;
-            Ok(())
-        },
-        choices: names::<MultiplePublishers>,
-        range: ParamRange::None,
-        constraints: None,
-    },
-    Param {
-        name: "dashboard_port",
-        description: "TCP port of the live Foxglove WebSocket dashboard; -1 = none, 0 = any free port",
-        get: |p| ParamValue::Integer(p.dashboard_port),
-        set: |p, s| {
-            p.dashboard_port = s.i64()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::IntBetween(-1, 65535),
-        constraints: None,
-    },
-    Param {
-        name: "dashboard_host",
-        description: "interface the dashboard binds (127.0.0.1 = this machine only)",
-        get: |p| text(&p.dashboard_host),
-        set: |p, s| {
-            p.dashboard_host = s.string()?;
-            Ok(())
-        },
-        choices: no_names,
-        range: ParamRange::None,
-        constraints: Some("not empty"),
-    },
-];
 
 /// Where a parameter value came from, for error messages.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -1187,15 +1115,12 @@ impl MonitorParams {
                 return Err(bad(p.name, reason));
             }
         }
-        if self.warn_margin_factor < self.error_margin_factor {
-            return Err(bad(
-                "warn_margin_factor",
-                format!(
-                    "{} must be ≥ error_margin_factor ({})",
-                    self.warn_margin_factor, self.error_margin_factor
-                ),
-            ));
-        }
+        // The engine's own cross-field rule, not a second copy of it.
+        crate::monitor::config::check_margin_factors(
+            self.warn_margin_factor,
+            self.error_margin_factor,
+        )
+        .map_err(|e| bad(e.key, e.reason))?;
         for (key, joint) in [
             ("speed_joint", &self.speed_joint),
             ("load_joint", &self.load_joint),

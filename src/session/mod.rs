@@ -7,8 +7,9 @@
 //! [`diagnostics`] (the `/diagnostics` layout), [`MonitorPort`] (the synchronous boundary the shells drive) and
 //! [`EnginePort`] (the engine behind it, turning its state into our
 //! messages and diagnostics), [`replay`] (a recorded bag through the port,
-//! as fast as the CPU allows, into an MCAP bag and CSV) and [`campaign`] (many
-//! bags replayed in parallel, one summary).
+//! as fast as the CPU allows, into an MCAP bag and CSV), [`live`] (the contract
+//! with a viewer watching a replay as it runs, paced to bag time) and
+//! [`campaign`] (many bags replayed in parallel, one summary).
 //!
 //! Builds with the `bag` feature alone: no DDS crate below this line. The node
 //! (`ros`) drives the same session over DDS; the DDS bag player is `ros::player`.
@@ -21,6 +22,7 @@ pub mod campaign;
 pub mod diagnostics;
 pub mod engine_port;
 pub mod input;
+pub mod live;
 pub mod monitor_session;
 pub mod port;
 pub mod replay;

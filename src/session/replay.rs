@@ -31,6 +31,8 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
+use super::live::Pacer;
+use super::live::{LiveReplay, LiveView};
 use super::monitor_session::{
     topics, InputKind, InputMsg, Mirrored, MonitorSession, OutputMirror, OutputSink, OutputTopic,
     Severity, ShellHealth, TICK_PERIOD_NS,
@@ -111,62 +113,6 @@ impl Default for ReplayOptions {
             node_name: crate::params::DEFAULT_NODE_NAME.into(),
             live: None,
             vibration: None,
-        }
-    }
-}
-
-/// A viewer of a replay as it runs (a dashboard): it mirrors every output and
-/// may hold the replay until someone watches.
-pub trait LiveView: OutputMirror {
-    /// Returns when the viewer is ready for the first message (or gave up
-    /// waiting; the replay then runs anyway).
-    fn wait_ready(&self);
-    /// The replay ended: deliver what is still pending.
-    fn finish(&self);
-}
-
-/// Starts the live view once the replay knows its output namespace.
-pub type StartLiveView = dyn Fn(&str) -> Result<Box<dyn LiveView>, String> + Send + Sync;
-
-/// A replay paced for a viewer: [`LiveReplay::start`] gets the output
-/// namespace; messages are processed at `rate` × bag time (0 = unpaced).
-#[derive(Clone)]
-pub struct LiveReplay {
-    pub start: std::sync::Arc<StartLiveView>,
-    /// Bag seconds per wall second; 0 = as fast as the CPU allows.
-    pub rate: f64,
-}
-
-impl std::fmt::Debug for LiveReplay {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("LiveReplay")
-            .field("rate", &self.rate)
-            .finish_non_exhaustive()
-    }
-}
-
-/// Holds each message until its bag time, scaled by the rate, has passed on the
-/// wall clock since the first one.
-struct Pacer {
-    rate: f64,
-    origin: Option<(i64, std::time::Instant)>,
-}
-
-impl Pacer {
-    fn wait_until(&mut self, bag_ns: i64) {
-        if self.rate <= 0.0 {
-            return;
-        }
-        let (t0, wall0) = *self
-            .origin
-            .get_or_insert((bag_ns, std::time::Instant::now()));
-        let due = wall0
-            + std::time::Duration::from_secs_f64(
-                ((bag_ns - t0) as f64 * 1e-9 / self.rate).max(0.0),
-            );
-        let now = std::time::Instant::now();
-        if due > now {
-            std::thread::sleep(due - now);
         }
     }
 }
@@ -1439,10 +1385,7 @@ pub fn replay(
 
     let total: u64 = bag.topics().iter().map(|t| t.message_count).sum();
     let mut ticks = TickSchedule::new(params);
-    let mut pacer = Pacer {
-        rate: options.live.as_ref().map_or(0.0, |l| l.rate),
-        origin: None,
-    };
+    let mut pacer = Pacer::new(options.live.as_ref().map_or(0.0, |l| l.rate));
     if let Some(live) = &run.live {
         live.wait_ready();
     }
