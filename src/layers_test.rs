@@ -25,7 +25,7 @@ const LAYERS: &[(&str, &[&str])] = &[
             "analysis", "bag", "fem", "modal", "model", "monitor", "msgs", "params",
         ],
     ),
-    ("plot", &["analysis", "fem", "modal", "model"]),
+    ("plot", &["analysis", "fem", "modal", "model", "sim"]),
     (
         "dashboard",
         &[

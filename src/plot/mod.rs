@@ -5,12 +5,14 @@ pub mod campbell;
 pub mod geometry;
 pub mod response;
 pub mod shapes;
+pub mod simulation;
 pub mod stability;
 
 pub use campbell::{campbell_plot, CampbellPlotOptions};
 pub use geometry::{geometry_figure_size, geometry_plot, GeometryPlotOptions};
 pub use response::{mesh_response_plot, response_plot, ResponsePlotOptions};
 pub use shapes::{mode_shape_plot, ModeShapePlotOptions};
+pub use simulation::simulation_plot;
 pub use stability::{stability_plot, StabilityPlotOptions};
 
 use thiserror::Error;
