@@ -34,7 +34,7 @@ pub fn load_model(path: &std::path::Path) -> Result<crate::model::Model, crate::
 
 /// Which eigen-solver computes the modes (`--solver`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Solver {
+pub enum SolverArg {
     /// Full dense state-space eigen-solution at every point (all modes).
     Dense,
     /// The lowest modes only: continuation from point to point on small models,
@@ -42,11 +42,11 @@ pub enum Solver {
     Fast,
 }
 
-impl From<Solver> for crate::modal::Solver {
-    fn from(s: Solver) -> Self {
+impl From<SolverArg> for crate::modal::Solver {
+    fn from(s: SolverArg) -> Self {
         match s {
-            Solver::Dense => Self::Dense,
-            Solver::Fast => Self::Fast,
+            SolverArg::Dense => Self::Dense,
+            SolverArg::Fast => Self::Fast,
         }
     }
 }

@@ -1,6 +1,6 @@
 //! `modal`: the modes at one operating point.
 
-use super::format::{json_number, Format, Solver};
+use super::format::{json_number, Format, SolverArg};
 use crate::analysis::shapes::{mode_shape, pedestal_shapes, NodeShape};
 use crate::fem::System;
 use crate::modal::{ModalResult, ModalSession, Want};
@@ -41,8 +41,8 @@ pub struct ModalArgs {
     /// modes are asked for, shift-invert Arnoldi for the lowest modes of a model past
     /// a few hundred DOF; every answer is verified by its residual. `dense`: the full
     /// state-space solve whatever is asked for.
-    #[arg(long, value_enum, default_value_t = Solver::Fast)]
-    solver: Solver,
+    #[arg(long, value_enum, default_value_t = SolverArg::Fast)]
+    solver: SolverArg,
     /// Also report in-process wall times (reading and assembling the model; the solve)
     /// and the method the session chose and why. JSON: a `timing` object; other
     /// formats: one line on stderr.

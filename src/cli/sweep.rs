@@ -2,7 +2,7 @@
 //! mesh-map, convergence): model + load + format, the speed sweep, the order filter
 //! and the progress bar. No physics here.
 
-use super::format::{Format, Solver};
+use super::format::{Format, SolverArg};
 use crate::analysis::{excitation_orders, select_orders, ExcitationOrder};
 use crate::fem::System;
 use crate::model::Model;
@@ -49,8 +49,8 @@ pub struct SolverArgs {
     /// `fast`: the lowest modes only, continued from speed to speed (small models) or
     /// by shift-invert Arnoldi (large ones), each equal to `dense` to 1e-6 on every
     /// mode reported; `dense`: the full state-space solve at every speed.
-    #[arg(long, value_enum, default_value_t = Solver::Fast)]
-    pub solver: Solver,
+    #[arg(long, value_enum, default_value_t = SolverArg::Fast)]
+    pub solver: SolverArg,
 }
 
 /// `--order NAME` (repeatable).

@@ -26,7 +26,7 @@ pub use dense::{
     check_dense_fits, dense_memory_bytes, rigid_body_count, solve, solve_matrices, solve_sparse,
     ModalError, ModalOptions,
 };
-pub use session::{Choice, Method, ModalSession, SessionStats, Want};
+pub use session::{Method, MethodChoice, ModalSession, SessionStats, Want};
 
 use num_complex::Complex64;
 use serde::Serialize;

@@ -83,7 +83,7 @@ impl Method {
 
 /// The method of one solve and why.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct Choice {
+pub struct MethodChoice {
     pub method: Method,
     pub reason: &'static str,
 }
@@ -119,7 +119,7 @@ pub struct ModalSession {
     /// Modes of the model (known after the first dense solve; a band can need no
     /// more than these).
     all_modes: usize,
-    last: Option<Choice>,
+    last: Option<MethodChoice>,
     stats: SessionStats,
     /// Continuation counters of solvers replaced since (steps, refreshes, clusters).
     newton_base: (u64, u64, u64),
@@ -139,7 +139,7 @@ impl ModalSession {
     }
 
     /// The method of the last answer and why.
-    pub fn last_choice(&self) -> Option<Choice> {
+    pub fn last_choice(&self) -> Option<MethodChoice> {
         self.last
     }
 
@@ -226,7 +226,7 @@ impl ModalSession {
         }
         self.stats.worst_residual = self.stats.worst_residual.max(findings.worst_residual);
         *self.stats.answers.entry(used).or_insert(0) += 1;
-        self.last = Some(Choice {
+        self.last = Some(MethodChoice {
             method: used,
             reason: why,
         });
@@ -243,7 +243,7 @@ impl ModalSession {
         let spin = spin_signs(system, op);
         let mut modes = dense::solve_sparse(system, &sparse, &spin, &ModalOptions::default())?;
         trim(&mut modes, want);
-        self.last = Some(Choice {
+        self.last = Some(MethodChoice {
             method: Method::Dense,
             reason: match want {
                 Want::All => "all modes asked for",
@@ -298,13 +298,13 @@ impl ModalSession {
         };
         self.all_modes = all_modes.get();
         self.last = Some(match kind {
-            UpdateKind::Continued => Choice {
+            UpdateKind::Continued => MethodChoice {
                 method: Method::Continuation,
                 reason: "continued from the last point",
             },
             UpdateKind::Dense(f) => {
                 self.count_fallback(f.as_str());
-                Choice {
+                MethodChoice {
                     method: Method::Dense,
                     reason: match f {
                         Fallback::NoReference => "dense: first point of a continuation",
@@ -334,7 +334,7 @@ impl ModalSession {
         self.arnoldi_count = modes.len().max(1);
         verify::annotate(&system.sparse_matrices(op), &mut modes);
         trim(&mut modes, want);
-        self.last = Some(Choice {
+        self.last = Some(MethodChoice {
             method: Method::Arnoldi,
             reason: "lowest modes of a large model: shift-invert Arnoldi",
         });

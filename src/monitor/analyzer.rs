@@ -2,7 +2,7 @@
 //! be tested with synthetic modes and critical speeds.
 //!
 //! Owns: [`Analyzer`] and the typed data it returns ([`ModalSnapshot`],
-//! [`ModeInfo`], [`Order`], [`CriticalSpeed`], [`Search`]) and its error.
+//! [`ModeInfo`], [`Order`], [`CriticalCrossing`], [`Search`]) and its error.
 //! Must not: keep state that changes results between calls beyond round-off (the
 //! live node and the offline replay must agree), know messages or strings of the
 //! shells.
@@ -66,7 +66,7 @@ pub struct ModalSnapshot {
 
 /// A critical speed: where an order line meets a mode's damped-frequency curve.
 #[derive(Clone, Debug, PartialEq)]
-pub struct CriticalSpeed {
+pub struct CriticalCrossing {
     /// Name of the order ([`Order::name`]).
     pub order: String,
     /// Index of the mode at the critical speed (as `modal` lists the modes there).
@@ -91,7 +91,7 @@ pub struct CriticalSpeed {
 /// the modes behind them are complete.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Search {
-    pub criticals: Vec<CriticalSpeed>,
+    pub criticals: Vec<CriticalCrossing>,
     /// Every mode of the model with a damped frequency up to this was examined, Hz;
     /// below the band asked for only when the model has no modes above it.
     pub covered_hz: f64,
@@ -138,7 +138,7 @@ pub trait Analyzer: Send {
     /// Required separation margin, % (API 684 lateral from the amplification
     /// factor, API 617 torsional 10 %), for a critical lying above (`above`) or below
     /// the operating speed.
-    fn required_margin_percent(&self, critical: &CriticalSpeed, above: bool) -> f64;
+    fn required_margin_percent(&self, critical: &CriticalCrossing, above: bool) -> f64;
     /// The operating envelope, rpm (min, max of trip and maximum continuous).
     fn envelope_rpm(&self) -> (f64, f64);
     /// The machine's rated input torque, N·m, if known (prewarmed at start).

@@ -48,7 +48,7 @@ use std::sync::Arc;
 use thiserror::Error;
 
 use super::alert::{AlertMachine, Thresholds};
-use super::analyzer::{Analyzer, AnalyzerError, CriticalSpeed, ModalSnapshot, Order, Search};
+use super::analyzer::{Analyzer, AnalyzerError, CriticalCrossing, ModalSnapshot, Order, Search};
 use super::config::{ConfigError, EngineConfig};
 use super::system::SystemAnalyzer;
 use super::trend::Trend;
@@ -164,7 +164,7 @@ impl Counters {
 
 /// What a pair watches.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum Target {
+pub enum PairTarget {
     /// A critical speed of the order: the mode index at the critical speed and, when
     /// the order line meets that mode more than once in the window, which meeting.
     Critical { mode_index: u32, occurrence: u32 },
@@ -209,11 +209,11 @@ pub struct PairAssessment {
     pub order_index: usize,
     /// Order name.
     pub order: String,
-    pub target: Target,
+    pub target: PairTarget,
     /// Order frequency at the current speed, Hz.
     pub excitation_frequency_hz: f64,
     /// The critical speed (None for a coverage pair).
-    pub critical: Option<CriticalSpeed>,
+    pub critical: Option<CriticalCrossing>,
     /// (f_resonance − f_order)/f_order·100 with f_resonance the mode's damped
     /// frequency at the critical speed; +Inf at standstill; NaN for coverage.
     pub frequency_separation_percent: f64,
@@ -240,8 +240,8 @@ impl PairAssessment {
     /// Mode index of the pair's critical (None for coverage).
     pub fn mode_index(&self) -> Option<u32> {
         match self.target {
-            Target::Critical { mode_index, .. } => Some(mode_index),
-            Target::Coverage => None,
+            PairTarget::Critical { mode_index, .. } => Some(mode_index),
+            PairTarget::Coverage => None,
         }
     }
     /// Damping ratio of the critical's mode (NaN for coverage).
@@ -413,7 +413,7 @@ struct Layout {
 /// The alert state.
 #[derive(Default)]
 struct Alerts {
-    machines: BTreeMap<(usize, Target), AlertMachine>,
+    machines: BTreeMap<(usize, PairTarget), AlertMachine>,
     assessment: Option<Assessment>,
     layout: Option<Layout>,
     stale: bool,
@@ -1043,7 +1043,7 @@ impl Engine {
                 });
                 // Pairs no longer watched (a critical out of the window, another load's
                 // criticals) are forgotten. (An unchanged layout has the same pairs.)
-                let present: std::collections::BTreeSet<(usize, Target)> =
+                let present: std::collections::BTreeSet<(usize, PairTarget)> =
                     pairs.iter().map(|p| (p.order_index, p.target)).collect();
                 self.alerts.machines.retain(|k, _| present.contains(k));
                 pairs
@@ -1098,7 +1098,7 @@ impl Engine {
                 .map(|&i| &search.search.criticals[i])
             {
                 let occurrence = seen.entry(c.mode_index).or_insert(0);
-                let target = Target::Critical {
+                let target = PairTarget::Critical {
                     mode_index: c.mode_index,
                     occurrence: *occurrence,
                 };
@@ -1151,7 +1151,7 @@ impl Engine {
                 .or_insert_with(|| AlertMachine::new(Level::Ok));
             // So do coverage pairs: not being covered is a state of knowledge, not a
             // noisy measurement, and must never read OK for a dwell time.
-            let changed = if force || p.target == Target::Coverage {
+            let changed = if force || p.target == PairTarget::Coverage {
                 machine.force(raw, stamp_ns)
             } else {
                 machine.update(
@@ -1176,8 +1176,8 @@ impl Engine {
         &self,
         oi: usize,
         order: &Order,
-        target: Target,
-        c: &CriticalSpeed,
+        target: PairTarget,
+        c: &CriticalCrossing,
         speed_rpm: f64,
         trend: f64,
         criticals: &Criticals,
@@ -1206,7 +1206,7 @@ impl Engine {
     /// `f_order`).
     fn critical_numbers(
         &self,
-        c: &CriticalSpeed,
+        c: &CriticalCrossing,
         f_order: f64,
         speed_rpm: f64,
         trend: f64,
@@ -1244,8 +1244,8 @@ impl Engine {
     /// The level a pair's numbers give, without hysteresis.
     fn raw_level(&self, p: &PairAssessment) -> Level {
         match p.target {
-            Target::Coverage => Level::Warn,
-            Target::Critical { .. } => self
+            PairTarget::Coverage => Level::Warn,
+            PairTarget::Critical { .. } => self
                 .thresholds
                 .raw_level(p.judged_margin_abs(), p.required_margin_percent),
         }
@@ -1265,7 +1265,7 @@ fn coverage_pair(oi: usize, order: &Order, f_order: f64, why: Uncovered) -> Pair
     PairAssessment {
         order_index: oi,
         order: order.name.clone(),
-        target: Target::Coverage,
+        target: PairTarget::Coverage,
         excitation_frequency_hz: f_order,
         critical: None,
         frequency_separation_percent: f64::NAN,

@@ -14,7 +14,7 @@
 //! - [`analyzer::Analyzer`], the engine's view of the physics, and
 //!   [`system::SystemAnalyzer`], its implementation over `modal` and `analysis`;
 //! - the severity of each crossing travels with its critical speed
-//!   ([`analyzer::CriticalSpeed::severity`], computed by `analysis::severity` in each
+//!   ([`analyzer::CriticalCrossing::severity`], computed by `analysis::severity` in each
 //!   critical-speed search); a pair judged not excited is reported, never alerted.
 //!
 //! The port that turns assessments into our messages and diagnostics key/values is
@@ -34,11 +34,11 @@ pub mod system;
 pub mod trend;
 
 pub use analyzer::{
-    Analyzer, AnalyzerError, CriticalSpeed, ModalSnapshot, ModeInfo, Order, Search,
+    Analyzer, AnalyzerError, CriticalCrossing, ModalSnapshot, ModeInfo, Order, Search,
 };
 pub use config::{ConfigError, EngineConfig};
 pub use engine::{
-    Assessment, Counters, Engine, EngineError, PairAssessment, Rejection, StepOutput, Target,
+    Assessment, Counters, Engine, EngineError, PairAssessment, PairTarget, Rejection, StepOutput,
     Uncovered,
 };
 pub use level::Level;

@@ -13,7 +13,7 @@
 //! Must not: cache results (the engine does), read clocks or files.
 
 use super::analyzer::{
-    Analyzer, AnalyzerError, CriticalSpeed, ModalSnapshot, ModeInfo, Order, Search,
+    Analyzer, AnalyzerError, CriticalCrossing, ModalSnapshot, ModeInfo, Order, Search,
 };
 use crate::analysis::{
     self, CriticalOptions, ExcitationOrder, MarginRule, Severity, SeverityOptions, SpeedRegion,
@@ -219,7 +219,7 @@ impl Analyzer for SystemAnalyzer {
             criticals: found
                 .into_iter()
                 .zip(severities)
-                .map(|(c, severity)| CriticalSpeed {
+                .map(|(c, severity)| CriticalCrossing {
                     order: c.order,
                     mode_index: c.mode as u32,
                     speed_rpm: c.speed_rpm,
@@ -236,7 +236,7 @@ impl Analyzer for SystemAnalyzer {
         })
     }
 
-    fn required_margin_percent(&self, critical: &CriticalSpeed, above: bool) -> f64 {
+    fn required_margin_percent(&self, critical: &CriticalCrossing, above: bool) -> f64 {
         let region = if above {
             SpeedRegion::AboveUpper
         } else {

@@ -6,9 +6,9 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use super::analyzer::{
-    Analyzer, AnalyzerError, CriticalSpeed, ModalSnapshot, ModeInfo, Order, Search,
+    Analyzer, AnalyzerError, CriticalCrossing, ModalSnapshot, ModeInfo, Order, Search,
 };
-use super::engine::{Engine, EngineError, Rejection, Target, Uncovered};
+use super::engine::{Engine, EngineError, PairTarget, Rejection, Uncovered};
 use super::{EngineConfig, Level};
 use crate::modal::{EnergyShares, ModeKind, Whirl};
 
@@ -150,7 +150,7 @@ impl Analyzer for Fake {
                 let f = freq(*f0, load_nm);
                 let n = 60.0 * f / o.per_rev;
                 if n <= hi && f <= covered_hz {
-                    out.push(CriticalSpeed {
+                    out.push(CriticalCrossing {
                         order: o.name.clone(),
                         mode_index: i as u32 + 2,
                         speed_rpm: n,
@@ -170,7 +170,7 @@ impl Analyzer for Fake {
             covered_hz,
         })
     }
-    fn required_margin_percent(&self, c: &CriticalSpeed, above: bool) -> f64 {
+    fn required_margin_percent(&self, c: &CriticalCrossing, above: bool) -> f64 {
         api684(c.amplification_factor, above)
     }
     fn envelope_rpm(&self) -> (f64, f64) {
@@ -615,7 +615,7 @@ fn an_order_reaching_above_every_mode_of_the_model_is_warn_not_ok() {
     let coverage: Vec<_> = a
         .pairs
         .iter()
-        .filter(|p| p.target == Target::Coverage)
+        .filter(|p| p.target == PairTarget::Coverage)
         .collect();
     assert_eq!(coverage.len(), 1, "{:?}", a.pairs);
     assert_eq!(coverage[0].order_index, 0);
@@ -637,7 +637,7 @@ fn a_failed_search_makes_every_order_warn_with_the_reason() {
     let a = e.assessment().expect("a");
     assert_eq!(a.pairs.len(), 2, "one coverage pair per order");
     for p in &a.pairs {
-        assert_eq!(p.target, Target::Coverage);
+        assert_eq!(p.target, PairTarget::Coverage);
         assert_eq!(p.level, Level::Warn);
         assert!(matches!(p.uncovered, Some(Uncovered::SearchFailed(_))));
     }

@@ -527,7 +527,7 @@ impl MonitorPort for EnginePort {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::monitor::engine::Target;
+    use crate::monitor::engine::PairTarget;
     use crate::monitor::tests::{engine, MS, S, T0};
     use crate::session::MonitorPort;
 
@@ -590,7 +590,7 @@ mod tests {
         let coverage = a
             .pairs
             .iter()
-            .find(|p| p.target == Target::Coverage)
+            .find(|p| p.target == PairTarget::Coverage)
             .expect("a coverage pair at 2600 rpm");
         let text = alert_message(coverage, 2600.0, 2.0);
         assert!(text.starts_with("WARN: mesh A 1×: not covered"), "{text}");

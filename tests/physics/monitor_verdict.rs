@@ -34,7 +34,7 @@ use geared_rotor_monitor::analysis::severity::{analysis_unbalance_kg_m, shaft_ma
 use geared_rotor_monitor::analysis::{excitation_orders, linspace, OrderSource};
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, ModalOptions, ModeKind};
-use geared_rotor_monitor::monitor::{Engine, EngineConfig, Level, Target};
+use geared_rotor_monitor::monitor::{Engine, EngineConfig, Level, PairTarget};
 use geared_rotor_monitor::params::MonitorParams;
 
 const S: i64 = 1_000_000_000;
@@ -339,7 +339,7 @@ fn engine_agrees(
         let a = engine.assessment().expect("assessment");
         let what = format!("{name} at {n} rpm, {load} N·m");
         assert!(
-            a.pairs.iter().all(|p| p.target != Target::Coverage),
+            a.pairs.iter().all(|p| p.target != PairTarget::Coverage),
             "{what}: not covered: {:?}",
             a.pairs
                 .iter()
@@ -351,7 +351,7 @@ fn engine_agrees(
         for c in offline.iter().filter(|c| c.speed_rpm <= hi) {
             // The engine's critical of this order nearest in speed and damping (two modes
             // may meet the line a fraction of an rpm apart).
-            let score = |k: &geared_rotor_monitor::monitor::CriticalSpeed| {
+            let score = |k: &geared_rotor_monitor::monitor::CriticalCrossing| {
                 (k.speed_rpm - c.speed_rpm).abs()
                     + (k.damping_ratio - c.damping_ratio).abs() / c.damping_ratio.max(1e-6)
             };
