@@ -25,7 +25,7 @@
 
 use super::{operating_point_at, AnalysisError, MeshScale};
 use crate::fem::{Dof, System};
-use crate::modal::dense::spin_signs;
+use crate::modal::kernel::spin_signs;
 use crate::modal::{mac, solve_sparse, ModalOptions, Mode, Whirl};
 use crate::model::NodeId;
 use serde::Serialize;

@@ -17,9 +17,10 @@
 //! with matrix–vector products, and the per-mode work is O(nnz) (`modal::sparse`).
 
 use super::cluster;
-use super::dense::{
-    describe, modes_from_roots_in, normalised, spin_signs, split_degenerate_clusters,
-    zero_root_threshold, ModalError, ModalOptions, ModeSpace, RootClass,
+use super::cluster::split_degenerate_clusters;
+use super::kernel::{
+    describe, modes_from_roots_in, normalised, spin_signs, zero_root_threshold, ModalError,
+    ModalOptions, ModeSpace, RootClass,
 };
 use super::sparse::{Factor, SparseSpace};
 use super::verify;
@@ -407,7 +408,7 @@ impl<'a> Krylov<'a> {
         if !hm.as_ref().is_all_finite() {
             return Err(ModalError::NoConvergence);
         }
-        let (theta, s) = super::dense::real_eigen(&hm, Par::Seq)?;
+        let (theta, s) = super::kernel::real_eigen(&hm, Par::Seq)?;
         let beta = if self.invariant {
             0.0
         } else {

@@ -18,7 +18,9 @@
 //! Owns: that iteration, the small dense complex LU it uses, and the split rule.
 //! Must not: decide which roots are a cluster (callers do), read files.
 
-use crate::fem::{Matrices, SparseMatrices};
+use super::kernel::{describe, normalised, ModeSpace};
+use super::{classify, verify, Mode};
+use crate::fem::{Matrices, SparseMatrices, System};
 use faer::linalg::matmul::matmul;
 use faer::linalg::solvers::Solve;
 use faer::{c64, Accum, Mat, Par};
@@ -519,7 +521,7 @@ fn ritz_real(
     if !a.as_ref().is_all_finite() {
         return None;
     }
-    let (s, u) = super::dense::real_eigen(&a, Par::Seq).ok()?;
+    let (s, u) = super::kernel::real_eigen(&a, Par::Seq).ok()?;
     let mut used = vec![false; 2 * p];
     let mut values = Vec::with_capacity(targets.len());
     let mut vectors = Vec::with_capacity(targets.len());
@@ -857,6 +859,98 @@ fn pseudo_random(n: usize, seed: usize) -> Vec<Complex64> {
             Complex64::new(1.0 + a as f64 / 997.0, b as f64 / 991.0 - 0.5)
         })
         .collect()
+}
+
+/// Oscillating roots closer than this (relative) are examined as one cluster by the
+/// dense solve: faer's eigenvectors of roots that close carry errors of order
+/// ε/separation, and exactly degenerate ones come back in no particular basis. The
+/// same bound as the verification's, so what the check calls one root is what the
+/// dense solve resolves as one.
+pub(crate) const DENSE_CLUSTER_RELATIVE: f64 = super::verify::REPEATED_ROOT_RELATIVE;
+
+/// Finds the eigenpairs of one cluster: (its values, their centre, their relative
+/// spread, the shapes it has now) → the pairs, or `None` when it does not settle.
+pub(crate) type ClusterResolver<'a> = dyn Fn(&[Complex64], Complex64, f64, &[Vec<Complex64>]) -> Option<Vec<(Complex64, Vec<Complex64>)>>
+    + 'a;
+
+/// Replaces the shapes of each degenerate or same-shaped cluster of oscillating modes
+/// (and, with `inaccurate_too`, of each cluster with a member failing its residual
+/// check: annotated modes only) by the eigenpairs `resolve` finds for it (kept as they
+/// are when it does not settle: the verification then reports them).
+pub(crate) fn split_degenerate_clusters(
+    system: &System,
+    space: &impl ModeSpace,
+    spin_signs: &[f64],
+    modes: &mut [Mode],
+    resolve: &ClusterResolver<'_>,
+    inaccurate_too: bool,
+) {
+    let oscillating: Vec<usize> = (0..modes.len())
+        .filter(|&k| !modes[k].rigid_body && !modes[k].overdamped)
+        .collect();
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for &k in &oscillating {
+        let lambda = modes[k].eigenvalue;
+        match groups.last_mut() {
+            Some(g)
+                if g.iter().any(|&j| {
+                    (modes[j].eigenvalue - lambda).norm() <= DENSE_CLUSTER_RELATIVE * lambda.norm()
+                }) =>
+            {
+                g.push(k)
+            }
+            _ => groups.push(vec![k]),
+        }
+    }
+    for group in groups.into_iter().filter(|g| g.len() > 1) {
+        let values: Vec<Complex64> = group.iter().map(|&k| modes[k].eigenvalue).collect();
+        let centre = values.iter().sum::<Complex64>() / values.len() as f64;
+        let spread = values
+            .iter()
+            .map(|v| (v - centre).norm())
+            .fold(0.0, f64::max)
+            / centre.norm();
+        let same_shape = group.iter().enumerate().any(|(a, &i)| {
+            group[a + 1..]
+                .iter()
+                .any(|&j| classify::mac(&modes[i].shape, &modes[j].shape) > verify::MAX_CLUSTER_MAC)
+        });
+        let inaccurate = inaccurate_too
+            && group.iter().any(|&k| {
+                let m = &modes[k];
+                m.relative_residual > verify::allowed_residual(m)
+                    && m.componentwise_residual > verify::ROUND_OFF_COMPONENTWISE
+            });
+        if spread > DEGENERATE_RELATIVE && !same_shape && !inaccurate {
+            continue;
+        }
+        let start: Vec<Vec<Complex64>> = group.iter().map(|&k| modes[k].shape.clone()).collect();
+        let Some(pairs) = resolve(&values, centre, spread, &start) else {
+            tracing::debug!(
+                frequency_hz = centre.norm() / (2.0 * std::f64::consts::PI),
+                "degenerate cluster did not settle; shapes kept"
+            );
+            continue;
+        };
+        for (&k, (lambda, shape)) in group.iter().zip(pairs) {
+            // Keep the upper root of the pair (ω ≥ 0), as every mode is stored.
+            let lambda = if lambda.im < 0.0 {
+                lambda.conj()
+            } else {
+                lambda
+            };
+            let shape = if modes[k].eigenvalue.im * lambda.im < 0.0 {
+                shape.iter().map(|v| v.conj()).collect()
+            } else {
+                shape
+            };
+            let shape = normalised(shape);
+            let energy = space.energy_shares(&shape);
+            let index = modes[k].index;
+            modes[k] = describe(system, spin_signs, lambda, false, false, shape, energy);
+            modes[k].index = index;
+        }
+    }
 }
 
 #[cfg(test)]

@@ -51,9 +51,8 @@
 use super::classify::{self, EnergyShares};
 use super::cluster::{self, DenseComplexLu, DenseShifted};
 use super::crossing::bordered;
-use super::dense::{
-    describe, normalised, solve_sparse, spin_signs, ModalError, REAL_ROOT_RELATIVE,
-};
+use super::dense::solve_sparse;
+use super::kernel::{describe, normalised, spin_signs, ModalError, REAL_ROOT_RELATIVE};
 use super::sparse::{OwnedComplexFactor, SparseSpace};
 use super::{verify, ModalOptions, ModalResult, Mode};
 use crate::fem::{Matrices, OperatingPoint, SparseMatrices, System};

@@ -19,7 +19,7 @@
 //! its answer and falls back to its plain refinement otherwise.
 
 use super::cluster::DenseComplexLu;
-use super::dense::{describe, normalised, spin_signs, REAL_ROOT_RELATIVE};
+use super::kernel::{describe, normalised, spin_signs, REAL_ROOT_RELATIVE};
 use super::{verify, Mode};
 use crate::fem::{Matrices, OperatingPoint, System};
 use faer::{c64, Mat};

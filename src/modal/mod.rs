@@ -7,6 +7,13 @@
 //! quantities (frequency, damping, whirl, kind: [`classify`]) and the immutable
 //! [`ModalResult`]. It reads matrices from `fem` and knows nothing of files, topics or
 //! plots.
+//!
+//! Inside, the layers point one way: [`kernel`] (options, errors, roots → modes) and
+//! [`classify`] at the bottom; the helpers `sparse` (factorisations of the pencil),
+//! `cluster` (degenerate clusters), [`crossing`] (polishing, bordered Newton) and
+//! [`verify`] above them; the solvers [`dense`], [`arnoldi`] and [`continuation`] on
+//! those — the one solver that calls another is the continuation, which starts from
+//! and falls back to the plain dense answer by design; [`session`] on top.
 
 pub mod arnoldi;
 pub mod classify;
@@ -14,6 +21,7 @@ pub(crate) mod cluster;
 pub mod continuation;
 pub mod crossing;
 pub mod dense;
+pub mod kernel;
 pub mod session;
 pub(crate) mod sparse;
 pub mod verify;
@@ -24,8 +32,8 @@ pub use continuation::{
 };
 pub use dense::{
     check_dense_fits, dense_memory_bytes, rigid_body_count, solve, solve_matrices, solve_sparse,
-    ModalError, ModalOptions,
 };
+pub use kernel::{ModalError, ModalOptions};
 pub use session::{Method, MethodChoice, ModalSession, SessionStats, Want};
 
 use num_complex::Complex64;

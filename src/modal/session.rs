@@ -28,7 +28,8 @@
 //! accuracy, whatever the history).
 
 use super::continuation::{Continuation, ContinuationOptions, Fallback, UpdateKind};
-use super::dense::{self, check_dense_fits, spin_signs, ModalError, ModalOptions};
+use super::dense::{self, check_dense_fits};
+use super::kernel::{spin_signs, ModalError, ModalOptions};
 use super::{arnoldi, verify, ModalResult, Mode, Solver};
 use crate::fem::{OperatingPoint, System};
 use serde::Serialize;

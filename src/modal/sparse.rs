@@ -7,7 +7,7 @@
 //! solve implements with its n×n matrices and [`SparseSpace`] implements here.
 
 use super::classify::{family_index, shares_of};
-use super::dense::{rigid_body_family_weight, ModalError, ModeSpace};
+use super::kernel::{rigid_body_family_weight, ModalError, ModeSpace};
 use super::EnergyShares;
 use crate::fem::{SparseMatrices, SparsePattern};
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -397,8 +397,8 @@ impl ModeSpace for SparseSpace {
             v = ritz;
             if converged {
                 let omega2: Vec<f64> = order.iter().map(|&o| evd.eigenvalues[o]).collect();
-                let zero = super::dense::zero_root_threshold(self);
-                let kept = super::dense::rigid_body_mode_count(zero_roots, &omega2, zero);
+                let zero = super::kernel::zero_root_threshold(self);
+                let kept = super::kernel::rigid_body_mode_count(zero_roots, &omega2, zero);
                 return Ok(self.family_rotation(&v.columns(0, kept.min(block)).into_owned()));
             }
         }
