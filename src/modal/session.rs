@@ -8,7 +8,7 @@
 //! | model | want | method | why |
 //! |---|---|---|---|
 //! | any | all modes | dense ([`super::dense`]) | only the full solve has them all |
-//! | ≤ [`CONTINUATION_MAX_DOF`] DOF | lowest / up to f | continuation ([`super::continuation`]), dense at the first point and whenever a check fails | on the 72-DOF rig a continued point costs a fraction of a dense solve (benches/online.rs) |
+//! | ≤ [`CONTINUATION_MAX_DOF`] DOF | lowest / up to f | continuation ([`super::continuation`]), dense at the first point and whenever a check fails; past [`FIRST_ANSWER_ARNOLDI_DOF`] the first answer is Arnoldi's, and after one failed check (not the first point) the session answers by Arnoldi from then on | on the 72-DOF rig a continued point costs a fraction of a dense solve (benches/online.rs); at 300 DOF a dense fallback costs ≈ 10 Arnoldi answers, and an isotropic rotor's clusters fail the continuation at nearly every point (the ROSS single rotor: 17 of 21) |
 //! | larger | lowest / up to f | shift-invert Arnoldi ([`super::arnoldi`]), mode count carried from the last point | continuation's dense references and (n+1)² factorisations cost more than they save past a few hundred DOF |
 //!
 //! `Solver::Dense` overrides the choice (every point dense, all modes, then trimmed to
@@ -124,6 +124,10 @@ pub struct ModalSession {
     stats: SessionStats,
     /// Continuation counters of solvers replaced since (steps, refreshes, clusters).
     newton_base: (u64, u64, u64),
+    /// The continuation fell back to a dense solve for a check on a model past
+    /// [`FIRST_ANSWER_ARNOLDI_DOF`]: from then on this session answers by Arnoldi
+    /// (see [`CONTINUATION_MAX_DOF`]).
+    continuation_given_up: bool,
 }
 
 impl ModalSession {
@@ -136,6 +140,7 @@ impl ModalSession {
             last: None,
             stats: SessionStats::default(),
             newton_base: (0, 0, 0),
+            continuation_given_up: false,
         }
     }
 
@@ -172,6 +177,7 @@ impl ModalSession {
             (Want::All, _) => (Method::Dense, "all modes asked for"),
             (_, Solver::Dense) => (Method::Dense, "--solver dense"),
             _ if n <= CONTINUATION_MAX_DOF
+                && !self.continuation_given_up
                 && (n <= FIRST_ANSWER_ARNOLDI_DOF || self.last.is_some()) =>
             {
                 (
@@ -305,6 +311,13 @@ impl ModalSession {
             },
             UpdateKind::Dense(f) => {
                 self.count_fallback(f.as_str());
+                // Past the Arnoldi size a dense fallback costs about ten Arnoldi
+                // answers; a model whose clusters or checks defeat the continuation once
+                // (an isotropic rotor's pairs) does so at most points, so the session
+                // stops trying. The first point of a continuation is not a failure.
+                if system.dof_count() > FIRST_ANSWER_ARNOLDI_DOF && f != Fallback::NoReference {
+                    self.continuation_given_up = true;
+                }
                 MethodChoice {
                     method: Method::Dense,
                     reason: match f {
