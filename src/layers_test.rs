@@ -1,3 +1,4 @@
+#![cfg(test)]
 //! The shape of the crate, checked: every `crate::X` a module under `src/Y/`
 //! names must be in Y's row of the layer table of
 //! `docs/decisions/arch-0001-one-engine-thin-shells.md` (the table below is that

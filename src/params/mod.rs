@@ -166,7 +166,7 @@ impl InputQos {
 }
 
 /// What reaches the engine when more than one writer feeds an input
-/// (see [`crate::ros::sources`]).
+/// (the node applies it where it tracks the writers of each input, `ros::sources`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MultiplePublishers {
     /// The samples of the writer that fed the input first, until it is silent for

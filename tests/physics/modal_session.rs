@@ -389,3 +389,77 @@ fn rig_42_nodes_and_gearbox_on_the_sparse_continuation_path() {
         3_000.0,
     );
 }
+
+#[test]
+fn isotropic_rotor_past_200_dof_gives_the_continuation_up_for_arnoldi() {
+    // The isotropic rotor refined to 246 DOF: its degenerate pairs fail the
+    // continuation's cluster check, so past FIRST_ANSWER_ARNOLDI_DOF the session turns
+    // to Arnoldi after the first failure. Every answer, before and after, equals the
+    // dense one — up from standstill, and back down.
+    let text = std::fs::read_to_string(repo_path("config/single_shaft_rotor.yaml"))
+        .expect("single_shaft_rotor.yaml");
+    let refined = refined_four_times(&text);
+    let model = model_from_yaml(
+        &refined
+            .replace(
+                "stiffness: { x_x: 5.0e7, y_y: 7.0e7, x_y: 1.0e7, y_x: -1.0e7, z_z: 2.0e8 }",
+                "stiffness: { x_x: 5.0e7, y_y: 5.0e7, z_z: 2.0e8 }",
+            )
+            .replace(
+                "stiffness: { x_x: 5.0e7, y_y: 7.0e7, x_y: 1.0e7, y_x: -1.0e7 }",
+                "stiffness: { x_x: 5.0e7, y_y: 5.0e7 }",
+            )
+            .replace(
+                "damping: { x_x: 5.0e4, y_y: 6.0e4 }",
+                "damping: { x_x: 5.0e4, y_y: 5.0e4 }",
+            ),
+    );
+    let system = System::new(&model).expect("assembly");
+    assert!(system.dof_count() > modal::session::FIRST_ANSWER_ARNOLDI_DOF);
+    let speeds: Vec<f64> = (0..=8)
+        .map(|k| 750.0 * f64::from(k))
+        .chain((0..8).rev().map(|k| 750.0 * f64::from(k) + 10.0))
+        .collect();
+    let mut session = ModalSession::new(Solver::Fast);
+    for &n in &speeds {
+        let op = system.operating_point(n, 0.0).expect("op");
+        let fast = session
+            .solve(&system, &op, &Want::Lowest(12))
+            .unwrap_or_else(|e| panic!("{n} rpm: {e}"));
+        let mut dense = modal::solve(&system, &op, &ModalOptions::default()).expect("dense");
+        dense.modes.truncate(fast.modes.len());
+        assert_modes_agree(
+            &fast.modes,
+            &dense.modes,
+            &format!(
+                "refined isotropic rotor at {n} rpm ({:?})",
+                session.last_choice()
+            ),
+        );
+    }
+    // Dense answers: the continuation's first reference and its one failed check at
+    // most; without giving up, nearly every point after the first fell back to dense.
+    let stats = session.stats();
+    let dense = stats
+        .answers
+        .get(&modal::Method::Dense)
+        .copied()
+        .unwrap_or(0);
+    assert!(
+        dense <= 2,
+        "the session kept continuing a model whose clusters defeat it: {stats:?}"
+    );
+}
+
+/// The single-shaft rotor with every element subdivided 4× as finely (3 → 12, 1 → 4).
+fn refined_four_times(text: &str) -> String {
+    let out = text.replace("subdivide: 3 }", "subdivide: 12 }").replace(
+        "{ length_mm: 150, outer_diameter_mm: 50 }",
+        "{ length_mm: 150, outer_diameter_mm: 50, subdivide: 4 }",
+    );
+    assert!(
+        out.contains("subdivide: 12") && out.contains("subdivide: 4"),
+        "the refinement no longer applies"
+    );
+    out
+}
