@@ -3,8 +3,8 @@
     ros2 launch geared_rotor_monitor monitor_node.launch.py namespace:=/rig1 \
         params_file:=/path/to/monitor.params.yaml shaft_speed:=/rig1/encoder/speed
 
-For the installed package (a colcon workspace, or launch_scripts/install_node.sh
-PREFIX and `source PREFIX/local_setup.bash`): launch_ros finds the executable
+For the installed package (`colcon build` of a workspace, for instance
+launch_scripts/build_workspace.sh, then `. WORKSPACE/install/setup.sh`): launch_ros finds the executable
 `geared_rotor_monitor_node` under lib/geared_rotor_monitor of the ament prefix
 and runs it with `--ros-args -r __node:=NAME -r __ns:=NS --params-file FILE -r
 shaft_speed:=... -r mesh_load:=...`. Arguments: namespace (default /), node_name,

@@ -1,6 +1,6 @@
 # geared_rotor_monitor_msgs: the interface package of geared_rotor_monitor.
 # The .msg files are the repository's top-level msg/*.msg, copied next to this
-# file by launch_scripts/build_interfaces.sh; nothing here lists them by hand.
+# file by launch_scripts/build_workspace.sh; nothing here lists them by hand.
 cmake_minimum_required(VERSION 3.16)
 project(geared_rotor_monitor_msgs)
 

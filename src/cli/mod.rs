@@ -61,7 +61,23 @@ enum Command {
 /// Parses the command line, runs the subcommand and maps errors to exit codes.
 pub fn main() -> ExitCode {
     quiet_on_closed_stdout();
-    let cli = Cli::parse();
+    run(Cli::parse())
+}
+
+/// Entry point of the `geared_rotor_monitor_node` executable, the one launch_ros and
+/// `ros2 run` start from an ament prefix: `geared_rotor_monitor node` under its own
+/// name, so every argument (`--ros-args …`) goes to the node.
+pub fn node_main() -> ExitCode {
+    quiet_on_closed_stdout();
+    let args = std::env::args_os().skip(1);
+    let argv = ["geared_rotor_monitor".into(), "node".into()]
+        .into_iter()
+        .chain(args)
+        .collect::<Vec<std::ffi::OsString>>();
+    run(Cli::parse_from(argv))
+}
+
+fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Command::Modal(a) => modal::run(&a),
         Command::CheckModel(a) => check_model::run(&a),

@@ -1,7 +1,7 @@
 """Real-ROS 2 peer for tests/ros/ros_interfaces_rclpy.rs: our own message types in rclpy.
 
 Imports the generated interface package geared_rotor_monitor_msgs (built by
-launch_scripts/build_interfaces.sh; the caller puts it on PYTHONPATH and
+launch_scripts/build_workspace.sh; the caller puts it on PYTHONPATH and
 LD_LIBRARY_PATH), then:
 
 1. publishes the input-shaft speed (std_msgs/Float64, rpm, a ramp) and the load

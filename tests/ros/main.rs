@@ -25,3 +25,4 @@ mod ros_msgs;
 mod ros_node_bad_input;
 mod ros_node_sources;
 mod ros_node_topics;
+mod workspace;

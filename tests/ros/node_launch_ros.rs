@@ -1,12 +1,13 @@
 //! The node as an installed ament package, started as launch_ros would start it
-//! from `launch_scripts/monitor_node.launch.py`: `install_node.sh` lays out the
-//! prefix (index marker, share/, lib/<package>/<executable>), the real
-//! ament_index_python finds the package, and the launch file's launch_ros `Node`
-//! (read with stand-ins for launch and launch_ros, which the package index does not
-//! carry; tests/py/launch_ros_command.py) gives the command line — executable,
-//! node name, namespace, params file, remaps — that is then run. A loopback
-//! RustDDS peer (domain 75) sees the node under its launched name, with the speed
-//! input remapped, then SIGTERM stops it.
+//! from `launch_scripts/monitor_node.launch.py`: `colcon build` (colcon-ros-cargo,
+//! `launch_scripts/build_workspace.sh`) installs it into the workspace's
+//! `install/geared_rotor_monitor` (index marker, share/, lib/<package>/<executables>),
+//! the real ament_index_python finds the package there, and the launch file's
+//! launch_ros `Node` (read with stand-ins for launch and launch_ros, which the package
+//! index does not carry; tests/py/launch_ros_command.py) gives the command line —
+//! executable, node name, namespace, params file, remaps — that is then run. A
+//! loopback RustDDS peer (domain 75) sees the node under its launched name, with the
+//! speed input remapped, then SIGTERM stops it.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -22,30 +23,29 @@ use crate::common::python;
 fn installed_package_runs_as_launch_ros_starts_it() {
     let domain = 75;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let prefix = tempfile::tempdir().expect("tmp");
-    let install = Command::new("bash")
-        .arg(root.join("launch_scripts/install_node.sh"))
-        .arg(prefix.path())
-        .arg(env!("CARGO_BIN_EXE_geared_rotor_monitor"))
-        .output()
-        .expect("install_node.sh");
+    let prefix = crate::workspace::ros_workspace().join("install/geared_rotor_monitor");
+    let share = prefix.join("share/geared_rotor_monitor");
     assert!(
-        install.status.success(),
-        "{}",
-        String::from_utf8_lossy(&install.stderr)
+        prefix
+            .join("share/ament_index/resource_index/packages/geared_rotor_monitor")
+            .is_file(),
+        "colcon's install registers the package in the ament index"
     );
-    let share = prefix.path().join("share/geared_rotor_monitor");
+    assert!(share.join("package.xml").is_file());
     assert!(share.join("config/monitor.params.yaml").is_file());
+    assert!(share
+        .join("launch_scripts/monitor_node.launch.py")
+        .is_file());
 
     let command = Command::new(python())
         .arg(root.join("tests/py/launch_ros_command.py"))
-        .arg(share.join("launch/monitor_node.launch.py"))
+        .arg(share.join("launch_scripts/monitor_node.launch.py"))
         .args([
             "namespace:=/rig8",
             "node_name:=gearbox_monitor",
             "shaft_speed:=/encoder/speed",
         ])
-        .env("AMENT_PREFIX_PATH", prefix.path())
+        .env("AMENT_PREFIX_PATH", &prefix)
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         .output()
         .expect("launch_ros_command.py");
@@ -61,9 +61,7 @@ fn installed_package_runs_as_launch_ros_starts_it() {
         .collect();
     assert_eq!(
         Path::new(&cmd[0]),
-        prefix
-            .path()
-            .join("lib/geared_rotor_monitor/geared_rotor_monitor_node"),
+        prefix.join("lib/geared_rotor_monitor/geared_rotor_monitor_node"),
         "launch_ros runs lib/<package>/<executable> of the ament prefix"
     );
     let params = share.join("config/monitor.params.yaml");
