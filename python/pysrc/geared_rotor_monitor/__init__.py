@@ -1,0 +1,291 @@
+"""geared_rotor_monitor from Python: geared-rotor models, modes, Campbell diagrams,
+critical speeds and separation margins, responses, and offline monitor replays.
+
+The same Rust code as the ``geared_rotor_monitor`` command line runs underneath:
+every analysis returns what the CLI prints with ``--format json`` (the same keys,
+units in the names: ``frequency_hz``, ``speed_rpm``, ``load_nm``), as a
+:class:`Result` — a ``dict`` with attribute access — in which every list of numbers
+is a ``numpy.ndarray`` (``float64``; a JSON ``null``, a non-finite number, is NaN).
+
+>>> import geared_rotor_monitor as grm
+>>> rig = grm.Model.from_file("config/double_helical_rig.yaml")
+>>> modes = rig.modal(3000.0, modes=12)
+>>> modes.modes[0].frequency_hz
+
+Long computations release the GIL, run on the library's own threads, and stop
+waiting at Ctrl-C (``KeyboardInterrupt``; the computation finishes in the
+background and its result is dropped). Errors are :class:`GearedRotorMonitorError`
+subclasses carrying the text the CLI prints.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import tempfile
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+from . import _native
+from ._native import (
+    AnalysisError,
+    BagError,
+    GearedRotorMonitorError,
+    ModelError,
+    ParamsError,
+)
+
+__version__ = _native.__version__
+
+__all__ = [
+    "AnalysisError",
+    "BagError",
+    "Engine",
+    "GearedRotorMonitorError",
+    "Model",
+    "ModelError",
+    "ParamsError",
+    "ReplayResult",
+    "Result",
+    "replay",
+]
+
+
+class Result(dict):
+    """A result as the CLI's JSON gives it: a dict whose keys are also attributes,
+    number lists as numpy arrays."""
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self[name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    def __dir__(self) -> Iterable[str]:
+        return list(self.keys()) + list(super().__dir__())
+
+
+def _is_number(v: Any) -> bool:
+    return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
+
+
+def _convert(value: Any) -> Any:
+    """JSON value -> Result / numpy arrays (lists of numbers, and lists of equal-length
+    lists of numbers, become float arrays; null is NaN)."""
+    if isinstance(value, dict):
+        return Result((k, _convert(v)) for k, v in value.items())
+    if isinstance(value, list):
+        if value and all(_is_number(v) for v in value) and any(v is not None for v in value):
+            return np.array([math.nan if v is None else v for v in value], dtype=np.float64)
+        if (
+            value
+            and all(isinstance(v, list) and v and all(_is_number(x) for x in v) for v in value)
+            and len({len(v) for v in value}) == 1
+        ):
+            return np.array(
+                [[math.nan if x is None else x for x in v] for v in value], dtype=np.float64
+            )
+        return [_convert(v) for v in value]
+    return value
+
+
+def _result(text: str) -> Result:
+    return _convert(json.loads(text))
+
+
+class Model:
+    """A validated machine description (the machine-file schema; see the README).
+
+    Build one with :meth:`from_file`, :meth:`from_dict` or :meth:`from_yaml`; change
+    numbers by field path with :meth:`with_changes`; run analyses with its methods.
+    A model is immutable.
+    """
+
+    __slots__ = ("_native",)
+
+    def __init__(self, native: _native.Model):
+        self._native = native
+
+    # ---- construction -------------------------------------------------
+    @classmethod
+    def from_file(cls, path: str | os.PathLike[str]) -> "Model":
+        """Reads and validates a machine file (YAML). Raises :class:`ModelError`
+        naming the file and the field path of a bad value."""
+        return cls(_native.Model.from_file(os.fspath(path)))
+
+    @classmethod
+    def from_yaml(cls, text: str, source: str = "<string>") -> "Model":
+        """Parses and validates machine-file text; ``source`` names it in errors."""
+        return cls(_native.Model.from_yaml(text, source))
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], source: str = "<dict>") -> "Model":
+        """A model from the machine-file schema as dicts and lists (what
+        :meth:`to_dict` gives), with the same validation and the same field-path
+        messages as the file loader (``<dict>: bearings[0].kxx_n_per_m: …``)."""
+        try:
+            text = json.dumps(d, allow_nan=False)
+        except (TypeError, ValueError) as e:
+            raise ModelError(f"{source}: not a machine description of plain numbers, "
+                             f"strings, lists and dicts: {e}") from None
+        return cls(_native.Model.from_json(text, source))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The machine description as plain dicts and lists (the file's schema)."""
+        return json.loads(self._native.to_json())
+
+    def to_yaml(self) -> str:
+        """The machine description as YAML text."""
+        return self._native.to_yaml()
+
+    def with_changes(self, changes: Mapping[str, float]) -> "Model":
+        """A new model with the numbers at the field paths replaced, validated again:
+        ``rig.with_changes({"bearings[0].kxx_n_per_m": 2e8})`` (the paths of
+        ``calibrate``). Raises :class:`ModelError` for a path that holds no number or a
+        value the model refuses."""
+        return Model(self._native.with_changes([(str(k), float(v)) for k, v in changes.items()]))
+
+    # ---- facts --------------------------------------------------------
+    @property
+    def name(self) -> str:
+        """The model's name."""
+        return self._native.name
+
+    @property
+    def dof_count(self) -> int:
+        """Degrees of freedom of the assembled system."""
+        return self._native.dof_count
+
+    @property
+    def source(self) -> str:
+        """Where the model came from: a file path, ``<dict>`` or ``<string>``."""
+        return self._native.source
+
+    def __repr__(self) -> str:
+        return f"Model(name={self.name!r}, dof_count={self.dof_count}, source={self.source!r})"
+
+
+def _overrides(values: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """Parameter overrides as the `-p NAME:=VALUE` texts the node reads."""
+    out = []
+    for k, v in values.items():
+        if isinstance(v, bool):
+            text = "true" if v else "false"
+        elif isinstance(v, (list, tuple)):
+            text = "[" + ", ".join(json.dumps(x) for x in v) + "]"
+        else:
+            text = str(v)
+        out.append((str(k), text))
+    return out
+
+
+def _params_files(params: Any) -> list[str]:
+    if params is None:
+        return []
+    if isinstance(params, (str, os.PathLike)):
+        return [os.fspath(params)]
+    return [os.fspath(p) for p in params]
+
+
+def _read_margins_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """margins.csv as columns: ``stamp_ns`` as int64, every other column float64
+    (an empty cell, no value at that sample, is NaN)."""
+    with open(path, newline="", encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        return {}
+    header, body = rows[0], rows[1:]
+    columns: dict[str, np.ndarray] = {}
+    for j, name in enumerate(header):
+        cells = [r[j] if j < len(r) else "" for r in body]
+        if name == "stamp_ns":
+            columns[name] = np.array([int(c) for c in cells], dtype=np.int64)
+        else:
+            columns[name] = np.array([float(c) if c else math.nan for c in cells], dtype=np.float64)
+    return columns
+
+
+class ReplayResult(Result):
+    """What :func:`replay` found: the report (``transitions``, ``minimum_margins``,
+    counts, ``no_verdict``), and ``margins``: margins.csv as numpy columns (a pandas
+    DataFrame when pandas is installed and ``dataframe=True``)."""
+
+
+def replay(
+    bag: str | os.PathLike[str],
+    params: Any = None,
+    out_dir: str | os.PathLike[str] | None = None,
+    *,
+    speed_topic: str | None = None,
+    load_topic: str | None = None,
+    namespace: str | None = None,
+    dataframe: bool = False,
+    **overrides: Any,
+) -> ReplayResult:
+    """Replays a recorded rosbag2 bag (directory, ``.mcap`` or ``.db3``) through the
+    monitor engine offline, as ``geared_rotor_monitor replay`` does.
+
+    ``params``: a params file or a list of them (as ``--params``); keyword arguments
+    override parameters (as ``-p NAME:=VALUE``), e.g. ``model_file="…"``. The output
+    bag and margins.csv go to ``out_dir`` (a new temporary directory when None,
+    kept; its path is ``result.out_dir``). Raises :class:`ParamsError` or
+    :class:`BagError`.
+    """
+    if out_dir is None:
+        out_dir = tempfile.mkdtemp(prefix="grm_replay_")
+        # replay wants a new or empty directory; mkdtemp's is empty.
+    report = _result(
+        _native.replay_bag(
+            os.fspath(bag),
+            os.fspath(out_dir),
+            _params_files(params),
+            _overrides(overrides),
+            speed_topic,
+            load_topic,
+            namespace,
+        )
+    )
+    # The transitions and minimum margins stay lists of records (one per event/pair).
+    result = ReplayResult(report)
+    margins = _read_margins_csv(report["margins_csv"])
+    if dataframe:
+        try:
+            import pandas as pd  # noqa: PLC0415 (optional dependency)
+        except ImportError:
+            raise GearedRotorMonitorError(
+                "dataframe=True needs pandas (pip install pandas)"
+            ) from None
+        result["margins"] = pd.DataFrame(margins)
+    else:
+        result["margins"] = Result(margins)
+    return result
+
+
+class Engine:
+    """The monitor engine fed sample by sample, as the node feeds it: each call
+    returns the outputs it caused (``modal_state``, ``margins``, ``alerts``: the
+    message contents as dicts, None when not published).
+
+    ``params``: params file(s); keyword arguments override parameters."""
+
+    def __init__(self, params: Any = None, **overrides: Any):
+        self._native = _native.Engine(_params_files(params), _overrides(overrides))
+
+    def on_speed(self, stamp_ns: int, speed_rpm: float) -> Result:
+        """A reference-shaft speed sample, rpm, at ROS time ``stamp_ns``."""
+        return _result(self._native.on_speed(int(stamp_ns), float(speed_rpm)))
+
+    def on_load(self, stamp_ns: int, load_nm: float) -> Result:
+        """A mesh load sample, N·m, at ROS time ``stamp_ns``."""
+        return _result(self._native.on_load(int(stamp_ns), float(load_nm)))
+
+    def on_tick(self, now_ns: int) -> Result:
+        """The clock at ``now_ns`` (a stale speed input is judged on ticks)."""
+        return _result(self._native.on_tick(int(now_ns)))
+
+    def diagnostics(self) -> Result:
+        """The engine's diagnostics: ``values`` (key, number text) and ``problems``."""
+        return _result(self._native.diagnostics())

@@ -1,0 +1,456 @@
+//! `geared_rotor_monitor._native`: the PyO3 extension module under the Python
+//! package `geared_rotor_monitor` (python/pysrc).
+//!
+//! Owns the crossing between Python and the crate: the exception classes (one base,
+//! one subclass per kind of failure, each carrying the text the CLI prints), the
+//! `Model` handle (the validated model beside the document it came from, so that
+//! field-path changes re-validate as the machine-file loader does), the analyses
+//! (each a `report` call: the same code and the same JSON as the CLI's
+//! `--format json`), the offline replay and the sample-by-sample `Engine`.
+//!
+//! Results cross as JSON text, written by the crate's own serialisers; the Python
+//! layer turns number lists into numpy arrays. Long computations run on a worker
+//! thread while the calling thread waits with the GIL released and checks for
+//! signals, so Ctrl-C in a notebook raises `KeyboardInterrupt` at once (the worker
+//! finishes its current job in the background and its result is dropped). A panic
+//! in the crate never crosses into Python: it becomes a `GearedRotorMonitorError`.
+
+use std::path::PathBuf;
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::sync::Mutex;
+use std::time::Duration;
+
+use pyo3::create_exception;
+use pyo3::exceptions::PyException;
+use pyo3::prelude::*;
+
+use geared_rotor_monitor::analysis::calibrate::set_value;
+use geared_rotor_monitor::model::Model as RustModel;
+use geared_rotor_monitor::params::{args::param_value_from_text, MonitorParams, DEFAULT_NODE_NAME};
+use geared_rotor_monitor::session::replay::{self, ReplayOptions, ReplayReport};
+use geared_rotor_monitor::session::{EnginePort, MonitorPort, PortOutput};
+use geared_rotor_monitor::yaml;
+
+create_exception!(
+    _native,
+    GearedRotorMonitorError,
+    PyException,
+    "Base of every error raised by geared_rotor_monitor."
+);
+create_exception!(
+    _native,
+    ModelError,
+    GearedRotorMonitorError,
+    "A machine description that cannot be read, parsed or validated (the message names the file and the field path)."
+);
+create_exception!(
+    _native,
+    AnalysisError,
+    GearedRotorMonitorError,
+    "An analysis that cannot run: a bad request value, an assembly or a solve that failed."
+);
+create_exception!(
+    _native,
+    ParamsError,
+    GearedRotorMonitorError,
+    "Monitor parameters (params file or override) that cannot be read or are out of range."
+);
+create_exception!(
+    _native,
+    BagError,
+    GearedRotorMonitorError,
+    "A bag that cannot be opened, read or replayed, or an output that cannot be written."
+);
+
+/// The error's text with its causes, as the CLI prints it (`anyhow`'s `{:#}`).
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        let s_text = s.to_string();
+        if !text.ends_with(&s_text) {
+            text.push_str(": ");
+            text.push_str(&s_text);
+        }
+        source = s.source();
+    }
+    text
+}
+
+fn model_err(e: &dyn std::error::Error) -> PyErr {
+    ModelError::new_err(chain(e))
+}
+
+/// `message` without the parser's ` at line L column C` (and the `(found …)` token
+/// quoted from that place), which point into text the user never wrote.
+fn without_location(message: &str) -> String {
+    let mut out = message.to_string();
+    if let Some(at) = out.rfind(" at line ") {
+        let tail = &out[at + " at line ".len()..];
+        if tail
+            .chars()
+            .all(|c| c.is_ascii_digit() || c == ' ' || c.is_ascii_alphabetic())
+        {
+            out.truncate(at);
+        }
+    }
+    if out.ends_with(')') {
+        if let Some(found) = out.rfind(" (found `") {
+            out.truncate(found);
+        }
+    }
+    out
+}
+
+/// Runs `work` on a worker thread; the caller waits with the GIL released and
+/// answers Ctrl-C (any pending signal) at once.
+fn run_interruptible<T: Send + 'static>(
+    py: Python<'_>,
+    work: impl FnOnce() -> T + Send + 'static,
+) -> PyResult<T> {
+    let (tx, rx) = mpsc::channel();
+    // Borrowed by the detached waits, which must be Sync.
+    let rx = Mutex::new(rx);
+    std::thread::Builder::new()
+        .name("geared_rotor_monitor".into())
+        .spawn(move || {
+            // The receiver may be gone (interrupted): the result is dropped then.
+            let _ = tx.send(work());
+        })
+        .map_err(|e| {
+            GearedRotorMonitorError::new_err(format!("cannot start a worker thread: {e}"))
+        })?;
+    loop {
+        let answer = py.detach(|| match rx.lock() {
+            Ok(rx) => rx.recv_timeout(Duration::from_millis(50)),
+            Err(_) => Err(RecvTimeoutError::Disconnected),
+        });
+        match answer {
+            Ok(v) => return Ok(v),
+            Err(RecvTimeoutError::Timeout) => py.check_signals()?,
+            Err(RecvTimeoutError::Disconnected) => {
+                return Err(GearedRotorMonitorError::new_err(
+                    "internal error: the computation stopped without an answer (a panic in the \
+                     library; please report it with the model and the call)",
+                ))
+            }
+        }
+    }
+}
+
+/// A validated machine description and the document it was read from.
+#[pyclass(module = "geared_rotor_monitor._native", frozen)]
+#[derive(Clone)]
+pub struct Model {
+    pub(crate) model: RustModel,
+    document: yaml::Value,
+    source: PathBuf,
+}
+
+impl Model {
+    fn from_document(document: yaml::Value, source: PathBuf) -> PyResult<Model> {
+        let text = yaml::to_string(&document)
+            .map_err(|e| ModelError::new_err(format!("{}: {e}", source.display())))?;
+        let model = RustModel::from_yaml_str(&text, &source).map_err(|e| model_err(&e))?;
+        Ok(Model {
+            model,
+            document,
+            source,
+        })
+    }
+
+    /// `text_lines`: the text is the user's (a file, a string), so parse errors keep
+    /// its line and column; for JSON made from a dict they mean nothing and go.
+    fn parse(text: &str, source: PathBuf, text_lines: bool) -> PyResult<Model> {
+        let model = RustModel::from_yaml_str(text, &source).map_err(|e| {
+            let message = chain(&e);
+            ModelError::new_err(if text_lines {
+                message
+            } else {
+                without_location(&message)
+            })
+        })?;
+        let document: yaml::Value = yaml::from_str(text)
+            .map_err(|e| ModelError::new_err(format!("{}: {e}", source.display())))?;
+        Ok(Model {
+            model,
+            document,
+            source,
+        })
+    }
+}
+
+#[pymethods]
+impl Model {
+    /// Reads and validates a machine file (YAML).
+    #[staticmethod]
+    fn from_file(path: PathBuf) -> PyResult<Model> {
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| ModelError::new_err(format!("{}: cannot read: {e}", path.display())))?;
+        Model::parse(&text, path, true)
+    }
+
+    /// Parses and validates a machine description given as YAML (or JSON) text;
+    /// `source` names it in error messages.
+    #[staticmethod]
+    #[pyo3(signature = (text, source = "<string>"))]
+    fn from_yaml(text: &str, source: &str) -> PyResult<Model> {
+        Model::parse(text, PathBuf::from(source), true)
+    }
+
+    /// As `from_yaml` for JSON text made from Python dicts and lists: the messages
+    /// keep the field path and drop the line and column of the generated text.
+    #[staticmethod]
+    #[pyo3(signature = (text, source = "<dict>"))]
+    fn from_json(text: &str, source: &str) -> PyResult<Model> {
+        Model::parse(text, PathBuf::from(source), false)
+    }
+
+    /// The document as JSON text (the machine-file schema).
+    fn to_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.document)
+            .map_err(|e| GearedRotorMonitorError::new_err(format!("model to JSON: {e}")))
+    }
+
+    /// The document as YAML text.
+    fn to_yaml(&self) -> PyResult<String> {
+        yaml::to_string(&self.document)
+            .map_err(|e| GearedRotorMonitorError::new_err(format!("model to YAML: {e}")))
+    }
+
+    /// A new model with the numbers at the field paths replaced (the paths of
+    /// `calibrate`: `bearings[0].kxx_n_per_m`, `gear_sets[0].mesh.stiffness_n_per_m`),
+    /// validated again.
+    fn with_changes(&self, changes: Vec<(String, f64)>) -> PyResult<Model> {
+        let mut document = self.document.clone();
+        for (path, value) in &changes {
+            set_value(&mut document, path, *value).map_err(|e| {
+                ModelError::new_err(format!("{}: {}", self.source.display(), chain(&e)))
+            })?;
+        }
+        Model::from_document(document, self.source.clone())
+    }
+
+    /// The model's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.model.name.clone()
+    }
+
+    /// Degrees of freedom of the assembled system.
+    #[getter]
+    fn dof_count(&self) -> usize {
+        self.model.dof_count()
+    }
+
+    /// Where the model came from (a file, `<dict>`, `<string>`).
+    #[getter]
+    fn source(&self) -> String {
+        self.source.display().to_string()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Model(name={:?}, dof_count={}, source={:?})",
+            self.model.name,
+            self.model.dof_count(),
+            self.source.display().to_string()
+        )
+    }
+}
+
+/// Monitor parameters: defaults, then the params files, then the overrides
+/// (`name`, value as text), validated — as the node and `replay` load them.
+fn load_params(files: &[PathBuf], overrides: &[(String, String)]) -> PyResult<MonitorParams> {
+    let mut values = Vec::with_capacity(overrides.len());
+    for (name, text) in overrides {
+        let value = param_value_from_text(text)
+            .map_err(|e| ParamsError::new_err(format!("parameter {name}:={text}: {e}")))?;
+        values.push((name.clone(), value));
+    }
+    let fqn = format!("/{DEFAULT_NODE_NAME}");
+    MonitorParams::load(&fqn, files, &values).map_err(|e| ParamsError::new_err(chain(&e)))
+}
+
+fn json_text<T: serde::Serialize + ?Sized>(value: &T) -> PyResult<String> {
+    serde_json::to_string(value)
+        .map_err(|e| GearedRotorMonitorError::new_err(format!("result to JSON: {e}")))
+}
+
+fn report_json(r: &ReplayReport) -> serde_json::Value {
+    let level_names = ["OK", "WARN", "ERROR", "STALE"];
+    serde_json::json!({
+        "bag_start_ns": r.bag_start_ns,
+        "bag_end_ns": r.bag_end_ns,
+        "messages_read": r.messages_read,
+        "speed_samples": r.speed_samples,
+        "load_samples": r.load_samples,
+        "decode_failures": r.decode_failures,
+        "outputs_written": r.outputs_written,
+        "skipped_out_of_order": r.skipped_out_of_order,
+        "skipped_implausible": r.skipped_implausible,
+        "gaps_skipped": r.gaps_skipped,
+        "speed_topic": r.speed_topic,
+        "load_topic": r.load_topic,
+        "out_dir": r.out_dir,
+        "margins_csv": r.csv_path,
+        "bag_error": r.bag_error,
+        "no_verdict": r.no_verdict(),
+        "notes": r.notes,
+        "time_at_level_s": level_names.iter().zip(r.time_at_level_s)
+            .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
+            .collect::<serde_json::Map<_, _>>(),
+        "margins_at_level": level_names.iter().zip(r.margins_at_level)
+            .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
+            .collect::<serde_json::Map<_, _>>(),
+        "transitions": r.transitions.iter().map(|t| serde_json::json!({
+            "stamp_ns": t.stamp_ns,
+            "bag_time_s": t.bag_time_s,
+            "order": t.order,
+            "mode_index": t.mode_index,
+            "previous_level": t.previous_level,
+            "level": t.level,
+            "speed_rpm": t.speed_rpm,
+            "speed_margin_percent": t.speed_margin_percent,
+            "message": t.message,
+        })).collect::<Vec<_>>(),
+        "minimum_margins": r.minimum_margins,
+        "final_diagnostics": r.final_diagnostics,
+    })
+}
+
+/// Replays a recorded bag (rosbag2 directory, `.mcap` or `.db3`) through the
+/// monitor engine offline into `out_dir` (output bag + margins.csv), as the CLI's
+/// `replay` does; returns the report as JSON text.
+#[pyfunction]
+#[pyo3(signature = (bag, out_dir, params_files = Vec::new(), overrides = Vec::new(), speed_topic = None, load_topic = None, namespace = None))]
+#[allow(clippy::too_many_arguments)]
+fn replay_bag(
+    py: Python<'_>,
+    bag: PathBuf,
+    out_dir: PathBuf,
+    params_files: Vec<PathBuf>,
+    overrides: Vec<(String, String)>,
+    speed_topic: Option<String>,
+    load_topic: Option<String>,
+    namespace: Option<String>,
+) -> PyResult<String> {
+    let params = load_params(&params_files, &overrides)?;
+    let options = ReplayOptions {
+        speed_topic,
+        load_topic,
+        output_namespace: namespace,
+        ..ReplayOptions::default()
+    };
+    let report = run_interruptible(py, move || -> Result<ReplayReport, String> {
+        let port = EnginePort::from_params_cold(&params).map_err(|e| format!("{e:#}"))?;
+        replay::replay(
+            &bag,
+            &params,
+            Box::new(port),
+            &out_dir,
+            &options,
+            &mut |_, _| {},
+        )
+        .map_err(|e| format!("replaying {}: {}", bag.display(), chain(&e)))
+    })?
+    .map_err(BagError::new_err)?;
+    json_text(&report_json(&report))
+}
+
+/// The monitor engine fed sample by sample, as the node feeds it.
+#[pyclass(module = "geared_rotor_monitor._native")]
+pub struct Engine {
+    // Python objects must be shareable between threads; calls take turns.
+    port: Mutex<EnginePort>,
+}
+
+impl Engine {
+    fn with_port<T: Send>(
+        &self,
+        py: Python<'_>,
+        f: impl FnOnce(&mut EnginePort) -> T + Send,
+    ) -> PyResult<T> {
+        py.detach(|| match self.port.lock() {
+            Ok(mut port) => Ok(f(&mut port)),
+            Err(_) => Err(GearedRotorMonitorError::new_err(
+                "the engine is unusable after an internal error in an earlier call",
+            )),
+        })
+    }
+}
+
+fn output_json(out: &PortOutput) -> PyResult<String> {
+    json_text(&serde_json::json!({
+        "modal_state": out.modal_state,
+        "margins": out.margins,
+        "alerts": out.alerts,
+    }))
+}
+
+#[pymethods]
+impl Engine {
+    /// The engine of the monitor parameters (params files, then overrides); the
+    /// critical speeds at the rated load are searched before the first sample.
+    #[new]
+    #[pyo3(signature = (params_files = Vec::new(), overrides = Vec::new()))]
+    fn new(
+        py: Python<'_>,
+        params_files: Vec<PathBuf>,
+        overrides: Vec<(String, String)>,
+    ) -> PyResult<Engine> {
+        let params = load_params(&params_files, &overrides)?;
+        let port = run_interruptible(py, move || {
+            EnginePort::from_params(&params).map_err(|e| format!("{e:#}"))
+        })?
+        .map_err(AnalysisError::new_err)?;
+        Ok(Engine {
+            port: Mutex::new(port),
+        })
+    }
+
+    /// A speed sample (reference shaft, rpm) at `stamp_ns`; the outputs as JSON text.
+    fn on_speed(&self, py: Python<'_>, stamp_ns: i64, speed_rpm: f64) -> PyResult<String> {
+        let out = self.with_port(py, |port| port.on_speed(stamp_ns, speed_rpm))?;
+        output_json(&out)
+    }
+
+    /// A mesh load sample (N·m) at `stamp_ns`; the outputs as JSON text.
+    fn on_load(&self, py: Python<'_>, stamp_ns: i64, load_nm: f64) -> PyResult<String> {
+        let out = self.with_port(py, |port| port.on_load(stamp_ns, load_nm))?;
+        output_json(&out)
+    }
+
+    /// The clock at `now_ns` (staleness); the outputs as JSON text.
+    fn on_tick(&self, py: Python<'_>, now_ns: i64) -> PyResult<String> {
+        let out = self.with_port(py, |port| port.on_tick(now_ns))?;
+        output_json(&out)
+    }
+
+    /// The engine's diagnostics key/values and problems, as JSON text.
+    fn diagnostics(&self, py: Python<'_>) -> PyResult<String> {
+        let status = self.with_port(py, |port| port.diagnostics())?;
+        json_text(&serde_json::json!({
+            "values": status.values,
+            "problems": status.problems,
+        }))
+    }
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add(
+        "GearedRotorMonitorError",
+        py.get_type::<GearedRotorMonitorError>(),
+    )?;
+    m.add("ModelError", py.get_type::<ModelError>())?;
+    m.add("AnalysisError", py.get_type::<AnalysisError>())?;
+    m.add("ParamsError", py.get_type::<ParamsError>())?;
+    m.add("BagError", py.get_type::<BagError>())?;
+    m.add_class::<Model>()?;
+    m.add_class::<Engine>()?;
+    m.add_function(wrap_pyfunction!(replay_bag, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
