@@ -27,6 +27,7 @@ const LAYERS: &[(&str, &[&str])] = &[
         ],
     ),
     ("plot", &["analysis", "fem", "modal", "model", "sim"]),
+    ("report", &["analysis", "fem", "modal", "model", "sim"]),
     (
         "dashboard",
         &[
@@ -57,6 +58,7 @@ const LAYERS: &[(&str, &[&str])] = &[
             "msgs",
             "params",
             "plot",
+            "report",
             "ros",
             "session",
             "sim",

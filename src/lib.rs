@@ -19,6 +19,8 @@ pub mod msgs;
 pub mod params;
 #[cfg(feature = "plot")]
 pub mod plot;
+#[cfg(feature = "json")]
+pub mod report;
 #[cfg(feature = "ros")]
 pub mod ros;
 #[cfg(feature = "bag")]

@@ -2,20 +2,12 @@
 //! veerings and critical speeds; optionally a figure (.svg or .png).
 
 use super::format::Format;
-use super::modal::ms_since;
-use super::sweep::{
-    default_band_hz, num, CommonArgs, OrderArgs, Progress, SolverArgs, SpeedSweepArgs,
-};
-use crate::analysis::campbell::campbell_with_progress;
-use crate::analysis::{
-    critical_speeds_from_campbell, linspace, Campbell, CampbellOptions, CriticalOptions,
-};
+use super::sweep::{num, CommonArgs, OrderArgs, Progress, SolverArgs, SpeedSweepArgs};
+use crate::analysis::Campbell;
 use crate::plot::{campbell_plot, CampbellPlotOptions};
-use anyhow::Context;
-use serde_json::json;
+use crate::report::{self, CampbellRequest};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
 pub struct CampbellArgs {
@@ -49,103 +41,55 @@ pub struct CampbellArgs {
 }
 
 pub fn run(args: &CampbellArgs) -> anyhow::Result<ExitCode> {
-    let start = Instant::now();
-    let l = args.common.load()?;
-    let model_ms = ms_since(start);
-    let (from, to) = args.sweep.range(&l.model)?;
-    let orders = args.orders.select(&l.model)?;
-    let band = args
-        .max_frequency_hz
-        .unwrap_or_else(|| default_band_hz(&orders, to));
+    let file = super::format::read_model(&args.common.model)?;
+    let req = CampbellRequest {
+        load_nm: args.common.load_nm,
+        from_rpm: args.sweep.from_rpm,
+        to_rpm: args.sweep.to_rpm,
+        steps: args.sweep.steps,
+        orders: args.orders.orders.clone(),
+        solver: args.solver.solver.into(),
+        max_frequency_hz: args.max_frequency_hz,
+        min_frequency_hz: args.min_frequency_hz,
+        modes: args.modes,
+        timing: args.timing,
+    };
     let progress = Progress::new(args.sweep.steps as u64, args.common.quiet, "campbell");
-    let start = Instant::now();
-    let c = campbell_with_progress(
-        &l.system,
-        l.load_nm,
-        &linspace(from, to, args.sweep.steps),
-        &CampbellOptions {
-            min_frequency_hz: args.min_frequency_hz,
-            max_frequency_hz: band,
-            solver: args.solver.solver.into(),
-            mode_count: args.modes,
-            ..CampbellOptions::default()
-        },
-        &|| progress.tick(),
-    )
-    .with_context(|| {
-        format!(
-            "Campbell sweep {from}..{to} rpm of {}",
-            args.common.model.display()
-        )
-    })?;
+    let report = report::campbell(&file, &req, &|| progress.tick());
     progress.finish();
-    let solve_ms = ms_since(start);
-    let start = Instant::now();
-    let found = critical_speeds_from_campbell(
-        &l.system,
-        &c,
-        &orders,
-        &CriticalOptions {
-            solver: args.solver.solver.into(),
-            ..CriticalOptions::default()
-        },
-    )
-    .context("refining critical speeds")?;
-    let timing = args.timing.then(|| {
-        json!({
-            "model_ms": model_ms,
-            "solve_ms": solve_ms,
-            "critical_speeds_ms": ms_since(start),
-            "solver": &c.solver_stats,
-        })
-    });
+    let report = report?;
+    let c = &report.campbell;
     if let Some(path) = &args.plot {
         campbell_plot(
             path,
-            &c,
-            &orders,
-            &found,
+            c,
+            &report.orders,
+            &report.critical_speeds,
             &CampbellPlotOptions {
-                title: format!("Campbell diagram: {} at {:.0} N·m", l.model.name, l.load_nm),
+                title: format!(
+                    "Campbell diagram: {} at {:.0} N·m",
+                    file.model.name, report.load_nm
+                ),
                 width_px: 1400,
                 height_px: 900,
-                envelope: Some(l.model.operating),
+                envelope: Some(file.model.operating),
             },
         )?;
     }
     match args.common.format {
-        Format::Json => {
-            let mut out = json!({
-                "speeds_rpm": c.speeds_rpm,
-                "load_nm": c.load_nm,
-                "tracks": c.tracks.iter().map(|t| json!({
-                    "track": t.track,
-                    "modes": t.mode_label(),
-                    "mode_index": t.mode_index,
-                    "frequencies_hz": t.frequencies_hz,
-                    "damping_ratios": t.damping_ratios,
-                    "whirl": t.whirl,
-                    "kind": t.kind,
-                })).collect::<Vec<_>>(),
-                "veerings": c.veerings.iter().map(|v| {
-                    let mut j = serde_json::to_value(v).unwrap_or_default();
-                    j["modes"] = json!(c.veering_modes(v));
-                    j
-                }).collect::<Vec<_>>(),
-                "critical_speeds": super::critical_speeds::to_json(&found),
-            });
-            if let Some(t) = &timing {
-                out["timing"] = t.clone();
-            }
-            println!("{}", serde_json::to_string_pretty(&out)?)
-        }
-        Format::Csv => print_csv(&c),
+        Format::Json => println!("{}", report.to_json_pretty()?),
+        Format::Csv => print_csv(c),
         Format::Table => {
-            print_table(&c);
-            super::critical_speeds::print_table(&found, l.load_nm, from, to);
+            print_table(c);
+            super::critical_speeds::print_table(
+                &report.critical_speeds,
+                report.load_nm,
+                report.from_rpm,
+                report.to_rpm,
+            );
         }
     }
-    if let (Some(t), false) = (&timing, args.common.format == Format::Json) {
+    if let (Some(t), false) = (report.timing_json(), args.common.format == Format::Json) {
         eprintln!("timing: {t}");
     }
     Ok(ExitCode::SUCCESS)

@@ -1,16 +1,13 @@
 //! `critical-speeds`: critical speeds in a speed range with their API 684 / API 617
 //! separation margins. Exit code 0 when every margin passes, 2 when any fails.
 
-use super::format::{json_number, Format};
+use super::format::Format;
 use super::sweep::{num, CommonArgs, OrderArgs, Progress, SolverArgs, SpeedSweepArgs};
 use crate::analysis::{
-    campbell::campbell_with_progress,
-    critical_speeds_from_campbell, linspace, severities,
     severity::{DEFAULT_MESH_FORCE_THRESHOLD, DEFAULT_UNBALANCE_AMPLIFICATION_THRESHOLD},
-    CampbellOptions, CriticalOptions, CriticalSpeed, SeverityKind, SeverityOptions,
+    CriticalSpeed, SeverityKind,
 };
-use anyhow::Context;
-use serde_json::json;
+use crate::report::{self, critical_speeds::fails, CriticalSpeedsRequest};
 use std::process::ExitCode;
 
 /// Exit code 0: every critical speed meets its separation margin; 2: at least one
@@ -51,140 +48,34 @@ pub struct SeverityArgs {
     pub transmission_error_scale: f64,
 }
 
-impl SeverityArgs {
-    /// The analysis settings.
-    pub fn options(&self) -> SeverityOptions {
-        SeverityOptions {
-            transmission_error_scale: self.transmission_error_scale,
-            mesh_force_threshold: self.mesh_force_threshold,
-            unbalance_amplification_threshold: self.unbalance_amplification_threshold,
-            ..SeverityOptions::default()
-        }
-    }
-}
-
-/// A failing margin that counts: on a crossing its order excites, or whose severity
-/// is unknown. A crossing judged not excited is reported and never fails.
-pub fn fails(c: &CriticalSpeed) -> bool {
-    !c.pass && !c.severity.as_ref().is_some_and(|s| s.not_excited())
-}
-
 pub fn run(args: &CriticalSpeedsArgs) -> anyhow::Result<ExitCode> {
-    let l = args.common.load()?;
-    let (from, to) = args.sweep.range(&l.model)?;
-    let orders = args.orders.select(&l.model)?;
-    let band = args
-        .max_frequency_hz
-        .unwrap_or_else(|| super::sweep::default_band_hz(&orders, to));
+    let file = super::format::read_model(&args.common.model)?;
+    let req = CriticalSpeedsRequest {
+        load_nm: args.common.load_nm,
+        from_rpm: args.sweep.from_rpm,
+        to_rpm: args.sweep.to_rpm,
+        steps: args.sweep.steps,
+        orders: args.orders.orders.clone(),
+        solver: args.solver.solver.into(),
+        max_frequency_hz: args.max_frequency_hz,
+        mesh_force_threshold: args.severity.mesh_force_threshold,
+        unbalance_amplification_threshold: args.severity.unbalance_amplification_threshold,
+        transmission_error_scale: args.severity.transmission_error_scale,
+    };
     let progress = Progress::new(args.sweep.steps as u64, args.common.quiet, "sweep");
-    let sweep = campbell_with_progress(
-        &l.system,
-        l.load_nm,
-        &linspace(from, to, args.sweep.steps),
-        &CampbellOptions {
-            max_frequency_hz: band,
-            solver: args.solver.solver.into(),
-            ..CampbellOptions::default()
-        },
-        &|| progress.tick(),
-    )
-    .with_context(|| {
-        format!(
-            "Campbell sweep {from}..{to} rpm of {}",
-            args.common.model.display()
-        )
-    })?;
+    let report = report::critical_speeds(&file, &req, &|| progress.tick());
     progress.finish();
-    let found = critical_speeds_from_campbell(
-        &l.system,
-        &sweep,
-        &orders,
-        &CriticalOptions {
-            solver: args.solver.solver.into(),
-            ..CriticalOptions::default()
-        },
-    )
-    .context("refining critical speeds")?;
-    let mut found = found;
-    let judged = severities(
-        &l.system,
-        l.load_nm,
-        &found,
-        &orders,
-        &args.severity.options(),
-    )
-    .context("severity of the critical speeds")?;
-    for (c, s) in found.iter_mut().zip(judged) {
-        c.severity = Some(s);
-    }
+    let report = report?;
+    let found = &report.critical_speeds;
     match args.common.format {
-        Format::Json => println!(
-            "{}",
-            serde_json::to_string_pretty(&json!({ "critical_speeds": to_json(&found) }))?
-        ),
-        Format::Csv => print_csv(&found),
-        Format::Table => print_table(&found, l.load_nm, from, to),
+        Format::Json => println!("{}", report.to_json_pretty()?),
+        Format::Csv => print_csv(found),
+        Format::Table => print_table(found, report.load_nm, report.from_rpm, report.to_rpm),
     }
-    Ok(if found.iter().any(fails) {
+    Ok(if report.any_fails() {
         ExitCode::from(2)
     } else {
         ExitCode::SUCCESS
-    })
-}
-
-/// The documented JSON of a list of critical speeds.
-pub fn to_json(found: &[CriticalSpeed]) -> serde_json::Value {
-    serde_json::Value::Array(
-        found
-            .iter()
-            .map(|c| {
-                json!({
-                    "order": c.order,
-                    "mode": c.mode,
-                    "track": c.track,
-                    "speed_rpm": json_number(c.speed_rpm),
-                    "frequency_hz": json_number(c.frequency_hz),
-                    "damping_ratio": json_number(c.damping_ratio),
-                    "whirl": c.whirl.as_str(),
-                    "kind": c.kind.as_str(),
-                    "amplification_factor": json_number(c.amplification_factor),
-                    "required_margin_percent": json_number(c.required_margin_percent),
-                    "margin_percent": json_number(c.margin_percent),
-                    "pass": c.pass,
-                    "severity": c.severity.as_ref().map(severity_json),
-                })
-            })
-            .collect(),
-    )
-}
-
-/// The severity of a crossing in the JSON of `critical-speeds` (units in the names).
-pub fn severity_json(s: &crate::analysis::Severity) -> serde_json::Value {
-    let of = |kind: SeverityKind, v: f64| {
-        if s.kind == kind {
-            json_number(v)
-        } else {
-            serde_json::Value::Null
-        }
-    };
-    json!({
-        "kind": s.kind.as_str(),
-        "excited": s.excited,
-        "ratio": json_number(s.ratio),
-        "threshold": json_number(s.threshold),
-        "dynamic_mesh_force_n": of(SeverityKind::MeshForce, s.value),
-        "direct_mesh_force_n": of(SeverityKind::MeshForce, s.direct),
-        "modal_mesh_force_n": of(SeverityKind::MeshForce, s.modal_estimate),
-        "transmission_error_m": of(SeverityKind::MeshForce, s.source_amplitude),
-        "static_mesh_force_n": of(SeverityKind::MeshForce, s.static_force_n),
-        "rated_static_mesh_force_n": of(SeverityKind::MeshForce, s.rated_static_force_n),
-        "dynamic_factor": of(SeverityKind::MeshForce, s.dynamic_factor),
-        "mesh_energy_share": of(SeverityKind::MeshForce, s.mesh_energy_share),
-        "unbalance_response_m": of(SeverityKind::Unbalance, s.value),
-        "direct_unbalance_response_m": of(SeverityKind::Unbalance, s.direct),
-        "modal_unbalance_response_m": of(SeverityKind::Unbalance, s.modal_estimate),
-        "unbalance_kg_m": of(SeverityKind::Unbalance, s.source_amplitude),
-        "cluster_size": s.cluster_size,
     })
 }
 

@@ -22,6 +22,18 @@ pub enum TableOrJson {
     Json,
 }
 
+/// Reads a machine file for a report and prints its model warnings (accepted but
+/// unusual values) to stderr, one `warning: FILE: PATH: what` line each.
+pub fn read_model(
+    path: &std::path::Path,
+) -> Result<crate::report::ModelFile, crate::report::ReportError> {
+    let file = crate::report::ModelFile::read(path)?;
+    for w in &file.model.warnings {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+    Ok(file)
+}
+
 /// Reads a machine file and prints its model warnings (accepted but unusual values)
 /// to stderr, one `warning: FILE: PATH: what` line each.
 pub fn load_model(path: &std::path::Path) -> Result<crate::model::Model, crate::model::ModelError> {
@@ -51,10 +63,7 @@ impl From<SolverArg> for crate::modal::Solver {
     }
 }
 
-/// A number for JSON: non-finite values become null (JSON has no Inf/NaN).
-pub fn json_number(v: f64) -> serde_json::Value {
-    serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, serde_json::Value::Number)
-}
+pub use crate::report::json_number;
 
 /// Creates the folders of an output file's path, so `--out out/run.csv` works in a
 /// fresh checkout as `replay --out` does.

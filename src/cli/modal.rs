@@ -1,16 +1,14 @@
 //! `modal`: the modes at one operating point.
 
-use super::format::{json_number, Format, SolverArg};
-use crate::analysis::shapes::{mode_shape, pedestal_shapes, NodeShape};
-use crate::fem::System;
-use crate::modal::{ModalResult, ModalSession, Want};
+use super::format::{Format, SolverArg};
+use crate::analysis::shapes::mode_shape;
+use crate::modal::ModalResult;
 use crate::model::Model;
 use crate::plot::{mode_shape_plot, ModeShapePlotOptions};
+use crate::report::{self, ModalRequest};
 use anyhow::Context;
-use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
 pub struct ModalArgs {
@@ -59,24 +57,18 @@ pub struct ModalArgs {
 }
 
 pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {
-    let start = Instant::now();
-    let model = super::format::load_model(&args.model)?;
-    let system = System::new(&model).context("assembling the model")?;
-    let model_ms = ms_since(start);
-    let start = Instant::now();
-    let load_nm = args.load_nm.unwrap_or(model.operating.rated_load_nm);
-    let op = system.operating_point(args.speed_rpm, load_nm)?;
-    let want = match (args.modes, args.up_to_hz) {
-        (Some(count), _) => Want::Lowest(count),
-        (None, Some(hz)) if hz.is_finite() && hz > 0.0 => Want::Cover { up_to_hz: hz },
-        (None, Some(hz)) => anyhow::bail!("--up-to-hz {hz}: need a frequency > 0 Hz"),
-        (None, None) => Want::All,
+    let file = super::format::read_model(&args.model)?;
+    let req = ModalRequest {
+        speed_rpm: args.speed_rpm,
+        load_nm: args.load_nm,
+        modes: args.modes,
+        up_to_hz: args.up_to_hz,
+        solver: args.solver.into(),
+        shapes: args.shapes && args.format == Format::Json,
+        timing: args.timing,
     };
-    let mut session = ModalSession::new(args.solver.into());
-    let result = session
-        .solve(&system, &op, &want)
-        .with_context(|| format!("modal solve at {} rpm, {} N·m", args.speed_rpm, load_nm))?;
-    let solve_ms = ms_since(start);
+    let report = report::modal(&file, &req, &|| {})?;
+    let result = &report.result;
     if !result.verified {
         eprintln!(
             "warning: the modes fail their residual check (worst relative residual {:.1e}); \
@@ -84,146 +76,56 @@ pub fn run(args: &ModalArgs) -> anyhow::Result<ExitCode> {
             result.worst_residual
         );
     }
-    let timing = args.timing.then(|| {
-        let choice = session.last_choice();
-        json!({
-            "model_ms": model_ms,
-            "solve_ms": solve_ms,
-            "method": choice.map(|c| c.method.as_str()),
-            "reason": choice.map(|c| c.reason),
-            "verified": result.verified,
-            "worst_residual": json_number(result.worst_residual),
-        })
-    });
     if let Some(spec) = &args.plot_mode {
-        let k: usize = spec[0]
-            .parse()
-            .with_context(|| format!("--plot-mode {}: not a mode index", spec[0]))?;
-        let mode = result.modes.get(k).with_context(|| {
-            format!(
-                "--plot-mode {k}: the solve reported modes 0..{}",
-                result.modes.len()
-            )
-        })?;
-        let shape = mode_shape(&model, &mode.shape);
-        mode_shape_plot(
-            std::path::Path::new(&spec[1]),
-            &model,
-            &shape,
-            &ModeShapePlotOptions {
-                title: format!(
-                    "{}: mode {k}, {:.2} Hz, ζ {:.4}, {} {}, {:.0} rpm",
-                    model.name,
-                    mode.frequency_hz,
-                    mode.damping_ratio,
-                    mode.whirl.as_str(),
-                    mode.kind.as_str(),
-                    args.speed_rpm
-                ),
-                width_px: 1300,
-                height_px: 420 * model.shafts.len() as u32 + 80,
-            },
-        )?;
+        plot_mode(&file.model, result, spec, args.speed_rpm)?;
     }
     match args.format {
-        Format::Json => {
-            let mut out = to_json(&result);
-            if args.shapes {
-                if let Some(modes) = out["modes"].as_array_mut() {
-                    for (j, m) in modes.iter_mut().zip(&result.modes) {
-                        j["shape"] = shape_json(&model, &mode_shape(&model, &m.shape));
-                        if model.pedestal_count() > 0 {
-                            j["pedestal_shape"] = pedestal_json(&model, &m.shape);
-                        }
-                    }
-                }
-            }
-            if let Some(t) = &timing {
-                out["timing"] = t.clone();
-            }
-            println!("{}", serde_json::to_string_pretty(&out)?)
-        }
-        Format::Csv => print_csv(&result),
-        Format::Table => print_table(&result),
+        Format::Json => println!("{}", report.to_json_pretty()?),
+        Format::Csv => print_csv(result),
+        Format::Table => print_table(result),
     }
-    if let (Some(t), false) = (&timing, args.format == Format::Json) {
+    if let (Some(t), false) = (report.timing_json(), args.format == Format::Json) {
         eprintln!("timing: {t}");
     }
     Ok(ExitCode::SUCCESS)
 }
 
-/// Milliseconds since `start`, for `--timing`.
-pub(super) fn ms_since(start: Instant) -> f64 {
-    start.elapsed().as_secs_f64() * 1e3
-}
-
-/// The documented JSON shape of `modal`.
-pub fn to_json(r: &ModalResult) -> serde_json::Value {
-    json!({
-        "speed_rpm": r.speed_rpm,
-        "load_nm": r.load_nm,
-        "dof": r.dof,
-        "verified": r.verified,
-        "worst_residual": json_number(r.worst_residual),
-        "modes": r.modes.iter().map(|m| json!({
-            "index": m.index,
-            "frequency_hz": json_number(m.frequency_hz),
-            "damped_frequency_hz": json_number(m.damped_frequency_hz),
-            "damping_ratio": json_number(m.damping_ratio),
-            "log_dec": json_number(m.log_dec),
-            "overdamped": m.overdamped,
-            "rigid_body": m.rigid_body,
-            "whirl": m.whirl.as_str(),
-            "forward_fraction": json_number(m.forward_fraction),
-            "kind": m.kind.as_str(),
-            "relative_residual": json_number(m.relative_residual),
-            "componentwise_residual": json_number(m.componentwise_residual),
-            "energy": {
-                "lateral": json_number(m.energy.lateral),
-                "axial": json_number(m.energy.axial),
-                "torsional": json_number(m.energy.torsional),
-            },
-        })).collect::<Vec<_>>(),
-    })
-}
-
-/// `[{"shaft", "node", "file_node", "position_m", "x": [re, im], …}]` of a normalised
-/// shape: `node` is the FE node's index along its shaft, `file_node` the node number
-/// of the description file (`at:`, `SHAFT:NODE`) or null for a node `subdivide` made.
-fn shape_json(model: &Model, shape: &[NodeShape]) -> serde_json::Value {
-    let c = |z: num_complex::Complex64| json!([json_number(z.re), json_number(z.im)]);
-    serde_json::Value::Array(
-        shape
-            .iter()
-            .map(|n| {
-                json!({
-                    "shaft": model.shafts[n.shaft].name,
-                    "node": n.local_node,
-                    "file_node": n.file_node,
-                    "position_m": n.position_m,
-                    "x": c(n.dofs[0]), "y": c(n.dofs[1]), "z": c(n.dofs[2]),
-                    "rx": c(n.dofs[3]), "ry": c(n.dofs[4]), "rz": c(n.dofs[5]),
-                })
-            })
-            .collect(),
-    )
-}
-
-/// `[{"bearing", "x": [re, im], "y": [re, im]}]`: each pedestal's motion in the scale
-/// of [`shape_json`].
-fn pedestal_json(model: &Model, phi: &[num_complex::Complex64]) -> serde_json::Value {
-    let c = |z: num_complex::Complex64| json!([json_number(z.re), json_number(z.im)]);
-    serde_json::Value::Array(
-        pedestal_shapes(model, phi)
-            .iter()
-            .map(|p| {
-                json!({
-                    "bearing": model.bearings[p.bearing].name,
-                    "x": c(p.dofs[0]), "y": c(p.dofs[1]),
-                })
-            })
-            .collect(),
-    )
+/// `--plot-mode K FILE`: mode K's deflected shape along each shaft and its orbits.
+fn plot_mode(
+    model: &Model,
+    result: &ModalResult,
+    spec: &[String],
+    speed_rpm: f64,
+) -> anyhow::Result<()> {
+    let k: usize = spec[0]
+        .parse()
+        .with_context(|| format!("--plot-mode {}: not a mode index", spec[0]))?;
+    let mode = result.modes.get(k).with_context(|| {
+        format!(
+            "--plot-mode {k}: the solve reported modes 0..{}",
+            result.modes.len()
+        )
+    })?;
+    let shape = mode_shape(model, &mode.shape);
+    mode_shape_plot(
+        std::path::Path::new(&spec[1]),
+        model,
+        &shape,
+        &ModeShapePlotOptions {
+            title: format!(
+                "{}: mode {k}, {:.2} Hz, ζ {:.4}, {} {}, {:.0} rpm",
+                model.name,
+                mode.frequency_hz,
+                mode.damping_ratio,
+                mode.whirl.as_str(),
+                mode.kind.as_str(),
+                speed_rpm
+            ),
+            width_px: 1300,
+            height_px: 420 * model.shafts.len() as u32 + 80,
+        },
+    )?;
+    Ok(())
 }
 
 fn print_csv(r: &ModalResult) {
