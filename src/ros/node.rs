@@ -997,12 +997,18 @@ pub async fn run_node_until(
     drop(speed_stream);
     drop(load_stream);
     if !worker.stop(Duration::from_millis(400)) {
-        tracing::warn!("engine thread still busy at shutdown; leaving it to finish");
+        // Not a fault: the process is ending, and the search's result is not needed.
+        tracing::info!("engine thread still busy at shutdown; leaving it to finish");
     }
+    // Every DDS reader and writer goes before the participant: one dropped after the
+    // participant's event loop has stopped makes RustDDS log "Cannot remove Writer
+    // GUID … Disconnected" at ERROR. The parameter services' writers live in their
+    // task, so the task is cancelled and awaited (its future dropped) first.
     drop(outputs);
     drop(state);
-    drop(node);
     parameter_task.abort();
+    let _ = tokio::time::timeout(Duration::from_millis(500), parameter_task).await;
+    drop(node);
     let _ = tokio::time::timeout(Duration::from_millis(300), spinner_task).await;
     drop(context);
     Ok(())

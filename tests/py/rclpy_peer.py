@@ -7,7 +7,8 @@ one JSON object on the last line of stdout; exit code 0 when every phase
 completed, 1 on timeout (the JSON then says where it stopped).
 
 Phases: 1500 rpm / 250 N.m until the order status is OK and the modes
-status reports them; 3600 rpm until the order status is WARN; then
+status reports them; 3600 rpm until the order status is WARN (with --any-order,
+for the real engine: any order status at any level, and no WARN phase); then
 list/get/set/describe parameters (set must be refused: parameters are read-only).
 
 The caller sets ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.
@@ -61,6 +62,9 @@ def main():
     ap.add_argument("--namespace", default="/rig2")
     ap.add_argument("--node-name", default="geared_rotor_monitor")
     ap.add_argument("--timeout", type=float, default=40.0)
+    ap.add_argument("--any-order", action="store_true",
+                    help="a node on the real engine: the ok phase needs some order status at any "
+                         "level and the modes at 1500 rpm / 250 N.m; no warn phase")
     args = ap.parse_args()
     ns = args.namespace.rstrip("/")
     fqn = f"{ns}/{args.node_name}"
@@ -80,12 +84,15 @@ def main():
     def on_diag(msg):
         by_name = {s.name: s for s in msg.status}
         order = by_name.get(order_name)
+        if args.any_order:
+            order = next((s for n, s in by_name.items()
+                          if n.startswith(f"{fqn}: ") and n not in (modes_name, node_name)), None)
         modes = by_name.get(modes_name)
         nodes = by_name.get(node_name)
         if order is None or modes is None or nodes is None:
             return
         mv = values_of(modes)
-        if state["phase"] == "ok" and level_of(order) == 0:
+        if state["phase"] == "ok" and (args.any_order or level_of(order) == 0):
             try:
                 speed = float(mv.get("speed_rpm", "nan"))
                 load = float(mv.get("load_nm", "nan"))
@@ -101,7 +108,7 @@ def main():
                     "order_message": order.message,
                     "node_values": values_of(nodes),
                 }
-                state["phase"] = "warn"
+                state["phase"] = "params" if args.any_order else "warn"
                 state["speed_rpm"] = 3600.0
         elif state["phase"] == "warn" and level_of(order) == 1:
             result["warn_phase"] = {

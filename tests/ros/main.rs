@@ -16,6 +16,7 @@ mod dashboard_live;
 mod node_bags;
 mod node_launch_ros;
 mod node_launch_script;
+mod node_quiet_shutdown;
 mod play_clock;
 mod ros_config;
 mod ros_interfaces_rclpy;
