@@ -2,9 +2,8 @@
 //! for several mesh refinements and their difference to the finest.
 
 use super::format::Format;
-use super::sweep::{default_band_hz, num, CommonArgs};
-use crate::analysis::{convergence_study, excitation_orders, ConvergenceOptions};
-use anyhow::Context;
+use super::sweep::{num, CommonArgs};
+use crate::report::{self, ConvergenceRequest};
 use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
@@ -23,25 +22,18 @@ pub struct ConvergenceArgs {
 }
 
 pub fn run(args: &ConvergenceArgs) -> anyhow::Result<ExitCode> {
-    let l = args.common.load()?;
-    let speed = args
-        .speed_rpm
-        .unwrap_or(l.model.operating.max_continuous_speed_rpm);
-    let band = args
-        .max_frequency_hz
-        .unwrap_or_else(|| default_band_hz(&excitation_orders(&l.model), speed));
-    let st = convergence_study(
-        &l.model,
-        &ConvergenceOptions {
-            refinements: args.refinements.clone(),
-            speed_rpm: speed,
-            load_nm: l.load_nm,
-            max_frequency_hz: band,
-        },
-    )
-    .context("convergence study")?;
+    let file = super::format::read_model(&args.common.model)?;
+    let req = ConvergenceRequest {
+        load_nm: args.common.load_nm,
+        refinements: args.refinements.clone(),
+        speed_rpm: args.speed_rpm,
+        max_frequency_hz: args.max_frequency_hz,
+    };
+    let report = report::convergence(&file, &req, &|| {})?;
+    let st = &report.study;
+    let speed = st.speed_rpm;
     match args.common.format {
-        Format::Json => println!("{}", serde_json::to_string_pretty(&st)?),
+        Format::Json => println!("{}", report.to_json_pretty()?),
         Format::Csv => {
             println!("row,mode,refinement,nodes,frequency_hz,damping_ratio,difference_percent,mac,whirl,kind");
             for r in &st.rows {
@@ -65,7 +57,7 @@ pub fn run(args: &ConvergenceArgs) -> anyhow::Result<ExitCode> {
             println!(
                 "modes at {speed:.0} rpm, {:.1} N·m; matched by MAC on the unrefined model's nodes; \
                  mode = the number `modal` gives it on the ×{} model",
-                l.load_nm,
+                st.load_nm,
                 st.refinements.first().copied().unwrap_or(1)
             );
             print!("{:>4} {:>9} {:>10}", "mode", "whirl", "kind");

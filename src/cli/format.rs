@@ -63,8 +63,6 @@ impl From<SolverArg> for crate::modal::Solver {
     }
 }
 
-pub use crate::report::json_number;
-
 /// Creates the folders of an output file's path, so `--out out/run.csv` works in a
 /// fresh checkout as `replay --out` does.
 pub fn create_parent(path: &std::path::Path) -> anyhow::Result<()> {

@@ -3,10 +3,7 @@
 
 use super::format::Format;
 use super::sweep::{num, CommonArgs, OrderArgs, Progress, SolverArgs, SpeedSweepArgs};
-use crate::analysis::{
-    linspace, mesh_map::mesh_map_with_progress, CriticalOptions, MeshMapOptions,
-};
-use anyhow::Context;
+use crate::report::{self, MeshMapRequest};
 use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
@@ -38,57 +35,29 @@ pub struct MeshMapArgs {
 }
 
 pub fn run(args: &MeshMapArgs) -> anyhow::Result<ExitCode> {
-    let l = args.common.load()?;
-    let (from, to) = args.sweep.range(&l.model)?;
-    let orders = args.orders.select(&l.model)?;
-    if args.factor_steps < 1 {
-        anyhow::bail!("--factor-steps must be at least 1");
-    }
-    let gear_set = match &args.gear_set {
-        None => None,
-        Some(name) => Some(
-            l.model
-                .gear_sets
-                .iter()
-                .position(|g| &g.name == name)
-                .ok_or_else(|| crate::analysis::AnalysisError::UnknownGearSet {
-                    name: name.clone(),
-                    known: l
-                        .model
-                        .gear_sets
-                        .iter()
-                        .map(|g| g.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                })?,
-        ),
+    let file = super::format::read_model(&args.common.model)?;
+    let req = MeshMapRequest {
+        load_nm: args.common.load_nm,
+        from_rpm: args.sweep.from_rpm,
+        to_rpm: args.sweep.to_rpm,
+        steps: args.sweep.steps,
+        orders: args.orders.orders.clone(),
+        solver: args.solver.solver.into(),
+        from_factor: args.from_factor,
+        to_factor: args.to_factor,
+        factor_steps: args.factor_steps,
+        gear_set: args.gear_set.clone(),
+        max_frequency_hz: args.max_frequency_hz,
+        ripple: !args.no_ripple,
     };
-    let factors = linspace(args.from_factor, args.to_factor, args.factor_steps);
-    let states = factors.len() as u64 + if args.no_ripple { 0 } else { 3 };
-    let progress = Progress::new(states, args.common.quiet, "mesh map");
-    let map = mesh_map_with_progress(
-        &l.system,
-        l.load_nm,
-        &orders,
-        &MeshMapOptions {
-            factors,
-            gear_set,
-            lo_rpm: from,
-            hi_rpm: to,
-            critical: CriticalOptions {
-                coarse_steps: args.sweep.steps.min(1000),
-                max_frequency_hz: args.max_frequency_hz,
-                solver: args.solver.solver.into(),
-                ..CriticalOptions::default()
-            },
-            ripple: !args.no_ripple,
-        },
-        &|| progress.tick(),
-    )
-    .context("mesh-stiffness map")?;
+    let progress = Progress::new(req.progress_ticks(), args.common.quiet, "mesh map");
+    let report = report::mesh_map(&file, &req, &|| progress.tick());
     progress.finish();
+    let report = report?;
+    let map = &report.map;
+    let (from, to) = (report.from_rpm, report.to_rpm);
     match args.common.format {
-        Format::Json => println!("{}", serde_json::to_string_pretty(&map)?),
+        Format::Json => println!("{}", report.to_json_pretty()?),
         Format::Csv => {
             println!("order,curve,factor,speed_rpm,frequency_hz");
             for c in &map.curves {
@@ -105,7 +74,7 @@ pub fn run(args: &MeshMapArgs) -> anyhow::Result<ExitCode> {
         Format::Table => {
             println!(
                 "critical speeds (rpm) vs mesh stiffness factor, {from:.0}–{to:.0} rpm, {:.1} N·m",
-                l.load_nm
+                report.load_nm
             );
             print!("{:<18} {:<6}", "order", "curve");
             for f in &map.factors {

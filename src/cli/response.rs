@@ -3,19 +3,12 @@
 //! With `--excitation mesh|both`, also the gear-mesh response (STE and stiffness
 //! ripple): dynamic mesh and bearing forces per gear set and harmonic, and their peaks.
 
-use super::format::{json_number, Format};
+use super::format::Format;
 use super::sweep::{num, CommonArgs, Progress, SpeedSweepArgs};
-use crate::analysis::linspace;
-use crate::analysis::mesh_response::{
-    mesh_response, MeshExcitation, MeshResponse, MeshResponseOptions, RippleShape, SteAmplitude,
-};
-use crate::analysis::response::{
-    unbalance_response, Probe, ProbeDirection, Response, ResponseOptions, Unbalance,
-};
-use crate::model::{Model, NodeId};
+use crate::analysis::mesh_response::{MeshResponse, RippleShape};
+use crate::analysis::response::Response;
 use crate::plot::{mesh_response_plot, response_plot, ResponsePlotOptions};
-use anyhow::Context;
-use serde_json::json;
+use crate::report::{self, Excitation, ResponseRequest};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -76,260 +69,51 @@ pub enum RippleArg {
     Rectangular,
 }
 
-/// Parses `A[:H]` (µm, harmonic) into one STE amplitude per gear set in `sets`.
-pub fn parse_ste(text: &str, sets: &[usize]) -> anyhow::Result<Vec<SteAmplitude>> {
-    let what = format!("--ste-um {text}");
-    let parts: Vec<&str> = text.split(':').collect();
-    if !(1..=2).contains(&parts.len()) {
-        anyhow::bail!("{what}: expected AMPLITUDE_UM[:HARMONIC]");
-    }
-    let um: f64 = parts[0]
-        .parse()
-        .with_context(|| format!("{what}: amplitude {:?} is not a number (µm)", parts[0]))?;
-    if !(um.is_finite() && um >= 0.0) {
-        anyhow::bail!("{what}: amplitude {um} µm must be finite and ≥ 0");
-    }
-    let harmonic: u32 = match parts.get(1) {
-        Some(h) => h
-            .parse()
-            .with_context(|| format!("{what}: harmonic {h:?} is not a whole number ≥ 1"))?,
-        None => 1,
-    };
-    if harmonic == 0 {
-        anyhow::bail!(
-            "{what}: harmonic 0 is the static load, not an excitation; harmonics start at 1"
-        );
-    }
-    Ok(sets
-        .iter()
-        .map(|&gear_set| SteAmplitude {
-            gear_set,
-            harmonic,
-            amplitude_m: um * 1e-6,
-            phase_rad: 0.0,
-        })
-        .collect())
-}
-
-/// The gear sets named by `--gear-set` (every set when none is named).
-fn gear_sets_of(model: &Model, names: &[String]) -> anyhow::Result<Vec<usize>> {
-    if model.gear_sets.is_empty() {
-        anyhow::bail!("--excitation mesh: the model has no gear set");
-    }
-    if names.is_empty() {
-        return Ok((0..model.gear_sets.len()).collect());
-    }
-    names
-        .iter()
-        .map(|n| {
-            model
-                .gear_sets
-                .iter()
-                .position(|g| &g.name == n)
-                .with_context(|| {
-                    let known: Vec<&str> =
-                        model.gear_sets.iter().map(|g| g.name.as_str()).collect();
-                    format!(
-                        "--gear-set {n}: no gear set {n:?} (known: {})",
-                        known.join(", ")
-                    )
-                })
-        })
-        .collect()
-}
-
-pub(super) fn node_of(
-    model: &Model,
-    shaft: &str,
-    node: &str,
-    what: &str,
-) -> anyhow::Result<(usize, NodeId)> {
-    let s = model
-        .shafts
-        .iter()
-        .position(|s| s.name == shaft)
-        .with_context(|| {
-            let known: Vec<&str> = model.shafts.iter().map(|s| s.name.as_str()).collect();
-            format!("{what}: no shaft {shaft:?} (known: {})", known.join(", "))
-        })?;
-    let k: usize = node
-        .parse()
-        .with_context(|| format!("{what}: node {node:?} is not a node number"))?;
-    let n = model.shafts[s].file_node(k).with_context(|| {
-        format!(
-            "{what}: shaft {shaft:?} has nodes 0..={}, not {k}",
-            model.shafts[s].file_nodes.len().saturating_sub(1)
-        )
-    })?;
-    Ok((s, n))
-}
-
-/// Parses `SHAFT:NODE:G_MM[:PHASE_DEG]`.
-pub fn parse_unbalance(model: &Model, text: &str) -> anyhow::Result<Unbalance> {
-    let what = format!("--unbalance {text}");
-    let parts: Vec<&str> = text.split(':').collect();
-    if !(3..=4).contains(&parts.len()) {
-        anyhow::bail!("{what}: expected SHAFT:NODE:G_MM[:PHASE_DEG]");
-    }
-    let (shaft, node) = node_of(model, parts[0], parts[1], &what)?;
-    let g_mm: f64 = parts[2]
-        .parse()
-        .with_context(|| format!("{what}: m·e {:?} is not a number (g·mm)", parts[2]))?;
-    let phase_deg: f64 = match parts.get(3) {
-        Some(p) => p
-            .parse()
-            .with_context(|| format!("{what}: phase {p:?} is not a number (degrees)"))?,
-        None => 0.0,
-    };
-    if !g_mm.is_finite() || g_mm < 0.0 || !phase_deg.is_finite() {
-        anyhow::bail!("{what}: need a finite m·e ≥ 0 g·mm and a finite phase");
-    }
-    Ok(Unbalance {
-        shaft,
-        node,
-        mass_eccentricity_kg_m: g_mm * 1e-6,
-        phase_deg,
-    })
-}
-
-/// Parses `SHAFT:NODE[:x|y|major]`.
-pub fn parse_probe(model: &Model, text: &str) -> anyhow::Result<Probe> {
-    let what = format!("--probe {text}");
-    let parts: Vec<&str> = text.split(':').collect();
-    if !(2..=3).contains(&parts.len()) {
-        anyhow::bail!("{what}: expected SHAFT:NODE[:x|y|major]");
-    }
-    let (_, node) = node_of(model, parts[0], parts[1], &what)?;
-    let direction = match parts.get(2).copied().unwrap_or("x") {
-        "x" => ProbeDirection::X,
-        "y" => ProbeDirection::Y,
-        "major" => ProbeDirection::Major,
-        other => anyhow::bail!("{what}: direction {other:?} is not x, y or major"),
-    };
-    Ok(Probe {
-        name: format!("{}:{}:{}", parts[0], parts[1], direction.as_str()),
-        node,
-        direction,
-    })
-}
-
 pub fn run(args: &ResponseArgs) -> anyhow::Result<ExitCode> {
-    let l = args.common.load()?;
-    let (from, to) = args.sweep.range(&l.model)?;
-    let with_unbalance = args.excitation != ExcitationArg::Mesh;
-    let with_mesh = args.excitation != ExcitationArg::Unbalance;
-    let unbalances = args
-        .unbalances
-        .iter()
-        .map(|u| parse_unbalance(&l.model, u))
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    let probes = args
-        .probes
-        .iter()
-        .map(|p| parse_probe(&l.model, p))
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    if with_unbalance && (unbalances.is_empty() || probes.is_empty()) {
-        anyhow::bail!(
-            "the unbalance response needs at least one --unbalance and one --probe \
-             (or --excitation mesh)"
-        );
-    }
-    if !with_mesh && (!args.ste_um.is_empty() || !args.gear_sets.is_empty()) {
-        anyhow::bail!("--ste-um and --gear-set need --excitation mesh or both");
-    }
-    if !(0.0..1.0).contains(&args.min_peak_fraction) {
-        anyhow::bail!(
-            "--min-peak-fraction {}: need a value in [0, 1)",
-            args.min_peak_fraction
-        );
-    }
-    let speeds_rpm = linspace(from, to, args.sweep.steps);
-    let mesh_inputs = if with_mesh {
-        let sets = gear_sets_of(&l.model, &args.gear_sets)?;
-        let mut ste = Vec::new();
-        for text in &args.ste_um {
-            ste.extend(parse_ste(text, &sets)?);
-        }
-        let mut harmonics = l.model.excitation.mesh_harmonics.clone();
-        for s in &ste {
-            if !harmonics.contains(&s.harmonic) {
-                harmonics.push(s.harmonic);
-            }
-        }
-        harmonics.sort_unstable();
-        let ripple = (!args.no_ripple).then_some(match args.ripple_shape {
+    let file = super::format::read_model(&args.common.model)?;
+    let req = ResponseRequest {
+        load_nm: args.common.load_nm,
+        from_rpm: args.sweep.from_rpm,
+        to_rpm: args.sweep.to_rpm,
+        steps: args.sweep.steps,
+        unbalances: args.unbalances.clone(),
+        probes: args.probes.clone(),
+        excitation: match args.excitation {
+            ExcitationArg::Unbalance => Excitation::Unbalance,
+            ExcitationArg::Mesh => Excitation::Mesh,
+            ExcitationArg::Both => Excitation::Both,
+        },
+        ste_um: args.ste_um.clone(),
+        gear_sets: args.gear_sets.clone(),
+        ripple: (!args.no_ripple).then_some(match args.ripple_shape {
             RippleArg::Cosine => RippleShape::Cosine,
             RippleArg::Rectangular => RippleShape::Rectangular,
-        });
-        Some((MeshExcitation { ste, ripple }, sets, harmonics))
-    } else {
-        None
+        }),
+        min_peak_fraction: args.min_peak_fraction,
     };
     let progress = Progress::new(1, args.common.quiet, "response");
-    let unbalance = if with_unbalance {
-        Some(
-            unbalance_response(
-                &l.system,
-                &unbalances,
-                &probes,
-                &ResponseOptions {
-                    load_nm: l.load_nm,
-                    speeds_rpm: speeds_rpm.clone(),
-                    min_peak_fraction: args.min_peak_fraction,
-                },
-            )
-            .with_context(|| {
-                format!(
-                    "unbalance response {from}..{to} rpm of {}",
-                    args.common.model.display()
-                )
-            })?,
-        )
-    } else {
-        None
-    };
-    let mesh = match mesh_inputs {
-        Some((excitation, gear_sets, harmonics)) => Some(
-            mesh_response(
-                &l.system,
-                &excitation,
-                &probes,
-                &MeshResponseOptions {
-                    load_nm: l.load_nm,
-                    speeds_rpm: speeds_rpm.clone(),
-                    gear_sets,
-                    harmonics,
-                    min_peak_fraction: args.min_peak_fraction,
-                },
-            )
-            .with_context(|| {
-                format!(
-                    "mesh response {from}..{to} rpm of {}",
-                    args.common.model.display()
-                )
-            })?,
-        ),
-        None => None,
-    };
+    let report = report::response(&file, &req, &|| progress.tick());
     progress.finish();
+    let report = report?;
+    let model = &file.model;
     if let Some(path) = &args.plot {
-        if let Some(r) = &unbalance {
+        if let Some(r) = &report.unbalance {
             response_plot(
                 path,
                 r,
                 &ResponsePlotOptions {
                     title: format!(
                         "Unbalance response: {} at {:.0} N·m",
-                        l.model.name, l.load_nm
+                        model.name, report.load_nm
                     ),
                     width_px: 1500,
                     height_px: 850,
-                    envelope: Some(l.model.operating),
+                    envelope: Some(model.operating),
                 },
             )?;
         }
-        if let Some(m) = &mesh {
-            let target = if unbalance.is_some() {
+        if let Some(m) = &report.mesh {
+            let target = if report.unbalance.is_some() {
                 mesh_plot_path(path)
             } else {
                 path.clone()
@@ -338,33 +122,26 @@ pub fn run(args: &ResponseArgs) -> anyhow::Result<ExitCode> {
                 &target,
                 m,
                 &ResponsePlotOptions {
-                    title: format!("Mesh response: {} at {:.0} N·m", l.model.name, l.load_nm),
+                    title: format!("Mesh response: {} at {:.0} N·m", model.name, report.load_nm),
                     width_px: 1500,
                     height_px: 850,
-                    envelope: Some(l.model.operating),
+                    envelope: Some(model.operating),
                 },
             )?;
         }
     }
     match args.common.format {
-        Format::Json => {
-            let mut v = match &unbalance {
-                Some(r) => to_json(r),
-                None => json!({ "speeds_rpm": speeds_rpm }),
-            };
-            if let (Some(m), Some(obj)) = (&mesh, v.as_object_mut()) {
-                if let Some(extra) = mesh_json(m).as_object() {
-                    obj.extend(extra.clone());
-                }
-            }
-            println!("{}", serde_json::to_string_pretty(&v)?);
-        }
-        Format::Csv => print_csv(&speeds_rpm, unbalance.as_ref(), mesh.as_ref()),
+        Format::Json => println!("{}", report.to_json_pretty()?),
+        Format::Csv => print_csv(
+            &report.speeds_rpm,
+            report.unbalance.as_ref(),
+            report.mesh.as_ref(),
+        ),
         Format::Table => {
-            if let Some(r) = &unbalance {
+            if let Some(r) = &report.unbalance {
                 print_table(r);
             }
-            if let Some(m) = &mesh {
+            if let Some(m) = &report.mesh {
                 print_mesh_table(m);
             }
         }
@@ -383,56 +160,6 @@ fn mesh_plot_path(path: &std::path::Path) -> PathBuf {
         .map(|e| format!(".{}", e.to_string_lossy()))
         .unwrap_or_default();
     path.with_file_name(format!("{stem}_mesh{ext}"))
-}
-
-/// The mesh part of the JSON of `response`: `mesh_forces`, `bearing_forces`,
-/// `mesh_peaks` and, with probes, `mesh_probes`.
-pub fn mesh_json(m: &MeshResponse) -> serde_json::Value {
-    let nums = |v: &[f64], scale: f64| {
-        v.iter()
-            .map(|&x| json_number(x * scale))
-            .collect::<Vec<_>>()
-    };
-    json!({
-        "mesh_forces": m.lines.iter().map(|l| json!({
-            "gear_set": l.gear_set,
-            "harmonic": l.harmonic,
-            "frequency_hz": nums(&l.frequency_hz, 1.0),
-            "set_force_n": nums(&l.set_force_n, 1.0),
-            "helices": l.helices.iter().map(|h| json!({
-                "name": h.name,
-                "static_force_n": nums(&h.static_force_n, 1.0),
-                "force_n": nums(&h.force_n, 1.0),
-                "dte_um": nums(&h.dte_m, 1e6),
-            })).collect::<Vec<_>>(),
-        })).collect::<Vec<_>>(),
-        "bearing_forces": m.lines.iter().flat_map(|l| l.bearings.iter().map(move |b| json!({
-            "gear_set": l.gear_set,
-            "harmonic": l.harmonic,
-            "bearing": b.name,
-            "force_n": b.force_n.iter().map(|&x| json_number(x)).collect::<Vec<_>>(),
-        }))).collect::<Vec<_>>(),
-        "mesh_probes": m.lines.iter().flat_map(|l| l.probes.iter().map(move |p| json!({
-            "gear_set": l.gear_set,
-            "harmonic": l.harmonic,
-            "name": p.name,
-            "direction": p.direction.as_str(),
-            "amplitude_um": p.amplitude_m.iter().map(|&x| json_number(x * 1e6)).collect::<Vec<_>>(),
-            "phase_deg": p.phase_deg.iter().map(|&x| json_number(x)).collect::<Vec<_>>(),
-        }))).collect::<Vec<_>>(),
-        "mesh_peaks": m.peaks.iter().map(|k| json!({
-            "gear_set": k.gear_set,
-            "harmonic": k.harmonic,
-            "speed_rpm": json_number(k.speed_rpm),
-            "frequency_hz": json_number(k.frequency_hz),
-            "force_n": json_number(k.force_n),
-            "half_power_rpm": k.half_power_rpm.map(|(a, b)| [json_number(a), json_number(b)]),
-            "amplification_factor": k.amplification_factor.map(json_number),
-            "modal_frequency_hz": k.nearest_mode.map(|m| json_number(m.frequency_hz)),
-            "modal_damping_ratio": k.nearest_mode.map(|m| json_number(m.damping_ratio)),
-            "modal_kind": k.nearest_mode.map(|m| m.kind),
-        })).collect::<Vec<_>>(),
-    })
 }
 
 fn print_mesh_table(m: &MeshResponse) {
@@ -504,33 +231,6 @@ fn print_mesh_table(m: &MeshResponse) {
                 .map_or("-".into(), |m| num(m.damping_ratio, 4)),
         );
     }
-}
-
-/// The documented JSON shape of `response`.
-pub fn to_json(r: &Response) -> serde_json::Value {
-    let um = |v: f64| json_number(v * 1e6);
-    json!({
-        "speeds_rpm": r.speeds_rpm,
-        "probes": r.probes.iter().map(|p| json!({
-            "name": p.name,
-            "direction": p.direction.as_str(),
-            "amplitude_um": p.amplitude_m.iter().map(|&a| um(a)).collect::<Vec<_>>(),
-            "phase_deg": p.phase_deg.iter().map(|&v| json_number(v)).collect::<Vec<_>>(),
-        })).collect::<Vec<_>>(),
-        "peaks": r.peaks.iter().map(|k| json!({
-            "probe": k.probe,
-            "speed_rpm": json_number(k.speed_rpm),
-            "amplitude_um": um(k.amplitude_m),
-            "amplification_factor": k.amplification_factor.map(json_number),
-            "half_power_rpm": k.half_power_rpm.map(|(a, b)| [json_number(a), json_number(b)]),
-            "separation_margin_percent": json_number(k.margin.margin_percent),
-            "required_margin_percent": json_number(k.margin.required_margin_percent),
-            "pass": k.margin.pass,
-            "modal_frequency_hz": k.nearest_mode.map(|m| json_number(m.frequency_hz)),
-            "modal_damping_ratio": k.nearest_mode.map(|m| json_number(m.damping_ratio)),
-            "modal_amplification_factor": k.nearest_mode.map(|m| json_number(m.amplification_factor)),
-        })).collect::<Vec<_>>(),
-    })
 }
 
 fn print_csv(speeds_rpm: &[f64], r: Option<&Response>, m: Option<&MeshResponse>) {

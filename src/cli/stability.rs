@@ -1,15 +1,11 @@
 //! `stability`: API 684 level I — log decrement of the first forward (and the lowest
 //! lateral) mode against added cross-coupled stiffness Q at a node, at one speed.
 
-use super::format::{json_number, Format};
-use super::response::node_of;
+use super::format::Format;
 use super::sweep::num;
-use crate::analysis::linspace;
-use crate::analysis::stability::{stability, Stability, StabilityOptions};
-use crate::fem::System;
+use crate::analysis::stability::Stability;
 use crate::plot::{stability_plot, StabilityPlotOptions};
-use anyhow::Context;
-use serde_json::json;
+use crate::report::{self, StabilityRequest};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -46,49 +42,24 @@ pub struct StabilityArgs {
 }
 
 pub fn run(args: &StabilityArgs) -> anyhow::Result<ExitCode> {
-    let model = super::format::load_model(&args.model)?;
-    let system =
-        System::new(&model).with_context(|| format!("assembling {}", args.model.display()))?;
-    let load_nm = args.load_nm.unwrap_or(model.operating.rated_load_nm);
-    let parts: Vec<&str> = args.node.split(':').collect();
-    let [shaft, node] = parts[..] else {
-        anyhow::bail!("--node {}: expected SHAFT:NODE", args.node);
+    let file = super::format::read_model(&args.model)?;
+    let req = StabilityRequest {
+        speed_rpm: args.speed_rpm,
+        load_nm: args.load_nm,
+        node: args.node.clone(),
+        q_max: args.q_max,
+        steps: args.steps,
     };
-    let (_, node) = node_of(&model, shaft, node, &format!("--node {}", args.node))?;
-    if !(args.q_max.is_finite() && args.q_max > 0.0) || args.steps < 2 {
-        anyhow::bail!(
-            "--q-max {} --steps {}: need Q > 0 N/m and at least 2 steps",
-            args.q_max,
-            args.steps
-        );
-    }
-    if !args.speed_rpm.is_finite() || !load_nm.is_finite() {
-        anyhow::bail!("--speed-rpm and --load-nm must be finite");
-    }
-    let s = stability(
-        &system,
-        &StabilityOptions {
-            speed_rpm: args.speed_rpm,
-            load_nm,
-            node,
-            q_n_per_m: linspace(0.0, args.q_max, args.steps),
-        },
-    )
-    .with_context(|| {
-        format!(
-            "stability of {} at {} rpm",
-            args.model.display(),
-            args.speed_rpm
-        )
-    })?;
+    let report = report::stability(&file, &req, &|| {})?;
+    let s = &report.stability;
     if let Some(path) = &args.plot {
         stability_plot(
             path,
-            &s,
+            s,
             &StabilityPlotOptions {
                 title: format!(
                     "Level I stability: {} at {:.0} rpm, Q at {}",
-                    model.name, args.speed_rpm, args.node
+                    file.model.name, args.speed_rpm, args.node
                 ),
                 width_px: 1100,
                 height_px: 700,
@@ -96,7 +67,7 @@ pub fn run(args: &StabilityArgs) -> anyhow::Result<ExitCode> {
         )?;
     }
     match args.format {
-        Format::Json => println!("{}", serde_json::to_string_pretty(&to_json(&s))?),
+        Format::Json => println!("{}", report.to_json_pretty()?),
         Format::Csv => {
             println!("q_n_per_m,log_dec,frequency_hz,lowest_log_dec,lowest_frequency_hz");
             for (k, q) in s.q_n_per_m.iter().enumerate() {
@@ -109,24 +80,9 @@ pub fn run(args: &StabilityArgs) -> anyhow::Result<ExitCode> {
                 );
             }
         }
-        Format::Table => print_table(&s),
+        Format::Table => print_table(s),
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// The documented JSON shape of `stability`.
-pub fn to_json(s: &Stability) -> serde_json::Value {
-    let list = |v: &[f64]| v.iter().map(|&x| json_number(x)).collect::<Vec<_>>();
-    json!({
-        "speed_rpm": s.speed_rpm,
-        "q_n_per_m": s.q_n_per_m,
-        "log_dec": list(&s.first_forward.log_dec),
-        "frequency_hz": list(&s.first_forward.frequency_hz),
-        "lowest_log_dec": list(&s.lowest.log_dec),
-        "lowest_frequency_hz": list(&s.lowest.frequency_hz),
-        "q_at_log_dec_0_1": s.q_at_log_dec_0_1.map(json_number),
-        "q_at_log_dec_0": s.q_at_log_dec_0.map(json_number),
-    })
 }
 
 fn print_table(s: &Stability) {

@@ -1,12 +1,9 @@
 //! Arguments and helpers shared by the analysis commands (campbell, critical-speeds,
-//! mesh-map, convergence): model + load + format, the speed sweep, the order filter
-//! and the progress bar. No physics here.
+//! mesh-map, convergence, response): model + load + format, the speed sweep, the
+//! order filter and the progress bar. Their meaning (defaults from the envelope, the
+//! checks) is `report`'s; no physics here.
 
 use super::format::{Format, SolverArg};
-use crate::analysis::{excitation_orders, select_orders, ExcitationOrder};
-use crate::fem::System;
-use crate::model::Model;
-use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -60,71 +57,6 @@ pub struct OrderArgs {
     /// [default: every order of the model's excitation section].
     #[arg(long = "order")]
     pub orders: Vec<String>,
-}
-
-/// The model, its assembled system and the load to use.
-pub struct Loaded {
-    pub model: Model,
-    pub system: System,
-    pub load_nm: f64,
-}
-
-impl CommonArgs {
-    pub fn load(&self) -> anyhow::Result<Loaded> {
-        let model = super::format::load_model(&self.model)?;
-        let system =
-            System::new(&model).with_context(|| format!("assembling {}", self.model.display()))?;
-        let load_nm = self.load_nm.unwrap_or(model.operating.rated_load_nm);
-        if !load_nm.is_finite() {
-            anyhow::bail!("--load-nm {load_nm} is not a finite number");
-        }
-        Ok(Loaded {
-            model,
-            system,
-            load_nm,
-        })
-    }
-}
-
-impl SpeedSweepArgs {
-    /// (from, to) with the defaults filled in from the envelope.
-    pub fn range(&self, model: &Model) -> anyhow::Result<(f64, f64)> {
-        let from = self.from_rpm.unwrap_or(0.5 * model.operating.min_speed_rpm);
-        let to = self.to_rpm.unwrap_or(1.3 * model.operating.trip_speed_rpm);
-        if !(from.is_finite() && to.is_finite() && to > from) {
-            anyhow::bail!(
-                "speed range --from-rpm {from} --to-rpm {to}: need finite values with to > from"
-            );
-        }
-        if self.steps < 2 {
-            anyhow::bail!("--steps {}: need at least 2", self.steps);
-        }
-        Ok((from, to))
-    }
-}
-
-impl OrderArgs {
-    pub fn select(&self, model: &Model) -> anyhow::Result<Vec<ExcitationOrder>> {
-        let all = excitation_orders(model);
-        if self.orders.is_empty() {
-            Ok(all)
-        } else {
-            Ok(select_orders(&all, &self.orders)?)
-        }
-    }
-}
-
-/// Upper edge of the band by default: 5 % above the highest order frequency at `to_rpm`.
-pub fn default_band_hz(orders: &[ExcitationOrder], to_rpm: f64) -> f64 {
-    let top = orders
-        .iter()
-        .map(|o| o.frequency_hz(to_rpm).abs())
-        .fold(0.0, f64::max);
-    if top > 0.0 {
-        1.05 * top
-    } else {
-        1000.0
-    }
 }
 
 /// A progress bar on stderr that appears only once a sweep has run for a second,

@@ -32,12 +32,20 @@
 //! the printed order.
 
 pub mod campbell;
+pub mod convergence;
 pub mod critical_speeds;
+pub mod mesh_map;
 pub mod modal;
+pub mod response;
+pub mod stability;
 
 pub use campbell::{campbell, CampbellReport, CampbellRequest, CampbellTiming};
+pub use convergence::{convergence, ConvergenceReport, ConvergenceRequest};
 pub use critical_speeds::{critical_speeds, CriticalSpeedsReport, CriticalSpeedsRequest};
+pub use mesh_map::{mesh_map, MeshMapReport, MeshMapRequest};
 pub use modal::{modal, ModalReport, ModalRequest, ModalTiming, ModeShapes};
+pub use response::{response, Excitation, ResponseReport, ResponseRequest};
+pub use stability::{stability, StabilityReport, StabilityRequest};
 
 use crate::analysis::{excitation_orders, select_orders, AnalysisError, ExcitationOrder};
 use crate::fem::{AssemblyError, System};
@@ -124,6 +132,16 @@ impl ReportError {
         let context = context.into();
         move |source| Self::Analysis { context, source }
     }
+
+    fn parse<E: std::error::Error + Send + Sync + 'static>(
+        context: impl Into<String>,
+    ) -> impl FnOnce(E) -> Self {
+        let context = context.into();
+        move |source| Self::RequestParse {
+            context,
+            source: Box::new(source),
+        }
+    }
 }
 
 /// A machine file read and validated, with the path its messages name.
@@ -168,6 +186,13 @@ pub fn json_number(v: f64) -> serde_json::Value {
 /// Pretty JSON text of any serialisable result, as the commands print it.
 fn pretty<T: serde::Serialize + ?Sized>(value: &T) -> Result<String, ReportError> {
     Ok(serde_json::to_string_pretty(value)?)
+}
+
+/// The JSON value of a result whose printed text is its struct's serialisation (keys
+/// in a `Value`'s order); `null` if it does not encode, which the result types of
+/// these reports (string keys, numbers, strings) cannot do.
+fn value_of<T: serde::Serialize + ?Sized>(value: &T) -> serde_json::Value {
+    serde_json::to_value(value).unwrap_or(serde_json::Value::Null)
 }
 
 /// Milliseconds since `start`, for `--timing`.
@@ -239,6 +264,37 @@ pub fn default_band_hz(orders: &[ExcitationOrder], to_rpm: f64) -> f64 {
     }
 }
 
+/// The global node of `SHAFT:NODE` (NODE as in the file's `at:`), with the shaft's
+/// index; `what` starts each message (`--probe input:2`).
+fn node_of(
+    model: &Model,
+    shaft: &str,
+    node: &str,
+    what: &str,
+) -> Result<(usize, crate::model::NodeId), ReportError> {
+    let s = model
+        .shafts
+        .iter()
+        .position(|s| s.name == shaft)
+        .ok_or_else(|| {
+            let known: Vec<&str> = model.shafts.iter().map(|s| s.name.as_str()).collect();
+            ReportError::Request(format!(
+                "{what}: no shaft {shaft:?} (known: {})",
+                known.join(", ")
+            ))
+        })?;
+    let k: usize = node.parse().map_err(ReportError::parse(format!(
+        "{what}: node {node:?} is not a node number"
+    )))?;
+    let n = model.shafts[s].file_node(k).ok_or_else(|| {
+        ReportError::Request(format!(
+            "{what}: shaft {shaft:?} has nodes 0..={}, not {k}",
+            model.shafts[s].file_nodes.len().saturating_sub(1)
+        ))
+    })?;
+    Ok((s, n))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -248,6 +304,23 @@ mod tests {
         assert_eq!(json_number(1.5), serde_json::json!(1.5));
         assert!(json_number(f64::NAN).is_null());
         assert!(json_number(f64::INFINITY).is_null());
+    }
+
+    #[test]
+    fn an_error_with_a_source_reads_as_the_cli_prints_it() {
+        let e = ReportError::parse::<std::num::ParseIntError>(
+            "--probe a:x: node \"x\" is not a node number",
+        )("x".parse::<usize>().unwrap_err());
+        let mut text = e.to_string();
+        let mut source = std::error::Error::source(&e);
+        while let Some(s) = source {
+            text.push_str(&format!(": {s}"));
+            source = s.source();
+        }
+        assert_eq!(
+            text,
+            "--probe a:x: node \"x\" is not a node number: invalid digit found in string"
+        );
     }
 
     pub(super) fn rig() -> ModelFile {
