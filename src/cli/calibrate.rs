@@ -1,12 +1,11 @@
 //! `calibrate`: fit named parameters of a machine file to modal targets and write
-//! the updated file. Reads the files, calls [`crate::analysis::calibrate`], prints.
+//! the updated file. Maps the arguments to a `report::CalibrateRequest`, runs it,
+//! writes `--output` and prints.
 
 use super::format::TableOrJson;
 use super::sweep::Progress;
-use crate::analysis::calibrate::{
-    calibration_from_yaml, fit_with_progress, parameter_from_arg, targets_from_csv,
-    updated_machine_file, Calibration, Fit, FitOptions, Pairing, Problem,
-};
+use crate::analysis::calibrate::{Fit, Pairing};
+use crate::report::{CalibrateRequest, CalibrationRun};
 use anyhow::Context;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -70,91 +69,39 @@ pub struct CalibrateArgs {
 /// Exit code 0: fitted, every parameter identifiable; 2: fitted, but a parameter
 /// is unidentifiable from these targets; 1: error.
 pub fn run(args: &CalibrateArgs) -> anyhow::Result<ExitCode> {
-    let model_text = std::fs::read_to_string(&args.model)
-        .with_context(|| format!("reading {}", args.model.display()))?;
-    let targets_text = std::fs::read_to_string(&args.targets)
-        .with_context(|| format!("reading {}", args.targets.display()))?;
-    let default_op = (args.speed_rpm, args.load_nm);
-    let is_csv = args
-        .targets
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-    let mut cal = if is_csv {
-        Calibration {
-            parameters: Vec::new(),
-            targets: targets_from_csv(&targets_text, &args.targets, default_op)?,
-            options: FitOptions::default(),
-        }
-    } else {
-        calibration_from_yaml(&targets_text, &args.targets, Some(default_op))?
+    let req = CalibrateRequest {
+        targets: args.targets.clone(),
+        params: args.params.clone(),
+        speed_rpm: args.speed_rpm,
+        load_nm: args.load_nm,
+        max_iterations: args.max_iterations,
+        starts: args.starts,
+        seed: args.seed,
+        pairing: args.pairing.map(|p| match p {
+            PairingArg::Mac => Pairing::Mac,
+            PairingArg::Frequency => Pairing::Frequency,
+        }),
+        dense: args.dense,
     };
-    for p in &args.params {
-        cal.parameters.push(parameter_from_arg(p)?);
-    }
-    if let Some(n) = args.max_iterations {
-        cal.options.max_iterations = n;
-    }
-    if let Some(n) = args.starts {
-        if n == 0 {
-            anyhow::bail!("--starts must be at least 1");
-        }
-        cal.options.starts = n;
-    }
-    if let Some(s) = args.seed {
-        cal.options.seed = s;
-    }
-    match args.pairing {
-        Some(PairingArg::Mac) => cal.options.pairing = Pairing::Mac,
-        Some(PairingArg::Frequency) => cal.options.pairing = Pairing::Frequency,
-        None => {}
-    }
-    cal.options.solver_dense |= args.dense;
-    let problem = Problem::new(&model_text, &args.model, cal)?;
-    let progress = Progress::new(
-        problem.options.starts.max(1) as u64,
-        args.quiet,
-        "calibrate: starts",
-    );
-    let result = fit_with_progress(&problem, &|| progress.tick());
+    let run = CalibrationRun::prepare(&args.model, &req)?;
+    let progress = Progress::new(run.starts() as u64, args.quiet, "calibrate: starts");
+    let report = run.run(&|| progress.tick());
     progress.finish();
-    let result = result?;
+    let report = report?;
     if let Some(out) = &args.output {
-        let header = vec![
-            format!(
-                "Calibrated by `geared_rotor_monitor calibrate` from {} with targets {}.",
-                file_name(&args.model),
-                file_name(&args.targets)
-            ),
-            format!(
-                "Cost {:.3e} (from {:.3e}) after {} iterations{}; see the residual table of the run.",
-                result.cost,
-                result.initial_cost,
-                result.iterations,
-                if result.converged { ", converged" } else { ", NOT converged" }
-            ),
-            "Comments of the source file are not carried over; calibrated values are marked.".into(),
-        ];
-        let text = updated_machine_file(&problem, &result, &header)?;
+        let text = report.updated_machine_file()?;
         super::format::create_parent(out)?;
         std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?;
     }
     match args.format {
-        TableOrJson::Json => println!("{}", serde_json::to_string_pretty(&result)?),
-        TableOrJson::Table => print_table(&result, problem.options.max_iterations),
+        TableOrJson::Json => println!("{}", report.to_json_pretty()?),
+        TableOrJson::Table => print_table(&report.fit, report.problem.options.max_iterations),
     }
-    let unidentifiable = result.parameters.iter().any(|p| !p.identifiable);
-    Ok(if unidentifiable {
+    Ok(if report.any_unidentifiable() {
         ExitCode::from(2)
     } else {
         ExitCode::SUCCESS
     })
-}
-
-fn file_name(p: &std::path::Path) -> String {
-    p.file_name().map_or_else(
-        || p.display().to_string(),
-        |n| n.to_string_lossy().into_owned(),
-    )
 }
 
 fn print_table(f: &Fit, max_iterations: usize) {

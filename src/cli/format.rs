@@ -34,16 +34,6 @@ pub fn read_model(
     Ok(file)
 }
 
-/// Reads a machine file and prints its model warnings (accepted but unusual values)
-/// to stderr, one `warning: FILE: PATH: what` line each.
-pub fn load_model(path: &std::path::Path) -> Result<crate::model::Model, crate::model::ModelError> {
-    let model = crate::model::Model::from_file(path)?;
-    for w in &model.warnings {
-        eprintln!("warning: {}: {w}", path.display());
-    }
-    Ok(model)
-}
-
 /// Which eigen-solver computes the modes (`--solver`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum SolverArg {

@@ -1,19 +1,16 @@
 //! `simulate`: nonlinear time-domain response at constant speed or over a run-up.
 //!
-//! Reads the model and options, runs `sim`, and writes what was asked: a CSV of
-//! the traces, an SVG/PNG plot, a summary JSON and a synthetic rosbag2 MCAP
-//! recording of the rig. No physics here.
+//! Maps the arguments to a `report::SimulateRequest`, runs it, and writes what was
+//! asked: a CSV of the traces, an SVG/PNG plot, a summary JSON and a synthetic
+//! rosbag2 MCAP recording of the rig. No physics here.
 
 use super::format::TableOrJson;
 use crate::bag::{BagWriter, QosProfile};
-use crate::fem::{Dof, System};
-use crate::model::{Model, NodeId};
+use crate::fem::Dof;
 use crate::msgs::Float64;
-use crate::sim::{
-    self, report, SimOptions, SimResult, SpeedProfile, TransmissionError, VariationModel,
-};
+use crate::report::{SimulateRequest, SimulationRun, StiffnessVariation};
+use crate::sim::{SimResult, SpeedProfile};
 use anyhow::{anyhow, Context};
-use serde_json::json;
 use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -92,101 +89,6 @@ pub struct SimulateArgs {
     settle_fraction: Option<f64>,
 }
 
-/// Options of the library run from the arguments.
-fn options(args: &SimulateArgs, model: &Model) -> anyhow::Result<SimOptions> {
-    let finite = |name: &str, v: f64| {
-        if v.is_finite() {
-            Ok(v)
-        } else {
-            Err(anyhow!("--{name} {v} is not a finite number"))
-        }
-    };
-    finite("speed-rpm", args.speed_rpm)?;
-    let speed = match args.to_rpm {
-        None => SpeedProfile::Constant {
-            speed_rpm: args.speed_rpm,
-        },
-        Some(to) => SpeedProfile::Ramp {
-            from_rpm: args.speed_rpm,
-            to_rpm: finite("to-rpm", to)?,
-            duration_s: args.duration_s,
-        },
-    };
-    if !(args.duration_s.is_finite() && args.duration_s > 0.0) {
-        return Err(anyhow!("--duration-s {} must be > 0", args.duration_s));
-    }
-    let backlash_m = match args.backlash_um {
-        Some(b) if b.is_finite() && b >= 0.0 => Some(b * 1e-6),
-        Some(b) => return Err(anyhow!("--backlash-um {b} must be ≥ 0")),
-        None => None,
-    };
-    let ste = finite("ste-um", args.ste_um)?;
-    let probes = args
-        .probes
-        .iter()
-        .map(|p| parse_probe(model, p))
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    Ok(SimOptions {
-        probes,
-        speed,
-        duration_s: args.duration_s,
-        load_nm: finite(
-            "load-nm",
-            args.load_nm.unwrap_or(model.operating.rated_load_nm),
-        )?,
-        steps_per_mesh_cycle: args.steps_per_mesh_cycle,
-        backlash_m,
-        ste: if ste != 0.0 {
-            TransmissionError::mesh_order(ste * 1e-6)
-        } else {
-            TransmissionError::default()
-        },
-        variation: match args.stiffness_variation {
-            VariationArg::Model => VariationModel::FromModel,
-            VariationArg::Constant => VariationModel::Constant,
-            VariationArg::Rectangular => VariationModel::Rectangular { peak_to_peak: None },
-            VariationArg::ContactLine => VariationModel::ContactLine { peak_to_peak: None },
-        },
-        ..Default::default()
-    })
-}
-
-/// `SHAFT:NODE:DOF` → the global node and DOF.
-fn parse_probe(model: &Model, text: &str) -> anyhow::Result<(NodeId, Dof)> {
-    let parts: Vec<&str> = text.rsplitn(3, ':').collect();
-    let [dof, node, shaft] = parts.as_slice() else {
-        return Err(anyhow!("--probe {text}: expected SHAFT:NODE:DOF"));
-    };
-    let s = model
-        .shafts
-        .iter()
-        .find(|s| s.name == *shaft)
-        .ok_or_else(|| anyhow!("--probe {text}: no shaft named '{shaft}'"))?;
-    let k: usize = node
-        .parse()
-        .map_err(|_| anyhow!("--probe {text}: node '{node}' is not a number"))?;
-    if k >= s.node_count() {
-        return Err(anyhow!(
-            "--probe {text}: shaft '{shaft}' has nodes 0..={}",
-            s.node_count() - 1
-        ));
-    }
-    let dof = match *dof {
-        "x" => Dof::X,
-        "y" => Dof::Y,
-        "z" => Dof::Z,
-        "rx" => Dof::ThetaX,
-        "ry" => Dof::ThetaY,
-        "rz" => Dof::ThetaZ,
-        other => {
-            return Err(anyhow!(
-                "--probe {text}: DOF '{other}' is not x, y, z, rx, ry or rz"
-            ))
-        }
-    };
-    Ok((s.node(k), dof))
-}
-
 fn dof_name(d: Dof) -> &'static str {
     match d {
         Dof::X => "x_um",
@@ -199,70 +101,52 @@ fn dof_name(d: Dof) -> &'static str {
 }
 
 pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
-    let model = super::format::load_model(&args.model)?;
-    let system = System::new(&model).context("assembling the model")?;
-    let opts = options(args, &model)?;
+    let file = super::format::read_model(&args.model)?;
+    let req = SimulateRequest {
+        speed_rpm: args.speed_rpm,
+        to_rpm: args.to_rpm,
+        duration_s: args.duration_s,
+        load_nm: args.load_nm,
+        backlash_um: args.backlash_um,
+        ste_um: args.ste_um,
+        stiffness_variation: match args.stiffness_variation {
+            VariationArg::Model => StiffnessVariation::Model,
+            VariationArg::Constant => StiffnessVariation::Constant,
+            VariationArg::Rectangular => StiffnessVariation::Rectangular,
+            VariationArg::ContactLine => StiffnessVariation::ContactLine,
+        },
+        steps_per_mesh_cycle: args.steps_per_mesh_cycle,
+        probes: args.probes.clone(),
+        settle_fraction: args.settle_fraction,
+    };
+    let run = SimulationRun::prepare(&file, &req)?;
     if !(args.bag_vibration_rate_hz.is_finite() && args.bag_vibration_rate_hz > 0.0) {
         return Err(anyhow!(
             "--bag-vibration-rate-hz {} must be > 0",
             args.bag_vibration_rate_hz
         ));
     }
-    let ramp = args.to_rpm.is_some();
-    let load_nm = opts.load_nm;
-    let speed = opts.speed;
-    let sim = sim::Simulation::new(&system, opts.clone())
-        .with_context(|| format!("setting up the simulation of {}", args.model.display()))?;
-    let total = sim.step_count();
-    let bar = if !args.quiet && std::io::stderr().is_terminal() && total > 20_000 {
-        let b = indicatif::ProgressBar::new(total);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "simulating {bar:40} {pos}/{len} steps ({eta} left)",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    let result = sim
-        .run(&mut |done, _| bar.set_position(done))
-        .context("running the simulation")?;
-    bar.finish_and_clear();
-
-    let settle = args.settle_fraction.unwrap_or(if ramp { 0.0 } else { 0.2 });
-    let summary = report::summarize(&model, &result, settle, 8);
-    write_csv(&args.out, &result)?;
+    // The bar, made at the first report of the step count: shown on a terminal for
+    // runs of more than 20,000 steps.
+    let mut bar: Option<indicatif::ProgressBar> = None;
+    let report = run.run(&mut |done, total| {
+        bar.get_or_insert_with(|| progress_bar(total, args.quiet))
+            .set_position(done)
+    });
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let report = report?;
+    let model = &file.model;
+    let result = &report.result;
+    let summary = &report.summary;
+    write_csv(&args.out, result)?;
     if let Some(p) = &args.plot {
-        crate::plot::simulation_plot(p, &model, &result, &summary, settle)
+        crate::plot::simulation_plot(p, model, result, summary, report.settle_fraction)
             .with_context(|| format!("writing the plot {}", p.display()))?;
     }
-    let summary_value = || -> anyhow::Result<serde_json::Value> {
-        let mut v = serde_json::to_value(&summary).context("encoding the summary")?;
-        if let Some(obj) = v.as_object_mut() {
-            obj.insert(
-                "run".to_string(),
-                json!({
-                    "model": model.name,
-                    "speed_rpm": args.speed_rpm,
-                    "to_rpm": args.to_rpm,
-                    "duration_s": args.duration_s,
-                    "load_nm": load_nm,
-                    "backlash_um": args.backlash_um,
-                    "ste_um": args.ste_um,
-                    "stiffness_variation": format!("{:?}", args.stiffness_variation),
-                    "steps": result.stats.output_steps,
-                    "substeps": result.stats.substeps,
-                    "factorizations": result.stats.factorizations,
-                }),
-            );
-        }
-        Ok(v)
-    };
     if let Some(p) = &args.summary_json {
-        let text =
-            serde_json::to_string_pretty(&summary_value()?).context("encoding the summary")?;
+        let text = report.to_json_pretty().context("encoding the summary")?;
         super::format::create_parent(p)?;
         std::fs::write(p, text + "\n")
             .with_context(|| format!("writing the summary {}", p.display()))?;
@@ -270,16 +154,16 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
     if let Some(dir) = &args.bag {
         write_bag(
             dir,
-            &result,
-            speed,
-            load_nm,
+            result,
+            report.speed,
+            report.load_nm,
             args.duration_s,
             args.bag_vibration_rate_hz,
         )
         .with_context(|| format!("writing the bag {}", dir.display()))?;
     }
     if args.format == TableOrJson::Json {
-        println!("{}", serde_json::to_string_pretty(&summary_value()?)?);
+        println!("{}", report.to_json_pretty()?);
         return Ok(ExitCode::SUCCESS);
     }
     println!(
@@ -295,6 +179,23 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         }
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// The progress bar of a run of `total` steps: drawn on a terminal for more than
+/// 20,000 steps, unless `--quiet`.
+fn progress_bar(total: u64, quiet: bool) -> indicatif::ProgressBar {
+    if !quiet && std::io::stderr().is_terminal() && total > 20_000 {
+        let b = indicatif::ProgressBar::new(total);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "simulating {bar:40} {pos}/{len} steps ({eta} left)",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    }
 }
 
 /// The CSV column names: time, speed, then per helix force, DTE and contact flag.

@@ -31,20 +31,28 @@
 //! order, and only `to_json_pretty` (or serialising the public result field) keeps
 //! the printed order.
 
+pub mod calibrate;
 pub mod campbell;
+pub mod check_model;
 pub mod convergence;
 pub mod critical_speeds;
 pub mod mesh_map;
 pub mod modal;
 pub mod response;
+pub mod simulate;
 pub mod stability;
 
+pub use calibrate::{calibrate, CalibrateReport, CalibrateRequest, CalibrationRun};
 pub use campbell::{campbell, CampbellReport, CampbellRequest, CampbellTiming};
+pub use check_model::{
+    check_model, check_model_file, CheckModelReport, CheckModelRequest, ModelSummary, Verdict,
+};
 pub use convergence::{convergence, ConvergenceReport, ConvergenceRequest};
 pub use critical_speeds::{critical_speeds, CriticalSpeedsReport, CriticalSpeedsRequest};
 pub use mesh_map::{mesh_map, MeshMapReport, MeshMapRequest};
 pub use modal::{modal, ModalReport, ModalRequest, ModalTiming, ModeShapes};
 pub use response::{response, Excitation, ResponseReport, ResponseRequest};
+pub use simulate::{simulate, SimulateReport, SimulateRequest, SimulationRun, StiffnessVariation};
 pub use stability::{stability, StabilityReport, StabilityRequest};
 
 use crate::analysis::{excitation_orders, select_orders, AnalysisError, ExcitationOrder};
@@ -86,6 +94,9 @@ pub enum ReportError {
     /// A request names an excitation order or gear set the model does not have.
     #[error(transparent)]
     UnknownName(AnalysisError),
+    /// Counting the rigid-body modes at standstill (check-model) failed.
+    #[error(transparent)]
+    RigidBodyCount(ModalError),
     /// A modal solve failed.
     #[error("{context}")]
     Modal {
