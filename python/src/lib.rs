@@ -25,8 +25,10 @@ use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 
 use geared_rotor_monitor::analysis::calibrate::set_value;
+use geared_rotor_monitor::modal::Solver;
 use geared_rotor_monitor::model::Model as RustModel;
 use geared_rotor_monitor::params::{args::param_value_from_text, MonitorParams, DEFAULT_NODE_NAME};
+use geared_rotor_monitor::report::{self, ModelFile, ReportError};
 use geared_rotor_monitor::session::replay::{self, ReplayOptions, ReplayReport};
 use geared_rotor_monitor::session::{EnginePort, MonitorPort, PortOutput};
 use geared_rotor_monitor::yaml;
@@ -437,6 +439,156 @@ impl Engine {
     }
 }
 
+/// A report error as the exception of its kind, with the CLI's text.
+fn report_err(e: ReportError) -> PyErr {
+    let text = chain(&e);
+    match e {
+        ReportError::Model(_) => ModelError::new_err(text),
+        ReportError::Io { .. } => GearedRotorMonitorError::new_err(text),
+        _ => AnalysisError::new_err(text),
+    }
+}
+
+fn solver(name: &str) -> PyResult<Solver> {
+    match name {
+        "fast" => Ok(Solver::Fast),
+        "dense" => Ok(Solver::Dense),
+        other => Err(AnalysisError::new_err(format!(
+            "solver {other:?}: expected \"fast\" or \"dense\""
+        ))),
+    }
+}
+
+impl Model {
+    fn file(&self) -> ModelFile {
+        ModelFile::new(self.source.clone(), self.model.clone())
+    }
+}
+
+/// Runs one report on a worker thread (interruptible) and returns its JSON text.
+fn run_report<R: Send + 'static>(
+    py: Python<'_>,
+    work: impl FnOnce() -> Result<R, ReportError> + Send + 'static,
+    to_json: impl FnOnce(&R) -> serde_json::Value,
+) -> PyResult<String> {
+    let report = run_interruptible(py, work)?.map_err(report_err)?;
+    json_text(&to_json(&report))
+}
+
+fn no_progress() {}
+
+/// `modal`: the modes at one operating point, as `modal --format json`.
+#[pyfunction]
+#[pyo3(signature = (model, speed_rpm, load_nm = None, modes = None, up_to_hz = None, solver_name = "fast", shapes = false, timing = false))]
+#[allow(clippy::too_many_arguments)]
+fn modal(
+    py: Python<'_>,
+    model: &Model,
+    speed_rpm: f64,
+    load_nm: Option<f64>,
+    modes: Option<usize>,
+    up_to_hz: Option<f64>,
+    solver_name: &str,
+    shapes: bool,
+    timing: bool,
+) -> PyResult<String> {
+    let req = report::modal::ModalRequest {
+        speed_rpm,
+        load_nm,
+        modes,
+        up_to_hz,
+        solver: solver(solver_name)?,
+        shapes,
+        timing,
+    };
+    let file = model.file();
+    run_report(
+        py,
+        move || report::modal::modal(&file, &req, &no_progress),
+        |r| r.to_json(),
+    )
+}
+
+/// `campbell`: the Campbell diagram, its veerings and critical speeds, as
+/// `campbell --format json`.
+#[pyfunction]
+#[pyo3(signature = (model, from_rpm = None, to_rpm = None, steps = 101, load_nm = None, orders = Vec::new(), modes = None, min_frequency_hz = 0.0, max_frequency_hz = None, solver_name = "fast", timing = false))]
+#[allow(clippy::too_many_arguments)]
+fn campbell(
+    py: Python<'_>,
+    model: &Model,
+    from_rpm: Option<f64>,
+    to_rpm: Option<f64>,
+    steps: usize,
+    load_nm: Option<f64>,
+    orders: Vec<String>,
+    modes: Option<usize>,
+    min_frequency_hz: f64,
+    max_frequency_hz: Option<f64>,
+    solver_name: &str,
+    timing: bool,
+) -> PyResult<String> {
+    let req = report::campbell::CampbellRequest {
+        load_nm,
+        from_rpm,
+        to_rpm,
+        steps,
+        orders,
+        solver: solver(solver_name)?,
+        max_frequency_hz,
+        min_frequency_hz,
+        modes,
+        timing,
+    };
+    let file = model.file();
+    run_report(
+        py,
+        move || report::campbell::campbell(&file, &req, &no_progress),
+        |r| r.to_json(),
+    )
+}
+
+/// `critical-speeds`: every crossing with its severity and API 684 margins, as
+/// `critical-speeds --format json`.
+#[pyfunction]
+#[pyo3(signature = (model, from_rpm = None, to_rpm = None, steps = 101, load_nm = None, orders = Vec::new(), max_frequency_hz = None, solver_name = "fast", mesh_force_threshold = None, unbalance_amplification_threshold = None, transmission_error_scale = 1.0))]
+#[allow(clippy::too_many_arguments)]
+fn critical_speeds(
+    py: Python<'_>,
+    model: &Model,
+    from_rpm: Option<f64>,
+    to_rpm: Option<f64>,
+    steps: usize,
+    load_nm: Option<f64>,
+    orders: Vec<String>,
+    max_frequency_hz: Option<f64>,
+    solver_name: &str,
+    mesh_force_threshold: Option<f64>,
+    unbalance_amplification_threshold: Option<f64>,
+    transmission_error_scale: f64,
+) -> PyResult<String> {
+    let defaults = report::critical_speeds::CriticalSpeedsRequest::default();
+    let req = report::critical_speeds::CriticalSpeedsRequest {
+        load_nm,
+        from_rpm,
+        to_rpm,
+        steps,
+        orders,
+        solver: solver(solver_name)?,
+        max_frequency_hz,
+        mesh_force_threshold: mesh_force_threshold.unwrap_or(defaults.mesh_force_threshold),
+        unbalance_amplification_threshold: unbalance_amplification_threshold
+            .unwrap_or(defaults.unbalance_amplification_threshold),
+        transmission_error_scale,
+    };
+    let file = model.file();
+    run_report(
+        py,
+        move || report::critical_speeds::critical_speeds(&file, &req, &no_progress),
+        |r| r.to_json(),
+    )
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -451,6 +603,18 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Model>()?;
     m.add_class::<Engine>()?;
     m.add_function(wrap_pyfunction!(replay_bag, m)?)?;
+    m.add_function(wrap_pyfunction!(modal, m)?)?;
+    m.add_function(wrap_pyfunction!(campbell, m)?)?;
+    m.add_function(wrap_pyfunction!(critical_speeds, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // Timings depend on it: the dev profile leaves this crate's code at opt-level 1.
+    m.add(
+        "__build_profile__",
+        if cfg!(debug_assertions) {
+            "dev"
+        } else {
+            "release"
+        },
+    )?;
     Ok(())
 }

@@ -96,6 +96,10 @@ def _result(text: str) -> Result:
     return _convert(json.loads(text))
 
 
+def _opt(v: float | None) -> float | None:
+    return None if v is None else float(v)
+
+
 class Model:
     """A validated machine description (the machine-file schema; see the README).
 
@@ -147,6 +151,74 @@ class Model:
         ``calibrate``). Raises :class:`ModelError` for a path that holds no number or a
         value the model refuses."""
         return Model(self._native.with_changes([(str(k), float(v)) for k, v in changes.items()]))
+
+    # ---- analyses (each the CLI command's --format json) ---------------
+    def modal(
+        self,
+        speed_rpm: float,
+        load_nm: float | None = None,
+        modes: int | None = None,
+        up_to_hz: float | None = None,
+        *,
+        shapes: bool = False,
+        solver: str = "fast",
+        timing: bool = False,
+    ) -> Result:
+        """Modes at one operating point (``modal``): ``speed_rpm`` of the reference
+        (input) shaft, ``load_nm`` its torque (default the rated load); ``modes`` the
+        lowest K (rigid-body ones counted), or every mode up to ``up_to_hz`` and the
+        next, or all. Each mode: ``frequency_hz``, ``damped_frequency_hz``,
+        ``damping_ratio``, ``log_dec``, ``whirl``, ``kind``, energies; ``shapes=True``
+        adds each mode's shape per node. ``solver``: ``"fast"`` (the session's verified
+        choice) or ``"dense"``."""
+        return _result(_native.modal(self._native, float(speed_rpm), _opt(load_nm), modes,
+                                     _opt(up_to_hz), solver, shapes, timing))
+
+    def campbell(
+        self,
+        from_rpm: float | None = None,
+        to_rpm: float | None = None,
+        steps: int = 101,
+        *,
+        load_nm: float | None = None,
+        orders: Iterable[str] = (),
+        modes: int | None = None,
+        min_frequency_hz: float = 0.0,
+        max_frequency_hz: float | None = None,
+        solver: str = "fast",
+        timing: bool = False,
+    ) -> Result:
+        """Campbell diagram (``campbell``): modes tracked by MAC over ``steps`` speeds
+        from ``from_rpm`` to ``to_rpm`` (defaults: half the minimum operating speed to
+        1.3 × trip); ``speeds_rpm`` and per track ``frequencies_hz`` and
+        ``damping_ratios`` as arrays (NaN where the track has no mode), ``veerings``,
+        and the ``critical_speeds`` refined on the ``orders`` (default all)."""
+        return _result(_native.campbell(self._native, _opt(from_rpm), _opt(to_rpm), int(steps),
+                                        _opt(load_nm), list(orders), modes,
+                                        float(min_frequency_hz), _opt(max_frequency_hz), solver,
+                                        timing))
+
+    def critical_speeds(
+        self,
+        from_rpm: float | None = None,
+        to_rpm: float | None = None,
+        steps: int = 101,
+        *,
+        load_nm: float | None = None,
+        orders: Iterable[str] = (),
+        max_frequency_hz: float | None = None,
+        mesh_force_threshold: float | None = None,
+        unbalance_amplification_threshold: float | None = None,
+        transmission_error_scale: float = 1.0,
+        solver: str = "fast",
+    ) -> Result:
+        """Critical speeds (``critical-speeds``): every crossing of an excitation order
+        with a mode in the speed range, with its API 684 separation margin, the
+        required margin, and its severity (whether the order drives the mode)."""
+        return _result(_native.critical_speeds(
+            self._native, _opt(from_rpm), _opt(to_rpm), int(steps), _opt(load_nm),
+            list(orders), _opt(max_frequency_hz), solver, _opt(mesh_force_threshold),
+            _opt(unbalance_amplification_threshold), float(transmission_error_scale)))
 
     # ---- facts --------------------------------------------------------
     @property
