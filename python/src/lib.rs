@@ -20,9 +20,11 @@ use std::sync::mpsc::{self, RecvTimeoutError};
 use std::sync::Mutex;
 use std::time::Duration;
 
+use numpy::PyArray1;
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use geared_rotor_monitor::analysis::calibrate::set_value;
 use geared_rotor_monitor::modal::Solver;
@@ -589,6 +591,350 @@ fn critical_speeds(
     )
 }
 
+fn pick<T: Copy>(what: &str, name: &str, choices: &[(&str, T)]) -> PyResult<T> {
+    choices
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, v)| *v)
+        .ok_or_else(|| {
+            let names: Vec<&str> = choices.iter().map(|(n, _)| *n).collect();
+            AnalysisError::new_err(format!(
+                "{what} {name:?}: expected one of {}",
+                names.join(", ")
+            ))
+        })
+}
+
+/// `response`: unbalance and/or mesh (STE, stiffness ripple) forced response over a
+/// speed sweep, as `response --format json`.
+#[pyfunction]
+#[pyo3(signature = (model, from_rpm = None, to_rpm = None, steps = 101, load_nm = None, unbalances = Vec::new(), probes = Vec::new(), excitation = "unbalance", ste_um = Vec::new(), gear_sets = Vec::new(), ripple = Some("cosine".to_string()), min_peak_fraction = 0.01))]
+#[allow(clippy::too_many_arguments)]
+fn response(
+    py: Python<'_>,
+    model: &Model,
+    from_rpm: Option<f64>,
+    to_rpm: Option<f64>,
+    steps: usize,
+    load_nm: Option<f64>,
+    unbalances: Vec<String>,
+    probes: Vec<String>,
+    excitation: &str,
+    ste_um: Vec<String>,
+    gear_sets: Vec<String>,
+    ripple: Option<String>,
+    min_peak_fraction: f64,
+) -> PyResult<String> {
+    use geared_rotor_monitor::analysis::mesh_response::RippleShape;
+    use report::Excitation;
+    let excitation = pick(
+        "excitation",
+        excitation,
+        &[
+            ("unbalance", Excitation::Unbalance),
+            ("mesh", Excitation::Mesh),
+            ("both", Excitation::Both),
+        ],
+    )?;
+    let ripple = match ripple.as_deref() {
+        None | Some("none") => None,
+        Some(name) => Some(pick(
+            "ripple",
+            name,
+            &[
+                ("cosine", RippleShape::Cosine),
+                ("rectangular", RippleShape::Rectangular),
+            ],
+        )?),
+    };
+    let req = report::ResponseRequest {
+        load_nm,
+        from_rpm,
+        to_rpm,
+        steps,
+        unbalances,
+        probes,
+        excitation,
+        ste_um,
+        gear_sets,
+        ripple,
+        min_peak_fraction,
+    };
+    let file = model.file();
+    run_report(
+        py,
+        move || report::response(&file, &req, &no_progress),
+        |r| r.to_json(),
+    )
+}
+
+/// `stability`: API 684 level I, the log dec of the first forward mode against the
+/// cross-coupled stiffness Q added at `node`, as `stability --format json`.
+#[pyfunction]
+#[pyo3(signature = (model, speed_rpm, node, load_nm = None, q_max = 1.0e7, steps = 41))]
+fn stability(
+    py: Python<'_>,
+    model: &Model,
+    speed_rpm: f64,
+    node: String,
+    load_nm: Option<f64>,
+    q_max: f64,
+    steps: usize,
+) -> PyResult<String> {
+    let req = report::StabilityRequest {
+        speed_rpm,
+        load_nm,
+        node,
+        q_max,
+        steps,
+    };
+    let file = model.file();
+    run_report(
+        py,
+        move || report::stability(&file, &req, &no_progress),
+        |r| r.to_json(),
+    )
+}
+
+/// `simulate`: the nonlinear time response (backlash, time-varying mesh stiffness,
+/// STE) at a speed or over a run-up: the summary as `simulate --format json`, and the
+/// traces (what `--out` writes as CSV) as numpy arrays.
+#[pyfunction]
+#[pyo3(signature = (model, speed_rpm, duration_s, to_rpm = None, load_nm = None, backlash_um = None, ste_um = 0.0, stiffness_variation = "model", steps_per_mesh_cycle = 40.0, probes = Vec::new(), settle_fraction = None))]
+#[allow(clippy::too_many_arguments)]
+fn simulate<'py>(
+    py: Python<'py>,
+    model: &Model,
+    speed_rpm: f64,
+    duration_s: f64,
+    to_rpm: Option<f64>,
+    load_nm: Option<f64>,
+    backlash_um: Option<f64>,
+    ste_um: f64,
+    stiffness_variation: &str,
+    steps_per_mesh_cycle: f64,
+    probes: Vec<String>,
+    settle_fraction: Option<f64>,
+) -> PyResult<(String, Bound<'py, PyDict>)> {
+    use report::StiffnessVariation as V;
+    let stiffness_variation = pick(
+        "stiffness_variation",
+        stiffness_variation,
+        &[
+            ("model", V::Model),
+            ("constant", V::Constant),
+            ("rectangular", V::Rectangular),
+            ("contact-line", V::ContactLine),
+        ],
+    )?;
+    let req = report::SimulateRequest {
+        speed_rpm,
+        to_rpm,
+        duration_s,
+        load_nm,
+        backlash_um,
+        ste_um,
+        stiffness_variation,
+        steps_per_mesh_cycle,
+        probes,
+        settle_fraction,
+    };
+    let file = model.file();
+    let source = model.model.clone();
+    let report = run_interruptible(py, move || report::simulate(&file, &req, &mut |_, _| {}))?
+        .map_err(report_err)?;
+    let summary = json_text(&report.to_json())?;
+    let traces = traces_dict(py, &source, report.result)?;
+    Ok((summary, traces))
+}
+
+/// The simulation's traces as numpy arrays: `time_s`, `speed_rpm`, and per helix,
+/// bearing and probe its series (SI units, as the names say).
+fn traces_dict<'py>(
+    py: Python<'py>,
+    model: &RustModel,
+    r: geared_rotor_monitor::sim::SimResult,
+) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("time_s", PyArray1::from_vec(py, r.time_s))?;
+    out.set_item("speed_rpm", PyArray1::from_vec(py, r.speed_rpm))?;
+    let helices = PyDict::new(py);
+    for h in r.helices {
+        let d = PyDict::new(py);
+        d.set_item("force_n", PyArray1::from_vec(py, h.force_n))?;
+        d.set_item("dte_m", PyArray1::from_vec(py, h.dte_m))?;
+        d.set_item("static_force_n", h.static_force_n)?;
+        d.set_item("static_deflection_m", h.static_deflection_m)?;
+        helices.set_item(h.name, d)?;
+    }
+    out.set_item("helices", helices)?;
+    let bearings = PyDict::new(py);
+    for b in r.bearings {
+        let d = PyDict::new(py);
+        d.set_item("fx_n", PyArray1::from_vec(py, b.fx_n))?;
+        d.set_item("fy_n", PyArray1::from_vec(py, b.fy_n))?;
+        d.set_item("fz_n", PyArray1::from_vec(py, b.fz_n))?;
+        bearings.set_item(b.name, d)?;
+    }
+    out.set_item("bearings", bearings)?;
+    let probes = PyDict::new(py);
+    for p in r.probes {
+        use geared_rotor_monitor::model::dof::Dof;
+        // SI units here (m, rad); the CLI's CSV writes µm and µrad.
+        let dof = match p.dof {
+            Dof::X => "x_m",
+            Dof::Y => "y_m",
+            Dof::Z => "z_m",
+            Dof::ThetaX => "rx_rad",
+            Dof::ThetaY => "ry_rad",
+            Dof::ThetaZ => "rz_rad",
+        };
+        let name = format!("{} {dof}", model.node_name(p.node));
+        probes.set_item(name, PyArray1::from_vec(py, p.displacement))?;
+    }
+    out.set_item("probes", probes)?;
+    Ok(out)
+}
+
+/// `mesh-map`: critical speeds against the mean mesh stiffness (a factor on the
+/// model's), and their band under the stiffness ripple, as `mesh-map --format json`.
+#[pyfunction]
+#[pyo3(signature = (model, from_rpm = None, to_rpm = None, steps = 101, load_nm = None, orders = Vec::new(), from_factor = 0.5, to_factor = 1.5, factor_steps = 11, gear_set = None, max_frequency_hz = None, ripple = true, solver_name = "fast"))]
+#[allow(clippy::too_many_arguments)]
+fn mesh_map(
+    py: Python<'_>,
+    model: &Model,
+    from_rpm: Option<f64>,
+    to_rpm: Option<f64>,
+    steps: usize,
+    load_nm: Option<f64>,
+    orders: Vec<String>,
+    from_factor: f64,
+    to_factor: f64,
+    factor_steps: usize,
+    gear_set: Option<String>,
+    max_frequency_hz: Option<f64>,
+    ripple: bool,
+    solver_name: &str,
+) -> PyResult<String> {
+    let req = report::MeshMapRequest {
+        load_nm,
+        from_rpm,
+        to_rpm,
+        steps,
+        orders,
+        solver: solver(solver_name)?,
+        from_factor,
+        to_factor,
+        factor_steps,
+        gear_set,
+        max_frequency_hz,
+        ripple,
+    };
+    let file = model.file();
+    run_report(
+        py,
+        move || report::mesh_map(&file, &req, &no_progress),
+        |r| r.to_json(),
+    )
+}
+
+/// `convergence`: the modes of the model refined n times, compared with the finest,
+/// as `convergence --format json`.
+#[pyfunction]
+#[pyo3(signature = (model, refinements = vec![1, 2, 4], speed_rpm = None, load_nm = None, max_frequency_hz = None))]
+fn convergence(
+    py: Python<'_>,
+    model: &Model,
+    refinements: Vec<usize>,
+    speed_rpm: Option<f64>,
+    load_nm: Option<f64>,
+    max_frequency_hz: Option<f64>,
+) -> PyResult<String> {
+    let req = report::ConvergenceRequest {
+        load_nm,
+        refinements,
+        speed_rpm,
+        max_frequency_hz,
+    };
+    let file = model.file();
+    run_report(
+        py,
+        move || report::convergence(&file, &req, &no_progress),
+        |r| r.to_json(),
+    )
+}
+
+/// `check-model`: what the model holds (shafts, nodes, DOF, meshes, bearings, the
+/// rigid-body modes at standstill), as `check-model --format json`.
+#[pyfunction]
+#[pyo3(signature = (model, count_rigid_max_dof = 1500))]
+fn check(py: Python<'_>, model: &Model, count_rigid_max_dof: usize) -> PyResult<String> {
+    let req = report::CheckModelRequest {
+        count_rigid_max_dof,
+    };
+    let file = model.file();
+    run_report(
+        py,
+        move || report::check_model(&file, &req, &no_progress),
+        |r| r.to_json(),
+    )
+}
+
+/// `calibrate`: fits named machine-file parameters to measured targets (a targets
+/// file), as `calibrate --format json`; the model is written to `machine_file` first
+/// (the fit edits the file's numbers by path). Returns the JSON and the updated
+/// machine file's text.
+#[pyfunction]
+#[pyo3(signature = (model, machine_file, targets, params = Vec::new(), speed_rpm = 0.0, load_nm = 0.0, max_iterations = None, starts = None, seed = None, pairing = None, dense = false))]
+#[allow(clippy::too_many_arguments)]
+fn calibrate(
+    py: Python<'_>,
+    model: &Model,
+    machine_file: PathBuf,
+    targets: PathBuf,
+    params: Vec<String>,
+    speed_rpm: f64,
+    load_nm: f64,
+    max_iterations: Option<usize>,
+    starts: Option<usize>,
+    seed: Option<u64>,
+    pairing: Option<String>,
+    dense: bool,
+) -> PyResult<(String, String)> {
+    use geared_rotor_monitor::analysis::calibrate::Pairing;
+    let pairing = match pairing.as_deref() {
+        None => None,
+        Some(name) => Some(pick(
+            "pairing",
+            name,
+            &[("mac", Pairing::Mac), ("frequency", Pairing::Frequency)],
+        )?),
+    };
+    let text = yaml::to_string(&model.document)
+        .map_err(|e| ModelError::new_err(format!("{}: {e}", model.source.display())))?;
+    std::fs::write(&machine_file, text).map_err(|e| {
+        GearedRotorMonitorError::new_err(format!("cannot write {}: {e}", machine_file.display()))
+    })?;
+    let req = report::CalibrateRequest {
+        targets,
+        params,
+        speed_rpm,
+        load_nm,
+        max_iterations,
+        starts,
+        seed,
+        pairing,
+        dense,
+    };
+    let report = run_interruptible(py, move || {
+        report::calibrate(&machine_file, &req, &no_progress)
+    })?
+    .map_err(report_err)?;
+    let updated = report.updated_machine_file().map_err(report_err)?;
+    Ok((json_text(&report.to_json())?, updated))
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -606,6 +952,13 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(modal, m)?)?;
     m.add_function(wrap_pyfunction!(campbell, m)?)?;
     m.add_function(wrap_pyfunction!(critical_speeds, m)?)?;
+    m.add_function(wrap_pyfunction!(response, m)?)?;
+    m.add_function(wrap_pyfunction!(stability, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(mesh_map, m)?)?;
+    m.add_function(wrap_pyfunction!(convergence, m)?)?;
+    m.add_function(wrap_pyfunction!(check, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     // Timings depend on it: the dev profile leaves this crate's code at opt-level 1.
     m.add(

@@ -99,3 +99,78 @@ def test_bad_requests_raise_analysis_errors_with_the_cli_text(rig, run_cli):
         rig.campbell(0, 1000, 3, orders=["no_such_order"])
     with pytest.raises(grm.AnalysisError, match="solver"):
         rig.modal(3000, solver="magic")
+
+
+def test_response_unbalance_equals_the_cli(rig, run_cli):
+    cli = cli_json(run_cli, "response", "--model", RIG, "--unbalance", "input:2:100",
+                   "--probe", "input:2:major", "--probe", "output:3:major",
+                   "--from-rpm", "1000", "--to-rpm", "8000", "--steps", "36")
+    same(rig.response(1000, 8000, 36, unbalances=["input:2:100"],
+                      probes=["input:2:major", "output:3:major"]), cli)
+
+
+def test_response_mesh_equals_the_cli(rig, run_cli):
+    cli = cli_json(run_cli, "response", "--model", RIG, "--excitation", "mesh", "--ste-um", "1",
+                   "--from-rpm", "2000", "--to-rpm", "6000", "--steps", "21")
+    same(rig.response(2000, 6000, 21, excitation="mesh", ste_um=["1"]), cli)
+
+
+def test_stability_equals_the_cli(rig, run_cli):
+    cli = cli_json(run_cli, "stability", "--model", RIG, "--speed-rpm", "4000", "--node", "input:3",
+                   "--q-max", "5e6", "--steps", "6")
+    ours = rig.stability(4000, "input:3", q_max=5e6, steps=6)
+    same(ours, cli)
+
+
+def test_simulate_equals_the_cli_and_its_csv(rig, run_cli, tmp_path):
+    csv_path = tmp_path / "sim.csv"
+    cli = cli_json(run_cli, "simulate", "--model", RIG, "--speed-rpm", "5000", "--duration-s", "0.02",
+                   "--ste-um", "1", "--probe", "input:2:x", "--out", str(csv_path))
+    ours = rig.simulate(5000, 0.02, ste_um=1.0, probes=["input:2:x"])
+    traces = ours.pop("traces")
+    same(ours, cli)
+    # The traces are the CSV's columns, which the CLI prints with fixed decimals (time
+    # 9, force 4, DTE and probe 6, in µm): equal to half a unit of the last one.
+    columns = np.genfromtxt(csv_path, delimiter=",", names=True)
+    assert np.all(np.abs(traces.time_s - columns["time_s"]) <= 0.5e-9 * (1 + 1e-6))
+    helix = traces.helices["A.1"]
+    assert np.all(np.abs(helix.force_n - columns["A1_mesh_force_n"]) <= 0.5e-4 * (1 + 1e-6))
+    assert np.all(np.abs(helix.dte_m * 1e6 - columns["A1_dte_um"]) <= 0.5e-6 * (1 + 1e-6))
+    probe = next(iter(traces.probes.values()))
+    assert np.all(np.abs(probe * 1e6 - columns["probe_node2_x_um"]) <= 0.5e-6 * (1 + 1e-6))
+
+
+def test_mesh_map_equals_the_cli(rig, run_cli):
+    cli = cli_json(run_cli, "mesh-map", "--model", RIG, "--from-factor", "0.5", "--to-factor", "2",
+                   "--factor-steps", "3", "--order", "mesh A 1x", "--from-rpm", "2000", "--to-rpm", "5000",
+                   "--steps", "21")
+    same(rig.mesh_map(2000, 5000, 21, orders=["mesh A 1x"], from_factor=0.5, to_factor=2.0,
+                      factor_steps=3), cli)
+
+
+def test_convergence_equals_the_cli(rig, run_cli):
+    cli = cli_json(run_cli, "convergence", "--model", RIG, "--refinements", "1,2")
+    same(rig.convergence([1, 2]), cli)
+
+
+def test_check_equals_check_model(rig, run_cli):
+    cli = cli_json(run_cli, "check-model", RIG)
+    ours = rig.check()
+    same(ours, cli)
+    assert ours.valid is True
+
+
+def test_calibrate_finds_the_tap_test_bearings_as_the_cli(run_cli, tmp_path):
+    model = "config/single_shaft_rotor.yaml"
+    targets = "config/calibration/single_shaft_rotor.taptest.yaml"
+    cli = cli_json(run_cli, "calibrate", "--model", model, "--targets", targets)
+    ours = grm.Model.from_file(model).calibrate(targets)
+    # The CLI names its input file where ours names the temporary copy it fitted.
+    for j in (ours, cli):
+        j.pop("model_file", None)
+        j.pop("machine_file", None)
+    ours_model = ours.pop("model")
+    same(ours, cli)
+    fitted = ours_model.to_dict()["bearings"][0]["stiffness"]
+    assert fitted["x_x"] == pytest.approx(6.5e7, rel=1e-3)
+    assert fitted["y_y"] == pytest.approx(8.4e7, rel=1e-3)

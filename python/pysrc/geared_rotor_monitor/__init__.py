@@ -25,6 +25,7 @@ import json
 import math
 import os
 import tempfile
+from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 import numpy as np
@@ -94,6 +95,10 @@ def _convert(value: Any) -> Any:
 
 def _result(text: str) -> Result:
     return _convert(json.loads(text))
+
+
+def _convert_traces(d: dict) -> Result:
+    return Result((k, _convert_traces(v) if isinstance(v, dict) else v) for k, v in d.items())
 
 
 def _opt(v: float | None) -> float | None:
@@ -219,6 +224,145 @@ class Model:
             self._native, _opt(from_rpm), _opt(to_rpm), int(steps), _opt(load_nm),
             list(orders), _opt(max_frequency_hz), solver, _opt(mesh_force_threshold),
             _opt(unbalance_amplification_threshold), float(transmission_error_scale)))
+
+    def response(
+        self,
+        from_rpm: float | None = None,
+        to_rpm: float | None = None,
+        steps: int = 101,
+        *,
+        unbalances: Iterable[str] = (),
+        probes: Iterable[str] = (),
+        excitation: str = "unbalance",
+        ste_um: Iterable[str] = (),
+        gear_sets: Iterable[str] = (),
+        ripple: str | None = "cosine",
+        load_nm: float | None = None,
+        min_peak_fraction: float = 0.01,
+    ) -> Result:
+        """Forced response over a speed sweep (``response``): ``excitation``
+        ``"unbalance"`` (``unbalances`` ``"SHAFT:NODE:G_MM[:PHASE_DEG]"`` seen at
+        ``probes`` ``"SHAFT:NODE[:x|y|major]"``: Bode/polar, peaks with API 684 AF and
+        margins), ``"mesh"`` (``ste_um`` ``"A[:H]"`` µm and the stiffness ``ripple``
+        ``"cosine"``/``"rectangular"``/None: dynamic mesh force and DTE) or ``"both"``."""
+        return _result(_native.response(
+            self._native, _opt(from_rpm), _opt(to_rpm), int(steps), _opt(load_nm),
+            list(unbalances), list(probes), excitation, list(ste_um), list(gear_sets), ripple,
+            float(min_peak_fraction)))
+
+    def stability(
+        self,
+        speed_rpm: float,
+        node: str,
+        *,
+        load_nm: float | None = None,
+        q_max: float = 1.0e7,
+        steps: int = 41,
+    ) -> Result:
+        """API 684 level I stability (``stability``): the log dec of the first forward
+        mode against cross-coupled stiffness Q (0 … ``q_max`` N/m in ``steps``) added at
+        ``node`` (``"SHAFT:NODE"``), at ``speed_rpm``."""
+        return _result(_native.stability(self._native, float(speed_rpm), str(node), _opt(load_nm),
+                                         float(q_max), int(steps)))
+
+    def simulate(
+        self,
+        speed_rpm: float,
+        duration_s: float,
+        *,
+        to_rpm: float | None = None,
+        load_nm: float | None = None,
+        backlash_um: float | None = None,
+        ste_um: float = 0.0,
+        stiffness_variation: str = "model",
+        steps_per_mesh_cycle: float = 40.0,
+        probes: Iterable[str] = (),
+        settle_fraction: float | None = None,
+    ) -> Result:
+        """Nonlinear time response (``simulate``): backlash (``backlash_um`` per helix;
+        default the model's), time-varying mesh stiffness (``stiffness_variation``
+        ``"model"``/``"constant"``/``"rectangular"``/``"contact-line"``), STE
+        ``ste_um``, at ``speed_rpm`` or a run-up to ``to_rpm`` over ``duration_s``;
+        ``probes`` ``"SHAFT:NODE:DOF"``. The summary: RMS and peak DTE, mesh force,
+        contact loss, spectrum peaks; ``traces``: ``time_s``, ``speed_rpm`` and per
+        helix ``force_n`` and ``dte_m``, per bearing ``fx_n``/``fy_n``/``fz_n``, per
+        probe its displacement (m or rad), all numpy arrays in SI units."""
+        text, traces = _native.simulate(
+            self._native, float(speed_rpm), float(duration_s), _opt(to_rpm), _opt(load_nm),
+            _opt(backlash_um), float(ste_um), stiffness_variation, float(steps_per_mesh_cycle),
+            list(probes), _opt(settle_fraction))
+        result = _result(text)
+        result["traces"] = _convert_traces(traces)
+        return result
+
+    def mesh_map(
+        self,
+        from_rpm: float | None = None,
+        to_rpm: float | None = None,
+        steps: int = 101,
+        *,
+        load_nm: float | None = None,
+        orders: Iterable[str] = (),
+        from_factor: float = 0.5,
+        to_factor: float = 1.5,
+        factor_steps: int = 11,
+        gear_set: str | None = None,
+        max_frequency_hz: float | None = None,
+        ripple: bool = True,
+        solver: str = "fast",
+    ) -> Result:
+        """Critical speeds against the mean mesh stiffness (``mesh-map``): the model's
+        mesh stiffness times ``from_factor`` … ``to_factor`` in ``factor_steps``, and
+        each critical speed's band under the stiffness ripple."""
+        return _result(_native.mesh_map(
+            self._native, _opt(from_rpm), _opt(to_rpm), int(steps), _opt(load_nm), list(orders),
+            float(from_factor), float(to_factor), int(factor_steps), gear_set,
+            _opt(max_frequency_hz), bool(ripple), solver))
+
+    def convergence(
+        self,
+        refinements: Iterable[int] = (1, 2, 4),
+        *,
+        speed_rpm: float | None = None,
+        load_nm: float | None = None,
+        max_frequency_hz: float | None = None,
+    ) -> Result:
+        """Mesh convergence (``convergence``): the modes of the model with every shaft
+        element split n times, for each n of ``refinements``, against the finest."""
+        return _result(_native.convergence(self._native, [int(n) for n in refinements],
+                                           _opt(speed_rpm), _opt(load_nm), _opt(max_frequency_hz)))
+
+    def check(self, count_rigid_max_dof: int = 1500) -> Result:
+        """What ``check-model`` reports: ``valid``, shafts, nodes, DOF, meshes with
+        ratios and geometry, bearings, and (up to ``count_rigid_max_dof`` DOF) the
+        rigid-body modes at standstill."""
+        return _result(_native.check(self._native, int(count_rigid_max_dof)))
+
+    def calibrate(
+        self,
+        targets: str | os.PathLike[str],
+        params: Iterable[str] = (),
+        *,
+        speed_rpm: float = 0.0,
+        load_nm: float = 0.0,
+        max_iterations: int | None = None,
+        starts: int | None = None,
+        seed: int | None = None,
+        pairing: str | None = None,
+        dense: bool = False,
+    ) -> Result:
+        """Fits machine-file numbers (``params``: field paths, or the targets file's
+        list) to the measured modes, damping ratios and critical speeds of a targets
+        file (``calibrate``). The result has the fit (values with 1σ, identifiability,
+        residuals) and ``model``: the calibrated :class:`Model`."""
+        with tempfile.TemporaryDirectory(prefix="grm_calibrate_") as tmp:
+            name = Path(self.source).name if self.source.endswith((".yaml", ".yml")) else "model.yaml"
+            text, updated = _native.calibrate(
+                self._native, os.path.join(tmp, name), os.fspath(targets), list(params),
+                float(speed_rpm), float(load_nm), max_iterations, starts, seed, pairing, bool(dense))
+        result = _result(text)
+        result["model"] = Model.from_yaml(updated, source=f"{self.source} (calibrated)")
+        return result
 
     # ---- facts --------------------------------------------------------
     @property

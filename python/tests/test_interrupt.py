@@ -1,0 +1,43 @@
+"""Ctrl-C while a long analysis runs: the call raises KeyboardInterrupt within a
+fraction of a second (the computation runs on a worker thread and the caller waits
+with the GIL released, checking for signals every 50 ms), and the interpreter goes on."""
+
+import signal
+import subprocess
+import sys
+import time
+
+from conftest import ROOT
+
+SCRIPT = r"""
+import sys, time
+import geared_rotor_monitor as grm
+m = grm.Model.from_file("config/double_helical_rig_fine.yaml")
+print("ready", flush=True)
+t0 = time.monotonic()
+try:
+    m.campbell(0, 10000, 4001, solver="dense")
+    print("finished", flush=True)
+except KeyboardInterrupt:
+    print(f"interrupted {time.monotonic():.6f}", flush=True)
+# The interpreter is still usable, and so is the library.
+print("after", len(m.modal(1000, modes=4).modes), flush=True)
+"""
+
+
+def test_sigint_interrupts_a_long_campbell_promptly():
+    p = subprocess.Popen([sys.executable, "-c", SCRIPT], cwd=ROOT, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "ready"
+    time.sleep(1.5)  # well inside the sweep (a dense 4001-speed Campbell of 252 DOF)
+    sent = time.monotonic()
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 0, err
+    lines = out.splitlines()
+    assert lines[0].startswith("interrupted"), out
+    # time.monotonic is one clock for all processes on Linux (CLOCK_MONOTONIC).
+    delay = float(lines[0].split()[1]) - sent
+    # The sweep alone takes minutes; a generous bound keeps a loaded machine from failing it.
+    assert delay < 2.0, f"KeyboardInterrupt {delay:.3f} s after SIGINT"
+    assert lines[1] == "after 4"
