@@ -1,5 +1,7 @@
 //! Command-line shell: argument parsing (clap) and output formatting. Each
-//! subcommand reads inputs, calls the library, prints; no physics here.
+//! subcommand reads inputs, calls the library, prints; no physics here. The analysis
+//! commands map their arguments to a `report` request, call `report` (the same
+//! orchestration and JSON as the Python binding's) and print its JSON, tables or CSV.
 
 mod calibrate;
 mod campbell;

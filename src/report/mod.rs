@@ -1,35 +1,37 @@
 //! Each analysis command as plain data in, a typed result and its documented JSON
-//! out, shared by the CLI and the Python binding.
+//! out, shared by the CLI and the Python binding; no argument parsing, no printing.
 //!
 //! Owns:
 //! - one request struct per command (`modal`, `campbell`, `critical-speeds`,
 //!   `mesh-map`, `convergence`, `response`, `stability`, `simulate`, `calibrate`,
-//!   `check-model`): the meaning of the command's arguments without their parsing
-//!   (speeds, loads, counts, options, the solver as [`crate::modal::Solver`], the
+//!   `check-model`): the meaning of the command's arguments without clap (speeds,
+//!   loads, counts, options, the solver as [`crate::modal::Solver`], the
 //!   `SHAFT:NODE…` specs as the text the CLI takes);
-//! - one function per command doing what the command does before it prints: read the
-//!   machine file ([`ModelFile`]), assemble, fill in the defaults from the model,
-//!   check the request, call the analyses and post-process (Campbell → critical
-//!   speeds, critical speeds → severities, …);
-//! - one report per command with its typed results, whose `to_json` is the value the
-//!   command prints with `--format json` and `to_json_pretty` the exact text (same
+//! - one function per command doing what the command does before it prints, on a
+//!   machine file read once ([`ModelFile`]; `calibrate` reads its files itself):
+//!   assemble, fill in the defaults from the model, check the request, call the
+//!   analyses and post-process (Campbell → critical speeds, critical speeds →
+//!   severities, …). `progress` is called as the work advances (each function says
+//!   how often);
+//! - one report per command with its typed results: `to_json` is the JSON the
+//!   command prints with `--format json` and `to_json_pretty` its exact text (same
 //!   keys, same order, numbers through [`json_number`]);
 //! - [`ReportError`]: what went wrong, by kind, with the library's error as its
-//!   source; its text (with the sources, as `{:#}` of anyhow shows them) is the
+//!   source; its text with the sources (as `{:#}` of anyhow shows them) is the
 //!   command's `error: …` line. The texts name the request fields by the CLI's
 //!   flags (`--steps 1: need at least 2`).
 //!
 //! Must not: parse command lines, print, draw figures or write output files (the
-//! CLI's `--out`, `--plot`, `--bag`, `--output` stay in `cli`); timing is measured
-//! here only when a request asks for it.
+//! CLI's `--out`, `--plot`, `--bag`, `--output` stay in `cli`, fed from the reports'
+//! typed results).
 //!
 //! Two kinds of JSON: the reports built with `serde_json::json!` (modal, campbell,
 //! critical-speeds, response, stability, simulate, an invalid check-model) print a
 //! [`serde_json::Value`], whose object keys come out sorted; the others (mesh-map,
 //! convergence, calibrate, a valid check-model) print a result struct in its field
-//! order. For those, `to_json` holds the same keys and values in a `Value`'s sorted
-//! order, and only `to_json_pretty` (or serialising the public result field) keeps
-//! the printed order.
+//! order. For those, `to_json` holds the same keys and values with a `Value`'s
+//! sorted keys, and only `to_json_pretty` (or serialising the public result field)
+//! keeps the printed order.
 
 pub mod calibrate;
 pub mod campbell;

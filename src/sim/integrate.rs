@@ -4,7 +4,8 @@
 //! Owns the Newmark average-acceleration scheme (β = 1/4, γ = 1/2), the Newton
 //! iteration on the mesh forces, step bisection at contact loss and re-contact,
 //! the speed profile, the loaded static state and the recorded traces. It must
-//! not read files, print or plot: `cli::simulate` does that with [`SimResult`].
+//! not read files, print or plot: `cli::simulate` does that with [`SimResult`]
+//! (from `report::simulate`).
 //!
 //! Linear part. `K_lin` and `C + Σ Ω_s G_s` come from [`System::matrices`] with
 //! every mesh stiffness and damping set to zero; the meshes enter only through

@@ -6,7 +6,8 @@
 //! with its static loaded state and contact-event step control ([`integrate`]),
 //! spectra with order labels ([`spectrum`]) and the run summary ([`report`]).
 //! It reads matrices from `fem` and must not change them, read files, print,
-//! plot or write bags: `cli::simulate` is the shell.
+//! plot or write bags: `report::simulate` runs it for a request and `cli::simulate`
+//! is the shell.
 
 pub mod integrate;
 pub mod mesh_force;

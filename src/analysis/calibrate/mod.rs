@@ -37,7 +37,8 @@
 //! norm < 1e-6), or it lies on a singular direction of J (singular value below
 //! 1e-6 of the largest, the parameter's share of that direction ≥ 0.1).
 //!
-//! Must not: read or write files, print. The command (`cli::calibrate`) does that.
+//! Must not: read or write files, print. The command does that: `report::calibrate`
+//! reads the files, `cli::calibrate` prints and writes the updated file.
 
 //!
 //! Files: `paths` (YAML field paths), `targets` (the problem as given, typed
