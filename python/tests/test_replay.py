@@ -35,12 +35,19 @@ def our_transition_lines(result) -> list[str]:
     return out
 
 
-@pytest.mark.parametrize("bag", ["tests/data/steady.mcap", "tests/data/runup", "tests/data/coastdown.mcap", "tests/data/steady_sqlite3"])
+BUNDLED_BAGS = [
+    "tests/data/steady.mcap", "tests/data/runup", "tests/data/coastdown.mcap", "tests/data/steady_sqlite3",
+    "tests/data/bad_samples.mcap", "tests/data/joint_states.mcap", "tests/data/steady_humble",
+    "tests/data/steady_zstd_file", "tests/data/steady_zstd_message",
+]
+
+
+@pytest.mark.parametrize("bag", BUNDLED_BAGS)
 def test_replay_equals_the_cli(bag, run_cli, tmp_path):
     cli_out = tmp_path / "cli"
     r = run_cli("replay", bag, "--params", PARAMS, "--out", str(cli_out), check=False)
     assert r.returncode in (0, 3), r.stderr
-    ours = grm.replay(bag, PARAMS, tmp_path / "py")
+    ours = grm.replay(bag, PARAMS, tmp_path / "py", dataframe=False)
     assert (tmp_path / "py" / "margins.csv").read_bytes() == (cli_out / "margins.csv").read_bytes()
     assert our_transition_lines(ours) == cli_transition_lines(r.stdout)
     assert ours.speed_samples > 0
@@ -54,7 +61,7 @@ def test_replay_overrides_are_parameters(run_cli, tmp_path):
     bag = "tests/data/steady.mcap"
     r = run_cli("replay", bag, "--params", PARAMS, "--out", str(tmp_path / "cli"),
                 "-p", "warn_margin_factor:=1.5")
-    ours = grm.replay(bag, PARAMS, tmp_path / "py", warn_margin_factor=1.5)
+    ours = grm.replay(bag, PARAMS, tmp_path / "py", warn_margin_factor=1.5, dataframe=False)
     assert (tmp_path / "py" / "margins.csv").read_bytes() == (tmp_path / "cli" / "margins.csv").read_bytes()
     assert our_transition_lines(ours) == cli_transition_lines(r.stdout)
 
@@ -98,3 +105,16 @@ def test_engine_rejects_nan_and_counts_it():
     values = dict(engine.diagnostics()["values"])
     assert values["rejected_speed_nan"] == "1"
     assert values["rejected_speed_negative"] == "0"
+
+
+def test_margins_are_a_dataframe_when_pandas_is_installed(tmp_path):
+    ours = grm.replay("tests/data/steady.mcap", PARAMS, tmp_path / "a")
+    try:
+        import pandas as pd
+    except ImportError:
+        assert isinstance(ours.margins, dict) and isinstance(ours.margins["speed_rpm"], np.ndarray)
+        with pytest.raises(grm.GearedRotorMonitorError, match="pandas"):
+            grm.replay("tests/data/steady.mcap", PARAMS, tmp_path / "b", dataframe=True)
+    else:
+        assert isinstance(ours.margins, pd.DataFrame)
+        assert list(ours.margins.columns[:3]) == ["time_s", "stamp_ns", "speed_rpm"]

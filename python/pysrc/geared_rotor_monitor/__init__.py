@@ -426,8 +426,8 @@ def _read_margins_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
 
 class ReplayResult(Result):
     """What :func:`replay` found: the report (``transitions``, ``minimum_margins``,
-    counts, ``no_verdict``), and ``margins``: margins.csv as numpy columns (a pandas
-    DataFrame when pandas is installed and ``dataframe=True``)."""
+    counts, ``no_verdict``), and ``margins``: margins.csv as numpy columns, or a pandas
+    DataFrame when pandas is installed."""
 
 
 def replay(
@@ -438,7 +438,7 @@ def replay(
     speed_topic: str | None = None,
     load_topic: str | None = None,
     namespace: str | None = None,
-    dataframe: bool = False,
+    dataframe: bool | None = None,
     **overrides: Any,
 ) -> ReplayResult:
     """Replays a recorded rosbag2 bag (directory, ``.mcap`` or ``.db3``) through the
@@ -447,7 +447,9 @@ def replay(
     ``params``: a params file or a list of them (as ``--params``); keyword arguments
     override parameters (as ``-p NAME:=VALUE``), e.g. ``model_file="…"``. The output
     bag and margins.csv go to ``out_dir`` (a new temporary directory when None,
-    kept; its path is ``result.out_dir``). Raises :class:`ParamsError` or
+    kept; its path is ``result.out_dir``). ``margins`` is a pandas DataFrame when
+    pandas is installed (``dataframe=None``) or asked for (``True``), else a dict of
+    numpy columns (``False``, or no pandas). Raises :class:`ParamsError` or
     :class:`BagError`.
     """
     if out_dir is None:
@@ -467,16 +469,16 @@ def replay(
     # The transitions and minimum margins stay lists of records (one per event/pair).
     result = ReplayResult(report)
     margins = _read_margins_csv(report["margins_csv"])
-    if dataframe:
+    pd = None
+    if dataframe is not False:
         try:
             import pandas as pd  # noqa: PLC0415 (optional dependency)
         except ImportError:
-            raise GearedRotorMonitorError(
-                "dataframe=True needs pandas (pip install pandas)"
-            ) from None
-        result["margins"] = pd.DataFrame(margins)
-    else:
-        result["margins"] = Result(margins)
+            if dataframe:
+                raise GearedRotorMonitorError(
+                    "dataframe=True needs pandas (pip install pandas)"
+                ) from None
+    result["margins"] = Result(margins) if pd is None else pd.DataFrame(margins)
     return result
 
 
