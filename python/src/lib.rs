@@ -467,14 +467,16 @@ impl Model {
     }
 }
 
-/// Runs one report on a worker thread (interruptible) and returns its JSON text.
+/// Runs one report on a worker thread (interruptible) and returns the JSON text the
+/// CLI prints (`to_json_pretty`: the CLI's key order too, which a `serde_json::Value`
+/// would sort for the commands printed from a struct).
 fn run_report<R: Send + 'static>(
     py: Python<'_>,
     work: impl FnOnce() -> Result<R, ReportError> + Send + 'static,
-    to_json: impl FnOnce(&R) -> serde_json::Value,
+    to_text: impl FnOnce(&R) -> Result<String, ReportError>,
 ) -> PyResult<String> {
     let report = run_interruptible(py, work)?.map_err(report_err)?;
-    json_text(&to_json(&report))
+    to_text(&report).map_err(report_err)
 }
 
 fn no_progress() {}
@@ -507,7 +509,7 @@ fn modal(
     run_report(
         py,
         move || report::modal::modal(&file, &req, &no_progress),
-        |r| r.to_json(),
+        |r| r.to_json_pretty(),
     )
 }
 
@@ -546,7 +548,7 @@ fn campbell(
     run_report(
         py,
         move || report::campbell::campbell(&file, &req, &no_progress),
-        |r| r.to_json(),
+        |r| r.to_json_pretty(),
     )
 }
 
@@ -587,7 +589,7 @@ fn critical_speeds(
     run_report(
         py,
         move || report::critical_speeds::critical_speeds(&file, &req, &no_progress),
-        |r| r.to_json(),
+        |r| r.to_json_pretty(),
     )
 }
 
@@ -664,7 +666,7 @@ fn response(
     run_report(
         py,
         move || report::response(&file, &req, &no_progress),
-        |r| r.to_json(),
+        |r| r.to_json_pretty(),
     )
 }
 
@@ -692,7 +694,7 @@ fn stability(
     run_report(
         py,
         move || report::stability(&file, &req, &no_progress),
-        |r| r.to_json(),
+        |r| r.to_json_pretty(),
     )
 }
 
@@ -743,7 +745,7 @@ fn simulate<'py>(
     let source = model.model.clone();
     let report = run_interruptible(py, move || report::simulate(&file, &req, &mut |_, _| {}))?
         .map_err(report_err)?;
-    let summary = json_text(&report.to_json())?;
+    let summary = report.to_json_pretty().map_err(report_err)?;
     let traces = traces_dict(py, &source, report.result)?;
     Ok((summary, traces))
 }
@@ -835,7 +837,7 @@ fn mesh_map(
     run_report(
         py,
         move || report::mesh_map(&file, &req, &no_progress),
-        |r| r.to_json(),
+        |r| r.to_json_pretty(),
     )
 }
 
@@ -861,7 +863,7 @@ fn convergence(
     run_report(
         py,
         move || report::convergence(&file, &req, &no_progress),
-        |r| r.to_json(),
+        |r| r.to_json_pretty(),
     )
 }
 
@@ -877,7 +879,7 @@ fn check(py: Python<'_>, model: &Model, count_rigid_max_dof: usize) -> PyResult<
     run_report(
         py,
         move || report::check_model(&file, &req, &no_progress),
-        |r| r.to_json(),
+        |r| r.to_json_pretty(),
     )
 }
 
@@ -932,7 +934,7 @@ fn calibrate(
     })?
     .map_err(report_err)?;
     let updated = report.updated_machine_file().map_err(report_err)?;
-    Ok((json_text(&report.to_json())?, updated))
+    Ok((report.to_json_pretty().map_err(report_err)?, updated))
 }
 
 #[pymodule]

@@ -150,7 +150,9 @@ def test_mesh_map_equals_the_cli(rig, run_cli):
 
 def test_convergence_equals_the_cli(rig, run_cli):
     cli = cli_json(run_cli, "convergence", "--model", RIG, "--refinements", "1,2")
-    same(rig.convergence([1, 2]), cli)
+    ours = rig.convergence([1, 2])
+    same(ours, cli)
+    assert list(ours.keys()) == list(cli.keys())
 
 
 def test_check_equals_check_model(rig, run_cli):
@@ -158,6 +160,8 @@ def test_check_equals_check_model(rig, run_cli):
     ours = rig.check()
     same(ours, cli)
     assert ours.valid is True
+    # Printed from a struct by the CLI: the same key order here.
+    assert list(ours.keys()) == list(cli.keys())
 
 
 def test_calibrate_finds_the_tap_test_bearings_as_the_cli(run_cli, tmp_path):
