@@ -14,14 +14,19 @@ once from the same YAML (as the ROSS rotor object is built once), then per call
   ``run_campbell`` computes no critical speeds).
 
 Times are medians of ``--runs`` calls after one untimed warm-up call per task, wall
-clock, both codes with their default threads. ``--check`` runs each task once and
+clock, both codes with their default threads, or ``--threads N`` for both (BLAS for
+ROSS through threadpoolctl, rayon for ours through RAYON_NUM_THREADS, set before the
+first call builds the pool); one thread each is the comparison a busy machine
+disturbs least. ``--check`` runs each task once and
 checks only the agreement (exit 1 when a frequency differs by more than ``--tol``).
 
 Usage: python benches/peer/ross_inprocess.py [--runs 7] [--check]
 Needs: benches/peer/requirements.txt and the binding, in one venv.
 """
 import argparse
+import contextlib
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -75,8 +80,24 @@ def main():
     ap.add_argument("--models", default="single,spur")
     ap.add_argument("--tol", type=float, default=1e-4)
     ap.add_argument("--check", action="store_true", help="agreement only: one run of each task")
+    ap.add_argument("--threads", type=int, default=0, help="threads of both codes; 0: their defaults")
     args = ap.parse_args()
     runs = 1 if args.check else args.runs
+    limit = contextlib.nullcontext()
+    if args.threads:
+        os.environ["RAYON_NUM_THREADS"] = str(args.threads)  # read when rayon's pool starts
+        from threadpoolctl import threadpool_limits
+        limit = threadpool_limits(limits=args.threads)
+    with limit:
+        rows = measure(args, runs)
+    how = "--check: 1 run, no warm-up (not a benchmark)" if args.check else f"medians of {runs} runs after a warm-up"
+    threads = f"{args.threads} thread(s) each" if args.threads else "default threads"
+    print(f"ROSS vs geared_rotor_monitor in one Python process, {how}, {threads}, our binding built with "
+          f"the {grm._native.__build_profile__} profile; ratio = ROSS time / our time")
+    return report(rows, args.tol)
+
+
+def measure(args, runs):
     rows = []
     for name in args.models.split(","):
         spec = MODELS[name]
@@ -85,9 +106,10 @@ def main():
         rows.append((spec["title"], "modal", ours.dof_count, *modal_task(rotor, ours, spec, args.modes, runs)))
         rows.append((spec["title"], "campbell", ours.dof_count,
                      *campbell_task(rotor, ours, spec, args.modes, args.steps, runs)))
-    how = "--check: 1 run, no warm-up (not a benchmark)" if args.check else f"medians of {runs} runs after a warm-up"
-    print(f"ROSS vs geared_rotor_monitor in one Python process, {how}, our binding built with the "
-          f"{grm._native.__build_profile__} profile; ratio = ROSS time / our time")
+    return rows
+
+
+def report(rows, tol):
     head = f"{'model':<18} {'task':<8} {'DOF':>4} {'what':<32} | {'ROSS ms':>9} {'ours ms':>9} {'ratio':>8} | {'max rel diff':>12}"
     print(head)
     print("-" * len(head))
@@ -96,9 +118,9 @@ def main():
         worst = max(worst, rel)
         print(f"{title:<18} {task:<8} {dof:>4} {what:<32} | {1e3 * t_ross:>9.1f} {1e3 * t_ours:>9.1f} "
               f"{t_ross / t_ours:>7.1f}x | {rel:>12.2e}")
-    ok = worst <= args.tol
+    ok = worst <= tol
     print(f"agreement: largest relative frequency difference {worst:.2e} "
-          f"({'within' if ok else 'OUTSIDE'} {args.tol:.0e})")
+          f"({'within' if ok else 'OUTSIDE'} {tol:.0e})")
     return 0 if ok else 1
 
 
