@@ -28,11 +28,13 @@
 //!    the run caused, or (runs of ≥ 10 min) the RSS slope after the first 20 % of
 //!    the run exceeds [`RSS_SLOPE_BOUND_MB_PER_H`].
 //!
-//! Run (builds the binary beside it; the dev profile, as `cargo test --no-run`):
+//! Run (it starts the `geared_rotor_monitor` binary of its own profile, so build
+//! both; `cargo test --no-run` builds both in the dev profile, as CI does):
 //!
 //! ```sh
-//! cargo build --example soak && target/debug/examples/soak --duration 120 --bags 100
-//! cargo build --example soak && nice -n 5 target/debug/examples/soak   # 1 h, 1000 bags
+//! cargo build --bin geared_rotor_monitor --example soak
+//! target/debug/examples/soak --duration 120 --bags 100   # CI's 2-minute version
+//! nice -n 5 target/debug/examples/soak                   # 1 h and 1000 bags
 //! ```
 //!
 //! Options: `--duration SECONDS` (default 3600), `--bags N` (default 1000),

@@ -571,6 +571,26 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// `summary.json` of a campaign, streamed to the file: building it as a
+/// `serde_json::Value` first took ≈ 100 kB per bag (≈ 100 MB at the end of a
+/// 1000-bag campaign, `examples/soak.rs`), the text alone is a fraction of that.
+fn write_summary_json(
+    path: &std::path::Path,
+    bags: &[BagSummary],
+    wall_time_s: f64,
+) -> anyhow::Result<()> {
+    use std::io::Write;
+    #[derive(serde::Serialize)]
+    struct SummaryJson<'a> {
+        bags: &'a [BagSummary],
+        wall_time_s: f64,
+    }
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    serde_json::to_writer_pretty(&mut w, &SummaryJson { bags, wall_time_s })?;
+    w.flush()?;
+    Ok(())
+}
+
 /// A campaign: every bag of the inputs replayed in parallel, each into its own
 /// directory under `--out`, and the summary beside them. Exit 1 when a bag failed or
 /// was read only in part.
@@ -619,9 +639,7 @@ fn run_campaign(
     let (csv, margins_csv) = campaign::write_csv(&args.out, &summaries)
         .with_context(|| format!("writing the summary in {}", args.out.display()))?;
     let json_path = args.out.join("summary.json");
-    let json =
-        serde_json::json!({ "bags": summaries, "wall_time_s": start.elapsed().as_secs_f64() });
-    std::fs::write(&json_path, serde_json::to_string_pretty(&json)?)
+    write_summary_json(&json_path, &summaries, start.elapsed().as_secs_f64())
         .with_context(|| format!("writing {}", json_path.display()))?;
     println!(
         "campaign of {} bags in {:.2} s: {} ok, {} partial, {} no verdict, {} failed",
