@@ -41,13 +41,13 @@ import geared_rotor_monitor as grm  # noqa: E402
 def modal_task(rotor, ours, spec, modes, runs):
     omega = rpm_to_rad_s(spec["speed_rpm"])
     nudge = iter(range(1, 10**6))  # ROSS caches run_modal per argument set
-    t_ross, _, modal = median_time(
+    t_ross, c_ross, modal = median_time(
         lambda: rotor.run_modal(speed=omega * (1.0 + 1e-12 * next(nudge)), num_modes=2 * (modes + 2)), runs)
     ross_wd = np.asarray(modal.wd[:modes]) / (2 * math.pi)
-    t_ours, _, res = median_time(lambda: ours.modal(spec["speed_rpm"], modes=modes + 2), runs)
+    t_ours, c_ours, res = median_time(lambda: ours.modal(spec["speed_rpm"], modes=modes + 2), runs)
     flex = [m for m in res.modes if not m.rigid_body]
     rel = max(match(ross_wd, [m.damped_frequency_hz for m in flex]))
-    return t_ross, t_ours, rel, f"{modes} modes at {spec['speed_rpm']:.0f} rpm"
+    return t_ross, t_ours, c_ross, c_ours, rel, f"{modes} modes at {spec['speed_rpm']:.0f} rpm"
 
 
 def campbell_task(rotor, ours, spec, modes, steps, runs):
@@ -59,9 +59,9 @@ def campbell_task(rotor, ours, spec, modes, steps, runs):
         k = next(nudge)
         return rotor.run_campbell(rpm_to_rad_s(rpm) * (1.0 + 1e-12 * k) + 1e-9 * k, frequencies=modes)
 
-    t_ross, _, camp = median_time(ross, runs)
+    t_ross, c_ross, camp = median_time(ross, runs)
     ross_hz = np.asarray(camp.wd) / (2 * math.pi)
-    t_ours, _, res = median_time(
+    t_ours, c_ours, res = median_time(
         lambda: ours.campbell(lo, hi, steps, modes=modes + 2, min_frequency_hz=0.0, max_frequency_hz=5000.0),
         runs)
     assert len(res.speeds_rpm) == steps
@@ -69,7 +69,7 @@ def campbell_task(rotor, ours, spec, modes, steps, runs):
     for k in range(steps):
         ours_k = [t.frequencies_hz[k] for t in res.tracks if not math.isnan(t.frequencies_hz[k])]
         rel = max(rel, max(match(ross_hz[k], ours_k)))
-    return t_ross, t_ours, rel, f"{steps} speeds {lo:.0f}-{hi:.0f} rpm, {modes} modes"
+    return t_ross, t_ours, c_ross, c_ours, rel, f"{steps} speeds {lo:.0f}-{hi:.0f} rpm, {modes} modes"
 
 
 def main():
@@ -110,14 +110,18 @@ def measure(args, runs):
 
 
 def report(rows, tol):
-    head = f"{'model':<18} {'task':<8} {'DOF':>4} {'what':<32} | {'ROSS ms':>9} {'ours ms':>9} {'ratio':>8} | {'max rel diff':>12}"
+    head = (f"{'model':<18} {'task':<8} {'DOF':>4} {'what':<32} | {'ROSS ms':>9} {'ours ms':>9} {'ratio':>8} | "
+            f"{'ROSS cpu':>9} {'ours cpu':>9} {'ratio':>8} | {'max rel diff':>12}")
     print(head)
     print("-" * len(head))
     worst = 0.0
-    for title, task, dof, t_ross, t_ours, rel, what in rows:
+    for title, task, dof, t_ross, t_ours, c_ross, c_ours, rel, what in rows:
         worst = max(worst, rel)
         print(f"{title:<18} {task:<8} {dof:>4} {what:<32} | {1e3 * t_ross:>9.1f} {1e3 * t_ours:>9.1f} "
-              f"{t_ross / t_ours:>7.1f}x | {rel:>12.2e}")
+              f"{t_ross / t_ours:>7.1f}x | {1e3 * c_ross:>9.1f} {1e3 * c_ours:>9.1f} {c_ross / c_ours:>7.1f}x | "
+              f"{rel:>12.2e}")
+    print("ms: wall clock, then CPU time of all this process's threads during the call (the cpu "
+          "ratio is the one another job on the machine disturbs least)")
     ok = worst <= tol
     print(f"agreement: largest relative frequency difference {worst:.2e} "
           f"({'within' if ok else 'OUTSIDE'} {tol:.0e})")
