@@ -16,8 +16,9 @@
 //! in the crate never crosses into Python: it becomes a `GearedRotorMonitorError`.
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use numpy::PyArray1;
@@ -106,20 +107,38 @@ fn without_location(message: &str) -> String {
     out
 }
 
+/// The unwind payload of a computation stopped at a progress point after Ctrl-C.
+struct Cancelled;
+
 /// Runs `work` on a worker thread; the caller waits with the GIL released and
-/// answers Ctrl-C (any pending signal) at once.
+/// answers Ctrl-C (any pending signal) at once. `work` gets a progress callback to
+/// call between steps: after an interrupt it stops the computation by unwinding
+/// (`resume_unwind`, which runs no panic hook, so nothing is printed), caught in the
+/// worker, so an abandoned sweep does not keep the library's threads busy for the
+/// calls that follow.
 fn run_interruptible<T: Send + 'static>(
     py: Python<'_>,
-    work: impl FnOnce() -> T + Send + 'static,
+    work: impl FnOnce(&(dyn Fn() + Sync)) -> T + Send + 'static,
 ) -> PyResult<T> {
     let (tx, rx) = mpsc::channel();
     // Borrowed by the detached waits, which must be Sync.
     let rx = Mutex::new(rx);
+    let cancel = Arc::new(AtomicBool::new(false));
+    let cancelled = Arc::clone(&cancel);
     std::thread::Builder::new()
         .name("geared_rotor_monitor".into())
         .spawn(move || {
-            // The receiver may be gone (interrupted): the result is dropped then.
-            let _ = tx.send(work());
+            let progress = move || {
+                if cancelled.load(Ordering::Relaxed) {
+                    std::panic::resume_unwind(Box::new(Cancelled));
+                }
+            };
+            let outcome =
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| work(&progress)));
+            if let Ok(value) = outcome {
+                // The receiver may be gone (interrupted): the result is dropped then.
+                let _ = tx.send(value);
+            }
         })
         .map_err(|e| {
             GearedRotorMonitorError::new_err(format!("cannot start a worker thread: {e}"))
@@ -131,7 +150,12 @@ fn run_interruptible<T: Send + 'static>(
         });
         match answer {
             Ok(v) => return Ok(v),
-            Err(RecvTimeoutError::Timeout) => py.check_signals()?,
+            Err(RecvTimeoutError::Timeout) => {
+                if let Err(interrupt) = py.check_signals() {
+                    cancel.store(true, Ordering::Relaxed);
+                    return Err(interrupt);
+                }
+            }
             Err(RecvTimeoutError::Disconnected) => {
                 return Err(GearedRotorMonitorError::new_err(
                     "internal error: the computation stopped without an answer (a panic in the \
@@ -346,7 +370,8 @@ fn replay_bag(
         output_namespace: namespace,
         ..ReplayOptions::default()
     };
-    let report = run_interruptible(py, move || -> Result<ReplayReport, String> {
+    // Not stopped at an interrupt: a replay cut short would leave a half-written bag.
+    let report = run_interruptible(py, move |_| -> Result<ReplayReport, String> {
         let port = EnginePort::from_params_cold(&params).map_err(|e| format!("{e:#}"))?;
         replay::replay(
             &bag,
@@ -404,7 +429,7 @@ impl Engine {
         overrides: Vec<(String, String)>,
     ) -> PyResult<Engine> {
         let params = load_params(&params_files, &overrides)?;
-        let port = run_interruptible(py, move || {
+        let port = run_interruptible(py, move |_| {
             EnginePort::from_params(&params).map_err(|e| format!("{e:#}"))
         })?
         .map_err(AnalysisError::new_err)?;
@@ -472,14 +497,12 @@ impl Model {
 /// would sort for the commands printed from a struct).
 fn run_report<R: Send + 'static>(
     py: Python<'_>,
-    work: impl FnOnce() -> Result<R, ReportError> + Send + 'static,
+    work: impl FnOnce(&(dyn Fn() + Sync)) -> Result<R, ReportError> + Send + 'static,
     to_text: impl FnOnce(&R) -> Result<String, ReportError>,
 ) -> PyResult<String> {
     let report = run_interruptible(py, work)?.map_err(report_err)?;
     to_text(&report).map_err(report_err)
 }
-
-fn no_progress() {}
 
 /// `modal`: the modes at one operating point, as `modal --format json`.
 #[pyfunction]
@@ -508,7 +531,7 @@ fn modal(
     let file = model.file();
     run_report(
         py,
-        move || report::modal::modal(&file, &req, &no_progress),
+        move |progress| report::modal::modal(&file, &req, progress),
         |r| r.to_json_pretty(),
     )
 }
@@ -547,7 +570,7 @@ fn campbell(
     let file = model.file();
     run_report(
         py,
-        move || report::campbell::campbell(&file, &req, &no_progress),
+        move |progress| report::campbell::campbell(&file, &req, progress),
         |r| r.to_json_pretty(),
     )
 }
@@ -588,7 +611,7 @@ fn critical_speeds(
     let file = model.file();
     run_report(
         py,
-        move || report::critical_speeds::critical_speeds(&file, &req, &no_progress),
+        move |progress| report::critical_speeds::critical_speeds(&file, &req, progress),
         |r| r.to_json_pretty(),
     )
 }
@@ -665,7 +688,7 @@ fn response(
     let file = model.file();
     run_report(
         py,
-        move || report::response(&file, &req, &no_progress),
+        move |progress| report::response(&file, &req, progress),
         |r| r.to_json_pretty(),
     )
 }
@@ -693,7 +716,7 @@ fn stability(
     let file = model.file();
     run_report(
         py,
-        move || report::stability(&file, &req, &no_progress),
+        move |progress| report::stability(&file, &req, progress),
         |r| r.to_json_pretty(),
     )
 }
@@ -743,8 +766,10 @@ fn simulate<'py>(
     };
     let file = model.file();
     let source = model.model.clone();
-    let report = run_interruptible(py, move || report::simulate(&file, &req, &mut |_, _| {}))?
-        .map_err(report_err)?;
+    let report = run_interruptible(py, move |progress| {
+        report::simulate(&file, &req, &mut |_, _| progress())
+    })?
+    .map_err(report_err)?;
     let summary = report.to_json_pretty().map_err(report_err)?;
     let traces = traces_dict(py, &source, report.result)?;
     Ok((summary, traces))
@@ -836,7 +861,7 @@ fn mesh_map(
     let file = model.file();
     run_report(
         py,
-        move || report::mesh_map(&file, &req, &no_progress),
+        move |progress| report::mesh_map(&file, &req, progress),
         |r| r.to_json_pretty(),
     )
 }
@@ -862,7 +887,7 @@ fn convergence(
     let file = model.file();
     run_report(
         py,
-        move || report::convergence(&file, &req, &no_progress),
+        move |progress| report::convergence(&file, &req, progress),
         |r| r.to_json_pretty(),
     )
 }
@@ -878,7 +903,7 @@ fn check(py: Python<'_>, model: &Model, count_rigid_max_dof: usize) -> PyResult<
     let file = model.file();
     run_report(
         py,
-        move || report::check_model(&file, &req, &no_progress),
+        move |progress| report::check_model(&file, &req, progress),
         |r| r.to_json_pretty(),
     )
 }
@@ -929,8 +954,8 @@ fn calibrate(
         pairing,
         dense,
     };
-    let report = run_interruptible(py, move || {
-        report::calibrate(&machine_file, &req, &no_progress)
+    let report = run_interruptible(py, move |progress| {
+        report::calibrate(&machine_file, &req, progress)
     })?
     .map_err(report_err)?;
     let updated = report.updated_machine_file().map_err(report_err)?;

@@ -1,6 +1,7 @@
 """Ctrl-C while a long analysis runs: the call raises KeyboardInterrupt within a
 fraction of a second (the computation runs on a worker thread and the caller waits
-with the GIL released, checking for signals every 50 ms), and the interpreter goes on."""
+with the GIL released, checking for signals every 50 ms), the sweep stops at its next
+speed instead of keeping the library's threads busy, and the next call runs at once."""
 
 import signal
 import subprocess
@@ -20,8 +21,9 @@ try:
     print("finished", flush=True)
 except KeyboardInterrupt:
     print(f"interrupted {time.monotonic():.6f}", flush=True)
-# The interpreter is still usable, and so is the library.
-print("after", len(m.modal(1000, modes=4).modes), flush=True)
+# The interpreter is still usable, and so is the library: not queued behind the sweep.
+n = len(m.modal(1000, modes=4).modes)
+print(f"after {n} {time.monotonic():.6f}", flush=True)
 """
 
 
@@ -32,7 +34,7 @@ def test_sigint_interrupts_a_long_campbell_promptly():
     time.sleep(1.5)  # well inside the sweep (a dense 4001-speed Campbell of 252 DOF)
     sent = time.monotonic()
     p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=60)
+    out, err = p.communicate(timeout=120)
     assert p.returncode == 0, err
     lines = out.splitlines()
     assert lines[0].startswith("interrupted"), out
@@ -40,4 +42,8 @@ def test_sigint_interrupts_a_long_campbell_promptly():
     delay = float(lines[0].split()[1]) - sent
     # The sweep alone takes minutes; a generous bound keeps a loaded machine from failing it.
     assert delay < 2.0, f"KeyboardInterrupt {delay:.3f} s after SIGINT"
-    assert lines[1] == "after 4"
+    after = lines[1].split()
+    assert after[:2] == ["after", "4"], out
+    # One speed step of the sweep (a dense solve) and a 4-mode solve: seconds at most,
+    # where the abandoned sweep would have held the threads for minutes.
+    assert float(after[2]) - sent < 20.0, out
