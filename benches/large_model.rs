@@ -1,8 +1,9 @@
 //! A 12,006-DOF shaft (the one `tests/physics/large_model.rs` checks against Timoshenko), as
 //! the whole commands a user runs on it: `check-model` (target < 1 s; its peak
 //! memory is printed from the child's rusage, target < 200 MB) and `modal --modes 20`
-//! (target < 1 s; the session chooses shift-invert Arnoldi). There is no dense
-//! baseline: a dense solve of this model would need ~65 GiB, which is the point.
+//! (target < 1 s; the session chooses shift-invert Arnoldi), and `campbell --steps 51
+//! --modes 20` over 0–1000 rpm (target ≤ 10 s). There is no dense baseline: a dense
+//! solve of this model would need ~65 GiB, which is the point.
 
 #[path = "support/ratio.rs"]
 #[allow(dead_code)] // each bench uses a part of it
@@ -82,6 +83,21 @@ fn bench(c: &mut Criterion) {
         "--format",
         "json",
     ];
+    let sweep = [
+        "campbell",
+        "--model",
+        &model,
+        "--from-rpm",
+        "0",
+        "--to-rpm",
+        "1000",
+        "--steps",
+        "51",
+        "--modes",
+        "20",
+        "--format",
+        "json",
+    ];
     let medians = ratio::Medians::new();
     let mut group = c.benchmark_group("large_model_12006_dof");
     group
@@ -90,9 +106,11 @@ fn bench(c: &mut Criterion) {
         .warm_up_time(Duration::from_secs(1));
     group.bench_function("check_model", |b| b.iter(|| run(&check)));
     group.bench_function("modal_lowest_20", |b| b.iter(|| run(&modal)));
+    group.bench_function("campbell_51_lowest_20", |b| b.iter(|| run(&sweep)));
     group.finish();
     medians.print_target("large_model_12006_dof", "check_model", 1e9);
     medians.print_target("large_model_12006_dof", "modal_lowest_20", 1e9);
+    medians.print_target("large_model_12006_dof", "campbell_51_lowest_20", 10e9);
     for (name, args) in [
         ("check-model", &check[..]),
         ("modal --modes 20", &modal[..]),

@@ -33,7 +33,7 @@
 //!
 //! ```sh
 //! cargo build --bin geared_rotor_monitor --example soak
-//! target/debug/examples/soak --duration 120 --bags 100   # CI's 2-minute version
+//! target/debug/examples/soak --duration 120 --bags 30    # CI's 2-minute version
 //! nice -n 5 target/debug/examples/soak                   # 1 h and 1000 bags
 //! ```
 //!

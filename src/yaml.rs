@@ -17,6 +17,12 @@
 //! the value kept; duplicate keys are errors. A plain null written for a
 //! string field reads as its text (`name: ~` is `"~"`).
 //!
+//! Bounds: a document is read into at most [`MAX_NODES`] nodes and
+//! [`MAX_SCALAR_BYTES`] of scalar text, aliases expanded (the parser's budget), so an
+//! alias bomb of a few hundred bytes ends in an error after ≈ 10 MB and 20 ms
+//! (the parser's defaults, 250 000 nodes and 64 MiB, let 8 KB of text hold 70 MB);
+//! nesting is at most 64 deep.
+//!
 //! Must not: read or write files, or know any document layout: the callers
 //! own their layouts and wrap [`Error`] with the file it came from.
 
@@ -27,9 +33,21 @@ use serde::ser::{SerializeMap, SerializeSeq, Serializer};
 use serde::{Deserialize, Serialize};
 use serde_saphyr::options::{MergeKeyPolicy, NonFiniteFloatPolicy};
 
-/// The reader's options: YAML 1.2 core typing as `serde_yaml` 0.9 had it (see the module doc).
+/// Most nodes (scalars, sequences, mappings) one document may hold, aliases
+/// expanded: ≈ 90 times the largest file we ship (the fine paper rig, 542 nodes).
+pub const MAX_NODES: usize = 50_000;
+
+/// Most bytes of scalar text one document may hold, aliases expanded.
+pub const MAX_SCALAR_BYTES: usize = 4 << 20;
+
+/// The reader's options: YAML 1.2 core typing as `serde_yaml` 0.9 had it (see the
+/// module doc), within the budget of [`MAX_NODES`] and [`MAX_SCALAR_BYTES`].
 fn options() -> serde_saphyr::Options {
     serde_saphyr::options! {
+        budget: serde_saphyr::budget! {
+            max_nodes: MAX_NODES,
+            max_total_scalar_bytes: MAX_SCALAR_BYTES,
+        },
         strict_booleans: true,
         leading_zero_numbers_as_strings: true,
         allow_numeric_underscores: false,

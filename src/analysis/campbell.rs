@@ -338,6 +338,9 @@ fn sweep_run(
     tick: &(dyn Fn() + Sync),
 ) -> Result<(Vec<Vec<ModeSample>>, SessionStats), AnalysisError> {
     let mut session = ModalSession::new(options.solver);
+    if speeds.len() > 1 {
+        session = session.sweeping();
+    }
     let mut out = Vec::with_capacity(speeds.len());
     for &n in speeds {
         let op = operating_point_at(system, load_nm, n, &options.mesh_scale)?;

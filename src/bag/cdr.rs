@@ -5,6 +5,13 @@
 //! comes from header byte 1; the cdr-encoding crate does not read the header,
 //! so it is stripped here) and encoding one, always little endian with the
 //! header. Does not know any message type.
+//!
+//! Memory: decoding allocates for bytes present only. Every string and sequence
+//! length is checked against the bytes left before anything is taken, and a
+//! sequence grows as its elements decode (its length field reserves nothing), so a
+//! payload claiming 2³² elements fails at its end. A decoded value takes at most
+//! ≈ 12× its payload (the worst case: a sequence of empty strings, 4 bytes each on
+//! the wire, 24 in memory, doubled by the vector's growth).
 
 use byteorder::{BigEndian, LittleEndian};
 use serde::de::DeserializeOwned;

@@ -9,6 +9,15 @@
 //! stays at about a chunk however long the bag. Without a summary (a
 //! truncated or damaged file, or an unchunked one) the whole file is read
 //! and sorted, which is what salvaging needs anyway.
+//!
+//! Bounds: a record is buffered only as far as the file holds it, so a length
+//! field beyond the end of the file allocates nothing beyond the file. A chunk's
+//! decompressed content is allocated as its header claims, up to max(file size,
+//! 64 MiB) (`MIN_RECORD_LIMIT_BYTES`), one chunk at a time. Every record is
+//! checked by [`super::mcap_check`] before the crate parses it (the crate reserves
+//! a string's claimed length before reading it). Past that, memory is
+//! the messages held: about a chunk's when streaming, all of them (decompressed)
+//! when the file is read whole.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -17,6 +26,7 @@ use std::sync::Arc;
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
+use super::mcap_check;
 use super::qos;
 use super::reader::{RawMessage, TopicInfo};
 use super::BagError;
@@ -45,19 +55,36 @@ struct Scan {
 }
 
 impl Scan {
-    /// The error of a record that could not be read at byte `at` of `total`.
-    fn mcap_error(&self, path: &Path, source: mcap::McapError, at: u64, total: u64) -> BagError {
+    /// Where the reading stopped: messages so far, the last log time, byte `at` of `total`.
+    fn reached(&self, at: u64, total: u64) -> String {
         let last = self
             .last_log_time_ns
             .map_or(String::new(), |t| format!(", last log time {t} ns"));
+        format!(
+            "reading records after {} messages{last} (read {at} of {total} bytes)",
+            self.message_count
+        )
+    }
+
+    /// The error of a record that could not be read at byte `at` of `total`.
+    fn mcap_error(&self, path: &Path, source: mcap::McapError, at: u64, total: u64) -> BagError {
         BagError::Mcap {
             path: path.to_path_buf(),
-            what: format!(
-                "reading records after {} messages{last} (read {at} of {total} bytes)",
-                self.message_count
-            ),
+            what: self.reached(at, total),
             source,
         }
+    }
+
+    /// A record [`mcap_check::record_fits`] refused (`why`).
+    fn damaged_record(&self, path: &Path, opcode: u8, why: &str, at: u64, total: u64) -> BagError {
+        let name = mcap_check::record_name(opcode);
+        BagError::invalid(
+            path,
+            format!(
+                "{}: a damaged {name} record (opcode {opcode:#04x}): {why}",
+                self.reached(at, total)
+            ),
+        )
     }
 
     /// Takes in one record: schemas and channels are remembered, a message is
@@ -203,13 +230,16 @@ fn scan_into(out: &mut Scan, path: &Path, bytes: &[u8], keep_data: bool, prechec
                 remaining = &remaining[n..];
                 continue;
             }
-            Ok(LinearReadEvent::Record { opcode, data }) => mcap::parse_record(opcode, data),
-            Err(e) => Err(e),
+            Ok(LinearReadEvent::Record { opcode, data }) => {
+                match mcap_check::record_fits(opcode, data) {
+                    Ok(()) => mcap::parse_record(opcode, data)
+                        .map_err(|source| out.mcap_error(path, source, at, total)),
+                    Err(why) => Err(out.damaged_record(path, opcode, why, at, total)),
+                }
+            }
+            Err(e) => Err(out.mcap_error(path, e, at, total)),
         };
-        let taken = match record {
-            Ok(r) => out.record(path, r, keep_data),
-            Err(source) => Err(out.mcap_error(path, source, at, total)),
-        };
+        let taken = record.and_then(|r| out.record(path, r, keep_data));
         match taken {
             Ok(Some(message)) => out.messages.push(message),
             Ok(None) => {}
@@ -362,6 +392,13 @@ fn read_summary(path: &Path) -> Result<Option<mcap::Summary>, BagError> {
     let limit = usize::try_from(size)
         .unwrap_or(usize::MAX)
         .max(MIN_RECORD_LIMIT_BYTES);
+    // The summary reader parses its records without a hook in between: they are
+    // checked first, and a summary with a damaged record is not used.
+    match mcap_check::summary_fits(&mut file, size) {
+        Ok(true) => {}
+        Ok(false) | Err(_) => return Ok(None),
+    }
+    file.rewind().map_err(io("seeking the MCAP file"))?;
     // The summary reader can panic on corrupt input; a failure here only means
     // "no usable summary": the linear scan then says what is wrong.
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -530,7 +567,10 @@ impl Stream {
                 Ok(LinearReadEvent::ReadRequest(need)) => {
                     // Everything fed before this request has been yielded.
                     let yielded_up_to = *fed;
-                    let buffer = reader.insert(need);
+                    // Never more than the file still holds: the reader asks for what a
+                    // record's length field claims, before any of it is there.
+                    let left = usize::try_from(size.saturating_sub(*fed)).unwrap_or(usize::MAX);
+                    let buffer = reader.insert(need.min(left));
                     let mut n = 0;
                     while n < buffer.len() {
                         match file.read(&mut buffer[n..]) {
@@ -552,6 +592,9 @@ impl Stream {
                 }
                 Ok(LinearReadEvent::Record { opcode, data }) => {
                     let at = *fed;
+                    if let Err(why) = mcap_check::record_fits(opcode, data) {
+                        return Some(Err(state.damaged_record(path, opcode, why, at, *size)));
+                    }
                     match mcap::parse_record(opcode, data) {
                         Ok(record) => state.record(path, record, true).map(Event::Record),
                         Err(source) => Err(state.mcap_error(path, source, at, *size)),

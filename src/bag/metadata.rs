@@ -3,6 +3,10 @@
 //!
 //! Owns the YAML layout only; which files to open and how to read them is the
 //! reader's business. Fields a version lacks read as empty or zero.
+//!
+//! Bounds: the text is read within the YAML budget of [`crate::yaml`] (an alias
+//! bomb ends there, with an error); the counts it gives (`message_count`, per
+//! topic and per file) are reported, never used to size anything.
 
 use std::path::Path;
 

@@ -9,6 +9,7 @@
 
 pub mod cdr;
 mod error;
+mod mcap_check;
 mod mcap_file;
 pub mod metadata;
 pub mod play_schedule;

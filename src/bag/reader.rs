@@ -15,6 +15,11 @@
 //! the bag holds while it or one of its iterators lives; a damaged `.zstd`
 //! keeps what decompressed and reports the error after its messages. In
 //! `message` mode each payload is decompressed as it is read.
+//!
+//! Bounds: a payload decompresses to at most [`MAX_PAYLOAD_BYTES`] (256 MiB; a
+//! 64 KiB zstd frame can claim gigabytes); one beyond is skipped and reported like
+//! a damaged one. A file-compressed storage file is decompressed to the temporary
+//! directory in full, as rosbag2 does. The storage readers state their own bounds.
 
 use std::collections::{BTreeMap, HashSet, VecDeque};
 use std::path::{Path, PathBuf};
@@ -122,6 +127,24 @@ fn decompress_file_inner(source: &Path, target: &Path) -> Result<(), BagError> {
         )
     })?;
     flushed.map_err(|e| BagError::io(target, "writing the decompressed storage file", e))
+}
+
+/// Largest payload a `message`-compressed bag's message may decompress to.
+pub const MAX_PAYLOAD_BYTES: usize = 256 << 20;
+
+/// One zstd-compressed payload, decompressed, if it stays within `limit` bytes.
+fn decompress_payload(data: &[u8], limit: usize) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut out = Vec::new();
+    zstd::stream::Decoder::new(data)?
+        .take(limit as u64 + 1)
+        .read_to_end(&mut out)?;
+    if out.len() > limit {
+        return Err(std::io::Error::other(format!(
+            "it decompresses to more than {limit} bytes"
+        )));
+    }
+    Ok(out)
 }
 
 const MCAP_MAGIC: &[u8] = &[0x89, b'M', b'C', b'A', b'P', 0x30, b'\r', b'\n'];
@@ -517,7 +540,7 @@ impl Iterator for Messages {
             if !self.message_compressed {
                 return Some(Ok(m));
             }
-            match zstd::decode_all(m.data.as_slice()) {
+            match decompress_payload(&m.data, MAX_PAYLOAD_BYTES) {
                 Ok(data) => {
                     m.data = data;
                     return Some(Ok(m));
@@ -584,5 +607,23 @@ impl TypeFilter {
     pub fn kept_topics(&self) -> Vec<&str> {
         let names: BTreeMap<&str, ()> = self.kept.iter().map(|(n, _)| (n.as_str(), ())).collect();
         names.into_keys().collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Read;
+
+    #[test]
+    fn a_payload_decompresses_within_its_limit_only() {
+        let small = zstd::encode_all(&[7u8; 1000][..], 3).unwrap();
+        assert_eq!(decompress_payload(&small, 1000).unwrap(), vec![7u8; 1000]);
+        // 4 MiB of zeros in a few hundred bytes: stopped at the limit, not read whole.
+        let bomb = zstd::encode_all(std::io::repeat(0).take(4 << 20), 19).unwrap();
+        assert!(bomb.len() < 1024, "{} bytes", bomb.len());
+        let e = decompress_payload(&bomb, 1 << 20).unwrap_err();
+        assert!(e.to_string().contains("more than 1048576 bytes"), "{e}");
+        assert!(decompress_payload(b"not zstd", 1 << 20).is_err());
     }
 }

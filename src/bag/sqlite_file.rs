@@ -2,6 +2,10 @@
 //! tables `topics` and `messages` (and `message_definitions` from schema 4,
 //! not needed for reading). Messages come in pages, `ORDER BY timestamp, id`,
 //! so a damaged page ends the reading after every row before it.
+//!
+//! Bounds: a page holds at most 2048 rows or `PAGE_BYTES` (8 MiB) of payloads,
+//! whichever comes first (plus the row that crosses it); a single payload is as
+//! large as SQLite reads it from the file's pages (at most its 1 GB blob limit).
 
 use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
@@ -15,6 +19,10 @@ use super::BagError;
 
 /// Rows fetched per query while streaming messages.
 const PAGE_ROWS: i64 = 2048;
+
+/// A page ends early once its payloads reach this many bytes (large messages:
+/// 2048 camera frames would be gigabytes).
+const PAGE_BYTES: usize = 8 << 20;
 
 fn open(path: &Path) -> Result<Connection, BagError> {
     Connection::open_with_flags(
@@ -216,6 +224,7 @@ impl Stream {
         );
         let path = self.path.clone();
         let mut rows: Vec<(i64, i64, i64, Vec<u8>)> = Vec::new();
+        let mut full = false;
         let result = (|| -> rusqlite::Result<()> {
             let mut stmt = conn.prepare_cached(
                 "SELECT id, topic_id, timestamp, data FROM messages \
@@ -223,12 +232,19 @@ impl Stream {
                  ORDER BY timestamp, id LIMIT ?3",
             )?;
             let mut q = stmt.query(rusqlite::params![self.after.0, self.after.1, PAGE_ROWS])?;
+            let mut bytes = 0usize;
             while let Some(row) = q.next()? {
-                rows.push((row.get(0)?, row.get(1)?, row.get(2)?, row.get(3)?));
+                let data: Vec<u8> = row.get(3)?;
+                bytes = bytes.saturating_add(data.len());
+                rows.push((row.get(0)?, row.get(1)?, row.get(2)?, data));
+                if bytes >= PAGE_BYTES {
+                    full = true;
+                    break;
+                }
             }
             Ok(())
         })();
-        if rows.len() < PAGE_ROWS as usize {
+        if rows.len() < PAGE_ROWS as usize && !full {
             self.done = true;
         }
         for (id, topic_id, timestamp, data) in rows {
@@ -291,5 +307,59 @@ pub(crate) fn messages(path: PathBuf) -> impl Iterator<Item = Result<RawMessage,
         pending_error: None,
         done: false,
         started: false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A schema-1 bag (topics without QoS) of `count` payloads of `size` bytes.
+    fn bag_of(path: &Path, count: i64, size: usize) {
+        let conn = Connection::open(path).unwrap();
+        conn.execute_batch(
+            "CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL, \
+             serialization_format TEXT NOT NULL);
+             INSERT INTO topics VALUES (1, '/camera', 'sensor_msgs/msg/Image', 'cdr');
+             CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL, \
+             timestamp INTEGER NOT NULL, data BLOB NOT NULL);",
+        )
+        .unwrap();
+        for k in 0..count {
+            conn.execute(
+                "INSERT INTO messages (topic_id, timestamp, data) VALUES (1, ?1, zeroblob(?2))",
+                rusqlite::params![1_000 + k, size as i64],
+            )
+            .unwrap();
+        }
+    }
+
+    #[test]
+    fn a_page_of_large_messages_stops_at_its_byte_bound() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("large.db3");
+        let size = 1 << 20;
+        bag_of(&path, 20, size);
+        let mut stream = Stream {
+            path: path.clone(),
+            conn: None,
+            topics: HashMap::new(),
+            after: (i64::MIN, i64::MIN),
+            page: VecDeque::new(),
+            pending_error: None,
+            done: false,
+            started: false,
+        };
+        stream.start().unwrap();
+        stream.fetch();
+        assert_eq!(
+            stream.page.len(),
+            PAGE_BYTES / size,
+            "one page: 8 MiB of 1 MiB rows"
+        );
+        assert!(!stream.done, "a page cut by bytes is not the last");
+        // Every message still comes, in order, once.
+        let times: Vec<i64> = messages(path).map(|m| m.unwrap().log_time_ns).collect();
+        assert_eq!(times, (1_000..1_020).collect::<Vec<_>>());
     }
 }

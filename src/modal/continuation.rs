@@ -27,7 +27,10 @@
 //!
 //! # Why no mode is missed
 //!
-//! The reference is complete (all 2n roots). It tracks the wanted modes plus
+//! The reference is complete: all 2n roots, or (past
+//! [`super::session::FIRST_ANSWER_ARNOLDI_DOF`], [`Continuation::adopt_lowest`]) a
+//! verified Arnoldi answer that is a complete lowest set reaching at least one root
+//! past the tracked ones. It tracks the wanted modes plus
 //! [`ContinuationOptions::guard_modes`] more (and whole clusters at the edge); the
 //! lowest untracked root there has |λ| = R. Roots move continuously with speed and
 //! load, so an untracked root can only enter the reported range by crossing the guard
@@ -360,6 +363,16 @@ impl Continuation {
         self.stats
     }
 
+    /// Simple roots of the held reference (each chord-Newton's Jacobian is one LU).
+    pub fn simple_root_count(&self) -> usize {
+        self.state.as_ref().map_or(0, |s| {
+            s.tracked
+                .iter()
+                .filter(|t| matches!(t.root, Root::Simple { .. }))
+                .count()
+        })
+    }
+
     /// True when a reference is held (the next update may continue).
     pub fn has_reference(&self) -> bool {
         self.state.is_some()
@@ -403,6 +416,70 @@ impl Continuation {
         let modes = self.adopt_reference(system, &sparse, &mats, all, point);
         self.stats.dense += 1;
         Ok((result(system, op, modes), UpdateKind::Dense(fallback)))
+    }
+
+    /// The continuation from the held reference to `op`, without a fallback: `Err`
+    /// names the failed check (or [`Fallback::NoReference`]), and the caller chooses
+    /// what replaces the answer (the session: Arnoldi past
+    /// [`super::session::FIRST_ANSWER_ARNOLDI_DOF`], whose answer becomes the next
+    /// reference through [`Continuation::adopt_lowest`]).
+    pub fn try_continue(
+        &mut self,
+        system: &System,
+        op: &OperatingPoint,
+    ) -> Result<ModalResult, Fallback> {
+        if self
+            .state
+            .as_ref()
+            .is_none_or(|s| s.count != self.options.mode_count)
+        {
+            return Err(Fallback::NoReference);
+        }
+        let sparse = system.sparse_matrices(op);
+        let mats = sparse.to_dense();
+        let spin = spin_signs(system, op);
+        self.check_families(&mats, system.model().node_dof_count());
+        let modes = self.continue_to(system, &sparse, &mats, &spin, (op.speed_rpm, op.load_nm))?;
+        self.stats.continued += 1;
+        Ok(result(system, op, modes))
+    }
+
+    /// True when `lowest`, a complete lowest set at one point (the lowest roots by |λ|
+    /// with none left out, e.g. a verified Arnoldi answer), can serve as a reference
+    /// reporting its lowest `count`: it holds the guard band and at least one root above
+    /// it (the untracked floor of check 3), or every root of the model (`all_modes`).
+    pub fn can_adopt(&self, lowest: &[Mode], count: usize, all_modes: bool) -> bool {
+        let count = count.min(lowest.len());
+        all_modes || tracked_count(lowest, count, self.options.guard_modes) < lowest.len()
+    }
+
+    /// Makes `lowest` at `op` the reference (see [`Continuation::can_adopt`]; a set
+    /// that does not pass it is not adopted and the next update has no reference),
+    /// reporting its lowest `count` modes, which are returned. The set comes from
+    /// another solver (Arnoldi): its roots seed the chord-Newton iterations and the
+    /// cluster subspaces as a dense reference's would, and the check-3 floor is the
+    /// lowest root above the tracked ones in it.
+    pub fn adopt_lowest(
+        &mut self,
+        system: &System,
+        op: &OperatingPoint,
+        lowest: Vec<Mode>,
+        count: usize,
+        all_modes: bool,
+    ) -> ModalResult {
+        if !self.can_adopt(&lowest, count, all_modes) {
+            self.state = None;
+            let mut modes = lowest;
+            modes.truncate(count);
+            return result(system, op, modes);
+        }
+        let sparse = system.sparse_matrices(op);
+        let mats = sparse.to_dense();
+        self.check_families(&mats, system.model().node_dof_count());
+        self.options.mode_count = count;
+        let modes =
+            self.adopt_reference(system, &sparse, &mats, lowest, (op.speed_rpm, op.load_nm));
+        result(system, op, modes)
     }
 
     /// A dense solve at `op` that becomes the reference, with the mode count chosen by

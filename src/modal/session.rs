@@ -8,7 +8,8 @@
 //! | model | want | method | why |
 //! |---|---|---|---|
 //! | any | all modes | dense ([`super::dense`]) | only the full solve has them all |
-//! | ≤ [`CONTINUATION_MAX_DOF`] DOF | lowest / up to f | continuation ([`super::continuation`]), dense at the first point and whenever a check fails; past [`FIRST_ANSWER_ARNOLDI_DOF`] the first answer is Arnoldi's, and after one failed check (not the first point) the session answers by Arnoldi from then on | on the 72-DOF rig a continued point costs a fraction of a dense solve (benches/online.rs); at 300 DOF a dense fallback costs ≈ 10 Arnoldi answers, and an isotropic rotor's clusters fail the continuation at nearly every point (the ROSS single rotor: 17 of 21) |
+//! | ≤ [`FIRST_ANSWER_ARNOLDI_DOF`] DOF | lowest / up to f | continuation ([`super::continuation`]), dense at the first point and whenever a check fails | on the 72-DOF rig a continued point costs a fraction of a dense solve (benches/online.rs) |
+//! | ≤ [`CONTINUATION_MAX_DOF`] DOF | lowest / up to f | continuation whose references are Arnoldi answers (with the guard band and the root above it): Arnoldi at the first point and wherever a check fails, never dense; after [`MAX_FAILED_CONTINUATIONS`] failed checks or costly points (Jacobians of more than half the simple roots refreshed) Arnoldi alone | at 300 DOF a dense reference costs ≈ 15–20 Arnoldi answers (it was the larger part of the ROSS comparison's Campbell); the spur pair continues 20 of 21 points at ≈ 1.5 ms against ≈ 5–9 ms by Arnoldi, the single rotor's gyroscopic pairs refresh ≈ 14 of 20 Jacobians a point, no cheaper than Arnoldi |
 //! | larger | lowest / up to f | shift-invert Arnoldi ([`super::arnoldi`]), mode count carried from the last point | continuation's dense references and (n+1)² factorisations cost more than they save past a few hundred DOF |
 //!
 //! `Solver::Dense` overrides the choice (every point dense, all modes, then trimmed to
@@ -45,10 +46,16 @@ use std::collections::BTreeMap;
 /// Beyond ~400 DOF the dense reference (O(n³), ≈ 1 s at 600 DOF) outweighs it.
 pub const CONTINUATION_MAX_DOF: usize = 400;
 
-/// Above this size the first answer of a session is Arnoldi's, not the continuation's
-/// dense reference: a one-off `modal` of a 252-DOF model takes ≈ 20 ms by Arnoldi
-/// against ≈ 100 ms dense; the continuation takes over from the second point on.
+/// Above this size the continuation's references are Arnoldi answers, not dense
+/// solves: a one-off `modal` of a 252-DOF model takes ≈ 20 ms by Arnoldi against
+/// ≈ 100 ms dense; the continuation takes over from the second point on, from the
+/// first point's Arnoldi answer (and from an Arnoldi answer wherever a check fails).
 pub const FIRST_ANSWER_ARNOLDI_DOF: usize = 200;
+
+/// Past [`FIRST_ANSWER_ARNOLDI_DOF`], failed continuation checks (or continued points
+/// that refreshed the Jacobians of more than half the simple roots: as costly as an
+/// Arnoldi answer) after which a session answers by Arnoldi alone.
+pub const MAX_FAILED_CONTINUATIONS: u32 = 2;
 
 /// What a caller needs from a solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -124,10 +131,25 @@ pub struct ModalSession {
     stats: SessionStats,
     /// Continuation counters of solvers replaced since (steps, refreshes, clusters).
     newton_base: (u64, u64, u64),
-    /// The continuation fell back to a dense solve for a check on a model past
-    /// [`FIRST_ANSWER_ARNOLDI_DOF`]: from then on this session answers by Arnoldi
-    /// (see [`CONTINUATION_MAX_DOF`]).
+    /// [`MAX_FAILED_CONTINUATIONS`] reached on a model past
+    /// [`FIRST_ANSWER_ARNOLDI_DOF`]: from then on this session answers by Arnoldi.
     continuation_given_up: bool,
+    /// Past [`FIRST_ANSWER_ARNOLDI_DOF`]: the last Arnoldi answer (with its guard band
+    /// and the root above it), kept to become the continuation's reference if another
+    /// point follows (a one-off solve does not pay for the reference's factorisations).
+    pending_reference: Option<PendingReference>,
+    /// Continuation checks failed past [`FIRST_ANSWER_ARNOLDI_DOF`].
+    failed_continuations: u32,
+    /// More points will follow ([`ModalSession::sweeping`]).
+    sweep: bool,
+}
+
+/// An Arnoldi answer waiting to become a continuation reference.
+struct PendingReference {
+    op: OperatingPoint,
+    modes: Vec<Mode>,
+    count: usize,
+    all_modes: bool,
 }
 
 impl ModalSession {
@@ -141,7 +163,20 @@ impl ModalSession {
             stats: SessionStats::default(),
             newton_base: (0, 0, 0),
             continuation_given_up: false,
+            pending_reference: None,
+            failed_continuations: 0,
+            sweep: false,
         }
+    }
+
+    /// A session told that more points follow (a sweep): past
+    /// [`FIRST_ANSWER_ARNOLDI_DOF`] its first answer is already the Arnoldi answer with
+    /// the continuation's guard band (≈ 2× a plain one's cost at 300 DOF), which the
+    /// second point continues from. Without it the first answer is the plain Arnoldi
+    /// answer a one-off solve needs, and the guarded one comes at the second point.
+    pub fn sweeping(mut self) -> Self {
+        self.sweep = true;
+        self
     }
 
     /// The method of the last answer and why.
@@ -162,6 +197,7 @@ impl ModalSession {
     /// Forgets the carried state (the next solve starts afresh).
     pub fn reset(&mut self) {
         self.continuation.reset();
+        self.pending_reference = None;
     }
 
     /// The modes `want` asks for at `op` of `system` (the same system at every call
@@ -178,7 +214,7 @@ impl ModalSession {
             (_, Solver::Dense) => (Method::Dense, "--solver dense"),
             _ if n <= CONTINUATION_MAX_DOF
                 && !self.continuation_given_up
-                && (n <= FIRST_ANSWER_ARNOLDI_DOF || self.last.is_some()) =>
+                && (n <= FIRST_ANSWER_ARNOLDI_DOF || self.last.is_some() || self.sweep) =>
             {
                 (
                     Method::Continuation,
@@ -206,7 +242,7 @@ impl ModalSession {
                 speed_rpm = op.speed_rpm,
                 "modal answer failed verification; recomputing"
             );
-            self.continuation.reset();
+            self.reset();
             result = if check_dense_fits(n).is_ok() {
                 used = Method::Dense;
                 why = "recomputed: the faster answer failed verification";
@@ -267,6 +303,9 @@ impl ModalSession {
         op: &OperatingPoint,
         want: &Want,
     ) -> Result<ModalResult, ModalError> {
+        if system.dof_count() > FIRST_ANSWER_ARNOLDI_DOF {
+            return self.continued_from_arnoldi(system, op, want);
+        }
         let all_modes = std::cell::Cell::new(self.all_modes);
         let choose = |all: &[Mode]| {
             all_modes.set(all.len());
@@ -275,14 +314,7 @@ impl ModalSession {
         let (r, kind) = match *want {
             Want::Lowest(count) => {
                 if self.continuation.options().mode_count != count {
-                    let c = self.continuation.stats();
-                    self.newton_base.0 += c.steps;
-                    self.newton_base.1 += c.refreshed_jacobians;
-                    self.newton_base.2 += c.cluster_updates;
-                    self.continuation = Continuation::new(ContinuationOptions {
-                        mode_count: count,
-                        ..ContinuationOptions::default()
-                    });
+                    self.replace_continuation(count);
                 }
                 self.continuation.solve(system, op)?
             }
@@ -311,13 +343,6 @@ impl ModalSession {
             },
             UpdateKind::Dense(f) => {
                 self.count_fallback(f.as_str());
-                // Past the Arnoldi size a dense fallback costs about ten Arnoldi
-                // answers; a model whose clusters or checks defeat the continuation once
-                // (an isotropic rotor's pairs) does so at most points, so the session
-                // stops trying. The first point of a continuation is not a failure.
-                if system.dof_count() > FIRST_ANSWER_ARNOLDI_DOF && f != Fallback::NoReference {
-                    self.continuation_given_up = true;
-                }
                 MethodChoice {
                     method: Method::Dense,
                     reason: match f {
@@ -332,6 +357,128 @@ impl ModalSession {
         verify::annotate(&system.sparse_matrices(op), &mut modes);
         trim(&mut modes, want);
         Ok(result(system, op, modes))
+    }
+
+    /// The continuation past [`FIRST_ANSWER_ARNOLDI_DOF`]: its references are Arnoldi
+    /// answers, never dense solves (≈ 60–100 ms at 300 DOF against ≈ 5 ms): the first
+    /// point and every point where a check fails is answered by Arnoldi with the guard
+    /// band and the root above it, and that answer is the reference of the next
+    /// continued point. After [`MAX_FAILED_CONTINUATIONS`] failed checks the session
+    /// answers by Arnoldi alone (a model whose clusters defeat the continuation does so
+    /// at most points).
+    fn continued_from_arnoldi(
+        &mut self,
+        system: &System,
+        op: &OperatingPoint,
+        want: &Want,
+    ) -> Result<ModalResult, ModalError> {
+        if let Want::Lowest(count) = *want {
+            if self.continuation.options().mode_count != count {
+                self.replace_continuation(count);
+                self.pending_reference = None;
+            }
+        }
+        if let Some(p) = self.pending_reference.take() {
+            self.continuation
+                .adopt_lowest(system, &p.op, p.modes, p.count, p.all_modes);
+        }
+        if self.continuation.has_reference() {
+            let refreshed = self.continuation.stats().refreshed_jacobians;
+            match self.continuation.try_continue(system, op) {
+                Ok(r) if covers(&r.modes, want) || r.modes.len() >= self.all_modes => {
+                    // Each refreshed Jacobian is a sparse LU of P; past about half the
+                    // simple roots' a continued point costs what an Arnoldi answer does
+                    // (the ROSS single rotor's gyroscopic pairs: ≈ 14 of 20 every
+                    // point), so such points count against the continuation.
+                    let refreshes = self.continuation.stats().refreshed_jacobians - refreshed;
+                    if 2 * refreshes as usize > self.continuation.simple_root_count() {
+                        self.failed_continuations += 1;
+                        if self.failed_continuations >= MAX_FAILED_CONTINUATIONS {
+                            self.continuation_given_up = true;
+                            self.continuation.reset();
+                        }
+                    }
+                    self.last = Some(MethodChoice {
+                        method: Method::Continuation,
+                        reason: "continued from the last point",
+                    });
+                    let mut modes = r.modes;
+                    verify::annotate(&system.sparse_matrices(op), &mut modes);
+                    trim(&mut modes, want);
+                    return Ok(result(system, op, modes));
+                }
+                // A band whose modes moved past the tracked ones.
+                Ok(_) => self.count_fallback(Fallback::Guard.as_str()),
+                // The trust region reached: a new reference, not a failure.
+                Err(f @ Fallback::Drift) => self.count_fallback(f.as_str()),
+                Err(f) => {
+                    self.count_fallback(f.as_str());
+                    self.failed_continuations += 1;
+                    if self.failed_continuations >= MAX_FAILED_CONTINUATIONS {
+                        self.continuation_given_up = true;
+                    }
+                }
+            }
+            self.continuation.reset();
+        }
+        self.arnoldi_reference(system, op, want)
+    }
+
+    /// An Arnoldi answer to `want` at `op` that holds the continuation's guard band and
+    /// the root above it (kept as the pending reference; the returned modes are trimmed
+    /// to the want).
+    fn arnoldi_reference(
+        &mut self,
+        system: &System,
+        op: &OperatingPoint,
+        want: &Want,
+    ) -> Result<ModalResult, ModalError> {
+        let guard = self.continuation.options().guard_modes;
+        let start = match *want {
+            Want::Lowest(count) => count + guard + 1,
+            _ => self.arnoldi_count.max(1) + guard + 1,
+        };
+        let continuation = &self.continuation;
+        let enough =
+            |m: &[Mode]| covers(m, want) && continuation.can_adopt(m, count_for(m, want), false);
+        let mut modes = arnoldi::solve_lowest_covering(system, op, start, enough)?;
+        // The covering solve stops short of `enough` only when the model has no more
+        // modes.
+        let all_modes = !enough(&modes);
+        if all_modes {
+            self.all_modes = modes.len();
+        }
+        verify::annotate(&system.sparse_matrices(op), &mut modes);
+        let count = count_for(&modes, want);
+        self.arnoldi_count = count.max(1);
+        let mut reported = modes.clone();
+        if self.continuation_given_up {
+            self.pending_reference = None;
+        } else {
+            self.pending_reference = Some(PendingReference {
+                op: op.clone(),
+                modes,
+                count,
+                all_modes,
+            });
+        }
+        trim(&mut reported, want);
+        self.last = Some(MethodChoice {
+            method: Method::Arnoldi,
+            reason: "shift-invert Arnoldi: the continuation's next reference",
+        });
+        Ok(result(system, op, reported))
+    }
+
+    fn replace_continuation(&mut self, count: usize) {
+        let c = self.continuation.stats();
+        self.newton_base.0 += c.steps;
+        self.newton_base.1 += c.refreshed_jacobians;
+        self.newton_base.2 += c.cluster_updates;
+        self.continuation = Continuation::new(ContinuationOptions {
+            mode_count: count,
+            ..ContinuationOptions::default()
+        });
     }
 
     fn arnoldi(

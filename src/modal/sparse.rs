@@ -29,6 +29,12 @@ const RIGID_BODY_RESIDUAL: f64 = 1e-10;
 /// Bound on the rigid-body iteration; it converges in a few steps on every model
 /// whose first elastic mode is above ~1 Hz.
 const RIGID_BODY_MAX_STEPS: usize = 60;
+/// Steps after the residual test passes. ‖Kφ‖ hides what is left of the soft elastic
+/// modes (a bearing-supported bounce at 24 Hz moves K φ by only ω²‖Mφ‖), which the
+/// continuation's freeness test ‖Dφ‖ ≤ 1e-10 ‖D‖‖φ‖ then sees through the gyroscopic
+/// coupling (the torsional rigid mode of the ROSS single rotor: 2.9e-10 without these
+/// steps); each step damps them by τ/(ω² + τ) again.
+const RIGID_BODY_POLISH_STEPS: usize = 2;
 
 /// M, D, K at an operating point on a pattern faer can factor.
 pub(crate) struct SparseSpace {
@@ -363,7 +369,8 @@ impl ModeSpace for SparseSpace {
         let mut v = DMatrix::<f64>::from_fn(n, block, |i, c| {
             1.0 + (((i + 1) * (c + 3) * 7919) % 101) as f64 / 101.0
         });
-        for _ in 0..RIGID_BODY_MAX_STEPS {
+        let mut polished = 0;
+        for _ in 0..RIGID_BODY_MAX_STEPS + RIGID_BODY_POLISH_STEPS {
             let mut w = self.mul_block(&self.mats.mass, &v);
             for c in 0..block {
                 let mut col: Vec<f64> = w.column(c).iter().copied().collect();
@@ -396,6 +403,9 @@ impl ModeSpace for SparseSpace {
             });
             v = ritz;
             if converged {
+                polished += 1;
+            }
+            if polished > RIGID_BODY_POLISH_STEPS {
                 let omega2: Vec<f64> = order.iter().map(|&o| evd.eigenvalues[o]).collect();
                 let zero = super::kernel::zero_root_threshold(self);
                 let kept = super::kernel::rigid_body_mode_count(zero_roots, &omega2, zero);

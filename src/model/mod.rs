@@ -3,6 +3,11 @@
 //! Owns the description file schema ([`schema`]), its validation (`validate`)
 //! and the typed [`Model`] the finite-element assembly reads. It does no
 //! matrix work: that belongs to `fem`.
+//!
+//! Bounds: a model has at most [`MAX_NODES`] nodes after subdivision; a file asking
+//! for more is refused before they are made (`subdivide` multiplies a few bytes of
+//! text into up to 1000 nodes, and the assembly's memory follows the node count).
+//! The text itself is read within the YAML budget of [`crate::yaml`].
 
 pub mod dof;
 pub mod error;
@@ -14,6 +19,11 @@ pub use error::ModelError;
 pub use gear::GearGeometry;
 
 use std::path::Path;
+
+/// Most nodes a model may have, subdivisions included: 60 000 DOF, five times the
+/// largest model the tests run (the 2001-node line shaft of the `large_model`
+/// bench); the assembled system of so many takes ≈ 40 MB.
+pub const MAX_NODES: usize = 10_000;
 
 /// Global node number: shafts' nodes are numbered one shaft after another.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]

@@ -215,6 +215,13 @@ fn shafts(
             if e.subdivide == 0 || e.subdivide > 1000 {
                 return Err(ctx.invalid(format!("{ep}.subdivide"), "must be between 1 and 1000"));
             }
+            // This element's nodes and the shaft's last one.
+            if next_node + e.subdivide + 1 > MAX_NODES {
+                return Err(ctx.invalid(
+                    format!("{ep}.subdivide"),
+                    format!("the model would have more than {MAX_NODES} nodes"),
+                ));
+            }
             let mat = match &e.material {
                 Some(m) => lookup_material(ctx, materials, &format!("{ep}.material"), m)?,
                 None => shaft_material,

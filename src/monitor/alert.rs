@@ -162,7 +162,7 @@ impl AlertMachine {
                 stamp_ns
             }
         };
-        if stamp_ns - since_ns >= dwell_ns {
+        if stamp_ns.saturating_sub(since_ns) >= dwell_ns {
             self.force(target, stamp_ns)
         } else {
             false

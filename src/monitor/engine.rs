@@ -36,6 +36,11 @@
 //!   the load and may trigger a solve; the next speed sample assesses with it).
 //!   STALE when no valid speed came for `stale_timeout_s`, detected on ticks and
 //!   stamped at the deadline.
+//! - **Memory** is set by the model and the configuration, not by the input: the
+//!   speed trend holds at most [`super::trend::MAX_SAMPLES`] samples, the cache at
+//!   most `critical_cache_entries` searches, and there is one alert machine per
+//!   (order, mode, meeting) the model's searches have produced; no sample is kept
+//!   beyond the trend window (the `engine` fuzz target and the soak hold this).
 //!
 //! Ticks: their clock (the node's) need not be the stamps' (header stamps of a
 //! replayed bag). The engine measures the time since the last valid speed sample in
@@ -175,7 +180,8 @@ pub enum PairTarget {
 /// Why an order is not covered.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Uncovered {
-    /// The order reaches above every mode the model has (`covered_hz`).
+    /// The order reaches above every mode examined (`covered_hz`): the model has none
+    /// above, or the speed is past the search ceiling (twice the trip speed).
     AboveModel { reach_hz: f64, covered_hz: f64 },
     /// The critical-speed search for this load failed.
     SearchFailed(String),
@@ -191,7 +197,7 @@ impl std::fmt::Display for Uncovered {
                 covered_hz,
             } => write!(
                 f,
-                "not covered: the order reaches {reach_hz:.0} Hz within the judged window, above the model's highest mode ({covered_hz:.0} Hz)"
+                "not covered: the order reaches {reach_hz:.0} Hz within the judged window, above the modes examined (every mode up to {covered_hz:.0} Hz: the model's highest, or the search's band for a speed above twice the trip speed)"
             ),
             Uncovered::SearchFailed(e) => write!(f, "not covered: critical-speed search failed: {e}"),
             Uncovered::Pending { load_nm } => write!(
@@ -652,7 +658,7 @@ impl Engine {
         }
         if let Some((last, _)) = self.inputs.speed {
             if stamp_ns < last {
-                if last - stamp_ns > self.timing.stale_ns {
+                if last.saturating_sub(stamp_ns) > self.timing.stale_ns {
                     self.time_reset();
                 } else {
                     self.counters.rejected_speed[Rejection::OutOfOrder.index()] += 1;
@@ -680,7 +686,7 @@ impl Engine {
             };
         }
         if let Some((last, _)) = self.inputs.load {
-            if stamp_ns < last && last - stamp_ns <= self.timing.stale_ns {
+            if stamp_ns < last && last.saturating_sub(stamp_ns) <= self.timing.stale_ns {
                 self.counters.rejected_load[Rejection::OutOfOrder.index()] += 1;
                 return StepOutput {
                     rejected: Some(Rejection::OutOfOrder),
@@ -857,11 +863,23 @@ impl Engine {
         }
     }
 
+    /// Highest speed a critical-speed search is made for: twice the envelope's top
+    /// (the trip speed). A speed above it (a glitch below `max_speed_rpm`, or a
+    /// machine far past its trip) is judged against the search made for this speed,
+    /// and every order reaching past what that search examined is WARN, not
+    /// searched: one sample of 100 000 rpm searched every mode below 110 000 rpm on
+    /// the bundled rig, seconds of work (found by the `engine` fuzz target).
+    fn search_ceiling_rpm(&self) -> f64 {
+        let (_, top) = self.analyzer.envelope_rpm();
+        2.0 * top
+    }
+
     /// Upper end of the window a search for a speed up to `speed_rpm` covers: past the
-    /// envelope and the speed by the judged margin, with 10 % more so speed noise at
-    /// the edge does not search again.
+    /// envelope and the speed (at most [`Engine::search_ceiling_rpm`]) by the judged
+    /// margin, with 10 % more so speed noise at the edge does not search again.
     fn search_hi_rpm(&self, speed_rpm: f64) -> f64 {
         let (_, top) = self.analyzer.envelope_rpm();
+        let speed_rpm = speed_rpm.min(self.search_ceiling_rpm());
         1.1 * top.max(speed_rpm) * (1.0 + self.config.judged_margin_fraction())
     }
 
@@ -908,7 +926,8 @@ impl Engine {
     /// The critical speeds to judge (`speed_rpm`, `load_nm`) by, and whether a search
     /// ran for them now.
     fn criticals_for(&mut self, stamp_ns: i64, load_nm: f64, speed_rpm: f64) -> Lookup {
-        let need_hi = speed_rpm * (1.0 + self.config.judged_margin_fraction());
+        let need_hi =
+            speed_rpm.min(self.search_ceiling_rpm()) * (1.0 + self.config.judged_margin_fraction());
         let width = self.config.bucket_width_nm();
         // Stay in the current bucket while the load is within 0.75 of a bucket width
         // of its centre, so noise at a bucket edge does not alternate two searches.

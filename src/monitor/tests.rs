@@ -8,7 +8,9 @@ use std::sync::{Arc, Mutex};
 use super::analyzer::{
     Analyzer, AnalyzerError, CriticalCrossing, ModalSnapshot, ModeInfo, Order, Search,
 };
-use super::engine::{Engine, EngineError, PairTarget, Rejection, Uncovered};
+use super::engine::{
+    Assessment, Engine, EngineError, PairAssessment, PairTarget, Rejection, Uncovered,
+};
 use super::{EngineConfig, Level};
 use crate::modal::{EnergyShares, ModeKind, Whirl};
 
@@ -24,6 +26,8 @@ pub(crate) struct Probe {
     fail_searches: Arc<AtomicBool>,
     /// What the fake's searches report as the model's highest mode, Hz.
     pub(crate) covered_hz: Arc<Mutex<f64>>,
+    /// The window of the last search, rpm.
+    last_search_hi_rpm: Arc<Mutex<f64>>,
 }
 
 impl Default for Probe {
@@ -34,6 +38,7 @@ impl Default for Probe {
             fail_solves: Arc::default(),
             fail_searches: Arc::default(),
             covered_hz: Arc::new(Mutex::new(f64::INFINITY)),
+            last_search_hi_rpm: Arc::new(Mutex::new(f64::NAN)),
         }
     }
 }
@@ -59,6 +64,14 @@ fn api684(af: f64, above: bool) -> f64 {
     } else {
         t.min(16.0)
     }
+}
+
+/// The assessment's coverage pairs.
+fn coverage_pairs(a: &Assessment) -> Vec<&PairAssessment> {
+    a.pairs
+        .iter()
+        .filter(|p| p.target == PairTarget::Coverage)
+        .collect()
 }
 
 fn freq(f0: f64, load_nm: f64) -> f64 {
@@ -132,10 +145,11 @@ impl Analyzer for Fake {
         &mut self,
         load_nm: f64,
         hi: f64,
-        _band_hz: f64,
+        band_hz: f64,
         orders: &[Order],
     ) -> Result<Search, AnalyzerError> {
         self.probe.searches.fetch_add(1, Ordering::Relaxed);
+        *self.probe.last_search_hi_rpm.lock().expect("lock") = hi;
         if self.probe.fail_searches.load(Ordering::Relaxed) {
             return Err(AnalyzerError::Search {
                 load_nm,
@@ -143,7 +157,8 @@ impl Analyzer for Fake {
                 reason: "no convergence".into(),
             });
         }
-        let covered_hz = *self.probe.covered_hz.lock().expect("lock");
+        // As the model's search: complete up to the band, or to the highest mode.
+        let covered_hz = self.probe.covered_hz.lock().expect("lock").min(band_hz);
         let mut out = Vec::new();
         for o in orders {
             for (i, (f0, z, w)) in MODES.iter().enumerate() {
@@ -612,11 +627,7 @@ fn an_order_reaching_above_every_mode_of_the_model_is_warn_not_ok() {
     e.on_speed(T0 + S, 2600.0);
     assert!(reach(2600.0) > 1700.0);
     let a = e.assessment().expect("a");
-    let coverage: Vec<_> = a
-        .pairs
-        .iter()
-        .filter(|p| p.target == PairTarget::Coverage)
-        .collect();
+    let coverage = coverage_pairs(a);
     assert_eq!(coverage.len(), 1, "{:?}", a.pairs);
     assert_eq!(coverage[0].order_index, 0);
     assert_eq!(coverage[0].level, Level::Warn, "at once, no dwell");
@@ -626,6 +637,46 @@ fn an_order_reaching_above_every_mode_of_the_model_is_warn_not_ok() {
     ));
     // Input 1× reaches 2600·1.445/60 ≈ 63 Hz: covered.
     assert!(coverage.iter().all(|p| p.order_index != 1));
+}
+
+#[test]
+fn a_speed_past_twice_the_trip_speed_is_warn_and_searched_no_higher() {
+    let (mut e, probe) = engine(); // envelope top (trip) 5500 rpm
+    let margin = e.config().judged_margin_fraction();
+    let ceiling_hi = 1.1 * 2.0 * 5500.0 * (1.0 + margin);
+    e.on_load(T0, 400.0);
+    e.on_speed(T0, 2500.0);
+    let a = e.assessment().expect("a");
+    assert!(a.pairs.iter().all(|p| p.uncovered.is_none()));
+    // A glitch of 90 000 rpm (below max_speed_rpm): searched to the ceiling only.
+    e.on_speed(T0 + 100 * S, 90_000.0);
+    let hi = *probe.last_search_hi_rpm.lock().expect("lock");
+    assert!(hi <= ceiling_hi * (1.0 + 1e-12), "searched to {hi} rpm");
+    let a = e.assessment().expect("a");
+    let coverage = coverage_pairs(a);
+    // Mesh 1× reaches 31 × 90 000 × (1 + m) / 60 Hz, past the band the ceiling's
+    // search examined (mesh 1× at its window): WARN. Input 1× reaches only a 31st of
+    // that, below the band: still covered.
+    assert_eq!(coverage.len(), 1, "{:?}", a.pairs);
+    assert_eq!(coverage[0].order_index, 0);
+    assert_eq!(coverage[0].level, Level::Warn);
+    assert!(matches!(
+        coverage[0].uncovered,
+        Some(Uncovered::AboveModel { covered_hz, .. }) if covered_hz < 31.0 * ceiling_hi / 60.0 * 1.000001
+    ));
+    assert!(a.worst_level >= Level::Warn);
+    // Faster still: the search made for the ceiling stands, no new one.
+    let searches = probe.searches.load(Ordering::Relaxed);
+    e.on_speed(T0 + 200 * S, 99_000.0);
+    assert_eq!(probe.searches.load(Ordering::Relaxed), searches);
+    // Back within the envelope: judged as before, with no coverage pair.
+    e.on_speed(T0 + 300 * S, 2500.0);
+    let a = e.assessment().expect("a");
+    assert!(
+        a.pairs.iter().all(|p| p.uncovered.is_none()),
+        "{:?}",
+        a.pairs
+    );
 }
 
 #[test]

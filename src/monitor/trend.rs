@@ -3,9 +3,16 @@
 //! sample-to-sample difference of a noisy encoder is mostly noise: over 2 s
 //! at 50 Hz with σ = 2 rpm the slope's σ is about 0.35 rpm/s.
 //!
+//! Memory: at most [`MAX_SAMPLES`] samples (2 s at 4 kHz), whatever the stamps:
+//! samples that share a stamp never age out of the window, so the count is
+//! bounded as well, the oldest going first.
+//!
 //! Must not: read clocks; time is the samples' stamps.
 
 use std::collections::VecDeque;
+
+/// Most samples the window holds.
+pub const MAX_SAMPLES: usize = 8192;
 
 /// Sliding-window slope estimator.
 #[derive(Clone, Debug)]
@@ -25,9 +32,12 @@ impl Trend {
 
     /// Adds a sample; drops those older than the window.
     pub fn push(&mut self, stamp_ns: i64, speed_rpm: f64) {
+        if self.samples.len() >= MAX_SAMPLES {
+            self.samples.pop_front();
+        }
         self.samples.push_back((stamp_ns, speed_rpm));
         while let Some(&(t, _)) = self.samples.front() {
-            if stamp_ns - t > self.window_ns {
+            if stamp_ns.saturating_sub(t) > self.window_ns {
                 self.samples.pop_front();
             } else {
                 break;
@@ -89,5 +99,25 @@ mod tests {
         t.push(0, 1.0);
         t.push(0, 2.0);
         assert_eq!(t.rpm_per_s(), 0.0, "no time span");
+    }
+
+    #[test]
+    fn a_stuck_stamp_keeps_the_window_bounded() {
+        // A publisher whose header stamp never moves: nothing ages out by time.
+        let mut t = Trend::new(2.0);
+        for k in 0..3 * MAX_SAMPLES {
+            t.push(1_000, k as f64);
+        }
+        assert_eq!(t.samples.len(), MAX_SAMPLES);
+        assert_eq!(
+            t.samples.front().map(|s| s.1),
+            Some((2 * MAX_SAMPLES) as f64)
+        );
+        assert_eq!(t.rpm_per_s(), 0.0, "no time span");
+        // Stamps at the ends of the i64 range: no overflow, the old one ages out.
+        t.clear();
+        t.push(i64::MIN, 1.0);
+        t.push(i64::MAX, 2.0);
+        assert_eq!(t.samples.len(), 1);
     }
 }

@@ -9,6 +9,9 @@
 //! `--ros-args` sections are allowed; each ends at `--` or at the next
 //! `--ros-args`. Unknown flags inside a ROS section are errors.
 //!
+//! Bounds: what it keeps is in proportion to the arguments (each read once); a
+//! `-p` value is read within the YAML budget of [`crate::yaml`].
+//!
 //! Must not: read files or the environment. Pure; the files are read by the parent module, [`crate::params`].
 
 use std::path::PathBuf;

@@ -20,6 +20,12 @@
 //! All parameters are read-only at run time in this version: the node
 //! declares them so `ros2 param list/get/describe` work, and rejects `set`.
 //!
+//! Bounds: a params file is read within the YAML budget of [`crate::yaml`] (an
+//! alias bomb ends there, with an error), and what it gives is in proportion to
+//! that tree; a node pattern is matched in O(pattern tokens × name tokens),
+//! whatever its `**`s (each `**` once tried every split of the name: 2000 of them
+//! were ~1e9 steps). Nothing is sized by a number in the file.
+//!
 //! Must not: talk to DDS or name a DDS type: this module is below every shell
 //! (node, replay, campaigns) and builds without the `ros` feature; the
 //! conversion to `ros2_client` parameter values lives in `ros::params`.
@@ -932,15 +938,30 @@ pub fn node_pattern_matches(pattern: &str, node_fqn: &str) -> bool {
     glob_tokens(&pat, &fqn)
 }
 
+/// One pass over the pattern, O(pattern tokens × name tokens) whatever the `**`s:
+/// `prefix[j]` says whether the pattern tokens read so far match `name[..j]`.
 fn glob_tokens(pat: &[&str], name: &[&str]) -> bool {
-    match pat.split_first() {
-        None => name.is_empty(),
-        Some((&"**", rest)) => (0..=name.len()).any(|skip| glob_tokens(rest, &name[skip..])),
-        Some((p, rest)) => match name.split_first() {
-            Some((n, name_rest)) => (*p == "*" || p == n) && glob_tokens(rest, name_rest),
-            None => false,
-        },
+    let mut prefix = vec![false; name.len() + 1];
+    prefix[0] = true;
+    for p in pat {
+        if *p == "**" {
+            // Any number of tokens: every j at or after a matched one.
+            let mut matched = false;
+            for m in prefix.iter_mut() {
+                matched |= *m;
+                *m = matched;
+            }
+        } else {
+            for j in (1..=name.len()).rev() {
+                prefix[j] = prefix[j - 1] && (*p == "*" || *p == name[j - 1]);
+            }
+            prefix[0] = false;
+        }
+        if !prefix.contains(&true) {
+            return false;
+        }
     }
+    prefix[name.len()]
 }
 
 struct Setter<'a> {
@@ -1371,6 +1392,27 @@ mod tests {
         assert!(node_pattern_matches("n", "/a/n"));
         assert!(node_pattern_matches("a/n", "/a/n"));
         assert!(!node_pattern_matches("/b/n", "/a/n"));
+        assert!(node_pattern_matches("/**/a/**/n", "/a/n"));
+        assert!(node_pattern_matches("/**/*/**", "/a/b/n"));
+        assert!(!node_pattern_matches("/**/*/*/*/*/**", "/a/b/n"));
+        assert!(node_pattern_matches("/a/**/**/n", "/a/n"));
+    }
+
+    #[test]
+    fn many_double_stars_are_linear_not_exponential() {
+        // Each `**` tried every split of the name: 3 tokens and 2000 `**` before a
+        // token that never matches were ~1e9 calls (found by the params_file fuzzer).
+        let pattern = format!("{}/nope", "/**".repeat(2000));
+        let start = std::time::Instant::now();
+        assert!(!node_pattern_matches(
+            &pattern,
+            "/rig/left/geared_rotor_monitor"
+        ));
+        assert!(node_pattern_matches(
+            &format!("{}/geared_rotor_monitor", "/**".repeat(2000)),
+            "/rig/left/geared_rotor_monitor"
+        ));
+        assert!(start.elapsed() < std::time::Duration::from_secs(1));
     }
 
     #[test]

@@ -127,23 +127,39 @@ pub fn run_node(
 /// A tracing subscriber, unless the program already installed one: our
 /// crate and rosout lines at `--log-level` (default info), other crates
 /// (RustDDS warns many times a second where loopback has no multicast flag)
-/// at error; `RUST_LOG` replaces this when set and no `--log-level` is given.
-/// Colour only when stderr is a terminal.
+/// at error; `RUST_LOG` (a `target=level` list) replaces this when set and no
+/// `--log-level` is given. Colour only when stderr is a terminal.
 fn init_tracing(argv: &[String]) {
     use std::io::IsTerminal;
-    use tracing_subscriber::EnvFilter;
+    use tracing_subscriber::filter::Targets;
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
+    use tracing_subscriber::Layer;
     let level = RosArgs::parse(argv).ok().and_then(|a| a.log_level);
-    let filter = match level {
-        Some(l) => EnvFilter::new(log_filter(l.as_filter())),
-        None => {
-            EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(log_filter("info")))
-        }
+    let default_filter = |level: &str| -> Targets {
+        log_filter(level)
+            .parse()
+            .unwrap_or_else(|_| Targets::new().with_default(tracing::Level::INFO))
     };
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
+    let filter = match (level, std::env::var("RUST_LOG")) {
+        (Some(l), _) => default_filter(l.as_filter()),
+        (None, Ok(text)) => {
+            match text.parse::<Targets>() {
+                Ok(targets) => targets,
+                Err(e) => {
+                    // No subscriber exists yet to log through: the one line goes to stderr.
+                    eprintln!("RUST_LOG={text:?} is not a target=level list ({e}); using the default filter");
+                    default_filter("info")
+                }
+            }
+        }
+        (None, Err(_)) => default_filter("info"),
+    };
+    let layer = tracing_subscriber::fmt::layer()
         .with_ansi(std::io::stderr().is_terminal())
         .with_writer(std::io::stderr)
-        .try_init();
+        .with_filter(filter);
+    let _ = tracing_subscriber::registry().with(layer).try_init();
 }
 
 /// The default `tracing` filter: `level` for our crate and `/rosout` lines, error
@@ -1020,6 +1036,24 @@ mod tests {
     use crate::msgs::{Header, Time};
 
     const WRITER: Gid = [7; 16];
+
+    #[test]
+    fn the_default_log_filter_is_a_target_list_for_every_level() {
+        use tracing::level_filters::LevelFilter;
+        use tracing_subscriber::filter::Targets;
+        for (level, ours) in [
+            ("debug", LevelFilter::DEBUG),
+            ("info", LevelFilter::INFO),
+            ("warn", LevelFilter::WARN),
+        ] {
+            let targets: Targets = log_filter(level).parse().expect("log_filter parses");
+            let of = |t: &str| targets.iter().find(|(name, _)| *name == t).map(|(_, l)| l);
+            assert_eq!(of("geared_rotor_monitor"), Some(ours), "{level}");
+            assert_eq!(of("ros2_client::rosout"), Some(ours), "{level}");
+            assert_eq!(of("rustdds::network::udp_listener"), Some(LevelFilter::OFF));
+            assert_eq!(targets.default_level(), Some(LevelFilter::ERROR));
+        }
+    }
 
     fn joints(stamp_ns: i64) -> InputItem {
         Ok((

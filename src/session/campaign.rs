@@ -192,7 +192,7 @@ impl BagSummary {
                 .filter(|t| t.level == level && t.previous_level != level)
                 .count() as u64
         };
-        let duration_s = (report.bag_end_ns - report.bag_start_ns) as f64 * 1e-9;
+        let duration_s = report.bag_end_ns.saturating_sub(report.bag_start_ns) as f64 * 1e-9;
         BagSummary {
             bag: planned.bag.clone(),
             out_dir: planned.out_dir.clone(),

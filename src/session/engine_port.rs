@@ -158,9 +158,9 @@ impl EnginePort {
     fn margins_due(&mut self, stamp_ns: i64, alerts_changed: bool) -> bool {
         let due = self.margins_period_ns == 0
             || alerts_changed
-            || self
-                .last_margins_ns
-                .is_none_or(|last| stamp_ns < last || stamp_ns - last >= self.margins_period_ns);
+            || self.last_margins_ns.is_none_or(|last| {
+                stamp_ns < last || stamp_ns.saturating_sub(last) >= self.margins_period_ns
+            });
         if due {
             self.last_margins_ns = Some(stamp_ns);
         }

@@ -59,7 +59,7 @@ impl Pacer {
             .get_or_insert((bag_ns, std::time::Instant::now()));
         let due = wall0
             + std::time::Duration::from_secs_f64(
-                ((bag_ns - t0) as f64 * 1e-9 / self.rate).max(0.0),
+                (bag_ns.saturating_sub(t0) as f64 * 1e-9 / self.rate).max(0.0),
             );
         let now = std::time::Instant::now();
         if due > now {

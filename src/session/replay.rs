@@ -149,7 +149,7 @@ pub fn transitions_of(alerts: &CriticalSpeedAlerts, bag_start_ns: i64) -> Vec<Tr
         .filter(|a| a.changed)
         .map(|a| Transition {
             stamp_ns,
-            bag_time_s: (stamp_ns - bag_start_ns) as f64 * 1e-9,
+            bag_time_s: stamp_ns.saturating_sub(bag_start_ns) as f64 * 1e-9,
             order: a.order.clone(),
             mode_index: a.mode_index,
             previous_level: a.previous_level,
@@ -684,7 +684,7 @@ impl Csv {
             write!(
                 f,
                 "{:.6},{stamp},{speed:.6},{load:.6},{worst}",
-                (stamp - bag_start_ns) as f64 * 1e-9
+                stamp.saturating_sub(bag_start_ns) as f64 * 1e-9
             )?;
             let number = |v: f64| {
                 if v.is_finite() {
@@ -745,7 +745,7 @@ impl BagSink {
 
     /// Keeps the smallest |margin| of every critical-speed and coverage pair of `m`.
     fn track_minimum(&mut self, m: &CriticalSpeedMargins) {
-        let t = (m.header.stamp.to_nanos() - self.bag_start_ns) as f64 * 1e-9;
+        let t = m.header.stamp.to_nanos().saturating_sub(self.bag_start_ns) as f64 * 1e-9;
         // Critical-speed pairs and coverage pairs (no mode: the order is not covered).
         for p in m
             .margins
@@ -1310,7 +1310,7 @@ impl Run {
                     critical_speed_rpm: c.critical_speed_rpm,
                     speed_margin_percent: c.speed_margin_percent,
                     required_margin_percent: c.required_margin_percent,
-                    bag_time_s: (c.stamp_ns - report.bag_start_ns) as f64 * 1e-9,
+                    bag_time_s: c.stamp_ns.saturating_sub(report.bag_start_ns) as f64 * 1e-9,
                     speed_rpm: c.speed_rpm,
                     worst_level: c.worst_level,
                     excitation: c.excitation,

@@ -10,6 +10,7 @@ mod common;
 mod bag_damaged;
 mod bag_read;
 mod bag_write;
+mod fuzz_corpus;
 mod replay_bags;
 mod replay_campaign;
 mod replay_memory;

@@ -95,8 +95,17 @@ fn replay_memory_is_flat_from_six_minutes_to_an_hour() {
     let dir = tempfile::tempdir().expect("tmp");
     let short = steady_bag(dir.path(), "six_minutes", 6);
     let long = steady_bag(dir.path(), "one_hour", 60);
-    let (n_short, peak_short) = replay_peak(&short, &dir.path().join("out_short"));
-    let (n_long, peak_long) = replay_peak(&long, &dir.path().join("out_long"));
+    // Each replay's peak is the lower of two runs: a run's peak moves by a few MB
+    // with how its threads' allocations met (61–65 MB for the same 6-minute bag on a
+    // loaded machine), and only the growth with the bag's length is the question.
+    let lower_of_two = |bag: &Path, out: &str| {
+        let (n, a) = replay_peak(bag, &dir.path().join(format!("{out}_a")));
+        let (m, b) = replay_peak(bag, &dir.path().join(format!("{out}_b")));
+        assert_eq!(n, m, "the same bag replayed twice");
+        (n, a.min(b))
+    };
+    let (n_short, peak_short) = lower_of_two(&short, "out_short");
+    let (n_long, peak_long) = lower_of_two(&long, "out_long");
     println!(
         "6 min: {n_short} messages, peak {peak_short:.1} MB; 60 min: {n_long} messages, peak {peak_long:.1} MB"
     );

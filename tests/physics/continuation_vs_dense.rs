@@ -7,6 +7,7 @@
 //! the near-defective clusters (the equal relaxation roots of the c = k·1 s bearings)
 //! and near-critically damped pairs included; the rigid-body mode is 0 Hz in both.
 
+use crate::campbell_steps::in_band_steps;
 use crate::common::*;
 use geared_rotor_monitor::analysis::campbell::RESONANT_DAMPING_LIMIT;
 use geared_rotor_monitor::analysis::{campbell, linspace, CampbellOptions};
@@ -199,7 +200,7 @@ fn online_campbell_has_the_dense_modes_at_every_step() {
             v
         })
         .collect();
-    assert_same_steps(&campbell_steps(&c), &want, "rig, band 3000 Hz");
+    assert_same_steps(&in_band_steps(&c), &want, "rig, band 3000 Hz");
     // The same sweep in parallel (one solver per core) gives the same tracks.
     let par = campbell(
         &system,
@@ -267,22 +268,6 @@ fn newton_critical_speeds_are_the_plain_dense_ones() {
     }
 }
 
-/// In-band (damped frequency, ζ) of every speed step of a Campbell sweep, sorted.
-fn campbell_steps(c: &geared_rotor_monitor::analysis::Campbell) -> Vec<Vec<(f64, f64)>> {
-    (0..c.speeds_rpm.len())
-        .map(|k| {
-            let mut got: Vec<(f64, f64)> = c
-                .tracks
-                .iter()
-                .filter(|t| t.present(k))
-                .map(|t| (t.frequencies_hz[k], t.damping_ratios[k]))
-                .collect();
-            got.sort_by(|a, b| a.0.total_cmp(&b.0));
-            got
-        })
-        .collect()
-}
-
 /// The same sweep with the default (fast) solver and with the dense one.
 fn fast_and_dense(
     system: &System,
@@ -329,13 +314,13 @@ fn band_sweep_matches_dense(system: &System, speeds: &[f64], band_hz: f64, what:
         ..CampbellOptions::default()
     };
     let (fast, dense) = fast_and_dense(system, 600.0, speeds, &options);
-    let want = campbell_steps(&dense);
+    let want = in_band_steps(&dense);
     let counts: Vec<usize> = want.iter().map(Vec::len).collect();
     assert!(
         counts.iter().all(|&c| c >= 5),
         "{what}: in-band modes per step: {counts:?}"
     );
-    assert_same_steps(&campbell_steps(&fast), &want, what);
+    assert_same_steps(&in_band_steps(&fast), &want, what);
 }
 
 #[test]
@@ -394,8 +379,8 @@ fn campbell_mode_count_keeps_the_lowest_modes_on_both_fast_paths() {
                 v
             })
             .collect();
-        assert_same_steps(&campbell_steps(&dense), &want, &format!("{file}: dense"));
-        assert_same_steps(&campbell_steps(&fast), &want, &format!("{file}: fast"));
+        assert_same_steps(&in_band_steps(&dense), &want, &format!("{file}: dense"));
+        assert_same_steps(&in_band_steps(&fast), &want, &format!("{file}: fast"));
     }
 }
 
@@ -447,5 +432,115 @@ fn fast_critical_speeds_of_a_large_model_are_the_dense_ones() {
             w.speed_rpm
         );
         assert!((g.damping_ratio - w.damping_ratio).abs() <= 1e-6);
+    }
+}
+
+/// Relative difference of `got` from `want`, 0 when both are 0.
+fn relative_difference(got: f64, want: f64) -> f64 {
+    if got == want {
+        0.0
+    } else {
+        (got - want).abs() / want.abs().max(got.abs())
+    }
+}
+
+#[test]
+fn ross_models_on_arnoldi_references_have_the_dense_modes_at_every_step() {
+    use geared_rotor_monitor::analysis::Campbell;
+    use geared_rotor_monitor::modal::session::{CONTINUATION_MAX_DOF, FIRST_ANSWER_ARNOLDI_DOF};
+    use geared_rotor_monitor::modal::{Method, ModalSession, Solver, Want};
+    // The 300-DOF models of the ROSS comparison (benches/peer): past
+    // FIRST_ANSWER_ARNOLDI_DOF the session's continuation starts from, and re-references
+    // on, Arnoldi answers (no dense solve on the fast path), the single rotor's
+    // gyroscopic pairs make it fall back to Arnoldi alone after two costly points; the
+    // 21-speed Campbell of `campbell --modes 14 --max-frequency-hz 5000` on both fast
+    // paths against dense, every step, each frequency and ζ to 1e-6 relative.
+    for (file, min_continued) in [
+        ("tests/data/ross_single_rotor.yaml", 1),
+        ("tests/data/ross_spur_pair.yaml", 15),
+    ] {
+        let system = rig(file);
+        let n = system.dof_count();
+        assert!(
+            n > FIRST_ANSWER_ARNOLDI_DOF && n <= CONTINUATION_MAX_DOF,
+            "{n}"
+        );
+        let speeds = linspace(0.0, 6000.0, 21);
+        // The session itself, mode by mode (rigid-body, kind and whirl included).
+        let mut session = ModalSession::new(Solver::Fast);
+        let (mut worst_f, mut worst_z) = (0.0f64, 0.0f64);
+        for &speed in &speeds {
+            let op = system.operating_point(speed, 0.0).unwrap();
+            let fast = session.solve(&system, &op, &Want::Lowest(14)).unwrap();
+            assert!(fast.verified, "{file} {speed} rpm: unverified");
+            let want = dense(&system, speed, 0.0, Some(14));
+            agree(&fast, &want, &format!("{file} {speed} rpm"));
+            for (m, d) in fast.modes.iter().zip(&want.modes) {
+                worst_f = worst_f.max(relative_difference(m.frequency_hz, d.frequency_hz));
+                // ζ relative where the dense ζ is above round-off (the single rotor is
+                // undamped: ζ ≈ 1e-17 in both).
+                if d.damping_ratio.abs() > 1e-12 {
+                    worst_z = worst_z.max(relative_difference(m.damping_ratio, d.damping_ratio));
+                } else {
+                    assert!(m.damping_ratio.abs() <= 1e-9, "{file} {speed} rpm: ζ");
+                }
+            }
+        }
+        let stats = session.stats();
+        assert_eq!(stats.answers.get(&Method::Dense), None, "{file}: {stats:?}");
+        assert!(
+            stats
+                .answers
+                .get(&Method::Continuation)
+                .copied()
+                .unwrap_or(0)
+                >= min_continued,
+            "{file}: {stats:?}"
+        );
+        assert_eq!((stats.recomputed, stats.unverified), (0, 0), "{file}");
+        assert!(worst_f < 1e-6, "{file}: frequency {worst_f:e}");
+        assert!(worst_z < 1e-6, "{file}: ζ {worst_z:e}");
+        // The Campbell sweep of the comparison, in one run and in parallel runs, against
+        // one dense sweep (a dense point's answer does not depend on the sweep's split).
+        let options = |parallel| CampbellOptions {
+            mode_count: Some(14),
+            min_frequency_hz: 0.0,
+            max_frequency_hz: 5000.0,
+            parallel,
+            ..CampbellOptions::default()
+        };
+        let dense_sweep: Campbell = campbell(
+            &system,
+            0.0,
+            &speeds,
+            &CampbellOptions {
+                solver: Solver::Dense,
+                ..options(true)
+            },
+        )
+        .unwrap();
+        for parallel in [false, true] {
+            let fast: Campbell = campbell(&system, 0.0, &speeds, &options(parallel)).unwrap();
+            assert_eq!(fast.solver_stats.answers.get(&Method::Dense), None);
+            assert_eq!(fast.solver_stats.unverified, 0);
+            let (got, want) = (in_band_steps(&fast), in_band_steps(&dense_sweep));
+            assert_eq!(got.len(), want.len());
+            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert_eq!(g.len(), w.len(), "{file} step {k}: in-band mode count");
+                for ((gf, gz), (wf, wz)) in g.iter().zip(w) {
+                    assert!(
+                        relative_difference(*gf, *wf) < 1e-6,
+                        "{file} step {k}: {gf} vs {wf} Hz"
+                    );
+                    let z = if wz.abs() > 1e-12 {
+                        relative_difference(*gz, *wz)
+                    } else {
+                        gz.abs()
+                    };
+                    assert!(z < 1e-6, "{file} step {k}: ζ {gz} vs {wz}");
+                }
+            }
+        }
+        eprintln!("{file}: worst frequency {worst_f:.1e}, ζ {worst_z:.1e} relative; {stats:?}");
     }
 }

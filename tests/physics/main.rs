@@ -5,6 +5,8 @@
 //! One test binary (one link of the library) for all of these; each module is
 //! the former test file of that name.
 
+#[path = "../../benches/support/campbell_steps.rs"]
+mod campbell_steps;
 #[path = "../common/mod.rs"]
 mod common;
 #[path = "../../benches/support/gearbox.rs"]

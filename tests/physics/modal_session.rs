@@ -17,10 +17,11 @@
 //! Sized by case count (see each `cases`), so the whole file runs in a few minutes
 //! in the test profile; longer sweeps are in benches/campbell.rs.
 
+use crate::campbell_steps::in_band_steps;
 use crate::common::*;
 
 use geared_rotor_monitor::analysis::campbell::RESONANT_DAMPING_LIMIT;
-use geared_rotor_monitor::analysis::{campbell, Campbell, CampbellOptions};
+use geared_rotor_monitor::analysis::{campbell, CampbellOptions};
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, mac, ModalOptions, ModalSession, Mode, Solver, Want};
 use geared_rotor_monitor::model::Model;
@@ -63,7 +64,7 @@ fn models() -> Vec<(String, System)> {
         "free damped rotor".into(),
         System::new(&free_damped_rotor()).expect("free"),
     ));
-    for subdivide in [1, 2] {
+    for subdivide in [1, 2, 4] {
         let m = model_from_yaml(&crate::gearbox::gearbox_yaml(subdivide));
         out.push((
             format!("gearbox {} DOF", crate::gearbox::dof_count(subdivide)),
@@ -213,24 +214,13 @@ fn session_agrees(system: &System, name: &str, speeds: &[f64], load: f64, up_to_
         assert_eq!(rigid(&dense.modes), null_space, "{what} (dense)");
         assert_eq!(rigid(&fast.modes), null_space, "{what}");
         assert_pairs_split(&fast.modes, &what);
-        assert_pairs_split(&dense.modes, &format!("{what} (dense)"));
+        // The dense reference's pairs where it is the reference: up to the fast
+        // answer's last mode. (Far above any band — 100 kHz on the 600-DOF gearbox,
+        // whose shafts repeat — dense can leave a pair within 1e-8 unsplit; no answer
+        // here is judged by those modes.)
+        let compared = fast.modes.len().min(dense.modes.len());
+        assert_pairs_split(&dense.modes[..compared], &format!("{what} (dense)"));
     }
-}
-
-/// In-band (damped frequency, ζ) of each speed of a sweep, sorted.
-fn steps_of(c: &Campbell) -> Vec<Vec<(f64, f64)>> {
-    (0..c.speeds_rpm.len())
-        .map(|k| {
-            let mut v: Vec<(f64, f64)> = c
-                .tracks
-                .iter()
-                .filter(|t| t.present(k))
-                .map(|t| (t.frequencies_hz[k], t.damping_ratios[k]))
-                .collect();
-            v.sort_by(|a, b| a.0.total_cmp(&b.0));
-            v
-        })
-        .collect()
 }
 
 /// The fast Campbell sweep on `threads` workers against the dense one.
@@ -268,7 +258,7 @@ fn campbell_agrees(
         "{name}: {:?}",
         fast.solver_stats
     );
-    let (f, d) = (steps_of(&fast), steps_of(&dense));
+    let (f, d) = (in_band_steps(&fast), in_band_steps(&dense));
     for (k, (a, b)) in f.iter().zip(&d).enumerate() {
         let what = format!("{name}, {threads} threads, step {k} ({:.2} rpm)", speeds[k]);
         assert_eq!(a.len(), b.len(), "{what}: in-band modes {a:?} vs {b:?}");
@@ -391,11 +381,22 @@ fn rig_42_nodes_and_gearbox_on_the_sparse_continuation_path() {
 }
 
 #[test]
+fn gearbox_past_500_dof_on_the_sparse_continuation_path() {
+    // 600 DOF (1200 states): the envelope test at the size of a real rig model — from
+    // 0 rpm, through 0 and three loads, every step of the session and of the Campbell
+    // sweep equal to the dense answer (~1 s a point here, so two short grids).
+    let dof = crate::gearbox::dof_count(4);
+    assert!(dof >= 500);
+    check(index_of(&format!("gearbox {dof} DOF")), 2, 4, 1_500.0);
+}
+
+#[test]
 fn isotropic_rotor_past_200_dof_gives_the_continuation_up_for_arnoldi() {
     // The isotropic rotor refined to 246 DOF: its degenerate pairs fail the
     // continuation's cluster check, so past FIRST_ANSWER_ARNOLDI_DOF the session turns
-    // to Arnoldi after the first failure. Every answer, before and after, equals the
-    // dense one — up from standstill, and back down.
+    // to Arnoldi after MAX_FAILED_CONTINUATIONS failures (its references are Arnoldi
+    // answers, so no dense solve either way). Every answer, before and after, equals
+    // the dense one — up from standstill, and back down.
     let text = std::fs::read_to_string(repo_path("config/single_shaft_rotor.yaml"))
         .expect("single_shaft_rotor.yaml");
     let refined = refined_four_times(&text);
@@ -437,16 +438,24 @@ fn isotropic_rotor_past_200_dof_gives_the_continuation_up_for_arnoldi() {
             ),
         );
     }
-    // Dense answers: the continuation's first reference and its one failed check at
-    // most; without giving up, nearly every point after the first fell back to dense.
+    // No dense answer: the continuation's references and its fallbacks are Arnoldi
+    // answers past FIRST_ANSWER_ARNOLDI_DOF (with dense references and no giving up,
+    // nearly every point after the first fell back to dense).
     let stats = session.stats();
     let dense = stats
         .answers
         .get(&modal::Method::Dense)
         .copied()
         .unwrap_or(0);
+    assert_eq!(dense, 0, "dense answers on the fast path: {stats:?}");
     assert!(
-        dense <= 2,
+        stats
+            .continuation_fallbacks
+            .iter()
+            .filter(|(reason, _)| !matches!(**reason, "drift" | "guard"))
+            .map(|(_, count)| count)
+            .sum::<u64>()
+            <= u64::from(modal::session::MAX_FAILED_CONTINUATIONS),
         "the session kept continuing a model whose clusters defeat it: {stats:?}"
     );
 }

@@ -1,6 +1,10 @@
 //! The calibration problem as given: parameters, targets (typed quantities and
 //! mode selectors), fit options, and reading them from a targets YAML, a CSV or
 //! `--param PATH=LO..HI`.
+//!
+//! Bounds: a targets YAML is read within the YAML budget of [`crate::yaml`]; a CSV
+//! line by line, its targets in proportion to its lines. Nothing is sized by a
+//! number in the file (a mode index selects, it allocates nothing).
 
 use super::*;
 

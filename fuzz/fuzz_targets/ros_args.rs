@@ -1,0 +1,7 @@
+//! Fuzz target `ros_args`: see `entry::ros_args`.
+#![no_main]
+
+#[path = "../entry.rs"]
+mod entry;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| entry::ros_args(data));

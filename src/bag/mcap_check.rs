@@ -1,0 +1,313 @@
+//! A check of an MCAP record's body before the `mcap` crate parses it, so that a
+//! damaged length field costs nothing.
+//!
+//! Why: the crate's record parser (binrw) reserves a string's claimed length before
+//! it reads the string, so a Channel record whose topic claims 1.4 GB asked for a
+//! 1.4 GB block from a 13 KB file (found by the `bag_mcap` fuzz target); and it
+//! slices an attachment's CRC out of the body without checking that the body holds
+//! it (a panic). [`record_fits`] walks the fields of every record type that holds a
+//! string (MCAP specification, records section) and refuses a body where a string's
+//! length runs past the bytes left or an attachment lacks its CRC; the other fields
+//! are left to the crate, which checks them against the body itself.
+//! [`summary_fits`] applies it to every record of a file's summary section, which
+//! the crate's summary reader parses without a hook in between.
+//!
+//! Bounds: reads one summary record at a time, each at most the summary section.
+
+use std::io::{Read, Seek, SeekFrom};
+
+/// Record opcodes that hold strings (MCAP specification).
+mod op {
+    pub const HEADER: u8 = 0x01;
+    pub const FOOTER: u8 = 0x02;
+    pub const SCHEMA: u8 = 0x03;
+    pub const CHANNEL: u8 = 0x04;
+    pub const CHUNK: u8 = 0x06;
+    pub const CHUNK_INDEX: u8 = 0x08;
+    pub const ATTACHMENT: u8 = 0x09;
+    pub const ATTACHMENT_INDEX: u8 = 0x0A;
+    pub const METADATA: u8 = 0x0C;
+    pub const METADATA_INDEX: u8 = 0x0D;
+}
+
+/// The record's name, for messages.
+pub(crate) fn record_name(opcode: u8) -> &'static str {
+    match opcode {
+        op::HEADER => "Header",
+        op::FOOTER => "Footer",
+        op::SCHEMA => "Schema",
+        op::CHANNEL => "Channel",
+        0x05 => "Message",
+        op::CHUNK => "Chunk",
+        0x07 => "Message Index",
+        op::CHUNK_INDEX => "Chunk Index",
+        op::ATTACHMENT => "Attachment",
+        op::ATTACHMENT_INDEX => "Attachment Index",
+        0x0B => "Statistics",
+        op::METADATA => "Metadata",
+        op::METADATA_INDEX => "Metadata Index",
+        0x0E => "Summary Offset",
+        0x0F => "Data End",
+        _ => "unknown",
+    }
+}
+
+/// The body's fields, read front to back as the crate's parser reads them.
+struct Fields<'a> {
+    rest: &'a [u8],
+}
+
+impl Fields<'_> {
+    fn skip(&mut self, n: usize) -> Result<(), &'static str> {
+        if n > self.rest.len() {
+            return Err("a field runs past the end of the record");
+        }
+        self.rest = &self.rest[n..];
+        Ok(())
+    }
+
+    fn u32(&mut self) -> Result<u32, &'static str> {
+        let bytes: [u8; 4] = self
+            .rest
+            .get(..4)
+            .and_then(|b| b.try_into().ok())
+            .ok_or("a field runs past the end of the record")?;
+        self.rest = &self.rest[4..];
+        Ok(u32::from_le_bytes(bytes))
+    }
+
+    /// A string: u32 length, then that many bytes.
+    fn string(&mut self) -> Result<(), &'static str> {
+        let len = self.u32()? as usize;
+        if len > self.rest.len() {
+            return Err("a string's length runs past the end of the record");
+        }
+        self.rest = &self.rest[len..];
+        Ok(())
+    }
+
+    /// A map of string to string: u32 length in bytes, then key and value strings
+    /// while fewer bytes than that were read (as the crate reads it: the last entry
+    /// may run past the map's length).
+    fn string_map(&mut self) -> Result<(), &'static str> {
+        let byte_len = self.u32()? as usize;
+        let start = self.rest.len();
+        while start - self.rest.len() < byte_len {
+            self.string()?;
+            self.string()?;
+        }
+        Ok(())
+    }
+
+    /// A map or array of fixed-size entries: u32 length in bytes, then entries of
+    /// `entry` bytes while fewer bytes than that were read.
+    fn fixed_map(&mut self, entry: usize) -> Result<(), &'static str> {
+        let byte_len = self.u32()? as usize;
+        let entries = byte_len.div_ceil(entry);
+        self.skip(entries.saturating_mul(entry))
+    }
+}
+
+/// Whether the crate may parse this record body: `Err` names what is wrong.
+pub(crate) fn record_fits(opcode: u8, body: &[u8]) -> Result<(), &'static str> {
+    let mut f = Fields { rest: body };
+    match opcode {
+        op::HEADER => {
+            f.string()?; // profile
+            f.string()?; // library
+        }
+        op::SCHEMA => {
+            f.skip(2)?; // id
+            f.string()?; // name
+            f.string()?; // encoding
+        }
+        op::CHANNEL => {
+            f.skip(4)?; // id, schema id
+            f.string()?; // topic
+            f.string()?; // message encoding
+            f.string_map()?; // metadata
+        }
+        op::CHUNK => {
+            f.skip(8 + 8 + 8 + 4)?; // start, end, uncompressed size and CRC
+            f.string()?; // compression
+        }
+        op::CHUNK_INDEX => {
+            f.skip(8 * 4)?; // start, end, chunk offset and length
+            f.fixed_map(2 + 8)?; // message index offsets: channel id → offset
+            f.skip(8)?; // message index length
+            f.string()?; // compression
+        }
+        op::ATTACHMENT => {
+            f.skip(8 + 8)?; // log and create time
+            f.string()?; // name
+            f.string()?; // media type
+            f.skip(8)?; // data length (the crate checks it against the body)
+            if f.rest.len() < 4 {
+                return Err("the attachment has no room for its CRC");
+            }
+        }
+        op::ATTACHMENT_INDEX => {
+            f.skip(8 * 5)?; // offset, length, log and create time, data size
+            f.string()?; // name
+            f.string()?; // media type
+        }
+        op::METADATA => {
+            f.string()?; // name
+            f.string_map()?; // metadata
+        }
+        op::METADATA_INDEX => {
+            f.skip(8 + 8)?; // offset, length
+            f.string()?; // name
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+/// Magic, then the footer record: opcode, length, summary start, summary offset
+/// start and summary CRC.
+const FOOTER_RECORD_BYTES: u64 = 1 + 8 + 8 + 8 + 4;
+const MAGIC_BYTES: u64 = 8;
+
+/// Whether every record of the summary section of an MCAP file of `size` bytes
+/// fits ([`record_fits`]): `Ok(false)` when one does not, or when a record runs past
+/// the section (its summary must not be used). A file without a footer or without a
+/// summary passes: the summary reader then finds none.
+pub(crate) fn summary_fits(file: &mut (impl Read + Seek), size: u64) -> std::io::Result<bool> {
+    let Some(footer_at) = size.checked_sub(MAGIC_BYTES + FOOTER_RECORD_BYTES) else {
+        return Ok(true);
+    };
+    file.seek(SeekFrom::Start(footer_at))?;
+    let mut footer = [0u8; FOOTER_RECORD_BYTES as usize];
+    file.read_exact(&mut footer)?;
+    // Always 8 bytes: fixed ranges of fixed-size buffers.
+    let le64 = |b: &[u8]| u64::from_le_bytes(b.try_into().unwrap_or_default());
+    if footer[0] != op::FOOTER || le64(&footer[1..9]) != FOOTER_RECORD_BYTES - 9 {
+        return Ok(true);
+    }
+    let summary_start = le64(&footer[9..17]);
+    if summary_start == 0 || summary_start >= footer_at {
+        return Ok(true);
+    }
+    file.seek(SeekFrom::Start(summary_start))?;
+    let mut at = summary_start;
+    let mut body = Vec::new();
+    while at < footer_at {
+        let mut head = [0u8; 9];
+        if footer_at - at < 9 {
+            return Ok(false);
+        }
+        file.read_exact(&mut head)?;
+        let len = le64(&head[1..9]);
+        let left = footer_at - at - 9;
+        if len > left {
+            return Ok(false);
+        }
+        body.clear();
+        // `len` is within the section, which is within the file.
+        file.by_ref().take(len).read_to_end(&mut body)?;
+        if body.len() as u64 != len || record_fits(head[0], &body).is_err() {
+            return Ok(false);
+        }
+        at += 9 + len;
+    }
+    Ok(true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn string(s: &[u8]) -> Vec<u8> {
+        let mut v = (s.len() as u32).to_le_bytes().to_vec();
+        v.extend_from_slice(s);
+        v
+    }
+
+    fn channel(topic_len: u32, topic: &[u8]) -> Vec<u8> {
+        let mut body = vec![1, 0, 1, 0];
+        body.extend_from_slice(&topic_len.to_le_bytes());
+        body.extend_from_slice(topic);
+        body.extend(string(b"cdr"));
+        let map = [string(b"offered_qos_profiles"), string(b"")].concat();
+        body.extend_from_slice(&(map.len() as u32).to_le_bytes());
+        body.extend(map);
+        body
+    }
+
+    #[test]
+    fn a_string_longer_than_its_record_is_refused() {
+        assert_eq!(record_fits(op::CHANNEL, &channel(4, b"/rig")), Ok(()));
+        let e = record_fits(op::CHANNEL, &channel(1_412_395_877, b"/rig")).unwrap_err();
+        assert!(e.contains("string's length"), "{e}");
+        // A metadata map whose value runs past the end.
+        let mut body = channel(4, b"/rig");
+        let n = body.len();
+        body[n - 4..].copy_from_slice(&1000u32.to_le_bytes());
+        assert!(record_fits(op::CHANNEL, &body).is_err());
+        // Truncated anywhere: refused or (a message body) left to the crate.
+        let whole = channel(4, b"/rig");
+        for cut in 0..whole.len() {
+            assert!(
+                record_fits(op::CHANNEL, &whole[..cut]).is_err(),
+                "cut at {cut}"
+            );
+        }
+    }
+
+    #[test]
+    fn an_attachment_without_room_for_its_crc_is_refused() {
+        let mut body = vec![0u8; 16];
+        body.extend(string(b"a.txt"));
+        body.extend(string(b"text/plain"));
+        body.extend_from_slice(&0u64.to_le_bytes());
+        assert!(record_fits(op::ATTACHMENT, &body).is_err());
+        body.extend_from_slice(&0u32.to_le_bytes());
+        assert_eq!(record_fits(op::ATTACHMENT, &body), Ok(()));
+    }
+
+    #[test]
+    fn every_record_of_the_bundled_bags_fits_and_their_summaries_pass() {
+        use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader};
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+        let mut files = 0;
+        let mut stack = vec![root];
+        while let Some(dir) = stack.pop() {
+            for entry in std::fs::read_dir(&dir).unwrap() {
+                let path = entry.unwrap().path();
+                if path.is_dir() {
+                    stack.push(path);
+                    continue;
+                }
+                if path.extension().is_none_or(|e| e != "mcap") {
+                    continue;
+                }
+                let bytes = std::fs::read(&path).unwrap();
+                let mut file = std::io::Cursor::new(&bytes);
+                assert!(
+                    summary_fits(&mut file, bytes.len() as u64).unwrap(),
+                    "{path:?}"
+                );
+                let mut reader = LinearReader::new();
+                let mut rest = &bytes[..];
+                while let Some(event) = reader.next_event() {
+                    match event {
+                        Ok(LinearReadEvent::ReadRequest(need)) => {
+                            let n = need.min(rest.len());
+                            reader.insert(n).copy_from_slice(&rest[..n]);
+                            reader.notify_read(n);
+                            rest = &rest[n..];
+                        }
+                        Ok(LinearReadEvent::Record { opcode, data }) => {
+                            assert_eq!(record_fits(opcode, data), Ok(()), "{path:?} {opcode}");
+                        }
+                        // Damaged test bags end early; what came before was checked.
+                        Err(_) => break,
+                    }
+                }
+                files += 1;
+            }
+        }
+        assert!(files >= 5, "{files} MCAP files under tests/data");
+    }
+}
