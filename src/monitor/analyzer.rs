@@ -145,4 +145,10 @@ pub trait Analyzer: Send {
     fn rated_load_nm(&self) -> Option<f64> {
         None
     }
+    /// A second analyzer over the same physics whose [`Analyzer::critical_speeds`]
+    /// gives what this one's gives, to run searches on another thread (the engine's
+    /// detached mode); None when there is none.
+    fn searcher(&self) -> Option<Box<dyn Analyzer>> {
+        None
+    }
 }

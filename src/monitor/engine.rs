@@ -24,6 +24,15 @@
 //!   current bucket is kept while the load stays within 0.75 bucket of its centre).
 //!   A new search starts at most every `min_search_interval_s` of stamp time; in
 //!   between, the nearest cached bucket within one bucket width stands in.
+//! - **Detached searches** ([`Engine::detach_searches`], the live node): a search is
+//!   not run inside the call but handed out as a [`SearchRequest`], one at a time, for
+//!   the shell to run on another thread with the searcher it was given. The sample that
+//!   asked for it is *held*: judged when the result comes back
+//!   ([`Engine::complete_search`]) — exactly as the inline engine judges it, so a
+//!   search that ends before the next input sample changes nothing — or, when the next
+//!   input comes first, judged then with what the cache has ([`Engine::release_held`]:
+//!   the neighbour bucket's critical speeds, or a coverage WARN), and every
+//!   assessment made while the search runs says so ([`Assessment::search_pending`]).
 //! - **Pairs**: one per (watched order, critical speed of that order in the
 //!   window), keyed by the order and the mode index at the critical speed (as
 //!   `critical-speeds` lists it). Margin (N_c − N)/N, required margin by API
@@ -144,8 +153,14 @@ pub struct Counters {
     pub critical_search_failures: u64,
     /// Last search error.
     pub last_critical_error: Option<String>,
-    /// Searches put off by `min_search_interval_s`.
+    /// Searches put off by `min_search_interval_s`, or (detached mode) because
+    /// another search was running.
     pub searches_deferred: u64,
+    /// Detached mode: samples held for their search and judged before it ended (by
+    /// the next input), with a neighbour's critical speeds or a coverage WARN.
+    pub held_released_early: u64,
+    /// Detached mode: search results that answered no request in flight (ignored).
+    pub stray_search_results: u64,
     /// Stamp time jumped back by more than the stale timeout.
     pub time_resets: u64,
     /// Times the speed went STALE.
@@ -300,6 +315,14 @@ pub struct Assessment {
     /// False when the critical speeds of this load are not its own (failed,
     /// deferred, or from a neighbouring bucket).
     pub criticals_ok: bool,
+    /// Load the critical speeds judged here were searched at (a bucket's centre: this
+    /// load's, or a neighbour's standing in), N·m; None when no search judged it
+    /// (pending with no neighbour, or failed).
+    pub criticals_load_nm: Option<f64>,
+    /// The search for this load has not ended (running in detached mode, or put off
+    /// by `min_search_interval_s`): the pairs are judged by a neighbouring load's
+    /// critical speeds or are coverage WARNs.
+    pub search_pending: bool,
     /// The speed input is STALE.
     pub stale: bool,
 }
@@ -311,8 +334,11 @@ pub struct StepOutput {
     pub rejected: Option<Rejection>,
     /// A modal solve was attempted (see [`Engine::solve_ok`]).
     pub solved: bool,
-    /// A critical-speed search ran.
+    /// A critical-speed search ran (inline), or its result was taken in (detached).
     pub searched: bool,
+    /// Detached mode: the sample asked for a search and is held until it ends
+    /// ([`Engine::take_search_request`] has the request).
+    pub search_requested: bool,
     /// A new assessment exists.
     pub assessed: bool,
     /// Some pair's alert level changed (or this is the first assessment).
@@ -360,13 +386,76 @@ struct Criticals {
     hi_rpm: f64,
     /// From a neighbouring bucket: its centre load.
     from_load_nm: Option<f64>,
+    /// Centre load of the bucket whose search this is (None without a search).
+    load_nm: Option<f64>,
 }
 
 /// What [`Engine::criticals_for`] found.
-struct Lookup {
-    criticals: Criticals,
-    /// A critical-speed search ran for this lookup.
-    searched: bool,
+enum Lookup {
+    /// Judge by these.
+    Judge(Criticals),
+    /// Detached mode: a search was requested; the sample waits for it.
+    Requested,
+}
+
+/// A critical-speed search handed out by a detached engine ([`Engine::detach_searches`]):
+/// what [`Analyzer::critical_speeds`] is to be called with. The inline engine runs the
+/// same request itself ([`SearchRequest::run`]), so both give the same result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SearchRequest {
+    /// Sequence number (from 1), echoed by [`SearchResult::id`].
+    pub id: u64,
+    /// The load searched at (the centre of the sample's load bucket), N·m.
+    pub load_nm: f64,
+    /// Upper end of the speed window [0, hi], rpm.
+    pub hi_rpm: f64,
+    /// Every mode up to this damped frequency is examined, Hz.
+    pub band_hz: f64,
+    /// The watched orders.
+    pub orders: Vec<Order>,
+}
+
+impl SearchRequest {
+    /// The search, on `analyzer`.
+    pub fn run(&self, analyzer: &mut dyn Analyzer) -> Result<Search, AnalyzerError> {
+        analyzer.critical_speeds(self.load_nm, self.hi_rpm, self.band_hz, &self.orders)
+    }
+}
+
+/// A finished [`SearchRequest`], handed back with [`Engine::complete_search`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct SearchResult {
+    /// The request's [`SearchRequest::id`].
+    pub id: u64,
+    /// What [`SearchRequest::run`] returned.
+    pub result: Result<Search, AnalyzerError>,
+}
+
+/// The search a detached engine waits for.
+#[derive(Clone, Copy, Debug)]
+struct InFlight {
+    id: u64,
+    bucket: i64,
+    hi_rpm: f64,
+}
+
+/// A speed sample waiting for its search: judged when the search ends or when the
+/// next input comes, whichever first.
+#[derive(Clone, Copy, Debug)]
+struct Held {
+    stamp_ns: i64,
+    speed_rpm: f64,
+    load_nm: f64,
+}
+
+/// Detached-search state (see the module docs).
+#[derive(Default)]
+struct Detached {
+    next_id: u64,
+    in_flight: Option<InFlight>,
+    /// The request not yet taken by the shell.
+    outbox: Option<SearchRequest>,
+    held: Option<Held>,
 }
 
 /// Times in ns of stamp time.
@@ -440,6 +529,8 @@ pub struct Engine {
     alerts: Alerts,
     counters: Counters,
     reuse: PairReuse,
+    /// Some in detached mode.
+    detached: Option<Detached>,
 }
 
 /// The in-place update of the pairs (see [`Layout`]).
@@ -545,6 +636,7 @@ impl Engine {
                 enabled: true,
                 assessments: 0,
             },
+            detached: None,
         })
     }
 
@@ -647,8 +739,101 @@ impl Engine {
         self.cache.last_search_ns = last;
     }
 
+    /// Detached mode from now on (see the module docs): returns the searcher the shell
+    /// runs each [`SearchRequest`] with, off this thread — a copy of the analyzer's
+    /// physics, so its results are the ones the inline engine gets. None (and the
+    /// engine stays inline) when the analyzer cannot provide one, or when already
+    /// detached.
+    pub fn detach_searches(&mut self) -> Option<Box<dyn Analyzer>> {
+        if self.detached.is_some() {
+            return None;
+        }
+        let searcher = self.analyzer.searcher()?;
+        self.detached = Some(Detached::default());
+        Some(searcher)
+    }
+
+    /// Detached mode: the search the last call asked for, once.
+    pub fn take_search_request(&mut self) -> Option<SearchRequest> {
+        self.detached.as_mut().and_then(|d| d.outbox.take())
+    }
+
+    /// Detached mode: the centre load of the search running, if one is.
+    pub fn search_in_flight_load_nm(&self) -> Option<f64> {
+        let f = self.detached.as_ref()?.in_flight?;
+        Some(self.bucket_load(f.bucket))
+    }
+
+    /// Detached mode: a sample waits for its search.
+    pub fn is_holding(&self) -> bool {
+        self.detached.as_ref().is_some_and(|d| d.held.is_some())
+    }
+
+    /// Detached mode: the result of the search in flight. It is cached as an inline
+    /// search's would be; a sample held for it is judged now, as the inline engine
+    /// judged it. A result that answers no request in flight is counted and ignored.
+    pub fn complete_search(&mut self, done: SearchResult) -> StepOutput {
+        let Some(d) = self.detached.as_mut() else {
+            self.counters.stray_search_results += 1;
+            return StepOutput::default();
+        };
+        let flight = match d.in_flight {
+            Some(f) if f.id == done.id => f,
+            _ => {
+                self.counters.stray_search_results += 1;
+                return StepOutput::default();
+            }
+        };
+        d.in_flight = None;
+        let held = d.held.take();
+        self.insert_search(flight.bucket, flight.hi_rpm, done.result);
+        let mut out = StepOutput {
+            searched: true,
+            ..StepOutput::default()
+        };
+        if let Some(h) = held {
+            if let Some(changed) = self.assess(h.stamp_ns, h.speed_rpm, h.load_nm, false) {
+                out.assessed = true;
+                out.alerts_changed = changed;
+            }
+        }
+        out
+    }
+
+    /// Detached mode: judges the held sample now, with what the cache has (a
+    /// neighbour's critical speeds or a coverage WARN, marked pending), because a newer
+    /// input has come. The shell calls it before handing that input in, so the held
+    /// sample's outputs are published in their place; the input calls also do it
+    /// themselves.
+    pub fn release_held(&mut self) -> StepOutput {
+        let Some(h) = self.detached.as_mut().and_then(|d| d.held.take()) else {
+            return StepOutput::default();
+        };
+        self.counters.held_released_early += 1;
+        match self.assess(h.stamp_ns, h.speed_rpm, h.load_nm, false) {
+            Some(changed) => StepOutput {
+                assessed: true,
+                alerts_changed: changed,
+                ..StepOutput::default()
+            },
+            None => StepOutput::default(),
+        }
+    }
+
+    /// An input call's own output after the release of a held sample (its alert
+    /// change must not be lost when the shell did not release first).
+    fn after_release(released: StepOutput, mut out: StepOutput) -> StepOutput {
+        out.alerts_changed |= released.alerts_changed;
+        out.assessed |= released.assessed;
+        out
+    }
+
     /// A speed sample.
     pub fn on_speed(&mut self, stamp_ns: i64, speed_rpm: f64) -> StepOutput {
+        if self.is_holding() {
+            let released = self.release_held();
+            return Self::after_release(released, self.on_speed(stamp_ns, speed_rpm));
+        }
         if let Err(r) = check_validity(speed_rpm, self.config.max_speed_rpm) {
             self.counters.rejected_speed[r.index()] += 1;
             return StepOutput {
@@ -678,6 +863,10 @@ impl Engine {
 
     /// A load sample.
     pub fn on_load(&mut self, stamp_ns: i64, load_nm: f64) -> StepOutput {
+        if self.is_holding() {
+            let released = self.release_held();
+            return Self::after_release(released, self.on_load(stamp_ns, load_nm));
+        }
         if let Err(r) = check_validity(load_nm, self.config.max_load_nm) {
             self.counters.rejected_load[r.index()] += 1;
             return StepOutput {
@@ -725,6 +914,11 @@ impl Engine {
         if estimated_ns.saturating_sub(last_ns) < self.timing.stale_ns {
             return StepOutput::default();
         }
+        if self.is_holding() {
+            // The held sample is judged first (its own output); STALE comes at the next
+            // tick, stamped at the same deadline.
+            return self.release_held();
+        }
         self.go_stale(last_ns.saturating_add(self.timing.stale_ns))
     }
 
@@ -732,6 +926,10 @@ impl Engine {
     /// bag whose next message is farther away than the stale timeout). Stamped at
     /// the deadline after the last valid speed.
     pub fn expire(&mut self) -> StepOutput {
+        if self.is_holding() {
+            let released = self.release_held();
+            return Self::after_release(released, self.expire());
+        }
         match (self.inputs.speed, self.alerts.stale) {
             (Some((last_ns, _)), false) => {
                 self.go_stale(last_ns.saturating_add(self.timing.stale_ns))
@@ -801,13 +999,29 @@ impl Engine {
             return StepOutput::default();
         };
         let solved = self.maybe_solve(stamp_ns, speed_rpm, load_nm);
-        let (searched, alerts_changed) = self.assess(stamp_ns, speed_rpm, load_nm);
-        StepOutput {
-            rejected: None,
-            solved,
-            searched,
-            assessed: true,
-            alerts_changed,
+        let searches = self.counters.critical_searches;
+        match self.assess(stamp_ns, speed_rpm, load_nm, true) {
+            Some(alerts_changed) => StepOutput {
+                solved,
+                searched: self.counters.critical_searches > searches,
+                assessed: true,
+                alerts_changed,
+                ..StepOutput::default()
+            },
+            None => {
+                if let Some(d) = self.detached.as_mut() {
+                    d.held = Some(Held {
+                        stamp_ns,
+                        speed_rpm,
+                        load_nm,
+                    });
+                }
+                StepOutput {
+                    solved,
+                    search_requested: true,
+                    ..StepOutput::default()
+                }
+            }
         }
     }
 
@@ -883,19 +1097,33 @@ impl Engine {
         1.1 * top.max(speed_rpm) * (1.0 + self.config.judged_margin_fraction())
     }
 
+    /// The search of `bucket` over [0, `hi_rpm`] (`id` 0: inline).
+    fn search_request(&self, id: u64, bucket: i64, hi_rpm: f64) -> SearchRequest {
+        SearchRequest {
+            id,
+            load_nm: self.bucket_load(bucket),
+            hi_rpm,
+            band_hz: self
+                .orders
+                .iter()
+                .map(|o| o.frequency_hz(hi_rpm))
+                .fold(0.0, f64::max),
+            orders: self.orders.clone(),
+        }
+    }
+
     /// Runs and caches the search of `bucket` over [0, `hi_rpm`].
     fn search(&mut self, bucket: i64, hi_rpm: f64) {
-        let centre = self.bucket_load(bucket);
-        let band_hz = self
-            .orders
-            .iter()
-            .map(|o| o.frequency_hz(hi_rpm))
-            .fold(0.0, f64::max);
-        self.counters.critical_searches += 1;
         let result = self
-            .analyzer
-            .critical_speeds(centre, hi_rpm, band_hz, &self.orders)
-            .map(|s| Arc::new(IndexedSearch::new(s, &self.orders)));
+            .search_request(0, bucket, hi_rpm)
+            .run(&mut *self.analyzer);
+        self.insert_search(bucket, hi_rpm, result);
+    }
+
+    /// Caches the result of the search of `bucket` over [0, `hi_rpm`].
+    fn insert_search(&mut self, bucket: i64, hi_rpm: f64, result: Result<Search, AnalyzerError>) {
+        self.counters.critical_searches += 1;
+        let result = result.map(|s| Arc::new(IndexedSearch::new(s, &self.orders)));
         if let Err(e) = &result {
             self.counters.critical_search_failures += 1;
             self.counters.last_critical_error = Some(e.to_string());
@@ -924,8 +1152,15 @@ impl Engine {
     }
 
     /// The critical speeds to judge (`speed_rpm`, `load_nm`) by, and whether a search
-    /// ran for them now.
-    fn criticals_for(&mut self, stamp_ns: i64, load_nm: f64, speed_rpm: f64) -> Lookup {
+    /// ran for them now; in detached mode, with `may_request`, the request of a search
+    /// instead when one is due and none runs.
+    fn criticals_for(
+        &mut self,
+        stamp_ns: i64,
+        load_nm: f64,
+        speed_rpm: f64,
+        may_request: bool,
+    ) -> Lookup {
         let need_hi =
             speed_rpm.min(self.search_ceiling_rpm()) * (1.0 + self.config.judged_margin_fraction());
         let width = self.config.bucket_width_nm();
@@ -939,6 +1174,7 @@ impl Engine {
         self.cache.clock += 1;
         let clock = self.cache.clock;
         let usable = |e: &CacheEntry| e.hi_rpm >= need_hi;
+        let centre = self.bucket_load(bucket);
         if let Some(e) = self
             .cache
             .entries
@@ -946,16 +1182,19 @@ impl Engine {
             .find(|e| e.bucket == bucket && usable(e))
         {
             e.used = clock;
-            return Lookup {
-                criticals: Self::criticals_of(e, None),
-                searched: false,
-            };
+            return Lookup::Judge(Self::criticals_of(e, None, centre));
         }
         let due = self
             .cache
             .last_search_ns
             .is_none_or(|t| stamp_ns.saturating_sub(t) >= self.timing.search_interval_ns);
-        if due {
+        // Detached, one search runs at a time: while one does, a due search waits (the
+        // deferred path below), and a released sample asks for none.
+        let blocked = self
+            .detached
+            .as_ref()
+            .is_some_and(|d| d.in_flight.is_some() || !may_request);
+        if due && !blocked {
             self.cache.last_search_ns = Some(stamp_ns);
             let old_hi = self
                 .cache
@@ -964,21 +1203,33 @@ impl Engine {
                 .find(|e| e.bucket == bucket)
                 .map_or(0.0, |e| e.hi_rpm);
             let hi = self.search_hi_rpm(speed_rpm).max(old_hi);
+            if self.detached.is_some() {
+                let id = self.detached.as_ref().map_or(1, |d| d.next_id + 1);
+                let request = self.search_request(id, bucket, hi);
+                if let Some(d) = self.detached.as_mut() {
+                    d.next_id = id;
+                    d.in_flight = Some(InFlight {
+                        id,
+                        bucket,
+                        hi_rpm: hi,
+                    });
+                    d.outbox = Some(request);
+                }
+                return Lookup::Requested;
+            }
             self.search(bucket, hi);
             let e = self
                 .cache
                 .entries
                 .iter()
                 .find(|e| e.bucket == bucket)
-                .map(|e| Self::criticals_of(e, None));
-            return Lookup {
-                criticals: e.unwrap_or(Criticals {
-                    search: Err(Uncovered::Pending { load_nm }),
-                    hi_rpm: need_hi,
-                    from_load_nm: None,
-                }),
-                searched: true,
-            };
+                .map(|e| Self::criticals_of(e, None, centre));
+            return Lookup::Judge(e.unwrap_or(Criticals {
+                search: Err(Uncovered::Pending { load_nm }),
+                hi_rpm: need_hi,
+                from_load_nm: None,
+                load_nm: None,
+            }));
         }
         // The search is deferred: the nearest cached bucket within one bucket width
         // stands in; beyond that this load is not covered yet.
@@ -989,11 +1240,11 @@ impl Engine {
             .iter()
             .filter(|e| usable(e) && e.result.is_ok() && e.bucket.abs_diff(bucket) <= 1)
             .min_by_key(|e| e.bucket.abs_diff(bucket))
-            .map(|e| (e.bucket, Self::criticals_of(e, None)));
+            .map(|e| (e.bucket, e));
         let criticals = match neighbour {
-            Some((b, mut c)) => {
-                c.from_load_nm = Some(self.bucket_load(b));
-                c
+            Some((b, e)) => {
+                let l = self.bucket_load(b);
+                Self::criticals_of(e, Some(l), l)
             }
             None => Criticals {
                 search: Err(Uncovered::Pending {
@@ -1001,15 +1252,14 @@ impl Engine {
                 }),
                 hi_rpm: need_hi,
                 from_load_nm: None,
+                load_nm: None,
             },
         };
-        Lookup {
-            criticals,
-            searched: false,
-        }
+        Lookup::Judge(criticals)
     }
 
-    fn criticals_of(e: &CacheEntry, from_load_nm: Option<f64>) -> Criticals {
+    /// The critical speeds of cache entry `e`, searched at `centre_nm`.
+    fn criticals_of(e: &CacheEntry, from_load_nm: Option<f64>, centre_nm: f64) -> Criticals {
         Criticals {
             search: e
                 .result
@@ -1017,14 +1267,23 @@ impl Engine {
                 .map_err(|err| Uncovered::SearchFailed(err.to_string())),
             hi_rpm: e.hi_rpm,
             from_load_nm,
+            load_nm: e.result.is_ok().then_some(centre_nm),
         }
     }
 
-    fn assess(&mut self, stamp_ns: i64, speed_rpm: f64, load_nm: f64) -> (bool, bool) {
-        let Lookup {
-            criticals,
-            searched,
-        } = self.criticals_for(stamp_ns, load_nm, speed_rpm);
+    /// Judges the operating point; the alert change, or None when (detached) the
+    /// sample waits for the search it requested.
+    fn assess(
+        &mut self,
+        stamp_ns: i64,
+        speed_rpm: f64,
+        load_nm: f64,
+        may_request: bool,
+    ) -> Option<bool> {
+        let criticals = match self.criticals_for(stamp_ns, load_nm, speed_rpm, may_request) {
+            Lookup::Judge(criticals) => criticals,
+            Lookup::Requested => return None,
+        };
         let trend = self.trend.rpm_per_s();
         let first = self.alerts.assessment.is_none();
         let recovering = self.alerts.stale;
@@ -1087,9 +1346,12 @@ impl Engine {
             window_rpm: (0.0, criticals.hi_rpm),
             covered_hz,
             criticals_ok: criticals.search.is_ok() && criticals.from_load_nm.is_none(),
+            criticals_load_nm: criticals.load_nm,
+            search_pending: criticals.from_load_nm.is_some()
+                || matches!(criticals.search, Err(Uncovered::Pending { .. })),
             stale: false,
         });
-        (searched, changed_any)
+        Some(changed_any)
     }
 
     /// The pairs at the operating point from scratch (levels still to set): per
@@ -1163,14 +1425,21 @@ impl Engine {
         let mut changed_any = false;
         for p in pairs {
             let raw = self.raw_level(p);
+            // A pair seen for the first time (a critical speed come into the window, or
+            // judged at last after its load's search) has no committed level to dwell
+            // from either: it starts at its level, not at an OK it was never judged.
+            let mut new = false;
             let machine = self
                 .alerts
                 .machines
                 .entry((p.order_index, p.target))
-                .or_insert_with(|| AlertMachine::new(Level::Ok));
+                .or_insert_with(|| {
+                    new = true;
+                    AlertMachine::new(Level::Ok)
+                });
             // So do coverage pairs: not being covered is a state of knowledge, not a
             // noisy measurement, and must never read OK for a dwell time.
-            let changed = if force || p.target == PairTarget::Coverage {
+            let changed = if force || new || p.target == PairTarget::Coverage {
                 machine.force(raw, stamp_ns)
             } else {
                 machine.update(

@@ -254,6 +254,20 @@ impl Analyzer for SystemAnalyzer {
         )
     }
 
+    fn searcher(&self) -> Option<Box<dyn Analyzer>> {
+        // The same system, solver, severity options and highest mode (found at the first
+        // search's load, which must not change with the thread a search runs on); a
+        // session of its own, which no search uses.
+        Some(Box::new(SystemAnalyzer {
+            system: self.system.clone(),
+            orders: self.orders.clone(),
+            solver: self.solver,
+            session: ModalSession::new(self.solver),
+            highest_mode_hz: self.highest_mode_hz,
+            severity: self.severity.clone(),
+        }))
+    }
+
     fn rated_load_nm(&self) -> Option<f64> {
         let l = self.system.model().operating.rated_load_nm;
         (l.is_finite() && l >= 0.0).then_some(l)

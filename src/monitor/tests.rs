@@ -9,7 +9,8 @@ use super::analyzer::{
     Analyzer, AnalyzerError, CriticalCrossing, ModalSnapshot, ModeInfo, Order, Search,
 };
 use super::engine::{
-    Assessment, Engine, EngineError, PairAssessment, PairTarget, Rejection, Uncovered,
+    Assessment, Engine, EngineError, PairAssessment, PairTarget, Rejection, SearchResult,
+    StepOutput, Uncovered,
 };
 use super::{EngineConfig, Level};
 use crate::modal::{EnergyShares, ModeKind, Whirl};
@@ -190,6 +191,11 @@ impl Analyzer for Fake {
     }
     fn envelope_rpm(&self) -> (f64, f64) {
         (2000.0, 5500.0)
+    }
+    fn searcher(&self) -> Option<Box<dyn Analyzer>> {
+        Some(Box::new(Fake {
+            probe: self.probe.clone(),
+        }))
     }
 }
 
@@ -828,4 +834,169 @@ fn a_plateau_updates_its_pairs_in_place() {
         e.on_speed(T0 + MS + k * 10 * MS, 2500.0);
     }
     assert_eq!(e.reused_assessments(), 99);
+}
+
+/// A detached engine whose every search is run (with its searcher) and handed back
+/// before the next input: the inline engine's path.
+fn run_requested(e: &mut Engine, searcher: &mut dyn Analyzer, out: StepOutput) -> StepOutput {
+    let Some(request) = e.take_search_request() else {
+        return out;
+    };
+    assert!(out.search_requested && !out.assessed, "{out:?}");
+    let done = e.complete_search(SearchResult {
+        id: request.id,
+        result: request.run(searcher),
+    });
+    StepOutput {
+        searched: done.searched,
+        assessed: done.assessed,
+        alerts_changed: done.alerts_changed,
+        search_requested: false,
+        ..out
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+    /// Detached searches that end before the next input give exactly what inline
+    /// searches give: the same outputs (the held sample's, once its search is in),
+    /// assessments, counters and alert stamps after every input, whatever the input
+    /// pattern — which is what makes the live node's levels the replay's.
+    #[test]
+    fn detached_searches_ending_before_the_next_input_equal_inline_ones(
+        interval_s in proptest::prop_oneof![proptest::strategy::Just(0.0), proptest::strategy::Just(0.5)],
+        events in proptest::collection::vec(event(), 1..300),
+    ) {
+        let config = EngineConfig { min_search_interval_s: interval_s, ..EngineConfig::default() };
+        let (mut inline, _) = engine_with(config.clone());
+        let (mut detached, _) = engine_with(config);
+        let mut searcher = detached.detach_searches().expect("the fake has a searcher");
+        let mut t = T0;
+        let mut requested = 0;
+        for (dt_ms, ev) in &events {
+            t += dt_ms * MS;
+            let call = |e: &mut Engine| match ev {
+                Event::Speed(v) => e.on_speed(t, *v),
+                Event::Load(v) => e.on_load(t, *v),
+                Event::Tick => e.on_tick(t),
+                Event::BadSpeed => e.on_speed(t, f64::NAN),
+            };
+            let a = call(&mut inline);
+            let first = call(&mut detached);
+            requested += usize::from(first.search_requested);
+            let b = run_requested(&mut detached, &mut *searcher, first);
+            proptest::prop_assert!(!detached.is_holding());
+            proptest::prop_assert_eq!(a, b, "{:?}", ev);
+            proptest::prop_assert_eq!(
+                format!("{:?}", inline.assessment()),
+                format!("{:?}", detached.assessment()),
+                "{:?}",
+                ev
+            );
+            proptest::prop_assert_eq!(inline.counters(), detached.counters());
+            proptest::prop_assert_eq!(inline.alerts_stamp_ns(), detached.alerts_stamp_ns());
+            proptest::prop_assert_eq!(inline.cached_loads_nm(), detached.cached_loads_nm());
+        }
+        proptest::prop_assert_eq!(requested as u64, detached.counters().critical_searches);
+    }
+}
+
+/// Detached: a sample whose search has not ended when the next input comes is judged
+/// then, by what the cache has, and says so; with no neighbouring load cached it is a
+/// coverage WARN, never OK. One search runs at a time; its result then serves the
+/// samples after it.
+#[test]
+fn a_sample_judged_before_its_search_ends_says_so_and_is_never_ok() {
+    let (mut e, probe) = engine();
+    let mut searcher = e.detach_searches().expect("searcher");
+    assert!(e.detach_searches().is_none(), "detached once");
+    e.on_load(T0, 400.0);
+    // The first speed sample asks for the 400 N·m search and waits for it.
+    let out = e.on_speed(T0 + MS, 2500.0);
+    assert!(
+        out.search_requested && !out.assessed && e.is_holding(),
+        "{out:?}"
+    );
+    assert!(e.assessment().is_none());
+    let request = e.take_search_request().expect("request");
+    assert_eq!(request.load_nm, 400.0);
+    assert_eq!(e.search_in_flight_load_nm(), Some(400.0));
+    assert!(e.take_search_request().is_none(), "handed out once");
+    // The next sample comes first: the held one is judged now, not covered, pending.
+    let released = e.release_held();
+    assert!(released.assessed && released.alerts_changed, "{released:?}");
+    let a = e.assessment().expect("the held sample's assessment");
+    assert_eq!(a.stamp_ns, T0 + MS);
+    assert!(a.search_pending && !a.criticals_ok && a.criticals_load_nm.is_none());
+    assert!(!a.pairs.is_empty());
+    for p in &a.pairs {
+        assert_eq!(p.level, Level::Warn, "{p:?}");
+        assert!(matches!(p.uncovered, Some(Uncovered::Pending { load_nm }) if load_nm == 400.0));
+    }
+    // That next sample: still pending, and no second request while one runs.
+    let out = e.on_speed(T0 + 2 * MS, 2500.0);
+    assert!(out.assessed && !out.search_requested, "{out:?}");
+    assert!(e.assessment().expect("a").search_pending);
+    assert!(e.take_search_request().is_none());
+    assert_eq!(e.counters().held_released_early, 1);
+    // The result arrives: cached, nothing held, the next sample judged by it.
+    assert_eq!(
+        probe.searches.load(Ordering::Relaxed),
+        0,
+        "nothing searched inline"
+    );
+    let done = e.complete_search(SearchResult {
+        id: request.id,
+        result: request.run(&mut *searcher),
+    });
+    assert!(done.searched && !done.assessed, "{done:?}");
+    assert_eq!(e.search_in_flight_load_nm(), None);
+    e.on_speed(T0 + 3 * MS, 2500.0);
+    let a = e.assessment().expect("a");
+    assert!(!a.search_pending && a.criticals_ok);
+    assert_eq!(a.criticals_load_nm, Some(400.0));
+    assert!(a.pairs.iter().any(|p| p.critical.is_some()));
+    // A result answering no request is counted and ignored.
+    let stray = e.complete_search(SearchResult {
+        id: 99,
+        result: request.run(&mut *searcher),
+    });
+    assert_eq!(stray, StepOutput::default());
+    assert_eq!(e.counters().stray_search_results, 1);
+    // A load one bucket away: its search is asked for; released early, the sample is
+    // judged by the neighbour's critical speeds and says which load they are of.
+    e.on_load(T0 + S, 420.0);
+    let out = e.on_speed(T0 + S + MS, 2500.0);
+    assert!(out.search_requested, "{out:?}");
+    let next = e.take_search_request().expect("request");
+    assert_eq!(next.load_nm, 420.0);
+    e.on_speed(T0 + S + 2 * MS, 2500.0);
+    let a = e.assessment().expect("a");
+    assert_eq!(a.stamp_ns, T0 + S + 2 * MS);
+    assert!(a.search_pending && !a.criticals_ok);
+    assert_eq!(a.criticals_load_nm, Some(400.0));
+    assert!(a
+        .pairs
+        .iter()
+        .filter(|p| p.critical.is_some())
+        .all(|p| p.from_load_nm == Some(400.0)));
+    assert_eq!(e.counters().held_released_early, 2);
+}
+
+/// Detached: a tick that would make the speed STALE while a sample waits judges the
+/// sample first; STALE follows at the next tick, stamped at the same deadline.
+#[test]
+fn a_held_sample_is_judged_before_stale() {
+    let (mut e, _) = engine();
+    let _searcher = e.detach_searches().expect("searcher");
+    e.on_load(T0, 400.0);
+    assert!(e.on_speed(T0 + MS, 2500.0).search_requested);
+    assert!(e.on_tick(T0 + MS).eq(&StepOutput::default()));
+    let out = e.on_tick(T0 + 5 * S);
+    assert!(out.assessed && !e.is_stale(), "{out:?}");
+    assert_eq!(e.assessment().expect("a").stamp_ns, T0 + MS);
+    e.on_tick(T0 + 6 * S);
+    assert!(e.is_stale());
+    assert_eq!(e.alerts_stamp_ns(), T0 + MS + 2 * S);
 }

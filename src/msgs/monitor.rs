@@ -141,6 +141,13 @@ pub struct CriticalSpeedMargins {
     pub load_nm: f64,
     /// Worst `CriticalSpeedMargin.level`.
     pub worst_level: u8,
+    /// Load the critical speeds in `margins` were searched at (a load bucket's centre:
+    /// this load's, or a neighbour's while this one's search is pending), N·m; NaN
+    /// when none judged them.
+    pub critical_speeds_load_nm: f64,
+    /// The search for this load has not ended: critical speeds from a neighbouring
+    /// load, or coverage WARNs, until it does.
+    pub critical_search_pending: bool,
     /// The pairs.
     pub margins: Vec<CriticalSpeedMargin>,
 }

@@ -15,6 +15,15 @@
 //! bounds the solves per second, so the queue drains between them; samples
 //! are dropped only when the engine stays behind for depth / input rate.
 //!
+//! Critical-speed searches run on a thread of their own (`critical-search`), one at
+//! a time, when the port hands out a runner ([`MonitorPort::detach_searches`]): a
+//! search at a new load takes up to seconds on a fine model, and the samples behind
+//! it must not wait. The result comes back through the same queue, in arrival order
+//! among the samples, so when it arrives before the next sample the port judges the
+//! sample that asked for it exactly as an inline search would (the replay's way);
+//! when a sample comes first, the worker has the port judge the waiting sample
+//! with what it has ([`MonitorPort::release_held`]) before handing the new one in.
+//!
 //! A panic inside the port is caught: the worker reports
 //! [`WorkerEvent::Failed`] and stops calling the port (its state may be
 //! broken); the node stays up and reports ERROR in `/diagnostics`.
@@ -30,10 +39,12 @@ use std::time::{Duration, Instant};
 
 use tokio::sync::mpsc::UnboundedSender;
 
+use crate::monitor::engine::{SearchRequest, SearchResult};
+use crate::session::port::SearchRunner;
 use crate::session::{MonitorPort, PortOutput, PortStatus};
 
 /// One queued input.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Input {
     /// `(stamp_ns, speed_rpm)`.
     Speed(i64, f64),
@@ -41,6 +52,15 @@ pub enum Input {
     Load(i64, f64),
     /// Periodic tick at `now_ns`.
     Tick(i64),
+    /// A detached search ended (its result, and how long it took in s).
+    SearchDone(Box<SearchResult>, f64),
+}
+
+impl Input {
+    /// A speed or load sample (what the depth bounds and the drop policy counts).
+    fn is_sample(&self) -> bool {
+        matches!(self, Input::Speed(..) | Input::Load(..))
+    }
 }
 
 struct Pending {
@@ -96,15 +116,11 @@ impl InputQueue {
 
     fn push_sample(&self, input: Input) {
         let mut p = self.lock();
-        let samples = p
-            .items
-            .iter()
-            .filter(|i| !matches!(i, Input::Tick(_)))
-            .count();
+        let samples = p.items.iter().filter(|i| i.is_sample()).count();
         if samples >= self.depth {
             // Full: the oldest sample goes, and is counted, so the newest
             // state of the rig always gets in.
-            if let Some(at) = p.items.iter().position(|i| !matches!(i, Input::Tick(_))) {
+            if let Some(at) = p.items.iter().position(Input::is_sample) {
                 match p.items.remove(at) {
                     Some(Input::Speed(..)) => {
                         self.stats.dropped_speed.fetch_add(1, Ordering::Relaxed);
@@ -142,6 +158,14 @@ impl InputQueue {
             Some(Input::Tick(t)) => *t = now_ns,
             _ => p.items.push_back(Input::Tick(now_ns)),
         }
+        self.ready.notify_one();
+    }
+
+    /// A detached search's result: queued behind what arrived before it, never dropped.
+    pub fn push_search_done(&self, done: SearchResult, elapsed_s: f64) {
+        let mut p = self.lock();
+        p.items
+            .push_back(Input::SearchDone(Box::new(done), elapsed_s));
         self.ready.notify_one();
     }
 
@@ -207,17 +231,29 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
 /// What one port call gave: its output and, after a tick, the port's diagnostics.
 type CallResult = (PortOutput, Option<PortStatus>);
 
-/// Calls the port for one input, timing the call; `Err` if the port panicked.
+/// One call of the port.
+enum Call {
+    /// Hand in a queued input.
+    Input(Input),
+    /// Judge the sample waiting for its search (a newer sample came first).
+    Release,
+}
+
+/// Calls the port once, timing the call; `Err` if the port panicked.
 fn call_port(
     port: &mut dyn MonitorPort,
-    input: Input,
+    call: Call,
     stats: &WorkerStats,
 ) -> Result<CallResult, String> {
     let start = Instant::now();
-    let result = catch_unwind(AssertUnwindSafe(|| match input {
-        Input::Speed(t, v) => (port.on_speed(t, v), None),
-        Input::Load(t, v) => (port.on_load(t, v), None),
-        Input::Tick(now) => (port.on_tick(now), Some(port.diagnostics())),
+    let result = catch_unwind(AssertUnwindSafe(|| match call {
+        Call::Input(Input::Speed(t, v)) => (port.on_speed(t, v), None),
+        Call::Input(Input::Load(t, v)) => (port.on_load(t, v), None),
+        Call::Input(Input::Tick(now)) => (port.on_tick(now), Some(port.diagnostics())),
+        Call::Input(Input::SearchDone(done, elapsed_s)) => {
+            (port.on_search_done(*done, elapsed_s), None)
+        }
+        Call::Release => (port.release_held(), None),
     }));
     let us = start.elapsed().as_micros().min(u64::MAX as u128) as u64;
     stats.port_calls.fetch_add(1, Ordering::Relaxed);
@@ -229,6 +265,8 @@ fn call_port(
 impl Worker {
     /// Starts the thread that owns `port`, with room for `queue_depth`
     /// waiting samples; outputs go to `events`.
+    /// When the port hands out a search runner, its searches run on a second thread
+    /// (see the module docs).
     pub fn spawn(
         mut port: Box<dyn MonitorPort>,
         queue_depth: usize,
@@ -236,6 +274,10 @@ impl Worker {
     ) -> std::io::Result<Worker> {
         let stats = Arc::new(WorkerStats::default());
         let queue = Arc::new(InputQueue::new(stats.clone(), queue_depth));
+        let searches = match port.detach_searches() {
+            Some(runner) => Some(spawn_searcher(runner, queue.clone())?),
+            None => None,
+        };
         let q = queue.clone();
         let st = stats.clone();
         let handle = std::thread::Builder::new()
@@ -247,22 +289,33 @@ impl Worker {
                     Err(()) => return,
                 };
                 for input in inputs {
-                    match call_port(&mut *port, input, &st) {
-                        Ok((out, diag)) => {
-                            if !out.is_empty()
-                                && events.send(WorkerEvent::Output(Box::new(out))).is_err()
-                            {
-                                return;
-                            }
-                            if let Some(d) = diag {
-                                if events.send(WorkerEvent::Diagnostics(d)).is_err() {
+                    let mut calls = Vec::with_capacity(2);
+                    if input.is_sample() && port.holding() {
+                        calls.push(Call::Release);
+                    }
+                    calls.push(Call::Input(input));
+                    for call in calls {
+                        match call_port(&mut *port, call, &st) {
+                            Ok((out, diag)) => {
+                                if !out.is_empty()
+                                    && events.send(WorkerEvent::Output(Box::new(out))).is_err()
+                                {
                                     return;
                                 }
+                                if let Some(d) = diag {
+                                    if events.send(WorkerEvent::Diagnostics(d)).is_err() {
+                                        return;
+                                    }
+                                }
+                            }
+                            Err(why) => {
+                                let _ = events.send(WorkerEvent::Failed(why));
+                                return;
                             }
                         }
-                        Err(why) => {
-                            let _ = events.send(WorkerEvent::Failed(why));
-                            return;
+                        if let (Some(tx), Some(request)) = (&searches, port.take_search_request()) {
+                            // The searcher ends only when this sender is dropped.
+                            let _ = tx.send(request);
                         }
                     }
                 }
@@ -305,6 +358,41 @@ impl Worker {
         }
         true
     }
+}
+
+/// The `critical-search` thread: runs each request with `runner` and queues the
+/// result. A panic in a search comes back as that search's error (the engine then
+/// reports the load as not covered); the thread ends when the worker drops its sender.
+fn spawn_searcher(
+    mut runner: Box<dyn SearchRunner>,
+    queue: Arc<InputQueue>,
+) -> std::io::Result<std::sync::mpsc::Sender<SearchRequest>> {
+    let (tx, rx) = std::sync::mpsc::channel::<SearchRequest>();
+    std::thread::Builder::new()
+        .name("critical-search".into())
+        .spawn(move || {
+            while let Ok(request) = rx.recv() {
+                let start = Instant::now();
+                let (done, elapsed_s) = catch_unwind(AssertUnwindSafe(|| runner.run(&request)))
+                    .unwrap_or_else(|payload| {
+                        let reason = format!("the search panicked: {}", panic_text(&*payload));
+                        let error = crate::monitor::AnalyzerError::Search {
+                            load_nm: request.load_nm,
+                            hi_rpm: request.hi_rpm,
+                            reason,
+                        };
+                        (
+                            SearchResult {
+                                id: request.id,
+                                result: Err(error),
+                            },
+                            start.elapsed().as_secs_f64(),
+                        )
+                    });
+                queue.push_search_done(done, elapsed_s);
+            }
+        })?;
+    Ok(tx)
 }
 
 impl Drop for Worker {
@@ -454,5 +542,238 @@ mod tests {
             "{ev:?}"
         );
         assert!(worker.stop(Duration::from_secs(1)));
+    }
+
+    /// An [`EnginePort`] over the synthetic engine whose detached searches each wait
+    /// for a go from the test: the test decides whether a search ends before the next
+    /// sample comes.
+    struct GatedPort {
+        inner: crate::session::EnginePort,
+        go: Option<std::sync::mpsc::Receiver<()>>,
+    }
+
+    struct GatedRunner {
+        inner: Box<dyn SearchRunner>,
+        go: std::sync::mpsc::Receiver<()>,
+    }
+
+    impl SearchRunner for GatedRunner {
+        fn run(&mut self, request: &SearchRequest) -> (SearchResult, f64) {
+            let _ = self.go.recv();
+            self.inner.run(request)
+        }
+    }
+
+    impl MonitorPort for GatedPort {
+        fn on_speed(&mut self, t: i64, v: f64) -> PortOutput {
+            self.inner.on_speed(t, v)
+        }
+        fn on_load(&mut self, t: i64, v: f64) -> PortOutput {
+            self.inner.on_load(t, v)
+        }
+        fn on_tick(&mut self, now: i64) -> PortOutput {
+            self.inner.on_tick(now)
+        }
+        fn diagnostics(&self) -> PortStatus {
+            self.inner.diagnostics()
+        }
+        fn detach_searches(&mut self) -> Option<Box<dyn SearchRunner>> {
+            let inner = self.inner.detach_searches()?;
+            let go = self.go.take()?;
+            Some(Box::new(GatedRunner { inner, go }))
+        }
+        fn take_search_request(&mut self) -> Option<SearchRequest> {
+            self.inner.take_search_request()
+        }
+        fn on_search_done(&mut self, done: SearchResult, elapsed_s: f64) -> PortOutput {
+            self.inner.on_search_done(done, elapsed_s)
+        }
+        fn holding(&self) -> bool {
+            self.inner.holding()
+        }
+        fn release_held(&mut self) -> PortOutput {
+            self.inner.release_held()
+        }
+    }
+
+    /// Every output of the worker until `until` holds for one, in order.
+    fn outputs_until(
+        rx: &mut tokio::sync::mpsc::UnboundedReceiver<WorkerEvent>,
+        out: &mut Vec<PortOutput>,
+        until: impl Fn(&PortOutput) -> bool,
+    ) {
+        let deadline = Instant::now() + Duration::from_secs(20);
+        loop {
+            assert!(Instant::now() < deadline, "no such output: {out:?}");
+            match rx.try_recv() {
+                Ok(WorkerEvent::Output(o)) => {
+                    let done = until(&o);
+                    out.push(*o);
+                    if done {
+                        return;
+                    }
+                }
+                Ok(_) => {}
+                Err(_) => std::thread::sleep(Duration::from_millis(2)),
+            }
+        }
+    }
+
+    /// The outputs of a run, by topic, in order (a detached search splits one sample's
+    /// outputs over two port calls: the modes at once, margins and alerts with the
+    /// search).
+    fn by_topic(
+        outs: &[PortOutput],
+    ) -> (
+        Vec<ModalState>,
+        Vec<crate::msgs::CriticalSpeedMargins>,
+        Vec<crate::msgs::CriticalSpeedAlerts>,
+    ) {
+        (
+            outs.iter().filter_map(|o| o.modal_state.clone()).collect(),
+            outs.iter().filter_map(|o| o.margins.clone()).collect(),
+            outs.iter().filter_map(|o| o.alerts.clone()).collect(),
+        )
+    }
+
+    const MS: i64 = crate::monitor::tests::MS;
+    const T0: i64 = crate::monitor::tests::T0;
+
+    fn gated_worker() -> (
+        Worker,
+        std::sync::mpsc::Sender<()>,
+        tokio::sync::mpsc::UnboundedReceiver<WorkerEvent>,
+    ) {
+        let (e, _) = crate::monitor::tests::engine();
+        let (go_tx, go_rx) = std::sync::mpsc::channel();
+        let port = GatedPort {
+            inner: crate::session::EnginePort::new(e),
+            go: Some(go_rx),
+        };
+        let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+        let worker = Worker::spawn(Box::new(port), 100, tx).expect("worker");
+        (worker, go_tx, rx)
+    }
+
+    /// The search runs on its own thread: when it ends before the next sample, the
+    /// node's outputs are the inline engine's (the replay's), message for message;
+    /// when the next sample comes first, the waiting sample and those after it are
+    /// published at once, marked pending and not covered (WARN), until it ends.
+    #[test]
+    fn a_detached_search_equals_inline_when_it_ends_in_time_and_says_so_when_not() {
+        let samples: Vec<(i64, f64)> = (1..=6).map(|k| (T0 + k * MS, 2500.0 + k as f64)).collect();
+        // Inline: the plain port, as the replay drives it.
+        let (e, _) = crate::monitor::tests::engine();
+        let mut inline = crate::session::EnginePort::new(e);
+        let mut expected = vec![inline.on_load(T0, 400.0)];
+        expected.extend(samples.iter().map(|&(t, v)| inline.on_speed(t, v)));
+
+        // In time: the first sample's search is let go and its result waited for
+        // before the next sample is queued.
+        let (worker, go, mut rx) = gated_worker();
+        let mut got = Vec::new();
+        worker.queue().push_load(T0, 400.0);
+        worker.queue().push_speed(samples[0].0, samples[0].1);
+        outputs_until(&mut rx, &mut got, |o| o.modal_state.is_some());
+        assert!(
+            got.iter().all(|o| o.margins.is_none()),
+            "the sample waits: {got:?}"
+        );
+        go.send(()).expect("go");
+        outputs_until(&mut rx, &mut got, |o| o.margins.is_some());
+        for &(t, v) in &samples[1..] {
+            worker.queue().push_speed(t, v);
+        }
+        let last = samples[samples.len() - 1].0;
+        outputs_until(&mut rx, &mut got, |o| {
+            o.margins
+                .as_ref()
+                .is_some_and(|m| m.header.stamp.to_nanos() == last)
+        });
+        // Debug text: every number exactly, and NaN (no severity) equal to NaN.
+        assert_eq!(
+            format!("{:?}", by_topic(&got)),
+            format!("{:?}", by_topic(&expected))
+        );
+        let (_, margins, _) = by_topic(&got);
+        assert!(margins
+            .iter()
+            .all(|m| !m.critical_search_pending && m.critical_speeds_load_nm == 400.0));
+        assert!(worker.stop(Duration::from_secs(5)));
+
+        // Late: every sample is queued while the search waits; each is published,
+        // pending, with no critical speed and no OK; the search's result then serves
+        // the next sample.
+        let (worker, go, mut rx) = gated_worker();
+        let mut got = Vec::new();
+        worker.queue().push_load(T0, 400.0);
+        for &(t, v) in &samples[..5] {
+            worker.queue().push_speed(t, v);
+        }
+        outputs_until(&mut rx, &mut got, |o| {
+            o.margins
+                .as_ref()
+                .is_some_and(|m| m.header.stamp.to_nanos() == samples[4].0)
+        });
+        let (_, margins, _) = by_topic(&got);
+        assert_eq!(margins.len(), 5, "every sample published: {margins:?}");
+        for m in &margins {
+            assert!(m.critical_search_pending && m.critical_speeds_load_nm.is_nan());
+            assert_eq!(m.worst_level, crate::msgs::LEVEL_WARN);
+            assert!(m
+                .margins
+                .iter()
+                .all(|p| !p.has_critical_speed && p.level == crate::msgs::LEVEL_WARN));
+        }
+        go.send(()).expect("go");
+        let deadline = Instant::now() + Duration::from_secs(20);
+        loop {
+            let status = worker_diagnostics(&worker, &mut rx);
+            if status
+                .iter()
+                .any(|(k, v)| k == "critical_search_running" && v == "0")
+            {
+                assert!(status
+                    .iter()
+                    .any(|(k, v)| k == "last_critical_search_load_nm" && v == "400.0"));
+                assert!(status
+                    .iter()
+                    .any(|(k, v)| k == "samples_judged_before_their_search" && v == "1"));
+                break;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "the search never ended: {status:?}"
+            );
+        }
+        worker.queue().push_speed(samples[5].0, samples[5].1);
+        let mut after = Vec::new();
+        outputs_until(&mut rx, &mut after, |o| o.margins.is_some());
+        let m = after
+            .iter()
+            .find_map(|o| o.margins.clone())
+            .expect("margins");
+        assert!(!m.critical_search_pending && m.critical_speeds_load_nm == 400.0);
+        assert!(m.margins.iter().any(|p| p.has_critical_speed));
+        assert!(worker.stop(Duration::from_secs(5)));
+    }
+
+    /// The port's diagnostics, through a tick.
+    fn worker_diagnostics(
+        worker: &Worker,
+        rx: &mut tokio::sync::mpsc::UnboundedReceiver<WorkerEvent>,
+    ) -> Vec<(String, String)> {
+        worker.queue().push_tick(T0);
+        let deadline = Instant::now() + Duration::from_secs(20);
+        loop {
+            match rx.try_recv() {
+                Ok(WorkerEvent::Diagnostics(d)) => return d.values,
+                Ok(_) => {}
+                Err(_) => {
+                    assert!(Instant::now() < deadline, "no diagnostics");
+                    std::thread::sleep(Duration::from_millis(2));
+                }
+            }
+        }
     }
 }

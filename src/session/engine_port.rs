@@ -7,8 +7,9 @@
 //! the diagnostics key/values. Also building the port from node parameters.
 //!
 //! The one clock read here times solves and searches for the
-//! `last_solve_ms` / `last_critical_search_ms` diagnostics values; no output
-//! message and no decision depends on it.
+//! `last_solve_ms` / `last_critical_search_ms` diagnostics values (a detached
+//! search is timed by its runner, [`EngineSearchRunner`]); no output message and
+//! no decision depends on it.
 //!
 //! Must not: decide anything the engine decides.
 
@@ -17,12 +18,13 @@ use std::time::Instant;
 
 use anyhow::Context;
 
-use super::port::{ClosestApproach, MonitorPort, PortOutput, PortStatus};
+use super::port::{ClosestApproach, MonitorPort, PortOutput, PortStatus, SearchRunner};
 use crate::analysis::{Severity, SeverityKind};
 use crate::fem::System;
 use crate::model::Model;
-use crate::monitor::engine::{Engine, Rejection, StepOutput};
+use crate::monitor::engine::{Engine, Rejection, SearchRequest, SearchResult, StepOutput};
 use crate::monitor::system::SystemAnalyzer;
+use crate::monitor::Analyzer;
 use crate::monitor::{Assessment, EngineConfig, Level, PairAssessment};
 use crate::msgs::{
     CriticalSpeedAlert, CriticalSpeedAlerts, CriticalSpeedMargin, CriticalSpeedMargins, Header,
@@ -35,6 +37,8 @@ pub struct EnginePort {
     engine: Engine,
     last_solve_ms: Option<f64>,
     last_search_ms: Option<f64>,
+    /// Centre load of the last search that ended, N·m.
+    last_search_load_nm: Option<f64>,
     /// Least stamp time between two margins messages, ns (0 = no limit).
     margins_period_ns: i64,
     last_margins_ns: Option<i64>,
@@ -130,6 +134,23 @@ fn severity_fields(s: Option<&Severity>) -> CriticalSpeedMargin {
 /// `mode_index` of a coverage pair in our messages: no mode.
 pub const NO_MODE: u32 = u32::MAX;
 
+/// The engine's searcher behind a [`SearchRunner`]: runs a detached search and times it.
+pub struct EngineSearchRunner(Box<dyn Analyzer>);
+
+impl SearchRunner for EngineSearchRunner {
+    fn run(&mut self, request: &SearchRequest) -> (SearchResult, f64) {
+        let start = Instant::now();
+        let result = request.run(&mut *self.0);
+        (
+            SearchResult {
+                id: request.id,
+                result,
+            },
+            start.elapsed().as_secs_f64(),
+        )
+    }
+}
+
 impl EnginePort {
     /// Wraps an engine.
     pub fn new(engine: Engine) -> EnginePort {
@@ -137,6 +158,7 @@ impl EnginePort {
             engine,
             last_solve_ms: None,
             last_search_ms: None,
+            last_search_load_nm: None,
             margins_period_ns: 0,
             last_margins_ns: None,
             closest: BTreeMap::new(),
@@ -230,8 +252,9 @@ impl EnginePort {
     pub fn prewarm(&mut self, loads_nm: &[f64]) {
         let start = Instant::now();
         self.engine.prewarm(loads_nm);
-        if !loads_nm.is_empty() {
+        if let Some(&last) = loads_nm.last() {
             self.last_search_ms = Some(start.elapsed().as_secs_f64() * 1e3 / loads_nm.len() as f64);
+            self.last_search_load_nm = Some(last);
         }
     }
 
@@ -276,6 +299,8 @@ impl EnginePort {
             speed_trend_rpm_per_s: a.speed_trend_rpm_per_s,
             load_nm: a.load_nm,
             worst_level: a.worst_level.as_u8(),
+            critical_speeds_load_nm: a.criticals_load_nm.unwrap_or(f64::NAN),
+            critical_search_pending: a.search_pending,
             margins: a
                 .pairs
                 .iter()
@@ -377,6 +402,7 @@ impl EnginePort {
         }
         if step.searched {
             self.last_search_ms = Some(elapsed_ms);
+            self.last_search_load_nm = self.engine.cached_loads_nm().last().copied();
         } else if step.solved {
             self.last_solve_ms = Some(elapsed_ms);
         }
@@ -419,6 +445,29 @@ impl MonitorPort for EnginePort {
 
     fn on_tick(&mut self, now_ns: i64) -> PortOutput {
         let step = self.engine.on_tick(now_ns);
+        self.output(step, 0.0)
+    }
+
+    fn detach_searches(&mut self) -> Option<Box<dyn SearchRunner>> {
+        let searcher = self.engine.detach_searches()?;
+        Some(Box::new(EngineSearchRunner(searcher)))
+    }
+
+    fn take_search_request(&mut self) -> Option<SearchRequest> {
+        self.engine.take_search_request()
+    }
+
+    fn on_search_done(&mut self, done: SearchResult, elapsed_s: f64) -> PortOutput {
+        let step = self.engine.complete_search(done);
+        self.output(step, elapsed_s * 1e3)
+    }
+
+    fn holding(&self) -> bool {
+        self.engine.is_holding()
+    }
+
+    fn release_held(&mut self) -> PortOutput {
+        let step = self.engine.release_held();
         self.output(step, 0.0)
     }
 
@@ -479,6 +528,24 @@ impl MonitorPort for EnginePort {
             self.last_search_ms
                 .map_or("NaN".into(), |v| format!("{v:.1}")),
         );
+        push(
+            "last_critical_search_load_nm".into(),
+            self.last_search_load_nm
+                .map_or("NaN".into(), |v| format!("{v:.1}")),
+        );
+        let running = self.engine.search_in_flight_load_nm();
+        push(
+            "critical_search_running".into(),
+            u8::from(running.is_some()).to_string(),
+        );
+        push(
+            "critical_search_running_load_nm".into(),
+            running.map_or("NaN".into(), |v| format!("{v:.1}")),
+        );
+        push(
+            "samples_judged_before_their_search".into(),
+            c.held_released_early.to_string(),
+        );
         if let Some(e) = &c.last_critical_error {
             problems.push(format!("last failed critical-speed search: {e}"));
         }
@@ -504,6 +571,15 @@ impl MonitorPort for EnginePort {
                 format!("{:.0}", a.window_rpm.1),
             );
             push("covered_hz".into(), format!("{:.0}", a.covered_hz));
+            push(
+                "critical_speeds_load_nm".into(),
+                a.criticals_load_nm
+                    .map_or("NaN".into(), |v| format!("{v:.1}")),
+            );
+            push(
+                "critical_search_pending".into(),
+                u8::from(a.search_pending).to_string(),
+            );
             push(
                 "pairs_not_covered".into(),
                 a.pairs

@@ -18,8 +18,17 @@
 //! The node only drops what it cannot decode or where the named joint is
 //! missing, and counts those itself.
 //!
+//! Searches off the port's thread: a port may hand out a [`SearchRunner`]
+//! ([`MonitorPort::detach_searches`]); from then on a call that needs a critical-speed
+//! search leaves a [`SearchRequest`] ([`MonitorPort::take_search_request`]) for the
+//! caller to run there, whose [`SearchResult`] comes back through
+//! [`MonitorPort::on_search_done`]. The sample that asked waits (the port is
+//! *holding*) until then or until the caller releases it
+//! ([`MonitorPort::release_held`]) because a newer input came first.
+//!
 //! Must not: contain DDS types; only our message structs cross it.
 
+use crate::monitor::engine::{SearchRequest, SearchResult};
 use crate::msgs::{CriticalSpeedAlerts, CriticalSpeedMargins, ModalState};
 
 /// What one port call produced; `None` fields are not published.
@@ -79,6 +88,12 @@ pub struct PortStatus {
     pub problems: Vec<String>,
 }
 
+/// Runs critical-speed searches away from the port's thread (one at a time).
+pub trait SearchRunner: Send + 'static {
+    /// The search; `elapsed_s` is how long it took (for the diagnostics only).
+    fn run(&mut self, request: &SearchRequest) -> (SearchResult, f64);
+}
+
 /// The monitor engine as the node sees it. All calls come from one thread,
 /// in time order of arrival (not necessarily of stamp).
 pub trait MonitorPort: Send + 'static {
@@ -98,6 +113,27 @@ pub trait MonitorPort: Send + 'static {
     fn closest_approaches(&self) -> Option<Vec<ClosestApproach>> {
         None
     }
+    /// From now on, critical-speed searches are run by the caller with the returned
+    /// runner, off this thread (see the module docs); None: the port searches inline.
+    fn detach_searches(&mut self) -> Option<Box<dyn SearchRunner>> {
+        None
+    }
+    /// The search the last call asked for, once.
+    fn take_search_request(&mut self) -> Option<SearchRequest> {
+        None
+    }
+    /// A search's result and how long it took, s: the held sample (if any) is judged.
+    fn on_search_done(&mut self, _done: SearchResult, _elapsed_s: f64) -> PortOutput {
+        PortOutput::default()
+    }
+    /// A sample waits for its search.
+    fn holding(&self) -> bool {
+        false
+    }
+    /// Judges the held sample now (a newer input came before its search ended).
+    fn release_held(&mut self) -> PortOutput {
+        PortOutput::default()
+    }
 }
 
 impl<P: MonitorPort + ?Sized> MonitorPort for Box<P> {
@@ -115,5 +151,20 @@ impl<P: MonitorPort + ?Sized> MonitorPort for Box<P> {
     }
     fn closest_approaches(&self) -> Option<Vec<ClosestApproach>> {
         (**self).closest_approaches()
+    }
+    fn detach_searches(&mut self) -> Option<Box<dyn SearchRunner>> {
+        (**self).detach_searches()
+    }
+    fn take_search_request(&mut self) -> Option<SearchRequest> {
+        (**self).take_search_request()
+    }
+    fn on_search_done(&mut self, done: SearchResult, elapsed_s: f64) -> PortOutput {
+        (**self).on_search_done(done, elapsed_s)
+    }
+    fn holding(&self) -> bool {
+        (**self).holding()
+    }
+    fn release_held(&mut self) -> PortOutput {
+        (**self).release_held()
     }
 }
