@@ -11,7 +11,11 @@ import time
 from conftest import ROOT
 
 SCRIPT = r"""
-import sys, time
+import signal, sys, time
+# Python installs its KeyboardInterrupt handler only where SIGINT was not ignored at
+# start, and a shell starting a job in the background (`.ci/run &`) ignores it for
+# the job's children: install it here, as an interactive session has it.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 import geared_rotor_monitor as grm
 m = grm.Model.from_file("config/double_helical_rig_fine.yaml")
 print("ready", flush=True)
@@ -34,7 +38,13 @@ def test_sigint_interrupts_a_long_campbell_promptly():
     time.sleep(1.5)  # well inside the sweep (a dense 4001-speed Campbell of 252 DOF)
     sent = time.monotonic()
     p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=120)
+    try:
+        out, err = p.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        # Not left running: the sweep would hold both cores for minutes.
+        p.kill()
+        p.communicate()
+        raise
     assert p.returncode == 0, err
     lines = out.splitlines()
     assert lines[0].startswith("interrupted"), out
