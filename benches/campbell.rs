@@ -6,7 +6,7 @@
 //! `Solver::Dense` / `--solver dense` (a full dense solve per speed, in parallel), in
 //! the same run. Small sample sizes so the run stays within a few minutes.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 #[path = "support/ratio.rs"]
 #[allow(dead_code)] // each bench uses a part of it
 mod ratio;
@@ -141,4 +141,3 @@ fn commands(c: &mut Criterion, model: &str) {
 }
 
 criterion_group!(benches, bench);
-criterion_main!(benches);

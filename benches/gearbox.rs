@@ -27,7 +27,7 @@ mod gearbox;
 mod ratio;
 
 use campbell_steps::in_band_steps;
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 use geared_rotor_monitor::analysis::{campbell, linspace, CampbellOptions};
 use geared_rotor_monitor::modal::{self, arnoldi, ModalOptions, ModalResult, Solver};
 use std::time::Instant;
@@ -176,4 +176,3 @@ fn bench_gearbox_campbell(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench_gearbox, bench_gearbox_campbell);
-criterion_main!(benches);

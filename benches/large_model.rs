@@ -9,7 +9,7 @@
 #[allow(dead_code)] // each bench uses a part of it
 mod ratio;
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::process::Command;
@@ -123,4 +123,3 @@ fn bench(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench);
-criterion_main!(benches);

@@ -5,7 +5,7 @@
 //! relative frequency; the full check is tests/physics/arnoldi_vs_dense.rs). The large-model
 //! counterpart is benches/gearbox.rs.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 #[path = "support/ratio.rs"]
 #[allow(dead_code)] // each bench uses a part of it
 mod ratio;
@@ -109,4 +109,3 @@ fn bench_online_update(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench_models, bench_online_update);
-criterion_main!(benches);

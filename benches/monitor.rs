@@ -15,13 +15,13 @@
 //! - what the severity of each crossing costs: the online update and a load's
 //!   critical-speed search, with and without it, in the same run.
 //!
-//! Run: `cargo bench --bench monitor` (the figures print on stdout).
+//! Run: `GRM_BENCH=monitor cargo bench --bench benches` (the figures print on stdout).
 //! No DDS here.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 #[path = "support/ratio.rs"]
 #[allow(dead_code)] // each bench uses a part of it
 mod ratio;
@@ -297,4 +297,3 @@ criterion_group! {
     config = Criterion::default().sample_size(20).measurement_time(Duration::from_secs(5));
     targets = latency, throughput_and_replay, near_standstill, severity_cost
 }
-criterion_main!(benches);

@@ -19,7 +19,7 @@
 //! received, the lag of a margins message behind its sample and the node's
 //! dropped-sample counter (target at 0 rpm: nothing dropped).
 //!
-//! Run: `cargo bench --bench node_latency`.
+//! Run: `GRM_BENCH=node_latency cargo bench --bench benches`.
 
 #[path = "../tests/ros_common/mod.rs"]
 mod ros_common;
@@ -29,7 +29,7 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 use geared_rotor_monitor::msgs::*;
 use geared_rotor_monitor::ros::{qos, run_node_until, DdsEnv};
 use geared_rotor_monitor::session::EnginePort;
@@ -342,4 +342,3 @@ fn kilohertz(rig: &Rig, start_stamp: i64, label: &str, rpm_at: impl Fn(usize) ->
 }
 
 criterion_group!(benches, latency);
-criterion_main!(benches);

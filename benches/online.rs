@@ -5,7 +5,7 @@
 //! same points, in the same run; `online`: the monitor's `ModalSession` (continuation
 //! from its last solution, every answer verified by its residual).
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 #[path = "support/ratio.rs"]
 #[allow(dead_code)] // each bench uses a part of it
 mod ratio;
@@ -124,4 +124,3 @@ fn bench(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench);
-criterion_main!(benches);

@@ -1,7 +1,7 @@
 //! Simulated seconds per wall-clock second of the paper rig (72 DOF, two helices)
 //! at 5000 rpm with 2 µm STE, the model's backlash and stiffness ripple.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::model::Model;
 use geared_rotor_monitor::sim::{simulate, SimOptions, SpeedProfile, TransmissionError};
@@ -53,4 +53,3 @@ fn bench(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench);
-criterion_main!(benches);
