@@ -6,10 +6,8 @@
 //! `Solver::Dense` / `--solver dense` (a full dense solve per speed, in parallel), in
 //! the same run. Small sample sizes so the run stays within a few minutes.
 
+use crate::ratio;
 use criterion::{criterion_group, Criterion};
-#[path = "support/ratio.rs"]
-#[allow(dead_code)] // each bench uses a part of it
-mod ratio;
 use geared_rotor_monitor::analysis::{campbell, linspace, CampbellOptions};
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::Solver;

@@ -18,15 +18,10 @@
 //! every tenth speed (6 of the 51) and scaled to 51 points; those six steps of the fast
 //! sweep are checked against it (1e-6 relative) before the fast sweep is timed.
 
-#[path = "support/campbell_steps.rs"]
-mod campbell_steps;
-#[path = "support/gearbox.rs"]
-mod gearbox;
-#[path = "support/ratio.rs"]
-#[allow(dead_code)] // each bench uses a part of it
-mod ratio;
+use crate::ratio;
+use crate::support_gearbox as gearbox;
 
-use campbell_steps::in_band_steps;
+use crate::campbell_steps::in_band_steps;
 use criterion::{criterion_group, Criterion};
 use geared_rotor_monitor::analysis::{campbell, linspace, CampbellOptions};
 use geared_rotor_monitor::modal::{self, arnoldi, ModalOptions, ModalResult, Solver};

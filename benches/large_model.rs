@@ -5,9 +5,7 @@
 //! --modes 20` over 0–1000 rpm (target ≤ 10 s). There is no dense baseline: a dense
 //! solve of this model would need ~65 GiB, which is the point.
 
-#[path = "support/ratio.rs"]
-#[allow(dead_code)] // each bench uses a part of it
-mod ratio;
+use crate::ratio;
 
 use criterion::{criterion_group, Criterion};
 use std::hint::black_box;

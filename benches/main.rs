@@ -7,6 +7,14 @@
 
 use std::process::ExitCode;
 
+// What several benches share (and the physics tests, by path).
+#[path = "support/campbell_steps.rs"]
+mod campbell_steps;
+#[path = "support/ratio.rs"]
+mod ratio;
+#[path = "support/gearbox.rs"]
+mod support_gearbox;
+
 mod campbell;
 mod gearbox;
 mod large_model;

@@ -5,10 +5,8 @@
 //! relative frequency; the full check is tests/physics/arnoldi_vs_dense.rs). The large-model
 //! counterpart is benches/gearbox.rs.
 
+use crate::ratio;
 use criterion::{criterion_group, Criterion};
-#[path = "support/ratio.rs"]
-#[allow(dead_code)] // each bench uses a part of it
-mod ratio;
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, arnoldi, ModalOptions};
 use geared_rotor_monitor::model::Model;

@@ -21,10 +21,8 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+use crate::ratio;
 use criterion::{criterion_group, Criterion};
-#[path = "support/ratio.rs"]
-#[allow(dead_code)] // each bench uses a part of it
-mod ratio;
 use geared_rotor_monitor::params::args::ParamValue;
 use geared_rotor_monitor::params::MonitorParams;
 use geared_rotor_monitor::session::replay::{replay, ReplayOptions};

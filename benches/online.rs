@@ -5,10 +5,8 @@
 //! same points, in the same run; `online`: the monitor's `ModalSession` (continuation
 //! from its last solution, every answer verified by its residual).
 
+use crate::ratio;
 use criterion::{criterion_group, Criterion};
-#[path = "support/ratio.rs"]
-#[allow(dead_code)] // each bench uses a part of it
-mod ratio;
 use geared_rotor_monitor::fem::System;
 use geared_rotor_monitor::modal::{self, ModalOptions, ModalSession, Solver, Want};
 use geared_rotor_monitor::model::Model;
