@@ -197,6 +197,20 @@ struct Stream {
 }
 
 impl Stream {
+    /// The stream of `path`'s messages, nothing read yet.
+    fn new(path: PathBuf) -> Stream {
+        Stream {
+            path,
+            conn: None,
+            topics: HashMap::new(),
+            after: (i64::MIN, i64::MIN),
+            page: VecDeque::new(),
+            pending_error: None,
+            done: false,
+            started: false,
+        }
+    }
+
     fn start(&mut self) -> Result<(), BagError> {
         let conn = open(&self.path)?;
         for r in topic_rows(&conn, &self.path)? {
@@ -298,16 +312,7 @@ impl Iterator for Stream {
 /// Messages of one `.db3` file in `ORDER BY timestamp, id`, then its error if
 /// it is damaged. Opens the file on the first `next`.
 pub(crate) fn messages(path: PathBuf) -> impl Iterator<Item = Result<RawMessage, BagError>> + Send {
-    Stream {
-        path,
-        conn: None,
-        topics: HashMap::new(),
-        after: (i64::MIN, i64::MIN),
-        page: VecDeque::new(),
-        pending_error: None,
-        done: false,
-        started: false,
-    }
+    Stream::new(path)
 }
 
 #[cfg(test)]
@@ -340,16 +345,7 @@ mod tests {
         let path = dir.path().join("large.db3");
         let size = 1 << 20;
         bag_of(&path, 20, size);
-        let mut stream = Stream {
-            path: path.clone(),
-            conn: None,
-            topics: HashMap::new(),
-            after: (i64::MIN, i64::MIN),
-            page: VecDeque::new(),
-            pending_error: None,
-            done: false,
-            started: false,
-        };
+        let mut stream = Stream::new(path.clone());
         stream.start().unwrap();
         stream.fetch();
         assert_eq!(

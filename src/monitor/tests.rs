@@ -758,6 +758,18 @@ enum Event {
     BadSpeed,
 }
 
+impl Event {
+    /// The event handed to `e` at stamp `t`.
+    fn apply(&self, e: &mut Engine, t: i64) -> StepOutput {
+        match self {
+            Event::Speed(v) => e.on_speed(t, *v),
+            Event::Load(v) => e.on_load(t, *v),
+            Event::Tick => e.on_tick(t),
+            Event::BadSpeed => e.on_speed(t, f64::NAN),
+        }
+    }
+}
+
 fn event() -> impl proptest::strategy::Strategy<Value = (i64, Event)> {
     use proptest::prelude::*;
     let speed = prop_oneof![
@@ -800,12 +812,7 @@ proptest::proptest! {
         let mut t = T0;
         for (dt_ms, ev) in &events {
             t += dt_ms * MS;
-            let call = |e: &mut Engine| match ev {
-                Event::Speed(v) => e.on_speed(t, *v),
-                Event::Load(v) => e.on_load(t, *v),
-                Event::Tick => e.on_tick(t),
-                Event::BadSpeed => e.on_speed(t, f64::NAN),
-            };
+            let call = |e: &mut Engine| ev.apply(e, t);
             let a = call(&mut fast);
             let b = call(&mut plain);
             proptest::prop_assert_eq!(a, b, "{:?}", ev);
@@ -876,12 +883,7 @@ proptest::proptest! {
         let mut requested = 0;
         for (dt_ms, ev) in &events {
             t += dt_ms * MS;
-            let call = |e: &mut Engine| match ev {
-                Event::Speed(v) => e.on_speed(t, *v),
-                Event::Load(v) => e.on_load(t, *v),
-                Event::Tick => e.on_tick(t),
-                Event::BadSpeed => e.on_speed(t, f64::NAN),
-            };
+            let call = |e: &mut Engine| ev.apply(e, t);
             let a = call(&mut inline);
             let first = call(&mut detached);
             requested += usize::from(first.search_requested);

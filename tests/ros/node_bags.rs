@@ -571,3 +571,115 @@ fn live_node_fed_by_play_and_offline_replay_give_the_same_transitions() {
     assert_eq!(live, expected);
     node.stop().expect("node stops cleanly");
 }
+
+/// On the 42-node model a load's critical-speed search takes ≈ 0.5 s, a hundred speed
+/// samples at 200 Hz: the node does not wait for it. Every sample is published at once,
+/// marked pending and not covered (WARN, no critical speed) until the search ends, and
+/// judged by it from then on (issue 26 item 5; the case where the search ends first is
+/// `ros::worker`'s test and the bag test above).
+#[test]
+fn a_slow_critical_speed_search_never_holds_the_margins_back() {
+    let _serial = serial();
+    let domain = 73;
+    let node = start_node(
+        domain,
+        &[
+            "-p",
+            "model_file:=config/double_helical_rig_fine.yaml",
+            "-p",
+            "margins_rate_hz:=0.0",
+            "-p",
+            "input_qos:=reliable",
+        ],
+        Vec::new(),
+    );
+    let mut peer = Peer::new(domain, "rig");
+    let (margins, stop) = collect::<CriticalSpeedMargins>(
+        &mut peer,
+        "/rig/critical_speed_margins",
+        reliable_deep(false),
+    );
+    let diags = peer.subscription::<DiagnosticArray>("/diagnostics", qos::diagnostics());
+    let speed = peer.publisher::<Float64>("/rig/shaft_speed", qos::reliable());
+    let load = peer.publisher::<Float64>("/rig/mesh_load", qos::reliable());
+    wait_for(
+        "the node to count a load sample",
+        Duration::from_secs(30),
+        Duration::from_millis(200),
+        || {
+            let _ = load.publish(Float64 { data: 500.0 });
+            drain(&diags).into_iter().rev().find_map(|a| {
+                status(&a, "/rig/geared_rotor_monitor: node")
+                    .and_then(|s| value(s, "load_samples"))
+                    .filter(|v| *v != "0")
+                    .map(|v| v.to_string())
+            })
+        },
+    );
+    // Speed at 200 Hz until a sample judged by the search has come back.
+    let start = Instant::now();
+    let mut k = 0u64;
+    loop {
+        let _ = speed.publish(Float64 {
+            data: 3000.0 + (k % 2) as f64,
+        });
+        k += 1;
+        std::thread::sleep(Duration::from_millis(5));
+        if taken(&margins).iter().any(|m| !m.critical_search_pending) {
+            break;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(90),
+            "no sample judged by the search within 90 s ({k} speed samples sent)"
+        );
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let got = taken(&margins);
+    let first_judged = got
+        .iter()
+        .position(|m| !m.critical_search_pending)
+        .expect("a judged sample");
+    // Published while the search ran: each pending and not covered, never OK.
+    assert!(
+        first_judged >= 5,
+        "only {first_judged} margins before the search ended ({} in all)",
+        got.len()
+    );
+    for m in &got[..first_judged] {
+        assert!(m.critical_search_pending && m.critical_speeds_load_nm.is_nan());
+        assert_eq!(m.worst_level, LEVEL_WARN);
+        assert!(
+            m.margins
+                .iter()
+                .all(|p| !p.has_critical_speed && p.level == LEVEL_WARN),
+            "{m:?}"
+        );
+    }
+    // Then judged by the search of 500 N·m's bucket (20 N·m wide), and so on.
+    for m in &got[first_judged..] {
+        assert!(!m.critical_search_pending);
+        assert_eq!(m.critical_speeds_load_nm, 500.0);
+        assert!(m.margins.iter().any(|p| p.has_critical_speed));
+    }
+    let diag = wait_for(
+        "the node status after the search",
+        Duration::from_secs(10),
+        Duration::from_millis(200),
+        || {
+            drain(&diags).into_iter().rev().find_map(|a| {
+                status(&a, "/rig/geared_rotor_monitor: node")
+                    .filter(|s| value(s, "critical_search_running") == Some("0"))
+                    .map(|s| {
+                        (
+                            value(s, "last_critical_search_load_nm").map(str::to_string),
+                            value(s, "samples_judged_before_their_search").map(str::to_string),
+                        )
+                    })
+            })
+        },
+    );
+    assert_eq!(diag.0.as_deref(), Some("500.0"));
+    assert_eq!(diag.1.as_deref(), Some("1"));
+    node.stop().expect("node stops cleanly");
+}
