@@ -668,8 +668,13 @@ fn a_slow_critical_speed_search_never_holds_the_margins_back() {
         Duration::from_millis(200),
         || {
             drain(&diags).into_iter().rev().find_map(|a| {
+                // A status from after the search: none running and one done (a status
+                // from before the first speed sample also has none running).
                 status(&a, "/rig/geared_rotor_monitor: node")
-                    .filter(|s| value(s, "critical_search_running") == Some("0"))
+                    .filter(|s| {
+                        value(s, "critical_search_running") == Some("0")
+                            && value(s, "critical_searches").is_some_and(|n| n != "0")
+                    })
                     .map(|s| {
                         (
                             value(s, "last_critical_search_load_nm").map(str::to_string),
