@@ -289,12 +289,9 @@ impl Worker {
                     Err(()) => return,
                 };
                 for input in inputs {
-                    let mut calls = Vec::with_capacity(2);
-                    if input.is_sample() && port.holding() {
-                        calls.push(Call::Release);
-                    }
-                    calls.push(Call::Input(input));
-                    for call in calls {
+                    // No allocation per sample: at most a release, then the input.
+                    let release = (input.is_sample() && port.holding()).then_some(Call::Release);
+                    for call in release.into_iter().chain([Call::Input(input)]) {
                         match call_port(&mut *port, call, &st) {
                             Ok((out, diag)) => {
                                 if !out.is_empty()

@@ -22,6 +22,7 @@ mod analytic_shaft;
 mod arnoldi_vs_dense;
 mod calibrate;
 mod continuation_vs_dense;
+mod detached_search;
 mod large_model;
 mod mesh_element;
 mod mesh_response;
