@@ -12,7 +12,16 @@
 //! [`summary_fits`] applies it to every record of a file's summary section, which
 //! the crate's summary reader parses without a hook in between.
 //!
-//! Bounds: reads one summary record at a time, each at most the summary section.
+//! [`ChunkGuard`] walks the file's records ahead of the crate's linear reader and
+//! refuses an uncompressed chunk whose inner records run past the chunk's records
+//! field: the crate subtracts each inner record's length from what is left of the
+//! field without checking it (an overflow: a panic with overflow checks, and with
+//! them off the bytes after the chunk read as if inside it; `bag_mcap` fuzz
+//! target, finding 7).
+//!
+//! Bounds: reads one summary record at a time, each at most the summary section;
+//! the guard reads 9-byte record heads and the 40 fixed bytes of a chunk's header,
+//! never a body.
 
 use std::io::{Read, Seek, SeekFrom};
 
@@ -214,6 +223,161 @@ pub(crate) fn summary_fits(file: &mut (impl Read + Seek), size: u64) -> std::io:
     Ok(true)
 }
 
+/// The fixed part of a chunk record's body: start and end time, uncompressed size,
+/// uncompressed CRC, then the compression name's u32 length (MCAP specification).
+const CHUNK_FIXED_BYTES: u64 = 8 + 8 + 8 + 4 + 4;
+/// An inner or top-level record's head: opcode and u64 length.
+const RECORD_HEAD_BYTES: u64 = 9;
+
+/// A damaged chunk the guard found: where the chunk record starts and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct DamagedChunk {
+    pub(crate) chunk_at: u64,
+    pub(crate) why: String,
+}
+
+/// Walks an MCAP file's top-level records ahead of the crate's linear reader (module
+/// header). It looks at a record before any of its bytes are fed, with a reader of
+/// its own (`source`), and checks only what the crate leaves unchecked; on anything
+/// else it cannot follow (a record running past the file, the footer) it stops
+/// walking and leaves the file to the crate, which reports it.
+pub(crate) struct ChunkGuard<R> {
+    source: R,
+    /// Where `source` stands.
+    position: u64,
+    size: u64,
+    /// The next top-level record to look at; `None` once walking stopped.
+    next_record_at: Option<u64>,
+    damaged: Option<DamagedChunk>,
+}
+
+impl<R: Read + Seek> ChunkGuard<R> {
+    /// A guard over a file of `size` bytes, starting after the magic.
+    pub(crate) fn new(source: R, size: u64) -> Self {
+        ChunkGuard {
+            source,
+            position: 0,
+            size,
+            next_record_at: Some(MAGIC_BYTES),
+            damaged: None,
+        }
+    }
+
+    /// How many of the `want` bytes from offset `at` may be fed to the reader: all of
+    /// them, unless a damaged chunk starts among them, then those before it. `Err`
+    /// when the reader has everything before the damaged chunk (`at` is its start).
+    pub(crate) fn allowed(&mut self, at: u64, want: u64) -> Result<u64, DamagedChunk> {
+        let end = at.saturating_add(want);
+        while self.damaged.is_none() {
+            let Some(record_at) = self.next_record_at.filter(|r| *r < end) else {
+                break;
+            };
+            // An unreadable file (`Err`) stops the walk: the feeding reader reports it.
+            self.next_record_at = self.look_at(record_at).ok().flatten();
+        }
+        match &self.damaged {
+            Some(d) if d.chunk_at <= at => Err(d.clone()),
+            Some(d) if d.chunk_at < end => Ok(d.chunk_at - at),
+            _ => Ok(want),
+        }
+    }
+
+    /// Reads `buf.len()` bytes at `offset`; false when the file ends first.
+    fn read_at(&mut self, offset: u64, buf: &mut [u8]) -> std::io::Result<bool> {
+        if offset.saturating_add(buf.len() as u64) > self.size {
+            return Ok(false);
+        }
+        // Relative seeks keep a buffered reader's buffer: the heads read are close.
+        let delta = i64::try_from(i128::from(offset) - i128::from(self.position))
+            .map_err(|_| std::io::Error::other("seek beyond i64"))?;
+        self.source.seek_relative(delta)?;
+        self.source.read_exact(buf)?;
+        self.position = offset + buf.len() as u64;
+        Ok(true)
+    }
+
+    fn u64_at(&mut self, offset: u64) -> std::io::Result<Option<u64>> {
+        let mut b = [0u8; 8];
+        Ok(self.read_at(offset, &mut b)?.then(|| u64::from_le_bytes(b)))
+    }
+
+    /// Looks at the top-level record at `record_at`: the next record's offset, or
+    /// `None` to stop walking. A damaged chunk is kept in `self.damaged`.
+    fn look_at(&mut self, record_at: u64) -> std::io::Result<Option<u64>> {
+        let mut head = [0u8; RECORD_HEAD_BYTES as usize];
+        if !self.read_at(record_at, &mut head)? {
+            return Ok(None);
+        }
+        let len = u64::from_le_bytes(head[1..].try_into().unwrap_or_default());
+        let body_at = record_at + RECORD_HEAD_BYTES;
+        // The walk goes on after a record that ends within the file.
+        let next = body_at.checked_add(len).filter(|e| *e <= self.size);
+        match head[0] {
+            op::FOOTER => Ok(None),
+            // Even a chunk claiming more than the file holds: the crate reads its
+            // records as far as they go (a truncated file) before it misses the rest.
+            op::CHUNK => {
+                if let Some(why) = self.chunk_damage(body_at, len)? {
+                    self.damaged = Some(DamagedChunk {
+                        chunk_at: record_at,
+                        why,
+                    });
+                }
+                Ok(next)
+            }
+            _ => Ok(next),
+        }
+    }
+
+    /// Why the chunk whose body (of `len` bytes) starts at `body_at` would overflow
+    /// the crate's count of its records, if it would. A chunk the crate refuses by
+    /// itself (header past the body, records field past the body, compressed) passes.
+    fn chunk_damage(&mut self, body_at: u64, len: u64) -> std::io::Result<Option<String>> {
+        if len < CHUNK_FIXED_BYTES + 8 {
+            return Ok(None);
+        }
+        let mut fixed = [0u8; CHUNK_FIXED_BYTES as usize];
+        if !self.read_at(body_at, &mut fixed)? {
+            return Ok(None);
+        }
+        let compression_len = u64::from(u32::from_le_bytes(
+            fixed[28..32].try_into().unwrap_or_default(),
+        ));
+        if compression_len != 0 {
+            return Ok(None); // a compressed chunk: the crate bounds its decompression
+        }
+        let header_bytes = CHUNK_FIXED_BYTES + 8;
+        let Some(records_len) = self.u64_at(body_at + CHUNK_FIXED_BYTES)? else {
+            return Ok(None);
+        };
+        if records_len > len - header_bytes {
+            return Ok(None); // the crate refuses it (the records field runs past the chunk)
+        }
+        let records_at = body_at + header_bytes;
+        let mut left = records_len;
+        let mut at = records_at;
+        while left > 0 {
+            if left < RECORD_HEAD_BYTES {
+                return Ok(Some(format!(
+                    "the last {left} bytes of its records field (from byte {at}) are too few for a record's 9-byte head"
+                )));
+            }
+            let Some(inner_len) = self.u64_at(at + 1)? else {
+                return Ok(None);
+            };
+            if inner_len > left - RECORD_HEAD_BYTES {
+                return Ok(Some(format!(
+                    "the record at byte {at} inside it claims {inner_len} bytes, and {} are left in the chunk's records",
+                    left - RECORD_HEAD_BYTES
+                )));
+            }
+            at += RECORD_HEAD_BYTES + inner_len;
+            left -= RECORD_HEAD_BYTES + inner_len;
+        }
+        Ok(None)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -253,6 +417,101 @@ mod tests {
                 "cut at {cut}"
             );
         }
+    }
+
+    /// Magic, then one Chunk record whose records field is `records`, compressed by
+    /// `compression`, then a Data End record.
+    fn file_with_chunk(compression: &[u8], records: &[u8]) -> Vec<u8> {
+        let mut body = vec![0u8; 8 + 8 + 8 + 4];
+        body.extend(string(compression));
+        body.extend_from_slice(&(records.len() as u64).to_le_bytes());
+        body.extend_from_slice(records);
+        let mut file = mcap::MAGIC.to_vec();
+        file.push(op::CHUNK);
+        file.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        file.extend(body);
+        file.push(0x0F);
+        file.extend_from_slice(&4u64.to_le_bytes());
+        file.extend_from_slice(&[0; 4]);
+        file
+    }
+
+    fn inner_record(opcode: u8, body_len: u64, body: &[u8]) -> Vec<u8> {
+        let mut r = vec![opcode];
+        r.extend_from_slice(&body_len.to_le_bytes());
+        r.extend_from_slice(body);
+        r
+    }
+
+    fn guard_of(file: &[u8]) -> ChunkGuard<std::io::Cursor<&[u8]>> {
+        ChunkGuard::new(std::io::Cursor::new(file), file.len() as u64)
+    }
+
+    #[test]
+    fn the_chunk_guard_stops_the_feed_before_a_chunk_whose_records_overrun_it() {
+        let good = [
+            inner_record(0x03, 4, &[1, 2, 3, 4]),
+            inner_record(0x05, 0, &[]),
+        ]
+        .concat();
+        let file = file_with_chunk(b"", &good);
+        let mut g = guard_of(&file);
+        assert_eq!(g.allowed(0, 8), Ok(8));
+        assert_eq!(
+            g.allowed(8, file.len() as u64 - 8),
+            Ok(file.len() as u64 - 8)
+        );
+
+        // The second record claims one byte more than is left.
+        let over = [
+            inner_record(0x03, 4, &[1, 2, 3, 4]),
+            inner_record(0x05, 1, &[]),
+        ]
+        .concat();
+        let file = file_with_chunk(b"", &over);
+        let mut g = guard_of(&file);
+        assert_eq!(g.allowed(0, 8), Ok(8));
+        let e = g.allowed(8, 100).unwrap_err();
+        assert_eq!(e.chunk_at, 8);
+        assert!(
+            e.why.contains("claims 1 bytes, and 0 are left"),
+            "{}",
+            e.why
+        );
+        // Asked from before the chunk: the bytes before it, then the refusal.
+        let mut g = guard_of(&file);
+        assert_eq!(g.allowed(0, 100), Ok(8));
+        assert!(g.allowed(8, 92).is_err());
+
+        // Fewer bytes left than a record head.
+        let short = [inner_record(0x03, 0, &[]), vec![0x05, 0, 0]].concat();
+        let file = file_with_chunk(b"", &short);
+        let mut g = guard_of(&file);
+        assert_eq!(g.allowed(0, 1000), Ok(8));
+        let e = g.allowed(8, 1000).unwrap_err();
+        assert!(
+            e.why.contains("too few for a record's 9-byte head"),
+            "{}",
+            e.why
+        );
+        // The same bytes in a compressed chunk are the decompressor's to bound.
+        let file = file_with_chunk(b"zstd", &short);
+        assert_eq!(
+            guard_of(&file).allowed(0, file.len() as u64),
+            Ok(file.len() as u64)
+        );
+        // A chunk cut before its records: the crate reports the missing bytes.
+        let mut file = file_with_chunk(b"", &over);
+        file.truncate(20);
+        assert_eq!(guard_of(&file).allowed(0, 20), Ok(20));
+        // A chunk claiming more than the file holds, whose records (all present)
+        // overrun their field: refused as well (the fuzzer's finding 7 is such a file).
+        let mut file = file_with_chunk(b"", &short);
+        file.truncate(file.len() - 13); // no Data End
+        file[9..17].copy_from_slice(&5981u64.to_le_bytes());
+        let mut g = guard_of(&file);
+        assert_eq!(g.allowed(0, 1000), Ok(8));
+        assert!(g.allowed(8, 1000).is_err());
     }
 
     #[test]

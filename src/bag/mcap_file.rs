@@ -87,6 +87,24 @@ impl Scan {
         )
     }
 
+    /// A chunk [`mcap_check::ChunkGuard`] refused; nothing of it was read.
+    fn damaged_chunk(
+        &self,
+        path: &Path,
+        damaged: &mcap_check::DamagedChunk,
+        total: u64,
+    ) -> BagError {
+        BagError::invalid(
+            path,
+            format!(
+                "{}: a damaged Chunk record at byte {}: {} (none of its messages is used)",
+                self.reached(damaged.chunk_at, total),
+                damaged.chunk_at,
+                damaged.why
+            ),
+        )
+    }
+
     /// Takes in one record: schemas and channels are remembered, a message is
     /// counted and, with `keep_data`, returned.
     fn record(
@@ -220,11 +238,19 @@ fn scan_into(out: &mut Scan, path: &Path, bytes: &[u8], keep_data: bool, prechec
     );
     let mut remaining = bytes;
     let total = bytes.len() as u64;
+    let mut guard = mcap_check::ChunkGuard::new(std::io::Cursor::new(bytes), total);
     while let Some(event) = reader.next_event() {
         let at = (bytes.len() - remaining.len()) as u64;
         let record = match event {
             Ok(LinearReadEvent::ReadRequest(need)) => {
-                let n = need.min(remaining.len());
+                let n = match guard.allowed(at, need.min(remaining.len()) as u64) {
+                    // At most `need`, a usize.
+                    Ok(n) => n as usize,
+                    Err(damaged) => {
+                        out.error = Some(out.damaged_chunk(path, &damaged, total));
+                        break;
+                    }
+                };
                 reader.insert(n).copy_from_slice(&remaining[..n]);
                 reader.notify_read(n);
                 remaining = &remaining[n..];
@@ -328,11 +354,16 @@ pub(crate) fn topics(path: &Path) -> Result<Vec<TopicInfo>, BagError> {
         }
     }
     let bytes = read_file(path)?;
-    let s = scan(path, &bytes, false);
-    if let Some(e) = &s.error {
-        tracing::warn!("{e}; topics list what could be read");
+    let mut s = scan(path, &bytes, false);
+    match s.error.take() {
+        // Nothing readable: the damage is the answer, not an empty topic list.
+        Some(e) if s.channels.is_empty() => Err(e),
+        Some(e) => {
+            tracing::warn!("{e}; topics list what could be read");
+            Ok(topics_from(&s, path))
+        }
+        None => Ok(topics_from(&s, path)),
     }
-    Ok(topics_from(&s, path))
 }
 
 /// Messages of one MCAP file in log-time order (stable: file order on ties),
@@ -462,6 +493,8 @@ struct Stream {
     state: Scan,
     /// Bytes handed to the reader.
     fed: u64,
+    /// Looks at each record before its bytes are fed (a reader of its own).
+    guard: mcap_check::ChunkGuard<std::io::BufReader<std::fs::File>>,
     /// Chunk end offsets, ascending, and the earliest message start time of
     /// the chunks from each one on.
     chunk_ends: Vec<u64>,
@@ -515,6 +548,12 @@ impl Stream {
                 .with_prevalidate_chunk_crcs(true)
                 .with_record_length_limit(limit),
         );
+        let guard_file = std::fs::File::open(path)
+            .map_err(|e| BagError::io(path, "opening the MCAP file", e))?;
+        let guard = mcap_check::ChunkGuard::new(
+            std::io::BufReader::with_capacity(1 << 14, guard_file),
+            size,
+        );
         Ok(Some(Stream {
             path: path.to_path_buf(),
             file: std::io::BufReader::with_capacity(1 << 16, file),
@@ -522,6 +561,7 @@ impl Stream {
             reader,
             state: Scan::default(),
             fed: 0,
+            guard,
             chunk_ends,
             later_start_ns,
             waiting: std::collections::BinaryHeap::new(),
@@ -559,6 +599,7 @@ impl Stream {
             fed,
             path,
             size,
+            guard,
             ..
         } = self;
         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -570,7 +611,14 @@ impl Stream {
                     // Never more than the file still holds: the reader asks for what a
                     // record's length field claims, before any of it is there.
                     let left = usize::try_from(size.saturating_sub(*fed)).unwrap_or(usize::MAX);
-                    let buffer = reader.insert(need.min(left));
+                    let allowed = match guard.allowed(*fed, need.min(left) as u64) {
+                        // At most `need`, a usize.
+                        Ok(n) => n as usize,
+                        Err(damaged) => {
+                            return Some(Err(state.damaged_chunk(path, &damaged, *size)))
+                        }
+                    };
+                    let buffer = reader.insert(allowed);
                     let mut n = 0;
                     while n < buffer.len() {
                         match file.read(&mut buffer[n..]) {
@@ -683,12 +731,21 @@ mod tests {
     /// A bag of `count` Float64 samples in small chunks; `time_of(k)` gives
     /// the log time of the k-th one written.
     fn small_chunk_bag(dir: &Path, count: i64, time_of: impl Fn(i64) -> i64) -> PathBuf {
+        small_chunk_bag_with(dir, count, time_of, true)
+    }
+
+    fn small_chunk_bag_with(
+        dir: &Path,
+        count: i64,
+        time_of: impl Fn(i64) -> i64,
+        compress: bool,
+    ) -> PathBuf {
         let path = dir.join("chunks.mcap");
         let mut w = BagWriter::create_file_with_options(
             &path,
             WriterOptions {
                 chunk_size_bytes: 2048,
-                compress: true,
+                compress,
             },
         )
         .unwrap();
@@ -759,5 +816,92 @@ mod tests {
             .windows(2)
             .all(|w| w[0].log_time_ns <= w[1].log_time_ns));
         assert_eq!(payloads(&streamed), payloads(&whole));
+    }
+
+    /// Offsets of the top-level Chunk records of an MCAP file.
+    fn chunk_offsets(bytes: &[u8]) -> Vec<usize> {
+        let mut at = 8;
+        let mut chunks = Vec::new();
+        while at + 9 <= bytes.len() {
+            let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+            match bytes[at] {
+                0x06 => chunks.push(at),
+                0x02 => break,
+                _ => {}
+            }
+            at += 9 + len;
+        }
+        chunks
+    }
+
+    /// An uncompressed chunk whose second record claims more bytes than its chunk
+    /// holds (the `mcap` crate's overflow, fuzz finding 7), its CRC zeroed so no CRC
+    /// check stops it first: both readers stop at that chunk with an error naming it,
+    /// after every message of the chunks before it, in order, and nothing of it.
+    #[test]
+    fn a_record_running_past_its_uncompressed_chunk_ends_the_reading_at_that_chunk() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = small_chunk_bag_with(dir.path(), 300, |k| k * 1_000_000, false);
+        let mut bytes = std::fs::read(&path).unwrap();
+        let chunks = chunk_offsets(&bytes);
+        assert!(chunks.len() >= 4, "{} chunks", chunks.len());
+        let c = chunks[2];
+        // Body: start, end, uncompressed size, CRC (at +24), compression "" (+28),
+        // records length (+32), records (+40).
+        let body = c + 9;
+        assert_eq!(&bytes[body + 28..body + 32], &[0, 0, 0, 0], "uncompressed");
+        bytes[body + 24..body + 28].fill(0);
+        let records_len = u64::from_le_bytes(bytes[body + 32..body + 40].try_into().unwrap());
+        let first = body + 40;
+        let first_len = u64::from_le_bytes(bytes[first + 1..first + 9].try_into().unwrap());
+        let second = first + 9 + first_len as usize;
+        let claimed = records_len; // more than is left after the first record
+        bytes[second + 1..second + 9].copy_from_slice(&claimed.to_le_bytes());
+        std::fs::write(&path, &bytes).unwrap();
+
+        // Messages of the chunks before the damaged one.
+        let messages_in = |chunk: usize| {
+            let body = chunk + 9;
+            let end = body
+                + 40
+                + u64::from_le_bytes(bytes[body + 32..body + 40].try_into().unwrap()) as usize;
+            let (mut at, mut n) = (body + 40, 0);
+            while at < end {
+                n += usize::from(bytes[at] == 0x05);
+                at += 9 + u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+            }
+            n
+        };
+        let expected = messages_in(chunks[0]) + messages_in(chunks[1]);
+        let whole = scan(&path, &bytes, true);
+        let e = whole.error.as_ref().expect("an error").to_string();
+        assert!(
+            e.contains(&format!("damaged Chunk record at byte {c}")),
+            "{e}"
+        );
+        assert!(e.contains("claims"), "{e}");
+        let before: Vec<(i64, f64)> = payloads(&whole.messages);
+        assert!(expected > 0);
+        assert_eq!(
+            before,
+            (0..expected as i64)
+                .map(|k| (k * 1_000_000, k as f64))
+                .collect::<Vec<_>>()
+        );
+
+        let mut streamed = Vec::new();
+        let mut error = None;
+        for m in messages(path.clone()) {
+            match m {
+                Ok(m) => streamed.push(m),
+                Err(e) => error = Some(e.to_string()),
+            }
+        }
+        let e = error.expect("the stream ends with an error");
+        assert!(
+            e.contains(&format!("damaged Chunk record at byte {c}")),
+            "{e}"
+        );
+        assert_eq!(payloads(&streamed), before);
     }
 }
