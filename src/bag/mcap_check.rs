@@ -191,12 +191,19 @@ pub(crate) fn summary_fits(file: &mut (impl Read + Seek), size: u64) -> std::io:
     file.read_exact(&mut footer)?;
     // Always 8 bytes: fixed ranges of fixed-size buffers.
     let le64 = |b: &[u8]| u64::from_le_bytes(b.try_into().unwrap_or_default());
-    if footer[0] != op::FOOTER || le64(&footer[1..9]) != FOOTER_RECORD_BYTES - 9 {
+    // As the crate's summary reader takes the footer: by its opcode, whatever its
+    // length field says (fuzz finding 8: a footer claiming 296 GB, whose summary
+    // the crate read while this check took the file for one without a summary).
+    if footer[0] != op::FOOTER {
         return Ok(true);
     }
     let summary_start = le64(&footer[9..17]);
-    if summary_start == 0 || summary_start >= footer_at {
+    if summary_start == 0 {
         return Ok(true);
+    }
+    // A summary starting inside the footer would be parsed from the footer's bytes.
+    if summary_start >= footer_at {
+        return Ok(false);
     }
     file.seek(SeekFrom::Start(summary_start))?;
     let mut at = summary_start;
@@ -210,6 +217,11 @@ pub(crate) fn summary_fits(file: &mut (impl Read + Seek), size: u64) -> std::io:
         let len = le64(&head[1..9]);
         let left = footer_at - at - 9;
         if len > left {
+            return Ok(false);
+        }
+        // A chunk here would be read as the linear reader reads one, unguarded
+        // ([`ChunkGuard`]); a summary section holds none.
+        if head[0] == op::CHUNK {
             return Ok(false);
         }
         body.clear();
@@ -512,6 +524,41 @@ mod tests {
         let mut g = guard_of(&file);
         assert_eq!(g.allowed(0, 1000), Ok(8));
         assert!(g.allowed(8, 1000).is_err());
+    }
+
+    /// The footer is taken by its opcode, as the crate's summary reader takes it
+    /// (fuzz finding 8): a damaged summary is found whatever the footer's length
+    /// field says; a summary starting inside the footer, or holding a chunk, is not
+    /// used.
+    #[test]
+    fn a_summary_is_checked_whatever_the_footer_length_says() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let bytes = std::fs::read(root.join("tests/data/steady.mcap")).unwrap();
+        let fits = |b: &[u8]| summary_fits(&mut std::io::Cursor::new(b), b.len() as u64).unwrap();
+        assert!(fits(&bytes));
+        let footer_at = bytes.len() - 8 - FOOTER_RECORD_BYTES as usize;
+        let summary_start =
+            u64::from_le_bytes(bytes[footer_at + 9..footer_at + 17].try_into().unwrap()) as usize;
+        assert_eq!(
+            bytes[summary_start],
+            op::SCHEMA,
+            "the summary starts with a Schema"
+        );
+        let mut b = bytes.clone();
+        b[footer_at + 1..footer_at + 9].copy_from_slice(&296_352_743_444u64.to_le_bytes());
+        assert!(fits(&b), "an odd footer length alone damages nothing");
+        // The schema's name claims 2 GB.
+        let name_len_at = summary_start + 9 + 2;
+        b[name_len_at..name_len_at + 4].copy_from_slice(&0x7fff_ffffu32.to_le_bytes());
+        assert!(!fits(&b));
+        // The summary starting inside the footer.
+        let mut b = bytes.clone();
+        b[footer_at + 9..footer_at + 17].copy_from_slice(&(footer_at as u64 + 3).to_le_bytes());
+        assert!(!fits(&b));
+        // A Chunk record in the summary.
+        let mut b = bytes.clone();
+        b[summary_start] = op::CHUNK;
+        assert!(!fits(&b));
     }
 
     #[test]
