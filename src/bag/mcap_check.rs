@@ -461,11 +461,15 @@ mod tests {
 
     #[test]
     fn the_chunk_guard_stops_the_feed_before_a_chunk_whose_records_overrun_it() {
-        let good = [
-            inner_record(0x03, 4, &[1, 2, 3, 4]),
-            inner_record(0x05, 0, &[]),
-        ]
-        .concat();
+        // A Schema-like record of 4 bytes, then an empty record claiming `second_len`.
+        let two_records = |second_len: u64| {
+            [
+                inner_record(0x03, 4, &[1, 2, 3, 4]),
+                inner_record(0x05, second_len, &[]),
+            ]
+            .concat()
+        };
+        let good = two_records(0);
         let file = file_with_chunk(b"", &good);
         let mut g = guard_of(&file);
         assert_eq!(g.allowed(0, 8), Ok(8));
@@ -475,11 +479,7 @@ mod tests {
         );
 
         // The second record claims one byte more than is left.
-        let over = [
-            inner_record(0x03, 4, &[1, 2, 3, 4]),
-            inner_record(0x05, 1, &[]),
-        ]
-        .concat();
+        let over = two_records(1);
         let file = file_with_chunk(b"", &over);
         let mut g = guard_of(&file);
         assert_eq!(g.allowed(0, 8), Ok(8));
