@@ -469,11 +469,29 @@ fn ross_models_on_arnoldi_references_have_the_dense_modes_at_every_step() {
         // The session itself, mode by mode (rigid-body, kind and whirl included).
         let mut session = ModalSession::new(Solver::Fast);
         let (mut worst_f, mut worst_z) = (0.0f64, 0.0f64);
+        // One full dense solve per speed: its lowest 14 modes are the session's
+        // reference, and those of them in the band the Campbell sweep's (below: the
+        // sweep asks for 14 modes).
+        let mut dense_in_band = Vec::with_capacity(speeds.len());
         for &speed in &speeds {
             let op = system.operating_point(speed, 0.0).unwrap();
             let fast = session.solve(&system, &op, &Want::Lowest(14)).unwrap();
             assert!(fast.verified, "{file} {speed} rpm: unverified");
-            let want = dense(&system, speed, 0.0, Some(14));
+            let mut want = dense(&system, speed, 0.0, None);
+            want.modes.truncate(14);
+            let mut in_band: Vec<(f64, f64)> = want
+                .modes
+                .iter()
+                .filter(|m| {
+                    !m.rigid_body
+                        && !m.overdamped
+                        && m.damping_ratio < RESONANT_DAMPING_LIMIT
+                        && (0.0..=5000.0).contains(&m.damped_frequency_hz)
+                })
+                .map(|m| (m.damped_frequency_hz, m.damping_ratio))
+                .collect();
+            in_band.sort_by(|a, b| a.0.total_cmp(&b.0));
+            dense_in_band.push(in_band);
             agree(&fast, &want, &format!("{file} {speed} rpm"));
             for (m, d) in fast.modes.iter().zip(&want.modes) {
                 worst_f = worst_f.max(relative_difference(m.frequency_hz, d.frequency_hz));
@@ -501,7 +519,8 @@ fn ross_models_on_arnoldi_references_have_the_dense_modes_at_every_step() {
         assert!(worst_f < 1e-6, "{file}: frequency {worst_f:e}");
         assert!(worst_z < 1e-6, "{file}: ζ {worst_z:e}");
         // The Campbell sweep of the comparison, in one run and in parallel runs, against
-        // one dense sweep (a dense point's answer does not depend on the sweep's split).
+        // the dense solves above: at each step exactly the lowest 14 dense modes it must
+        // track (oscillating, ζ below the resonant limit, damped frequency in the band).
         let options = |parallel| CampbellOptions {
             mode_count: Some(14),
             min_frequency_hz: 0.0,
@@ -509,23 +528,13 @@ fn ross_models_on_arnoldi_references_have_the_dense_modes_at_every_step() {
             parallel,
             ..CampbellOptions::default()
         };
-        let dense_sweep: Campbell = campbell(
-            &system,
-            0.0,
-            &speeds,
-            &CampbellOptions {
-                solver: Solver::Dense,
-                ..options(true)
-            },
-        )
-        .unwrap();
         for parallel in [false, true] {
             let fast: Campbell = campbell(&system, 0.0, &speeds, &options(parallel)).unwrap();
             assert_eq!(fast.solver_stats.answers.get(&Method::Dense), None);
             assert_eq!(fast.solver_stats.unverified, 0);
-            let (got, want) = (in_band_steps(&fast), in_band_steps(&dense_sweep));
+            let (got, want) = (in_band_steps(&fast), &dense_in_band);
             assert_eq!(got.len(), want.len());
-            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+            for (k, (g, w)) in got.iter().zip(want).enumerate() {
                 assert_eq!(g.len(), w.len(), "{file} step {k}: in-band mode count");
                 for ((gf, gz), (wf, wz)) in g.iter().zip(w) {
                     assert!(

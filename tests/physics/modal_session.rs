@@ -185,8 +185,16 @@ fn assert_pairs_split(modes: &[Mode], what: &str) {
 }
 
 /// The session over `speeds`, asked for every mode up to `up_to_hz`, against dense.
-fn session_agrees(system: &System, name: &str, speeds: &[f64], load: f64, up_to_hz: f64) {
+/// Returns the dense answer (every mode) at each speed.
+fn session_agrees(
+    system: &System,
+    name: &str,
+    speeds: &[f64],
+    load: f64,
+    up_to_hz: f64,
+) -> Vec<Vec<Mode>> {
     let mut session = ModalSession::new(Solver::Fast);
+    let mut references = Vec::with_capacity(speeds.len());
     for &n in speeds {
         let op = system.operating_point(n, load).expect("op");
         let fast = session
@@ -220,10 +228,15 @@ fn session_agrees(system: &System, name: &str, speeds: &[f64], load: f64, up_to_
         // here is judged by those modes.)
         let compared = fast.modes.len().min(dense.modes.len());
         assert_pairs_split(&dense.modes[..compared], &format!("{what} (dense)"));
+        references.push(dense.modes);
     }
+    references
 }
 
-/// The fast Campbell sweep on `threads` workers against the dense one.
+/// The fast Campbell sweep on `threads` workers against the dense answers `dense` (every
+/// mode, one full dense solve per speed: `session_agrees`'s references): at each step
+/// the sweep holds exactly the dense modes it must track — oscillating, ζ below
+/// [`RESONANT_DAMPING_LIMIT`], damped frequency in [0, `band_hz`] — to 1e-6.
 fn campbell_agrees(
     system: &System,
     name: &str,
@@ -231,6 +244,7 @@ fn campbell_agrees(
     load: f64,
     band_hz: f64,
     threads: usize,
+    dense: &[Vec<Mode>],
 ) {
     let options = CampbellOptions {
         max_frequency_hz: band_hz,
@@ -243,26 +257,29 @@ fn campbell_agrees(
     let fast = pool
         .install(|| campbell(system, load, speeds, &options))
         .expect("fast sweep");
-    let dense = campbell(
-        system,
-        load,
-        speeds,
-        &CampbellOptions {
-            solver: Solver::Dense,
-            ..options.clone()
-        },
-    )
-    .expect("dense sweep");
     assert_eq!(
         fast.solver_stats.unverified, 0,
         "{name}: {:?}",
         fast.solver_stats
     );
-    let (f, d) = (in_band_steps(&fast), in_band_steps(&dense));
-    for (k, (a, b)) in f.iter().zip(&d).enumerate() {
+    let f = in_band_steps(&fast);
+    assert_eq!(f.len(), speeds.len(), "{name}: steps");
+    assert_eq!(dense.len(), speeds.len(), "{name}: dense references");
+    for (k, (a, modes)) in f.iter().zip(dense).enumerate() {
         let what = format!("{name}, {threads} threads, step {k} ({:.2} rpm)", speeds[k]);
+        let mut b: Vec<(f64, f64)> = modes
+            .iter()
+            .filter(|m| {
+                !m.rigid_body
+                    && !m.overdamped
+                    && m.damping_ratio < RESONANT_DAMPING_LIMIT
+                    && (0.0..=band_hz).contains(&m.damped_frequency_hz)
+            })
+            .map(|m| (m.damped_frequency_hz, m.damping_ratio))
+            .collect();
+        b.sort_by(|x, y| x.0.total_cmp(&y.0));
         assert_eq!(a.len(), b.len(), "{what}: in-band modes {a:?} vs {b:?}");
-        for ((fa, za), (fb, zb)) in a.iter().zip(b) {
+        for ((fa, za), (fb, zb)) in a.iter().zip(&b) {
             assert!((fa - fb).abs() <= 1e-6 * fb, "{what}: {fa} vs {fb} Hz");
             assert!((za - zb).abs() <= 1e-6, "{what}: ζ {za} vs {zb}");
             assert!(*za < RESONANT_DAMPING_LIMIT);
@@ -301,8 +318,9 @@ fn check(model: usize, cases: u32, max_steps: usize, band_hz: f64) {
     runner
         .run(&strategy, |(kind, a, b, steps, threads, load)| {
             let speeds = grid(kind, a, b, steps);
-            session_agrees(system, name, &speeds, load, 1.25 * band_hz);
-            campbell_agrees(system, name, &speeds, load, band_hz, threads);
+            // One dense solve per speed serves both comparisons.
+            let dense = session_agrees(system, name, &speeds, load, 1.25 * band_hz);
+            campbell_agrees(system, name, &speeds, load, band_hz, threads, &dense);
             Ok(())
         })
         .unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -345,7 +363,7 @@ fn isotropic_rotor_through_standstill() {
     check(i, 6, 120, 2_000.0);
     // And exactly at standstill, where every lateral pair is degenerate.
     let (name, system) = &models()[i];
-    session_agrees(system, name, &[0.0, 0.0, 1.0, 0.0], 0.0, 2_500.0);
+    let _ = session_agrees(system, name, &[0.0, 0.0, 1.0, 0.0], 0.0, 2_500.0);
 }
 
 #[test]
@@ -353,7 +371,7 @@ fn free_damped_rotor_through_standstill() {
     let i = index_of("free damped rotor");
     check(i, 4, 60, 2_000.0);
     let (name, system) = &models()[i];
-    session_agrees(system, name, &[0.0, 0.0, 1.0, 0.0], 0.0, 2_500.0);
+    let _ = session_agrees(system, name, &[0.0, 0.0, 1.0, 0.0], 0.0, 2_500.0);
 }
 
 #[test]
