@@ -435,6 +435,76 @@ fn fast_critical_speeds_of_a_large_model_are_the_dense_ones() {
     }
 }
 
+/// The joint Newton of `modal::crossing` on the 252-DOF rig: from a dense mode 1 % off
+/// each dense critical speed of the window above, it reaches that critical speed (to
+/// twice the tolerance) and its mode (frequency to 1e-6, ζ to 1e-6) in a few steps, so
+/// the critical-speed search refines by Newton at this size, not by its plain fallback.
+#[test]
+fn crossing_newton_on_sparse_jacobians_reaches_the_dense_critical_speeds() {
+    use geared_rotor_monitor::analysis::{
+        critical_speeds_in_window, excitation_orders, CriticalOptions,
+    };
+    use geared_rotor_monitor::modal::classify::mac;
+    use geared_rotor_monitor::modal::crossing::{solve_crossing, CrossingStart};
+    use geared_rotor_monitor::modal::Solver;
+    let system = rig("config/double_helical_rig_fine.yaml");
+    let orders = excitation_orders(system.model());
+    let load = 600.0;
+    let options = CriticalOptions {
+        max_frequency_hz: Some(900.0),
+        solver: Solver::Dense,
+        ..CriticalOptions::default()
+    };
+    let want = critical_speeds_in_window(&system, load, 1000.0, 1700.0, &orders, &options).unwrap();
+    assert!(!want.is_empty(), "the window must hold critical speeds");
+    let op_at = |n: f64| system.operating_point(n, load).ok();
+    for w in &want {
+        let start_rpm = 1.01 * w.speed_rpm;
+        let near = dense(&system, start_rpm, load, None);
+        let m = near
+            .modes
+            .iter()
+            .max_by(|a, b| mac(&a.shape, &w.shape).total_cmp(&mac(&b.shape, &w.shape)))
+            .unwrap();
+        let omega_per_rpm = 2.0 * std::f64::consts::PI * w.order_per_rev / 60.0;
+        let crossing = solve_crossing(
+            &system,
+            &op_at,
+            CrossingStart {
+                lambda: m.eigenvalue,
+                shape: m.shape.clone(),
+                speed_rpm: start_rpm,
+            },
+            omega_per_rpm,
+            (0.9 * w.speed_rpm, 1.1 * w.speed_rpm),
+            options.tolerance_rpm,
+            12,
+        )
+        .unwrap_or_else(|| {
+            panic!(
+                "{} at {} rpm: Newton did not converge",
+                w.order, w.speed_rpm
+            )
+        });
+        assert!(
+            (crossing.speed_rpm - w.speed_rpm).abs() <= 2.0 * options.tolerance_rpm,
+            "{}: {} vs {} rpm",
+            w.order,
+            crossing.speed_rpm,
+            w.speed_rpm
+        );
+        assert!(crossing.steps <= 8, "{}: {} steps", w.order, crossing.steps);
+        let f = crossing.mode.damped_frequency_hz;
+        assert!(
+            relative_difference(f, w.frequency_hz) <= 1e-6,
+            "{}: {f} vs {} Hz",
+            w.order,
+            w.frequency_hz
+        );
+        assert!((crossing.mode.damping_ratio - w.damping_ratio).abs() <= 1e-6);
+    }
+}
+
 /// Relative difference of `got` from `want`, 0 when both are 0.
 fn relative_difference(got: f64, want: f64) -> f64 {
     if got == want {
