@@ -440,7 +440,7 @@ fn fast_critical_speeds_of_a_large_model_are_the_dense_ones() {
 /// twice the tolerance) and its mode (frequency to 1e-6, ζ to 1e-6) in a few steps, so
 /// the critical-speed search refines by Newton at this size, not by its plain fallback.
 #[test]
-fn crossing_newton_on_sparse_jacobians_reaches_the_dense_critical_speeds() {
+fn crossing_newton_on_the_42_node_rig_reaches_the_dense_critical_speeds() {
     use geared_rotor_monitor::analysis::{
         critical_speeds_in_window, excitation_orders, CriticalOptions,
     };
