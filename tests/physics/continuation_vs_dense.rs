@@ -253,13 +253,11 @@ fn newton_critical_speeds_are_the_plain_dense_ones() {
         assert_eq!(got.len(), want.len(), "{load} N·m {lo}..{hi} rpm");
         for (g, w) in got.iter().zip(&want) {
             assert_eq!((g.order.as_str(), g.mode), (w.order.as_str(), w.mode));
-            // Both are within the tolerance of the same root.
-            assert!(
-                (g.speed_rpm - w.speed_rpm).abs() <= 2.0 * options.tolerance_rpm,
-                "{}: {} vs {} rpm",
-                w.order,
+            assert_within_twice_the_tolerance(
+                &w.order,
                 g.speed_rpm,
-                w.speed_rpm
+                w.speed_rpm,
+                options.tolerance_rpm,
             );
             assert!((g.damping_ratio - w.damping_ratio).abs() < 1e-6);
             assert_eq!(g.kind, w.kind);
@@ -424,12 +422,11 @@ fn fast_critical_speeds_of_a_large_model_are_the_dense_ones() {
     assert_eq!(got.len(), want.len());
     for (g, w) in got.iter().zip(&want) {
         assert_eq!((g.order.as_str(), g.mode), (w.order.as_str(), w.mode));
-        assert!(
-            (g.speed_rpm - w.speed_rpm).abs() <= 2.0 * options.tolerance_rpm,
-            "{}: {} vs {} rpm",
-            w.order,
+        assert_within_twice_the_tolerance(
+            &w.order,
             g.speed_rpm,
-            w.speed_rpm
+            w.speed_rpm,
+            options.tolerance_rpm,
         );
         assert!((g.damping_ratio - w.damping_ratio).abs() <= 1e-6);
     }
@@ -486,12 +483,11 @@ fn crossing_newton_on_the_42_node_rig_reaches_the_dense_critical_speeds() {
                 w.order, w.speed_rpm
             )
         });
-        assert!(
-            (crossing.speed_rpm - w.speed_rpm).abs() <= 2.0 * options.tolerance_rpm,
-            "{}: {} vs {} rpm",
-            w.order,
+        assert_within_twice_the_tolerance(
+            &w.order,
             crossing.speed_rpm,
-            w.speed_rpm
+            w.speed_rpm,
+            options.tolerance_rpm,
         );
         assert!(crossing.steps <= 8, "{}: {} steps", w.order, crossing.steps);
         let f = crossing.mode.damped_frequency_hz;
@@ -503,6 +499,15 @@ fn crossing_newton_on_the_42_node_rig_reaches_the_dense_critical_speeds() {
         );
         assert!((crossing.mode.damping_ratio - w.damping_ratio).abs() <= 1e-6);
     }
+}
+
+/// Two refinements of one critical speed, each within `tolerance_rpm` of the root, are
+/// within twice that of each other.
+fn assert_within_twice_the_tolerance(what: &str, got_rpm: f64, want_rpm: f64, tolerance_rpm: f64) {
+    assert!(
+        (got_rpm - want_rpm).abs() <= 2.0 * tolerance_rpm,
+        "{what}: {got_rpm} vs {want_rpm} rpm"
+    );
 }
 
 /// Relative difference of `got` from `want`, 0 when both are 0.
