@@ -175,8 +175,10 @@ fn polish_inaccurate(
             cluster::SparseShifted::new(space, cluster::shift_near(centre, spread)).ok()?;
         cluster::resolve(&space.mats, &shifted, values, start, Some(&split))
     };
-    split_degenerate_clusters(system, space, spin_signs, modes, &resolve_sparse, true);
-    verify::annotate(&space.mats, modes);
+    // Only a replaced mode lacks its residuals; the others keep the ones just computed.
+    if split_degenerate_clusters(system, space, spin_signs, modes, &resolve_sparse, true) > 0 {
+        verify::annotate(&space.mats, modes);
+    }
     for k in 0..modes.len() {
         let m = &modes[k];
         let settled = m.relative_residual <= verify::allowed_residual(m)

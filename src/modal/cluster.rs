@@ -876,7 +876,8 @@ pub(crate) type ClusterResolver<'a> = dyn Fn(&[Complex64], Complex64, f64, &[Vec
 /// Replaces the shapes of each degenerate or same-shaped cluster of oscillating modes
 /// (and, with `inaccurate_too`, of each cluster with a member failing its residual
 /// check: annotated modes only) by the eigenpairs `resolve` finds for it (kept as they
-/// are when it does not settle: the verification then reports them).
+/// are when it does not settle: the verification then reports them). Returns how many
+/// modes it replaced (a replaced mode carries no residuals until annotated again).
 pub(crate) fn split_degenerate_clusters(
     system: &System,
     space: &impl ModeSpace,
@@ -884,7 +885,8 @@ pub(crate) fn split_degenerate_clusters(
     modes: &mut [Mode],
     resolve: &ClusterResolver<'_>,
     inaccurate_too: bool,
-) {
+) -> usize {
+    let mut replaced = 0;
     let oscillating: Vec<usize> = (0..modes.len())
         .filter(|&k| !modes[k].rigid_body && !modes[k].overdamped)
         .collect();
@@ -949,8 +951,10 @@ pub(crate) fn split_degenerate_clusters(
             let index = modes[k].index;
             modes[k] = describe(system, spin_signs, lambda, false, false, shape, energy);
             modes[k].index = index;
+            replaced += 1;
         }
     }
+    replaced
 }
 
 #[cfg(test)]
