@@ -23,6 +23,11 @@ fn dense(system: &System, speed: f64, load: f64, count: Option<usize>) -> ModalR
     modal::solve(system, &op, &ModalOptions { mode_count: count }).unwrap()
 }
 
+/// A mode that makes critical speeds: oscillating, not rigid, ζ below the resonant limit.
+fn resonant(m: &geared_rotor_monitor::modal::Mode) -> bool {
+    !m.rigid_body && !m.overdamped && m.damping_ratio < RESONANT_DAMPING_LIMIT
+}
+
 /// Mode-by-mode agreement of the lowest modes; returns the worst relative frequency
 /// error over the simple (non-cluster) modes.
 fn agree(fast: &ModalResult, dense: &ModalResult, what: &str) -> f64 {
@@ -188,12 +193,7 @@ fn online_campbell_has_the_dense_modes_at_every_step() {
             let mut v: Vec<(f64, f64)> = dense(&system, speed, 600.0, None)
                 .modes
                 .iter()
-                .filter(|m| {
-                    !m.rigid_body
-                        && !m.overdamped
-                        && m.damping_ratio < RESONANT_DAMPING_LIMIT
-                        && m.damped_frequency_hz <= 3000.0
-                })
+                .filter(|m| resonant(m) && m.damped_frequency_hz <= 3000.0)
                 .map(|m| (m.damped_frequency_hz, m.damping_ratio))
                 .collect();
             v.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -387,7 +387,7 @@ fn dense_lowest(system: &System, speed: f64, load: f64, count: usize) -> Vec<(f6
         .modes
         .iter()
         .take(count)
-        .filter(|m| !m.rigid_body && !m.overdamped && m.damping_ratio < RESONANT_DAMPING_LIMIT)
+        .filter(|m| resonant(m))
         .map(|m| (m.damped_frequency_hz, m.damping_ratio))
         .collect()
 }
@@ -557,12 +557,7 @@ fn ross_models_on_arnoldi_references_have_the_dense_modes_at_every_step() {
             let mut in_band: Vec<(f64, f64)> = want
                 .modes
                 .iter()
-                .filter(|m| {
-                    !m.rigid_body
-                        && !m.overdamped
-                        && m.damping_ratio < RESONANT_DAMPING_LIMIT
-                        && (0.0..=5000.0).contains(&m.damped_frequency_hz)
-                })
+                .filter(|m| resonant(m) && (0.0..=5000.0).contains(&m.damped_frequency_hz))
                 .map(|m| (m.damped_frequency_hz, m.damping_ratio))
                 .collect();
             in_band.sort_by(|a, b| a.0.total_cmp(&b.0));
