@@ -24,9 +24,12 @@
     # JointState joint whose effort is the load.
     load_joint: input_shaft
 
-    # QoS of both inputs: sensor_data (best effort, keep last 5; matches any
-    # publisher) | reliable (keep last 10; matches reliable publishers only).
+    # QoS of both inputs: sensor_data (best effort; matches any publisher)
+    # | reliable (matches reliable publishers only).
     input_qos: sensor_data
+    # Keep last this many input samples in the readers (1 s at 1 kHz; rclcpp's
+    # 5 or 10 overflow when the machine leaves the node unscheduled 10 ms).
+    input_qos_depth: 1000
 
     # Recompute the modes when the speed moved this much, rpm.
     speed_deadband_rpm: 5.0

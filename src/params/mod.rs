@@ -332,6 +332,22 @@ monitor_params! {
         range: ParamRange::None,
         constraints: None,
     },
+    /// History depth of the two input readers, samples. Default 1000 (1 s at
+    /// 1 kHz). The reader keeps this many samples the node has not yet taken;
+    /// rclcpp's 5 (`SensorDataQoS`) or 10 are 5–10 ms at 1 kHz, less than a busy
+    /// machine may leave the node unscheduled, after which a sample is
+    /// overwritten in the reader before the node sees it. Matching ignores depth.
+    input_qos_depth: u32 = 1000 => {
+        description: "history depth (keep last) of the speed and load readers, samples",
+        get: |p| ParamValue::Integer(p.input_qos_depth.into()),
+        set: |p, s| {
+            p.input_qos_depth = s.u32()?;
+            Ok(())
+        },
+        choices: no_names,
+        range: ParamRange::IntAtLeast(1),
+        constraints: None,
+    },
     /// Speed change that triggers a new modal solve, rpm. Default 5.
     speed_deadband_rpm: f64 = engine.speed_deadband_rpm => {
         description: "speed change that triggers a new solve, rpm",

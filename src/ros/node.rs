@@ -723,7 +723,7 @@ fn subscribe_inputs(
     speed_topic: &str,
     load_topic: &str,
 ) -> Result<(InputStream, InputStream), NodeError> {
-    let input_qos = qos::input(params.input_qos);
+    let input_qos = qos::input(params.input_qos, params.input_qos_depth);
     let speed_stream = match params.speed_topic_type {
         SpeedTopicType::Float64 => {
             subscribe::<Float64>(node, speed_topic, &input_qos, InputMsg::SpeedFloat64)?

@@ -2,11 +2,12 @@
 //!
 //! Owns: one function per kind of topic, so every publisher and subscriber
 //! (and the tests' peers) use the same profiles:
-//! - inputs, `sensor_data`: best effort, volatile, keep last 5
-//!   (`rclcpp::SensorDataQoS`); a best-effort reader matches reliable and
-//!   best-effort writers alike;
-//! - inputs, `reliable`: reliable, volatile, keep last 10 (matches only
-//!   reliable writers);
+//! - inputs, `sensor_data`: best effort, volatile (`rclcpp::SensorDataQoS`);
+//!   a best-effort reader matches reliable and best-effort writers alike;
+//! - inputs, `reliable`: reliable, volatile (matches only reliable writers);
+//! - both inputs keep the last `input_qos_depth` samples (default 1000, a
+//!   second at 1 kHz), not rclcpp's 5 or 10, so a node the machine leaves
+//!   unscheduled for a few milliseconds loses nothing;
 //! - `modal_state`, `critical_speed_margins`: reliable, volatile, keep last 10;
 //! - `critical_speed_alerts`: reliable, transient-local, keep last 1, so a
 //!   late subscriber (asking transient-local) gets the current state;
@@ -38,12 +39,16 @@ pub fn reliable() -> QosProfile {
         .history(History::KeepLast { depth: 10 })
 }
 
-/// The inputs' profile for the `input_qos` parameter.
-pub fn input(kind: InputQos) -> QosProfile {
-    match kind {
+/// The inputs' profile for the `input_qos` and `input_qos_depth` parameters: the
+/// kind's reliability and durability, keep last `depth` (at least 1).
+pub fn input(kind: InputQos, depth: u32) -> QosProfile {
+    let base = match kind {
         InputQos::SensorData => sensor_data(),
         InputQos::Reliable => reliable(),
-    }
+    };
+    base.history(History::KeepLast {
+        depth: depth.max(1) as usize,
+    })
 }
 
 /// The DDS profile of a recorded (or declared) one.
@@ -111,7 +116,13 @@ mod tests {
         assert_eq!(alerts().durability, Durability::TransientLocal);
         assert_eq!(alerts().history, History::KeepLast { depth: 1 });
         assert_eq!(diagnostics().history, History::KeepLast { depth: 10 });
-        assert_eq!(input(InputQos::Reliable), reliable());
+        let reliable_input = input(InputQos::Reliable, 1000);
+        assert_eq!(reliable_input.reliability, reliable().reliability);
+        assert_eq!(reliable_input.durability, Durability::Volatile);
+        assert_eq!(reliable_input.history, History::KeepLast { depth: 1000 });
+        let sensor_input = input(InputQos::SensorData, 0);
+        assert_eq!(sensor_input.reliability, Reliability::BestEffort);
+        assert_eq!(sensor_input.history, History::KeepLast { depth: 1 });
         assert_eq!(outputs(), reliable(), "the declared output profile");
         assert_eq!(diagnostics(), reliable());
         assert_eq!(output(OutputTopic::ModalState), outputs());
