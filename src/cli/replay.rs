@@ -59,6 +59,11 @@ pub struct ReplayArgs {
     /// Namespace of the output topics (default: the speed topic's).
     #[arg(long)]
     namespace: Option<String>,
+    /// Run every critical-speed search when a sample needs it, on the replay's own
+    /// thread, instead of reading the bag's loads first and running their searches
+    /// ahead on a thread of their own (same outputs; slower on several cores).
+    #[arg(long)]
+    no_search_ahead: bool,
     /// Override a parameter: NAME:=VALUE (repeatable), as `-p` of the node.
     #[arg(short = 'p', long = "param", value_name = "NAME:=VALUE")]
     param: Vec<String>,
@@ -522,6 +527,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         output_namespace: args.namespace.clone(),
         live: live_replay(args, &params)?,
         vibration: vibration_input(args, &params)?,
+        search_ahead: !args.no_search_ahead,
         ..ReplayOptions::default()
     };
     let single = match args.bag.as_slice() {

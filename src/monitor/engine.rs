@@ -739,6 +739,53 @@ impl Engine {
         self.cache.last_search_ns = last;
     }
 
+    /// The searches [`Engine::prewarm`] would run for these loads, for a shell to run
+    /// ahead of time on a [`Engine::ahead_searcher`] while the samples before them are
+    /// processed (the offline replay knows a bag's loads before it plays them, given
+    /// here in order): one per load bucket the engine will judge them in (its bucket
+    /// hysteresis followed from the current bucket) without a cached search, in order
+    /// of first appearance, at most `limit`. The engine still asks its analyzer for
+    /// each of them when a sample needs it, as without; an analyzer handed the result
+    /// ahead answers with it, so the outputs are the same ([`Analyzer::critical_speeds`]
+    /// depends on its arguments only).
+    pub fn planned_searches(&self, loads_nm: &[f64], limit: usize) -> Vec<SearchRequest> {
+        let (_, top) = self.analyzer.envelope_rpm();
+        let hi_rpm = self.search_hi_rpm(top);
+        let width = self.config.bucket_width_nm();
+        let mut current = self.cache.current_bucket;
+        let mut buckets: Vec<i64> = Vec::new();
+        for &l in loads_nm {
+            if buckets.len() >= limit {
+                break;
+            }
+            if !(l.is_finite() && l >= 0.0 && l <= self.config.max_load_nm) {
+                continue;
+            }
+            // The bucket the engine will judge this load in: the current one while
+            // the load stays within 0.75 of a width of its centre (as `criticals_for`),
+            // so load noise at a bucket edge plans no search the engine never asks for.
+            let bucket = match current {
+                Some(b) if width > 0.0 && (l - self.bucket_load(b)).abs() <= 0.75 * width => b,
+                _ => self.bucket_of(l),
+            };
+            current = Some(bucket);
+            if !buckets.contains(&bucket) && !self.cache.entries.iter().any(|e| e.bucket == bucket)
+            {
+                buckets.push(bucket);
+            }
+        }
+        buckets
+            .into_iter()
+            .map(|b| self.search_request(0, b, hi_rpm))
+            .collect()
+    }
+
+    /// A copy of the analyzer's physics to run [`Engine::planned_searches`] on, off
+    /// this thread (None when the analyzer cannot provide one).
+    pub fn ahead_searcher(&self) -> Option<Box<dyn Analyzer>> {
+        self.analyzer.searcher()
+    }
+
     /// Detached mode from now on (see the module docs): returns the searcher the shell
     /// runs each [`SearchRequest`] with, off this thread — a copy of the analyzer's
     /// physics, so its results are the ones the inline engine gets. None (and the

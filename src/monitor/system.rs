@@ -88,12 +88,16 @@ impl SystemAnalyzer {
         self.session.stats()
     }
 
-    /// The model's highest mode, Hz (dense, once, at standstill and `load_nm`), or +∞
-    /// on a model too large for a dense solve to be worth it.
-    fn highest_mode_hz(&mut self, load_nm: f64) -> f64 {
+    /// The model's highest mode, Hz (dense, once, at standstill and the rated load, or
+    /// 0 N·m where the model states none), or +∞ on a model too large for a dense
+    /// solve to be worth it. A function of the model alone, so every search's coverage
+    /// is the same whichever load was searched first and on which copy of the analyzer
+    /// (the node's searcher thread, a replay's searches run ahead).
+    fn highest_mode_hz(&mut self) -> f64 {
         if let Some(f) = self.highest_mode_hz {
             return f;
         }
+        let load_nm = self.rated_load_nm().unwrap_or(0.0);
         let f = if self.system.dof_count() <= CONTINUATION_MAX_DOF {
             self.system
                 .operating_point(0.0, load_nm)
@@ -188,7 +192,7 @@ impl Analyzer for SystemAnalyzer {
             .filter(|o| orders.iter().any(|w| w.name == o.name))
             .cloned()
             .collect();
-        let highest = self.highest_mode_hz(load_nm);
+        let highest = self.highest_mode_hz();
         let options = CriticalOptions {
             coarse_steps: MONITOR_COARSE_STEPS,
             // 5 % above the band: a critical at the band's edge is still bracketed.
@@ -255,9 +259,9 @@ impl Analyzer for SystemAnalyzer {
     }
 
     fn searcher(&self) -> Option<Box<dyn Analyzer>> {
-        // The same system, solver, severity options and highest mode (found at the first
-        // search's load, which must not change with the thread a search runs on); a
-        // session of its own, which no search uses.
+        // The same system, solver, severity options and highest mode (a function of the
+        // model, copied so it is not solved again); a session of its own, which no
+        // search uses.
         Some(Box::new(SystemAnalyzer {
             system: self.system.clone(),
             orders: self.orders.clone(),

@@ -1002,3 +1002,43 @@ fn a_held_sample_is_judged_before_stale() {
     assert!(e.is_stale());
     assert_eq!(e.alerts_stamp_ns(), T0 + MS + 2 * S);
 }
+
+#[test]
+fn planned_searches_are_the_searches_the_engine_then_asks_for() {
+    let (mut e, probe) = engine();
+    // Noise within 0.75 of a bucket width (default: the 20 N·m load deadband) of a
+    // bucket's centre stays in that bucket, as the engine judges it.
+    let loads = [400.0, 412.0, 388.0, 1000.0, 1013.0, f64::NAN, -3.0, 5000.0];
+    assert_eq!(
+        e.planned_searches(&loads, 8)
+            .iter()
+            .map(|r| r.load_nm)
+            .collect::<Vec<_>>(),
+        vec![400.0, 1000.0, 5000.0]
+    );
+    e.prewarm(&[400.0]);
+    let planned = e.planned_searches(&loads, 8);
+    assert_eq!(
+        planned.iter().map(|r| r.load_nm).collect::<Vec<_>>(),
+        vec![1000.0, 5000.0],
+        "one per bucket judged in, in order, bad loads left out"
+    );
+    assert_eq!(e.planned_searches(&loads, 1).len(), 1, "at most the limit");
+    let mut t = T0;
+    for r in &planned {
+        let before = probe.searches.load(Ordering::Relaxed);
+        e.on_load(t, r.load_nm);
+        // A load counts from the next speed sample stamped after it.
+        e.on_speed(t + MS, 2500.0);
+        // Past min_search_interval_s, so the engine searches at once.
+        t += 60 * S;
+        assert_eq!(probe.searches.load(Ordering::Relaxed), before + 1);
+        assert_eq!(*probe.last_search_hi_rpm.lock().expect("lock"), r.hi_rpm);
+        assert_eq!(r.orders, e_orders(&e));
+    }
+    assert!(e.planned_searches(&loads, 8).is_empty(), "all cached now");
+}
+
+fn e_orders(e: &Engine) -> Vec<Order> {
+    e.orders().to_vec()
+}

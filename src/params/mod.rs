@@ -1204,8 +1204,8 @@ mod tests {
         assert_eq!(p.speed_joint, "input_shaft");
         assert_eq!(p.hardware_id, "geared_rotor");
         p.validate().unwrap();
-        assert_eq!(PARAMETERS[7].name, "speed_deadband_rpm");
-        assert_eq!(PARAMETERS[7].get(&p), ParamValue::Double(5.0));
+        assert_eq!(PARAMETERS[8].name, "speed_deadband_rpm");
+        assert_eq!(PARAMETERS[8].get(&p), ParamValue::Double(5.0));
     }
 
     /// A value of the same type as `v` that differs from it and from every other

@@ -46,9 +46,9 @@ mod tests {
             assert_eq!(d.name, param.name);
             assert_eq!(d.value, to_ros(param.get(&p)));
         }
-        assert_eq!(declared[7].name, "speed_deadband_rpm");
+        assert_eq!(declared[8].name, "speed_deadband_rpm");
         assert_eq!(
-            declared[7].value,
+            declared[8].value,
             ros2_client::parameters::ParameterValue::Double(5.0)
         );
     }

@@ -19,6 +19,7 @@ use std::time::Instant;
 use anyhow::Context;
 
 use super::port::{ClosestApproach, MonitorPort, PortOutput, PortStatus, SearchRunner};
+use super::search_ahead::{AheadAnalyzer, AheadHandle, SearchAhead};
 use crate::analysis::{Severity, SeverityKind};
 use crate::fem::System;
 use crate::model::Model;
@@ -45,7 +46,14 @@ pub struct EnginePort {
     /// Closest approach per (order index, mode index or [`NO_MODE`]), over every
     /// assessment (the margins messages may be thinned).
     closest: BTreeMap<(usize, u32), ClosestApproach>,
+    /// Where searches run ahead reach the engine's analyzer (ports built here).
+    ahead: Option<AheadHandle>,
+    /// The searches running ahead ([`EnginePort::search_ahead`]).
+    search_ahead: Option<SearchAhead>,
 }
+
+/// Most searches [`EnginePort::search_ahead`] runs ahead (distinct load buckets).
+pub const SEARCH_AHEAD_LIMIT: usize = 16;
 
 fn header(stamp_ns: i64) -> Header {
     Header {
@@ -162,6 +170,29 @@ impl EnginePort {
             margins_period_ns: 0,
             last_margins_ns: None,
             closest: BTreeMap::new(),
+            ahead: None,
+            search_ahead: None,
+        }
+    }
+
+    /// Starts the critical-speed searches the engine will need for `loads_nm` (a
+    /// bag's loads, in order) on a thread of their own, while the samples before them
+    /// are processed ([`super::search_ahead`]); every output stays what it is without.
+    /// At most [`SEARCH_AHEAD_LIMIT`] searches, once per port, and only after the
+    /// engine's first search (the rated load's, at start).
+    pub fn search_ahead(&mut self, loads_nm: &[f64]) {
+        let Some(handle) = &self.ahead else {
+            return;
+        };
+        if self.search_ahead.is_some() {
+            return;
+        }
+        let requests = self.engine.planned_searches(loads_nm, SEARCH_AHEAD_LIMIT);
+        if requests.is_empty() {
+            return;
+        }
+        if let Some(searcher) = self.engine.ahead_searcher() {
+            self.search_ahead = SearchAhead::start(handle, searcher, requests);
         }
     }
 
@@ -236,9 +267,11 @@ impl EnginePort {
         } else {
             SystemAnalyzer::new(system)
         };
+        let (analyzer, ahead) = AheadAnalyzer::wrap(Box::new(analyzer));
         let engine = Engine::with_analyzer(Box::new(analyzer), config)
             .with_context(|| format!("monitor engine for {}", file.display()))?;
         let mut port = EnginePort::new(engine);
+        port.ahead = Some(ahead);
         port.set_margins_rate_hz(params.margins_rate_hz);
         Ok(port)
     }
@@ -431,6 +464,10 @@ impl EnginePort {
 }
 
 impl MonitorPort for EnginePort {
+    fn search_ahead(&mut self, loads_nm: &[f64]) {
+        EnginePort::search_ahead(self, loads_nm);
+    }
+
     fn on_speed(&mut self, stamp_ns: i64, speed_rpm: f64) -> PortOutput {
         let start = Instant::now();
         let step = self.engine.on_speed(stamp_ns, speed_rpm);

@@ -9,7 +9,8 @@
 //! messages and diagnostics), [`replay`] (a recorded bag through the port,
 //! as fast as the CPU allows, into an MCAP bag and CSV), [`live`] (the contract
 //! with a viewer watching a replay as it runs, paced to bag time) and
-//! [`campaign`] (many bags replayed in parallel, one summary).
+//! [`campaign`] (many bags replayed in parallel, one summary), [`search_ahead`]
+//! (a replay's critical-speed searches run ahead of the samples that need them).
 //!
 //! Builds with the `bag` feature alone: no DDS crate below this line. The node
 //! (`ros`) drives the same session over DDS; the DDS bag player is `ros::player`.
@@ -26,6 +27,7 @@ pub mod live;
 pub mod monitor_session;
 pub mod port;
 pub mod replay;
+pub mod search_ahead;
 
 pub use engine_port::EnginePort;
 pub use monitor_session::{

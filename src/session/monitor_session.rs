@@ -137,6 +137,28 @@ impl InputMsg {
         }
     }
 
+    /// `(stamp_ns, value)` (rpm or N·m) as the session reads it with `params`, or why
+    /// it has none (a missing joint).
+    pub fn sample(
+        &self,
+        params: &MonitorParams,
+        receipt_ns: i64,
+    ) -> Result<(i64, f64), input::SampleError> {
+        match self {
+            InputMsg::SpeedFloat64(m) => {
+                Ok(input::speed_from_float64(m, params.speed_unit, receipt_ns))
+            }
+            InputMsg::SpeedJoints(m) => {
+                input::speed_from_joint_state(m, &params.speed_joint, receipt_ns)
+            }
+            InputMsg::LoadFloat64(m) => Ok(input::load_from_float64(m, receipt_ns)),
+            InputMsg::LoadWrench(m) => Ok(input::load_from_wrench(m, receipt_ns)),
+            InputMsg::LoadJoints(m) => {
+                input::load_from_joint_state(m, &params.load_joint, receipt_ns)
+            }
+        }
+    }
+
     /// A recorded CDR payload of `kind`, decoded as the type `params` declares for it.
     pub fn decode_cdr(
         kind: InputKind,
@@ -423,18 +445,7 @@ impl MonitorSession {
                 return None;
             }
         };
-        let sample = match decoded {
-            InputMsg::SpeedFloat64(m) => {
-                Ok(input::speed_from_float64(&m, p.speed_unit, receipt_ns))
-            }
-            InputMsg::SpeedJoints(m) => {
-                input::speed_from_joint_state(&m, &p.speed_joint, receipt_ns)
-            }
-            InputMsg::LoadFloat64(m) => Ok(input::load_from_float64(&m, receipt_ns)),
-            InputMsg::LoadWrench(m) => Ok(input::load_from_wrench(&m, receipt_ns)),
-            InputMsg::LoadJoints(m) => input::load_from_joint_state(&m, &p.load_joint, receipt_ns),
-        };
-        match (sample, kind) {
+        match (decoded.sample(p, receipt_ns), kind) {
             (Ok((stamp_ns, value)), InputKind::Speed) => {
                 self.counters.speed_samples += 1;
                 self.last_speed_ns = Some(receipt_ns);

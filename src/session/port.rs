@@ -113,6 +113,10 @@ pub trait MonitorPort: Send + 'static {
     fn closest_approaches(&self) -> Option<Vec<ClosestApproach>> {
         None
     }
+    /// The loads the coming samples will bring, in order (an offline replay reads
+    /// them from the bag first): a port may start their critical-speed searches now,
+    /// off this thread, provided every output stays what it would be without.
+    fn search_ahead(&mut self, _loads_nm: &[f64]) {}
     /// From now on, critical-speed searches are run by the caller with the returned
     /// runner, off this thread (see the module docs); None: the port searches inline.
     fn detach_searches(&mut self) -> Option<Box<dyn SearchRunner>> {
@@ -137,6 +141,9 @@ pub trait MonitorPort: Send + 'static {
 }
 
 impl<P: MonitorPort + ?Sized> MonitorPort for Box<P> {
+    fn search_ahead(&mut self, loads_nm: &[f64]) {
+        (**self).search_ahead(loads_nm)
+    }
     fn on_speed(&mut self, stamp_ns: i64, speed_rpm: f64) -> PortOutput {
         (**self).on_speed(stamp_ns, speed_rpm)
     }

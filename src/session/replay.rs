@@ -66,6 +66,10 @@ pub struct ReplayOptions {
     /// A vibration amplitude topic whose resonance peaks against speed go to
     /// `resonances.csv` (`replay --vibration-topic`).
     pub vibration: Option<VibrationInput>,
+    /// Read the bag's loads first and let the port run their critical-speed searches
+    /// ahead, beside the samples before them ([`MonitorPort::search_ahead`]); the
+    /// outputs are the same either way. Default true.
+    pub search_ahead: bool,
 }
 
 /// The vibration amplitude input of a run-up and how its peaks are reported.
@@ -113,6 +117,7 @@ impl Default for ReplayOptions {
             node_name: crate::params::DEFAULT_NODE_NAME.into(),
             live: None,
             vibration: None,
+            search_ahead: true,
         }
     }
 }
@@ -1324,6 +1329,28 @@ impl Run {
     }
 }
 
+/// The loads `load_topic` of `bag` carries, in log-time order, as the session reads
+/// them (undecodable messages left out: they are counted when played; a repeated
+/// value once): what a port runs the critical-speed searches of ahead.
+fn bag_loads(bag: &Bag, load_topic: &str, params: &MonitorParams) -> Vec<f64> {
+    let mut loads: Vec<f64> = Vec::new();
+    for m in bag.messages().flatten() {
+        if *m.topic != *load_topic {
+            continue;
+        }
+        let value = InputMsg::decode_cdr(InputKind::Load, params, &m.data)
+            .ok()
+            .and_then(|msg| msg.sample(params, m.log_time_ns).ok())
+            .map(|(_, v)| v);
+        if let Some(v) = value {
+            if loads.last().is_none_or(|l| l.to_bits() != v.to_bits()) {
+                loads.push(v);
+            }
+        }
+    }
+    loads
+}
+
 /// Replays `bag_path` through `port` into the bag directory `out_dir`
 /// (which must not exist or be empty) and `out_dir/margins.csv`.
 /// `progress(done, total)` is called every few hundred messages.
@@ -1383,6 +1410,9 @@ pub fn replay(
         },
     };
 
+    if options.search_ahead && !load_topic.is_empty() {
+        run.port.search_ahead(&bag_loads(&bag, &load_topic, params));
+    }
     let total: u64 = bag.topics().iter().map(|t| t.message_count).sum();
     let mut ticks = TickSchedule::new(params);
     let mut pacer = Pacer::new(options.live.as_ref().map_or(0.0, |l| l.rate));

@@ -499,3 +499,41 @@ fn no_verdict_is_never_a_pass() {
         "{err}"
     );
 }
+
+/// The run-up's three loads (200, 600, 1000 N·m) searched ahead on a thread of their
+/// own give every output the replay gives with each search run when a sample needs it.
+#[test]
+fn searches_run_ahead_change_no_output() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let p = params(&[]);
+    let bag = root().join("tests/data/runup");
+    let replay_with = |search_ahead: bool, out: &Path| {
+        let port = EnginePort::from_params_cold(&p).expect("port");
+        let options = ReplayOptions {
+            search_ahead,
+            ..ReplayOptions::default()
+        };
+        replay(&bag, &p, Box::new(port), out, &options, &mut |_, _| {}).expect("replay")
+    };
+    let (ahead_dir, inline_dir) = (dir.path().join("ahead"), dir.path().join("inline"));
+    let ahead = replay_with(true, &ahead_dir);
+    let inline = replay_with(false, &inline_dir);
+    assert!(!inline.transitions.is_empty(), "the run-up raises alerts");
+    assert!(
+        ahead.transitions == inline.transitions,
+        "alert transitions differ with searches run ahead"
+    );
+    // Debug text: an unknown severity is NaN, which equals nothing.
+    assert!(
+        format!("{:?}", ahead.minimum_margins) == format!("{:?}", inline.minimum_margins),
+        "minimum margins differ with searches run ahead"
+    );
+    let csv = |d: &Path| std::fs::read(d.join("margins.csv")).expect("margins.csv");
+    assert!(
+        csv(&ahead_dir) == csv(&inline_dir),
+        "margins.csv differs with searches run ahead"
+    );
+    let searches = |r: &ReplayReport| diag(r, "critical_searches").to_string();
+    assert_eq!(searches(&ahead), "3", "one search per load");
+    assert_eq!(searches(&ahead), searches(&inline));
+}
