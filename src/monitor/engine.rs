@@ -751,7 +751,6 @@ impl Engine {
     pub fn planned_searches(&self, loads_nm: &[f64], limit: usize) -> Vec<SearchRequest> {
         let (_, top) = self.analyzer.envelope_rpm();
         let hi_rpm = self.search_hi_rpm(top);
-        let width = self.config.bucket_width_nm();
         let mut current = self.cache.current_bucket;
         let mut buckets: Vec<i64> = Vec::new();
         for &l in loads_nm {
@@ -761,13 +760,9 @@ impl Engine {
             if !(l.is_finite() && l >= 0.0 && l <= self.config.max_load_nm) {
                 continue;
             }
-            // The bucket the engine will judge this load in: the current one while
-            // the load stays within 0.75 of a width of its centre (as `criticals_for`),
-            // so load noise at a bucket edge plans no search the engine never asks for.
-            let bucket = match current {
-                Some(b) if width > 0.0 && (l - self.bucket_load(b)).abs() <= 0.75 * width => b,
-                _ => self.bucket_of(l),
-            };
+            // Followed as `criticals_for` follows it, so load noise at a bucket edge
+            // plans no search the engine never asks for.
+            let bucket = self.judged_bucket(current, l);
             current = Some(bucket);
             if !buckets.contains(&bucket) && !self.cache.entries.iter().any(|e| e.bucket == bucket)
             {
@@ -1115,6 +1110,17 @@ impl Engine {
         }
     }
 
+    /// The bucket `load_nm` is judged in after `current`: `current` while the load is
+    /// within 0.75 of a bucket width of its centre, so noise at a bucket edge does not
+    /// alternate two searches; else the load's own.
+    fn judged_bucket(&self, current: Option<i64>, load_nm: f64) -> i64 {
+        let width = self.config.bucket_width_nm();
+        match current {
+            Some(b) if width > 0.0 && (load_nm - self.bucket_load(b)).abs() <= 0.75 * width => b,
+            _ => self.bucket_of(load_nm),
+        }
+    }
+
     fn bucket_load(&self, bucket: i64) -> f64 {
         let width = self.config.bucket_width_nm();
         if width > 0.0 {
@@ -1210,13 +1216,7 @@ impl Engine {
     ) -> Lookup {
         let need_hi =
             speed_rpm.min(self.search_ceiling_rpm()) * (1.0 + self.config.judged_margin_fraction());
-        let width = self.config.bucket_width_nm();
-        // Stay in the current bucket while the load is within 0.75 of a bucket width
-        // of its centre, so noise at a bucket edge does not alternate two searches.
-        let bucket = match self.cache.current_bucket {
-            Some(b) if width > 0.0 && (load_nm - self.bucket_load(b)).abs() <= 0.75 * width => b,
-            _ => self.bucket_of(load_nm),
-        };
+        let bucket = self.judged_bucket(self.cache.current_bucket, load_nm);
         self.cache.current_bucket = Some(bucket);
         self.cache.clock += 1;
         let clock = self.cache.clock;

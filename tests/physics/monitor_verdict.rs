@@ -671,3 +671,104 @@ fn replay_of_a_recorded_staircase_gives_the_offline_verdicts() {
     }
     assert!(compared > 300, "{compared} verdicts compared");
 }
+
+/// A bag at each of `loads` in turn: speed (10 Hz, Float64) from 0 rpm up to `top` and
+/// back down to 0 in 100 rpm steps, the load sent once before each sweep.
+fn up_and_down_bag(dir: &std::path::Path, loads: &[f64], top: f64) -> std::path::PathBuf {
+    use geared_rotor_monitor::bag::{BagWriter, QosProfile};
+    use geared_rotor_monitor::msgs::Float64;
+    let out = dir.join("up_and_down");
+    let mut w = BagWriter::create_dir(&out).expect("writer");
+    let qos = [QosProfile::reliable_volatile(10)];
+    let speed = w
+        .add_topic("/rig/shaft_speed", "std_msgs/msg/Float64", &qos)
+        .expect("speed topic");
+    let load_topic = w
+        .add_topic("/rig/mesh_load", "std_msgs/msg/Float64", &qos)
+        .expect("load topic");
+    let steps = (top / 100.0).round() as i64;
+    let mut t = T0;
+    for &load in loads {
+        w.write(load_topic, t, &Float64 { data: load })
+            .expect("load");
+        for k in (0..=steps).chain((0..steps).rev()) {
+            t += 100 * MS;
+            let data = 100.0 * k as f64;
+            w.write(speed, t, &Float64 { data }).expect("speed");
+        }
+    }
+    w.finish().expect("finish");
+    out
+}
+
+/// Searches run ahead (`replay`'s default) against each search run when its sample
+/// needs it, over the envelope: from 0 rpm up past the trip speed and back down to 0,
+/// at four loads, on the bundled 12-node rig, the 42-node rig and a generated gearbox —
+/// the same alert transitions, minimum margins, `margins.csv` and searches.
+#[test]
+fn searches_run_ahead_equal_inline_ones_over_the_envelope_on_three_models() {
+    use geared_rotor_monitor::params::args::ParamValue;
+    use geared_rotor_monitor::session::replay::{replay, ReplayOptions};
+    use geared_rotor_monitor::session::EnginePort;
+    let dir = tempfile::tempdir().expect("tmp");
+    let gearbox_file = dir.path().join("gearbox.yaml");
+    std::fs::write(&gearbox_file, crate::gearbox::gearbox_yaml(1)).expect("gearbox.yaml");
+    let models = [
+        (repo_path("config/double_helical_rig.yaml"), 6000.0),
+        (repo_path("config/double_helical_rig_fine.yaml"), 6000.0),
+        (gearbox_file, 3600.0),
+    ];
+    for (i, (model, top)) in models.iter().enumerate() {
+        let case = dir.path().join(format!("model{i}"));
+        std::fs::create_dir_all(&case).expect("dir");
+        let bag = up_and_down_bag(&case, &[0.0, 200.0, 600.0, 1000.0], *top);
+        let params = MonitorParams::load(
+            "/rig/geared_rotor_monitor",
+            &[repo_path("config/monitor.params.yaml")],
+            &[(
+                "model_file".to_string(),
+                ParamValue::String(model.display().to_string()),
+            )],
+        )
+        .expect("params");
+        let run = |search_ahead: bool, out: &std::path::Path| {
+            let port = EnginePort::from_params_cold(&params).expect("port");
+            let options = ReplayOptions {
+                search_ahead,
+                ..ReplayOptions::default()
+            };
+            replay(&bag, &params, Box::new(port), out, &options, &mut |_, _| {}).expect("replay")
+        };
+        let (ahead_dir, inline_dir) = (case.join("ahead"), case.join("inline"));
+        let ahead = run(true, &ahead_dir);
+        let inline = run(false, &inline_dir);
+        let name = model.display();
+        assert!(!inline.transitions.is_empty(), "{name}: alerts raised");
+        assert!(
+            ahead.transitions == inline.transitions,
+            "{name}: transitions differ with searches run ahead"
+        );
+        // Debug text: an unknown severity is NaN, which equals nothing.
+        assert!(
+            format!("{:?}", ahead.minimum_margins) == format!("{:?}", inline.minimum_margins),
+            "{name}: minimum margins differ"
+        );
+        let csv = |d: &std::path::Path| std::fs::read(d.join("margins.csv")).expect("csv");
+        assert!(
+            csv(&ahead_dir) == csv(&inline_dir),
+            "{name}: margins.csv differs"
+        );
+        let searches = |r: &geared_rotor_monitor::session::replay::ReplayReport| {
+            r.final_diagnostics
+                .iter()
+                .find(|(k, _)| k == "critical_searches")
+                .map(|(_, v)| v.clone())
+        };
+        assert_eq!(
+            searches(&ahead),
+            Some("4".to_string()),
+            "{name}: one search a load"
+        );
+        assert_eq!(searches(&ahead), searches(&inline), "{name}");
+    }
+}
