@@ -22,21 +22,43 @@ use super::kernel::{
     describe, modes_from_roots_in, normalised, spin_signs, zero_root_threshold, ModalError,
     ModalOptions, ModeSpace, RootClass,
 };
-use super::sparse::{Factor, SparseSpace};
+use super::sparse::{Factor, SparseMemo, SparseSpace};
 use super::verify;
 use super::{ModalResult, Mode};
 use crate::fem::{Matrices, OperatingPoint, SparseMatrices, System};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Col, Mat, Par};
 use num_complex::Complex64;
+use std::sync::Arc;
 
 /// Shift of the inverted operator, rad/s. Above zero so the free rigid-body roots
 /// (λ = 0) stay apart from it; low enough that the lowest roots are the nearest.
 const SHIFT_RAD_S: f64 = 2.0 * std::f64::consts::PI * 20.0;
-/// A Ritz pair is accurate when its residual ‖T y − θ y‖ ≤ this × |θ|: on the rig models
-/// the eigenvalue error is at most ~40× the residual, well inside the 1e-6 the fast path
-/// promises against the dense solve.
-const ACCURATE_RESIDUAL: f64 = 1e-12;
+/// Weight γ of the displacement half of the Krylov vectors, rad/s: the shift itself.
+///
+/// In the plain coordinates [q; λq] a mode's velocity half outweighs its displacement
+/// half |λ| to one, so a Ritz pair accurate to 1e-12 of ‖u‖ carried displacement errors
+/// (neighbouring modes mixed in) that the relative residual of P(λ)φ saw as ~1e-7 on a
+/// 300-DOF shaft: 4 of its lowest 14 modes failed their check and took a Newton polish
+/// (a complex LU each), and the 20 m line shaft's lowest modes needed one step of
+/// iterative refinement in every solve. Weighted by γ the two halves of a mode balance
+/// at |λ| = γ; the error of the displacement half grows as |λ|/γ + γ/|λ| away from it
+/// (the velocity half's round-off, γ/|λ| larger, enters the next solve through M). The
+/// shift is placed where the lowest modes are (they are the roots nearest it), so it
+/// balances them. Measured on the lowest 14 modes at 3000 rpm (worst relative
+/// residual, plain → balanced): the ROSS comparison's single rotor 4e-7 → 2e-10 (4
+/// polished → none), its spur pair → 2.5e-10, the 42-node rig → 1.6e-10. The Ritz
+/// values are those of a similar operator; only the inner product that orthogonalises
+/// the basis changes.
+const BALANCE_RAD_S: f64 = SHIFT_RAD_S;
+/// A Ritz pair is accurate when its residual ‖T̃ y − θ y‖ ≤ this × |θ| in the balanced
+/// coordinates: its displacement part then meets the relative residual check of
+/// [`verify`] with a margin (measured: worst 2.3e-8 against 2e-7, the spur pair's 14th
+/// mode; the others ~1e-10) and its eigenvalue the 1e-6 the fast path promises against
+/// the dense solve (the envelope tests hold it); what does not is polished below. Tighter (1e-12) only grew the Krylov space for the
+/// highest wanted mode: 16 columns and a second Hessenberg eigen-solution on the spur
+/// pair.
+const ACCURATE_RESIDUAL: f64 = 1e-10;
 /// A Ritz pair is located (it exists, near this value) below this residual. Roots in
 /// near-defective clusters (the equal relaxation roots of c = k·1 s bearings) stall
 /// between the two, as inaccurate in the dense solver; they are reported when located.
@@ -83,30 +105,42 @@ pub fn solve_sparse_lowest(
     spin_signs: &[f64],
     wanted: usize,
 ) -> Result<Vec<Mode>, ModalError> {
-    solve_sparse_covering(system, mats, spin_signs, wanted, |_| true)
+    solve_sparse_covering(system, mats, None, spin_signs, wanted, |_| true)
 }
 
 /// The lowest modes at `op`: at least `wanted`, and more (the same Krylov space,
 /// grown) until `enough` accepts them or there are no more modes, e.g. until they
 /// reach past a frequency band. Each answer `enough` sees is a complete lowest set.
-pub fn solve_lowest_covering(
+/// The modes carry their residuals ([`verify::annotate`] on the sparse matrices at `op`).
+/// `memo`: a session's [`SparseMemo`] (the same answer, less work when the pattern,
+/// M or K repeat).
+pub(crate) fn solve_lowest_covering(
     system: &System,
     op: &OperatingPoint,
+    memo: Option<Arc<SparseMemo>>,
     wanted: usize,
     enough: impl Fn(&[Mode]) -> bool,
 ) -> Result<Vec<Mode>, ModalError> {
     let spin = spin_signs(system, op);
-    solve_sparse_covering(system, system.sparse_matrices(op), &spin, wanted, enough)
+    solve_sparse_covering(
+        system,
+        system.sparse_matrices(op),
+        memo,
+        &spin,
+        wanted,
+        enough,
+    )
 }
 
 fn solve_sparse_covering(
     system: &System,
     mats: SparseMatrices,
+    memo: Option<Arc<SparseMemo>>,
     spin_signs: &[f64],
     mut wanted: usize,
     enough: impl Fn(&[Mode]) -> bool,
 ) -> Result<Vec<Mode>, ModalError> {
-    let space = SparseSpace::new(mats)?;
+    let space = SparseSpace::with_memo(mats, memo)?;
     let n = space.n();
     let mut krylov = Krylov::new(&space, SHIFT_RAD_S)?;
     // Each mode is one conjugate pair (or one real root): room for both, and as much
@@ -263,8 +297,9 @@ fn newton_polish(
 /// An eigenvalue and the displacement part of its eigenvector.
 type Root = (Complex64, Vec<Complex64>);
 
-/// An Arnoldi factorisation T V_m = V_{m+1} H_m of the shift-inverted operator, grown
-/// column by column.
+/// An Arnoldi factorisation T̃ V_m = V_{m+1} H_m of the shift-inverted operator, grown
+/// column by column, in the balanced coordinates ũ = [γq; λq] (T̃ = S T S⁻¹ with
+/// S = diag(γI, I), γ = [`BALANCE_RAD_S`]).
 struct Krylov<'a> {
     space: &'a SparseSpace,
     lu: Factor<'a>,
@@ -273,6 +308,8 @@ struct Krylov<'a> {
     /// P(σ) = K + σD + σ²M on the pattern (the residual of each solve).
     p_sigma: Vec<f64>,
     sigma: f64,
+    /// γ: the weight of the displacement half.
+    top_scale: f64,
     /// Orthonormal basis, 2n × capacity; the first steps + 1 columns are in use.
     basis: Mat<f64>,
     /// Hessenberg entries: column j holds h[0..=j+1][j].
@@ -304,6 +341,7 @@ impl<'a> Krylov<'a> {
             d_sigma_m: space.combine(0.0, 1.0, sigma),
             p_sigma,
             sigma,
+            top_scale: BALANCE_RAD_S,
             basis,
             h: Vec::new(),
             invariant: false,
@@ -318,10 +356,13 @@ impl<'a> Krylov<'a> {
         self.invariant || self.steps() >= 2 * self.space.n()
     }
 
-    /// T v = [x₁; v₁ + σx₁] with P(σ) x₁ = −(M v₂ + (D + σM) v₁).
+    /// T̃ ṽ = [γx₁; v₁ + σx₁] with v₁ = ṽ₁/γ and P(σ) x₁ = −(M ṽ₂ + (D + σM) v₁).
     fn apply(&self, v: &[f64]) -> Col<f64> {
         let n = self.space.n();
-        let (v1, v2) = v.split_at(n);
+        let (v1_scaled, v2) = v.split_at(n);
+        let gamma = self.top_scale;
+        let v1: Vec<f64> = v1_scaled.iter().map(|x| x / gamma).collect();
+        let v1 = &v1[..];
         let mut x1 = vec![0.0; n];
         self.space
             .mul_add_pair(&self.space.mats.mass, v2, &self.d_sigma_m, v1, &mut x1);
@@ -332,6 +373,8 @@ impl<'a> Krylov<'a> {
         // axial and torsional entries ~1e6 times the lateral ones, and the LU's error
         // in the small lateral components alone would leave the modes at a relative
         // residual of ~1e-6; the refined solve is accurate to round-off componentwise.
+        // Still needed in the balanced coordinates: without it the 12 006-DOF line
+        // shaft's lowest pair at standstill fails its check in two of four scales tried.
         let mut r = rhs;
         let mut px = vec![0.0; n];
         self.space.mul_add(&self.p_sigma, &x1, &mut px);
@@ -340,7 +383,7 @@ impl<'a> Krylov<'a> {
         x1.iter_mut().zip(&r).for_each(|(x, d)| *x += d);
         Col::from_fn(2 * n, |i| {
             if i < n {
-                x1[i]
+                gamma * x1[i]
             } else {
                 v1[i - n] + self.sigma * x1[i - n]
             }
@@ -496,7 +539,7 @@ impl<'a> Krylov<'a> {
                 .enumerate()
                 .map(|(c, &(_, lambda))| {
                     let vector = (0..n)
-                        .map(|i| Complex64::new(y_re[(i, c)], y_im[(i, c)]))
+                        .map(|i| Complex64::new(y_re[(i, c)], y_im[(i, c)]) / self.top_scale)
                         .collect();
                     (lambda, vector)
                 })
