@@ -110,6 +110,44 @@ fn without_location(message: &str) -> String {
 /// The unwind payload of a computation stopped at a progress point after Ctrl-C.
 struct Cancelled;
 
+/// A computation handed to a worker thread (it catches its own panics).
+type Job = Box<dyn FnOnce() + Send>;
+
+/// Worker threads waiting for a job, each by the sender of its queue. A thread is
+/// kept for the next call instead of one started per call: a fresh thread's first
+/// allocations fault in new pages (measured: ≈ 10 % of a 300-DOF modal solve from
+/// Python in page faults and zeroing); one still busy (an interrupted sweep finishing
+/// its speed) is simply not idle, and the call takes another or starts one.
+static IDLE_WORKERS: Mutex<Vec<mpsc::Sender<Job>>> = Mutex::new(Vec::new());
+
+fn run_on_worker(job: Job) -> std::io::Result<()> {
+    let idle = IDLE_WORKERS.lock().ok().and_then(|mut w| w.pop());
+    let job = match idle {
+        Some(worker) => match worker.send(job) {
+            Ok(()) => return Ok(()),
+            // Its thread is gone: the job comes back, a new thread takes it.
+            Err(mpsc::SendError(job)) => job,
+        },
+        None => job,
+    };
+    let (queue, jobs) = mpsc::channel::<Job>();
+    queue
+        .send(job)
+        .map_err(|_| std::io::Error::other("worker queue closed"))?;
+    std::thread::Builder::new()
+        .name("geared_rotor_monitor".into())
+        .spawn(move || {
+            for job in jobs {
+                job();
+                match IDLE_WORKERS.lock() {
+                    Ok(mut idle) => idle.push(queue.clone()),
+                    Err(_) => return,
+                }
+            }
+        })?;
+    Ok(())
+}
+
 /// Runs `work` on a worker thread; the caller waits with the GIL released and
 /// answers Ctrl-C (any pending signal) at once. `work` gets a progress callback to
 /// call between steps: after an interrupt it stops the computation by unwinding
@@ -125,24 +163,19 @@ fn run_interruptible<T: Send + 'static>(
     let rx = Mutex::new(rx);
     let cancel = Arc::new(AtomicBool::new(false));
     let cancelled = Arc::clone(&cancel);
-    std::thread::Builder::new()
-        .name("geared_rotor_monitor".into())
-        .spawn(move || {
-            let progress = move || {
-                if cancelled.load(Ordering::Relaxed) {
-                    std::panic::resume_unwind(Box::new(Cancelled));
-                }
-            };
-            let outcome =
-                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| work(&progress)));
-            if let Ok(value) = outcome {
-                // The receiver may be gone (interrupted): the result is dropped then.
-                let _ = tx.send(value);
+    run_on_worker(Box::new(move || {
+        let progress = move || {
+            if cancelled.load(Ordering::Relaxed) {
+                std::panic::resume_unwind(Box::new(Cancelled));
             }
-        })
-        .map_err(|e| {
-            GearedRotorMonitorError::new_err(format!("cannot start a worker thread: {e}"))
-        })?;
+        };
+        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| work(&progress)));
+        if let Ok(value) = outcome {
+            // The receiver may be gone (interrupted): the result is dropped then.
+            let _ = tx.send(value);
+        }
+    }))
+    .map_err(|e| GearedRotorMonitorError::new_err(format!("cannot start a worker thread: {e}")))?;
     loop {
         let answer = py.detach(|| match rx.lock() {
             Ok(rx) => rx.recv_timeout(Duration::from_millis(50)),

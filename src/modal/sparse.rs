@@ -265,8 +265,9 @@ impl SparseSpace {
             if xj == 0.0 {
                 continue;
             }
-            for q in p.col_ptr[j]..p.col_ptr[j + 1] {
-                y[p.row_idx[q]] += values[q] * xj;
+            let range = p.col_ptr[j]..p.col_ptr[j + 1];
+            for (&i, &v) in p.row_idx[range.clone()].iter().zip(&values[range]) {
+                y[i] += v * xj;
             }
         }
     }
