@@ -22,14 +22,13 @@ use super::kernel::{
     describe, modes_from_roots_in, normalised, spin_signs, zero_root_threshold, ModalError,
     ModalOptions, ModeSpace, RootClass,
 };
-use super::sparse::{Factor, SparseMemo, SparseSpace};
+use super::sparse::{Factor, SparseSpace};
 use super::verify;
 use super::{ModalResult, Mode};
 use crate::fem::{Matrices, OperatingPoint, SparseMatrices, System};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Col, Mat, Par};
 use num_complex::Complex64;
-use std::sync::Arc;
 
 /// Shift of the inverted operator, rad/s. Above zero so the free rigid-body roots
 /// (λ = 0) stay apart from it; low enough that the lowest roots are the nearest.
@@ -105,42 +104,31 @@ pub fn solve_sparse_lowest(
     spin_signs: &[f64],
     wanted: usize,
 ) -> Result<Vec<Mode>, ModalError> {
-    solve_sparse_covering(system, mats, None, spin_signs, wanted, |_| true)
+    solve_sparse_covering(system, mats, spin_signs, wanted, |_| true)
 }
 
 /// The lowest modes at `op`: at least `wanted`, and more (the same Krylov space,
 /// grown) until `enough` accepts them or there are no more modes, e.g. until they
 /// reach past a frequency band. Each answer `enough` sees is a complete lowest set.
 /// The modes carry their residuals ([`verify::annotate`] on the sparse matrices at `op`).
-/// `memo`: a session's [`SparseMemo`] (the same answer, less work when the pattern,
-/// M or K repeat).
-pub(crate) fn solve_lowest_covering(
+pub fn solve_lowest_covering(
     system: &System,
     op: &OperatingPoint,
-    memo: Option<Arc<SparseMemo>>,
     wanted: usize,
     enough: impl Fn(&[Mode]) -> bool,
 ) -> Result<Vec<Mode>, ModalError> {
     let spin = spin_signs(system, op);
-    solve_sparse_covering(
-        system,
-        system.sparse_matrices(op),
-        memo,
-        &spin,
-        wanted,
-        enough,
-    )
+    solve_sparse_covering(system, system.sparse_matrices(op), &spin, wanted, enough)
 }
 
 fn solve_sparse_covering(
     system: &System,
     mats: SparseMatrices,
-    memo: Option<Arc<SparseMemo>>,
     spin_signs: &[f64],
     mut wanted: usize,
     enough: impl Fn(&[Mode]) -> bool,
 ) -> Result<Vec<Mode>, ModalError> {
-    let space = SparseSpace::with_memo(mats, memo)?;
+    let space = SparseSpace::new(mats)?;
     let n = space.n();
     let mut krylov = Krylov::new(&space, SHIFT_RAD_S)?;
     // Each mode is one conjugate pair (or one real root): room for both, and as much

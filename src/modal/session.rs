@@ -31,12 +31,10 @@
 use super::continuation::{Continuation, ContinuationOptions, Fallback, UpdateKind};
 use super::dense::{self, check_dense_fits};
 use super::kernel::{spin_signs, ModalError, ModalOptions};
-use super::sparse::SparseMemo;
 use super::{arnoldi, verify, ModalResult, Mode, Solver};
 use crate::fem::{OperatingPoint, System};
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::sync::Arc;
 
 /// Largest model (DOF) whose lowest modes are continued from point to point; larger
 /// ones are solved by shift-invert Arnoldi at every point. On the rig (72 DOF) a
@@ -144,8 +142,6 @@ pub struct ModalSession {
     failed_continuations: u32,
     /// More points will follow ([`ModalSession::sweeping`]).
     sweep: bool,
-    /// What the Arnoldi answers reuse from point to point (exact: see [`SparseMemo`]).
-    memo: Arc<SparseMemo>,
 }
 
 /// An Arnoldi answer waiting to become a continuation reference.
@@ -170,7 +166,6 @@ impl ModalSession {
             pending_reference: None,
             failed_continuations: 0,
             sweep: false,
-            memo: Arc::default(),
         }
     }
 
@@ -446,8 +441,7 @@ impl ModalSession {
         let continuation = &self.continuation;
         let enough =
             |m: &[Mode]| covers(m, want) && continuation.can_adopt(m, count_for(m, want), false);
-        let modes =
-            arnoldi::solve_lowest_covering(system, op, Some(self.memo.clone()), start, enough)?;
+        let modes = arnoldi::solve_lowest_covering(system, op, start, enough)?;
         // The covering solve stops short of `enough` only when the model has no more
         // modes.
         let all_modes = !enough(&modes);
@@ -497,10 +491,7 @@ impl ModalSession {
             Want::Lowest(count) => count,
             _ => self.arnoldi_count.max(1),
         };
-        let mut modes =
-            arnoldi::solve_lowest_covering(system, op, Some(self.memo.clone()), start, |m| {
-                covers(m, want)
-            })?;
+        let mut modes = arnoldi::solve_lowest_covering(system, op, start, |m| covers(m, want))?;
         self.arnoldi_count = modes.len().max(1);
         // The modes come annotated with their residuals (on the same matrices).
         trim(&mut modes, want);

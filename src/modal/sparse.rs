@@ -36,59 +36,9 @@ const RIGID_BODY_MAX_STEPS: usize = 60;
 /// steps); each step damps them by τ/(ω² + τ) again.
 const RIGID_BODY_POLISH_STEPS: usize = 2;
 
-/// What the sparse solves of one modal session reuse from point to point, each only
-/// while what it was computed from is bit for bit the same, so a solve with the memo
-/// returns exactly what it returns without it: the pattern's symbolic analysis (the
-/// pattern equal), the mass matrix's positive-definiteness check (M equal) and the
-/// rigid-body shapes (K, M and the zero-root count equal; in a sweep at one load K and
-/// M do not change with speed unless a bearing's coefficients do). Measured on the
-/// ROSS comparison's 300-DOF single rotor: the rigid-body block iteration was ≈ 20 %
-/// of an Arnoldi answer.
-#[derive(Default)]
-pub(crate) struct SparseMemo {
-    inner: std::sync::Mutex<MemoInner>,
-}
-
-#[derive(Default)]
-struct MemoInner {
-    analysis: Option<Analysis>,
-    /// M values whose sparse Cholesky succeeded (on the analysis' pattern).
-    mass_checked: Option<Vec<f64>>,
-    rigid_body: Option<RigidBodyMemo>,
-}
-
-/// The symbolic analyses of one pattern.
-#[derive(Clone)]
-struct Analysis {
-    pattern: std::sync::Arc<SparsePattern>,
-    symbolic: SymbolicSparseColMat<usize>,
-    symbolic_lu: std::sync::Arc<SymbolicLu<usize>>,
-}
-
-struct RigidBodyMemo {
-    pattern: std::sync::Arc<SparsePattern>,
-    zero_roots: usize,
-    stiffness: Vec<f64>,
-    mass: Vec<f64>,
-    shapes: Vec<Vec<Complex64>>,
-}
-
-fn same_pattern(a: &std::sync::Arc<SparsePattern>, b: &std::sync::Arc<SparsePattern>) -> bool {
-    std::sync::Arc::ptr_eq(a, b) || **a == **b
-}
-
-impl SparseMemo {
-    fn lock(&self) -> std::sync::MutexGuard<'_, MemoInner> {
-        // A panic elsewhere while the lock was held leaves nothing half-written that a
-        // later reader could take for valid (every entry is replaced whole).
-        self.inner.lock().unwrap_or_else(|e| e.into_inner())
-    }
-}
-
 /// M, D, K at an operating point on a pattern faer can factor.
 pub(crate) struct SparseSpace {
     pub mats: SparseMatrices,
-    memo: Option<std::sync::Arc<SparseMemo>>,
     symbolic: SymbolicSparseColMat<usize>,
     /// The ordering and fill of an LU on the pattern: shared by every factorisation
     /// (and by owned factors kept past this space, [`OwnedComplexFactor`]).
@@ -99,77 +49,30 @@ impl SparseSpace {
     /// Checks the matrices (finite entries, M positive definite) and analyses the
     /// pattern once for all factorisations on it.
     pub fn new(mats: SparseMatrices) -> Result<Self, ModalError> {
-        Self::with_memo(mats, None)
-    }
-
-    /// As [`SparseSpace::new`], reusing (and filling) a session's memo.
-    pub fn with_memo(
-        mats: SparseMatrices,
-        memo: Option<std::sync::Arc<SparseMemo>>,
-    ) -> Result<Self, ModalError> {
         if [&mats.mass, &mats.damping, &mats.stiffness]
             .iter()
             .any(|v| v.iter().any(|x| !x.is_finite()))
         {
             return Err(ModalError::NotFinite);
         }
-        let (known, mass_checked) = match &memo {
-            Some(memo) => {
-                let inner = memo.lock();
-                let known = inner
-                    .analysis
-                    .as_ref()
-                    .filter(|a| same_pattern(&a.pattern, &mats.pattern))
-                    .cloned();
-                let checked =
-                    known.is_some() && inner.mass_checked.as_deref() == Some(&mats.mass[..]);
-                (known, checked)
-            }
-            None => (None, false),
-        };
-        let analysis = match known {
-            Some(a) => a,
-            None => {
-                let SparsePattern {
-                    n,
-                    col_ptr,
-                    row_idx,
-                    ..
-                } = &*mats.pattern;
-                let symbolic = SymbolicSparseColMat::new_checked(
-                    *n,
-                    *n,
-                    col_ptr.clone(),
-                    None,
-                    row_idx.clone(),
-                );
-                let symbolic_lu = factorize_symbolic_lu(symbolic.as_ref(), Default::default())
-                    .map_err(|e| ModalError::Factorization(format!("{e:?}")))?;
-                Analysis {
-                    pattern: mats.pattern.clone(),
-                    symbolic,
-                    symbolic_lu: std::sync::Arc::new(symbolic_lu),
-                }
-            }
-        };
-        if !mass_checked {
-            // The sparse Cholesky is the positive-definiteness check the dense path's LLᵀ is.
-            SparseColMatRef::new(analysis.symbolic.as_ref(), &mats.mass)
-                .sp_cholesky(Side::Lower)
-                .map_err(|_| ModalError::MassNotPositiveDefinite)?;
-        }
-        if let Some(memo) = &memo {
-            let mut inner = memo.lock();
-            if !mass_checked {
-                inner.mass_checked = Some(mats.mass.clone());
-            }
-            inner.analysis = Some(analysis.clone());
-        }
+        let SparsePattern {
+            n,
+            col_ptr,
+            row_idx,
+            ..
+        } = &*mats.pattern;
+        let symbolic =
+            SymbolicSparseColMat::new_checked(*n, *n, col_ptr.clone(), None, row_idx.clone());
+        // The sparse Cholesky is the positive-definiteness check the dense path's LLᵀ is.
+        SparseColMatRef::new(symbolic.as_ref(), &mats.mass)
+            .sp_cholesky(Side::Lower)
+            .map_err(|_| ModalError::MassNotPositiveDefinite)?;
+        let symbolic_lu = factorize_symbolic_lu(symbolic.as_ref(), Default::default())
+            .map_err(|e| ModalError::Factorization(format!("{e:?}")))?;
         Ok(Self {
             mats,
-            memo,
-            symbolic: analysis.symbolic,
-            symbolic_lu: analysis.symbolic_lu,
+            symbolic,
+            symbolic_lu: std::sync::Arc::new(symbolic_lu),
         })
     }
 
@@ -265,9 +168,8 @@ impl SparseSpace {
             if xj == 0.0 {
                 continue;
             }
-            let range = p.col_ptr[j]..p.col_ptr[j + 1];
-            for (&i, &v) in p.row_idx[range.clone()].iter().zip(&values[range]) {
-                y[i] += v * xj;
+            for q in p.col_ptr[j]..p.col_ptr[j + 1] {
+                y[p.row_idx[q]] += values[q] * xj;
             }
         }
     }
@@ -451,75 +353,6 @@ impl ModeSpace for SparseSpace {
     /// as the dense path. The null space, not its basis, is what both paths agree on;
     /// the rotation makes the basis the same too.
     fn rigid_body_shapes(&self, zero_roots: usize) -> Result<Vec<Vec<Complex64>>, ModalError> {
-        let Some(memo) = &self.memo else {
-            return self.compute_rigid_body_shapes(zero_roots);
-        };
-        if let Some(m) = &memo.lock().rigid_body {
-            if m.zero_roots == zero_roots
-                && same_pattern(&m.pattern, &self.mats.pattern)
-                && m.stiffness == self.mats.stiffness
-                && m.mass == self.mats.mass
-            {
-                return Ok(m.shapes.clone());
-            }
-        }
-        let shapes = self.compute_rigid_body_shapes(zero_roots)?;
-        memo.lock().rigid_body = Some(RigidBodyMemo {
-            pattern: self.mats.pattern.clone(),
-            zero_roots,
-            stiffness: self.mats.stiffness.clone(),
-            mass: self.mats.mass.clone(),
-            shapes: shapes.clone(),
-        });
-        Ok(shapes)
-    }
-}
-
-impl SparseSpace {
-    /// Rotates M-orthonormal null-space shapes to the eigenvectors of Σ_f w_f Vᵀ M_f V:
-    /// a repeated zero root has no preferred basis, and distinct family weights make each
-    /// shape as pure a family (lateral, axial, torsional) as it can be.
-    fn family_rotation(&self, v: &DMatrix<f64>) -> Vec<Vec<Complex64>> {
-        let p = &self.mats.pattern;
-        let count = v.ncols();
-        let mut w = DMatrix::<f64>::zeros(count, count);
-        for j in 0..p.n {
-            let fj = p.family(j);
-            for q in p.col_ptr[j]..p.col_ptr[j + 1] {
-                let i = p.row_idx[q];
-                let m = self.mats.mass[q];
-                if m == 0.0 || p.family(i) != fj {
-                    continue;
-                }
-                let wm = rigid_body_family_weight(fj) * m;
-                for a in 0..count {
-                    for b in 0..count {
-                        w[(a, b)] += v[(i, a)] * wm * v[(j, b)];
-                    }
-                }
-            }
-        }
-        let rot = w.symmetric_eigen().eigenvectors;
-        let shapes = v * rot;
-        (0..count)
-            .map(|c| {
-                shapes
-                    .column(c)
-                    .iter()
-                    .map(|&x| Complex64::new(x, 0.0))
-                    .collect()
-            })
-            .collect()
-    }
-}
-
-impl SparseSpace {
-    /// The rigid-body shapes by block inverse iteration on K + τM (see
-    /// [`ModeSpace::rigid_body_shapes`]).
-    fn compute_rigid_body_shapes(
-        &self,
-        zero_roots: usize,
-    ) -> Result<Vec<Vec<Complex64>>, ModalError> {
         let n = self.n();
         // Converge the fewest there can be (⌈zero roots / 2⌉); further null directions
         // share the eigenvalue 0 and so the rate of convergence, and their Ritz values
@@ -580,5 +413,43 @@ impl SparseSpace {
             }
         }
         Err(ModalError::NoConvergence)
+    }
+}
+
+impl SparseSpace {
+    /// Rotates M-orthonormal null-space shapes to the eigenvectors of Σ_f w_f Vᵀ M_f V:
+    /// a repeated zero root has no preferred basis, and distinct family weights make each
+    /// shape as pure a family (lateral, axial, torsional) as it can be.
+    fn family_rotation(&self, v: &DMatrix<f64>) -> Vec<Vec<Complex64>> {
+        let p = &self.mats.pattern;
+        let count = v.ncols();
+        let mut w = DMatrix::<f64>::zeros(count, count);
+        for j in 0..p.n {
+            let fj = p.family(j);
+            for q in p.col_ptr[j]..p.col_ptr[j + 1] {
+                let i = p.row_idx[q];
+                let m = self.mats.mass[q];
+                if m == 0.0 || p.family(i) != fj {
+                    continue;
+                }
+                let wm = rigid_body_family_weight(fj) * m;
+                for a in 0..count {
+                    for b in 0..count {
+                        w[(a, b)] += v[(i, a)] * wm * v[(j, b)];
+                    }
+                }
+            }
+        }
+        let rot = w.symmetric_eigen().eigenvectors;
+        let shapes = v * rot;
+        (0..count)
+            .map(|c| {
+                shapes
+                    .column(c)
+                    .iter()
+                    .map(|&x| Complex64::new(x, 0.0))
+                    .collect()
+            })
+            .collect()
     }
 }
