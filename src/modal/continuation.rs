@@ -59,9 +59,16 @@ use super::kernel::{describe, normalised, spin_signs, ModalError, REAL_ROOT_RELA
 use super::sparse::{OwnedComplexFactor, SparseSpace};
 use super::{verify, ModalOptions, ModalResult, Mode};
 use crate::fem::{Matrices, OperatingPoint, SparseMatrices, System};
-use faer::Mat;
 use num_complex::Complex64;
+use std::collections::VecDeque;
 
+/// Accepted points before the last one that the predictor fits its model to.
+const PREDICTOR_HISTORY: usize = 6;
+/// Largest Σ|wᵢ| of the predictor's weights ([`predictor_weights`]).
+const MAX_PREDICTOR_GAIN: f64 = 8.0;
+/// A predictor direction whose column keeps less than this fraction of its norm off
+/// the span of the others is not fitted.
+const PREDICTOR_DEPENDENCE: f64 = 0.05;
 /// A chord iteration contracting slower than this gets a fresh Jacobian.
 pub const MAX_CONTRACTION: f64 = 0.3;
 /// Chord steps before the Jacobian is refreshed, then Newton steps before giving up.
@@ -231,6 +238,20 @@ impl BorderedLu {
         BorderedLu::Dense(DenseComplexLu::factor(bordered(mats, mu, phi, c)))
     }
 
+    /// As [`BorderedLu::factor`], the dense matrices made only if the dense LU serves.
+    fn factor_on_demand(
+        mats: &DenseOnDemand<'_>,
+        space: Option<&SparseSpace>,
+        mu: Complex64,
+        phi: &[Complex64],
+        c: &[Complex64],
+    ) -> BorderedLu {
+        if let Some(sparse) = space.and_then(|space| Self::sparse(space, mu, phi, c)) {
+            return sparse;
+        }
+        Self::factor(mats.get(), None, mu, phi, c)
+    }
+
     fn sparse(
         space: &SparseSpace,
         mu: Complex64,
@@ -281,6 +302,27 @@ impl BorderedLu {
     }
 }
 
+/// The dense matrices of one point, made the first time a dense step asks for them: a
+/// continued point that needs none (every root on sparse Jacobians, no cluster step on
+/// dense matrices) costs no O(n²) work.
+struct DenseOnDemand<'a> {
+    sparse: &'a SparseMatrices,
+    dense: std::cell::OnceCell<Matrices>,
+}
+
+impl<'a> DenseOnDemand<'a> {
+    fn new(sparse: &'a SparseMatrices) -> Self {
+        Self {
+            sparse,
+            dense: std::cell::OnceCell::new(),
+        }
+    }
+
+    fn get(&self) -> &Matrices {
+        self.dense.get_or_init(|| self.sparse.to_dense())
+    }
+}
+
 /// The sparse space of `sparse` when the model is large enough for sparse Jacobians
 /// ([`SPARSE_JACOBIAN_MIN_DOF`]); None otherwise or when it cannot be analysed (the
 /// dense Jacobians then serve).
@@ -295,12 +337,10 @@ struct Tracked {
     lambda: Complex64,
     /// λ at the reference (drift).
     lambda_ref: Complex64,
-    /// λ and φ one accepted point earlier (predictor).
-    lambda_prev: Option<Complex64>,
-    /// λ two accepted points earlier (second-order predictor).
-    lambda_prev2: Option<Complex64>,
     phi: Vec<Complex64>,
-    phi_prev: Option<Vec<Complex64>>,
+    /// (λ, φ) at the earlier accepted points of [`State::past_points`], newest first
+    /// (the predictor's history).
+    past: VecDeque<(Complex64, Vec<Complex64>)>,
 }
 
 /// How a cluster's correction equation is preconditioned: P(σ) factored at the
@@ -328,10 +368,11 @@ struct State {
     groups: Vec<Group>,
     /// |λ| of the lowest untracked root at the reference.
     untracked_floor: f64,
-    /// (speed, load) of the last accepted point and of the one before.
+    /// (speed, load) of the last accepted point.
     point: (f64, f64),
-    point_prev: Option<(f64, f64)>,
-    point_prev2: Option<(f64, f64)>,
+    /// (speed, load) of the accepted points before it, newest first, at most
+    /// [`PREDICTOR_HISTORY`].
+    past_points: VecDeque<(f64, f64)>,
 }
 
 /// The stateful continuation solver (see the module docs). One per stream of
@@ -390,13 +431,13 @@ impl Continuation {
         op: &OperatingPoint,
     ) -> Result<(ModalResult, UpdateKind), ModalError> {
         let sparse = system.sparse_matrices(op);
-        let mats = sparse.to_dense();
         let spin = spin_signs(system, op);
-        self.check_families(&mats, system.model().node_dof_count());
+        self.check_families(&sparse);
+        let on_demand = DenseOnDemand::new(&sparse);
         let point = (op.speed_rpm, op.load_nm);
         let fallback = match self.state.as_ref() {
             Some(s) if s.count == self.options.mode_count => {
-                match self.continue_to(system, &sparse, &mats, &spin, point) {
+                match self.continue_to(system, &sparse, &on_demand, &spin, point) {
                     Ok(modes) => {
                         self.stats.continued += 1;
                         return Ok((result(system, op, modes), UpdateKind::Continued));
@@ -413,7 +454,7 @@ impl Continuation {
             "continuation falls back to the dense solve"
         );
         let all = solve_sparse(system, &sparse, &spin, &ModalOptions::default())?;
-        let modes = self.adopt_reference(system, &sparse, &mats, all, point);
+        let modes = self.adopt_reference(system, &sparse, on_demand.get(), all, point);
         self.stats.dense += 1;
         Ok((result(system, op, modes), UpdateKind::Dense(fallback)))
     }
@@ -436,9 +477,9 @@ impl Continuation {
             return Err(Fallback::NoReference);
         }
         let sparse = system.sparse_matrices(op);
-        let mats = sparse.to_dense();
         let spin = spin_signs(system, op);
-        self.check_families(&mats, system.model().node_dof_count());
+        self.check_families(&sparse);
+        let mats = DenseOnDemand::new(&sparse);
         let modes = self.continue_to(system, &sparse, &mats, &spin, (op.speed_rpm, op.load_nm))?;
         self.stats.continued += 1;
         Ok(result(system, op, modes))
@@ -475,7 +516,7 @@ impl Continuation {
         }
         let sparse = system.sparse_matrices(op);
         let mats = sparse.to_dense();
-        self.check_families(&mats, system.model().node_dof_count());
+        self.check_families(&sparse);
         self.options.mode_count = count;
         let modes =
             self.adopt_reference(system, &sparse, &mats, lowest, (op.speed_rpm, op.load_nm));
@@ -493,7 +534,7 @@ impl Continuation {
         let sparse = system.sparse_matrices(op);
         let mats = sparse.to_dense();
         let spin = spin_signs(system, op);
-        self.check_families(&mats, system.model().node_dof_count());
+        self.check_families(&sparse);
         let all = solve_sparse(system, &sparse, &spin, &ModalOptions::default())?;
         self.options.mode_count = choose(&all);
         let modes = self.adopt_reference(system, &sparse, &mats, all, (op.speed_rpm, op.load_nm));
@@ -501,9 +542,9 @@ impl Continuation {
         Ok(result(system, op, modes))
     }
 
-    fn check_families(&mut self, mats: &Matrices, node_dof_count: usize) {
+    fn check_families(&mut self, sparse: &SparseMatrices) {
         if self.mass_family_diagonal.is_none() {
-            self.mass_family_diagonal = Some(mass_couples_no_families(mats, node_dof_count));
+            self.mass_family_diagonal = Some(mass_couples_no_families(sparse));
         }
     }
 
@@ -546,8 +587,7 @@ impl Continuation {
             groups,
             untracked_floor,
             point,
-            point_prev: None,
-            point_prev2: None,
+            past_points: VecDeque::new(),
         });
         all.truncate(count);
         all
@@ -558,7 +598,7 @@ impl Continuation {
         &mut self,
         system: &System,
         sparse: &SparseMatrices,
-        mats: &Matrices,
+        mats: &DenseOnDemand<'_>,
         spin: &[f64],
         point: (f64, f64),
     ) -> Result<Vec<Mode>, Fallback> {
@@ -569,7 +609,7 @@ impl Continuation {
         };
         let (mut lambda, mut phi) = predict(state, point);
         let mut products = Products::new(sparse, state.tracked.len());
-        check_rigid_bodies(state, mats, &phi, &mut products)?;
+        check_rigid_bodies(state, sparse, &phi, &mut products)?;
         newton_simple_roots(
             state,
             mats,
@@ -587,7 +627,14 @@ impl Continuation {
         for group in &state.groups {
             let pairs = clusters.follow(state, group, &lambda, &phi)?;
             self.stats.cluster_updates += 1;
-            polish_members(mats, group, pairs, &mut lambda, &mut phi, &mut self.stats)?;
+            polish_members(
+                mats.get(),
+                group,
+                pairs,
+                &mut lambda,
+                &mut phi,
+                &mut self.stats,
+            )?;
         }
         check_classes(state, &lambda)?;
         check_tracks(state, &lambda)?;
@@ -767,10 +814,8 @@ fn tracked_at_reference(
         root,
         lambda,
         lambda_ref: lambda,
-        lambda_prev: None,
-        lambda_prev2: None,
         phi,
-        phi_prev: None,
+        past: VecDeque::new(),
     }
 }
 
@@ -779,14 +824,18 @@ impl State {
     /// kept for the predictor.
     fn accept(&mut self, lambda: Vec<Complex64>, mut phi: Vec<Vec<Complex64>>, point: (f64, f64)) {
         for (k, t) in self.tracked.iter_mut().enumerate() {
-            t.lambda_prev2 = t.lambda_prev;
-            t.lambda_prev = Some(t.lambda);
-            t.phi_prev = Some(std::mem::take(&mut t.phi));
+            let old = (t.lambda, std::mem::take(&mut t.phi));
+            if t.past.len() == PREDICTOR_HISTORY {
+                t.past.pop_back();
+            }
+            t.past.push_front(old);
             t.lambda = lambda[k];
             t.phi = std::mem::take(&mut phi[k]);
         }
-        self.point_prev2 = self.point_prev;
-        self.point_prev = Some(self.point);
+        if self.past_points.len() == PREDICTOR_HISTORY {
+            self.past_points.pop_back();
+        }
+        self.past_points.push_front(self.point);
         self.point = point;
     }
 }
@@ -795,7 +844,7 @@ impl State {
 struct ClusterStep<'a> {
     system: &'a System,
     sparse: &'a SparseMatrices,
-    mats: &'a Matrices,
+    mats: &'a DenseOnDemand<'a>,
     /// The gyroscopic direction, computed for the first complex cluster.
     gyroscopic: Option<Vec<f64>>,
 }
@@ -821,7 +870,7 @@ impl ClusterStep<'_> {
                 group
                     .members
                     .iter()
-                    .filter_map(|&k| state.tracked[k].phi_prev.clone()),
+                    .filter_map(|&k| state.tracked[k].past.front().map(|p| p.1.clone())),
             );
         }
         let pairs = match &group.shift {
@@ -840,7 +889,7 @@ impl ClusterStep<'_> {
                 )
             }
             Shift::Real(shifted) => cluster::follow_real(
-                self.mats,
+                self.mats.get(),
                 shifted,
                 &targets,
                 &start,
@@ -917,61 +966,140 @@ fn reported_energies(
 /// the last three points (second order) or two (first order) and of φ through the
 /// last two; off such a path, the last solution.
 fn predict(state: &State, point: (f64, f64)) -> (Vec<Complex64>, Vec<Vec<Complex64>>) {
-    // Load counts a tenth of speed in the path coordinate (rpm vs N·m).
-    let coordinate = |p: (f64, f64)| (p.0, p.1 / 10.0);
-    let direction = {
-        let (a, b) = (coordinate(state.point), coordinate(point));
-        (b.0 - a.0, b.1 - a.1)
-    };
-    let length = (direction.0 * direction.0 + direction.1 * direction.1).sqrt();
-    // Position of a past point along the new step's line, in units of the new step,
-    // when it lies on that line (and not beyond four steps back).
-    let on_line = |p: (f64, f64)| -> Option<f64> {
-        if length == 0.0 {
-            return None;
-        }
-        let (a, q) = (coordinate(state.point), coordinate(p));
-        let d = (q.0 - a.0, q.1 - a.1);
-        let along = (d.0 * direction.0 + d.1 * direction.1) / (length * length);
-        let across = (d.0 * direction.1 - d.1 * direction.0).abs() / length;
-        let dist = (d.0 * d.0 + d.1 * d.1).sqrt();
-        ((-8.0..0.0).contains(&along) && across <= 1e-3 * dist).then_some(along)
-    };
-    let s1 = state.point_prev.and_then(on_line);
-    let s2 = s1
-        .and(state.point_prev2.and_then(on_line))
-        .filter(|&s2| s2 < s1.unwrap_or(0.0));
+    let weights = predictor_weights(state.point, &state.past_points, point);
     let mut lambda = Vec::with_capacity(state.tracked.len());
     let mut phi = Vec::with_capacity(state.tracked.len());
     for t in &state.tracked {
         let movable = !matches!(t.root, Root::RigidBody);
-        match (movable, s1, t.lambda_prev, &t.phi_prev) {
-            (true, Some(s1), Some(l1), Some(p1)) => {
-                // Newton form through (0, λ), (s1, λ₁)[, (s2, λ₂)], evaluated at 1.
-                let d1 = (t.lambda - l1) / (0.0 - s1);
-                let mut l = t.lambda + d1 * 1.0;
-                if let (Some(s2), Some(l2)) = (s2, t.lambda_prev2) {
-                    let d12 = (l1 - l2) / (s1 - s2);
-                    let dd = (d1 - d12) / (0.0 - s2);
-                    l += dd * (1.0 - 0.0) * (1.0 - s1);
-                }
-                lambda.push(l);
-                let w = -1.0 / s1;
-                phi.push(t.phi.iter().zip(p1).map(|(a, b)| a + (a - b) * w).collect());
-            }
-            _ => {
-                lambda.push(t.lambda);
-                phi.push(t.phi.clone());
+        if !movable || weights.len() < 2 || t.past.len() + 1 < weights.len() {
+            lambda.push(t.lambda);
+            phi.push(t.phi.clone());
+            continue;
+        }
+        let mut l = t.lambda * weights[0];
+        let mut v: Vec<Complex64> = t.phi.iter().map(|a| a * weights[0]).collect();
+        for (w, (lp, pp)) in weights[1..].iter().zip(&t.past) {
+            l += lp * w;
+            for (a, b) in v.iter_mut().zip(pp) {
+                *a += b * w;
             }
         }
+        lambda.push(l);
+        phi.push(v);
     }
     (lambda, phi)
+}
+
+/// Weights of the predictor at `target`: the prediction of any quantity y known at
+/// `current` and the `past` points (newest first) is w₀ y(current) + Σ wᵢ y(pastᵢ),
+/// the least-squares affine model y ≈ a + b·Δspeed + c·Δload of those points evaluated
+/// at `target` (load counts a tenth of speed, rpm against N·m). A direction the points
+/// do not span (a constant load, one point only) is left out of the model, so the
+/// prediction is of order zero along it; a model whose weights would amplify the
+/// history (Σ|wᵢ| > [`MAX_PREDICTOR_GAIN`]: the target far outside the points' span)
+/// loses its last direction until it does not. Speed and load inputs are noisy (a
+/// speed that steps back, a load that changes while the speed does), so a model over
+/// the plane, not along one line, is what predicts most steps.
+fn predictor_weights(
+    current: (f64, f64),
+    past: &VecDeque<(f64, f64)>,
+    target: (f64, f64),
+) -> Vec<f64> {
+    let used = past.len();
+    let rows = used + 1;
+    let delta = |p: (f64, f64)| (p.0 - current.0, (p.1 - current.1) / 10.0);
+    let points: Vec<(f64, f64)> = std::iter::once((0.0, 0.0))
+        .chain(past.iter().take(used).map(|&p| delta(p)))
+        .collect();
+    let t = delta(target);
+    let scale = |f: fn(&(f64, f64)) -> f64| {
+        points
+            .iter()
+            .map(f)
+            .chain(std::iter::once(f(&t)))
+            .map(f64::abs)
+            .fold(0.0, f64::max)
+    };
+    let (hs, hl) = (scale(|p| p.0), scale(|p| p.1));
+    // Candidate columns, constant first; each with the target's entry.
+    let mut columns: Vec<(Vec<f64>, f64)> = vec![(vec![1.0; rows], 1.0)];
+    if hs > 0.0 {
+        columns.push((points.iter().map(|p| p.0 / hs).collect(), t.0 / hs));
+    }
+    if hl > 0.0 {
+        columns.push((points.iter().map(|p| p.1 / hl).collect(), t.1 / hl));
+    }
+    // Second order along each direction (a run-up's speed, the mesh stiffness's
+    // curved load law), no cross term: a step rarely changes both much.
+    if hl > 0.0 {
+        columns.push((
+            points.iter().map(|p| (p.1 / hl).powi(2)).collect(),
+            (t.1 / hl).powi(2),
+        ));
+    }
+    if hs > 0.0 {
+        columns.push((
+            points.iter().map(|p| (p.0 / hs).powi(2)).collect(),
+            (t.0 / hs).powi(2),
+        ));
+    }
+    while !columns.is_empty() {
+        if let Some(w) = affine_weights(&columns) {
+            if w.iter().map(|v| v.abs()).sum::<f64>() <= MAX_PREDICTOR_GAIN {
+                return w;
+            }
+        }
+        columns.pop();
+    }
+    vec![1.0]
+}
+
+/// w = A (AᵀA)⁻¹ e for the columns of A with target row e (Gram–Schmidt QR); None when
+/// a column is within [`PREDICTOR_DEPENDENCE`] of the span of the ones before it.
+fn affine_weights(columns: &[(Vec<f64>, f64)]) -> Option<Vec<f64>> {
+    let rows = columns[0].0.len();
+    let p = columns.len();
+    if p > rows {
+        return None;
+    }
+    let mut q: Vec<Vec<f64>> = Vec::with_capacity(p);
+    let mut r = vec![vec![0.0; p]; p];
+    for (j, (a, _)) in columns.iter().enumerate() {
+        let mut v = a.clone();
+        let norm0 = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        for (i, qi) in q.iter().enumerate() {
+            let d: f64 = qi.iter().zip(&v).map(|(x, y)| x * y).sum();
+            r[i][j] = d;
+            v.iter_mut().zip(qi).for_each(|(x, y)| *x -= d * y);
+        }
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !(norm > PREDICTOR_DEPENDENCE * norm0) {
+            return None;
+        }
+        r[j][j] = norm;
+        v.iter_mut().for_each(|x| *x /= norm);
+        q.push(v);
+    }
+    // z = R⁻ᵀ e, w = Q z.
+    let mut z = vec![0.0; p];
+    for j in 0..p {
+        let mut e = columns[j].1;
+        for i in 0..j {
+            e -= r[i][j] * z[i];
+        }
+        z[j] = e / r[j][j];
+    }
+    Some(
+        (0..rows)
+            .map(|i| (0..p).map(|j| q[j][i] * z[j]).sum())
+            .collect(),
+    )
 }
 
 /// K φ = 0 and D φ = 0 keep q = φ(a + bt) a solution for every rigid-body mode.
 fn check_rigid_bodies(
     state: &State,
-    mats: &Matrices,
+    sparse: &SparseMatrices,
     phi: &[Vec<Complex64>],
     products: &mut Products<'_>,
 ) -> Result<(), Fallback> {
@@ -981,7 +1109,7 @@ fn check_rigid_bodies(
     if rigid.is_empty() {
         return Ok(());
     }
-    let scales = Scales::of(mats);
+    let scales = Scales::of(sparse);
     products.compute(phi, &rigid);
     for &k in &rigid {
         let (_, dv, kv) = products.get(k);
@@ -1002,13 +1130,13 @@ fn check_rigid_bodies(
 /// pattern per round.
 fn newton_simple_roots(
     state: &mut State,
-    mats: &Matrices,
+    mats: &DenseOnDemand<'_>,
     lambda: &mut [Complex64],
     phi: &mut [Vec<Complex64>],
     products: &mut Products<'_>,
     stats: &mut ContinuationStats,
 ) -> Result<(), Fallback> {
-    let n = mats.mass.nrows();
+    let n = products.sparse().n();
     let count = state.tracked.len();
     let mut active: Vec<usize> = (0..count)
         .filter(|&k| matches!(state.tracked[k].root, Root::Simple { .. }))
@@ -1041,7 +1169,7 @@ fn newton_simple_roots(
                     return Err(Fallback::NotConverged);
                 }
                 let space = space.get_or_insert_with(|| jacobian_space(products.sparse()));
-                **lu = BorderedLu::factor(mats, space.as_ref(), mu, v, c);
+                **lu = BorderedLu::factor_on_demand(mats, space.as_ref(), mu, v, c);
             } else if chord_steps[k] >= MAX_CHORD_STEPS
                 || (chord_steps[k] >= 2 && ratio > MAX_CONTRACTION)
             {
@@ -1050,7 +1178,7 @@ fn newton_simple_roots(
                 newton_steps[k] = 1;
                 stats.refreshed_jacobians += 1;
                 let space = space.get_or_insert_with(|| jacobian_space(products.sparse()));
-                **lu = BorderedLu::factor(mats, space.as_ref(), mu, v, c);
+                **lu = BorderedLu::factor_on_demand(mats, space.as_ref(), mu, v, c);
             } else {
                 chord_steps[k] += 1;
             }
@@ -1224,15 +1352,19 @@ struct Scales {
 }
 
 impl Scales {
-    fn of(mats: &Matrices) -> Self {
-        let inf = |a: &Mat<f64>| {
-            (0..a.nrows())
-                .map(|i| (0..a.ncols()).map(|j| a[(i, j)].abs()).sum::<f64>())
-                .fold(0.0, f64::max)
+    /// ‖D‖∞ and ‖K‖∞ (largest row sum of moduli).
+    fn of(sparse: &SparseMatrices) -> Self {
+        let p = &sparse.pattern;
+        let inf = |values: &[f64]| {
+            let mut rows = vec![0.0f64; p.n];
+            for (v, &i) in values.iter().zip(&p.row_idx) {
+                rows[i] += v.abs();
+            }
+            rows.into_iter().fold(0.0, f64::max)
         };
         Self {
-            d: inf(&mats.damping),
-            k: inf(&mats.stiffness),
+            d: inf(&sparse.damping),
+            k: inf(&sparse.stiffness),
         }
     }
 }
@@ -1341,8 +1473,29 @@ impl<'a> Products<'a> {
         let Some(c) = self.column[k] else {
             return f64::INFINITY;
         };
-        let col = |a: &[f64]| -> Vec<Complex64> { (0..self.n).map(|i| self.at(a, i, c)).collect() };
-        verify::relative_residual_of(mu, &col(&self.mv), &col(&self.dv), &col(&self.kv))
+        // `verify::relative_residual_of` on the columns, read in place.
+        let mu2 = mu * mu;
+        let (mut r2, mut m2, mut d2, mut k2) = (0.0, 0.0, 0.0, 0.0);
+        for i in 0..self.n {
+            let (m, d, k) = (
+                self.at(&self.mv, i, c),
+                self.at(&self.dv, i, c),
+                self.at(&self.kv, i, c),
+            );
+            r2 += (mu2 * m + mu * d + k).norm_sqr();
+            m2 += m.norm_sqr();
+            d2 += d.norm_sqr();
+            k2 += k.norm_sqr();
+        }
+        let (r, scale) = (
+            r2.sqrt(),
+            mu.norm_sqr() * m2.sqrt() + mu.norm() * d2.sqrt() + k2.sqrt(),
+        );
+        if scale > 0.0 && scale.is_finite() && r.is_finite() {
+            r / scale
+        } else {
+            f64::INFINITY
+        }
     }
 
     /// −P(μ)φ of tracked mode `k` from the last product, with room for one more entry.
@@ -1383,10 +1536,12 @@ impl<'a> Products<'a> {
 }
 
 /// True when M has no entry between DOFs of different families.
-fn mass_couples_no_families(mats: &Matrices, node_dof_count: usize) -> bool {
-    let n = mats.mass.nrows();
-    let family = |i| crate::fem::dof_family(i, node_dof_count);
-    (0..n).all(|i| (0..n).all(|j| family(i) == family(j) || mats.mass[(i, j)] == 0.0))
+fn mass_couples_no_families(sparse: &SparseMatrices) -> bool {
+    let p = &sparse.pattern;
+    (0..p.n).all(|j| {
+        (p.col_ptr[j]..p.col_ptr[j + 1])
+            .all(|q| sparse.mass[q] == 0.0 || p.family(p.row_idx[q]) == p.family(j))
+    })
 }
 
 /// [`classify::energy_shares`] from a precomputed Mφ (valid when M couples no families).

@@ -176,8 +176,10 @@ pub fn annotate(mats: &SparseMatrices, modes: &mut [Mode]) {
         return;
     }
     let w = 2 * m;
-    // X[i][2k], X[i][2k + 1]: real and imaginary part of mode k's entry i.
+    // X[i][2k], X[i][2k + 1]: real and imaginary part of mode k's entry i; |X|[i][k]
+    // its modulus (for the componentwise residual).
     let mut x = vec![0.0f64; n * w];
+    let mut moduli = vec![0.0f64; n * m];
     for (k, mode) in modes.iter().enumerate() {
         if mode.shape.len() != n {
             continue;
@@ -185,57 +187,47 @@ pub fn annotate(mats: &SparseMatrices, modes: &mut [Mode]) {
         for (i, v) in mode.shape.iter().enumerate() {
             x[i * w + 2 * k] = v.re;
             x[i * w + 2 * k + 1] = v.im;
+            moduli[i * m + k] = v.norm_sqr().sqrt();
         }
     }
-    let product = |values: &[f64], x: &[f64]| {
-        let p = &mats.pattern;
-        let mut y = vec![0.0f64; n * w];
-        for j in 0..n {
-            let xj = &x[j * w..(j + 1) * w];
-            let range = p.col_ptr[j]..p.col_ptr[j + 1];
-            for (&a, &i) in values[range.clone()].iter().zip(&p.row_idx[range]) {
-                if a == 0.0 {
-                    continue;
-                }
-                for (yi, xv) in y[i * w..(i + 1) * w].iter_mut().zip(xj) {
-                    *yi += a * xv;
-                }
-            }
-        }
-        y
-    };
-    let (mx, dx, kx) = (
-        product(&mats.mass, &x),
-        product(&mats.damping, &x),
-        product(&mats.stiffness, &x),
+    // M X, D X, K X and |M||X|, |D||X|, |K||X| in one pass over the pattern.
+    let (mut mx, mut dx, mut kx) = (
+        vec![0.0f64; n * w],
+        vec![0.0f64; n * w],
+        vec![0.0f64; n * w],
     );
-    // |M||φ|, |D||φ|, |K||φ| for the componentwise residual (shapes' moduli in column
-    // 2k, the 2k + 1 columns left at 0).
-    let mut moduli = vec![0.0f64; n * w];
-    for (k, mode) in modes.iter().enumerate() {
-        if mode.shape.len() == n {
-            for (i, v) in mode.shape.iter().enumerate() {
-                moduli[i * w + 2 * k] = v.norm();
-            }
+    let (mut ma, mut da, mut ka) = (
+        vec![0.0f64; n * m],
+        vec![0.0f64; n * m],
+        vec![0.0f64; n * m],
+    );
+    let p = &mats.pattern;
+    let add = |y: &mut [f64], a: f64, xj: &[f64]| {
+        if a != 0.0 {
+            y.iter_mut().zip(xj).for_each(|(yi, xv)| *yi += a * xv);
+        }
+    };
+    for j in 0..n {
+        let (xj, aj) = (&x[j * w..(j + 1) * w], &moduli[j * m..(j + 1) * m]);
+        for q in p.col_ptr[j]..p.col_ptr[j + 1] {
+            let i = p.row_idx[q];
+            let (wide, narrow) = (i * w..(i + 1) * w, i * m..(i + 1) * m);
+            let (mv, dv, kv) = (mats.mass[q], mats.damping[q], mats.stiffness[q]);
+            add(&mut mx[wide.clone()], mv, xj);
+            add(&mut dx[wide.clone()], dv, xj);
+            add(&mut kx[wide], kv, xj);
+            add(&mut ma[narrow.clone()], mv.abs(), aj);
+            add(&mut da[narrow.clone()], dv.abs(), aj);
+            add(&mut ka[narrow], kv.abs(), aj);
         }
     }
-    let abs = |values: &[f64]| -> Vec<f64> {
-        let a: Vec<f64> = values.iter().map(|v| v.abs()).collect();
-        product(&a, &moduli)
-    };
-    let (ma, da, ka) = (abs(&mats.mass), abs(&mats.damping), abs(&mats.stiffness));
     let k_norm = stiffness_norm(mats);
+    let at = |y: &[f64], i: usize, k: usize| Complex64::new(y[i * w + 2 * k], y[i * w + 2 * k + 1]);
     for (k, mode) in modes.iter_mut().enumerate() {
         if mode.shape.len() != n {
             mode.relative_residual = f64::INFINITY;
             continue;
         }
-        let column = |y: &[f64]| -> Vec<Complex64> {
-            (0..n)
-                .map(|i| Complex64::new(y[i * w + 2 * k], y[i * w + 2 * k + 1]))
-                .collect()
-        };
-        let (mphi, dphi, kphi) = (column(&mx), column(&dx), column(&kx));
         let lambda = if mode.rigid_body {
             Complex64::new(0.0, 0.0)
         } else {
@@ -243,12 +235,16 @@ pub fn annotate(mats: &SparseMatrices, modes: &mut [Mode]) {
         };
         let l2c = lambda * lambda;
         let (mut r2, mut s2) = (0.0, 0.0);
+        let (mut m2, mut d2, mut k2) = (0.0, 0.0, 0.0);
         for i in 0..n {
-            r2 += (l2c * mphi[i] + lambda * dphi[i] + kphi[i]).norm_sqr();
-            let a = lambda.norm_sqr() * ma[i * w + 2 * k]
-                + lambda.norm() * da[i * w + 2 * k]
-                + ka[i * w + 2 * k];
+            let (mphi, dphi, kphi) = (at(&mx, i, k), at(&dx, i, k), at(&kx, i, k));
+            r2 += (l2c * mphi + lambda * dphi + kphi).norm_sqr();
+            let a =
+                lambda.norm_sqr() * ma[i * m + k] + lambda.norm() * da[i * m + k] + ka[i * m + k];
             s2 += a * a;
+            m2 += mphi.norm_sqr();
+            d2 += dphi.norm_sqr();
+            k2 += kphi.norm_sqr();
         }
         mode.componentwise_residual = if s2 > 0.0 {
             (r2 / s2).sqrt()
@@ -258,12 +254,19 @@ pub fn annotate(mats: &SparseMatrices, modes: &mut [Mode]) {
         mode.relative_residual = if mode.rigid_body {
             let scale = k_norm * l2(&mode.shape);
             if scale > 0.0 {
-                l2(&kphi) / scale
+                k2.sqrt() / scale
             } else {
                 0.0
             }
         } else {
-            relative_residual_of(mode.eigenvalue, &mphi, &dphi, &kphi)
+            // As `relative_residual_of`, from the sums above.
+            let r = r2.sqrt();
+            let scale = lambda.norm_sqr() * m2.sqrt() + lambda.norm() * d2.sqrt() + k2.sqrt();
+            if scale > 0.0 && scale.is_finite() && r.is_finite() {
+                r / scale
+            } else {
+                f64::INFINITY
+            }
         };
     }
 }
