@@ -104,21 +104,33 @@ pub fn solve_sparse_lowest(
     spin_signs: &[f64],
     wanted: usize,
 ) -> Result<Vec<Mode>, ModalError> {
-    solve_sparse_covering(system, mats, spin_signs, wanted, |_| true)
+    solve_sparse_covering(system, mats, spin_signs, wanted, |_| true, |_| None)
 }
 
 /// The lowest modes at `op`: at least `wanted`, and more (the same Krylov space,
 /// grown) until `enough` accepts them or there are no more modes, e.g. until they
 /// reach past a frequency band. Each answer `enough` sees is a complete lowest set.
+/// `estimate` of an answer that is not enough may say how many modes would be (e.g.
+/// from how far its highest mode is from the band's top); the space is then grown to
+/// that (up to twice as many) rather than by half again each time, each step costing one more
+/// Hessenberg eigen-solution of the grown space.
 /// The modes carry their residuals ([`verify::annotate`] on the sparse matrices at `op`).
 pub fn solve_lowest_covering(
     system: &System,
     op: &OperatingPoint,
     wanted: usize,
     enough: impl Fn(&[Mode]) -> bool,
+    estimate: impl Fn(&[Mode]) -> Option<usize>,
 ) -> Result<Vec<Mode>, ModalError> {
     let spin = spin_signs(system, op);
-    solve_sparse_covering(system, system.sparse_matrices(op), &spin, wanted, enough)
+    solve_sparse_covering(
+        system,
+        system.sparse_matrices(op),
+        &spin,
+        wanted,
+        enough,
+        estimate,
+    )
 }
 
 fn solve_sparse_covering(
@@ -127,6 +139,7 @@ fn solve_sparse_covering(
     spin_signs: &[f64],
     mut wanted: usize,
     enough: impl Fn(&[Mode]) -> bool,
+    estimate: impl Fn(&[Mode]) -> Option<usize>,
 ) -> Result<Vec<Mode>, ModalError> {
     let space = SparseSpace::new(mats)?;
     let n = space.n();
@@ -155,8 +168,13 @@ fn solve_sparse_covering(
             if modes.len() < wanted || enough(&modes) {
                 return Ok(modes);
             }
-            // Not far enough: half as many again, in a space grown to match.
-            wanted += wanted / 2 + 4;
+            // Not far enough: as many as the estimate says, else half as many again, in
+            // a space grown to match.
+            // At most doubled: the spectrum's density far above the modes found is a
+            // guess (the lowest modes of a geared rig crowd below its first mesh modes).
+            wanted = estimate(&modes)
+                .unwrap_or(wanted + wanted / 2 + 4)
+                .clamp(wanted + 4, 2 * wanted + 4);
             target = target.max(3 * wanted + 20).min(2 * n);
             continue;
         }

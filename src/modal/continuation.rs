@@ -56,7 +56,7 @@ use super::cluster::{self, DenseComplexLu, DenseShifted};
 use super::crossing::bordered;
 use super::dense::solve_sparse;
 use super::kernel::{describe, normalised, spin_signs, ModalError, REAL_ROOT_RELATIVE};
-use super::sparse::{OwnedComplexFactor, SparseSpace};
+use super::sparse::{OwnedComplexFactor, Solves, SparseSpace};
 use super::{verify, ModalOptions, ModalResult, Mode};
 use crate::fem::{Matrices, OperatingPoint, SparseMatrices, System};
 use num_complex::Complex64;
@@ -206,7 +206,7 @@ const SPARSE_JACOBIAN_SHIFT: f64 = 1e-7;
 
 /// The factored bordered Jacobian J = [P(μ), P′(μ)φ; cᴴ, 0] of a simple root
 /// (chord-Newton's, module docs).
-enum BorderedLu {
+pub(super) enum BorderedLu {
     /// The (n+1)² matrix, dense LU.
     Dense(DenseComplexLu),
     /// Block elimination on a sparse LU of P(σ), σ = μ(1 + [`SPARSE_JACOBIAN_SHIFT`]):
@@ -231,7 +231,7 @@ impl BorderedLu {
         c: &[Complex64],
     ) -> BorderedLu {
         if let Some(space) = space {
-            if let Some(sparse) = Self::sparse(space, mu, phi, c) {
+            if let Some(sparse) = Self::sparse(space, mu, phi, c, Solves::Many) {
                 return sparse;
             }
         }
@@ -246,20 +246,24 @@ impl BorderedLu {
         phi: &[Complex64],
         c: &[Complex64],
     ) -> BorderedLu {
-        if let Some(sparse) = space.and_then(|space| Self::sparse(space, mu, phi, c)) {
+        if let Some(sparse) = space.and_then(|space| Self::sparse(space, mu, phi, c, Solves::Many))
+        {
             return sparse;
         }
         Self::factor(mats.get(), None, mu, phi, c)
     }
 
-    fn sparse(
+    /// J by block elimination on a sparse LU of P(σ) next to μ; None when that LU or
+    /// the elimination is not well posed.
+    pub(super) fn sparse(
         space: &SparseSpace,
         mu: Complex64,
         phi: &[Complex64],
         c: &[Complex64],
+        solves: Solves,
     ) -> Option<BorderedLu> {
         let sigma = mu * (1.0 + SPARSE_JACOBIAN_SHIFT);
-        let lu = space.owned_complex_lu(sigma).ok()?;
+        let lu = space.owned_complex_lu(sigma, solves).ok()?;
         let n = phi.len();
         let mats = &space.mats;
         // w = P′(μ)φ = (2μM + D)φ.
@@ -283,7 +287,7 @@ impl BorderedLu {
 
     /// [x; t] ← J⁻¹ [f; g] (`rhs` has n + 1 entries), `c` the normalisation J was
     /// factored with.
-    fn solve_in_place(&self, rhs: &mut [Complex64], c: &[Complex64]) {
+    pub(super) fn solve_in_place(&self, rhs: &mut [Complex64], c: &[Complex64]) {
         match self {
             BorderedLu::Dense(lu) => lu.solve_in_place(rhs),
             BorderedLu::Sparse { lu, y, c_y } => {
@@ -326,9 +330,9 @@ impl<'a> DenseOnDemand<'a> {
 /// The sparse space of `sparse` when the model is large enough for sparse Jacobians
 /// ([`SPARSE_JACOBIAN_MIN_DOF`]); None otherwise or when it cannot be analysed (the
 /// dense Jacobians then serve).
-fn jacobian_space(sparse: &SparseMatrices) -> Option<SparseSpace> {
+pub(super) fn jacobian_space(sparse: &SparseMatrices) -> Option<SparseSpace> {
     (sparse.pattern.n >= SPARSE_JACOBIAN_MIN_DOF)
-        .then(|| SparseSpace::new(sparse.clone()).ok())
+        .then(|| SparseSpace::without_mass_check(sparse.clone()).ok())
         .flatten()
 }
 
@@ -962,9 +966,8 @@ fn reported_energies(
         .collect()
 }
 
-/// Predictor: along a straight path (a run-up, a sweep), extrapolation of λ through
-/// the last three points (second order) or two (first order) and of φ through the
-/// last two; off such a path, the last solution.
+/// Predictor: λ and φ of every movable root from the model of [`predictor_weights`]
+/// over the last accepted points (the last solution alone when there is only one).
 fn predict(state: &State, point: (f64, f64)) -> (Vec<Complex64>, Vec<Vec<Complex64>>) {
     let weights = predictor_weights(state.point, &state.past_points, point);
     let mut lambda = Vec::with_capacity(state.tracked.len());

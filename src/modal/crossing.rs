@@ -19,7 +19,9 @@
 //! its answer and falls back to its plain refinement otherwise.
 
 use super::cluster::DenseComplexLu;
+use super::continuation::{jacobian_space, BorderedLu};
 use super::kernel::{describe, normalised, spin_signs, REAL_ROOT_RELATIVE};
+use super::sparse::Solves;
 use super::{verify, Mode};
 use crate::fem::{Matrices, OperatingPoint, System};
 use faer::{c64, Mat};
@@ -79,7 +81,6 @@ pub fn solve_crossing(
     for step in 1..=max_steps {
         let op = op_at(speed)?;
         let sparse = system.sparse_matrices(&op);
-        let mats = sparse.to_dense();
         let ahead = system.sparse_matrices(&op_at(speed + DERIVATIVE_STEP_RPM)?);
         // (∂P/∂N)φ by the difference of P(λ) at N + h and N.
         let r0 = verify::residual(&sparse, lambda, &phi);
@@ -89,14 +90,25 @@ pub fn solve_crossing(
             .zip(&r0)
             .map(|(a, b)| (a - b) / DERIVATIVE_STEP_RPM)
             .collect();
-        let lu = DenseComplexLu::factor(bordered(&mats, lambda, &phi, &c));
+        // The bordered Jacobian of the eigenpair: on a sparse LU next to λ where the
+        // model is large enough (as the continuation's), else dense.
+        let lu = jacobian_space(&sparse)
+            .and_then(|space| BorderedLu::sparse(&space, lambda, &phi, &c, Solves::Few))
+            .unwrap_or_else(|| {
+                BorderedLu::Dense(DenseComplexLu::factor(bordered(
+                    &sparse.to_dense(),
+                    lambda,
+                    &phi,
+                    &c,
+                )))
+            });
         let mut x0: Vec<Complex64> = r0.iter().map(|v| -v).collect();
         let ctphi: Complex64 = c.iter().zip(&phi).map(|(a, b)| a.conj() * b).sum();
         x0.push(Complex64::new(1.0, 0.0) - ctphi);
-        lu.solve_in_place(&mut x0);
+        lu.solve_in_place(&mut x0, &c);
         let mut x1: Vec<Complex64> = dp.iter().map(|v| -v).collect();
         x1.push(Complex64::new(0.0, 0.0));
-        lu.solve_in_place(&mut x1);
+        lu.solve_in_place(&mut x1, &c);
         let (mu0, mu1) = (x0[n], x1[n]);
         let residual = lambda.im - omega_per_rpm * speed;
         let denominator = mu1.im - omega_per_rpm;

@@ -441,7 +441,8 @@ impl ModalSession {
         let continuation = &self.continuation;
         let enough =
             |m: &[Mode]| covers(m, want) && continuation.can_adopt(m, count_for(m, want), false);
-        let modes = arnoldi::solve_lowest_covering(system, op, start, enough)?;
+        let estimate = |m: &[Mode]| estimated_count(m, want, guard);
+        let modes = arnoldi::solve_lowest_covering(system, op, start, enough, estimate)?;
         // The covering solve stops short of `enough` only when the model has no more
         // modes.
         let all_modes = !enough(&modes);
@@ -491,7 +492,13 @@ impl ModalSession {
             Want::Lowest(count) => count,
             _ => self.arnoldi_count.max(1),
         };
-        let mut modes = arnoldi::solve_lowest_covering(system, op, start, |m| covers(m, want))?;
+        let mut modes = arnoldi::solve_lowest_covering(
+            system,
+            op,
+            start,
+            |m| covers(m, want),
+            |m| estimated_count(m, want, 0),
+        )?;
         self.arnoldi_count = modes.len().max(1);
         // The modes come annotated with their residuals (on the same matrices).
         trim(&mut modes, want);
@@ -524,6 +531,27 @@ fn covers(modes: &[Mode], want: &Want) -> bool {
         Want::All => false,
         Want::Lowest(count) => modes.len() >= count,
         Want::Cover { up_to_hz } => modes.last().is_some_and(|m| m.frequency_hz > up_to_hz),
+    }
+}
+
+/// How many modes would meet `want` (plus `guard` and one above them), judged from
+/// `modes`, a complete lowest set that does not: for a band, the count scaled by the
+/// square root of how far the band's top lies above its highest mode (the count of a
+/// beam's bending modes grows so; the 42-node rig's spectrum thins out above its mesh
+/// modes, and an even spacing overshot to twice the modes needed), 5 % more. None
+/// without a basis for it.
+fn estimated_count(modes: &[Mode], want: &Want, guard: usize) -> Option<usize> {
+    let extra = guard + 2;
+    match *want {
+        Want::All => None,
+        Want::Lowest(count) => Some(count + extra),
+        Want::Cover { up_to_hz } => {
+            let top = modes.last()?.frequency_hz;
+            (top > 0.0 && up_to_hz.is_finite()).then(|| {
+                let scaled = modes.len() as f64 * (up_to_hz / top).max(1.0).sqrt() * 1.05;
+                scaled.ceil().min(1e6) as usize + extra
+            })
+        }
     }
 }
 

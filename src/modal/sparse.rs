@@ -11,11 +11,15 @@ use super::kernel::{rigid_body_family_weight, ModalError, ModeSpace};
 use super::EnergyShares;
 use crate::fem::{SparseMatrices, SparsePattern};
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
+use faer::sparse::linalg::lu::{
+    factorize_symbolic_lu, LuRef, LuSymbolicParams, NumericLu, SymbolicLu,
+};
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
+use std::sync::{Arc, Mutex, Weak};
 
 /// Shift of the rigid-body inverse iteration, rad²/s² ((2π · 1 Hz)²): K + τM is
 /// regular, and every elastic mode above a few Hz is damped out of the iterate by
@@ -39,41 +43,112 @@ const RIGID_BODY_POLISH_STEPS: usize = 2;
 /// M, D, K at an operating point on a pattern faer can factor.
 pub(crate) struct SparseSpace {
     pub mats: SparseMatrices,
-    symbolic: SymbolicSparseColMat<usize>,
-    /// The ordering and fill of an LU on the pattern: shared by every factorisation
-    /// (and by owned factors kept past this space, [`OwnedComplexFactor`]).
-    symbolic_lu: std::sync::Arc<SymbolicLu<usize>>,
+    analysis: Arc<Analysis>,
 }
 
-impl SparseSpace {
-    /// Checks the matrices (finite entries, M positive definite) and analyses the
-    /// pattern once for all factorisations on it.
-    pub fn new(mats: SparseMatrices) -> Result<Self, ModalError> {
-        if [&mats.mass, &mats.damping, &mats.stiffness]
-            .iter()
-            .any(|v| v.iter().any(|x| !x.is_finite()))
-        {
-            return Err(ModalError::NotFinite);
+/// The symbolic analyses of one pattern: a function of the pattern alone, so made
+/// once per pattern (every operating point of a system shares its pattern's `Arc`)
+/// and kept in [`ANALYSES`] while the pattern lives.
+struct Analysis {
+    pattern: Weak<SparsePattern>,
+    symbolic: SymbolicSparseColMat<usize>,
+    /// faer's choice of method (simplicial up to a few hundred DOF): for LUs that
+    /// serve many solves (the shift-invert Arnoldi's, the rigid-body iteration's, the
+    /// continuation's bordered Jacobians, each used for chord steps over many points).
+    many_solves: Arc<SymbolicLu<usize>>,
+    /// Supernodal: for LUs factored for a few solves (a crossing's Newton step, whose
+    /// answer is checked by its residual and recomputed by bisection when it fails). At 252 DOF faer's supernodal numeric LU of P(σ)
+    /// takes 215 µs against the simplicial one's 476 µs, but in a chord-Newton loop
+    /// its solves cost more (the bundled run-up's online updates 1.2–1.5 ms a point
+    /// with simplicial factors against 1.4–2.1 ms) (`docs/decisions/modal-0001-modal-session.md`).
+    few_solves: Arc<SymbolicLu<usize>>,
+}
+
+/// What a complex LU is factored for (which symbolic analysis serves it best).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Solves {
+    /// Many solves per factorisation.
+    Many,
+    /// A few.
+    Few,
+}
+
+/// Analyses of the patterns in use (a handful per process: one per system).
+static ANALYSES: Mutex<Vec<Arc<Analysis>>> = Mutex::new(Vec::new());
+
+impl Analysis {
+    /// The analysis of `pattern`, made on first use.
+    fn of(pattern: &Arc<SparsePattern>) -> Result<Arc<Analysis>, ModalError> {
+        let found = |list: &[Arc<Analysis>]| {
+            list.iter()
+                .find(|a| {
+                    a.pattern
+                        .upgrade()
+                        .is_some_and(|p| Arc::ptr_eq(&p, pattern))
+                })
+                .cloned()
+        };
+        if let Some(a) = found(&ANALYSES.lock().unwrap_or_else(|e| e.into_inner())) {
+            return Ok(a);
         }
         let SparsePattern {
             n,
             col_ptr,
             row_idx,
             ..
-        } = &*mats.pattern;
+        } = &**pattern;
         let symbolic =
             SymbolicSparseColMat::new_checked(*n, *n, col_ptr.clone(), None, row_idx.clone());
+        let analyse = |threshold: SupernodalThreshold| {
+            factorize_symbolic_lu(
+                symbolic.as_ref(),
+                LuSymbolicParams {
+                    supernodal_flop_ratio_threshold: threshold,
+                    ..Default::default()
+                },
+            )
+            .map(Arc::new)
+            .map_err(|e| ModalError::Factorization(format!("{e:?}")))
+        };
+        let analysis = Arc::new(Analysis {
+            pattern: Arc::downgrade(pattern),
+            many_solves: analyse(SupernodalThreshold::AUTO)?,
+            few_solves: analyse(SupernodalThreshold::FORCE_SUPERNODAL)?,
+            symbolic,
+        });
+        let mut list = ANALYSES.lock().unwrap_or_else(|e| e.into_inner());
+        list.retain(|a| a.pattern.strong_count() > 0);
+        if let Some(a) = found(&list) {
+            return Ok(a);
+        }
+        list.push(Arc::clone(&analysis));
+        Ok(analysis)
+    }
+}
+
+impl SparseSpace {
+    /// Checks the matrices (finite entries, M positive definite) and analyses the
+    /// pattern once for all factorisations on it.
+    pub fn new(mats: SparseMatrices) -> Result<Self, ModalError> {
+        let space = Self::without_mass_check(mats)?;
         // The sparse Cholesky is the positive-definiteness check the dense path's LLᵀ is.
-        SparseColMatRef::new(symbolic.as_ref(), &mats.mass)
+        SparseColMatRef::new(space.analysis.symbolic.as_ref(), &space.mats.mass)
             .sp_cholesky(Side::Lower)
             .map_err(|_| ModalError::MassNotPositiveDefinite)?;
-        let symbolic_lu = factorize_symbolic_lu(symbolic.as_ref(), Default::default())
-            .map_err(|e| ModalError::Factorization(format!("{e:?}")))?;
-        Ok(Self {
-            mats,
-            symbolic,
-            symbolic_lu: std::sync::Arc::new(symbolic_lu),
-        })
+        Ok(space)
+    }
+
+    /// As [`SparseSpace::new`] without the check of M: for the factorisations of
+    /// P(σ) alone (bordered Jacobians, a crossing's Newton step), which need none.
+    pub fn without_mass_check(mats: SparseMatrices) -> Result<Self, ModalError> {
+        if [&mats.mass, &mats.damping, &mats.stiffness]
+            .iter()
+            .any(|v| v.iter().any(|x| !x.is_finite()))
+        {
+            return Err(ModalError::NotFinite);
+        }
+        let analysis = Analysis::of(&mats.pattern)?;
+        Ok(Self { mats, analysis })
     }
 
     pub fn n(&self) -> usize {
@@ -85,28 +160,64 @@ impl SparseSpace {
     pub fn lu(&self, values: &[f64]) -> Result<Factor<'_>, ModalError> {
         let mut numeric = NumericLu::new();
         let mut scratch = MemBuffer::try_new(
-            self.symbolic_lu
+            self.analysis
+                .many_solves
                 .factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
         )
         .map_err(|e| ModalError::Factorization(format!("{e:?}")))?;
-        self.symbolic_lu
+        self.analysis
+            .many_solves
             .factorize_numeric_lu(
                 &mut numeric,
-                SparseColMatRef::new(self.symbolic.as_ref(), values),
+                SparseColMatRef::new(self.analysis.symbolic.as_ref(), values),
                 Par::Seq,
                 MemStack::new(&mut scratch),
                 Default::default(),
             )
             .map_err(|e| ModalError::Factorization(format!("{e:?}")))?;
         Ok(Factor {
-            symbolic: &self.symbolic_lu,
+            symbolic: &self.analysis.many_solves,
             numeric,
             n: self.n(),
         })
     }
 
-    /// LU of P(λ) = K + λD + λ²M for a complex λ, on the shared symbolic analysis.
+    /// LU of P(λ) = K + λD + λ²M for a complex λ, on faer's choice of analysis (the
+    /// block inverse iterations of clusters and the Newton polishes of Arnoldi answers
+    /// on the 12,006-DOF shaft at standstill fail their checks on supernodal factors).
     pub fn complex_lu(&self, lambda: Complex64) -> Result<ComplexFactor<'_>, ModalError> {
+        let numeric = self.complex_numeric(lambda, &self.analysis.many_solves)?;
+        Ok(ComplexFactor {
+            symbolic: &self.analysis.many_solves,
+            numeric,
+            n: self.n(),
+        })
+    }
+
+    /// LU of P(λ), a factor that outlives the space: kept from one operating point to
+    /// the next of the same system (the pattern, so the symbolic analysis, is the same
+    /// at every point), on the analysis that `solves` calls for.
+    pub fn owned_complex_lu(
+        &self,
+        lambda: Complex64,
+        solves: Solves,
+    ) -> Result<OwnedComplexFactor, ModalError> {
+        let symbolic = match solves {
+            Solves::Many => &self.analysis.many_solves,
+            Solves::Few => &self.analysis.few_solves,
+        };
+        Ok(OwnedComplexFactor {
+            numeric: self.complex_numeric(lambda, symbolic)?,
+            symbolic: Arc::clone(symbolic),
+            n: self.n(),
+        })
+    }
+
+    fn complex_numeric(
+        &self,
+        lambda: Complex64,
+        symbolic: &SymbolicLu<usize>,
+    ) -> Result<NumericLu<usize, Complex64>, ModalError> {
         let s = &self.mats;
         let l2 = lambda * lambda;
         let values: Vec<Complex64> = s
@@ -118,36 +229,19 @@ impl SparseSpace {
             .collect();
         let mut numeric = NumericLu::new();
         let mut scratch = MemBuffer::try_new(
-            self.symbolic_lu
-                .factorize_numeric_lu_scratch::<Complex64>(Par::Seq, Default::default()),
+            symbolic.factorize_numeric_lu_scratch::<Complex64>(Par::Seq, Default::default()),
         )
         .map_err(|e| ModalError::Factorization(format!("{e:?}")))?;
-        self.symbolic_lu
+        symbolic
             .factorize_numeric_lu(
                 &mut numeric,
-                SparseColMatRef::new(self.symbolic.as_ref(), &values),
+                SparseColMatRef::new(self.analysis.symbolic.as_ref(), &values),
                 Par::Seq,
                 MemStack::new(&mut scratch),
                 Default::default(),
             )
             .map_err(|e| ModalError::Factorization(format!("{e:?}")))?;
-        Ok(ComplexFactor {
-            symbolic: &self.symbolic_lu,
-            numeric,
-            n: self.n(),
-        })
-    }
-
-    /// As [`SparseSpace::complex_lu`], a factor that outlives the space: kept from
-    /// one operating point to the next of the same system (the pattern, so the
-    /// symbolic analysis, is the same at every point).
-    pub fn owned_complex_lu(&self, lambda: Complex64) -> Result<OwnedComplexFactor, ModalError> {
-        let f = self.complex_lu(lambda)?;
-        Ok(OwnedComplexFactor {
-            symbolic: std::sync::Arc::clone(&self.symbolic_lu),
-            numeric: f.numeric,
-            n: f.n,
-        })
+        Ok(numeric)
     }
 
     /// a·A + b·B + c·C entrywise on the pattern, with A, B, C = K, D, M.
