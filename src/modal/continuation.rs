@@ -1076,7 +1076,8 @@ fn affine_weights(columns: &[(Vec<f64>, f64)]) -> Option<Vec<f64>> {
             v.iter_mut().zip(qi).for_each(|(x, y)| *x -= d * y);
         }
         let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        if !(norm > PREDICTOR_DEPENDENCE * norm0) {
+        // NaN (a non-finite point) fails too.
+        if norm.is_nan() || norm <= PREDICTOR_DEPENDENCE * norm0 {
             return None;
         }
         r[j][j] = norm;
