@@ -193,12 +193,24 @@ fn session_agrees(
     load: f64,
     up_to_hz: f64,
 ) -> Vec<Vec<Mode>> {
+    let path: Vec<(f64, f64)> = speeds.iter().map(|&n| (n, load)).collect();
+    session_agrees_along(system, name, &path, &Want::Cover { up_to_hz })
+}
+
+/// The session along `path` ((speed, load) points), asked for `want`, against dense at
+/// every point. Returns the dense answer (every mode) at each point.
+fn session_agrees_along(
+    system: &System,
+    name: &str,
+    path: &[(f64, f64)],
+    want: &Want,
+) -> Vec<Vec<Mode>> {
     let mut session = ModalSession::new(Solver::Fast);
-    let mut references = Vec::with_capacity(speeds.len());
-    for &n in speeds {
+    let mut references = Vec::with_capacity(path.len());
+    for &(n, load) in path {
         let op = system.operating_point(n, load).expect("op");
         let fast = session
-            .solve(system, &op, &Want::Cover { up_to_hz })
+            .solve(system, &op, want)
             .unwrap_or_else(|e| panic!("{name} at {n} rpm: {e}"));
         let dense = modal::solve(system, &op, &ModalOptions::default()).expect("dense");
         let what = format!(
@@ -210,11 +222,19 @@ fn session_agrees(
             "{what}: unverified ({:.1e})",
             fast.worst_residual
         );
-        assert!(
-            fast.modes.last().is_none_or(|m| m.frequency_hz > up_to_hz)
-                || fast.modes.len() == dense.modes.len(),
-            "{what}: does not cover {up_to_hz} Hz"
-        );
+        match *want {
+            Want::Cover { up_to_hz } => assert!(
+                fast.modes.last().is_none_or(|m| m.frequency_hz > up_to_hz)
+                    || fast.modes.len() == dense.modes.len(),
+                "{what}: does not cover {up_to_hz} Hz"
+            ),
+            Want::Lowest(count) => assert_eq!(
+                fast.modes.len(),
+                count.min(dense.modes.len()),
+                "{what}: mode count"
+            ),
+            Want::All => assert_eq!(fast.modes.len(), dense.modes.len(), "{what}"),
+        }
         assert_modes_agree(&fast.modes, &dense.modes, &what);
         // As many rigid-body modes as K has null directions, on both paths.
         let rigid = |modes: &[Mode]| modes.iter().filter(|m| m.rigid_body).count();
@@ -396,6 +416,48 @@ fn rig_42_nodes_and_gearbox_on_the_sparse_continuation_path() {
         5,
         3_000.0,
     );
+}
+
+/// A monitor's path: speed and load both noisy (the speed stepping back by a few rpm,
+/// the load moving by a few N·m while the speed does, as on the bundled run-up), up
+/// from 0 rpm, through 0 (reverse rotation) and descending, at two load levels. The
+/// continuation's predictor fits such points in the plane of speed and load; every
+/// point against dense, the lowest 30 modes as the node asks for them.
+fn noisy_path() -> Vec<(f64, f64)> {
+    // A fixed pseudo-random jitter in [-1, 1) (a linear congruential sequence).
+    let mut state = 0x2545_f491_u64;
+    let mut jitter = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let mut path = Vec::new();
+    for (from, to, load) in [
+        (0.0, 60.0, 200.0),
+        (-30.0, 30.0, 600.0),
+        (2600.0, 2540.0, 600.0),
+    ] {
+        for k in 0..8 {
+            let speed: f64 = from + (to - from) * k as f64 / 7.0 + 3.0 * jitter();
+            let speed = if from == 0.0 { speed.max(0.0) } else { speed };
+            path.push((speed, load + 8.0 * jitter()));
+        }
+    }
+    path
+}
+
+#[test]
+fn noisy_speed_and_load_path_of_a_monitor() {
+    for name in [
+        "double_helical_rig.yaml".to_string(),
+        "double_helical_rig_fine.yaml".to_string(),
+        format!("gearbox {} DOF", crate::gearbox::dof_count(1)),
+    ] {
+        let models = models();
+        let (name, system) = &models[index_of(&name)];
+        let _ = session_agrees_along(system, name, &noisy_path(), &Want::Lowest(30));
+    }
 }
 
 #[test]
