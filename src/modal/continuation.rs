@@ -1491,15 +1491,7 @@ impl<'a> Products<'a> {
             d2 += d.norm_sqr();
             k2 += k.norm_sqr();
         }
-        let (r, scale) = (
-            r2.sqrt(),
-            mu.norm_sqr() * m2.sqrt() + mu.norm() * d2.sqrt() + k2.sqrt(),
-        );
-        if scale > 0.0 && scale.is_finite() && r.is_finite() {
-            r / scale
-        } else {
-            f64::INFINITY
-        }
+        verify::relative_from_sums(mu, r2, m2, d2, k2)
     }
 
     /// −P(μ)φ of tracked mode `k` from the last product, with room for one more entry.

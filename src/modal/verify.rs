@@ -94,20 +94,23 @@ pub fn relative_residual_of(
     kphi: &[Complex64],
 ) -> f64 {
     let l2 = lambda * lambda;
-    let r: f64 = (0..mphi.len())
+    let r2: f64 = (0..mphi.len())
         .map(|i| (l2 * mphi[i] + lambda * dphi[i] + kphi[i]).norm_sqr())
-        .sum::<f64>()
-        .sqrt();
-    let scale = lambda.norm_sqr() * l2_norm(mphi) + lambda.norm() * l2_norm(dphi) + l2_norm(kphi);
+        .sum();
+    let sq = |v: &[Complex64]| v.iter().map(|x| x.norm_sqr()).sum::<f64>();
+    relative_from_sums(lambda, r2, sq(mphi), sq(dphi), sq(kphi))
+}
+
+/// ρ(λ, φ) from the sums of squares of P(λ)φ (`r2`) and of Mφ, Dφ, Kφ: for callers
+/// that hold the products in other layouts (one pass over a block of shapes).
+pub fn relative_from_sums(lambda: Complex64, r2: f64, m2: f64, d2: f64, k2: f64) -> f64 {
+    let r = r2.sqrt();
+    let scale = lambda.norm_sqr() * m2.sqrt() + lambda.norm() * d2.sqrt() + k2.sqrt();
     if scale > 0.0 && scale.is_finite() && r.is_finite() {
         r / scale
     } else {
         f64::INFINITY
     }
-}
-
-fn l2_norm(v: &[Complex64]) -> f64 {
-    l2(v)
 }
 
 /// P(λ)φ and ρ(λ, φ) together (one set of products).
@@ -259,14 +262,7 @@ pub fn annotate(mats: &SparseMatrices, modes: &mut [Mode]) {
                 0.0
             }
         } else {
-            // As `relative_residual_of`, from the sums above.
-            let r = r2.sqrt();
-            let scale = lambda.norm_sqr() * m2.sqrt() + lambda.norm() * d2.sqrt() + k2.sqrt();
-            if scale > 0.0 && scale.is_finite() && r.is_finite() {
-                r / scale
-            } else {
-                f64::INFINITY
-            }
+            relative_from_sums(lambda, r2, m2, d2, k2)
         };
     }
 }
