@@ -105,14 +105,14 @@ impl ShiftedSolve for DenseShifted {
 }
 
 /// P(σ)⁻¹ by a complex sparse LU on the model's pattern (large models).
-pub(crate) struct SparseShifted<'a> {
+pub(crate) struct SparseShifted {
     sigma: Complex64,
-    lu: super::sparse::ComplexFactor<'a>,
+    lu: super::sparse::ComplexFactor,
 }
 
-impl<'a> SparseShifted<'a> {
+impl SparseShifted {
     pub fn new(
-        space: &'a super::sparse::SparseSpace,
+        space: &super::sparse::SparseSpace,
         sigma: Complex64,
     ) -> Result<Self, super::ModalError> {
         Ok(Self {
@@ -122,7 +122,7 @@ impl<'a> SparseShifted<'a> {
     }
 }
 
-impl ShiftedSolve for SparseShifted<'_> {
+impl ShiftedSolve for SparseShifted {
     fn shift(&self) -> Complex64 {
         self.sigma
     }

@@ -56,7 +56,7 @@ use super::cluster::{self, DenseComplexLu, DenseShifted};
 use super::crossing::bordered;
 use super::dense::solve_sparse;
 use super::kernel::{describe, normalised, spin_signs, ModalError, REAL_ROOT_RELATIVE};
-use super::sparse::{OwnedComplexFactor, Solves, SparseSpace};
+use super::sparse::{ComplexFactor, Solves, SparseSpace};
 use super::{verify, ModalOptions, ModalResult, Mode};
 use crate::fem::{Matrices, OperatingPoint, SparseMatrices, System};
 use num_complex::Complex64;
@@ -213,7 +213,7 @@ pub(super) enum BorderedLu {
     /// with y = P(σ)⁻¹w, w = P′(μ)φ, the system [P(σ), w; cᴴ, 0][x; t] = [f; g] is
     /// x₀ = P(σ)⁻¹f, t = (cᴴx₀ − g)/(cᴴy), x = x₀ − t·y. One sparse solve per step.
     Sparse {
-        lu: Box<OwnedComplexFactor>,
+        lu: Box<ComplexFactor>,
         y: Vec<Complex64>,
         c_y: Complex64,
     },

@@ -16,6 +16,7 @@
 //! and falls back to the plain dense answer by design; [`session`] on top.
 
 pub mod arnoldi;
+pub(crate) mod banded;
 pub mod classify;
 pub(crate) mod cluster;
 pub mod continuation;

@@ -6,6 +6,7 @@
 //! [`super::solve`] turns roots into modes through [`ModeSpace`], which the dense
 //! solve implements with its n×n matrices and [`SparseSpace`] implements here.
 
+use super::banded::{BandLu, BandPlan};
 use super::classify::{family_index, shares_of};
 use super::kernel::{rigid_body_family_weight, ModalError, ModeSpace};
 use super::EnergyShares;
@@ -62,7 +63,19 @@ struct Analysis {
     /// its solves cost more (the bundled run-up's online updates 1.2–1.5 ms a point
     /// with simplicial factors against 1.4–2.1 ms) (`docs/decisions/modal-0001-modal-session.md`).
     few_solves: Arc<SymbolicLu<usize>>,
+    /// The pattern's reverse Cuthill–McKee band where it is narrow enough
+    /// ([`BAND_MAX_WIDTH`]): the complex LUs of P(λ) are then banded ones
+    /// ([`super::banded`]), ≈ 2× faster to factor than faer's at 72–12,006 DOF with
+    /// solves as fast or faster.
+    band: Option<Arc<BandPlan>>,
 }
+
+/// Widest band (lower + upper bandwidth of the reordered pattern) factored as a band.
+/// The band LU's work grows with the square of its width while a general sparse LU's
+/// fill does not: at a width of 58 (the 42-node rig, the generated gearboxes) the band
+/// is still ≈ 2× faster to factor; the bound keeps a model with a far wider band
+/// (many meshes across many shafts) on faer's LU.
+const BAND_MAX_WIDTH: usize = 80;
 
 /// What a complex LU is factored for (which symbolic analysis serves it best).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -110,7 +123,12 @@ impl Analysis {
             .map(Arc::new)
             .map_err(|e| ModalError::Factorization(format!("{e:?}")))
         };
+        let band = Some(Arc::new(BandPlan::of(pattern))).filter(|plan| {
+            let (lower, upper) = plan.bandwidths();
+            lower + upper <= BAND_MAX_WIDTH
+        });
         let analysis = Arc::new(Analysis {
+            band,
             pattern: Arc::downgrade(pattern),
             many_solves: analyse(SupernodalThreshold::AUTO)?,
             few_solves: analyse(SupernodalThreshold::FORCE_SUPERNODAL)?,
@@ -182,31 +200,38 @@ impl SparseSpace {
         })
     }
 
-    /// LU of P(λ) = K + λD + λ²M for a complex λ, on faer's choice of analysis (the
-    /// block inverse iterations of clusters and the Newton polishes of Arnoldi answers
-    /// on the 12,006-DOF shaft at standstill fail their checks on supernodal factors).
-    pub fn complex_lu(&self, lambda: Complex64) -> Result<ComplexFactor<'_>, ModalError> {
-        let numeric = self.complex_numeric(lambda, &self.analysis.many_solves)?;
-        Ok(ComplexFactor {
-            symbolic: &self.analysis.many_solves,
-            numeric,
-            n: self.n(),
-        })
+    /// LU of P(λ) = K + λD + λ²M for a complex λ: banded where the pattern's band is
+    /// narrow, else on faer's choice of analysis (the block inverse iterations of
+    /// clusters and the Newton polishes of Arnoldi answers on the 12,006-DOF shaft at
+    /// standstill fail their checks on faer's supernodal factors).
+    pub fn complex_lu(&self, lambda: Complex64) -> Result<ComplexFactor, ModalError> {
+        self.owned_complex_lu(lambda, Solves::Many)
     }
 
     /// LU of P(λ), a factor that outlives the space: kept from one operating point to
     /// the next of the same system (the pattern, so the symbolic analysis, is the same
-    /// at every point), on the analysis that `solves` calls for.
+    /// at every point). For many solves banded where the pattern's band is narrow (its
+    /// solves are the faster ones), else on the faer analysis that `solves` calls for
+    /// (for a few solves faer's supernodal factorisation is the fastest).
     pub fn owned_complex_lu(
         &self,
         lambda: Complex64,
         solves: Solves,
-    ) -> Result<OwnedComplexFactor, ModalError> {
+    ) -> Result<ComplexFactor, ModalError> {
+        if let (Some(plan), Solves::Many) = (&self.analysis.band, solves) {
+            let s = &self.mats;
+            return plan
+                .factor_quadratic(lambda, &s.stiffness, &s.damping, &s.mass)
+                .map(ComplexFactor::Band)
+                .ok_or_else(|| {
+                    ModalError::Factorization(format!("P(λ) is singular at λ = {lambda}"))
+                });
+        }
         let symbolic = match solves {
             Solves::Many => &self.analysis.many_solves,
             Solves::Few => &self.analysis.few_solves,
         };
-        Ok(OwnedComplexFactor {
+        Ok(ComplexFactor::Sparse {
             numeric: self.complex_numeric(lambda, symbolic)?,
             symbolic: Arc::clone(symbolic),
             n: self.n(),
@@ -350,63 +375,60 @@ impl Factor<'_> {
     }
 }
 
-/// A numeric complex sparse LU on a [`SparseSpace`]'s pattern.
-pub(crate) struct ComplexFactor<'a> {
-    symbolic: &'a SymbolicLu<usize>,
-    numeric: NumericLu<usize, Complex64>,
-    n: usize,
+/// A numeric complex LU of P(λ) on a [`SparseSpace`]'s pattern, owning (a share of)
+/// its analysis, so it may outlive the space.
+pub(crate) enum ComplexFactor {
+    /// On the pattern's band ([`super::banded`]).
+    Band(BandLu),
+    /// faer's sparse LU.
+    Sparse {
+        symbolic: Arc<SymbolicLu<usize>>,
+        numeric: NumericLu<usize, Complex64>,
+        n: usize,
+    },
 }
 
-impl ComplexFactor<'_> {
+impl ComplexFactor {
     /// x ← A⁻¹ x.
     pub fn solve_in_place(&self, x: &mut [Complex64]) {
-        let mut scratch = MemBuffer::new(
-            self.symbolic
-                .solve_in_place_scratch::<Complex64>(1, Par::Seq),
-        );
-        LuRef::new_unchecked(self.symbolic, &self.numeric).solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(x, self.n, 1),
-            Par::Seq,
-            MemStack::new(&mut scratch),
-        );
+        match self {
+            ComplexFactor::Band(lu) => lu.solve_in_place(x),
+            ComplexFactor::Sparse {
+                symbolic,
+                numeric,
+                n,
+            } => {
+                let mut scratch =
+                    MemBuffer::new(symbolic.solve_in_place_scratch::<Complex64>(1, Par::Seq));
+                LuRef::new_unchecked(symbolic, numeric).solve_in_place_with_conj(
+                    Conj::No,
+                    MatMut::from_column_major_slice_mut(x, *n, 1),
+                    Par::Seq,
+                    MemStack::new(&mut scratch),
+                );
+            }
+        }
     }
 
     /// x ← A⁻ᵀ x (the transpose, not the adjoint: left eigenvectors of a real pencil).
     pub fn solve_transpose_in_place(&self, x: &mut [Complex64]) {
-        let mut scratch = MemBuffer::new(
-            self.symbolic
-                .solve_in_place_scratch::<Complex64>(1, Par::Seq),
-        );
-        LuRef::new_unchecked(self.symbolic, &self.numeric).solve_transpose_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(x, self.n, 1),
-            Par::Seq,
-            MemStack::new(&mut scratch),
-        );
-    }
-}
-
-/// A numeric complex sparse LU owning (a share of) its symbolic analysis.
-pub(crate) struct OwnedComplexFactor {
-    symbolic: std::sync::Arc<SymbolicLu<usize>>,
-    numeric: NumericLu<usize, Complex64>,
-    n: usize,
-}
-
-impl OwnedComplexFactor {
-    /// x ← A⁻¹ x.
-    pub fn solve_in_place(&self, x: &mut [Complex64]) {
-        let mut scratch = MemBuffer::new(
-            self.symbolic
-                .solve_in_place_scratch::<Complex64>(1, Par::Seq),
-        );
-        LuRef::new_unchecked(&self.symbolic, &self.numeric).solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(x, self.n, 1),
-            Par::Seq,
-            MemStack::new(&mut scratch),
-        );
+        match self {
+            ComplexFactor::Band(lu) => lu.solve_transpose_in_place(x),
+            ComplexFactor::Sparse {
+                symbolic,
+                numeric,
+                n,
+            } => {
+                let mut scratch =
+                    MemBuffer::new(symbolic.solve_in_place_scratch::<Complex64>(1, Par::Seq));
+                LuRef::new_unchecked(symbolic, numeric).solve_transpose_in_place_with_conj(
+                    Conj::No,
+                    MatMut::from_column_major_slice_mut(x, *n, 1),
+                    Par::Seq,
+                    MemStack::new(&mut scratch),
+                );
+            }
+        }
     }
 }
 
