@@ -6,7 +6,8 @@
 //!    between two grid points where a MAC-tracked mode's damped frequency crosses an
 //!    order line, g(N) = f_mode(N) − f_order(N) changing sign.
 //! 2. **Refinement** of each bracket to `tolerance_rpm`, by one of two trial solves:
-//!    - *Newton* ([`Solver::Fast`], models up to [`CONTINUATION_MAX_DOF`] DOF): Newton's
+//!    - *Newton* ([`Solver::Fast`], every size: sparse bordered Jacobians from
+//!      [`crate::modal::continuation::SPARSE_JACOBIAN_MIN_DOF`] DOF): Newton's
 //!      method on the whole system P(λ; N)φ = 0, cᴴφ = 1, Im λ = 2π f_order(N) in
 //!      (φ, λ, N) at once, from the bracket end; one bordered LU per step, quadratic
 //!      convergence. Its root must pass the same tests the plain pick applies (inside
@@ -32,7 +33,6 @@ use super::{
     MeshScale,
 };
 use crate::fem::System;
-use crate::modal::session::CONTINUATION_MAX_DOF;
 use crate::modal::{self, ModalSession, Mode, ModeKind, Solver, Want, Whirl};
 use num_complex::Complex64;
 use rayon::prelude::*;
@@ -303,7 +303,7 @@ fn refine(
         return Ok(None);
     };
     let (n_lo, n_hi) = (sweep.speeds_rpm[b.lo], sweep.speeds_rpm[b.hi]);
-    let newton = options.solver == Solver::Fast && system.dof_count() <= CONTINUATION_MAX_DOF;
+    let newton = options.solver == Solver::Fast;
     let mut solves = 0usize;
     let mut found = if b.lo == b.hi {
         Some((n_lo, p_lo.clone()))

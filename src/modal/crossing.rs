@@ -15,12 +15,15 @@
 //! (∂P/∂N)φ is the difference of P at N + h and N: exact for the gyroscopic part (linear
 //! in speed) and for speed-table bearings between table points.
 //!
-//! For small models (dense (n+1)² factorisations); the critical-speed pipeline checks
-//! its answer and falls back to its plain refinement otherwise.
+//! At every size: from [`super::continuation::SPARSE_JACOBIAN_MIN_DOF`] the bordered
+//! Jacobian is eliminated on a sparse LU of P(λ), below it factored dense. The
+//! critical-speed pipeline checks the answer and falls back to its plain refinement
+//! otherwise.
 
 use super::cluster::DenseComplexLu;
 use super::continuation::{jacobian_space, BorderedLu};
 use super::kernel::{describe, normalised, spin_signs, REAL_ROOT_RELATIVE};
+use super::session::CONTINUATION_MAX_DOF;
 use super::sparse::Solves;
 use super::{verify, Mode};
 use crate::fem::{Matrices, OperatingPoint, System};
@@ -91,17 +94,19 @@ pub fn solve_crossing(
             .map(|(a, b)| (a - b) / DERIVATIVE_STEP_RPM)
             .collect();
         // The bordered Jacobian of the eigenpair: on a sparse LU next to λ where the
-        // model is large enough (as the continuation's), else dense.
-        let lu = jacobian_space(&sparse)
+        // model is large enough (as the continuation's), else dense — and never a dense
+        // (n+1)² factorisation of a model past the continuation's size (12,006 DOF:
+        // 2.3 GB); there a step the sparse LU cannot take ends Newton, and the caller's
+        // plain refinement takes over.
+        let lu = match jacobian_space(&sparse)
             .and_then(|space| BorderedLu::sparse(&space, lambda, &phi, &c, Solves::Few))
-            .unwrap_or_else(|| {
-                BorderedLu::Dense(DenseComplexLu::factor(bordered(
-                    &sparse.to_dense(),
-                    lambda,
-                    &phi,
-                    &c,
-                )))
-            });
+        {
+            Some(lu) => lu,
+            None if n <= CONTINUATION_MAX_DOF => BorderedLu::Dense(DenseComplexLu::factor(
+                bordered(&sparse.to_dense(), lambda, &phi, &c),
+            )),
+            None => return None,
+        };
         let mut x0: Vec<Complex64> = r0.iter().map(|v| -v).collect();
         let ctphi: Complex64 = c.iter().zip(&phi).map(|(a, b)| a.conj() * b).sum();
         x0.push(Complex64::new(1.0, 0.0) - ctphi);

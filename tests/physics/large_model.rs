@@ -180,3 +180,77 @@ fn lowest_20_modes_of_12000_dof_are_verified_and_analytic() {
         assert!(r.is_finite(), "mode {} has no residual", m["index"]);
     }
 }
+
+/// Past the continuation's size (here 606 DOF: a 5 m, 100 mm shaft in 100 elements)
+/// the critical speeds are refined by Newton on the sparse bordered Jacobian (no dense
+/// (n+1)² factorisation exists there). Each one must be a root of the plain
+/// definition, g(N) = f_mode(N) − f_order(N): g changes sign between N_c ∓ 2× the
+/// tolerance, each side solved afresh by the session's own Arnoldi path, the mode
+/// picked by its MAC with the crossing's shape. Forward and backward whirl of each
+/// bending pair split by a fraction of an rpm here, so the pick must tell them apart.
+#[test]
+fn critical_speeds_past_the_continuation_size_are_roots_of_their_order_line() {
+    use geared_rotor_monitor::analysis::{
+        critical_speeds_in_window, excitation_orders, tracking::mac_matrix, CriticalOptions,
+    };
+    use geared_rotor_monitor::fem::System;
+    use geared_rotor_monitor::modal::{ModalSession, Solver, Want};
+    use geared_rotor_monitor::model::Model;
+
+    let text = r#"name: 5 m shaft, 100 elements
+reference_shaft: s
+materials:
+  steel: { youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3, density_kg_m3: 7800 }
+shafts:
+  - name: s
+    material: steel
+    elements:
+      - { length_mm: 2500, outer_diameter_mm: 100, subdivide: 50 }
+      - { length_mm: 2500, outer_diameter_mm: 100, subdivide: 50 }
+bearings:
+  - { name: left, at: { shaft: s, node: 0 }, stiffness: { x_x: 1.0e12, y_y: 1.0e12, z_z: 1.0e10 } }
+  - { name: right, at: { shaft: s, node: 2 }, stiffness: { x_x: 1.0e12, y_y: 1.0e12 } }
+operating: { min_speed_rpm: 0, max_continuous_speed_rpm: 2500, trip_speed_rpm: 2750 }
+"#;
+    let model = Model::from_yaml_str(text, std::path::Path::new("shaft_606.yaml")).unwrap();
+    let system = System::new(&model).unwrap();
+    assert_eq!(system.dof_count(), 606);
+    assert!(system.dof_count() > geared_rotor_monitor::modal::session::CONTINUATION_MAX_DOF);
+    let orders = excitation_orders(&model);
+    let options = CriticalOptions::default();
+    let found = critical_speeds_in_window(&system, 0.0, 0.0, 2500.0, &orders, &options).unwrap();
+    // 1× and 2× of the first two bending pairs (≈ 8 and 33 Hz) lie below 2500 rpm.
+    assert!(found.len() >= 6, "{} critical speeds", found.len());
+    let mut session = ModalSession::new(Solver::Fast);
+    for c in &found {
+        let order = orders.iter().find(|o| o.name == c.order).unwrap();
+        let g = |speed: f64, session: &mut ModalSession| {
+            let op = system.operating_point(speed, 0.0).unwrap();
+            let r = session
+                .solve(&system, &op, &Want::Lowest(c.mode + 6))
+                .unwrap();
+            assert!(r.verified, "{speed} rpm: unverified");
+            let shapes: Vec<&[_]> = r.modes.iter().map(|m| m.shape.as_slice()).collect();
+            let macs = mac_matrix(&[c.shape.as_slice()], &shapes);
+            let (best, score) =
+                macs[0]
+                    .iter()
+                    .enumerate()
+                    .fold((0, 0.0), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
+            assert!(score > 0.9, "{} at {speed} rpm: best MAC {score}", c.order);
+            r.modes[best].damped_frequency_hz - order.frequency_hz(speed)
+        };
+        let step = 2.0 * options.tolerance_rpm;
+        let (below, above) = (
+            g(c.speed_rpm - step, &mut session),
+            g(c.speed_rpm + step, &mut session),
+        );
+        assert!(
+            below * above <= 0.0,
+            "{} mode {} at {:.4} rpm: g = {below:.3e} Hz at −{step} rpm and {above:.3e} Hz at +{step} rpm",
+            c.order,
+            c.mode,
+            c.speed_rpm
+        );
+    }
+}
