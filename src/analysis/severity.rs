@@ -426,11 +426,15 @@ impl Crossing {
     ) -> Result<Option<Crossing>, AnalysisError> {
         let model = system.model();
         let op = operating_point_at(system, load_nm, c.speed_rpm, &MeshScale::Nominal)?;
+        // For the left vector's LU of P(λ) alone: no Cholesky check of M (the mode was
+        // found, and M checked, by the modal solve at this point).
         let space = || {
-            SparseSpace::new(system.sparse_matrices(&op)).map_err(|source| AnalysisError::Modal {
-                speed_rpm: c.speed_rpm,
-                load_nm,
-                source,
+            SparseSpace::without_mass_check(system.sparse_matrices(&op)).map_err(|source| {
+                AnalysisError::Modal {
+                    speed_rpm: c.speed_rpm,
+                    load_nm,
+                    source,
+                }
             })
         };
         match source {
