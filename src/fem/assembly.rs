@@ -662,8 +662,10 @@ impl SparsePattern {
         T: Copy + std::ops::AddAssign + std::ops::Mul<f64, Output = T>,
     {
         for (j, &xj) in x.iter().enumerate().take(self.n) {
-            for p in self.col_ptr[j]..self.col_ptr[j + 1] {
-                y[self.row_idx[p]] += xj * values[p];
+            // Zipped slices: one bounds check (of y) an entry.
+            let range = self.col_ptr[j]..self.col_ptr[j + 1];
+            for (&i, &v) in self.row_idx[range.clone()].iter().zip(&values[range]) {
+                y[i] += xj * v;
             }
         }
     }

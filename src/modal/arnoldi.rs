@@ -65,6 +65,9 @@ const LOCATED_RESIDUAL: f64 = 1e-6;
 /// Located real or zero roots closer than this (relative) to another located root form
 /// a cluster.
 const CLUSTER_RELATIVE: f64 = 1e-3;
+/// Rows of the Krylov basis a Gram–Schmidt block holds (≤ 96 columns × 512 rows × 8 B
+/// = 393 KB: in a core's L2 between the two products that share it).
+const GRAM_SCHMIDT_ROWS: usize = 512;
 
 /// The lowest `options.mode_count` modes (default 30) by the shift-invert Arnoldi path.
 pub fn solve_lowest(
@@ -181,7 +184,10 @@ fn solve_sparse_covering(
         if krylov.exhausted() {
             return Err(ModalError::NoConvergence);
         }
-        target = (target + 16).min(2 * n);
+        // Four columns a step: the 12,006-DOF shaft's 20 modes settle at 84–92 columns,
+        // and steps of 16 built up to 12 columns more than needed (≈ 4 ms each there)
+        // to save a Hessenberg eigen-solution of ≈ 90 columns (1–3 ms).
+        target = (target + 4).min(2 * n);
     }
 }
 
@@ -414,23 +420,34 @@ impl<'a> Krylov<'a> {
             let vj: Vec<f64> = self.basis.col(j).iter().copied().collect();
             let mut w = self.apply(&vj);
             let mut col = vec![0.0; j + 2];
-            // Classical Gram–Schmidt as two matrix–vector products with the basis block
-            // (sequential: on vectors this short, threads cost more than they save),
-            // repeated when the first pass cancelled most of w (the DGKS test): then the
-            // basis stays orthogonal to round-off at half the cost of always twice.
+            // Classical Gram–Schmidt with the DGKS test: c₁ = Vᵀw, w −= Vc₁, and once more
+            // when that cancelled most of w (in shift-invert Arnoldi it nearly always
+            // does: every column of the 12,006-DOF shaft's 92). The basis (18 MB there)
+            // streams from memory, so the subtraction of the first pass and the
+            // projection of the second share one read of it, row block by row block:
+            // three passes over V where four were, the same sums in another order.
+            // Sequential: on vectors this short, threads cost more than they save.
             let v = self.basis.subcols(0, j + 1);
-            let mut c = Col::<f64>::zeros(j + 1);
-            let mut before = w.norm_l2();
-            let mut beta = before;
-            for _ in 0..2 {
-                matmul(&mut c, Accum::Replace, v.transpose(), &w, 1.0, Par::Seq);
-                matmul(&mut w, Accum::Add, v, &c, -1.0, Par::Seq);
-                col.iter_mut().zip(c.iter()).for_each(|(a, b)| *a += b);
+            let before = w.norm_l2();
+            let mut c1 = Col::<f64>::zeros(j + 1);
+            matmul(&mut c1, Accum::Replace, v.transpose(), &w, 1.0, Par::Seq);
+            let mut c2 = Col::<f64>::zeros(j + 1);
+            let rows = v.nrows();
+            let mut beta_sq = 0.0;
+            for r0 in (0..rows).step_by(GRAM_SCHMIDT_ROWS) {
+                let len = GRAM_SCHMIDT_ROWS.min(rows - r0);
+                let vb = v.subrows(r0, len);
+                let mut wb = w.as_mut().subrows_mut(r0, len);
+                matmul(&mut wb, Accum::Add, vb, &c1, -1.0, Par::Seq);
+                matmul(&mut c2, Accum::Add, vb.transpose(), &wb, 1.0, Par::Seq);
+                beta_sq += wb.iter().map(|x| x * x).sum::<f64>();
+            }
+            col.iter_mut().zip(c1.iter()).for_each(|(a, b)| *a += b);
+            let mut beta = beta_sq.sqrt();
+            if beta <= std::f64::consts::FRAC_1_SQRT_2 * before {
+                matmul(&mut w, Accum::Add, v, &c2, -1.0, Par::Seq);
+                col.iter_mut().zip(c2.iter()).for_each(|(a, b)| *a += b);
                 beta = w.norm_l2();
-                if beta > std::f64::consts::FRAC_1_SQRT_2 * before {
-                    break;
-                }
-                before = beta;
             }
             col[j + 1] = beta;
             let scale = col[..=j].iter().fold(0.0f64, |a, v| a.max(v.abs()));

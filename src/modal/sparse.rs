@@ -9,6 +9,7 @@
 use super::banded::{BandLu, BandPlan};
 use super::classify::{family_index, shares_of};
 use super::kernel::{rigid_body_family_weight, ModalError, ModeSpace};
+use super::session::CONTINUATION_MAX_DOF;
 use super::EnergyShares;
 use crate::fem::{SparseMatrices, SparsePattern};
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -68,6 +69,46 @@ struct Analysis {
     /// ([`super::banded`]), ≈ 2× faster to factor than faer's at 72–12,006 DOF with
     /// solves as fast or faster.
     band: Option<Arc<BandPlan>>,
+    /// Results of pure functions of the values on this pattern, kept for the next call
+    /// with bit-for-bit the same values (see [`ValueMemo`]).
+    memo: Mutex<ValueMemo>,
+}
+
+/// What an Arnoldi answer recomputes at every point although, in a sweep at one load,
+/// its inputs repeat: K and M do not change with speed unless a bearing's coefficients
+/// do. Each entry is used only when its inputs are bit for bit those it was computed
+/// from, so an answer with it is exactly the answer without it. Measured on the
+/// 12,006-DOF shaft's 51-speed Campbell: the rigid-body block iteration was 12 % of the
+/// sweep. The rigid-body shapes are kept only past [`CONTINUATION_MAX_DOF`], where
+/// every point of a sweep is an Arnoldi answer: on the 42-node rig (two Arnoldi answers
+/// in a 201-speed Campbell, the rest continued) keeping them made the continued points
+/// twice as slow with the same calls and bit-for-bit the same answers — an effect of
+/// where the later buffers were allocated, measured and not understood further.
+#[derive(Default)]
+struct ValueMemo {
+    /// M values whose sparse Cholesky succeeded.
+    mass_checked: Option<Vec<f64>>,
+    /// The last rigid-body shapes and what they were computed from.
+    rigid_body: Option<RigidBodyMemo>,
+}
+
+struct RigidBodyMemo {
+    zero_roots: usize,
+    stiffness: Vec<f64>,
+    mass: Vec<f64>,
+    shapes: Vec<Vec<Complex64>>,
+}
+
+fn same_values(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+impl Analysis {
+    fn memo(&self) -> std::sync::MutexGuard<'_, ValueMemo> {
+        // Every entry is replaced whole, so a panic elsewhere while the lock was held
+        // leaves nothing half-written.
+        self.memo.lock().unwrap_or_else(|e| e.into_inner())
+    }
 }
 
 /// Widest band (lower + upper bandwidth of the reordered pattern) factored as a band.
@@ -133,6 +174,7 @@ impl Analysis {
             many_solves: analyse(SupernodalThreshold::AUTO)?,
             few_solves: analyse(SupernodalThreshold::FORCE_SUPERNODAL)?,
             symbolic,
+            memo: Mutex::default(),
         });
         let mut list = ANALYSES.lock().unwrap_or_else(|e| e.into_inner());
         list.retain(|a| a.pattern.strong_count() > 0);
@@ -149,10 +191,19 @@ impl SparseSpace {
     /// pattern once for all factorisations on it.
     pub fn new(mats: SparseMatrices) -> Result<Self, ModalError> {
         let space = Self::without_mass_check(mats)?;
+        let checked = |memo: &ValueMemo| {
+            memo.mass_checked
+                .as_ref()
+                .is_some_and(|m| same_values(m, &space.mats.mass))
+        };
+        if checked(&space.analysis.memo()) {
+            return Ok(space);
+        }
         // The sparse Cholesky is the positive-definiteness check the dense path's LLᵀ is.
         SparseColMatRef::new(space.analysis.symbolic.as_ref(), &space.mats.mass)
             .sp_cholesky(Side::Lower)
             .map_err(|_| ModalError::MassNotPositiveDefinite)?;
+        space.analysis.memo().mass_checked = Some(space.mats.mass.clone());
         Ok(space)
     }
 
@@ -287,8 +338,10 @@ impl SparseSpace {
             if xj == 0.0 {
                 continue;
             }
-            for q in p.col_ptr[j]..p.col_ptr[j + 1] {
-                y[p.row_idx[q]] += values[q] * xj;
+            // Row indices and values as zipped slices: one bounds check (of y) an entry.
+            let range = p.col_ptr[j]..p.col_ptr[j + 1];
+            for (&i, &v) in p.row_idx[range.clone()].iter().zip(&values[range]) {
+                y[i] += v * xj;
             }
         }
     }
@@ -464,11 +517,47 @@ impl ModeSpace for SparseSpace {
         energy_shares(&self.mats, shape)
     }
 
+    /// [`SparseSpace::compute_rigid_body_shapes`], or its last result where K, M and
+    /// the zero-root count are those it was computed from ([`ValueMemo`]).
+    fn rigid_body_shapes(&self, zero_roots: usize) -> Result<Vec<Vec<Complex64>>, ModalError> {
+        // A function of the pattern, K, M and the zero-root count alone (the zero-root
+        // threshold is one of K's and M's diagonals).
+        let memo_hit = |memo: &ValueMemo| {
+            memo.rigid_body
+                .as_ref()
+                .filter(|r| {
+                    r.zero_roots == zero_roots
+                        && same_values(&r.stiffness, &self.mats.stiffness)
+                        && same_values(&r.mass, &self.mats.mass)
+                })
+                .map(|r| r.shapes.clone())
+        };
+        if self.n() <= CONTINUATION_MAX_DOF {
+            return self.compute_rigid_body_shapes(zero_roots);
+        }
+        if let Some(shapes) = memo_hit(&self.analysis.memo()) {
+            return Ok(shapes);
+        }
+        let shapes = self.compute_rigid_body_shapes(zero_roots)?;
+        self.analysis.memo().rigid_body = Some(RigidBodyMemo {
+            zero_roots,
+            stiffness: self.mats.stiffness.clone(),
+            mass: self.mats.mass.clone(),
+            shapes: shapes.clone(),
+        });
+        Ok(shapes)
+    }
+}
+
+impl SparseSpace {
     /// Block inverse iteration with (K + τM)⁻¹M and a Rayleigh–Ritz step on the
     /// symmetric part of K (as the dense path's L⁻¹KL⁻ᵀ), then the same family rotation
     /// as the dense path. The null space, not its basis, is what both paths agree on;
     /// the rotation makes the basis the same too.
-    fn rigid_body_shapes(&self, zero_roots: usize) -> Result<Vec<Vec<Complex64>>, ModalError> {
+    fn compute_rigid_body_shapes(
+        &self,
+        zero_roots: usize,
+    ) -> Result<Vec<Vec<Complex64>>, ModalError> {
         let n = self.n();
         // Converge the fewest there can be (⌈zero roots / 2⌉); further null directions
         // share the eigenvalue 0 and so the rate of convergence, and their Ritz values

@@ -237,13 +237,16 @@ pub fn annotate(mats: &SparseMatrices, modes: &mut [Mode]) {
             mode.eigenvalue
         };
         let l2c = lambda * lambda;
+        // |λ|² and |λ| once: |λ| is a call of libm's hypot, which the optimiser does not
+        // always hoist out of the loop (when it did not, the 42-node rig's Campbell
+        // spent a tenth of its time in it).
+        let (abs2, abs) = (lambda.norm_sqr(), lambda.norm());
         let (mut r2, mut s2) = (0.0, 0.0);
         let (mut m2, mut d2, mut k2) = (0.0, 0.0, 0.0);
         for i in 0..n {
             let (mphi, dphi, kphi) = (at(&mx, i, k), at(&dx, i, k), at(&kx, i, k));
             r2 += (l2c * mphi + lambda * dphi + kphi).norm_sqr();
-            let a =
-                lambda.norm_sqr() * ma[i * m + k] + lambda.norm() * da[i * m + k] + ka[i * m + k];
+            let a = abs2 * ma[i * m + k] + abs * da[i * m + k] + ka[i * m + k];
             s2 += a * a;
             m2 += mphi.norm_sqr();
             d2 += dphi.norm_sqr();
