@@ -146,12 +146,14 @@ fn solve_sparse_covering(
 ) -> Result<Vec<Mode>, ModalError> {
     let space = SparseSpace::new(mats)?;
     let n = space.n();
-    let mut krylov = Krylov::new(&space, SHIFT_RAD_S)?;
     // Each mode is one conjugate pair (or one real root): room for both, and as much
     // again for the Ritz values to settle (with 2× + 20 the rotor models needed a
     // second pass, whose extra Hessenberg eigen-solution cost more than the columns);
     // the space then grows in small steps, keeping what it has.
     let mut target = (3 * wanted + 20).min(2 * n);
+    // Room for four growth steps beyond the first target before the basis is copied
+    // (at 12,006 DOF a copy is 12–24 MB moved and as much freshly faulted in).
+    let mut krylov = Krylov::new(&space, SHIFT_RAD_S, target + 17)?;
     loop {
         krylov.extend_to(target);
         if let Some(roots) = krylov.roots(wanted)? {
@@ -331,7 +333,8 @@ struct Krylov<'a> {
 }
 
 impl<'a> Krylov<'a> {
-    fn new(space: &'a SparseSpace, sigma: f64) -> Result<Self, ModalError> {
+    /// The factorisation at `sigma` and a basis with room for `capacity` columns.
+    fn new(space: &'a SparseSpace, sigma: f64, capacity: usize) -> Result<Self, ModalError> {
         let n = space.n();
         let p_sigma = space.combine(1.0, sigma, sigma * sigma);
         let lu = space.lu(&p_sigma)?;
@@ -341,7 +344,7 @@ impl<'a> Krylov<'a> {
             .collect();
         let norm = start.iter().map(|v| v * v).sum::<f64>().sqrt();
         start.iter_mut().for_each(|v| *v /= norm);
-        let mut basis = Mat::<f64>::zeros(2 * n, 64.min(2 * n + 1));
+        let mut basis = Mat::<f64>::zeros(2 * n, capacity.clamp(2, 2 * n + 1));
         basis
             .col_mut(0)
             .iter_mut()
