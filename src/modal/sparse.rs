@@ -450,16 +450,7 @@ impl ComplexFactor {
                 symbolic,
                 numeric,
                 n,
-            } => {
-                let mut scratch =
-                    MemBuffer::new(symbolic.solve_in_place_scratch::<Complex64>(1, Par::Seq));
-                LuRef::new_unchecked(symbolic, numeric).solve_in_place_with_conj(
-                    Conj::No,
-                    MatMut::from_column_major_slice_mut(x, *n, 1),
-                    Par::Seq,
-                    MemStack::new(&mut scratch),
-                );
-            }
+            } => sparse_solve(symbolic, numeric, *n, x, false),
         }
     }
 
@@ -471,17 +462,27 @@ impl ComplexFactor {
                 symbolic,
                 numeric,
                 n,
-            } => {
-                let mut scratch =
-                    MemBuffer::new(symbolic.solve_in_place_scratch::<Complex64>(1, Par::Seq));
-                LuRef::new_unchecked(symbolic, numeric).solve_transpose_in_place_with_conj(
-                    Conj::No,
-                    MatMut::from_column_major_slice_mut(x, *n, 1),
-                    Par::Seq,
-                    MemStack::new(&mut scratch),
-                );
-            }
+            } => sparse_solve(symbolic, numeric, *n, x, true),
         }
+    }
+}
+
+/// x ← A⁻¹ x, or A⁻ᵀ x when `transpose`, with faer's complex factors.
+fn sparse_solve(
+    symbolic: &SymbolicLu<usize>,
+    numeric: &NumericLu<usize, Complex64>,
+    n: usize,
+    x: &mut [Complex64],
+    transpose: bool,
+) {
+    let mut scratch = MemBuffer::new(symbolic.solve_in_place_scratch::<Complex64>(1, Par::Seq));
+    let lu = LuRef::new_unchecked(symbolic, numeric);
+    let rhs = MatMut::from_column_major_slice_mut(x, n, 1);
+    let stack = MemStack::new(&mut scratch);
+    if transpose {
+        lu.solve_transpose_in_place_with_conj(Conj::No, rhs, Par::Seq, stack);
+    } else {
+        lu.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack);
     }
 }
 

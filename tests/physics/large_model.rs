@@ -19,6 +19,38 @@ const NU: f64 = 0.3;
 const LENGTH: f64 = 20.0;
 const DIAMETER: f64 = 0.2;
 
+/// A uniform steel shaft in two equal halves, pinned laterally at both ends by springs,
+/// held axially at one end, torsionally free.
+struct LineShaft {
+    name: &'static str,
+    half_length_mm: u32,
+    diameter_mm: u32,
+    elements_per_half: u32,
+    lateral_n_m: &'static str,
+    axial_n_m: &'static str,
+    max_rpm: u32,
+    trip_rpm: u32,
+}
+
+fn line_shaft_yaml(s: &LineShaft) -> String {
+    let element = format!(
+        "      - {{ length_mm: {}, outer_diameter_mm: {}, subdivide: {} }}\n",
+        s.half_length_mm, s.diameter_mm, s.elements_per_half
+    );
+    format!(
+        "name: {}\nreference_shaft: s\nmaterials:\n  steel: {{ youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3, density_kg_m3: 7800 }}\n\
+         shafts:\n  - name: s\n    material: steel\n    elements:\n{element}{element}\
+         bearings:\n  - {{ name: left, at: {{ shaft: s, node: 0 }}, stiffness: {{ x_x: {k}, y_y: {k}, z_z: {a} }} }}\n\
+         \x20 - {{ name: right, at: {{ shaft: s, node: 2 }}, stiffness: {{ x_x: {k}, y_y: {k} }} }}\n\
+         operating: {{ min_speed_rpm: 0, max_continuous_speed_rpm: {}, trip_speed_rpm: {} }}\n",
+        s.name,
+        s.max_rpm,
+        s.trip_rpm,
+        k = s.lateral_n_m,
+        a = s.axial_n_m,
+    )
+}
+
 /// A 20 m, 200 mm steel shaft in 2000 elements (2001 nodes, 12,006 DOF), pinned at
 /// both ends by stiff springs (1e14 N/m against a bending stiffness ~1e5 N/m: the
 /// supports move the frequencies by ~1e-9), axially held at one end, torsionally free.
@@ -28,21 +60,16 @@ fn write_model() -> PathBuf {
     let path = dir.join("line_shaft.yaml");
     std::fs::write(
         &path,
-        r#"name: 20 m line shaft, 2000 elements
-reference_shaft: s
-materials:
-  steel: { youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3, density_kg_m3: 7800 }
-shafts:
-  - name: s
-    material: steel
-    elements:
-      - { length_mm: 10000, outer_diameter_mm: 200, subdivide: 1000 }
-      - { length_mm: 10000, outer_diameter_mm: 200, subdivide: 1000 }
-bearings:
-  - { name: left, at: { shaft: s, node: 0 }, stiffness: { x_x: 1.0e14, y_y: 1.0e14, z_z: 1.0e12 } }
-  - { name: right, at: { shaft: s, node: 2 }, stiffness: { x_x: 1.0e14, y_y: 1.0e14 } }
-operating: { min_speed_rpm: 0, max_continuous_speed_rpm: 1000, trip_speed_rpm: 1100 }
-"#,
+        line_shaft_yaml(&LineShaft {
+            name: "20 m line shaft, 2000 elements",
+            half_length_mm: 10000,
+            diameter_mm: 200,
+            elements_per_half: 1000,
+            lateral_n_m: "1.0e14",
+            axial_n_m: "1.0e12",
+            max_rpm: 1000,
+            trip_rpm: 1100,
+        }),
     )
     .unwrap();
     path
@@ -197,22 +224,17 @@ fn critical_speeds_past_the_continuation_size_are_roots_of_their_order_line() {
     use geared_rotor_monitor::modal::{ModalSession, Solver, Want};
     use geared_rotor_monitor::model::Model;
 
-    let text = r#"name: 5 m shaft, 100 elements
-reference_shaft: s
-materials:
-  steel: { youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3, density_kg_m3: 7800 }
-shafts:
-  - name: s
-    material: steel
-    elements:
-      - { length_mm: 2500, outer_diameter_mm: 100, subdivide: 50 }
-      - { length_mm: 2500, outer_diameter_mm: 100, subdivide: 50 }
-bearings:
-  - { name: left, at: { shaft: s, node: 0 }, stiffness: { x_x: 1.0e12, y_y: 1.0e12, z_z: 1.0e10 } }
-  - { name: right, at: { shaft: s, node: 2 }, stiffness: { x_x: 1.0e12, y_y: 1.0e12 } }
-operating: { min_speed_rpm: 0, max_continuous_speed_rpm: 2500, trip_speed_rpm: 2750 }
-"#;
-    let model = Model::from_yaml_str(text, std::path::Path::new("shaft_606.yaml")).unwrap();
+    let text = line_shaft_yaml(&LineShaft {
+        name: "5 m shaft, 100 elements",
+        half_length_mm: 2500,
+        diameter_mm: 100,
+        elements_per_half: 50,
+        lateral_n_m: "1.0e12",
+        axial_n_m: "1.0e10",
+        max_rpm: 2500,
+        trip_rpm: 2750,
+    });
+    let model = Model::from_yaml_str(&text, std::path::Path::new("shaft_606.yaml")).unwrap();
     let system = System::new(&model).unwrap();
     assert_eq!(system.dof_count(), 606);
     assert!(system.dof_count() > geared_rotor_monitor::modal::session::CONTINUATION_MAX_DOF);
