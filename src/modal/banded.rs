@@ -378,12 +378,28 @@ impl BandLu {
         )
     }
 
+    /// x in the band order, real and imaginary parts apart.
+    #[inline(always)]
+    fn gather(&self, x: &[Complex64]) -> (Vec<f64>, Vec<f64>) {
+        let order = &self.plan.order;
+        (
+            order.iter().map(|&dof| x[dof].re).collect(),
+            order.iter().map(|&dof| x[dof].im).collect(),
+        )
+    }
+
+    /// [`BandLu::gather`] undone.
+    #[inline(always)]
+    fn scatter(&self, yr: &[f64], yi: &[f64], x: &mut [Complex64]) {
+        for (k, &dof) in self.plan.order.iter().enumerate() {
+            x[dof] = Complex64::new(yr[k], yi[k]);
+        }
+    }
+
     #[inline(always)]
     fn solve_here(&self, x: &mut [Complex64]) {
-        let plan = &*self.plan;
-        let n = plan.n;
-        let mut yr: Vec<f64> = plan.order.iter().map(|&dof| x[dof].re).collect();
-        let mut yi: Vec<f64> = plan.order.iter().map(|&dof| x[dof].im).collect();
+        let n = self.plan.n;
+        let (mut yr, mut yi) = self.gather(x);
         // L: the interchanges and multipliers of each step, in order.
         for j in 0..n {
             let p = self.pivots[j];
@@ -420,17 +436,13 @@ impl BandLu {
                 );
             }
         }
-        for (k, &dof) in plan.order.iter().enumerate() {
-            x[dof] = Complex64::new(yr[k], yi[k]);
-        }
+        self.scatter(&yr, &yi, x);
     }
 
     #[inline(always)]
     fn solve_transpose_here(&self, x: &mut [Complex64]) {
-        let plan = &*self.plan;
-        let n = plan.n;
-        let mut yr: Vec<f64> = plan.order.iter().map(|&dof| x[dof].re).collect();
-        let mut yi: Vec<f64> = plan.order.iter().map(|&dof| x[dof].im).collect();
+        let n = self.plan.n;
+        let (mut yr, mut yi) = self.gather(x);
         // Aᵀ = Uᵀ Lᵀ P: Uᵀ forwards (column j of U is row j of Uᵀ) …
         for j in 0..n {
             let (start, end) = (self.u_ptr[j], self.u_ptr[j + 1]);
@@ -464,9 +476,7 @@ impl BandLu {
                 yi.swap(j, p);
             }
         }
-        for (k, &dof) in plan.order.iter().enumerate() {
-            x[dof] = Complex64::new(yr[k], yi[k]);
-        }
+        self.scatter(&yr, &yi, x);
     }
 }
 

@@ -659,3 +659,64 @@ impl SparseSpace {
             .collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fem::System;
+    use crate::model::Model;
+
+    /// A torsionally free 606-DOF shaft (past the size where the rigid-body shapes are
+    /// kept): one rigid-body mode, two zero roots.
+    fn shaft_matrices() -> SparseMatrices {
+        let text = "name: memo shaft\nreference_shaft: s\nmaterials:\n  steel: { youngs_modulus_pa: 2.1e11, poisson_ratio: 0.3, density_kg_m3: 7800 }\n\
+            shafts:\n  - name: s\n    material: steel\n    elements:\n      - { length_mm: 5000, outer_diameter_mm: 100, subdivide: 100 }\n\
+            bearings:\n  - { name: left, at: { shaft: s, node: 0 }, stiffness: { x_x: 1.0e12, y_y: 1.0e12, z_z: 1.0e10 } }\n\
+            \x20 - { name: right, at: { shaft: s, node: 1 }, stiffness: { x_x: 1.0e12, y_y: 1.0e12 } }\n\
+            operating: { min_speed_rpm: 0, max_continuous_speed_rpm: 2500, trip_speed_rpm: 2750 }\n";
+        let model = Model::from_yaml_str(text, std::path::Path::new("memo_shaft.yaml"))
+            .expect("test model");
+        let system = System::new(&model).expect("system");
+        assert!(system.dof_count() > CONTINUATION_MAX_DOF);
+        system.sparse_matrices(&system.operating_point(500.0, 0.0).expect("point"))
+    }
+
+    fn bits(shapes: &[Vec<Complex64>]) -> Vec<(u64, u64)> {
+        shapes
+            .iter()
+            .flatten()
+            .map(|v| (v.re.to_bits(), v.im.to_bits()))
+            .collect()
+    }
+
+    /// The kept rigid-body shapes are the computed ones, bit for bit, for the same K and
+    /// M, and are not reused when M or K changes (and back again).
+    #[test]
+    fn kept_rigid_body_shapes_equal_the_computed_ones_and_follow_k_and_m() {
+        let first = shaft_matrices();
+        // Four times the mass: the M-orthonormal rigid shape halves, so a stale reuse
+        // would show.
+        let mut heavier = first.clone();
+        heavier.mass.iter_mut().for_each(|m| *m *= 4.0);
+        let mut stiffer = first.clone();
+        stiffer.stiffness.iter_mut().for_each(|k| *k *= 2.0);
+        let mut kept_bits = Vec::new();
+        for mats in [first.clone(), heavier, first.clone(), stiffer, first] {
+            let space = SparseSpace::new(mats).expect("space");
+            let kept = space.rigid_body_shapes(2).expect("kept");
+            let computed = space.compute_rigid_body_shapes(2).expect("computed");
+            assert_eq!(kept.len(), 1);
+            assert_eq!(bits(&kept), bits(&computed));
+            // Twice in a row: the second answer comes from the memo.
+            assert_eq!(
+                bits(&space.rigid_body_shapes(2).expect("again")),
+                bits(&computed)
+            );
+            kept_bits.push(bits(&kept));
+        }
+        // The heavier shaft's shape differs, so a stale memo could not pass above.
+        assert_ne!(kept_bits[0], kept_bits[1]);
+        assert_eq!(kept_bits[0], kept_bits[2]);
+        assert_eq!(kept_bits[0], kept_bits[4]);
+    }
+}
